@@ -1,0 +1,190 @@
+//! Mesh files: OBJ (through `tobj`) and STL (ASCII and binary, through `stl_io`), and the atomic
+//! file writing every crate uses so that a failed run never leaves a half-written file behind.
+
+use std::io::{BufWriter, Write};
+use std::path::{Path, PathBuf};
+
+use glam::{DVec2, DVec3};
+
+use crate::{GeometryError, Mesh, Result};
+
+/// Write a file atomically: the content goes to a temporary file in the same folder, which is
+/// renamed over `path` only once everything was written and flushed. On error nothing at `path`
+/// changes.
+pub fn write_atomic<F>(path: &Path, write: F) -> Result<()>
+where
+    F: FnOnce(&mut dyn Write) -> std::io::Result<()>,
+{
+    let io_err = |source| GeometryError::Io { path: path.to_owned(), action: "writing", source };
+    let dir = match path.parent() {
+        Some(d) if !d.as_os_str().is_empty() => d.to_owned(),
+        _ => PathBuf::from("."),
+    };
+    std::fs::create_dir_all(&dir).map_err(io_err)?;
+    let tmp = tempfile::NamedTempFile::new_in(&dir).map_err(io_err)?;
+    {
+        let mut w = BufWriter::new(tmp.as_file());
+        write(&mut w).map_err(io_err)?;
+        w.flush().map_err(io_err)?;
+    }
+    tmp.as_file().sync_all().map_err(io_err)?;
+    tmp.persist(path).map_err(|e| io_err(e.error))?;
+    Ok(())
+}
+
+/// Load a mesh from an `.obj` or `.stl` file (by extension, case-insensitive). OBJ files are
+/// triangulated and all their objects merged. The mesh is validated (see [`Mesh::validate`]).
+pub fn load_mesh(path: &Path) -> Result<Mesh> {
+    let ext = path.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase);
+    let bytes = std::fs::read(path).map_err(|source| GeometryError::Io {
+        path: path.to_owned(),
+        action: "reading",
+        source,
+    })?;
+    let mesh = match ext.as_deref() {
+        Some("obj") => {
+            let text = String::from_utf8(bytes).map_err(|e| GeometryError::Parse {
+                path: path.to_owned(),
+                format: "OBJ",
+                line: None,
+                message: format!("not UTF-8 text ({e})"),
+            })?;
+            parse_obj(&text, path)?
+        }
+        Some("stl") => parse_stl(&bytes, path)?,
+        _ => return Err(GeometryError::UnknownFormat { path: path.to_owned() }),
+    };
+    mesh.validate(&path.display().to_string())?;
+    Ok(mesh)
+}
+
+/// Parse OBJ text. `path` only names the source in errors. Not validated beyond parsing.
+pub fn parse_obj(text: &str, path: &Path) -> Result<Mesh> {
+    let perr = |line: Option<usize>, message: String| GeometryError::Parse {
+        path: path.to_owned(),
+        format: "OBJ",
+        line,
+        message,
+    };
+    // tobj reports no line numbers, so a first pass finds the offending line for the common faults.
+    let mut nverts = 0usize;
+    for (no, raw) in text.lines().enumerate() {
+        let line = raw.trim();
+        let mut words = line.split_whitespace();
+        match words.next() {
+            Some("v") => {
+                let coords: Vec<&str> = words.collect();
+                if coords.len() < 3 {
+                    return Err(perr(Some(no + 1), format!("vertex needs 3 coordinates: {line:?}")));
+                }
+                for c in &coords[..3] {
+                    match c.parse::<f64>() {
+                        Ok(v) if v.is_finite() => {}
+                        Ok(_) => {
+                            return Err(perr(Some(no + 1), format!("non-finite coordinate {c:?}; repair the mesh")));
+                        }
+                        Err(_) => return Err(perr(Some(no + 1), format!("bad coordinate {c:?}"))),
+                    }
+                }
+                nverts += 1;
+            }
+            Some("f") => {
+                let refs: Vec<&str> = words.collect();
+                if refs.len() < 3 {
+                    return Err(perr(Some(no + 1), format!("face needs at least 3 vertices: {line:?}")));
+                }
+                for r in refs {
+                    let idx = r.split('/').next().unwrap_or("");
+                    match idx.parse::<i64>() {
+                        Ok(i) if i > 0 && i as usize <= nverts => {}
+                        Ok(i) if i < 0 && (-i) as usize <= nverts => {}
+                        _ => {
+                            return Err(perr(
+                                Some(no + 1),
+                                format!("face refers to vertex {idx:?}, but {nverts} vertices are defined so far"),
+                            ));
+                        }
+                    }
+                }
+            }
+            _ => {}
+        }
+    }
+    let opts = tobj::LoadOptions { triangulate: true, single_index: true, ..Default::default() };
+    let mut reader = std::io::BufReader::new(text.as_bytes());
+    let (models, _) = tobj::load_obj_buf(&mut reader, &opts, |_| Ok(Default::default()))
+        .map_err(|e| perr(None, e.to_string()))?;
+    let mut mesh = Mesh { positions: Vec::new(), uvs: Some(Vec::new()), triangles: Vec::new() };
+    for m in models {
+        let mm = m.mesh;
+        let part_positions: Vec<DVec3> = mm
+            .positions
+            .chunks_exact(3)
+            .map(|c| DVec3::new(c[0] as f64, c[1] as f64, c[2] as f64))
+            .collect();
+        let part_uvs = (mm.texcoords.len() / 2 == part_positions.len() && !part_positions.is_empty()).then(|| {
+            mm.texcoords.chunks_exact(2).map(|c| DVec2::new(c[0] as f64, c[1] as f64)).collect::<Vec<_>>()
+        });
+        let part = Mesh {
+            positions: part_positions,
+            uvs: part_uvs,
+            triangles: mm.indices.chunks_exact(3).map(|c| [c[0], c[1], c[2]]).collect(),
+        };
+        if mesh.positions.is_empty() {
+            mesh = part;
+        } else {
+            mesh.append(&part);
+        }
+    }
+    Ok(mesh)
+}
+
+/// Parse an STL file, ASCII or binary. `path` only names the source in errors.
+pub fn parse_stl(bytes: &[u8], path: &Path) -> Result<Mesh> {
+    let mut cursor = std::io::Cursor::new(bytes);
+    let stl = stl_io::read_stl(&mut cursor).map_err(|e| GeometryError::Parse {
+        path: path.to_owned(),
+        format: "STL",
+        line: None,
+        message: e.to_string(),
+    })?;
+    let positions = stl.vertices.iter().map(|v| DVec3::new(v[0] as f64, v[1] as f64, v[2] as f64)).collect();
+    let triangles = stl.faces.iter().map(|f| f.vertices.map(|i| i as u32)).collect();
+    Ok(Mesh::new(positions, triangles))
+}
+
+/// Write a binary STL file atomically.
+pub fn write_stl(mesh: &Mesh, path: &Path) -> Result<()> {
+    let tris: Vec<stl_io::Triangle> = (0..mesh.triangles.len())
+        .map(|t| {
+            let n = mesh.cross(t).normalize_or_zero();
+            let v = mesh.corners(t).map(|p| stl_io::Vertex::new(p.as_vec3().to_array()));
+            stl_io::Triangle { normal: stl_io::Normal::new(n.as_vec3().to_array()), vertices: v }
+        })
+        .collect();
+    write_atomic(path, |mut w| stl_io::write_stl(&mut w, tris.iter()))
+}
+
+/// Write a Wavefront OBJ file atomically (positions, UVs where present, faces).
+pub fn write_obj(mesh: &Mesh, path: &Path) -> Result<()> {
+    write_atomic(path, |w| {
+        writeln!(w, "# written by shadowless; units: mm")?;
+        for p in &mesh.positions {
+            writeln!(w, "v {} {} {}", p.x, p.y, p.z)?;
+        }
+        if let Some(uvs) = &mesh.uvs {
+            for uv in uvs {
+                writeln!(w, "vt {} {}", uv.x, uv.y)?;
+            }
+        }
+        for [a, b, c] in &mesh.triangles {
+            let (a, b, c) = (a + 1, b + 1, c + 1);
+            if mesh.uvs.is_some() {
+                writeln!(w, "f {a}/{a} {b}/{b} {c}/{c}")?;
+            } else {
+                writeln!(w, "f {a} {b} {c}")?;
+            }
+        }
+        Ok(())
+    })
+}

@@ -1,0 +1,25 @@
+//! Geometry of a shadowless projection-mapping rig: meshes in millimetres (OBJ and STL in and
+//! out), the plate and its frame, where the target sits under the plate, the plane-symmetric
+//! proxy to print, the checks that tell whether a placement works, ray casting against a mesh,
+//! and the splitting of a surface into the small area elements the optics integrates over.
+//!
+//! Invariants: no optics and no devices here; every length is in millimetres and every angle in
+//! radians; files are written atomically (see [`io::write_atomic`]).
+
+mod checks;
+mod error;
+pub mod io;
+mod mesh;
+mod placement;
+mod plate;
+mod raycast;
+mod sampling;
+pub mod targets;
+
+pub use checks::{Check, CheckConfig, MeshStats, PlacementReport, PlateReport, check_placement, visible_area_fraction};
+pub use error::{GeometryError, Result};
+pub use mesh::{Aabb, Mesh, Topology};
+pub use placement::{Placement, proxy_of};
+pub use plate::Plate;
+pub use raycast::{Hit, RayCaster};
+pub use sampling::{Element, sample_surface};

@@ -1,0 +1,113 @@
+//! The micro-mirror array plate (MMAP) as a solid: its plane, extent, thickness and mirror grid.
+//!
+//! **Frame.** Everything in shadowless lives in the *plate frame*: origin at the centre of the
+//! plate's mid-plane, `x` and `y` along the plate's edges, `z` along its normal. The proxy (and the
+//! projector) are on the `+z` side, the target (and the viewer, the hand) on the `-z` side, "under
+//! the plate". The plane symmetry that the plate realises is `(x, y, z) -> (x, y, -z)`.
+
+use glam::DVec3;
+use serde::{Deserialize, Serialize};
+
+use crate::{GeometryError, Result};
+
+/// The plate's physical description. All lengths in millimetres.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Plate {
+    /// Edge lengths along `x` and `y`.
+    pub size_mm: [f64; 2],
+    /// Thickness of the whole plate (both mirror layers and the glass).
+    pub thickness_mm: f64,
+    /// Mirror pitch `w`: distance between adjacent mirrors of one layer.
+    pub pitch_mm: f64,
+    /// Mirror height `h` of each layer.
+    pub mirror_height_mm: f64,
+}
+
+impl Default for Plate {
+    /// The Asukanet ASUKA3D488 of the paper: 488 x 488 x 5.3 mm, w = 0.5 mm, h = 1.5 mm.
+    fn default() -> Self {
+        Self { size_mm: [488.0, 488.0], thickness_mm: 5.3, pitch_mm: 0.5, mirror_height_mm: 1.5 }
+    }
+}
+
+impl Plate {
+    /// A point on the plate's mid-plane (its centre), in the plate frame.
+    pub fn origin(&self) -> DVec3 {
+        DVec3::ZERO
+    }
+
+    /// The plate's unit normal, pointing to the proxy side.
+    pub fn normal(&self) -> DVec3 {
+        DVec3::Z
+    }
+
+    /// Reflect a point in the plate's mid-plane.
+    pub fn mirror(&self, p: DVec3) -> DVec3 {
+        DVec3::new(p.x, p.y, -p.z)
+    }
+
+    /// Half edge lengths.
+    pub fn half_size(&self) -> [f64; 2] {
+        [0.5 * self.size_mm[0], 0.5 * self.size_mm[1]]
+    }
+
+    /// Whether the in-plane point `(x, y)` lies on the plate.
+    pub fn contains(&self, x: f64, y: f64) -> bool {
+        let [hx, hy] = self.half_size();
+        x.abs() <= hx && y.abs() <= hy
+    }
+
+    /// Check every value: finite and positive, thickness no less than the two mirror layers.
+    pub fn validate(&self) -> Result<()> {
+        let positive = |field: &str, v: f64| {
+            if v.is_finite() && v > 0.0 {
+                Ok(())
+            } else {
+                Err(GeometryError::InvalidValue {
+                    field: format!("plate.{field}"),
+                    value: v.to_string(),
+                    fix: "must be a finite length in mm greater than zero".into(),
+                })
+            }
+        };
+        positive("size_mm[0]", self.size_mm[0])?;
+        positive("size_mm[1]", self.size_mm[1])?;
+        positive("thickness_mm", self.thickness_mm)?;
+        positive("pitch_mm", self.pitch_mm)?;
+        positive("mirror_height_mm", self.mirror_height_mm)?;
+        if self.thickness_mm < 2.0 * self.mirror_height_mm {
+            return Err(GeometryError::InvalidValue {
+                field: "plate.thickness_mm".into(),
+                value: self.thickness_mm.to_string(),
+                fix: format!(
+                    "must hold both mirror layers: at least 2 x mirror_height_mm = {} mm",
+                    2.0 * self.mirror_height_mm
+                ),
+            });
+        }
+        if self.pitch_mm > 0.25 * self.size_mm[0].min(self.size_mm[1]) {
+            return Err(GeometryError::InvalidValue {
+                field: "plate.pitch_mm".into(),
+                value: self.pitch_mm.to_string(),
+                fix: "the mirror pitch must be far smaller than the plate (0.5 mm on the ASUKA3D488)".into(),
+            });
+        }
+        Ok(())
+    }
+
+    /// Plate sample points on a regular `n x n` grid (corners included), for visibility tests.
+    pub fn sample_points(&self, n: usize) -> Vec<DVec3> {
+        let [hx, hy] = self.half_size();
+        let n = n.max(2);
+        let mut pts = Vec::with_capacity(n * n);
+        for j in 0..n {
+            for i in 0..n {
+                let x = -hx + 2.0 * hx * i as f64 / (n - 1) as f64;
+                let y = -hy + 2.0 * hy * j as f64 / (n - 1) as f64;
+                pts.push(DVec3::new(x, y, 0.0));
+            }
+        }
+        pts
+    }
+}

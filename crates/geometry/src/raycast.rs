@@ -1,0 +1,127 @@
+//! Ray casting against a triangle mesh, accelerated by the `bvh` crate's bounding volume
+//! hierarchy. Exact triangle tests (Moller-Trumbore) in f64.
+
+use bvh::aabb::{Aabb as BvhAabb, Bounded};
+use bvh::bounding_hierarchy::BHShape;
+use bvh::bvh::Bvh;
+use bvh::ray::Ray;
+use glam::DVec3;
+use nalgebra::{Point3, Vector3};
+
+use crate::Mesh;
+
+struct Tri {
+    corners: [DVec3; 3],
+    index: u32,
+    node: usize,
+}
+
+impl Bounded<f64, 3> for Tri {
+    fn aabb(&self) -> BvhAabb<f64, 3> {
+        let [a, b, c] = self.corners;
+        let lo = a.min(b).min(c);
+        let hi = a.max(b).max(c);
+        BvhAabb::with_bounds(Point3::new(lo.x, lo.y, lo.z), Point3::new(hi.x, hi.y, hi.z))
+    }
+}
+
+impl BHShape<f64, 3> for Tri {
+    fn set_bh_node_index(&mut self, index: usize) {
+        self.node = index;
+    }
+    fn bh_node_index(&self) -> usize {
+        self.node
+    }
+}
+
+/// A ray hit.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Hit {
+    /// Ray parameter: the hit is at `origin + t * dir`.
+    pub t: f64,
+    /// The triangle hit.
+    pub triangle: u32,
+}
+
+/// A mesh prepared for ray casting.
+pub struct RayCaster {
+    tris: Vec<Tri>,
+    bvh: Bvh<f64, 3>,
+}
+
+impl std::fmt::Debug for RayCaster {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("RayCaster").field("triangles", &self.tris.len()).finish()
+    }
+}
+
+impl RayCaster {
+    /// Build the hierarchy over `mesh`'s triangles.
+    pub fn new(mesh: &Mesh) -> Self {
+        let mut tris: Vec<Tri> = (0..mesh.triangles.len()).map(|t| Tri { corners: mesh.corners(t), index: t as u32, node: 0 }).collect();
+        let bvh = Bvh::build(&mut tris);
+        Self { tris, bvh }
+    }
+
+    /// The nearest hit with `t` in `(t_min, t_max)`, on a triangle other than `skip`.
+    pub fn first_hit(&self, origin: DVec3, dir: DVec3, t_min: f64, t_max: f64, skip: Option<u32>) -> Option<Hit> {
+        let mut best: Option<Hit> = None;
+        self.for_candidates(origin, dir, |i, tri| {
+            if Some(i) == skip {
+                return false;
+            }
+            if let Some(t) = intersect(origin, dir, tri) {
+                if t > t_min && t < t_max && best.is_none_or(|b| t < b.t) {
+                    best = Some(Hit { t, triangle: i });
+                }
+            }
+            false
+        });
+        best
+    }
+
+    /// Whether any triangle other than `skip` is hit with `t` in `(t_min, t_max)`.
+    pub fn any_hit(&self, origin: DVec3, dir: DVec3, t_min: f64, t_max: f64, skip: Option<u32>) -> bool {
+        let mut hit = false;
+        self.for_candidates(origin, dir, |i, tri| {
+            if Some(i) != skip && intersect(origin, dir, tri).is_some_and(|t| t > t_min && t < t_max) {
+                hit = true;
+            }
+            hit
+        });
+        hit
+    }
+
+    /// Call `f` on every triangle whose box the ray crosses, until it returns true.
+    fn for_candidates(&self, origin: DVec3, dir: DVec3, mut f: impl FnMut(u32, &[DVec3; 3]) -> bool) {
+        let ray = Ray::new(Point3::new(origin.x, origin.y, origin.z), Vector3::new(dir.x, dir.y, dir.z));
+        for tri in self.bvh.traverse_iterator(&ray, &self.tris) {
+            if f(tri.index, &tri.corners) {
+                return;
+            }
+        }
+    }
+}
+
+/// Moller-Trumbore, two-sided. Returns the ray parameter.
+fn intersect(o: DVec3, d: DVec3, [a, b, c]: &[DVec3; 3]) -> Option<f64> {
+    let e1 = *b - *a;
+    let e2 = *c - *a;
+    let p = d.cross(e2);
+    let det = e1.dot(p);
+    if det.abs() < 1e-14 * e1.length_squared().max(e2.length_squared()) * d.length() {
+        return None;
+    }
+    let inv = 1.0 / det;
+    let s = o - *a;
+    let u = s.dot(p) * inv;
+    if !(0.0..=1.0).contains(&u) {
+        return None;
+    }
+    let q = s.cross(e1);
+    let v = d.dot(q) * inv;
+    if v < 0.0 || u + v > 1.0 {
+        return None;
+    }
+    Some(e2.dot(q) * inv)
+}

@@ -1,0 +1,307 @@
+//! The rig description: one human-readable TOML file that says which plate, which target and
+//! where it sits (and, as the project grows, the projector, cameras and LEDs).
+//!
+//! This crate parses and validates; it depends on `geometry` only, so every app can read a rig
+//! without pulling optics or hardware in. Unknown keys and bad values are errors that name the
+//! key. Angles are degrees in the file and radians once parsed.
+//!
+//! ```toml
+//! name = "paper-plane"
+//! [plate]            # all optional; defaults are the paper's ASUKA3D488
+//! size_mm = [488.0, 488.0]
+//! thickness_mm = 5.3
+//! pitch_mm = 0.5
+//! mirror_height_mm = 1.5
+//! [target]
+//! builtin = "plane-200"   # or: mesh = "my-target.stl" (relative to this file)
+//! distance_mm = 300.0     # reference point (bounding-box centre) under the plate
+//! rotation_deg = [45.0, 0.0, 0.0]   # about fixed x, then y, then z
+//! offset_mm = [0.0, 0.0]
+//! [checks]           # optional, see geometry::CheckConfig
+//! clearance_mm = 5.0
+//! ```
+
+use std::path::{Path, PathBuf};
+
+use geometry::{CheckConfig, GeometryError, Mesh, Placement, Plate};
+use glam::DVec2;
+use serde::Deserialize;
+
+/// What can go wrong reading a rig.
+#[derive(Debug, thiserror::Error)]
+pub enum RigError {
+    /// The rig file could not be read.
+    #[error("{path}: cannot read the rig file: {source}")]
+    Io {
+        /// The file.
+        path: PathBuf,
+        /// The underlying error.
+        source: std::io::Error,
+    },
+    /// The file is not valid TOML or has unknown keys or wrong types.
+    #[error("{origin}: {message}")]
+    Syntax {
+        /// The file (or `<built-in NAME>`).
+        origin: String,
+        /// The parser's message, with line, column and key.
+        message: String,
+    },
+    /// A value is out of range.
+    #[error("{origin}: {source}")]
+    Value {
+        /// The file.
+        origin: String,
+        /// What is wrong, naming the key.
+        source: GeometryError,
+    },
+    /// The target section names neither or both of `builtin` and `mesh`.
+    #[error("{origin}: [target] needs exactly one of `builtin = \"NAME\"` ({known}) or `mesh = \"FILE.obj|.stl\"`")]
+    TargetSource {
+        /// The file.
+        origin: String,
+        /// The built-in names.
+        known: String,
+    },
+    /// The target mesh could not be loaded or placed.
+    #[error("{origin}: target: {source}")]
+    Target {
+        /// The rig file.
+        origin: String,
+        /// What went wrong.
+        source: GeometryError,
+    },
+    /// No built-in rig has this name.
+    #[error("unknown built-in rig {name:?}; choose one of {known}, or give a path to a .toml file")]
+    UnknownRig {
+        /// The name.
+        name: String,
+        /// The known names.
+        known: String,
+    },
+}
+
+/// Where the target's mesh comes from.
+#[derive(Debug, Clone, PartialEq)]
+pub enum TargetSource {
+    /// A built-in target (see `geometry::targets`).
+    Builtin(String),
+    /// A mesh file (absolute, or resolved against the rig file's folder).
+    Mesh(PathBuf),
+}
+
+/// A parsed, validated rig.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Rig {
+    /// Its name.
+    pub name: String,
+    /// Where it came from (a path or `<built-in NAME>`).
+    pub origin: String,
+    /// The plate.
+    pub plate: Plate,
+    /// The target's mesh.
+    pub target: TargetSource,
+    /// Where the target sits.
+    pub placement: Placement,
+    /// The placement checks' limits.
+    pub checks: CheckConfig,
+}
+
+/// A rig's target and proxy, placed in the plate frame.
+#[derive(Debug, Clone)]
+pub struct PlacedRig {
+    /// The target as placed.
+    pub target: Mesh,
+    /// Its plane-symmetric proxy.
+    pub proxy: Mesh,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RigFile {
+    name: Option<String>,
+    #[serde(default)]
+    plate: Plate,
+    target: TargetFile,
+    #[serde(default)]
+    checks: CheckConfig,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct TargetFile {
+    builtin: Option<String>,
+    mesh: Option<PathBuf>,
+    distance_mm: f64,
+    #[serde(default)]
+    rotation_deg: [f64; 3],
+    #[serde(default)]
+    offset_mm: [f64; 2],
+}
+
+impl Rig {
+    /// Names of the built-in rigs.
+    pub fn builtin_names() -> Vec<&'static str> {
+        fixtures::RIGS.iter().map(|(n, _)| *n).collect()
+    }
+
+    /// A built-in rig by name (`paper-plane`, `paper-bunny`, `hemisphere`, `square-50`).
+    pub fn builtin(name: &str) -> Result<Rig, RigError> {
+        let text = fixtures::rig_text(name).ok_or_else(|| RigError::UnknownRig {
+            name: name.into(),
+            known: Self::builtin_names().join(", "),
+        })?;
+        Self::parse(text, &format!("<built-in {name}>"), None)
+    }
+
+    /// A rig from a file path, or a built-in rig when `spec` names one and is not a file.
+    pub fn load_or_builtin(spec: &str) -> Result<Rig, RigError> {
+        let path = Path::new(spec);
+        if !path.exists() && fixtures::rig_text(spec).is_some() {
+            return Self::builtin(spec);
+        }
+        Self::load(path)
+    }
+
+    /// Read a rig file. A relative `target.mesh` is resolved against the file's folder.
+    pub fn load(path: &Path) -> Result<Rig, RigError> {
+        let text =
+            std::fs::read_to_string(path).map_err(|source| RigError::Io { path: path.to_owned(), source })?;
+        Self::parse(&text, &path.display().to_string(), path.parent())
+    }
+
+    /// Parse rig text. `origin` names it in errors; `base` resolves relative mesh paths.
+    pub fn parse(text: &str, origin: &str, base: Option<&Path>) -> Result<Rig, RigError> {
+        let file: RigFile = toml::from_str(text)
+            .map_err(|e| RigError::Syntax { origin: origin.into(), message: e.to_string().trim_end().to_owned() })?;
+        let value_err = |source| RigError::Value { origin: origin.into(), source };
+        file.plate.validate().map_err(value_err)?;
+        file.checks.validate().map_err(value_err)?;
+        let t = file.target;
+        let target = match (t.builtin, t.mesh) {
+            (Some(name), None) => {
+                if !geometry::targets::BUILTIN_NAMES.contains(&name.as_str()) {
+                    return Err(value_err(GeometryError::UnknownBuiltin {
+                        name,
+                        known: geometry::targets::BUILTIN_NAMES.join(", "),
+                    }));
+                }
+                TargetSource::Builtin(name)
+            }
+            (None, Some(mesh)) => TargetSource::Mesh(match base {
+                Some(b) if mesh.is_relative() => b.join(mesh),
+                _ => mesh,
+            }),
+            _ => {
+                return Err(RigError::TargetSource {
+                    origin: origin.into(),
+                    known: geometry::targets::BUILTIN_NAMES.join(", "),
+                });
+            }
+        };
+        let mut placement = Placement::new(t.distance_mm, t.rotation_deg);
+        placement.offset_mm = DVec2::from_array(t.offset_mm);
+        placement.validate().map_err(value_err)?;
+        Ok(Rig {
+            name: file.name.unwrap_or_else(|| origin.to_owned()),
+            origin: origin.into(),
+            plate: file.plate,
+            target,
+            placement,
+            checks: file.checks,
+        })
+    }
+
+    /// The target mesh in its own frame.
+    pub fn target_mesh(&self) -> Result<Mesh, RigError> {
+        let target_err = |source| RigError::Target { origin: self.origin.clone(), source };
+        match &self.target {
+            TargetSource::Builtin(name) => geometry::targets::builtin(name).map_err(target_err),
+            TargetSource::Mesh(path) => geometry::io::load_mesh(path).map_err(target_err),
+        }
+    }
+
+    /// The target placed under the plate, and its proxy.
+    pub fn place(&self) -> Result<PlacedRig, RigError> {
+        let mesh = self.target_mesh()?;
+        let target =
+            self.placement.place(&mesh).map_err(|source| RigError::Target { origin: self.origin.clone(), source })?;
+        let proxy = geometry::proxy_of(&target);
+        Ok(PlacedRig { target, proxy })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn every_builtin_rig_parses_and_passes_its_checks() {
+        for name in Rig::builtin_names() {
+            let rig = Rig::builtin(name).expect(name);
+            let placed = rig.place().expect(name);
+            let report = geometry::check_placement(&placed.target, &placed.proxy, &rig.plate, &rig.placement, &rig.checks);
+            for c in &report.checks {
+                assert!(c.passed, "{name}: check {} failed: {} {} ({})", c.name, c.figure, c.unit, c.detail);
+            }
+            assert!(report.passed);
+        }
+    }
+
+    #[test]
+    fn paper_plane_is_the_paper_setup() {
+        let rig = Rig::builtin("paper-plane").unwrap();
+        assert_eq!(rig.plate, Plate::default());
+        assert_eq!(rig.placement.distance_mm, 300.0);
+        assert!((rig.placement.rotation_rad.x - 45f64.to_radians()).abs() < 1e-15);
+        let placed = rig.place().unwrap();
+        let bb = placed.target.aabb().unwrap();
+        assert!((bb.center().z + 300.0).abs() < 1e-9);
+    }
+
+    fn parse(text: &str) -> Result<Rig, RigError> {
+        Rig::parse(text, "test.toml", None)
+    }
+
+    #[test]
+    fn unknown_key_is_named() {
+        let e = parse("[target]\nbuiltin = \"bunny\"\ndistance_mm = 300\ncolour = 3\n").unwrap_err().to_string();
+        assert!(e.contains("colour"), "{e}");
+        let e = parse("[plate]\npitch = 0.5\n[target]\nbuiltin = \"bunny\"\ndistance_mm = 300\n").unwrap_err().to_string();
+        assert!(e.contains("pitch"), "{e}");
+    }
+
+    #[test]
+    fn bad_values_name_the_key() {
+        let cases = [
+            ("[plate]\npitch_mm = -0.5\n[target]\nbuiltin = \"bunny\"\ndistance_mm = 300\n", "plate.pitch_mm"),
+            ("[plate]\nmirror_height_mm = nan\n[target]\nbuiltin = \"bunny\"\ndistance_mm = 300\n", "plate.mirror_height_mm"),
+            ("[target]\nbuiltin = \"bunny\"\ndistance_mm = 0\n", "target.distance_mm"),
+            ("[target]\nbuiltin = \"bunny\"\ndistance_mm = inf\n", "target.distance_mm"),
+            ("[target]\nbuiltin = \"teapot\"\ndistance_mm = 300\n", "teapot"),
+            ("[target]\ndistance_mm = 300\n", "exactly one of"),
+            ("[target]\nbuiltin = \"bunny\"\nmesh = \"a.obj\"\ndistance_mm = 300\n", "exactly one of"),
+            ("[target]\nbuiltin = \"bunny\"\ndistance_mm = \"far\"\n", "distance_mm"),
+            ("[checks]\nclearance_mm = -1\n[target]\nbuiltin = \"bunny\"\ndistance_mm = 300\n", "checks.clearance_mm"),
+            ("this is not toml", "test.toml"),
+        ];
+        for (text, needle) in cases {
+            let e = parse(text).unwrap_err().to_string();
+            assert!(e.contains(needle), "expected {needle:?} in {e:?}");
+        }
+    }
+
+    #[test]
+    fn mesh_path_is_relative_to_the_rig_file() {
+        let dir = tempfile::tempdir().unwrap();
+        std::fs::copy(fixtures::path("bunny.obj"), dir.path().join("b.obj")).unwrap();
+        let rig_path = dir.path().join("r.toml");
+        std::fs::write(&rig_path, "[target]\nmesh = \"b.obj\"\ndistance_mm = 300\nrotation_deg = [90, 0, 0]\n").unwrap();
+        let rig = Rig::load(&rig_path).unwrap();
+        assert_eq!(rig.target, TargetSource::Mesh(dir.path().join("b.obj")));
+        assert_eq!(rig.place().unwrap().target.triangles.len(), 3674);
+        let missing = dir.path().join("m.toml");
+        std::fs::write(&missing, "[target]\nmesh = \"nope.stl\"\ndistance_mm = 300\n").unwrap();
+        let e = Rig::load(&missing).unwrap().place().unwrap_err().to_string();
+        assert!(e.contains("nope.stl") && e.contains("reading"), "{e}");
+    }
+}
