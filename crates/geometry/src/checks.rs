@@ -281,7 +281,10 @@ pub fn check_placement(
         figure: footprint,
         unit: "fraction".into(),
         limit: "> 0".into(),
-        detail: format!("{:.0} % of the target's outline (seen along the plate normal) lies over the plate", 100.0 * footprint),
+        detail: format!(
+            "{:.0} % of the target's outline (seen along the plate normal) lies over the plate",
+            100.0 * footprint
+        ),
     });
 
     let visible = visible_area_fraction(target, plate, config.visibility_element_mm, config.plate_samples);

@@ -63,7 +63,9 @@ pub enum GeometryError {
         count: usize,
     },
     /// A triangle has (near) zero area.
-    #[error("{source_name}: triangle {triangle} is degenerate (area {area_mm2:.3e} mm^2); remove it or repair the mesh (e.g. merge by distance)")]
+    #[error(
+        "{source_name}: triangle {triangle} is degenerate (area {area_mm2:.3e} mm^2); remove it or repair the mesh (e.g. merge by distance)"
+    )]
     Degenerate {
         /// Where the mesh came from.
         source_name: String,
@@ -83,7 +85,9 @@ pub enum GeometryError {
         fix: String,
     },
     /// The mesh crosses the plate (or comes closer than the clearance).
-    #[error("the target comes within {gap_mm:.2} mm of the plate's mid-plane (needs at least {needed_mm:.2} mm: half the plate's thickness plus the clearance); increase target.distance_mm")]
+    #[error(
+        "the target comes within {gap_mm:.2} mm of the plate's mid-plane (needs at least {needed_mm:.2} mm: half the plate's thickness plus the clearance); increase target.distance_mm"
+    )]
     CrossesPlate {
         /// The smallest distance of a target vertex from the plate's mid-plane (negative: on the wrong side).
         gap_mm: f64,
@@ -91,7 +95,9 @@ pub enum GeometryError {
         needed_mm: f64,
     },
     /// No part of the target sees the plate.
-    #[error("the target is out of the plate's reach: {why}; move it in front of the plate (target.offset_mm) or turn it toward the plate (target.rotation_deg)")]
+    #[error(
+        "the target is out of the plate's reach: {why}; move it in front of the plate (target.offset_mm) or turn it toward the plate (target.rotation_deg)"
+    )]
     OutOfReach {
         /// Why.
         why: String,

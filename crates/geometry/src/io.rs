@@ -28,6 +28,12 @@ where
         w.flush().map_err(io_err)?;
     }
     tmp.as_file().sync_all().map_err(io_err)?;
+    // Temporary files are created private; the result is an ordinary user file.
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::PermissionsExt;
+        tmp.as_file().set_permissions(std::fs::Permissions::from_mode(0o644)).map_err(io_err)?;
+    }
     tmp.persist(path).map_err(|e| io_err(e.error))?;
     Ok(())
 }
@@ -36,11 +42,8 @@ where
 /// triangulated and all their objects merged. The mesh is validated (see [`Mesh::validate`]).
 pub fn load_mesh(path: &Path) -> Result<Mesh> {
     let ext = path.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase);
-    let bytes = std::fs::read(path).map_err(|source| GeometryError::Io {
-        path: path.to_owned(),
-        action: "reading",
-        source,
-    })?;
+    let bytes =
+        std::fs::read(path).map_err(|source| GeometryError::Io { path: path.to_owned(), action: "reading", source })?;
     let mesh = match ext.as_deref() {
         Some("obj") => {
             let text = String::from_utf8(bytes).map_err(|e| GeometryError::Parse {
@@ -112,19 +115,15 @@ pub fn parse_obj(text: &str, path: &Path) -> Result<Mesh> {
     }
     let opts = tobj::LoadOptions { triangulate: true, single_index: true, ..Default::default() };
     let mut reader = std::io::BufReader::new(text.as_bytes());
-    let (models, _) = tobj::load_obj_buf(&mut reader, &opts, |_| Ok(Default::default()))
-        .map_err(|e| perr(None, e.to_string()))?;
+    let (models, _) =
+        tobj::load_obj_buf(&mut reader, &opts, |_| Ok(Default::default())).map_err(|e| perr(None, e.to_string()))?;
     let mut mesh = Mesh { positions: Vec::new(), uvs: Some(Vec::new()), triangles: Vec::new() };
     for m in models {
         let mm = m.mesh;
-        let part_positions: Vec<DVec3> = mm
-            .positions
-            .chunks_exact(3)
-            .map(|c| DVec3::new(c[0] as f64, c[1] as f64, c[2] as f64))
-            .collect();
-        let part_uvs = (mm.texcoords.len() / 2 == part_positions.len() && !part_positions.is_empty()).then(|| {
-            mm.texcoords.chunks_exact(2).map(|c| DVec2::new(c[0] as f64, c[1] as f64)).collect::<Vec<_>>()
-        });
+        let part_positions: Vec<DVec3> =
+            mm.positions.chunks_exact(3).map(|c| DVec3::new(c[0] as f64, c[1] as f64, c[2] as f64)).collect();
+        let part_uvs = (mm.texcoords.len() / 2 == part_positions.len() && !part_positions.is_empty())
+            .then(|| mm.texcoords.chunks_exact(2).map(|c| DVec2::new(c[0] as f64, c[1] as f64)).collect::<Vec<_>>());
         let part = Mesh {
             positions: part_positions,
             uvs: part_uvs,

@@ -134,7 +134,7 @@ impl Mesh {
         let tiny = 1e-9 * diag2.max(f64::MIN_POSITIVE);
         for t in 0..self.triangles.len() {
             let area = self.triangle_area(t);
-            if !(area > tiny) {
+            if area.is_nan() || area <= tiny {
                 return Err(GeometryError::Degenerate {
                     source_name: source_name.to_owned(),
                     triangle: t,
@@ -153,7 +153,7 @@ impl Mesh {
             .enumerate()
             .map(|(i, p)| {
                 // -0.0 and 0.0 are the same point.
-                let key = (*p + DVec3::ZERO).to_array().map(|c| (c + 0.0).to_bits());
+                let key = p.to_array().map(|c| (c + 0.0).to_bits());
                 *seen.entry(key).or_insert(i as u32)
             })
             .collect()
@@ -169,11 +169,7 @@ impl Mesh {
                 let a = weld[tri[k] as usize];
                 let b = weld[tri[(k + 1) % 3] as usize];
                 let e = edges.entry((a.min(b), a.max(b))).or_default();
-                if a < b {
-                    e.0 += 1
-                } else {
-                    e.1 += 1
-                }
+                if a < b { e.0 += 1 } else { e.1 += 1 }
             }
         }
         let mut topo = Topology { boundary_edges: 0, non_manifold_edges: 0, misoriented_edges: 0 };

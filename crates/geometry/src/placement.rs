@@ -25,11 +25,7 @@ pub struct Placement {
 impl Placement {
     /// A placement at `distance_mm` with the given rotation in degrees and no offset.
     pub fn new(distance_mm: f64, rotation_deg: [f64; 3]) -> Self {
-        Self {
-            distance_mm,
-            rotation_rad: DVec3::from_array(rotation_deg.map(f64::to_radians)),
-            offset_mm: DVec2::ZERO,
-        }
+        Self { distance_mm, rotation_rad: DVec3::from_array(rotation_deg.map(f64::to_radians)), offset_mm: DVec2::ZERO }
     }
 
     /// The rotation matrix.

@@ -58,7 +58,8 @@ impl std::fmt::Debug for RayCaster {
 impl RayCaster {
     /// Build the hierarchy over `mesh`'s triangles.
     pub fn new(mesh: &Mesh) -> Self {
-        let mut tris: Vec<Tri> = (0..mesh.triangles.len()).map(|t| Tri { corners: mesh.corners(t), index: t as u32, node: 0 }).collect();
+        let mut tris: Vec<Tri> =
+            (0..mesh.triangles.len()).map(|t| Tri { corners: mesh.corners(t), index: t as u32, node: 0 }).collect();
         let bvh = Bvh::build(&mut tris);
         Self { tris, bvh }
     }

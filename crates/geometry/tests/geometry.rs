@@ -1,6 +1,8 @@
 //! Geometry against independent evidence: exact symmetry, the divergence theorem, analytic
 //! areas and volumes, file round trips, and every bad input named in the issue.
 
+#![allow(clippy::unwrap_used)]
+
 use std::path::Path;
 
 use geometry::{
@@ -133,7 +135,8 @@ fn bad_meshes_get_typed_errors_naming_the_file_and_line() {
     assert!(matches!(e, GeometryError::Parse { line: Some(1), .. }), "{e}");
     let e = io::load_mesh(&write(d, "idx.obj", b"v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 7\n")).unwrap_err();
     assert!(matches!(e, GeometryError::Parse { line: Some(4), .. }), "{e}");
-    let e = io::load_mesh(&write(d, "degen.obj", b"v 0 0 0\nv 1 0 0\nv 2 0 0\nv 0 1 0\nf 1 2 3\nf 1 2 4\n")).unwrap_err();
+    let e =
+        io::load_mesh(&write(d, "degen.obj", b"v 0 0 0\nv 1 0 0\nv 2 0 0\nv 0 1 0\nf 1 2 3\nf 1 2 4\n")).unwrap_err();
     assert!(matches!(e, GeometryError::Degenerate { triangle: 0, .. }), "{e}");
     let e = io::load_mesh(&write(d, "none.stl", &[0u8; 84])).unwrap_err();
     assert!(matches!(e, GeometryError::Empty { .. }), "{e}");
@@ -142,7 +145,8 @@ fn bad_meshes_get_typed_errors_naming_the_file_and_line() {
     trunc.extend_from_slice(&[0u8; 30]);
     let e = io::load_mesh(&write(d, "trunc.stl", &trunc)).unwrap_err();
     assert!(matches!(e, GeometryError::Parse { format: "STL", .. }), "{e}");
-    let e = io::load_mesh(&write(d, "bad.stl", b"solid x\nfacet normal 0 0 1\n outer loop\n vertex 0 0\n")).unwrap_err();
+    let e =
+        io::load_mesh(&write(d, "bad.stl", b"solid x\nfacet normal 0 0 1\n outer loop\n vertex 0 0\n")).unwrap_err();
     assert!(matches!(e, GeometryError::Parse { format: "STL", .. }), "{e}");
     let e = io::load_mesh(&write(d, "mesh.ply", b"ply\n")).unwrap_err();
     assert!(matches!(e, GeometryError::UnknownFormat { .. }), "{e}");

@@ -146,10 +146,8 @@ impl Rig {
 
     /// A built-in rig by name (`paper-plane`, `paper-bunny`, `hemisphere`, `square-50`).
     pub fn builtin(name: &str) -> Result<Rig, RigError> {
-        let text = fixtures::rig_text(name).ok_or_else(|| RigError::UnknownRig {
-            name: name.into(),
-            known: Self::builtin_names().join(", "),
-        })?;
+        let text = fixtures::rig_text(name)
+            .ok_or_else(|| RigError::UnknownRig { name: name.into(), known: Self::builtin_names().join(", ") })?;
         Self::parse(text, &format!("<built-in {name}>"), None)
     }
 
@@ -164,8 +162,7 @@ impl Rig {
 
     /// Read a rig file. A relative `target.mesh` is resolved against the file's folder.
     pub fn load(path: &Path) -> Result<Rig, RigError> {
-        let text =
-            std::fs::read_to_string(path).map_err(|source| RigError::Io { path: path.to_owned(), source })?;
+        let text = std::fs::read_to_string(path).map_err(|source| RigError::Io { path: path.to_owned(), source })?;
         Self::parse(&text, &path.display().to_string(), path.parent())
     }
 
@@ -239,7 +236,8 @@ mod tests {
         for name in Rig::builtin_names() {
             let rig = Rig::builtin(name).expect(name);
             let placed = rig.place().expect(name);
-            let report = geometry::check_placement(&placed.target, &placed.proxy, &rig.plate, &rig.placement, &rig.checks);
+            let report =
+                geometry::check_placement(&placed.target, &placed.proxy, &rig.plate, &rig.placement, &rig.checks);
             for c in &report.checks {
                 assert!(c.passed, "{name}: check {} failed: {} {} ({})", c.name, c.figure, c.unit, c.detail);
             }
@@ -266,7 +264,8 @@ mod tests {
     fn unknown_key_is_named() {
         let e = parse("[target]\nbuiltin = \"bunny\"\ndistance_mm = 300\ncolour = 3\n").unwrap_err().to_string();
         assert!(e.contains("colour"), "{e}");
-        let e = parse("[plate]\npitch = 0.5\n[target]\nbuiltin = \"bunny\"\ndistance_mm = 300\n").unwrap_err().to_string();
+        let e =
+            parse("[plate]\npitch = 0.5\n[target]\nbuiltin = \"bunny\"\ndistance_mm = 300\n").unwrap_err().to_string();
         assert!(e.contains("pitch"), "{e}");
     }
 
@@ -274,7 +273,10 @@ mod tests {
     fn bad_values_name_the_key() {
         let cases = [
             ("[plate]\npitch_mm = -0.5\n[target]\nbuiltin = \"bunny\"\ndistance_mm = 300\n", "plate.pitch_mm"),
-            ("[plate]\nmirror_height_mm = nan\n[target]\nbuiltin = \"bunny\"\ndistance_mm = 300\n", "plate.mirror_height_mm"),
+            (
+                "[plate]\nmirror_height_mm = nan\n[target]\nbuiltin = \"bunny\"\ndistance_mm = 300\n",
+                "plate.mirror_height_mm",
+            ),
             ("[target]\nbuiltin = \"bunny\"\ndistance_mm = 0\n", "target.distance_mm"),
             ("[target]\nbuiltin = \"bunny\"\ndistance_mm = inf\n", "target.distance_mm"),
             ("[target]\nbuiltin = \"teapot\"\ndistance_mm = 300\n", "teapot"),
@@ -295,7 +297,8 @@ mod tests {
         let dir = tempfile::tempdir().unwrap();
         std::fs::copy(fixtures::path("bunny.obj"), dir.path().join("b.obj")).unwrap();
         let rig_path = dir.path().join("r.toml");
-        std::fs::write(&rig_path, "[target]\nmesh = \"b.obj\"\ndistance_mm = 300\nrotation_deg = [90, 0, 0]\n").unwrap();
+        std::fs::write(&rig_path, "[target]\nmesh = \"b.obj\"\ndistance_mm = 300\nrotation_deg = [90, 0, 0]\n")
+            .unwrap();
         let rig = Rig::load(&rig_path).unwrap();
         assert_eq!(rig.target, TargetSource::Mesh(dir.path().join("b.obj")));
         assert_eq!(rig.place().unwrap().target.triangles.len(), 3674);
