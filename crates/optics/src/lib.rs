@@ -1,0 +1,31 @@
+//! The plate's ray model (the paper's Sec. 3.2.1): mirror holes, the flux from each proxy surface
+//! element into each hole (Eq. 1), the fraction each mirror layer deflects (Eq. 2), and the
+//! stray and converging flux of every hole (Eq. 3, 4), for a uniform or an image radiance on the
+//! proxy. Also an explicit micro-mirror ray tracer that checks Eq. 2 without using it.
+//!
+//! Invariants: pure computation. No file, device or window IO here; progress is reported
+//! through the [`Progress`] trait. Lengths in millimetres, angles in radians.
+
+mod content;
+mod error;
+mod flux;
+pub mod holes;
+mod layer;
+pub mod tracer;
+
+pub use content::{Content, LinearImage, element_radiance};
+pub use error::{OpticsError, Result};
+pub use flux::{FluxConfig, HoleFlux, Scene, compute_fluxes, compute_fluxes_brute_force, element_hole_flux};
+pub use holes::HoleGrid;
+pub use layer::{PathClass, Paths, PlateOptics, Split, deflected_fraction, exit_direction};
+
+/// Receives progress of long computations (the apps put a progress bar behind it).
+pub trait Progress: Sync {
+    /// `total` units of work are coming.
+    fn start(&self, _total: u64) {}
+    /// `n` more units are done.
+    fn advance(&self, _n: u64) {}
+}
+
+/// No progress reporting.
+impl Progress for () {}
