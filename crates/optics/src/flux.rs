@@ -121,7 +121,7 @@ impl Scene {
         optics.validate()?;
         config.validate()?;
         let max_z = target.positions.iter().map(|p| p.z).fold(f64::NEG_INFINITY, f64::max);
-        if !(max_z < 0.0) {
+        if max_z.is_nan() || max_z >= 0.0 {
             return Err(OpticsError::TargetCrossesPlate { max_z_mm: max_z });
         }
         let target_elements = sample_surface(&target, config.element_mm);
