@@ -71,10 +71,12 @@ impl RayCaster {
             if Some(i) == skip {
                 return false;
             }
-            if let Some(t) = intersect(origin, dir, tri) {
-                if t > t_min && t < t_max && best.is_none_or(|b| t < b.t) {
-                    best = Some(Hit { t, triangle: i });
-                }
+            if let Some(t) = intersect(origin, dir, tri)
+                && t > t_min
+                && t < t_max
+                && best.is_none_or(|b| t < b.t)
+            {
+                best = Some(Hit { t, triangle: i });
             }
             false
         });
