@@ -104,7 +104,7 @@ fn path_fractions_sum_to_one_and_directions_follow_the_tracer() {
     let physical = PlateOptics::physical(&plate);
     let mut rng = Rng(3);
     for _ in 0..2000 {
-        let u = direction(rng.next() * 1.3, rng.next() * 6.283);
+        let u = direction(rng.next() * 1.3, rng.next() * std::f64::consts::TAU);
         let p = paper.paths(u);
         assert!((p.both + p.top_only + p.bottom_only + p.neither - 1.0).abs() < 1e-12);
         let q = physical.paths(u);
@@ -228,7 +228,7 @@ fn self_occlusion_of_the_bunny_agrees_with_ray_casting() {
     let fast = compute_fluxes(&scene, std::slice::from_ref(&l), &config, &()).unwrap();
     // Every 13th hole: enough for the statistics, a fraction of the brute force's time.
     let ids: Vec<usize> = (0..scene.holes.len()).step_by(13).collect();
-    let slow = compute_fluxes_brute_force(&scene, &[l.clone()], &ids).unwrap();
+    let slow = compute_fluxes_brute_force(&scene, std::slice::from_ref(&l), &ids).unwrap();
     let pick = |v: &[f32]| ids.iter().map(|&i| v[i]).collect::<Vec<f32>>();
     let es = rel_l1(&pick(&fast[0].stray), &slow[0].stray);
     let ec = rel_l1(&pick(&fast[0].converging), &slow[0].converging);
