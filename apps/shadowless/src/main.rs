@@ -5,6 +5,7 @@ use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
 
+mod mask;
 mod proxy;
 
 /// Design, predict and build shadowless projection-mapping rigs with a micro-mirror array plate.
@@ -19,12 +20,15 @@ struct Cli {
 enum Command {
     /// Mirror a target into its printable proxy and check the placement.
     Proxy(proxy::Args),
+    /// Compute the stray-light mask of a rig and write its print files.
+    Mask(mask::Args),
 }
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Proxy(args) => proxy::run(&args),
+        Command::Mask(args) => mask::run(&args),
     };
     match result {
         Ok(code) => code,

@@ -230,11 +230,18 @@ fn surface_elements_cover_the_surface() {
         let _ = c;
         for e in &els {
             assert!((e.normal.length() - 1.0).abs() < 1e-9);
-            // No element is larger than asked: its area is at most that of an equilateral
-            // triangle of edge 2 mm.
-            assert!(e.area <= 3f64.sqrt() + 1e-9, "{name}: {}", e.area);
+            // No element is larger than a 2 mm square.
+            assert!(e.area <= 4.0 + 1e-9, "{name}: {}", e.area);
         }
     }
+    // The 200 mm board's front (two triangles) splits into about 10,000 pieces of 2 mm squares,
+    // its thin sides into a few hundred, not thousands.
+    let board = targets::builtin("plane-200").unwrap();
+    let els = sample_surface(&board, 2.0);
+    let front = els.iter().filter(|e| e.normal.z > 0.99).count();
+    assert!((10_000..10_600).contains(&front), "{front}");
+    let sides = els.iter().filter(|e| e.normal.z.abs() < 0.01).count();
+    assert!(sides < 2_000, "{sides}");
     // The front face of the board, with UVs, gets UVs spanning [0, 1].
     let els = sample_surface(&targets::builtin("plane-200").unwrap(), 10.0);
     let front: Vec<_> = els.iter().filter(|e| e.normal.z > 0.99).collect();

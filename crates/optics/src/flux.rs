@@ -182,17 +182,19 @@ fn is_convex(mesh: &Mesh) -> bool {
     })
 }
 
-/// Proxy elements in structure-of-arrays form for the inner loop.
+/// Proxy elements in structure-of-arrays form for the inner loop (f32: positions to 1e-5 mm).
 struct Elements {
-    px: Vec<f64>,
-    py: Vec<f64>,
-    pz: Vec<f64>,
-    nx: Vec<f64>,
-    ny: Vec<f64>,
-    nz: Vec<f64>,
-    area: Vec<f64>,
+    px: Vec<f32>,
+    py: Vec<f32>,
+    pz: Vec<f32>,
+    inv_pz: Vec<f32>,
+    nx: Vec<f32>,
+    ny: Vec<f32>,
+    nz: Vec<f32>,
+    /// Element area times hole area.
+    aw: Vec<f32>,
     /// Radiance, element-major: `l[k * sets + j]`.
-    l: Vec<f64>,
+    l: Vec<f32>,
     sets: usize,
 }
 
@@ -200,27 +202,30 @@ impl Elements {
     fn new(scene: &Scene, radiances: &[Vec<f32>]) -> Self {
         let active = scene.active_elements();
         let sets = radiances.len();
+        let hole_area = scene.holes.hole_area();
         let mut e = Elements {
             px: Vec::with_capacity(active.len()),
             py: Vec::with_capacity(active.len()),
             pz: Vec::with_capacity(active.len()),
+            inv_pz: Vec::with_capacity(active.len()),
             nx: Vec::with_capacity(active.len()),
             ny: Vec::with_capacity(active.len()),
             nz: Vec::with_capacity(active.len()),
-            area: Vec::with_capacity(active.len()),
+            aw: Vec::with_capacity(active.len()),
             l: Vec::with_capacity(active.len() * sets),
             sets,
         };
         for &k in &active {
             let p = scene.proxy_element(k);
-            e.px.push(p.center.x);
-            e.py.push(p.center.y);
-            e.pz.push(p.center.z);
-            e.nx.push(p.normal.x);
-            e.ny.push(p.normal.y);
-            e.nz.push(p.normal.z);
-            e.area.push(p.area);
-            e.l.extend(radiances.iter().map(|r| r[k] as f64));
+            e.px.push(p.center.x as f32);
+            e.py.push(p.center.y as f32);
+            e.pz.push(p.center.z as f32);
+            e.inv_pz.push((1.0 / p.center.z) as f32);
+            e.nx.push(p.normal.x as f32);
+            e.ny.push(p.normal.y as f32);
+            e.nz.push(p.normal.z as f32);
+            e.aw.push((p.area * hole_area) as f32);
+            e.l.extend(radiances.iter().map(|r| r[k]));
         }
         e
     }
@@ -234,6 +239,9 @@ struct DirectionRaster {
     nx: usize,
     ny: usize,
     depth: Vec<f32>,
+    /// `g0` and `inv_cell` in f32 for the lookups.
+    g0f: [f32; 2],
+    inv_cell_f: f32,
 }
 
 impl DirectionRaster {
@@ -253,7 +261,15 @@ impl DirectionRaster {
         let cell = size.max_element() / resolution as f64;
         let nx = ((size.x / cell).ceil() as usize).clamp(1, resolution);
         let ny = ((size.y / cell).ceil() as usize).clamp(1, resolution);
-        let mut r = DirectionRaster { g0: lo, inv_cell: 1.0 / cell, nx, ny, depth: vec![f32::INFINITY; nx * ny] };
+        let mut r = DirectionRaster {
+            g0: lo,
+            inv_cell: 1.0 / cell,
+            nx,
+            ny,
+            depth: vec![f32::INFINITY; nx * ny],
+            g0f: [lo.x as f32, lo.y as f32],
+            inv_cell_f: (1.0 / cell) as f32,
+        };
         let h3 = DVec3::new(h.x, h.y, 0.0);
         for (t, tri) in target.triangles.iter().enumerate() {
             if watertight {
@@ -270,63 +286,90 @@ impl DirectionRaster {
     }
 
     /// Rasterise one triangle (gnomonic x, y and depth), sampling pixel centres, keeping the
-    /// nearest depth (1/depth is affine in gnomonic coordinates for a planar triangle).
+    /// nearest depth (1/depth is affine in gnomonic coordinates for a planar triangle). Row by
+    /// row: the covered span of each row comes from the three edges' half-planes.
     fn fill_triangle(&mut self, v: [DVec3; 3]) {
         let p = v.map(|q| (q.truncate() - self.g0) * self.inv_cell);
         let area = (p[1] - p[0]).perp_dot(p[2] - p[0]);
         if area.abs() < 1e-18 {
             return;
         }
-        let inv_area = 1.0 / area;
-        let lo = p[0].min(p[1]).min(p[2]);
-        let hi = p[0].max(p[1]).max(p[2]);
-        let x0 = (lo.x - 0.5).ceil().max(0.0) as usize;
-        let y0 = (lo.y - 0.5).ceil().max(0.0) as usize;
-        let x1 = ((hi.x - 0.5).floor() as i64).min(self.nx as i64 - 1);
-        let y1 = ((hi.y - 0.5).floor() as i64).min(self.ny as i64 - 1);
-        if x1 < x0 as i64 || y1 < y0 as i64 {
+        // Orient counter-clockwise so that inside means every edge function >= 0.
+        let (p, w) = if area > 0.0 {
+            (p, v.map(|q| 1.0 / q.z))
+        } else {
+            ([p[0], p[2], p[1]], [1.0 / v[0].z, 1.0 / v[2].z, 1.0 / v[1].z])
+        };
+        let area = area.abs();
+        // 1/depth as an affine function of pixel coordinates: w = w0 + wx x + wy y.
+        let (e1, e2) = (p[1] - p[0], p[2] - p[0]);
+        let wx = ((w[1] - w[0]) * e2.y - (w[2] - w[0]) * e1.y) / area;
+        let wy = ((w[2] - w[0]) * e1.x - (w[1] - w[0]) * e2.x) / area;
+        let w0 = w[0] - wx * p[0].x - wy * p[0].y;
+        let lo_y = p[0].y.min(p[1].y).min(p[2].y);
+        let hi_y = p[0].y.max(p[1].y).max(p[2].y);
+        let y0 = (lo_y - 0.5).ceil().max(0.0) as usize;
+        let y1 = ((hi_y - 0.5).floor() as i64).min(self.ny as i64 - 1);
+        if y1 < y0 as i64 {
             return;
         }
-        let w = v.map(|q| 1.0 / q.z);
         for y in y0..=y1 as usize {
             let cy = y as f64 + 0.5;
-            for x in x0..=x1 as usize {
-                let c = DVec2::new(x as f64 + 0.5, cy);
-                let b0 = (p[2] - p[1]).perp_dot(c - p[1]) * inv_area;
-                let b1 = (p[0] - p[2]).perp_dot(c - p[2]) * inv_area;
-                let b2 = 1.0 - b0 - b1;
-                if b0 < 0.0 || b1 < 0.0 || b2 < 0.0 {
-                    continue;
+            let (mut xl, mut xr) = (f64::NEG_INFINITY, f64::INFINITY);
+            for k in 0..3 {
+                let (a, b) = (p[k], p[(k + 1) % 3]);
+                // Inside: (b - a) x (c - a) >= 0, linear in c.x: dx_e * (cy - a.y) - dy_e * (c.x - a.x) >= 0.
+                let (ex, ey) = (b.x - a.x, b.y - a.y);
+                let rhs = ex * (cy - a.y);
+                if ey > 0.0 {
+                    xr = xr.min(a.x + rhs / ey);
+                } else if ey < 0.0 {
+                    xl = xl.max(a.x + rhs / ey);
+                } else if rhs < 0.0 {
+                    xr = f64::NEG_INFINITY;
                 }
-                let depth = (1.0 / (b0 * w[0] + b1 * w[1] + b2 * w[2])) as f32;
-                let d = &mut self.depth[y * self.nx + x];
+            }
+            if xr < xl {
+                continue;
+            }
+            let x0 = (xl - 0.5).ceil().max(0.0) as usize;
+            let x1 = ((xr - 0.5).floor() as i64).min(self.nx as i64 - 1);
+            if x1 < x0 as i64 {
+                continue;
+            }
+            let row = &mut self.depth[y * self.nx..(y + 1) * self.nx];
+            let mut wv = w0 + wx * (x0 as f64 + 0.5) + wy * cy;
+            for d in &mut row[x0..=x1 as usize] {
+                let depth = (1.0 / wv) as f32;
                 if depth < *d {
                     *d = depth;
                 }
+                wv += wx;
             }
         }
     }
 
-    #[inline]
-    fn covered(&self, g: DVec2) -> bool {
-        let q = (g - self.g0) * self.inv_cell;
-        if q.x < 0.0 || q.y < 0.0 {
+    #[inline(always)]
+    fn covered(&self, gx: f32, gy: f32) -> bool {
+        let qx = (gx - self.g0f[0]) * self.inv_cell_f;
+        let qy = (gy - self.g0f[1]) * self.inv_cell_f;
+        if !(qx >= 0.0 && qy >= 0.0) {
             return false;
         }
-        let (x, y) = (q.x as usize, q.y as usize);
-        x < self.nx && y < self.ny && self.depth[y * self.nx + x].is_finite()
+        let (x, y) = (qx as usize, qy as usize);
+        x < self.nx && y < self.ny && self.depth[y * self.nx + x] < f32::INFINITY
     }
 
     /// The largest nearest-depth of the 2 x 2 pixel centres around `g` (`INFINITY` where one is
     /// empty or outside): a point at depth `z` is hidden only if `z` exceeds this.
-    #[inline]
-    fn nearest_depth_bound(&self, g: DVec2) -> f32 {
-        let q = (g - self.g0) * self.inv_cell - DVec2::splat(0.5);
-        let (x0, y0) = (q.x.floor(), q.y.floor());
-        if x0 < 0.0 || y0 < 0.0 {
+    #[inline(always)]
+    fn nearest_depth_bound(&self, gx: f32, gy: f32) -> f32 {
+        let qx = (gx - self.g0f[0]) * self.inv_cell_f - 0.5;
+        let qy = (gy - self.g0f[1]) * self.inv_cell_f - 0.5;
+        if !(qx >= 0.0 && qy >= 0.0) {
             return f32::INFINITY;
         }
-        let (x0, y0) = (x0 as usize, y0 as usize);
+        let (x0, y0) = (qx as usize, qy as usize);
         if x0 + 1 >= self.nx || y0 + 1 >= self.ny {
             return f32::INFINITY;
         }
@@ -448,59 +491,63 @@ fn node_flux(scene: &Scene, els: &Elements, h: DVec2, config: &FluxConfig, scrat
     let raster = DirectionRaster::new(&scene.target, scene.watertight, h, config.direction_raster, scratch);
     let sets = els.sets;
     let mut acc = vec![0f64; 2 * sets];
-    let hole_area = scene.holes.hole_area();
     let o = &scene.optics;
-    let n = o.refractive_index;
+    let n = o.refractive_index as f32;
     let inv_n2 = 1.0 / (n * n);
-    let aspect = o.aspect();
+    let refract = o.refractive_index != 1.0;
+    // tan(phi) = |g . e| with g = (H - P)_xy / P_z; q = (h / w) tan(phi).
+    let k_q = (o.aspect() * std::f64::consts::FRAC_1_SQRT_2) as f32;
     let unit_r = o.reflectance == 1.0;
     let tol = config.occlusion_tolerance_mm as f32;
-    let s = std::f64::consts::FRAC_1_SQRT_2;
+    let occlusion = !scene.convex;
+    let (hx, hy) = (h.x as f32, h.y as f32);
+    let tri = |q: f32| 1.0 - ((q - 2.0 * (0.5 * q).floor()) - 1.0).abs();
     for k in 0..els.px.len() {
-        let (dx, dy, pz) = (h.x - els.px[k], h.y - els.py[k], els.pz[k]);
+        let (dx, dy, pz) = (hx - els.px[k], hy - els.py[k], els.pz[k]);
         let d2 = dx * dx + dy * dy + pz * pz;
         let inv_d = 1.0 / d2.sqrt();
         let cos_out = (els.nx[k] * dx + els.ny[k] * dy - els.nz[k] * pz) * inv_d;
         if cos_out <= 0.0 {
             continue;
         }
-        let g = DVec2::new(dx / pz, dy / pz);
-        if !scene.convex && pz as f32 > raster.nearest_depth_bound(-g) + tol {
+        let ipz = els.inv_pz[k];
+        let (gx, gy) = (dx * ipz, dy * ipz);
+        if occlusion && pz > raster.nearest_depth_bound(-gx, -gy) + tol {
             continue;
         }
         let cos_in = pz * inv_d;
-        let geo = els.area[k] * cos_out * cos_in * hole_area / d2;
-        // Projected incidence tangents inside the glass.
-        let (ux, uy) = (dx * inv_d, dy * inv_d);
-        let cz = if n == 1.0 { cos_in } else { (1.0 - (ux * ux + uy * uy) * inv_n2).max(1e-300).sqrt() * n };
-        let qt = aspect * ((ux + uy) * s).abs() / cz;
-        let qb = aspect * ((ux - uy) * s).abs() / cz;
-        let (t, b) = if unit_r {
-            let t = crate::layer::deflected_fraction(qt);
-            let b = crate::layer::deflected_fraction(qb);
-            (
-                crate::layer::Split { deflected: t, straight: 1.0 - t },
-                crate::layer::Split { deflected: b, straight: 1.0 - b },
-            )
+        let geo = els.aw[k] * cos_out * cos_in * inv_d * inv_d;
+        // Projected incidence tangents (inside the glass when refracting).
+        let scale = if refract {
+            let sin2 = 1.0 - cos_in * cos_in;
+            cos_in / (n * (1.0 - sin2 * inv_n2).max(1e-30).sqrt())
         } else {
-            (o.split(qt), o.split(qb))
+            1.0
         };
-        let conv = t.deflected * b.deflected;
+        let qt = k_q * scale * (gx + gy).abs();
+        let qb = k_q * scale * (gx - gy).abs();
+        let (td, ts, bd, bs) = if unit_r {
+            let (t, b) = (tri(qt), tri(qb));
+            (t, 1.0 - t, b, 1.0 - b)
+        } else {
+            let (t, b) = (o.split(qt as f64), o.split(qb as f64));
+            (t.deflected as f32, t.straight as f32, b.deflected as f32, b.straight as f32)
+        };
         let mut stray = 0.0;
-        if raster.covered(g) {
-            stray += t.straight * b.straight;
+        if raster.covered(gx, gy) {
+            stray += ts * bs;
         }
-        if raster.covered(DVec2::new(-g.y, -g.x)) {
-            stray += t.deflected * b.straight;
+        if raster.covered(-gy, -gx) {
+            stray += td * bs;
         }
-        if raster.covered(DVec2::new(g.y, g.x)) {
-            stray += t.straight * b.deflected;
+        if raster.covered(gy, gx) {
+            stray += ts * bd;
         }
-        let (ws, wc) = (geo * stray, geo * conv);
+        let (ws, wc) = ((geo * stray) as f64, (geo * td * bd) as f64);
         let l = &els.l[k * sets..(k + 1) * sets];
         for j in 0..sets {
-            acc[2 * j] += ws * l[j];
-            acc[2 * j + 1] += wc * l[j];
+            acc[2 * j] += ws * l[j] as f64;
+            acc[2 * j + 1] += wc * l[j] as f64;
         }
     }
     acc

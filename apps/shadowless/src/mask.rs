@@ -1,0 +1,172 @@
+//! `shadowless mask`: the stray-light mask of a rig, and its print files.
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+use std::time::Instant;
+
+use anyhow::{Context, Result};
+use indicatif::{ProgressBar, ProgressStyle};
+use mask::files::{PrintConfig, Sheet};
+use optics::{Content, FluxConfig, PlateOptics, Scene, compute_fluxes, element_radiance};
+use rig::Rig;
+
+/// Arguments of `shadowless mask`.
+#[derive(clap::Args)]
+pub struct Args {
+    /// Rig file (TOML), or the name of a built-in rig.
+    #[arg(long)]
+    rig: String,
+    /// A content image (PNG or JPEG) for the mask optimal for it; without it, the universal mask
+    /// (uniform gray).
+    #[arg(long)]
+    content: Option<PathBuf>,
+    /// Threshold at this lambda in [0, 1] instead of lambda*.
+    #[arg(long)]
+    lambda: Option<f64>,
+    /// The plate model: `paper` (no refraction, perfect mirrors) or `physical` (glass 1.52, mirrors 0.87).
+    #[arg(long, default_value = "paper")]
+    preset: Preset,
+    /// Largest proxy surface element (mm).
+    #[arg(long, default_value_t = 2.0)]
+    element_mm: f64,
+    /// Exact evaluation every this many holes, interpolated between (1 = every hole).
+    #[arg(long, default_value_t = 4)]
+    node_stride: usize,
+    /// Sheet size of the print PDF.
+    #[arg(long, default_value = "a3")]
+    sheet: SheetArg,
+    /// Normalisation of the ratio.
+    #[arg(long, default_value = "max")]
+    normalisation: NormArg,
+    /// Output folder.
+    #[arg(long)]
+    out: PathBuf,
+}
+
+#[derive(Clone, Copy, clap::ValueEnum)]
+enum Preset {
+    Paper,
+    Physical,
+}
+
+#[derive(Clone, Copy, clap::ValueEnum)]
+enum SheetArg {
+    A3,
+    A4,
+}
+
+#[derive(Clone, Copy, clap::ValueEnum)]
+enum NormArg {
+    Max,
+    Rank,
+}
+
+/// A progress bar behind the optics' progress trait.
+pub struct Bar(pub ProgressBar);
+
+impl optics::Progress for Bar {
+    fn start(&self, total: u64) {
+        self.0.set_length(total);
+    }
+    fn advance(&self, n: u64) {
+        self.0.inc(n);
+    }
+}
+
+pub fn bar(message: &str) -> Bar {
+    let pb = ProgressBar::new(0);
+    pb.set_style(
+        ProgressStyle::with_template("{msg} [{bar:40}] {pos}/{len} nodes, {elapsed} (eta {eta})")
+            .unwrap_or_else(|_| ProgressStyle::default_bar())
+            .progress_chars("=> "),
+    );
+    pb.set_message(message.to_owned());
+    Bar(pb)
+}
+
+pub fn run(args: &Args) -> Result<ExitCode> {
+    let t0 = Instant::now();
+    let rig = Rig::load_or_builtin(&args.rig)?;
+    if let Some(l) = args.lambda {
+        anyhow::ensure!((0.0..=1.0).contains(&l), "--lambda {l}: must lie in [0, 1] (1 = no mask)");
+    }
+    let placed = rig.place()?;
+    let optics = match args.preset {
+        Preset::Paper => PlateOptics::paper(&rig.plate),
+        Preset::Physical => PlateOptics::physical(&rig.plate),
+    };
+    let config = FluxConfig { element_mm: args.element_mm, node_stride: args.node_stride, ..FluxConfig::default() };
+    let scene = Scene::new(rig.plate, optics, placed.target, &config).with_context(|| format!("rig {}", rig.origin))?;
+    let (content_name, radiance) = match &args.content {
+        Some(path) => {
+            let img = mask::load_content_image(path, 512)?;
+            (path.display().to_string(), element_radiance(&scene.target, &scene.target_elements, Content::Image(&img)))
+        }
+        None => (
+            "uniform gray (universal mask)".to_owned(),
+            element_radiance(&scene.target, &scene.target_elements, Content::Uniform(0.5)),
+        ),
+    };
+    let pb = bar("flux");
+    let flux = compute_fluxes(&scene, &[radiance], &config, &pb)?.remove(0);
+    pb.0.finish();
+    let t_flux = t0.elapsed();
+    let normalisation = match args.normalisation {
+        NormArg::Max => mask::Normalisation::Max,
+        NormArg::Rank => mask::Normalisation::Rank,
+    };
+    let sol = mask::solve(&flux, normalisation, 0.01, args.lambda)?;
+    let print = PrintConfig {
+        sheet: match args.sheet {
+            SheetArg::A3 => Sheet::A3,
+            SheetArg::A4 => Sheet::A4,
+        },
+        ..PrintConfig::default()
+    };
+    let meta = serde_json::json!({
+        "rig": { "name": rig.name, "origin": rig.origin },
+        "plate": rig.plate,
+        "optics": optics,
+        "flux": config,
+        "placement": { "distance_mm": rig.placement.distance_mm, "rotation_deg": rig.placement.rotation_rad.to_array().map(f64::to_degrees), "offset_mm": rig.placement.offset_mm.to_array() },
+        "content": content_name,
+        "normalisation": normalisation,
+        "elements": scene.target_elements.len(),
+        "flux_seconds": t_flux.as_secs_f64(),
+    });
+    let title = format!("shadowless mask, rig {}, lambda {:.2}", rig.name, sol.lambda);
+    let t1 = Instant::now();
+    let files = mask::files::write_mask_dir(&args.out, &scene.holes, &flux, &sol, meta, &print, &title)?;
+    let t_files = t1.elapsed();
+    println!("mask for rig {} ({})", rig.name, content_name);
+    println!(
+        "  {} holes x {} surface elements; flux in {:.1} s, files in {:.1} s",
+        scene.holes.len(),
+        scene.target_elements.len(),
+        t_flux.as_secs_f64(),
+        t_files.as_secs_f64()
+    );
+    println!(
+        "  lambda* = {:.2}, E(lambda*) = {:.4} (exact optimum {:.4}); mask at lambda = {:.2}: E = {:.4}, covers {:.1} % of the holes",
+        sol.lambda_star,
+        sol.curve.iter().find(|c| c.0 == sol.lambda_star).map_or(f64::NAN, |c| c.1),
+        sol.exact_optimum_energy,
+        sol.lambda,
+        sol.energy,
+        100.0 * sol.covered_fraction
+    );
+    println!(
+        "  stray light kept {:.1} %, converging light kept {:.1} %",
+        100.0 * sol.stray_after / sol.stray_before,
+        100.0 * sol.converging_after / sol.converging_before
+    );
+    println!(
+        "  wrote {}: mask.json, rho.png, energy.svg, mask-600dpi.png ({} x {} px), mask-print.pdf ({} sheets {:?}), mask-cut.svg",
+        args.out.display(),
+        files.png.width,
+        files.png.height,
+        files.pdf.sheets.len(),
+        print.sheet
+    );
+    Ok(ExitCode::SUCCESS)
+}

@@ -1,0 +1,36 @@
+//! Reading a content image into the linear luminance the optics integrates.
+
+use std::path::Path;
+
+use image::imageops::FilterType;
+use optics::LinearImage;
+
+use crate::{MaskError, Result};
+
+/// Decode an sRGB PNG or JPEG into linear luminance (Rec. 709 weights), box-filtered down so its
+/// longer side has at most `max_side` pixels (the surface elements are a few mm; finer detail
+/// would only alias).
+pub fn load_content_image(path: &Path, max_side: u32) -> Result<LinearImage> {
+    let err = |message: String| MaskError::Image { path: path.to_owned(), message };
+    let img = image::ImageReader::open(path)
+        .map_err(|e| err(e.to_string()))?
+        .with_guessed_format()
+        .map_err(|e| err(e.to_string()))?
+        .decode()
+        .map_err(|e| err(e.to_string()))?;
+    let rgb = img.to_rgb32f();
+    let (w, h) = rgb.dimensions();
+    if w == 0 || h == 0 {
+        return Err(err("the image has no pixels".into()));
+    }
+    let lin = |c: f32| if c <= 0.04045 { c / 12.92 } else { ((c + 0.055) / 1.055).powf(2.4) };
+    let luma: image::ImageBuffer<image::Luma<f32>, Vec<f32>> = image::ImageBuffer::from_fn(w, h, |x, y| {
+        let p = rgb.get_pixel(x, y).0;
+        image::Luma([0.2126 * lin(p[0]) + 0.7152 * lin(p[1]) + 0.0722 * lin(p[2])])
+    });
+    let scale = (max_side.max(1) as f64 / w.max(h) as f64).min(1.0);
+    let (nw, nh) = (((w as f64 * scale).round() as u32).max(1), ((h as f64 * scale).round() as u32).max(1));
+    let small = if scale < 1.0 { image::imageops::resize(&luma, nw, nh, FilterType::Triangle) } else { luma };
+    let (sw, sh) = small.dimensions();
+    LinearImage::new(sw as usize, sh as usize, small.into_raw()).map_err(|e| err(e.to_string()))
+}

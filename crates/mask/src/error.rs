@@ -1,0 +1,57 @@
+//! The mask crate's one error type.
+
+use std::path::PathBuf;
+
+/// Everything that can go wrong in the mask crate.
+#[derive(Debug, thiserror::Error)]
+pub enum MaskError {
+    /// Lambda outside `[0, 1]` or not a number.
+    #[error("lambda = {value}: must lie in [0, 1] (1 covers no hole, 0 covers every hole with stray light)")]
+    Lambda {
+        /// The value given.
+        value: f64,
+    },
+    /// The search step is unusable.
+    #[error("lambda step = {value}: must lie in (0, 0.01] (the paper's linear search)")]
+    Step {
+        /// The value given.
+        value: f64,
+    },
+    /// The fluxes are empty or hold no light.
+    #[error(
+        "no light reaches the plate's holes (stray sum {stray}, converging sum {converging}); check the rig: does the target face the plate?"
+    )]
+    NoLight {
+        /// Sum of stray flux.
+        stray: f64,
+        /// Sum of converging flux.
+        converging: f64,
+    },
+    /// A content image could not be read.
+    #[error("{path}: cannot read the content image: {message}; give a PNG or JPEG file")]
+    Image {
+        /// The file.
+        path: PathBuf,
+        /// What went wrong.
+        message: String,
+    },
+    /// A print setting is impossible.
+    #[error("{field} = {value}: {fix}")]
+    InvalidValue {
+        /// The setting.
+        field: String,
+        /// The value.
+        value: String,
+        /// What to do.
+        fix: String,
+    },
+    /// Writing a file failed.
+    #[error(transparent)]
+    Write(#[from] geometry::GeometryError),
+    /// The optics failed.
+    #[error(transparent)]
+    Optics(#[from] optics::OpticsError),
+}
+
+/// Shorthand for results of this crate.
+pub type Result<T, E = MaskError> = std::result::Result<T, E>;
