@@ -7,10 +7,28 @@ use optics::LinearImage;
 
 use crate::{MaskError, Result};
 
+/// How pixel values become radiance.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Encoding {
+    /// sRGB-decoded linear luminance: what a projector with the sRGB transfer curve emits (the
+    /// default, physically meaningful).
+    #[default]
+    Linear,
+    /// The pixel values themselves (luma of the encoded values) taken as radiance, as the paper
+    /// "took the image as the surface radiance map".
+    Display,
+}
+
 /// Decode an sRGB PNG or JPEG into linear luminance (Rec. 709 weights), box-filtered down so its
 /// longer side has at most `max_side` pixels (the surface elements are a few mm; finer detail
 /// would only alias).
 pub fn load_content_image(path: &Path, max_side: u32) -> Result<LinearImage> {
+    load_content_image_as(path, max_side, Encoding::Linear)
+}
+
+/// [`load_content_image`] with a choice of [`Encoding`].
+pub fn load_content_image_as(path: &Path, max_side: u32, encoding: Encoding) -> Result<LinearImage> {
     let err = |message: String| MaskError::Image { path: path.to_owned(), message };
     let img = image::ImageReader::open(path)
         .map_err(|e| err(e.to_string()))?
@@ -23,7 +41,11 @@ pub fn load_content_image(path: &Path, max_side: u32) -> Result<LinearImage> {
     if w == 0 || h == 0 {
         return Err(err("the image has no pixels".into()));
     }
-    let lin = |c: f32| if c <= 0.04045 { c / 12.92 } else { ((c + 0.055) / 1.055).powf(2.4) };
+    let lin = |c: f32| match encoding {
+        Encoding::Display => c,
+        Encoding::Linear if c <= 0.04045 => c / 12.92,
+        Encoding::Linear => ((c + 0.055) / 1.055).powf(2.4),
+    };
     let luma: image::ImageBuffer<image::Luma<f32>, Vec<f32>> = image::ImageBuffer::from_fn(w, h, |x, y| {
         let p = rgb.get_pixel(x, y).0;
         image::Luma([0.2126 * lin(p[0]) + 0.7152 * lin(p[1]) + 0.0722 * lin(p[2])])

@@ -13,6 +13,6 @@ mod error;
 pub mod files;
 mod solve;
 
-pub use content::load_content_image;
+pub use content::{Encoding, load_content_image, load_content_image_as};
 pub use error::{MaskError, Result};
 pub use solve::{Mask, MaskSolution, Normalisation, energy_of, normalised_ratio, solve, solve_at};
