@@ -49,7 +49,7 @@ const FORBIDDEN_BELOW_CORE: &[&str] = &[
 ];
 
 /// The pure computation crates (package names) held to [`FORBIDDEN_BELOW_CORE`].
-const CORE_CRATES: &[&str] = &["shadowless-geometry", "shadowless-rig"];
+const CORE_CRATES: &[&str] = &["shadowless-geometry", "shadowless-rig", "shadowless-optics", "shadowless-mask"];
 
 fn main() -> Result<()> {
     let cli = Cli::parse();
@@ -171,11 +171,76 @@ fn demo(root: &Path) -> Result<()> {
         bunny.join("placement.json").display(),
         report["passed"]
     );
+    let mask_dir = out.join("bunny-mask");
+    run(Command::new(&exe).args(["mask", "--rig", "paper-bunny", "--out"]).arg(&mask_dir))?;
+    let m: serde_json::Value = serde_json::from_slice(&std::fs::read(mask_dir.join("mask.json"))?)?;
+    println!(
+        "  universal mask: lambda* = {:.2}, E = {:.4}, covers {:.1} % of the holes",
+        m["lambda"].as_f64().unwrap_or(f64::NAN),
+        m["energy"].as_f64().unwrap_or(f64::NAN),
+        100.0 * m["covered_fraction"].as_f64().unwrap_or(f64::NAN)
+    );
+    println!(
+        "    print at 100 %: {} ({} sheets)",
+        mask_dir.join("mask-print.pdf").display(),
+        m["print"]["pdf"]["sheets"].as_array().map_or(0, |a| a.len())
+    );
+    println!("    600 dpi raster: {}", mask_dir.join("mask-600dpi.png").display());
+    println!(
+        "    ratio map: {}, E(lambda): {}",
+        mask_dir.join("rho.png").display(),
+        mask_dir.join("energy.svg").display()
+    );
     Ok(())
 }
 
 fn bench(root: &Path) -> Result<()> {
     run(cargo().args(["bench", "--package", "shadowless-benches"]))?;
+    // End-to-end figures at the paper's resolution, with the release binary.
+    run(cargo().args(["build", "--release", "--package", "shadowless"]))?;
+    let exe = root.join("target/release/shadowless");
+    let out = root.join("target/bench");
+    let mut lines = Vec::new();
+    for rig in ["paper-plane", "paper-bunny"] {
+        let dir = out.join(rig);
+        let t = std::time::Instant::now();
+        let o = Command::new(&exe).args(["mask", "--rig", rig, "--out"]).arg(&dir).output()?;
+        let wall = t.elapsed().as_secs_f64();
+        if !o.status.success() {
+            bail!("shadowless mask --rig {rig} failed: {}", String::from_utf8_lossy(&o.stderr));
+        }
+        let m: serde_json::Value = serde_json::from_slice(&std::fs::read(dir.join("mask.json"))?)?;
+        let stdout = String::from_utf8_lossy(&o.stdout);
+        let peak =
+            stdout.split("peak memory ").nth(1).map(|s| s.split_whitespace().take(2).collect::<Vec<_>>().join(" "));
+        lines.push(format!(
+            "  {rig:<12} universal mask end to end {wall:.1} s (flux {:.1} s), {:.2e} hole x element pairs/s, peak memory {}",
+            m["meta"]["flux_seconds"].as_f64().unwrap_or(f64::NAN),
+            m["meta"]["hole_element_pairs_per_second"].as_f64().unwrap_or(f64::NAN),
+            peak.unwrap_or_else(|| "n/a".into())
+        ));
+    }
+    let t = std::time::Instant::now();
+    let o = Command::new(&exe)
+        .args(["universal", "--rig", "paper-plane", "--images"])
+        .arg(root.join("fixtures/natural"))
+        .arg("--out")
+        .arg(out.join("universal"))
+        .output()?;
+    if !o.status.success() {
+        bail!("shadowless universal failed: {}", String::from_utf8_lossy(&o.stderr));
+    }
+    let u: serde_json::Value = serde_json::from_slice(&std::fs::read(out.join("universal/universal.json"))?)?;
+    lines.push(format!(
+        "  universal-mask experiment (9 images + gray, one pass): {:.1} s; mean E universal {:.4}, optimal {:.4} (paper 0.661, 0.656)",
+        t.elapsed().as_secs_f64(),
+        u["mean_universal_energy"].as_f64().unwrap_or(f64::NAN),
+        u["mean_optimal_energy"].as_f64().unwrap_or(f64::NAN)
+    ));
+    println!("\nend-to-end ({}):", machine());
+    for l in &lines {
+        println!("{l}");
+    }
     let dir = root.join("target/criterion");
     println!("\nbenchmark medians ({}):", machine());
     let mut rows = Vec::new();

@@ -7,6 +7,7 @@ use clap::{Parser, Subcommand};
 
 mod mask;
 mod proxy;
+mod universal;
 
 /// Design, predict and build shadowless projection-mapping rigs with a micro-mirror array plate.
 #[derive(Parser)]
@@ -22,6 +23,15 @@ enum Command {
     Proxy(proxy::Args),
     /// Compute the stray-light mask of a rig and write its print files.
     Mask(mask::Args),
+    /// The universal mask against each image's optimal mask (the paper's Sec. 4.2.2).
+    Universal(universal::Args),
+}
+
+/// Peak resident memory of this process (Linux), for the summaries.
+pub fn peak_memory() -> Option<String> {
+    let status = std::fs::read_to_string("/proc/self/status").ok()?;
+    let kb: f64 = status.lines().find(|l| l.starts_with("VmHWM:"))?.split_whitespace().nth(1)?.parse().ok()?;
+    Some(format!("{:.0} MiB", kb / 1024.0))
 }
 
 fn main() -> ExitCode {
@@ -29,6 +39,7 @@ fn main() -> ExitCode {
     let result = match cli.command {
         Command::Proxy(args) => proxy::run(&args),
         Command::Mask(args) => mask::run(&args),
+        Command::Universal(args) => universal::run(&args),
     };
     match result {
         Ok(code) => code,

@@ -23,9 +23,14 @@ pub struct Args {
     /// Threshold at this lambda in [0, 1] instead of lambda*.
     #[arg(long)]
     lambda: Option<f64>,
-    /// The plate model: `paper` (no refraction, perfect mirrors) or `physical` (glass 1.52, mirrors 0.87).
-    #[arg(long, default_value = "paper")]
-    preset: Preset,
+    /// The plate model, overriding the rig's [optics]: `paper` (no refraction, perfect mirrors) or
+    /// `physical` (glass 1.52, mirrors 0.87).
+    #[arg(long)]
+    preset: Option<Preset>,
+    /// How content pixels become radiance: `linear` (sRGB-decoded, what a projector emits) or
+    /// `display` (the pixel values, as the paper took them).
+    #[arg(long, default_value = "linear")]
+    encoding: EncodingArg,
     /// Largest proxy surface element (mm).
     #[arg(long, default_value_t = 2.0)]
     element_mm: f64,
@@ -47,6 +52,12 @@ pub struct Args {
 enum Preset {
     Paper,
     Physical,
+}
+
+#[derive(Clone, Copy, clap::ValueEnum)]
+enum EncodingArg {
+    Linear,
+    Display,
 }
 
 #[derive(Clone, Copy, clap::ValueEnum)]
@@ -92,14 +103,22 @@ pub fn run(args: &Args) -> Result<ExitCode> {
     }
     let placed = rig.place()?;
     let optics = match args.preset {
-        Preset::Paper => PlateOptics::paper(&rig.plate),
-        Preset::Physical => PlateOptics::physical(&rig.plate),
+        Some(Preset::Paper) => PlateOptics::paper(&rig.plate),
+        Some(Preset::Physical) => PlateOptics::physical(&rig.plate),
+        None => {
+            let (refractive_index, reflectance) = rig.optics.values();
+            PlateOptics { refractive_index, reflectance, ..PlateOptics::paper(&rig.plate) }
+        }
     };
     let config = FluxConfig { element_mm: args.element_mm, node_stride: args.node_stride, ..FluxConfig::default() };
     let scene = Scene::new(rig.plate, optics, placed.target, &config).with_context(|| format!("rig {}", rig.origin))?;
     let (content_name, radiance) = match &args.content {
         Some(path) => {
-            let img = mask::load_content_image(path, 512)?;
+            let encoding = match args.encoding {
+                EncodingArg::Linear => mask::Encoding::Linear,
+                EncodingArg::Display => mask::Encoding::Display,
+            };
+            let img = mask::load_content_image_as(path, 512, encoding)?;
             (path.display().to_string(), element_radiance(&scene.target, &scene.target_elements, Content::Image(&img)))
         }
         None => (
@@ -107,6 +126,7 @@ pub fn run(args: &Args) -> Result<ExitCode> {
             element_radiance(&scene.target, &scene.target_elements, Content::Uniform(0.5)),
         ),
     };
+    let (nodes, active) = optics::flux_workload(&scene, &config);
     let pb = bar("flux");
     let flux = compute_fluxes(&scene, &[radiance], &config, &pb)?.remove(0);
     pb.0.finish();
@@ -133,6 +153,10 @@ pub fn run(args: &Args) -> Result<ExitCode> {
         "normalisation": normalisation,
         "elements": scene.target_elements.len(),
         "flux_seconds": t_flux.as_secs_f64(),
+        "nodes": nodes,
+        "active_elements": active,
+        "node_element_pairs_per_second": (nodes * active) as f64 / t_flux.as_secs_f64(),
+        "hole_element_pairs_per_second": (scene.holes.len() * active) as f64 / t_flux.as_secs_f64(),
     });
     let title = format!("shadowless mask, rig {}, lambda {:.2}", rig.name, sol.lambda);
     let t1 = Instant::now();
@@ -140,11 +164,15 @@ pub fn run(args: &Args) -> Result<ExitCode> {
     let t_files = t1.elapsed();
     println!("mask for rig {} ({})", rig.name, content_name);
     println!(
-        "  {} holes x {} surface elements; flux in {:.1} s, files in {:.1} s",
+        "  {} holes x {} surface elements ({} facing the plate); flux in {:.1} s ({:.2e} hole x element pairs/s, exact at {} nodes), files in {:.1} s{}",
         scene.holes.len(),
         scene.target_elements.len(),
+        active,
         t_flux.as_secs_f64(),
-        t_files.as_secs_f64()
+        (scene.holes.len() * active) as f64 / t_flux.as_secs_f64(),
+        nodes,
+        t_files.as_secs_f64(),
+        crate::peak_memory().map(|m| format!("; peak memory {m}")).unwrap_or_default()
     );
     println!(
         "  lambda* = {:.2}, E(lambda*) = {:.4} (exact optimum {:.4}); mask at lambda = {:.2}: E = {:.4}, covers {:.1} % of the holes",

@@ -49,6 +49,7 @@ pub fn run(args: &Args) -> Result<ExitCode> {
                 target: rig::TargetSource::Mesh(mesh.clone()),
                 placement,
                 checks: Default::default(),
+                optics: Default::default(),
             }
         }
         (None, None) => anyhow::bail!("give --rig RIG.toml or --target MESH"),

@@ -77,3 +77,67 @@ fn bad_input_is_a_clear_error_not_a_panic() {
     assert!(String::from_utf8_lossy(&o.stderr).contains("no-such-rig"));
     assert_eq!(std::fs::read_dir(out.path()).unwrap().count(), 1, "nothing written but the input");
 }
+
+const SMALL_RIG: &str = "name = \"small\"\n[plate]\nsize_mm = [120.0, 120.0]\n[target]\nbuiltin = \"square-50\"\ndistance_mm = 75.0\nrotation_deg = [45.0, 0.0, 0.0]\n[checks]\nworking_volume_mm = [60.0, 60.0, 60.0]\n";
+
+#[test]
+fn mask_end_to_end_on_a_small_rig() {
+    let dir = tempfile::tempdir().unwrap();
+    let rig = dir.path().join("small.toml");
+    std::fs::write(&rig, SMALL_RIG).unwrap();
+    let out = dir.path().join("out");
+    let o =
+        shadowless().args(["mask", "--rig"]).arg(&rig).args(["--element-mm", "4", "--out"]).arg(&out).output().unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    for f in ["mask.json", "rho.png", "energy.svg", "mask-600dpi.png", "mask-print.pdf", "mask-cut.svg"] {
+        assert!(out.join(f).is_file(), "{f} missing");
+    }
+    let m: serde_json::Value = serde_json::from_slice(&std::fs::read(out.join("mask.json")).unwrap()).unwrap();
+    let lambda = m["lambda"].as_f64().unwrap();
+    assert!((0.0..=1.0).contains(&lambda));
+    assert_eq!(m["curve"].as_array().unwrap().len(), 101);
+    assert!(m["energy"].as_f64().unwrap() < 1.0);
+    assert_eq!(m["meta"]["plate"]["size_mm"], serde_json::json!([120.0, 120.0]));
+    // With a content image and a fixed lambda.
+    let o = shadowless()
+        .args(["mask", "--rig"])
+        .arg(&rig)
+        .args(["--element-mm", "4", "--lambda", "0.5", "--content"])
+        .arg(fixtures::path("natural/camera.png"))
+        .arg("--out")
+        .arg(dir.path().join("cam"))
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let m: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(dir.path().join("cam/mask.json")).unwrap()).unwrap();
+    assert_eq!(m["lambda"].as_f64(), Some(0.5));
+}
+
+#[test]
+fn mask_bad_input_is_named_and_writes_nothing() {
+    let dir = tempfile::tempdir().unwrap();
+    let rig = dir.path().join("small.toml");
+    std::fs::write(&rig, SMALL_RIG).unwrap();
+    let out = dir.path().join("out");
+    let o =
+        shadowless().args(["mask", "--rig"]).arg(&rig).args(["--lambda", "1.5", "--out"]).arg(&out).output().unwrap();
+    assert_eq!(o.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("--lambda"));
+    let o = shadowless()
+        .args(["mask", "--rig"])
+        .arg(&rig)
+        .args(["--content", "no-such-image.png", "--out"])
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("no-such-image.png"));
+    let bad = dir.path().join("bad.toml");
+    std::fs::write(&bad, SMALL_RIG.replace("size_mm = [120.0, 120.0]", "size_mm = [120.0, 120.0]\npitch_mm = 0.0"))
+        .unwrap();
+    let o = shadowless().args(["mask", "--rig"]).arg(&bad).arg("--out").arg(&out).output().unwrap();
+    assert_eq!(o.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("plate.pitch_mm"));
+    assert!(!out.exists(), "nothing written");
+}

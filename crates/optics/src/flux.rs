@@ -418,6 +418,12 @@ impl Nodes {
     }
 }
 
+/// The work [`compute_fluxes`] does for a scene: `(nodes evaluated, active elements)`; their
+/// product is the number of node x element pairs.
+pub fn flux_workload(scene: &Scene, config: &FluxConfig) -> (usize, usize) {
+    (Nodes::new(&scene.holes, config.node_stride).active.len(), scene.active_elements().len())
+}
+
 /// The stray and converging flux of every hole, for each radiance set (`radiances[j][k]` is the
 /// radiance of target/proxy element `k` in set `j`, see [`crate::element_radiance`]).
 pub fn compute_fluxes(

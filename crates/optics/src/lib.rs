@@ -15,7 +15,9 @@ pub mod tracer;
 
 pub use content::{Content, LinearImage, element_radiance};
 pub use error::{OpticsError, Result};
-pub use flux::{FluxConfig, HoleFlux, Scene, compute_fluxes, compute_fluxes_brute_force, element_hole_flux};
+pub use flux::{
+    FluxConfig, HoleFlux, Scene, compute_fluxes, compute_fluxes_brute_force, element_hole_flux, flux_workload,
+};
 pub use holes::HoleGrid;
 pub use layer::{PathClass, Paths, PlateOptics, Split, deflected_fraction, exit_direction};
 

@@ -19,6 +19,10 @@
 //! offset_mm = [0.0, 0.0]
 //! [checks]           # optional, see geometry::CheckConfig
 //! clearance_mm = 5.0
+//! [optics]           # optional: the plate model
+//! preset = "paper"   # or "physical" (glass index 1.52, mirror reflectance 0.87)
+//! # refractive_index = 1.52   # overrides the preset
+//! # reflectance = 0.87
 //! ```
 
 use std::path::{Path, PathBuf};
@@ -104,6 +108,62 @@ pub struct Rig {
     pub placement: Placement,
     /// The placement checks' limits.
     pub checks: CheckConfig,
+    /// The plate's optical model.
+    pub optics: OpticsSpec,
+}
+
+/// The plate model a rig asks for: a preset and optional overrides. The optics crate turns it
+/// into numbers; this crate only checks them.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Deserialize, serde::Serialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct OpticsSpec {
+    /// `paper` (no refraction, perfect mirrors: the paper's model) or `physical`.
+    pub preset: OpticsPreset,
+    /// Glass refractive index, overriding the preset.
+    pub refractive_index: Option<f64>,
+    /// Mirror reflectance per reflection, overriding the preset.
+    pub reflectance: Option<f64>,
+}
+
+/// The plate model presets.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize, serde::Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum OpticsPreset {
+    /// Index 1, reflectance 1: the paper's model.
+    #[default]
+    Paper,
+    /// Index 1.52, reflectance 0.87: a published MMAP model.
+    Physical,
+}
+
+impl OpticsSpec {
+    /// `(refractive_index, reflectance)` after the overrides.
+    pub fn values(&self) -> (f64, f64) {
+        let (n, r) = match self.preset {
+            OpticsPreset::Paper => (1.0, 1.0),
+            OpticsPreset::Physical => (1.52, 0.87),
+        };
+        (self.refractive_index.unwrap_or(n), self.reflectance.unwrap_or(r))
+    }
+
+    fn validate(&self) -> Result<(), GeometryError> {
+        let (n, r) = self.values();
+        if !(n.is_finite() && n >= 1.0) {
+            return Err(GeometryError::InvalidValue {
+                field: "optics.refractive_index".into(),
+                value: n.to_string(),
+                fix: "must be >= 1 (1.52 for glass)".into(),
+            });
+        }
+        if !(r.is_finite() && r > 0.0 && r <= 1.0) {
+            return Err(GeometryError::InvalidValue {
+                field: "optics.reflectance".into(),
+                value: r.to_string(),
+                fix: "must lie in (0, 1] (0.87 for a measured MMAP)".into(),
+            });
+        }
+        Ok(())
+    }
 }
 
 /// A rig's target and proxy, placed in the plate frame.
@@ -124,6 +184,8 @@ struct RigFile {
     target: TargetFile,
     #[serde(default)]
     checks: CheckConfig,
+    #[serde(default)]
+    optics: OpticsSpec,
 }
 
 #[derive(Deserialize)]
@@ -173,6 +235,7 @@ impl Rig {
         let value_err = |source| RigError::Value { origin: origin.into(), source };
         file.plate.validate().map_err(value_err)?;
         file.checks.validate().map_err(value_err)?;
+        file.optics.validate().map_err(value_err)?;
         let t = file.target;
         let target = match (t.builtin, t.mesh) {
             (Some(name), None) => {
@@ -205,6 +268,7 @@ impl Rig {
             target,
             placement,
             checks: file.checks,
+            optics: file.optics,
         })
     }
 
@@ -285,6 +349,12 @@ mod tests {
             ("[target]\nbuiltin = \"bunny\"\ndistance_mm = \"far\"\n", "distance_mm"),
             ("[checks]\nclearance_mm = -1\n[target]\nbuiltin = \"bunny\"\ndistance_mm = 300\n", "checks.clearance_mm"),
             ("this is not toml", "test.toml"),
+            ("[optics]\npreset = \"glass\"\n[target]\nbuiltin = \"bunny\"\ndistance_mm = 300\n", "preset"),
+            ("[optics]\nreflectance = 1.2\n[target]\nbuiltin = \"bunny\"\ndistance_mm = 300\n", "optics.reflectance"),
+            (
+                "[optics]\nrefractive_index = 0.5\n[target]\nbuiltin = \"bunny\"\ndistance_mm = 300\n",
+                "optics.refractive_index",
+            ),
         ];
         for (text, needle) in cases {
             let e = parse(text).unwrap_err().to_string();
