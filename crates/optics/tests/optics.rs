@@ -242,9 +242,11 @@ fn self_occlusion_of_the_bunny_agrees_with_ray_casting() {
 
 #[test]
 fn a_mirror_symmetric_rig_gives_a_mirror_symmetric_flux() {
-    // The tilted board is symmetric under x -> -x, which swaps the two mirror layers.
+    // The tilted board is symmetric under x -> -x, which swaps the two mirror layers. (Its
+    // triangulation is not: one diagonal splits the face, so the surface elements break the
+    // symmetry at the scale of an element; 1 mm elements keep that well under the bound.)
     let board = Placement::new(75.0, [45.0, 0.0, 0.0]).place(&targets::board(50.0, 50.0, 3.0)).unwrap();
-    let (scene, config) = reduced_scene(board, 4.0);
+    let (scene, config) = reduced_scene(board, 1.0);
     let l = element_radiance(&scene.target, &scene.target_elements, Content::Uniform(1.0));
     let f = &compute_fluxes(&scene, &[l], &config, &()).unwrap()[0];
     let mut num = [0.0; 2];
@@ -257,6 +259,7 @@ fn a_mirror_symmetric_rig_gives_a_mirror_symmetric_flux() {
         den[0] += f.stray[id] as f64;
         den[1] += f.converging[id] as f64;
     }
+    println!("relative asymmetry: stray {:.2e}, converging {:.2e}", num[0] / den[0], num[1] / den[1]);
     assert!(num[0] / den[0] < 0.01 && num[1] / den[1] < 0.01, "{num:?} / {den:?}");
 }
 
