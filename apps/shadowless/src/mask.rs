@@ -102,6 +102,13 @@ pub fn run(args: &Args) -> Result<ExitCode> {
         anyhow::ensure!((0.0..=1.0).contains(&l), "--lambda {l}: must lie in [0, 1] (1 = no mask)");
     }
     let placed = rig.place()?;
+    let report = geometry::check_placement(&placed.target, &placed.proxy, &rig.plate, &rig.placement, &rig.checks);
+    report.as_result(&rig.checks).with_context(|| {
+        format!(
+            "rig {}: the placement fails its checks (run `shadowless proxy --rig {}` for the report)",
+            rig.origin, rig.origin
+        )
+    })?;
     let optics = match args.preset {
         Some(Preset::Paper) => PlateOptics::paper(&rig.plate),
         Some(Preset::Physical) => PlateOptics::physical(&rig.plate),

@@ -66,6 +66,15 @@ pub fn run(args: &Args) -> Result<ExitCode> {
         io::write_stl(&placed.proxy, &args.out.join("proxy.stl"))?;
         io::write_obj(&placed.proxy, &args.out.join("proxy.obj"))?;
         io::write_stl(&placed.target, &args.out.join("target.stl"))?;
+    } else {
+        // Meshes from an earlier run would no longer match this report: nobody should print them.
+        for f in ["proxy.stl", "proxy.obj", "target.stl"] {
+            let p = args.out.join(f);
+            if p.is_file() {
+                std::fs::remove_file(&p).with_context(|| format!("removing the stale {}", p.display()))?;
+                println!("  removed {} from an earlier run (it does not match this placement)", p.display());
+            }
+        }
     }
 
     println!("rig {} ({})", rig.name, rig.origin);

@@ -41,6 +41,13 @@ pub fn run(args: &Args) -> Result<ExitCode> {
     };
     let rig = Rig::load_or_builtin(&args.rig)?;
     let placed = rig.place()?;
+    let report = geometry::check_placement(&placed.target, &placed.proxy, &rig.plate, &rig.placement, &rig.checks);
+    report.as_result(&rig.checks).with_context(|| {
+        format!(
+            "rig {}: the placement fails its checks (run `shadowless proxy --rig {}` for the report)",
+            rig.origin, rig.origin
+        )
+    })?;
     let (refractive_index, reflectance) = rig.optics.values();
     let optics = PlateOptics { refractive_index, reflectance, ..PlateOptics::paper(&rig.plate) };
     let config = FluxConfig { element_mm: args.element_mm, node_stride: args.node_stride, ..FluxConfig::default() };

@@ -61,6 +61,16 @@ fn quick_run_with_a_mesh_and_a_failing_placement() {
         .unwrap();
     assert!(o.status.success());
     assert!(out.path().join("proxy.stl").is_file());
+    // Failing again without --force: the earlier proxy no longer matches and is removed.
+    let o = shadowless()
+        .args(["proxy", "--target"])
+        .arg(&bunny)
+        .args(["--distance-mm", "20", "--rotation-deg", "90,0,0", "--out"])
+        .arg(out.path())
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(2));
+    assert!(!out.path().join("proxy.stl").exists() && !out.path().join("target.stl").exists());
 }
 
 #[test]

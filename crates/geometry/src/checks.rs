@@ -59,8 +59,8 @@ impl CheckConfig {
         if !(self.visibility_element_mm.is_finite() && self.visibility_element_mm > 0.0) {
             return Err(bad("visibility_element_mm", self.visibility_element_mm.to_string(), "must be > 0 mm"));
         }
-        if self.plate_samples < 2 {
-            return Err(bad("plate_samples", self.plate_samples.to_string(), "must be at least 2"));
+        if !(2..=64).contains(&self.plate_samples) {
+            return Err(bad("plate_samples", self.plate_samples.to_string(), "must lie in 2..=64"));
         }
         Ok(())
     }
@@ -287,7 +287,9 @@ pub fn check_placement(
         ),
     });
 
-    let visible = visible_area_fraction(target, plate, config.visibility_element_mm, config.plate_samples);
+    // Elements of at least the configured size, and no more than a million of them.
+    let element_mm = config.visibility_element_mm.max((target.area() / 1.0e6).sqrt());
+    let visible = visible_area_fraction(target, plate, element_mm, config.plate_samples);
     checks.push(Check {
         name: "visible_fraction".into(),
         passed: visible >= config.min_visible_fraction && visible > 0.0,

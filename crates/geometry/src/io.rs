@@ -100,7 +100,7 @@ pub fn parse_obj(text: &str, path: &Path) -> Result<Mesh> {
                     let idx = r.split('/').next().unwrap_or("");
                     match idx.parse::<i64>() {
                         Ok(i) if i > 0 && i as usize <= nverts => {}
-                        Ok(i) if i < 0 && (-i) as usize <= nverts => {}
+                        Ok(i) if i < 0 && i.unsigned_abs() as usize <= nverts => {}
                         _ => {
                             return Err(perr(
                                 Some(no + 1),

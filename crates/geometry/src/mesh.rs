@@ -119,6 +119,15 @@ impl Mesh {
                 });
             }
         }
+        if let Some(uvs) = &self.uvs
+            && let Some(i) = uvs.iter().position(|uv| !uv.is_finite())
+        {
+            return Err(GeometryError::NonFinite {
+                source_name: format!("{source_name} (texture coordinate)"),
+                vertex: i,
+                value: [uvs[i].x, uvs[i].y, 0.0],
+            });
+        }
         let n = self.positions.len();
         for (t, tri) in self.triangles.iter().enumerate() {
             if let Some(&bad) = tri.iter().find(|&&i| i as usize >= n) {

@@ -10,6 +10,10 @@ use serde::{Deserialize, Serialize};
 
 use crate::{GeometryError, Result};
 
+/// The most mirror holes a plate may have (`(size / pitch)^2`): 20 million, 21 times the
+/// ASUKA3D488's. Bounds memory and time for every per-hole computation.
+pub const MAX_HOLES: f64 = 2.0e7;
+
 /// The plate's physical description. All lengths in millimetres.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -83,6 +87,23 @@ impl Plate {
                 fix: format!(
                     "must hold both mirror layers: at least 2 x mirror_height_mm = {} mm",
                     2.0 * self.mirror_height_mm
+                ),
+            });
+        }
+        if self.size_mm[0] > 5000.0 || self.size_mm[1] > 5000.0 {
+            return Err(GeometryError::InvalidValue {
+                field: "plate.size_mm".into(),
+                value: format!("{:?}", self.size_mm),
+                fix: "at most 5000 mm a side (the ASUKA3D488 is 488 mm); is the unit millimetres?".into(),
+            });
+        }
+        let holes = (self.size_mm[0] / self.pitch_mm) * (self.size_mm[1] / self.pitch_mm);
+        if holes > MAX_HOLES {
+            return Err(GeometryError::InvalidValue {
+                field: "plate.pitch_mm".into(),
+                value: self.pitch_mm.to_string(),
+                fix: format!(
+                    "gives {holes:.3e} mirror holes, more than the {MAX_HOLES:.0e} this software handles; the ASUKA3D488 has pitch 0.5 mm (952,576 holes)"
                 ),
             });
         }

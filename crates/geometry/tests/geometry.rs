@@ -131,6 +131,13 @@ fn bad_meshes_get_typed_errors_naming_the_file_and_line() {
     assert!(e.to_string().contains("nan.obj:3"), "{e}");
     let e = io::load_mesh(&write(d, "inf.obj", b"v 0 0 0\nv 1 0 inf\nv 0 1 0\nf 1 2 3\n")).unwrap_err();
     assert!(matches!(e, GeometryError::Parse { line: Some(2), .. }), "{e}");
+    let e =
+        io::load_mesh(&write(d, "uvnan.obj", b"v 0 0 0\nv 1 0 0\nv 0 1 0\nvt nan 0\nvt 1 0\nvt 0 1\nf 1/1 2/2 3/3\n"))
+            .unwrap_err();
+    assert!(matches!(e, GeometryError::NonFinite { .. }) && e.to_string().contains("texture"), "{e}");
+    let e =
+        io::load_mesh(&write(d, "minidx.obj", b"v 0 0 0\nv 1 0 0\nv 0 1 0\nf -9223372036854775808 1 2\n")).unwrap_err();
+    assert!(matches!(e, GeometryError::Parse { line: Some(4), .. }), "{e}");
     let e = io::load_mesh(&write(d, "junk.obj", b"v 0 0 zero\n")).unwrap_err();
     assert!(matches!(e, GeometryError::Parse { line: Some(1), .. }), "{e}");
     let e = io::load_mesh(&write(d, "idx.obj", b"v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 7\n")).unwrap_err();

@@ -30,12 +30,22 @@ pub fn load_content_image(path: &Path, max_side: u32) -> Result<LinearImage> {
 /// [`load_content_image`] with a choice of [`Encoding`].
 pub fn load_content_image_as(path: &Path, max_side: u32, encoding: Encoding) -> Result<LinearImage> {
     let err = |message: String| MaskError::Image { path: path.to_owned(), message };
-    let img = image::ImageReader::open(path)
+    let mut reader = image::ImageReader::open(path)
         .map_err(|e| err(e.to_string()))?
         .with_guessed_format()
-        .map_err(|e| err(e.to_string()))?
-        .decode()
         .map_err(|e| err(e.to_string()))?;
+    let mut limits = image::Limits::default();
+    limits.max_image_width = Some(16_384);
+    limits.max_image_height = Some(16_384);
+    limits.max_alloc = Some(1 << 30);
+    reader.limits(limits);
+    let mut img = reader.decode().map_err(|e| err(e.to_string()))?;
+    // Shrink large images in 16-bit first so the float copy below stays small (at most 4x the
+    // final size in each direction: the sRGB decoding then sees nearly final pixels).
+    let cap = 4 * max_side.max(1);
+    if img.width().max(img.height()) > cap {
+        img = image::DynamicImage::ImageRgb16(img.to_rgb16()).resize(cap, cap, FilterType::Triangle);
+    }
     let rgb = img.to_rgb32f();
     let (w, h) = rgb.dimensions();
     if w == 0 || h == 0 {

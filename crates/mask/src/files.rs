@@ -623,6 +623,8 @@ pub fn write_mask_dir(
     title: &str,
 ) -> Result<MaskFiles> {
     cfg.validate()?;
+    // Fail on an impossible sheet layout before anything is written.
+    layout(holes, cfg)?;
     let lit: Vec<bool> = flux.stray.iter().zip(&flux.converging).map(|(s, c)| *s > 0.0 || *c > 0.0).collect();
     write_ratio_png(&dir.join("rho.png"), holes, &sol.ratio, &lit, 2.0)?;
     if !sol.curve.is_empty() {

@@ -91,8 +91,15 @@ fn accelerated_mask_agrees_with_brute_force() {
         }
     }
     let agree = same as f64 / ids.len() as f64;
-    assert!(agree >= 0.995, "same mask bit on {:.2} % of {} holes", 100.0 * agree, ids.len());
     let e = |a: [f64; 4]| a[0] / a[1] + a[2] / a[3];
+    println!(
+        "fast vs brute force: same bit on {:.2} % of {} holes; sample E {:.4} vs {:.4}",
+        100.0 * agree,
+        ids.len(),
+        e(e_fast),
+        e(e_brute)
+    );
+    assert!(agree >= 0.995, "same mask bit on {:.2} % of {} holes", 100.0 * agree, ids.len());
     assert!((e(e_fast) / e(e_brute) - 1.0).abs() < 0.005, "E {} vs {}", e(e_fast), e(e_brute));
 }
 

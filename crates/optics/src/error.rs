@@ -39,6 +39,9 @@ pub enum OpticsError {
         /// Number of values given.
         pixels: usize,
     },
+    /// The plate or the target is invalid.
+    #[error(transparent)]
+    Geometry(#[from] geometry::GeometryError),
     /// Radiance lists do not match the elements.
     #[error("radiance set {set} has {got} values for {expected} surface elements")]
     RadianceLength {

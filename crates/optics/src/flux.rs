@@ -118,11 +118,25 @@ pub struct Scene {
 impl Scene {
     /// Prepare a scene. The target must lie wholly under the plate.
     pub fn new(plate: Plate, optics: PlateOptics, target: Mesh, config: &FluxConfig) -> Result<Scene> {
+        plate.validate()?;
+        target.validate("target")?;
         optics.validate()?;
         config.validate()?;
-        let max_z = target.positions.iter().map(|p| p.z).fold(f64::NEG_INFINITY, f64::max);
-        if max_z.is_nan() || max_z >= 0.0 {
+        let max_z = target.aabb().map_or(f64::NAN, |b| b.max.z);
+        if max_z.is_nan() || max_z >= -0.5 * plate.thickness_mm {
             return Err(OpticsError::TargetCrossesPlate { max_z_mm: max_z });
+        }
+        // Bound the work before sampling: a mesh in the wrong unit would ask for billions.
+        let estimate = target.area() / (config.element_mm * config.element_mm);
+        if estimate > MAX_ELEMENTS {
+            return Err(OpticsError::InvalidValue {
+                field: "flux.element_mm".into(),
+                value: config.element_mm.to_string(),
+                fix: format!(
+                    "splits the target ({:.0} mm^2) into about {estimate:.2e} elements, more than {MAX_ELEMENTS:.0e}; use larger elements (the paper: 2 mm) or check that the mesh is in millimetres",
+                    target.area()
+                ),
+            });
         }
         let target_elements = sample_surface(&target, config.element_mm);
         let watertight = target.topology().is_watertight();
@@ -172,8 +186,15 @@ impl Scene {
     }
 }
 
-/// All vertices on the inner side of every face plane (within a small tolerance).
+/// The most surface elements a scene may have.
+pub const MAX_ELEMENTS: f64 = 2.0e6;
+
+/// All vertices on the inner side of every face plane (within a small tolerance). Meshes too big
+/// to test cheaply count as non-convex (the occlusion test then runs: correct, only slower).
 fn is_convex(mesh: &Mesh) -> bool {
+    if mesh.triangles.len() as f64 * mesh.positions.len() as f64 > 5.0e7 {
+        return false;
+    }
     let scale = mesh.aabb().map(|b| b.size().length()).unwrap_or(1.0);
     (0..mesh.triangles.len()).all(|t| {
         let n = mesh.cross(t).normalize_or_zero();

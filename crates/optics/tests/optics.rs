@@ -274,6 +274,14 @@ fn bad_parameters_are_named() {
     assert!(o.validate().unwrap_err().to_string().contains("optics.reflectance"));
     let cfg = FluxConfig { node_stride: 0, ..FluxConfig::default() };
     assert!(cfg.validate().unwrap_err().to_string().contains("node_stride"));
+    // Elements so small they would be billions: refused before any is made.
+    let board = Placement::new(300.0, [0.0, 0.0, 0.0]).place(&targets::board(200.0, 200.0, 3.0)).unwrap();
+    let tiny = FluxConfig { element_mm: 0.001, ..FluxConfig::default() };
+    let e = Scene::new(plate, PlateOptics::paper(&plate), board.clone(), &tiny).unwrap_err();
+    assert!(e.to_string().contains("flux.element_mm"), "{e}");
+    // A target reaching into the plate.
+    let close = Placement::new(2.0, [0.0, 0.0, 0.0]).place(&targets::board(50.0, 50.0, 3.0)).unwrap();
+    assert!(Scene::new(plate, PlateOptics::paper(&plate), close, &FluxConfig::default()).is_err());
     // A target facing away from the plate, behind a wall of its own: nothing sees the plate.
     let away = Placement::new(300.0, [0.0, 0.0, 0.0]).place(&targets::board(50.0, 50.0, 3.0)).unwrap();
     let mut flat = away.clone();

@@ -349,6 +349,12 @@ mod tests {
             ("[target]\nbuiltin = \"bunny\"\ndistance_mm = \"far\"\n", "distance_mm"),
             ("[checks]\nclearance_mm = -1\n[target]\nbuiltin = \"bunny\"\ndistance_mm = 300\n", "checks.clearance_mm"),
             ("this is not toml", "test.toml"),
+            ("[plate]\npitch_mm = 0.001\n[target]\nbuiltin = \"bunny\"\ndistance_mm = 300\n", "plate.pitch_mm"),
+            ("[plate]\nsize_mm = [1e9, 488]\n[target]\nbuiltin = \"bunny\"\ndistance_mm = 300\n", "plate.size_mm"),
+            (
+                "[checks]\nplate_samples = 100000\n[target]\nbuiltin = \"bunny\"\ndistance_mm = 300\n",
+                "checks.plate_samples",
+            ),
             ("[optics]\npreset = \"glass\"\n[target]\nbuiltin = \"bunny\"\ndistance_mm = 300\n", "preset"),
             ("[optics]\nreflectance = 1.2\n[target]\nbuiltin = \"bunny\"\ndistance_mm = 300\n", "optics.reflectance"),
             (
