@@ -153,6 +153,11 @@ impl Scene {
         self.convex
     }
 
+    /// Whether the target is closed.
+    pub fn watertight(&self) -> bool {
+        self.watertight
+    }
+
     /// Proxy element `k`: the mirror of target element `k`.
     pub fn proxy_element(&self, k: usize) -> Element {
         let e = self.target_elements[k];
@@ -204,10 +209,10 @@ fn is_convex(mesh: &Mesh) -> bool {
 }
 
 /// Proxy elements in structure-of-arrays form for the inner loop (f32: positions to 1e-5 mm).
-struct Elements {
-    px: Vec<f32>,
-    py: Vec<f32>,
-    pz: Vec<f32>,
+pub(crate) struct Elements {
+    pub(crate) px: Vec<f32>,
+    pub(crate) py: Vec<f32>,
+    pub(crate) pz: Vec<f32>,
     inv_pz: Vec<f32>,
     nx: Vec<f32>,
     ny: Vec<f32>,
@@ -215,12 +220,12 @@ struct Elements {
     /// Element area times hole area.
     aw: Vec<f32>,
     /// Radiance, element-major: `l[k * sets + j]`.
-    l: Vec<f32>,
+    pub(crate) l: Vec<f32>,
     sets: usize,
 }
 
 impl Elements {
-    fn new(scene: &Scene, radiances: &[Vec<f32>]) -> Self {
+    pub(crate) fn new(scene: &Scene, radiances: &[Vec<f32>]) -> Self {
         let active = scene.active_elements();
         let sets = radiances.len();
         let hole_area = scene.holes.hole_area();
@@ -254,7 +259,7 @@ impl Elements {
 
 /// The target seen from a point of the plate plane: per direction pixel, the distance under the
 /// plate (`-z`) of the nearest target surface, `INFINITY` where none.
-struct DirectionRaster {
+pub(crate) struct DirectionRaster {
     g0: DVec2,
     inv_cell: f64,
     nx: usize,
@@ -266,7 +271,7 @@ struct DirectionRaster {
 }
 
 impl DirectionRaster {
-    fn new(target: &Mesh, watertight: bool, h: DVec2, resolution: usize, scratch: &mut Vec<DVec3>) -> Self {
+    pub(crate) fn new(target: &Mesh, watertight: bool, h: DVec2, resolution: usize, scratch: &mut Vec<DVec3>) -> Self {
         // Gnomonic coordinates and depth of every vertex.
         scratch.clear();
         scratch.extend(target.positions.iter().map(|x| {
@@ -372,13 +377,23 @@ impl DirectionRaster {
 
     #[inline(always)]
     fn covered(&self, gx: f32, gy: f32) -> bool {
+        self.depth_at(gx, gy).is_some()
+    }
+
+    /// The depth (`-z`) of the nearest target surface in direction `g`, if any.
+    #[inline(always)]
+    pub(crate) fn depth_at(&self, gx: f32, gy: f32) -> Option<f32> {
         let qx = (gx - self.g0f[0]) * self.inv_cell_f;
         let qy = (gy - self.g0f[1]) * self.inv_cell_f;
         if !(qx >= 0.0 && qy >= 0.0) {
-            return false;
+            return None;
         }
         let (x, y) = (qx as usize, qy as usize);
-        x < self.nx && y < self.ny && self.depth[y * self.nx + x] < f32::INFINITY
+        if x >= self.nx || y >= self.ny {
+            return None;
+        }
+        let d = self.depth[y * self.nx + x];
+        (d < f32::INFINITY).then_some(d)
     }
 
     /// The largest nearest-depth of the 2 x 2 pixel centres around `g` (`INFINITY` where one is
@@ -400,18 +415,18 @@ impl DirectionRaster {
 }
 
 /// The nodes: lattice points every `stride` holes that some hole interpolates from.
-struct Nodes {
-    a0: i32,
-    b0: i32,
-    stride: i32,
+pub(crate) struct Nodes {
+    pub(crate) a0: i32,
+    pub(crate) b0: i32,
+    pub(crate) stride: i32,
     na: usize,
     nb: usize,
     /// `(i, j)` of every node some hole needs.
-    active: Vec<(u32, u32)>,
+    pub(crate) active: Vec<(u32, u32)>,
 }
 
 impl Nodes {
-    fn new(holes: &HoleGrid, stride: usize) -> Self {
+    pub(crate) fn new(holes: &HoleGrid, stride: usize) -> Self {
         let g = stride as i32;
         let a0 = holes.a_min;
         let b0 = (holes.a_min..=holes.a_max()).map(|a| holes.row_range(a).start).min().unwrap_or(0);
@@ -485,32 +500,121 @@ pub fn compute_fluxes(
     let nh = scene.holes.len();
     let mut result: Vec<HoleFlux> =
         (0..sets).map(|_| HoleFlux { stray: vec![0.0; nh], converging: vec![0.0; nh] }).collect();
-    let g = nodes.stride as f64;
-    let mut id = 0usize;
-    for a in scene.holes.a_min..=scene.holes.a_max() {
-        let fa = (a - nodes.a0) as f64 / g;
-        let i0 = fa.floor() as usize;
-        let ta = fa - i0 as f64;
-        for b in scene.holes.row_range(a) {
-            let fb = (b - nodes.b0) as f64 / g;
-            let j0 = fb.floor() as usize;
-            let tb = fb - j0 as f64;
-            let at = |i: usize, j: usize, q: usize| grid[(i * nodes.nb + j) * 2 * sets + q];
-            for q in 0..2 * sets {
-                let v = (1.0 - ta) * ((1.0 - tb) * at(i0, j0, q) + tb * at(i0, (j0 + 1).min(nodes.nb - 1), q))
-                    + ta * ((1.0 - tb) * at((i0 + 1).min(nodes.na - 1), j0, q)
-                        + tb * at((i0 + 1).min(nodes.na - 1), (j0 + 1).min(nodes.nb - 1), q));
-                let set = &mut result[q / 2];
-                if q % 2 == 0 {
-                    set.stray[id] = v as f32;
-                } else {
-                    set.converging[id] = v as f32;
-                }
+    nodes.for_each_hole(&scene.holes, |id, corners| {
+        for q in 0..2 * sets {
+            let v: f64 = corners.iter().map(|&(n, w)| w * grid[n * 2 * sets + q]).sum();
+            let set = &mut result[q / 2];
+            if q % 2 == 0 {
+                set.stray[id] = v as f32;
+            } else {
+                set.converging[id] = v as f32;
             }
-            id += 1;
+        }
+    });
+    Ok(result)
+}
+
+impl Nodes {
+    /// Call `f(hole id, [(node grid index, bilinear weight); 4])` for every hole, in id order.
+    fn for_each_hole(&self, holes: &HoleGrid, mut f: impl FnMut(usize, [(usize, f64); 4])) {
+        let g = self.stride as f64;
+        let mut id = 0usize;
+        for a in holes.a_min..=holes.a_max() {
+            let fa = (a - self.a0) as f64 / g;
+            let i0 = fa.floor() as usize;
+            let ta = fa - i0 as f64;
+            let i1 = (i0 + 1).min(self.na - 1);
+            for b in holes.row_range(a) {
+                let fb = (b - self.b0) as f64 / g;
+                let j0 = fb.floor() as usize;
+                let tb = fb - j0 as f64;
+                let j1 = (j0 + 1).min(self.nb - 1);
+                f(
+                    id,
+                    [
+                        (i0 * self.nb + j0, (1.0 - ta) * (1.0 - tb)),
+                        (i0 * self.nb + j1, (1.0 - ta) * tb),
+                        (i1 * self.nb + j0, ta * (1.0 - tb)),
+                        (i1 * self.nb + j1, ta * tb),
+                    ],
+                );
+                id += 1;
+            }
         }
     }
-    Ok(result)
+}
+
+/// For each active node (in `nodes.active` order), the sum over the open holes of the node's
+/// bilinear weight: what one node value stands for in the sum over holes.
+pub(crate) fn node_weights(scene: &Scene, nodes: &Nodes, open: Option<&[bool]>) -> Vec<f64> {
+    let mut grid = vec![0f64; nodes.na * nodes.nb];
+    nodes.for_each_hole(&scene.holes, |id, corners| {
+        if open.is_none_or(|o| o[id]) {
+            for (n, w) in corners {
+                grid[n] += w;
+            }
+        }
+    });
+    nodes.active.iter().map(|&(i, j)| grid[i as usize * nodes.nb + j as usize]).collect()
+}
+
+/// The physics of one (node, element) pair.
+pub(crate) struct PairTerms {
+    /// Eq. 1 per unit radiance: element area x hole solid angle x outgoing cosine.
+    pub(crate) geo: f64,
+    /// `(top deflected, top straight, bottom deflected, bottom straight)` energy fractions.
+    pub(crate) splits: (f64, f64, f64, f64),
+    /// Gnomonic coordinate of the undeflected stray ray: `(H - P)_xy / P_z`.
+    pub(crate) g: DVec2,
+}
+
+/// Eq. 1 and 2 for node `h` and active element `k`; `None` when the element faces away from the
+/// node or the proxy hides it (Eq. 1's visibility).
+#[inline(always)]
+pub(crate) fn pair_terms(
+    scene: &Scene,
+    els: &Elements,
+    raster: &DirectionRaster,
+    h: DVec2,
+    k: usize,
+    tol: f32,
+) -> Option<PairTerms> {
+    let o = &scene.optics;
+    let (hx, hy) = (h.x as f32, h.y as f32);
+    let (dx, dy, pz) = (hx - els.px[k], hy - els.py[k], els.pz[k]);
+    let d2 = dx * dx + dy * dy + pz * pz;
+    let inv_d = 1.0 / d2.sqrt();
+    let cos_out = (els.nx[k] * dx + els.ny[k] * dy - els.nz[k] * pz) * inv_d;
+    if cos_out <= 0.0 {
+        return None;
+    }
+    let ipz = els.inv_pz[k];
+    let (gx, gy) = (dx * ipz, dy * ipz);
+    if !scene.convex && pz > raster.nearest_depth_bound(-gx, -gy) + tol {
+        return None;
+    }
+    let cos_in = pz * inv_d;
+    let geo = els.aw[k] * cos_out * cos_in * inv_d * inv_d;
+    // Projected incidence tangents, tan(phi) = |g . e| (inside the glass when refracting).
+    let scale = if o.refractive_index != 1.0 {
+        let n = o.refractive_index as f32;
+        let sin2 = 1.0 - cos_in * cos_in;
+        cos_in / (n * (1.0 - sin2 / (n * n)).max(1e-30).sqrt())
+    } else {
+        1.0
+    };
+    let k_q = (o.aspect() * std::f64::consts::FRAC_1_SQRT_2) as f32 * scale;
+    let qt = k_q * (gx + gy).abs();
+    let qb = k_q * (gx - gy).abs();
+    let splits = if o.reflectance == 1.0 {
+        let tri = |q: f32| 1.0 - ((q - 2.0 * (0.5 * q).floor()) - 1.0).abs();
+        let (t, b) = (tri(qt), tri(qb));
+        (t as f64, 1.0 - t as f64, b as f64, 1.0 - b as f64)
+    } else {
+        let (t, b) = (o.split(qt as f64), o.split(qb as f64));
+        (t.deflected, t.straight, b.deflected, b.straight)
+    };
+    Some(PairTerms { geo: geo as f64, splits, g: DVec2::new(gx as f64, gy as f64) })
 }
 
 /// `[stray_0, converging_0, stray_1, converging_1, ...]` at plate point `h`.
@@ -518,48 +622,11 @@ fn node_flux(scene: &Scene, els: &Elements, h: DVec2, config: &FluxConfig, scrat
     let raster = DirectionRaster::new(&scene.target, scene.watertight, h, config.direction_raster, scratch);
     let sets = els.sets;
     let mut acc = vec![0f64; 2 * sets];
-    let o = &scene.optics;
-    let n = o.refractive_index as f32;
-    let inv_n2 = 1.0 / (n * n);
-    let refract = o.refractive_index != 1.0;
-    // tan(phi) = |g . e| with g = (H - P)_xy / P_z; q = (h / w) tan(phi).
-    let k_q = (o.aspect() * std::f64::consts::FRAC_1_SQRT_2) as f32;
-    let unit_r = o.reflectance == 1.0;
     let tol = config.occlusion_tolerance_mm as f32;
-    let occlusion = !scene.convex;
-    let (hx, hy) = (h.x as f32, h.y as f32);
-    let tri = |q: f32| 1.0 - ((q - 2.0 * (0.5 * q).floor()) - 1.0).abs();
     for k in 0..els.px.len() {
-        let (dx, dy, pz) = (hx - els.px[k], hy - els.py[k], els.pz[k]);
-        let d2 = dx * dx + dy * dy + pz * pz;
-        let inv_d = 1.0 / d2.sqrt();
-        let cos_out = (els.nx[k] * dx + els.ny[k] * dy - els.nz[k] * pz) * inv_d;
-        if cos_out <= 0.0 {
-            continue;
-        }
-        let ipz = els.inv_pz[k];
-        let (gx, gy) = (dx * ipz, dy * ipz);
-        if occlusion && pz > raster.nearest_depth_bound(-gx, -gy) + tol {
-            continue;
-        }
-        let cos_in = pz * inv_d;
-        let geo = els.aw[k] * cos_out * cos_in * inv_d * inv_d;
-        // Projected incidence tangents (inside the glass when refracting).
-        let scale = if refract {
-            let sin2 = 1.0 - cos_in * cos_in;
-            cos_in / (n * (1.0 - sin2 * inv_n2).max(1e-30).sqrt())
-        } else {
-            1.0
-        };
-        let qt = k_q * scale * (gx + gy).abs();
-        let qb = k_q * scale * (gx - gy).abs();
-        let (td, ts, bd, bs) = if unit_r {
-            let (t, b) = (tri(qt), tri(qb));
-            (t, 1.0 - t, b, 1.0 - b)
-        } else {
-            let (t, b) = (o.split(qt as f64), o.split(qb as f64));
-            (t.deflected as f32, t.straight as f32, b.deflected as f32, b.straight as f32)
-        };
+        let Some(p) = pair_terms(scene, els, &raster, h, k, tol) else { continue };
+        let (td, ts, bd, bs) = p.splits;
+        let (gx, gy) = (p.g.x as f32, p.g.y as f32);
         let mut stray = 0.0;
         if raster.covered(gx, gy) {
             stray += ts * bs;
@@ -570,7 +637,7 @@ fn node_flux(scene: &Scene, els: &Elements, h: DVec2, config: &FluxConfig, scrat
         if raster.covered(gy, gx) {
             stray += ts * bd;
         }
-        let (ws, wc) = ((geo * stray) as f64, (geo * td * bd) as f64);
+        let (ws, wc) = (p.geo * stray, p.geo * td * bd);
         let l = &els.l[k * sets..(k + 1) * sets];
         for j in 0..sets {
             acc[2 * j] += ws * l[j] as f64;

@@ -6,6 +6,7 @@
 //! Invariants: pure computation. No file, device or window IO here; progress is reported
 //! through the [`Progress`] trait. Lengths in millimetres, angles in radians.
 
+mod appearance;
 mod content;
 mod error;
 mod flux;
@@ -13,6 +14,10 @@ pub mod holes;
 mod layer;
 pub mod tracer;
 
+pub use appearance::{
+    Appearance, AppearanceConfig, Capsule, Occluder, Psf, TargetImage, TargetView, converging_offset, layer_offsets,
+    stray_landings, target_appearance, traced_offsets,
+};
 pub use content::{Content, LinearImage, element_radiance};
 pub use error::{OpticsError, Result};
 pub use flux::{

@@ -1,0 +1,620 @@
+//! The forward simulation of what the target shows: where the light that leaves the plate lands
+//! on the target, as an irradiance image over the target seen along the plate normal.
+//!
+//! It walks the same (node, element) pairs as [`crate::compute_fluxes`], so its energy is that of
+//! Eq. 3 and 4, and deposits each pair's light where it lands:
+//! - converging light at the mirror point of the proxy element (then blurred by the plate's
+//!   point spread function, [`Psf`], measured with the explicit micro-mirror tracer);
+//! - each stray class where its ray meets the target (the per-node direction raster gives the
+//!   nearest target surface along the ray);
+//! - through the open holes only (a mask), and not where an [`Occluder`] (a hand) cuts the ray
+//!   between the plate and the target.
+//!
+//! The result is an irradiance per target surface element (flux per mm^2 of target surface, in
+//! units of radiance x sr), rendered on demand as an image along the plate normal
+//! ([`Appearance::render`]).
+
+use geometry::Mesh;
+use glam::{DVec2, DVec3};
+use rayon::prelude::*;
+
+use crate::flux::{DirectionRaster, Elements, Nodes, node_weights};
+use crate::holes::{E_BOTTOM, E_TOP};
+use crate::{FluxConfig, OpticsError, PlateOptics, Progress, Result, Scene, tracer};
+
+/// A capsule: the points within `radius` of the segment `a`-`b` (mm).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Capsule {
+    /// One end of the axis.
+    pub a: DVec3,
+    /// The other end.
+    pub b: DVec3,
+    /// Radius.
+    pub radius: f64,
+}
+
+/// Something in the light's way between the plate and the target, made of capsules (a hand:
+/// palm and fingers).
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct Occluder {
+    /// Its parts.
+    pub capsules: Vec<Capsule>,
+}
+
+impl Occluder {
+    /// Whether the segment from `o` to `o + d` passes through any capsule.
+    pub fn blocks(&self, o: DVec3, d: DVec3) -> bool {
+        self.capsules.iter().any(|c| segment_hits_capsule(o, d, c))
+    }
+}
+
+/// Whether the segment `o + t d`, `t in [0, 1]`, comes within `c.radius` of the capsule's axis.
+fn segment_hits_capsule(o: DVec3, d: DVec3, c: &Capsule) -> bool {
+    // Closest points between two segments (Ericson, Real-Time Collision Detection, 5.1.9).
+    let (p1, q1, p2, q2) = (o, o + d, c.a, c.b);
+    let (d1, d2, r) = (q1 - p1, q2 - p2, p1 - p2);
+    let (a, e, f) = (d1.length_squared(), d2.length_squared(), d2.dot(r));
+    let (s, t);
+    if a <= 1e-18 && e <= 1e-18 {
+        return r.length_squared() <= c.radius * c.radius;
+    }
+    if a <= 1e-18 {
+        s = 0.0;
+        t = (f / e).clamp(0.0, 1.0);
+    } else {
+        let cc = d1.dot(r);
+        if e <= 1e-18 {
+            t = 0.0;
+            s = (-cc / a).clamp(0.0, 1.0);
+        } else {
+            let b = d1.dot(d2);
+            let denom = a * e - b * b;
+            let mut s0 = if denom > 1e-18 { ((b * f - cc * e) / denom).clamp(0.0, 1.0) } else { 0.0 };
+            let mut t0 = (b * s0 + f) / e;
+            if t0 < 0.0 {
+                t0 = 0.0;
+                s0 = (-cc / a).clamp(0.0, 1.0);
+            } else if t0 > 1.0 {
+                t0 = 1.0;
+                s0 = ((b - cc) / a).clamp(0.0, 1.0);
+            }
+            s = s0;
+            t = t0;
+        }
+    }
+    let (c1, c2) = (p1 + d1 * s, p2 + d2 * t);
+    (c1 - c2).length_squared() <= c.radius * c.radius
+}
+
+/// The systematic offset of converging light: a ray deflected by both layers leaves the plate
+/// displaced from where the thin-plate model (reflection in the mid-plane) puts it, because each
+/// layer reflects about its own middle: along the top layer's normal `e_t` by `-L_t`, along the
+/// bottom layer's `e_b` by `+L_b`, with `L = h (u . e) / |u_z|` the sideways travel through one
+/// layer (inside the glass). So each in-plane component images as if the mirror plane were the
+/// middle of its own layer: the real image is astigmatic, the two foci 2 h apart in depth.
+pub fn converging_offset(optics: &PlateOptics, u: DVec3) -> DVec2 {
+    let (top, bottom) = layer_offsets(optics, DVec2::new(u.x, u.y) / -u.z);
+    top + bottom
+}
+
+/// The in-plane offsets `(-L_t e_t, +L_b e_b)` of [`converging_offset`] for the incoming
+/// direction with gnomonic coordinate `g` (`u ~ (g_x, g_y, -1)`): a ray the top layer deflects
+/// leaves shifted by the first, one the bottom layer deflects by the second (stray classes too).
+pub fn layer_offsets(optics: &PlateOptics, g: DVec2) -> (DVec2, DVec2) {
+    let u = DVec3::new(g.x, g.y, -1.0).normalize();
+    let n = optics.refractive_index;
+    let (ux, uy) = (u.x / n, u.y / n);
+    let uz = (1.0 - ux * ux - uy * uy).max(1e-300).sqrt();
+    let h = optics.mirror_height_mm;
+    let lt = h * (ux * E_TOP.x + uy * E_TOP.y) / uz;
+    let lb = h * (ux * E_BOTTOM.x + uy * E_BOTTOM.y) / uz;
+    (-E_TOP * lt, E_BOTTOM * lb)
+}
+
+/// A blur kernel on a square grid of `cell_mm`, centred, weights summing to 1.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Psf {
+    /// Grid cell (mm).
+    pub cell_mm: f64,
+    /// Kernel half-width in cells: the kernel is `(2 r + 1)^2`.
+    pub radius: usize,
+    /// Weights, row-major from (-r, +r) (row 0 at +y), summing to 1.
+    pub weights: Vec<f64>,
+    /// Mean displacement of the samples (mm).
+    pub mean_mm: DVec2,
+    /// Root-mean-square displacement (mm).
+    pub rms_mm: f64,
+}
+
+impl Psf {
+    /// A kernel from weighted displacement samples (mm).
+    pub fn from_samples(samples: &[(DVec2, f64)], cell_mm: f64) -> Psf {
+        let total: f64 = samples.iter().map(|s| s.1).sum::<f64>().max(f64::MIN_POSITIVE);
+        let mean = samples.iter().map(|(d, w)| *d * *w).sum::<DVec2>() / total;
+        let rms = (samples.iter().map(|(d, w)| d.length_squared() * w).sum::<f64>() / total).sqrt();
+        let reach = samples.iter().map(|(d, _)| d.x.abs().max(d.y.abs())).fold(0.0, f64::max);
+        let radius = ((reach / cell_mm).round() as usize).min(64);
+        let side = 2 * radius + 1;
+        let mut weights = vec![0.0; side * side];
+        for (d, w) in samples {
+            let ix = ((d.x / cell_mm).round() as i64 + radius as i64).clamp(0, side as i64 - 1) as usize;
+            let iy = ((-d.y / cell_mm).round() as i64 + radius as i64).clamp(0, side as i64 - 1) as usize;
+            weights[iy * side + ix] += w / total;
+        }
+        if samples.is_empty() {
+            weights[radius * side + radius] = 1.0;
+        }
+        Psf { cell_mm, radius, weights, mean_mm: mean, rms_mm: rms }
+    }
+
+    /// The part of the converging blur that [`converging_offset`] does not explain: trace
+    /// `rays` both-deflected rays per direction in `directions` (unit, `z < 0`) through one
+    /// hole with the explicit tracer and histogram where each really leaves the plate (followed
+    /// back to the mid-plane), minus the ideal point, minus the systematic offset. Seeded.
+    pub fn residual_from_tracer(
+        optics: &PlateOptics,
+        directions: &[DVec3],
+        rays: usize,
+        cell_mm: f64,
+        seed: u64,
+    ) -> Psf {
+        let samples: Vec<(DVec2, f64)> = directions
+            .iter()
+            .flat_map(|&u| traced_offsets(optics, u, rays, seed))
+            .map(|(d, u)| (d - converging_offset(optics, u), 1.0))
+            .collect();
+        Psf::from_samples(&samples, cell_mm)
+    }
+
+    /// The converging light's blur at target point `x` (on an element with normal `normal`): the
+    /// flux-weighted spread of [`converging_offset`] over the open holes the light comes through
+    /// (every `step`-th hole), convolved with the tracer's `residual`.
+    pub fn at_point(scene: &Scene, x: DVec3, open: Option<&[bool]>, residual: &Psf, step: usize) -> Psf {
+        // Light reaching x comes from its mirror point p on the proxy.
+        let p = DVec3::new(x.x, x.y, -x.z);
+        let mut samples = Vec::new();
+        for id in (0..scene.holes.len()).step_by(step.max(1)) {
+            if open.is_some_and(|o| !o[id]) {
+                continue;
+            }
+            let h = scene.holes.position(id);
+            let d = DVec3::new(h.x, h.y, 0.0) - p;
+            let u = d.normalize();
+            let paths = scene.optics.paths(u);
+            let w = paths.both * (-u.z) / d.length_squared();
+            if w > 0.0 {
+                let off = converging_offset(&scene.optics, u);
+                // Spread each hole's sample over the residual kernel.
+                let side = 2 * residual.radius + 1;
+                for (i, rw) in residual.weights.iter().enumerate() {
+                    if *rw > 0.0 {
+                        let kx = (i % side) as f64 - residual.radius as f64;
+                        let ky = residual.radius as f64 - (i / side) as f64;
+                        samples.push((off + DVec2::new(kx, ky) * residual.cell_mm, w * rw));
+                    }
+                }
+            }
+        }
+        Psf::from_samples(&samples, residual.cell_mm)
+    }
+
+    /// Convolve a `width x height` image with the kernel resampled to `pixel_mm` (zero outside).
+    pub fn apply(&self, img: &[f32], width: usize, height: usize, pixel_mm: f64) -> Vec<f32> {
+        // Resample the kernel to the image's pixels.
+        let side = 2 * self.radius + 1;
+        let r = ((self.radius as f64 * self.cell_mm / pixel_mm).round() as i64).max(0);
+        let kside = (2 * r + 1) as usize;
+        let mut k = vec![0.0; kside * kside];
+        for (i, w) in self.weights.iter().enumerate() {
+            let dx = ((i % side) as f64 - self.radius as f64) * self.cell_mm / pixel_mm;
+            let dy = ((i / side) as f64 - self.radius as f64) * self.cell_mm / pixel_mm;
+            let (x, y) = ((dx.round() as i64 + r) as usize, (dy.round() as i64 + r) as usize);
+            k[y * kside + x] += w;
+        }
+        let mut out = vec![0f32; img.len()];
+        out.par_chunks_mut(width).enumerate().for_each(|(y, row)| {
+            for (x, o) in row.iter_mut().enumerate() {
+                let mut acc = 0.0;
+                for ky in -r..=r {
+                    // Light displaced by +ky rows came from ky rows back.
+                    let sy = y as i64 - ky;
+                    if sy < 0 || sy >= height as i64 {
+                        continue;
+                    }
+                    for kx in -r..=r {
+                        let sx = x as i64 - kx;
+                        if sx < 0 || sx >= width as i64 {
+                            continue;
+                        }
+                        acc += k[((ky + r) as usize) * kside + (kx + r) as usize]
+                            * img[sy as usize * width + sx as usize] as f64;
+                    }
+                }
+                *o = acc as f32;
+            }
+        });
+        out
+    }
+}
+
+/// `(real - ideal exit point at the mid-plane, u)` of both-deflected rays traced through one hole.
+pub fn traced_offsets(optics: &PlateOptics, u: DVec3, rays: usize, seed: u64) -> Vec<(DVec2, DVec3)> {
+    let mut state = seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) | 1;
+    let mut rnd = || {
+        state ^= state << 13;
+        state ^= state >> 7;
+        state ^= state << 17;
+        (state >> 11) as f64 / (1u64 << 53) as f64
+    };
+    let h = optics.mirror_height_mm;
+    let n = optics.refractive_index;
+    let mut out = Vec::new();
+    for _ in 0..rays {
+        // A random point in one hole (the unit cell of the two layers), at the top (z = 0).
+        let entry = E_TOP * (rnd() * optics.pitch_mm) + E_BOTTOM * (rnd() * optics.pitch_mm);
+        let t = tracer::trace(optics, entry, u);
+        if t.top_reflections % 2 == 1 && t.bottom_reflections % 2 == 1 {
+            // Inside the glass the in-plane slope is scaled by 1/n; follow both rays to z = -h.
+            let slope = |d: DVec3| {
+                let (dx, dy) = (d.x / n, d.y / n);
+                DVec2::new(dx, dy) / (1.0 - dx * dx - dy * dy).max(1e-300).sqrt()
+            };
+            let ideal = entry + slope(u) * h;
+            let real = t.exit_point - slope(t.exit_direction) * h;
+            out.push((real - ideal, u));
+        }
+    }
+    out
+}
+
+/// An orthographic image grid over the target along the plate normal.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TargetView {
+    /// x of the left edge (mm).
+    pub x0: f64,
+    /// y of the top edge (mm).
+    pub y0: f64,
+    /// Pixel size (mm).
+    pub pixel_mm: f64,
+    /// Pixels across.
+    pub width: usize,
+    /// Pixels down.
+    pub height: usize,
+}
+
+impl TargetView {
+    /// A view of `target` whose longer side has `pixels` pixels.
+    pub fn of(target: &Mesh, pixels: usize) -> TargetView {
+        let bb = target.aabb().unwrap_or(geometry::Aabb { min: DVec3::ZERO, max: DVec3::ONE });
+        let size = bb.size();
+        let pixel_mm = size.x.max(size.y).max(1e-9) / pixels.max(1) as f64;
+        TargetView {
+            x0: bb.min.x,
+            y0: bb.max.y,
+            pixel_mm,
+            width: ((size.x / pixel_mm).ceil() as usize).clamp(1, pixels.max(1)),
+            height: ((size.y / pixel_mm).ceil() as usize).clamp(1, pixels.max(1)),
+        }
+    }
+
+    /// The pixel a point falls in (points on the far edges count in the last pixel).
+    #[inline]
+    pub fn pixel(&self, x: f64, y: f64) -> Option<usize> {
+        let px = ((x - self.x0) / self.pixel_mm).floor();
+        let py = ((self.y0 - y) / self.pixel_mm).floor();
+        let tol = 1e-3;
+        if px < -tol || py < -tol || px > self.width as f64 + tol || py > self.height as f64 + tol {
+            return None;
+        }
+        let px = (px.max(0.0) as usize).min(self.width - 1);
+        let py = (py.max(0.0) as usize).min(self.height - 1);
+        Some(py * self.width + px)
+    }
+
+    /// Centre of pixel `(px, py)` in plate coordinates.
+    pub fn center(&self, px: usize, py: usize) -> DVec2 {
+        DVec2::new(self.x0 + (px as f64 + 0.5) * self.pixel_mm, self.y0 - (py as f64 + 0.5) * self.pixel_mm)
+    }
+}
+
+/// Finds the target element nearest a point (a grid of cells over x and y, 3-D distance).
+struct ElementIndex {
+    x0: f64,
+    y0: f64,
+    cell: f64,
+    nx: usize,
+    ny: usize,
+    start: Vec<u32>,
+    ids: Vec<u32>,
+}
+
+impl ElementIndex {
+    fn new(scene: &Scene, cell: f64) -> Self {
+        let bb = scene.target.aabb().unwrap_or(geometry::Aabb { min: DVec3::ZERO, max: DVec3::ONE });
+        let nx = ((bb.size().x / cell).ceil() as usize).max(1);
+        let ny = ((bb.size().y / cell).ceil() as usize).max(1);
+        let cell_of = |p: DVec3| {
+            let ix = (((p.x - bb.min.x) / cell) as usize).min(nx - 1);
+            let iy = (((p.y - bb.min.y) / cell) as usize).min(ny - 1);
+            iy * nx + ix
+        };
+        let mut count = vec![0u32; nx * ny + 1];
+        for e in &scene.target_elements {
+            count[cell_of(e.center) + 1] += 1;
+        }
+        for i in 1..count.len() {
+            count[i] += count[i - 1];
+        }
+        let mut fill = count.clone();
+        let mut ids = vec![0u32; scene.target_elements.len()];
+        for (k, e) in scene.target_elements.iter().enumerate() {
+            let c = cell_of(e.center);
+            ids[fill[c] as usize] = k as u32;
+            fill[c] += 1;
+        }
+        ElementIndex { x0: bb.min.x, y0: bb.min.y, cell, nx, ny, start: count, ids }
+    }
+
+    fn nearest(&self, scene: &Scene, p: DVec3) -> Option<usize> {
+        let fx = ((p.x - self.x0) / self.cell).floor() as i64;
+        let fy = ((p.y - self.y0) / self.cell).floor() as i64;
+        let mut best: Option<(usize, f64)> = None;
+        for iy in (fy - 1).max(0)..=(fy + 1).min(self.ny as i64 - 1) {
+            for ix in (fx - 1).max(0)..=(fx + 1).min(self.nx as i64 - 1) {
+                let c = iy as usize * self.nx + ix as usize;
+                for &k in &self.ids[self.start[c] as usize..self.start[c + 1] as usize] {
+                    let d = (scene.target_elements[k as usize].center - p).length_squared();
+                    if best.is_none_or(|b| d < b.1) {
+                        best = Some((k as usize, d));
+                    }
+                }
+            }
+        }
+        best.map(|b| b.0)
+    }
+}
+
+/// Settings of [`target_appearance`].
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct AppearanceConfig {
+    /// The flux evaluation's settings (elements, nodes).
+    pub flux: FluxConfig,
+    /// Treat the plate as ideal: every ray deflected by both layers (no stray light).
+    pub idealised: bool,
+}
+
+/// What the target shows: irradiance (flux per mm^2 of target surface, in units of radiance x
+/// sr) on each target surface element.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Appearance {
+    /// Converging irradiance per target element (the thin-plate landing; see [`Psf`] for the blur).
+    pub converging: Vec<f32>,
+    /// Stray irradiance per target element.
+    pub stray: Vec<f32>,
+    /// Converging flux that reached the target (sum of the deposits).
+    pub converging_flux: f64,
+    /// Stray flux that reached the target.
+    pub stray_flux: f64,
+}
+
+/// An image of the target along the plate normal.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TargetImage {
+    /// Its grid.
+    pub view: TargetView,
+    /// Values, row-major; zero where the view sees no target.
+    pub pixels: Vec<f32>,
+    /// Whether the view sees target surface in each pixel.
+    pub covered: Vec<bool>,
+}
+
+impl Appearance {
+    /// Render per-element values (e.g. `converging`, or their sum with `stray`) as an image:
+    /// each pixel takes the value of the target surface nearest to the plate above it, smoothed
+    /// over the elements around it (a tent of one element size), then blurred by `psf` if given.
+    pub fn render(scene: &Scene, values: &[f32], view: &TargetView, element_mm: f64, psf: Option<&Psf>) -> TargetImage {
+        let caster = geometry::RayCaster::new(&scene.target);
+        let index = ElementIndex::new(scene, element_mm.max(view.pixel_mm));
+        let z_top = scene.target.aabb().map_or(0.0, |b| b.max.z) + 1.0;
+        let n = view.width * view.height;
+        let mut pixels = vec![0f32; n];
+        let mut covered = vec![false; n];
+        pixels.par_iter_mut().zip(covered.par_iter_mut()).enumerate().for_each(|(i, (px, cov))| {
+            let c = view.center(i % view.width, i / view.width);
+            // The surface seen from the plate side along -z.
+            let Some(hit) = caster.first_hit(DVec3::new(c.x, c.y, z_top), DVec3::NEG_Z, 0.0, f64::INFINITY, None)
+            else {
+                return;
+            };
+            let p = DVec3::new(c.x, c.y, z_top - hit.t);
+            *cov = true;
+            // Tent-weighted average of the elements near p (on the same side of the surface).
+            let (mut acc, mut wsum) = (0.0, 0.0);
+            let r = element_mm.max(view.pixel_mm);
+            let fx = ((p.x - index.x0) / index.cell).floor() as i64;
+            let fy = ((p.y - index.y0) / index.cell).floor() as i64;
+            for iy in (fy - 1).max(0)..=(fy + 1).min(index.ny as i64 - 1) {
+                for ix in (fx - 1).max(0)..=(fx + 1).min(index.nx as i64 - 1) {
+                    let cell = iy as usize * index.nx + ix as usize;
+                    for &k in &index.ids[index.start[cell] as usize..index.start[cell + 1] as usize] {
+                        let e = &scene.target_elements[k as usize];
+                        let d = (e.center - p).length();
+                        let w = (1.0 - d / r).max(0.0)
+                            * f64::from(u8::from(e.normal.dot(scene.target.cross(hit.triangle as usize)) > 0.0));
+                        acc += w * values[k as usize] as f64;
+                        wsum += w;
+                    }
+                }
+            }
+            if wsum > 0.0 {
+                *px = (acc / wsum) as f32;
+            } else if let Some(k) = index.nearest(scene, p) {
+                *px = values[k];
+            }
+        });
+        if let Some(psf) = psf {
+            pixels = psf.apply(&pixels, view.width, view.height, view.pixel_mm);
+            for (p, c) in pixels.iter_mut().zip(&covered) {
+                if !c {
+                    *p = 0.0;
+                }
+            }
+        }
+        TargetImage { view: *view, pixels, covered }
+    }
+}
+
+/// Simulate the target's irradiance for proxy radiance `radiance` (per element, as for
+/// [`crate::compute_fluxes`]), through the holes with `open[i]` true (all when `None`), with an
+/// optional occluder between the plate and the target.
+pub fn target_appearance(
+    scene: &Scene,
+    radiance: &[f32],
+    open: Option<&[bool]>,
+    occluder: Option<&Occluder>,
+    config: &AppearanceConfig,
+    progress: &dyn Progress,
+) -> Result<Appearance> {
+    config.flux.validate()?;
+    if radiance.len() != scene.target_elements.len() {
+        return Err(OpticsError::RadianceLength { set: 0, got: radiance.len(), expected: scene.target_elements.len() });
+    }
+    if let Some(o) = open
+        && o.len() != scene.holes.len()
+    {
+        return Err(OpticsError::InvalidValue {
+            field: "mask".into(),
+            value: format!("{} holes", o.len()),
+            fix: format!("the mask must have one entry per hole of the plate ({})", scene.holes.len()),
+        });
+    }
+    let ne = scene.target_elements.len();
+    let active = scene.active_elements();
+    let els = Elements::new(scene, std::slice::from_ref(&radiance.to_vec()));
+    let index = ElementIndex::new(scene, 2.0 * config.flux.element_mm);
+    let nodes = Nodes::new(&scene.holes, config.flux.node_stride);
+    let weights = node_weights(scene, &nodes, open);
+    progress.start(nodes.active.len() as u64);
+    let ctx = DepositContext { scene, els: &els, active: &active, occluder, config, index: &index };
+    let (conv, stray) = nodes
+        .active
+        .par_chunks(32)
+        .enumerate()
+        .fold(
+            || (vec![0f64; ne], vec![0f64; ne]),
+            |(mut conv, mut stray), (c, chunk)| {
+                let mut scratch = Vec::new();
+                for (n, &(i, j)) in chunk.iter().enumerate() {
+                    let weight = weights[c * 32 + n];
+                    if weight <= 0.0 {
+                        continue;
+                    }
+                    let a = nodes.a0 + nodes.stride * i as i32;
+                    let b = nodes.b0 + nodes.stride * j as i32;
+                    let h = scene.holes.cell_center(a as f64, b as f64);
+                    ctx.deposit_node(h, weight, &mut scratch, &mut conv, &mut stray);
+                }
+                progress.advance(chunk.len() as u64);
+                (conv, stray)
+            },
+        )
+        .reduce(
+            || (vec![0f64; ne], vec![0f64; ne]),
+            |(mut a, mut b), (c, d)| {
+                a.iter_mut().zip(&c).for_each(|(x, y)| *x += y);
+                b.iter_mut().zip(&d).for_each(|(x, y)| *x += y);
+                (a, b)
+            },
+        );
+    let per_area =
+        |v: &[f64]| -> Vec<f32> { v.iter().zip(&scene.target_elements).map(|(f, e)| (f / e.area) as f32).collect() };
+    Ok(Appearance {
+        converging: per_area(&conv),
+        stray: per_area(&stray),
+        converging_flux: conv.iter().sum(),
+        stray_flux: stray.iter().sum(),
+    })
+}
+
+struct DepositContext<'a> {
+    scene: &'a Scene,
+    els: &'a Elements,
+    active: &'a [usize],
+    occluder: Option<&'a Occluder>,
+    config: &'a AppearanceConfig,
+    index: &'a ElementIndex,
+}
+
+impl DepositContext<'_> {
+    fn deposit_node(&self, h: DVec2, weight: f64, scratch: &mut Vec<DVec3>, conv: &mut [f64], stray: &mut [f64]) {
+        let scene = self.scene;
+        let els = self.els;
+        let raster =
+            DirectionRaster::new(&scene.target, scene.watertight(), h, self.config.flux.direction_raster, scratch);
+        let h3 = DVec3::new(h.x, h.y, 0.0);
+        let tol = self.config.flux.occlusion_tolerance_mm as f32;
+        for k in 0..els.px.len() {
+            let Some(pair) = crate::flux::pair_terms(scene, els, &raster, h, k, tol) else { continue };
+            let l = els.l[k] as f64 * weight;
+            let target_k = self.active[k];
+            let (td, ts, bd, bs) = if self.config.idealised { (1.0, 0.0, 1.0, 0.0) } else { pair.splits };
+            // Converging: to the mirror point of the element, which is target element k.
+            let e_conv = pair.geo * td * bd * l;
+            if e_conv > 0.0 {
+                let land = scene.target_elements[target_k].center;
+                if self.occluder.is_none_or(|o| !o.blocks(h3, land - h3)) {
+                    conv[target_k] += e_conv;
+                }
+            }
+            if self.config.idealised {
+                continue;
+            }
+            // Stray: where each class's ray meets the target, leaving the plate shifted by the
+            // offset of the layer that deflected it.
+            let g = pair.g;
+            let (off_t, off_b) = layer_offsets(&scene.optics, g);
+            for (gc, frac, off) in [
+                (g, ts * bs, DVec2::ZERO),
+                (DVec2::new(-g.y, -g.x), td * bs, off_t),
+                (DVec2::new(g.y, g.x), ts * bd, off_b),
+            ] {
+                if frac <= 0.0 {
+                    continue;
+                }
+                let Some(d) = shifted_depth(&raster, gc, off) else { continue };
+                let land = DVec3::new(h.x + off.x + gc.x * d, h.y + off.y + gc.y * d, -d);
+                if self.occluder.is_some_and(|o| o.blocks(h3, land - h3)) {
+                    continue;
+                }
+                if let Some(t) = self.index.nearest(scene, land) {
+                    stray[t] += pair.geo * frac * l;
+                }
+            }
+        }
+    }
+}
+
+/// Where the three stray classes (neither, top only, bottom only) of the ray from proxy point `p`
+/// through plate point `h` meet the target, as the simulation deposits them (from the per-node
+/// direction raster); `None` where a class misses the target.
+pub fn stray_landings(scene: &Scene, h: DVec2, p: DVec3, config: &FluxConfig) -> [Option<DVec3>; 3] {
+    let mut scratch = Vec::new();
+    let raster = DirectionRaster::new(&scene.target, scene.watertight(), h, config.direction_raster, &mut scratch);
+    let g = DVec2::new(h.x - p.x, h.y - p.y) / p.z;
+    let (off_t, off_b) = layer_offsets(&scene.optics, g);
+    [(g, DVec2::ZERO), (DVec2::new(-g.y, -g.x), off_t), (DVec2::new(g.y, g.x), off_b)].map(|(gc, off)| {
+        shifted_depth(&raster, gc, off).map(|d| DVec3::new(h.x + off.x + gc.x * d, h.y + off.y + gc.y * d, -d))
+    })
+}
+
+/// The depth at which a ray in direction `gc` (gnomonic) from the raster's point shifted by
+/// `off` meets the target: one fixed-point step, looking the shifted ray's hit up in the
+/// unshifted raster.
+fn shifted_depth(raster: &DirectionRaster, gc: DVec2, off: DVec2) -> Option<f64> {
+    let d1 = raster.depth_at(gc.x as f32, gc.y as f32)? as f64;
+    if off == DVec2::ZERO {
+        return Some(d1);
+    }
+    let g2 = gc + off / d1;
+    Some(raster.depth_at(g2.x as f32, g2.y as f32).map_or(d1, |d| d as f64))
+}

@@ -1,0 +1,234 @@
+//! The forward simulation against independent evidence: energy conservation against Eq. 3 and 4,
+//! an analytic form factor for an ideal plate, a direct count of the plate area a hand hides, and
+//! the explicit tracer for the blur.
+
+#![allow(clippy::unwrap_used)]
+
+use geometry::{Placement, Plate, targets};
+use glam::{DVec2, DVec3};
+use optics::{
+    Appearance, AppearanceConfig, Capsule, Content, FluxConfig, Occluder, PlateOptics, Psf, Scene, TargetView,
+    compute_fluxes, converging_offset, element_radiance, target_appearance, traced_offsets,
+};
+
+/// The target element nearest `p` among those facing +z (the front of a board facing the plate).
+fn front_element(scene: &Scene, p: DVec3) -> usize {
+    (0..scene.target_elements.len())
+        .filter(|&k| scene.target_elements[k].normal.z > 0.9)
+        .min_by(|&a, &b| {
+            (scene.target_elements[a].center - p).length().total_cmp(&(scene.target_elements[b].center - p).length())
+        })
+        .unwrap()
+}
+
+fn scene(rot: [f64; 3], size: f64, element_mm: f64) -> (Scene, AppearanceConfig) {
+    let plate = Plate { size_mm: [160.0, 160.0], ..Plate::default() };
+    let board = Placement::new(75.0, rot).place(&targets::board(size, size, 3.0)).unwrap();
+    let flux = FluxConfig { element_mm, ..FluxConfig::default() };
+    let config = AppearanceConfig { flux, idealised: false };
+    (Scene::new(plate, PlateOptics::paper(&plate), board, &flux).unwrap(), config)
+}
+
+#[test]
+fn light_reaching_the_target_is_the_flux_of_eq3_and_eq4() {
+    let (scene, config) = scene([45.0, 0.0, 0.0], 50.0, 2.0);
+    let l = element_radiance(&scene.target, &scene.target_elements, Content::Uniform(1.0));
+    let flux = compute_fluxes(&scene, std::slice::from_ref(&l), &config.flux, &()).unwrap().remove(0);
+    let app = target_appearance(&scene, &l, None, None, &config, &()).unwrap();
+    let rc = app.converging_flux / flux.converging_sum();
+    let rs = app.stray_flux / flux.stray_sum();
+    assert!((rc - 1.0).abs() < 0.005 && (rs - 1.0).abs() < 0.005, "converging {rc}, stray {rs}");
+    // Through a mask: only the open holes' flux.
+    let open: Vec<bool> = (0..scene.holes.len()).map(|i| scene.holes.position(i).x > 0.0).collect();
+    let masked = target_appearance(&scene, &l, Some(&open), None, &config, &()).unwrap();
+    let expect: f64 = (0..open.len()).filter(|&i| open[i]).map(|i| flux.converging[i] as f64).sum();
+    assert!((masked.converging_flux / expect - 1.0).abs() < 0.005, "{} vs {expect}", masked.converging_flux);
+}
+
+#[test]
+fn an_ideal_plate_gives_the_analytic_irradiance() {
+    // A board parallel to the plate, uniform radiance 1, every ray converging: the irradiance at
+    // its centre is pi L F, F the form factor to the centred square plate: 4 c atan(c),
+    // c = A / sqrt(1 + A^2), A = half side / distance.
+    let (scene, mut config) = scene([0.0, 0.0, 0.0], 20.0, 1.0);
+    config.idealised = true;
+    let l = element_radiance(&scene.target, &scene.target_elements, Content::Uniform(1.0));
+    let app = target_appearance(&scene, &l, None, None, &config, &()).unwrap();
+    // The front face is at z = -75 + 1.5 (the board is 3 mm thick, centred at 75 mm).
+    let d: f64 = 75.0 - 1.5;
+    let a = 80.0 / d;
+    let c = a / (1.0 + a * a).sqrt();
+    let exact = 4.0 * c * c.atan();
+    let got = app.converging[front_element(&scene, DVec3::new(0.0, 0.0, -d))] as f64;
+    assert!((got / exact - 1.0).abs() < 0.02, "{got} vs {exact}");
+    assert!(app.stray_flux == 0.0);
+}
+
+#[test]
+fn a_hand_leaves_a_soft_shadow_of_the_size_the_plate_predicts() {
+    // A capsule 25 mm above the centre of a board parallel to the plate.
+    let (scene, mut config) = scene([0.0, 0.0, 0.0], 40.0, 1.0);
+    config.idealised = true;
+    let finger = Capsule { a: DVec3::new(-8.0, 0.0, -48.0), b: DVec3::new(8.0, 0.0, -48.0), radius: 8.0 };
+    let hand = Occluder { capsules: vec![finger] };
+    let l = element_radiance(&scene.target, &scene.target_elements, Content::Uniform(1.0));
+    let free = target_appearance(&scene, &l, None, None, &config, &()).unwrap();
+    let shadowed = target_appearance(&scene, &l, None, Some(&hand), &config, &()).unwrap();
+    let k = front_element(&scene, DVec3::new(0.0, 0.0, -73.5));
+    let retention = shadowed.converging[k] as f64 / free.converging[k] as f64;
+    // Independent count: the cos-weighted share of the plate's holes seen from the target point
+    // (0, 0, -73.5) past the capsule.
+    let x = scene.target_elements[k].center;
+    let (mut seen, mut total) = (0.0, 0.0);
+    for id in (0..scene.holes.len()).step_by(7) {
+        let h = scene.holes.position(id);
+        let hp = DVec3::new(h.x, h.y, 0.0);
+        let d = hp - x;
+        // cos at the target x cos at the plate / d^2 (the planes are parallel: the same cosine).
+        let w = (d.z / d.length()).powi(2) / d.length_squared();
+        total += w;
+        if !hand.blocks(x, d) {
+            seen += w;
+        }
+    }
+    let expect = seen / total;
+    assert!(retention > 0.3 && retention < 0.99, "shadowless: the shadow keeps light ({retention})");
+    assert!((retention - expect).abs() < 0.03, "simulated {retention} vs counted {expect}");
+}
+
+#[test]
+fn the_tracer_confirms_the_converging_offset_and_a_small_residual_blur() {
+    for optics in [PlateOptics::paper(&Plate::default()), PlateOptics::physical(&Plate::default())] {
+        let w = optics.pitch_mm;
+        for (theta, az) in [(8.0f64, 20.0f64), (15.0, 60.0), (25.0, 135.0), (35.0, 250.0), (40.0, 300.0)] {
+            let (t, a) = (theta.to_radians(), az.to_radians());
+            let u = DVec3::new(t.sin() * a.cos(), t.sin() * a.sin(), -t.cos());
+            let samples = traced_offsets(&optics, u, 40_000, 3);
+            if samples.len() < 2000 {
+                continue; // hardly any ray converges at this angle
+            }
+            let mean = samples.iter().map(|s| s.0).sum::<DVec2>() / samples.len() as f64;
+            let predicted = converging_offset(&optics, u);
+            assert!(
+                (mean - predicted).length() < 0.05 * w,
+                "{theta} deg: traced mean {mean:?}, predicted {predicted:?}"
+            );
+        }
+    }
+    let optics = PlateOptics::paper(&Plate::default());
+    let dirs: Vec<DVec3> = [(10.0f64, 20.0f64), (20.0, 60.0), (30.0, 135.0)]
+        .iter()
+        .map(|&(t, a)| {
+            let (t, a) = (t.to_radians(), a.to_radians());
+            DVec3::new(t.sin() * a.cos(), t.sin() * a.sin(), -t.cos())
+        })
+        .collect();
+    let residual = Psf::residual_from_tracer(&optics, &dirs, 20_000, 0.05, 42);
+    assert!(residual.mean_mm.length() < 0.05 * optics.pitch_mm, "{:?}", residual.mean_mm);
+    assert!(
+        residual.rms_mm > 0.1 * optics.pitch_mm && residual.rms_mm < 2.0 * optics.pitch_mm,
+        "rms {}",
+        residual.rms_mm
+    );
+    assert!((residual.weights.iter().sum::<f64>() - 1.0).abs() < 1e-9);
+    assert_eq!(Psf::residual_from_tracer(&optics, &dirs, 20_000, 0.05, 42), residual, "seeded");
+    // Blurring conserves energy away from the borders.
+    let mut img = vec![0f32; 81 * 81];
+    img[40 * 81 + 40] = 1.0;
+    let out = residual.apply(&img, 81, 81, 0.05);
+    assert!((out.iter().map(|&v| v as f64).sum::<f64>() - 1.0).abs() < 1e-5);
+}
+
+#[test]
+fn the_converging_blur_of_a_point_spans_about_a_mirror_height() {
+    // At the centre of the paper's tilted board, the converging light's spread (the two layers'
+    // offsets over all holes) is of the order of h tan(phi): between 0.2 and 3 mm rms.
+    let rig = rig::Rig::builtin("paper-plane").unwrap();
+    let placed = rig.place().unwrap();
+    let flux = FluxConfig { element_mm: 8.0, ..FluxConfig::default() };
+    let scene = Scene::new(rig.plate, PlateOptics::paper(&rig.plate), placed.target, &flux).unwrap();
+    let dirs = [DVec3::new(0.2, 0.1, -0.97).normalize(), DVec3::new(-0.3, 0.2, -0.93).normalize()];
+    let residual = Psf::residual_from_tracer(&scene.optics, &dirs, 5000, 0.1, 1);
+    let x = scene.target.aabb().unwrap().center() + DVec3::new(0.0, 0.0, 1.5);
+    let psf = Psf::at_point(&scene, x, None, &residual, 37);
+    assert!(psf.rms_mm > 0.2 && psf.rms_mm < 3.0, "rms {} mm", psf.rms_mm);
+}
+
+#[test]
+fn stray_light_lands_where_the_tracer_and_ray_casting_put_it() {
+    // One proxy point, holes across the plate: for each stray class, a ray of that class found
+    // with the explicit tracer (random entry points around the hole), its real exit ray cast onto
+    // the target mesh, against where the simulation deposits that class.
+    let (scene, config) = scene([45.0, 0.0, 0.0], 50.0, 2.0);
+    let caster = geometry::RayCaster::new(&scene.target);
+    let optics = scene.optics;
+    let hm = optics.mirror_height_mm;
+    let p = DVec3::new(3.0, -4.0, 75.0);
+    let mut state = 9u64;
+    let mut rnd = move || {
+        state = state.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        (state >> 11) as f64 / (1u64 << 53) as f64
+    };
+    let mut checked = 0;
+    let mut worst: f64 = 0.0;
+    let grid: Vec<DVec2> =
+        (0..49).map(|i| DVec2::new(-60.0 + 20.0 * (i % 7) as f64, -60.0 + 20.0 * (i / 7) as f64)).collect();
+    for h in grid {
+        let landings = optics::stray_landings(&scene, h, p, &config.flux);
+        let u = (DVec3::new(h.x, h.y, 0.0) - p).normalize();
+        for (k, want) in [(1u32, 0u32), (0, 1), (0, 0)].iter().enumerate().map(|(i, c)| ([1usize, 2, 0][i], *c)) {
+            // The tracer's plate spans z = +h .. -h here (mid-plane at 0): enter at z = +h.
+            let found = (0..400).find_map(|_| {
+                let at_mid = h + DVec2::new(rnd() - 0.5, rnd() - 0.5) * optics.pitch_mm;
+                let entry = at_mid - DVec2::new(u.x, u.y) * (hm / -u.z);
+                let t = optics::tracer::trace(&optics, entry, u);
+                ((t.top_reflections % 2, t.bottom_reflections % 2) == want).then_some(t)
+            });
+            let Some(t) = found else { continue };
+            let origin = DVec3::new(t.exit_point.x, t.exit_point.y, -hm);
+            let hit = caster
+                .first_hit(origin, t.exit_direction, 0.0, f64::INFINITY, None)
+                .map(|x| origin + t.exit_direction * x.t);
+            match (landings[k], hit) {
+                (Some(a), Some(b)) => {
+                    // How far the simulated landing is from the traced ray (at grazing incidence
+                    // a tiny sideways difference moves the hit far along the surface).
+                    let dir = t.exit_direction;
+                    let off_ray = (a - origin) - dir * (a - origin).dot(dir);
+                    worst = worst.max(off_ray.length());
+                    assert!(off_ray.length() < 1.0, "class {want:?} at {h:?}: simulated {a:?}, traced {b:?}");
+                    checked += 1;
+                }
+                (None, None) => {}
+                // Within a pitch of the target's edge the two may disagree.
+                (Some(a), None) | (None, Some(a)) => {
+                    let bb = scene.target.aabb().unwrap();
+                    let edge = (a.x.abs() - bb.max.x).abs().min((a.y - bb.min.y).abs()).min((a.y - bb.max.y).abs());
+                    assert!(edge < 3.0, "class {want:?} at {h:?}: only one of simulation and tracer hits ({a:?})");
+                }
+            }
+        }
+    }
+    println!("{checked} stray landings checked, worst distance {worst:.2} mm");
+    assert!(checked >= 20, "{checked}");
+}
+
+#[test]
+fn rendering_keeps_values_and_covers_the_target() {
+    let (scene, config) = scene([45.0, 0.0, 0.0], 50.0, 2.0);
+    let view = TargetView::of(&scene.target, 96);
+    let ones = vec![1.0f32; scene.target_elements.len()];
+    let img = Appearance::render(&scene, &ones, &view, config.flux.element_mm, None);
+    let covered: Vec<f32> = img.pixels.iter().zip(&img.covered).filter(|(_, c)| **c).map(|(p, _)| *p).collect();
+    // The tilted board fills its own bounding box seen along the plate normal.
+    assert!(covered.len() as f64 > 0.95 * (view.width * view.height) as f64);
+    assert!(covered.iter().all(|&v| (v - 1.0).abs() < 1e-5), "a uniform field renders uniform");
+    // A field linear in x renders linear in x (the tent average is unbiased inside the board).
+    let lin: Vec<f32> = scene.target_elements.iter().map(|e| e.center.x as f32).collect();
+    let img = Appearance::render(&scene, &lin, &view, config.flux.element_mm, None);
+    let row = view.height / 2;
+    for px in (10..view.width - 10).step_by(10) {
+        let x = view.center(px, row).x as f32;
+        assert!((img.pixels[row * view.width + px] - x).abs() < 1.0, "{} vs {x}", img.pixels[row * view.width + px]);
+    }
+}
