@@ -35,16 +35,33 @@ pub struct Capsule {
 
 /// Something in the light's way between the plate and the target, made of capsules (a hand:
 /// palm and fingers).
-#[derive(Debug, Clone, PartialEq, Default)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct Occluder {
-    /// Its parts.
-    pub capsules: Vec<Capsule>,
+    capsules: Vec<Capsule>,
+    /// A sphere around all capsules, for a quick miss.
+    bound: Capsule,
 }
 
 impl Occluder {
+    /// An occluder of these capsules.
+    pub fn new(capsules: Vec<Capsule>) -> Occluder {
+        let pts: Vec<DVec3> = capsules.iter().flat_map(|c| [c.a, c.b]).collect();
+        let center = pts.iter().copied().sum::<DVec3>() / pts.len().max(1) as f64;
+        let radius = capsules
+            .iter()
+            .map(|c| (c.a - center).length().max((c.b - center).length()) + c.radius)
+            .fold(0.0, f64::max);
+        Occluder { capsules, bound: Capsule { a: center, b: center, radius } }
+    }
+
+    /// Its capsules.
+    pub fn capsules(&self) -> &[Capsule] {
+        &self.capsules
+    }
+
     /// Whether the segment from `o` to `o + d` passes through any capsule.
     pub fn blocks(&self, o: DVec3, d: DVec3) -> bool {
-        self.capsules.iter().any(|c| segment_hits_capsule(o, d, c))
+        segment_hits_capsule(o, d, &self.bound) && self.capsules.iter().any(|c| segment_hits_capsule(o, d, c))
     }
 }
 

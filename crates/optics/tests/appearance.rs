@@ -70,7 +70,7 @@ fn a_hand_leaves_a_soft_shadow_of_the_size_the_plate_predicts() {
     let (scene, mut config) = scene([0.0, 0.0, 0.0], 40.0, 1.0);
     config.idealised = true;
     let finger = Capsule { a: DVec3::new(-8.0, 0.0, -48.0), b: DVec3::new(8.0, 0.0, -48.0), radius: 8.0 };
-    let hand = Occluder { capsules: vec![finger] };
+    let hand = Occluder::new(vec![finger]);
     let l = element_radiance(&scene.target, &scene.target_elements, Content::Uniform(1.0));
     let free = target_appearance(&scene, &l, None, None, &config, &()).unwrap();
     let shadowed = target_appearance(&scene, &l, None, Some(&hand), &config, &()).unwrap();

@@ -1,0 +1,98 @@
+//! A pinhole model shared by the projector and the cameras.
+
+use glam::{DMat3, DVec2, DVec3};
+
+use crate::{Result, SimError};
+
+/// A pinhole: intrinsics in pixels and a pose in the plate frame. The camera frame has `x` right,
+/// `y` down, `z` forward; `rotation` maps camera axes to plate axes (its columns are them).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Pinhole {
+    /// Image width (pixels).
+    pub width: usize,
+    /// Image height (pixels).
+    pub height: usize,
+    /// Focal lengths (pixels).
+    pub fx: f64,
+    /// Focal lengths (pixels).
+    pub fy: f64,
+    /// Principal point (pixels).
+    pub cx: f64,
+    /// Principal point (pixels).
+    pub cy: f64,
+    /// Centre of projection (mm).
+    pub position: DVec3,
+    /// Camera-to-plate rotation (may include a reflection for a mirrored pose).
+    pub rotation: DMat3,
+}
+
+impl Pinhole {
+    /// A pinhole at `position` looking at `target`, with horizontal field of view `hfov_rad`,
+    /// square pixels and the principal point at the centre; `up` picks the roll.
+    pub fn looking_at(
+        position: DVec3,
+        target: DVec3,
+        up: DVec3,
+        width: usize,
+        height: usize,
+        hfov_rad: f64,
+    ) -> Result<Pinhole> {
+        let forward = (target - position).normalize_or_zero();
+        let right = forward.cross(up).normalize_or_zero();
+        if forward == DVec3::ZERO || right == DVec3::ZERO || width == 0 || height == 0 {
+            return Err(SimError::InvalidValue {
+                field: "pinhole pose".into(),
+                value: format!("{position:?} -> {target:?}"),
+                fix: "the pinhole must look at a point other than its own position, not along `up`, with a non-empty image".into(),
+            });
+        }
+        if !(hfov_rad > 0.01 && hfov_rad < 3.0) {
+            return Err(SimError::InvalidValue {
+                field: "field of view".into(),
+                value: hfov_rad.to_degrees().to_string(),
+                fix: "must lie between 0.6 and 170 degrees".into(),
+            });
+        }
+        let down = forward.cross(right);
+        let f = 0.5 * width as f64 / (0.5 * hfov_rad).tan();
+        Ok(Pinhole {
+            width,
+            height,
+            fx: f,
+            fy: f,
+            cx: 0.5 * width as f64,
+            cy: 0.5 * height as f64,
+            position,
+            rotation: DMat3::from_cols(right, down, forward),
+        })
+    }
+
+    /// The same pinhole seen in the plate: position and axes reflected in the mid-plane. A
+    /// projector mirrored this way paints on the target what the original paints on the proxy.
+    pub fn mirrored(&self) -> Pinhole {
+        let m = DMat3::from_diagonal(DVec3::new(1.0, 1.0, -1.0));
+        Pinhole { position: m * self.position, rotation: m * self.rotation, ..*self }
+    }
+
+    /// Pixel coordinates of plate point `x` (continuous; pixel `(i, j)` spans `[i, i+1) x [j, j+1)`),
+    /// or `None` behind the pinhole.
+    pub fn project(&self, x: DVec3) -> Option<DVec2> {
+        let c = self.rotation.inverse() * (x - self.position);
+        (c.z > 1e-9).then(|| DVec2::new(self.fx * c.x / c.z + self.cx, self.fy * c.y / c.z + self.cy))
+    }
+
+    /// Whether continuous pixel coordinates fall inside the image.
+    pub fn inside(&self, p: DVec2) -> bool {
+        p.x >= 0.0 && p.y >= 0.0 && p.x < self.width as f64 && p.y < self.height as f64
+    }
+
+    /// The unit direction (plate frame) of the ray through continuous pixel coordinates `p`.
+    pub fn ray(&self, p: DVec2) -> DVec3 {
+        (self.rotation * DVec3::new((p.x - self.cx) / self.fx, (p.y - self.cy) / self.fy, 1.0)).normalize()
+    }
+
+    /// The optical axis (plate frame).
+    pub fn forward(&self) -> DVec3 {
+        self.rotation.col(2)
+    }
+}

@@ -1,0 +1,156 @@
+//! The projector: a pinhole that emits light, with a black level and a gamma.
+
+use geometry::{Element, Mesh, RayCaster};
+use glam::{DVec2, DVec3};
+
+use crate::{Pinhole, Result, SimError};
+
+/// What the projector shows: `width x height` values in `[0, 1]` (pixel values, before gamma),
+/// row-major, row 0 at the top.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ProjectorImage {
+    /// Width.
+    pub width: usize,
+    /// Height.
+    pub height: usize,
+    /// Values in `[0, 1]`.
+    pub values: Vec<f32>,
+}
+
+impl ProjectorImage {
+    /// A uniform image.
+    pub fn uniform(width: usize, height: usize, v: f32) -> Self {
+        Self { width, height, values: vec![v; width * height] }
+    }
+    /// An image from a function of normalised coordinates `(u, v)` in `[0, 1]^2` (v down).
+    pub fn from_fn(width: usize, height: usize, f: impl Fn(f64, f64) -> f32) -> Self {
+        let mut values = Vec::with_capacity(width * height);
+        for y in 0..height {
+            for x in 0..width {
+                values.push(f((x as f64 + 0.5) / width as f64, (y as f64 + 0.5) / height as f64).clamp(0.0, 1.0));
+            }
+        }
+        Self { width, height, values }
+    }
+    fn at(&self, p: DVec2, pinhole: &Pinhole) -> f32 {
+        let x = ((p.x / pinhole.width as f64) * self.width as f64) as usize;
+        let y = ((p.y / pinhole.height as f64) * self.height as f64) as usize;
+        self.values[y.min(self.height - 1) * self.width + x.min(self.width - 1)]
+    }
+}
+
+/// A projector: a pinhole whose every pixel emits radiant intensity `intensity * s(v)` along its
+/// ray, `s(v) = black + (1 - black) v^gamma` for pixel value `v`. So a surface at distance `d`
+/// with normal `n` receives `intensity * s(v) * cos / d^2` (intensity in radiance x mm^2 units;
+/// only ratios matter). Defaults: 1366 x 768 (the paper's Laser Beam Pro C200), black level
+/// 0.002, gamma 2.2, 40 deg horizontal field of view.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Projector {
+    /// Its pinhole.
+    pub pinhole: Pinhole,
+    /// Light at pixel value 0, as a fraction of white.
+    pub black_level: f64,
+    /// Pixel value to light.
+    pub gamma: f64,
+    /// Radiant intensity of white.
+    pub intensity: f64,
+}
+
+impl Projector {
+    /// The paper's projector at `position`, looking at `target`.
+    pub fn new(position: DVec3, target: DVec3) -> Result<Projector> {
+        let up = if (target - position).normalize_or_zero().z.abs() > 0.9 { DVec3::Y } else { DVec3::Z };
+        Ok(Projector {
+            pinhole: Pinhole::looking_at(position, target, up, 1366, 768, 40f64.to_radians())?,
+            black_level: 0.002,
+            gamma: 2.2,
+            intensity: 1.0e5,
+        })
+    }
+
+    /// The default projector of a rig: on the proxy's side, 450 mm from the proxy's centre in
+    /// the direction the proxy's plate-facing surface faces (kept on the proxy side: its height is
+    /// half the proxy centre's), looking at the proxy's centre.
+    pub fn for_proxy(proxy: &Mesh) -> Result<Projector> {
+        let bb = proxy.aabb().ok_or(SimError::InvalidValue {
+            field: "proxy".into(),
+            value: "empty".into(),
+            fix: "the proxy needs triangles".into(),
+        })?;
+        let c = bb.center();
+        // Area-weighted normal of the faces that look toward the plate (-z).
+        let mut n = DVec3::ZERO;
+        for t in 0..proxy.triangles.len() {
+            let a = proxy.cross(t);
+            if a.z < 0.0 {
+                n += a;
+            }
+        }
+        let side = glam::DVec2::new(n.x, n.y);
+        let side =
+            if side.length() > 1e-9 * n.length().max(1e-300) { side.normalize() } else { glam::DVec2::new(0.0, -1.0) };
+        let position = DVec3::new(c.x + 450.0 * side.x, c.y + 450.0 * side.y, 0.5 * c.z);
+        Projector::new(position, c)
+    }
+
+    /// The light a pixel value makes, as a fraction of white.
+    pub fn response(&self, v: f32) -> f64 {
+        self.black_level + (1.0 - self.black_level) * (v.clamp(0.0, 1.0) as f64).powf(self.gamma)
+    }
+
+    /// Check the values.
+    pub fn validate(&self) -> Result<()> {
+        if !(0.0..1.0).contains(&self.black_level) {
+            return Err(SimError::InvalidValue {
+                field: "projector.black_level".into(),
+                value: self.black_level.to_string(),
+                fix: "must lie in [0, 1)".into(),
+            });
+        }
+        if !(self.gamma.is_finite() && self.gamma > 0.1 && self.gamma < 10.0) {
+            return Err(SimError::InvalidValue {
+                field: "projector.gamma".into(),
+                value: self.gamma.to_string(),
+                fix: "must lie in (0.1, 10) (2.2 for most projectors)".into(),
+            });
+        }
+        Ok(())
+    }
+
+    /// Irradiance on each element of `mesh` (elements `elements`) from the projector showing
+    /// `image`, with the mesh's own shadow (ray cast) and an optional extra blocker test
+    /// `blocked(from, to)` (a hand).
+    pub fn irradiance(
+        &self,
+        mesh: &Mesh,
+        elements: &[Element],
+        image: &ProjectorImage,
+        blocked: &(dyn Fn(DVec3, DVec3) -> bool + Sync),
+    ) -> Vec<f64> {
+        use rayon::prelude::*;
+        let caster = RayCaster::new(mesh);
+        let scale = mesh.aabb().map_or(1.0, |b| b.size().length());
+        elements
+            .par_iter()
+            .map(|e| {
+                let to_proj = self.pinhole.position - e.center;
+                let d2 = to_proj.length_squared();
+                let cos = to_proj.dot(e.normal) / d2.sqrt();
+                if cos <= 0.0 {
+                    return 0.0;
+                }
+                let Some(p) = self.pinhole.project(e.center) else { return 0.0 };
+                if !self.pinhole.inside(p) {
+                    return 0.0;
+                }
+                let origin = e.center + e.normal * (1e-7 * scale);
+                if caster.any_hit(origin, to_proj, 1e-9, 1.0, Some(e.triangle))
+                    || blocked(e.center, self.pinhole.position)
+                {
+                    return 0.0;
+                }
+                self.intensity * self.response(image.at(p, &self.pinhole)) * cos / d2
+            })
+            .collect()
+    }
+}

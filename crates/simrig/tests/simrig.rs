@@ -1,0 +1,86 @@
+//! The simulated rig against independent evidence: the inverse-square and cosine laws, the plane
+//! symmetry of projector and mirrored projector, and the paper's qualitative findings.
+
+#![allow(clippy::unwrap_used)]
+
+use geometry::{Element, Mesh};
+use glam::{DVec2, DVec3};
+use optics::{FluxConfig, PlateOptics, Scene};
+use simrig::{HandPose, Pinhole, Projector, ProjectorImage, SimRig};
+
+#[test]
+fn pinhole_projects_and_casts_rays_consistently() {
+    let p = Pinhole::looking_at(DVec3::new(10.0, -300.0, 200.0), DVec3::new(0.0, 0.0, 300.0), DVec3::Z, 1366, 768, 0.7)
+        .unwrap();
+    for (u, v) in [(0.5, 0.5), (10.0, 700.0), (1300.0, 20.0)] {
+        let d = p.ray(DVec2::new(u, v));
+        let back = p.project(p.position + d * 123.0).unwrap();
+        assert!((back - DVec2::new(u, v)).length() < 1e-6);
+    }
+    assert!(p.project(p.position - p.forward()).is_none(), "behind the pinhole");
+    let m = p.mirrored();
+    let x = DVec3::new(5.0, 7.0, 280.0);
+    let px = p.project(x).unwrap();
+    let mx = m.project(DVec3::new(x.x, x.y, -x.z)).unwrap();
+    assert!((px - mx).length() < 1e-9, "the mirrored pinhole sees the mirrored point at the same pixel");
+}
+
+fn facing(p: DVec3, toward: DVec3) -> Element {
+    Element { center: p, normal: (toward - p).normalize(), area: 1.0, uv: None, triangle: 0 }
+}
+
+#[test]
+fn projector_light_follows_the_inverse_square_and_cosine_laws() {
+    let proj = Projector::new(DVec3::new(0.0, 0.0, 1000.0), DVec3::ZERO).unwrap();
+    let empty = Mesh::new(
+        vec![DVec3::new(1e4, 1e4, 1e4), DVec3::new(1e4 + 1.0, 1e4, 1e4), DVec3::new(1e4, 1e4 + 1.0, 1e4)],
+        vec![[0, 1, 2]],
+    );
+    let white = ProjectorImage::uniform(1, 1, 1.0);
+    let near = facing(DVec3::new(0.0, 0.0, 500.0), proj.pinhole.position);
+    let far = facing(DVec3::new(0.0, 0.0, 0.0), proj.pinhole.position);
+    let mut tilted = far;
+    tilted.normal = DVec3::new(0.0, 60f64.to_radians().sin(), 60f64.to_radians().cos());
+    let e = proj.irradiance(&empty, &[near, far, tilted], &white, &|_, _| false);
+    assert!((e[0] / e[1] - 4.0).abs() < 1e-9, "half the distance, four times the light");
+    assert!((e[2] / e[1] - 0.5).abs() < 1e-9, "60 deg tilt, half the light");
+    // Gamma and black level.
+    assert!((proj.response(0.0) - 0.002).abs() < 1e-12 && (proj.response(1.0) - 1.0).abs() < 1e-12);
+    assert!((proj.response(0.5) - (0.002 + 0.998 * 0.5f64.powf(2.2))).abs() < 1e-12);
+    // Blocked light.
+    let blocked = proj.irradiance(&empty, &[far], &white, &|_, _| true);
+    assert_eq!(blocked[0], 0.0);
+}
+
+fn paper_rig(flux: &FluxConfig) -> Scene {
+    let rig = rig::Rig::builtin("paper-plane").unwrap();
+    let placed = rig.place().unwrap();
+    Scene::new(rig.plate, PlateOptics::paper(&rig.plate), placed.target, flux).unwrap()
+}
+
+#[test]
+fn table1_and_the_hand_reproduce_the_papers_findings() {
+    // Coarse (4 mm elements, nodes every 8th hole) to keep the test quick; `shadowless simulate`
+    // runs at the paper's resolution.
+    let flux = FluxConfig { element_mm: 4.0, node_stride: 8, ..FluxConfig::default() };
+    let scene = paper_rig(&flux);
+    let sim = SimRig::new(&scene, flux, &()).unwrap();
+    let (_, [normal, no_mask, mask]) = sim.table1(&()).unwrap();
+    println!("table1: normal {normal:?}\n        no mask {no_mask:?}\n        mask {mask:?}");
+    assert!((normal.peak_luminance - 1.0).abs() < 0.1, "normal white is the unit");
+    // The paper's ordering: the plate passes a fraction of the light, the mask less still, and
+    // the mask buys contrast back.
+    assert!(no_mask.peak_luminance < 0.5 * normal.peak_luminance && mask.peak_luminance < no_mask.peak_luminance);
+    assert!(mask.ansi_contrast > no_mask.ansi_contrast && normal.ansi_contrast > mask.ansi_contrast);
+
+    let hand = sim.hand_at_centre(HandPose::Touching);
+    let (_, _, region, [rn, rs, rm]) = sim.hand(&hand, &()).unwrap();
+    println!(
+        "hand: shadow region {:.0} mm^2; retention normal {:.3}, no mask {:.3}, mask {:.3}",
+        rn.region_mm2, rn.retention, rs.retention, rm.retention
+    );
+    assert!(region.iter().filter(|r| **r).count() > 10, "the hand casts a shadow in normal projection");
+    assert!(rn.retention < 0.01, "normal projection: a hard, black shadow");
+    assert!(rs.retention > 0.5, "shadowless: most of the light stays");
+    assert!(rm.retention > 0.3);
+}
