@@ -15,7 +15,7 @@ impl Checker {
     pub fn square(&self, u: f64, v: f64) -> (usize, bool) {
         let i = ((u.clamp(0.0, 1.0 - 1e-12) * self.n as f64) as usize).min(self.n - 1);
         let j = (((1.0 - v).clamp(0.0, 1.0 - 1e-12) * self.n as f64) as usize).min(self.n - 1);
-        (j * self.n + i, (i + j) % 2 == 0)
+        (j * self.n + i, (i + j).is_multiple_of(2))
     }
 }
 
