@@ -49,7 +49,8 @@ const FORBIDDEN_BELOW_CORE: &[&str] = &[
 ];
 
 /// The pure computation crates (package names) held to [`FORBIDDEN_BELOW_CORE`].
-const CORE_CRATES: &[&str] = &["shadowless-geometry", "shadowless-rig", "shadowless-optics", "shadowless-mask"];
+const CORE_CRATES: &[&str] =
+    &["shadowless-geometry", "shadowless-rig", "shadowless-optics", "shadowless-mask", "shadowless-simrig"];
 
 fn main() -> Result<()> {
     let cli = Cli::parse();

@@ -7,6 +7,7 @@ use clap::{Parser, Subcommand};
 
 mod mask;
 mod proxy;
+mod simulate;
 mod universal;
 
 /// Design, predict and build shadowless projection-mapping rigs with a micro-mirror array plate.
@@ -25,6 +26,8 @@ enum Command {
     Mask(mask::Args),
     /// The universal mask against each image's optimal mask (the paper's Sec. 4.2.2).
     Universal(universal::Args),
+    /// Simulate what the target shows: the paper's Table 1, the hand, Fig. 8.
+    Simulate(simulate::Args),
 }
 
 /// Peak resident memory of this process (Linux), for the summaries.
@@ -40,6 +43,7 @@ fn main() -> ExitCode {
         Command::Proxy(args) => proxy::run(&args),
         Command::Mask(args) => mask::run(&args),
         Command::Universal(args) => universal::run(&args),
+        Command::Simulate(args) => simulate::run(&args),
     };
     match result {
         Ok(code) => code,

@@ -151,3 +151,27 @@ fn mask_bad_input_is_named_and_writes_nothing() {
     assert!(String::from_utf8_lossy(&o.stderr).contains("plate.pitch_mm"));
     assert!(!out.exists(), "nothing written");
 }
+
+#[test]
+fn simulate_table1_and_hand_on_a_small_rig() {
+    let dir = tempfile::tempdir().unwrap();
+    let rig = dir.path().join("small.toml");
+    std::fs::write(&rig, SMALL_RIG).unwrap();
+    for (exp, json, key) in [("table1", "table1.json", "mask"), ("hand", "hand.json", "shadow_retention")] {
+        let out = dir.path().join(exp);
+        let o = shadowless()
+            .args(["simulate", "--rig"])
+            .arg(&rig)
+            .args(["--experiment", exp, "--element-mm", "4", "--node-stride", "2", "--pixels", "64", "--out"])
+            .arg(&out)
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{exp}: {}", String::from_utf8_lossy(&o.stderr));
+        let v: serde_json::Value = serde_json::from_slice(&std::fs::read(out.join(json)).unwrap()).unwrap();
+        assert!(v.get(key).is_some(), "{exp}: {v}");
+    }
+    let t: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(dir.path().join("table1/table1.json")).unwrap()).unwrap();
+    assert!(t["mask"]["ansi_contrast"].as_f64().unwrap() > t["no_mask"]["ansi_contrast"].as_f64().unwrap());
+    assert!(dir.path().join("hand/hand-normal.png").is_file());
+}

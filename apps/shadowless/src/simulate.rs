@@ -1,0 +1,208 @@
+//! `shadowless simulate`: the paper's projection experiments on the simulated rig.
+
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+use std::time::Instant;
+
+use anyhow::{Context, Result};
+use optics::{
+    Appearance, AppearanceConfig, Content, FluxConfig, PlateOptics, Scene, TargetView, element_radiance,
+    target_appearance,
+};
+use rig::Rig;
+use simrig::{HandPose, SimRig};
+
+/// Arguments of `shadowless simulate`.
+#[derive(clap::Args)]
+pub struct Args {
+    /// Rig file (TOML), or the name of a built-in rig.
+    #[arg(long, default_value = "paper-plane")]
+    rig: String,
+    /// The experiment: `table1` (checker: peak luminance, ANSI contrast), `hand` (shadow
+    /// retention), `fig8` (a content image at lambda = 1, lambda*, 0.1).
+    #[arg(long)]
+    experiment: Experiment,
+    /// Content image for `fig8`.
+    #[arg(long, default_value = "fixtures/natural/astronaut.png")]
+    content: PathBuf,
+    /// Largest proxy surface element (mm).
+    #[arg(long, default_value_t = 2.0)]
+    element_mm: f64,
+    /// Exact evaluation every this many holes.
+    #[arg(long, default_value_t = 4)]
+    node_stride: usize,
+    /// Pixels along the longer side of the images.
+    #[arg(long, default_value_t = 512)]
+    pixels: usize,
+    /// Output folder.
+    #[arg(long)]
+    out: PathBuf,
+}
+
+#[derive(Clone, Copy, clap::ValueEnum)]
+enum Experiment {
+    Table1,
+    Hand,
+    Fig8,
+}
+
+pub fn run(args: &Args) -> Result<ExitCode> {
+    let t0 = Instant::now();
+    let rig = Rig::load_or_builtin(&args.rig)?;
+    let placed = rig.place()?;
+    let report = geometry::check_placement(&placed.target, &placed.proxy, &rig.plate, &rig.placement, &rig.checks);
+    report.as_result(&rig.checks).with_context(|| format!("rig {}: the placement fails its checks", rig.origin))?;
+    let (refractive_index, reflectance) = rig.optics.values();
+    let optics = PlateOptics { refractive_index, reflectance, ..PlateOptics::paper(&rig.plate) };
+    let flux = FluxConfig { element_mm: args.element_mm, node_stride: args.node_stride, ..FluxConfig::default() };
+    let scene = Scene::new(rig.plate, optics, placed.target, &flux)?;
+    let view = TargetView::of(&scene.target, args.pixels);
+    let pb = crate::mask::bar("simulate");
+    match args.experiment {
+        Experiment::Table1 => {
+            let sim = SimRig::new(&scene, flux, &pb)?;
+            let (c, [normal, no_mask, mask]) = sim.table1(&pb)?;
+            pb.0.finish_and_clear();
+            for (name, l) in [("normal", &c.normal), ("no_mask", &c.no_mask), ("mask", &c.mask)] {
+                write_luminance(&args.out.join(format!("table1-{name}.png")), &scene, l, &view, flux.element_mm, 1.0)?;
+            }
+            let json = serde_json::json!({
+                "rig": rig.name,
+                "normal": normal, "no_mask": no_mask, "mask": mask,
+                "paper": {
+                    "normal": {"peak_luminance": 1.0, "ansi_contrast": 43.0},
+                    "no_mask": {"peak_luminance": 35.6 / 220.0, "ansi_contrast": 3.0},
+                    "mask": {"peak_luminance": 11.5 / 220.0, "ansi_contrast": 9.0},
+                },
+                "note": "luminance relative to normal-projection white; the model has no ambient light, so normal projection's contrast is the projector's 1 / black level",
+                "flux": flux,
+                "seconds": t0.elapsed().as_secs_f64(),
+            });
+            write_json(&args.out.join("table1.json"), &json)?;
+            println!("table 1 on rig {} (luminance relative to normal-projection white):", rig.name);
+            for (name, m, paper) in [
+                ("normal", normal, (1.0, 43.0)),
+                ("no mask", no_mask, (35.6 / 220.0, 3.0)),
+                ("mask", mask, (11.5 / 220.0, 9.0)),
+            ] {
+                println!(
+                    "  {name:<8} peak luminance {:.3} (paper {:.3}), ANSI contrast {:.1}:1 (paper {:.0}:1)",
+                    m.peak_luminance, paper.0, m.ansi_contrast, paper.1
+                );
+            }
+        }
+        Experiment::Hand => {
+            let sim = SimRig::new(&scene, flux, &pb)?;
+            let hand = sim.hand_at_centre(HandPose::Touching);
+            let (with, without, region, [rn, rs, rm]) = sim.hand(&hand, &pb)?;
+            pb.0.finish_and_clear();
+            for (name, w, wo) in [
+                ("normal", &with.normal, &without.normal),
+                ("no_mask", &with.no_mask, &without.no_mask),
+                ("mask", &with.mask, &without.mask),
+            ] {
+                write_luminance(&args.out.join(format!("hand-{name}.png")), &scene, w, &view, flux.element_mm, 1.0)?;
+                write_luminance(&args.out.join(format!("nohand-{name}.png")), &scene, wo, &view, flux.element_mm, 1.0)?;
+            }
+            let region_f: Vec<f64> = region.iter().map(|r| f64::from(u8::from(*r))).collect();
+            write_luminance(&args.out.join("hand-shadow-region.png"), &scene, &region_f, &view, flux.element_mm, 1.0)?;
+            let json = serde_json::json!({
+                "rig": rig.name,
+                "pose": "touching the target's centre, arm from -y",
+                "shadow_region_mm2": rn.region_mm2,
+                "shadow_retention": {"normal": rn.retention, "no_mask": rs.retention, "mask": rm.retention},
+                "capsules": hand.capsules.iter().map(|c| serde_json::json!({"a": c.a.to_array(), "b": c.b.to_array(), "radius_mm": c.radius})).collect::<Vec<_>>(),
+                "flux": flux,
+                "seconds": t0.elapsed().as_secs_f64(),
+            });
+            write_json(&args.out.join("hand.json"), &json)?;
+            println!(
+                "hand on rig {}: shadow region {:.0} mm^2; light kept in it: normal projection {:.3}, shadowless {:.3}, with the universal mask {:.3}",
+                rig.name, rn.region_mm2, rn.retention, rs.retention, rm.retention
+            );
+        }
+        Experiment::Fig8 => {
+            let img = mask::load_content_image_as(&args.content, 512, mask::Encoding::Linear)?;
+            let l = element_radiance(&scene.target, &scene.target_elements, Content::Image(&img));
+            let fl = optics::compute_fluxes(&scene, std::slice::from_ref(&l), &flux, &pb)?.remove(0);
+            let sol = mask::solve(&fl, mask::Normalisation::Max, 0.01, None)?;
+            let config = AppearanceConfig { flux, idealised: false };
+            let mut rows = Vec::new();
+            // Normalise all images by the stray-free appearance's brightest 1 %.
+            let free = target_appearance(&scene, &l, None, None, &config, &pb)?;
+            let mut sorted: Vec<f32> = free.converging.clone();
+            sorted.sort_by(f32::total_cmp);
+            let gain = 1.0 / sorted[(sorted.len() * 99) / 100].max(1e-12) as f64;
+            let conv: Vec<f64> = free.converging.iter().map(|v| *v as f64 * gain).collect();
+            write_luminance(&args.out.join("fig8-target.png"), &scene, &conv, &view, flux.element_mm, 1.0)?;
+            for (name, lambda) in [("lambda1", 1.0), ("lambda_star", sol.lambda_star), ("lambda0.1", 0.1)] {
+                let s = mask::solve_at(&fl, sol.ratio.clone(), lambda)?;
+                let open: Vec<bool> = (0..scene.holes.len()).map(|i| !s.mask.covered(i)).collect();
+                let app = target_appearance(&scene, &l, Some(&open), None, &config, &pb)?;
+                let total: Vec<f64> =
+                    app.converging.iter().zip(&app.stray).map(|(c, s)| (c + s) as f64 * gain).collect();
+                write_luminance(
+                    &args.out.join(format!("fig8-{name}.png")),
+                    &scene,
+                    &total,
+                    &view,
+                    flux.element_mm,
+                    1.0,
+                )?;
+                rows.push(
+                    serde_json::json!({"image": format!("fig8-{name}.png"), "lambda": lambda, "energy": s.energy}),
+                );
+            }
+            pb.0.finish_and_clear();
+            mask::files::write_energy_svg(&args.out.join("fig8-energy.svg"), &sol.curve, sol.lambda_star, "E(lambda)")?;
+            write_json(
+                &args.out.join("fig8.json"),
+                &serde_json::json!({"content": args.content, "lambda_star": sol.lambda_star, "images": rows}),
+            )?;
+            println!("fig8 on rig {}: lambda* = {:.2}; images in {}", rig.name, sol.lambda_star, args.out.display());
+        }
+    }
+    println!("  {:.1} s; wrote {}", t0.elapsed().as_secs_f64(), args.out.display());
+    Ok(ExitCode::SUCCESS)
+}
+
+fn write_json(path: &Path, v: &serde_json::Value) -> Result<()> {
+    let bytes = serde_json::to_vec_pretty(v)?;
+    geometry::io::write_atomic(path, |w| w.write_all(&bytes))?;
+    Ok(())
+}
+
+/// Per-element relative luminance as an 8-bit sRGB gray image along the plate normal (1 = white),
+/// background dark blue.
+fn write_luminance(
+    path: &Path,
+    scene: &Scene,
+    values: &[f64],
+    view: &TargetView,
+    element_mm: f64,
+    gain: f64,
+) -> Result<()> {
+    let v32: Vec<f32> = values.iter().map(|v| (v * gain) as f32).collect();
+    let img = Appearance::render(scene, &v32, view, element_mm, None);
+    let mut rgb = vec![0u8; view.width * view.height * 3];
+    for (i, (p, c)) in img.pixels.iter().zip(&img.covered).enumerate() {
+        let px = if *c {
+            let v = p.clamp(0.0, 1.0) as f64;
+            let s = if v <= 0.0031308 { 12.92 * v } else { 1.055 * v.powf(1.0 / 2.4) - 0.055 };
+            let g = (s * 255.0).round() as u8;
+            [g, g, g]
+        } else {
+            [10, 20, 40]
+        };
+        rgb[i * 3..i * 3 + 3].copy_from_slice(&px);
+    }
+    geometry::io::write_atomic(path, |out| {
+        let mut enc = png::Encoder::new(out, view.width as u32, view.height as u32);
+        enc.set_color(png::ColorType::Rgb);
+        enc.set_depth(png::BitDepth::Eight);
+        let mut w = enc.write_header().map_err(std::io::Error::other)?;
+        w.write_image_data(&rgb).map_err(std::io::Error::other)?;
+        w.finish().map_err(std::io::Error::other)
+    })?;
+    Ok(())
+}
