@@ -376,14 +376,39 @@ impl ElementIndex {
         let fx = ((p.x - self.x0) / self.cell).floor() as i64;
         let fy = ((p.y - self.y0) / self.cell).floor() as i64;
         let mut best: Option<(usize, f64)> = None;
-        for iy in (fy - 1).max(0)..=(fy + 1).min(self.ny as i64 - 1) {
-            for ix in (fx - 1).max(0)..=(fx + 1).min(self.nx as i64 - 1) {
-                let c = iy as usize * self.nx + ix as usize;
-                for &k in &self.ids[self.start[c] as usize..self.start[c + 1] as usize] {
-                    let d = (scene.target_elements[k as usize].center - p).length_squared();
-                    if best.is_none_or(|b| d < b.1) {
-                        best = Some((k as usize, d));
-                    }
+        let scan = |ix: i64, iy: i64, best: &mut Option<(usize, f64)>| {
+            if ix < 0 || iy < 0 || ix >= self.nx as i64 || iy >= self.ny as i64 {
+                return;
+            }
+            let c = iy as usize * self.nx + ix as usize;
+            for &k in &self.ids[self.start[c] as usize..self.start[c + 1] as usize] {
+                let d = (scene.target_elements[k as usize].center - p).length_squared();
+                if best.is_none_or(|b| d < b.1) {
+                    *best = Some((k as usize, d));
+                }
+            }
+        };
+        scan(fx, fy, &mut best);
+        // A neighbouring cell can only hold a nearer element if the point is nearer to it (in x
+        // and y) than the best so far.
+        let (lx, ly) = (p.x - (self.x0 + fx as f64 * self.cell), p.y - (self.y0 + fy as f64 * self.cell));
+        for dy in -1i64..=1 {
+            for dx in -1i64..=1 {
+                if dx == 0 && dy == 0 {
+                    continue;
+                }
+                let gx = match dx {
+                    -1 => lx,
+                    1 => self.cell - lx,
+                    _ => 0.0,
+                };
+                let gy = match dy {
+                    -1 => ly,
+                    1 => self.cell - ly,
+                    _ => 0.0,
+                };
+                if best.is_none_or(|b| gx * gx + gy * gy < b.1) {
+                    scan(fx + dx, fy + dy, &mut best);
                 }
             }
         }
@@ -508,7 +533,7 @@ pub fn target_appearance(
     let ne = scene.target_elements.len();
     let active = scene.active_elements();
     let els = Elements::new(scene, std::slice::from_ref(&radiance.to_vec()));
-    let index = ElementIndex::new(scene, 2.0 * config.flux.element_mm);
+    let index = ElementIndex::new(scene, config.flux.element_mm);
     let nodes = Nodes::new(&scene.holes, config.flux.node_stride);
     let weights = node_weights(scene, &nodes, open);
     progress.start(nodes.active.len() as u64);
