@@ -30,6 +30,32 @@ enum Command {
     Simulate(simulate::Args),
 }
 
+/// Load a rig, place its target, require its placement checks to pass, and prepare the optics
+/// scene with the rig's plate model (or `optics` when given).
+pub fn prepare_scene(
+    spec: &str,
+    optics: Option<optics::PlateOptics>,
+    flux: &optics::FluxConfig,
+) -> anyhow::Result<(rig::Rig, optics::Scene)> {
+    use anyhow::Context;
+    let rig = rig::Rig::load_or_builtin(spec)?;
+    let placed = rig.place()?;
+    let report = geometry::check_placement(&placed.target, &placed.proxy, &rig.plate, &rig.placement, &rig.checks);
+    report.as_result(&rig.checks).with_context(|| {
+        format!(
+            "rig {}: the placement fails its checks (run `shadowless proxy --rig {}` for the report)",
+            rig.origin, rig.origin
+        )
+    })?;
+    let optics = optics.unwrap_or_else(|| {
+        let (refractive_index, reflectance) = rig.optics.values();
+        optics::PlateOptics { refractive_index, reflectance, ..optics::PlateOptics::paper(&rig.plate) }
+    });
+    let scene =
+        optics::Scene::new(rig.plate, optics, placed.target, flux).with_context(|| format!("rig {}", rig.origin))?;
+    Ok((rig, scene))
+}
+
 /// Peak resident memory of this process (Linux), for the summaries.
 pub fn peak_memory() -> Option<String> {
     let status = std::fs::read_to_string("/proc/self/status").ok()?;

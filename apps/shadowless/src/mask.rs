@@ -4,10 +4,10 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 use std::time::Instant;
 
-use anyhow::{Context, Result};
+use anyhow::Result;
 use indicatif::{ProgressBar, ProgressStyle};
 use mask::files::{PrintConfig, Sheet};
-use optics::{Content, FluxConfig, PlateOptics, Scene, compute_fluxes, element_radiance};
+use optics::{Content, FluxConfig, PlateOptics, compute_fluxes, element_radiance};
 use rig::Rig;
 
 /// Arguments of `shadowless mask`.
@@ -97,28 +97,18 @@ pub fn bar(message: &str) -> Bar {
 
 pub fn run(args: &Args) -> Result<ExitCode> {
     let t0 = Instant::now();
-    let rig = Rig::load_or_builtin(&args.rig)?;
     if let Some(l) = args.lambda {
         anyhow::ensure!((0.0..=1.0).contains(&l), "--lambda {l}: must lie in [0, 1] (1 = no mask)");
     }
-    let placed = rig.place()?;
-    let report = geometry::check_placement(&placed.target, &placed.proxy, &rig.plate, &rig.placement, &rig.checks);
-    report.as_result(&rig.checks).with_context(|| {
-        format!(
-            "rig {}: the placement fails its checks (run `shadowless proxy --rig {}` for the report)",
-            rig.origin, rig.origin
-        )
-    })?;
+    let plate_of = |spec: &str| Rig::load_or_builtin(spec).map(|r| r.plate);
     let optics = match args.preset {
-        Some(Preset::Paper) => PlateOptics::paper(&rig.plate),
-        Some(Preset::Physical) => PlateOptics::physical(&rig.plate),
-        None => {
-            let (refractive_index, reflectance) = rig.optics.values();
-            PlateOptics { refractive_index, reflectance, ..PlateOptics::paper(&rig.plate) }
-        }
+        Some(Preset::Paper) => Some(PlateOptics::paper(&plate_of(&args.rig)?)),
+        Some(Preset::Physical) => Some(PlateOptics::physical(&plate_of(&args.rig)?)),
+        None => None,
     };
     let config = FluxConfig { element_mm: args.element_mm, node_stride: args.node_stride, ..FluxConfig::default() };
-    let scene = Scene::new(rig.plate, optics, placed.target, &config).with_context(|| format!("rig {}", rig.origin))?;
+    let (rig, scene) = crate::prepare_scene(&args.rig, optics, &config)?;
+    let optics = scene.optics;
     let (content_name, radiance) = match &args.content {
         Some(path) => {
             let encoding = match args.encoding {

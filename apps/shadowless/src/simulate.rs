@@ -4,12 +4,10 @@ use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::time::Instant;
 
-use anyhow::{Context, Result};
+use anyhow::Result;
 use optics::{
-    Appearance, AppearanceConfig, Content, FluxConfig, PlateOptics, Scene, TargetView, element_radiance,
-    target_appearance,
+    Appearance, AppearanceConfig, Content, FluxConfig, Scene, TargetView, element_radiance, target_appearance,
 };
-use rig::Rig;
 use simrig::{HandPose, SimRig};
 
 /// Arguments of `shadowless simulate`.
@@ -48,14 +46,8 @@ enum Experiment {
 
 pub fn run(args: &Args) -> Result<ExitCode> {
     let t0 = Instant::now();
-    let rig = Rig::load_or_builtin(&args.rig)?;
-    let placed = rig.place()?;
-    let report = geometry::check_placement(&placed.target, &placed.proxy, &rig.plate, &rig.placement, &rig.checks);
-    report.as_result(&rig.checks).with_context(|| format!("rig {}: the placement fails its checks", rig.origin))?;
-    let (refractive_index, reflectance) = rig.optics.values();
-    let optics = PlateOptics { refractive_index, reflectance, ..PlateOptics::paper(&rig.plate) };
     let flux = FluxConfig { element_mm: args.element_mm, node_stride: args.node_stride, ..FluxConfig::default() };
-    let scene = Scene::new(rig.plate, optics, placed.target, &flux)?;
+    let (rig, scene) = crate::prepare_scene(&args.rig, None, &flux)?;
     let view = TargetView::of(&scene.target, args.pixels);
     let pb = crate::mask::bar("simulate");
     match args.experiment {

@@ -6,8 +6,7 @@ use std::process::ExitCode;
 use std::time::Instant;
 
 use anyhow::{Context, Result};
-use optics::{Content, FluxConfig, PlateOptics, Scene, compute_fluxes, element_radiance};
-use rig::Rig;
+use optics::{Content, FluxConfig, compute_fluxes, element_radiance};
 
 /// Arguments of `shadowless universal`.
 #[derive(clap::Args)]
@@ -39,19 +38,8 @@ pub fn run(args: &Args) -> Result<ExitCode> {
         "linear" => mask::Encoding::Linear,
         other => anyhow::bail!("--encoding {other:?}: use `display` or `linear`"),
     };
-    let rig = Rig::load_or_builtin(&args.rig)?;
-    let placed = rig.place()?;
-    let report = geometry::check_placement(&placed.target, &placed.proxy, &rig.plate, &rig.placement, &rig.checks);
-    report.as_result(&rig.checks).with_context(|| {
-        format!(
-            "rig {}: the placement fails its checks (run `shadowless proxy --rig {}` for the report)",
-            rig.origin, rig.origin
-        )
-    })?;
-    let (refractive_index, reflectance) = rig.optics.values();
-    let optics = PlateOptics { refractive_index, reflectance, ..PlateOptics::paper(&rig.plate) };
     let config = FluxConfig { element_mm: args.element_mm, node_stride: args.node_stride, ..FluxConfig::default() };
-    let scene = Scene::new(rig.plate, optics, placed.target, &config)?;
+    let (rig, scene) = crate::prepare_scene(&args.rig, None, &config)?;
     let mut paths: Vec<PathBuf> = std::fs::read_dir(&args.images)
         .with_context(|| format!("{}: cannot list the image folder", args.images.display()))?
         .filter_map(|e| e.ok().map(|e| e.path()))

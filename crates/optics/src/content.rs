@@ -52,26 +52,27 @@ pub enum Content<'a> {
     Image(&'a LinearImage),
 }
 
+/// The surface coordinate `(u, v)` (v up, `[0, 1]^2`) of each target element: its UV where the
+/// mesh has them, else its position over the target's bounding box along the plate normal.
+pub fn surface_uv(target: &Mesh, elements: &[Element]) -> Vec<(f64, f64)> {
+    let bb = target.aabb();
+    elements
+        .iter()
+        .map(|e| match (e.uv, bb) {
+            (Some(uv), _) => (uv.x, uv.y),
+            (None, Some(b)) => {
+                let s = b.size();
+                ((e.center.x - b.min.x) / s.x.max(1e-12), (e.center.y - b.min.y) / s.y.max(1e-12))
+            }
+            (None, None) => (0.5, 0.5),
+        })
+        .collect()
+}
+
 /// The radiance of each target element (and so of its mirror on the proxy).
 pub fn element_radiance(target: &Mesh, elements: &[Element], content: Content<'_>) -> Vec<f32> {
     match content {
         Content::Uniform(l) => vec![l; elements.len()],
-        Content::Image(img) => {
-            let bb = target.aabb();
-            elements
-                .iter()
-                .map(|e| {
-                    let (u, v) = match (e.uv, bb) {
-                        (Some(uv), _) => (uv.x, uv.y),
-                        (None, Some(b)) => {
-                            let s = b.size();
-                            ((e.center.x - b.min.x) / s.x.max(1e-12), (e.center.y - b.min.y) / s.y.max(1e-12))
-                        }
-                        (None, None) => (0.5, 0.5),
-                    };
-                    img.sample(u, v)
-                })
-                .collect()
-        }
+        Content::Image(img) => surface_uv(target, elements).into_iter().map(|(u, v)| img.sample(u, v)).collect(),
     }
 }

@@ -18,7 +18,7 @@ pub use appearance::{
     Appearance, AppearanceConfig, Capsule, Occluder, Psf, TargetImage, TargetView, converging_offset, layer_offsets,
     stray_landings, target_appearance, traced_offsets,
 };
-pub use content::{Content, LinearImage, element_radiance};
+pub use content::{Content, LinearImage, element_radiance, surface_uv};
 pub use error::{OpticsError, Result};
 pub use flux::{
     FluxConfig, HoleFlux, Scene, compute_fluxes, compute_fluxes_brute_force, element_hole_flux, flux_workload,

@@ -21,20 +21,7 @@ impl Checker {
 
 /// The checker's square and colour for each target element, from its surface coordinate.
 pub fn checker_radiance(target: &geometry::Mesh, elements: &[Element], checker: Checker) -> Vec<(usize, bool)> {
-    let bb = target.aabb();
-    elements
-        .iter()
-        .map(|e| {
-            let (u, v) = match (e.uv, bb) {
-                (Some(uv), _) => (uv.x, uv.y),
-                (None, Some(b)) => {
-                    ((e.center.x - b.min.x) / b.size().x.max(1e-12), (e.center.y - b.min.y) / b.size().y.max(1e-12))
-                }
-                _ => (0.5, 0.5),
-            };
-            checker.square(u, v)
-        })
-        .collect()
+    optics::surface_uv(target, elements).into_iter().map(|(u, v)| checker.square(u, v)).collect()
 }
 
 /// `(mean luminance of the white squares, ANSI contrast = white mean / black mean)`, area-weighted
