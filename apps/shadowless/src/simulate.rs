@@ -17,7 +17,8 @@ pub struct Args {
     #[arg(long, default_value = "paper-plane")]
     rig: String,
     /// The experiment: `table1` (checker: peak luminance, ANSI contrast), `hand` (shadow
-    /// retention), `fig8` (a content image at lambda = 1, lambda*, 0.1).
+    /// retention), `fig6` (a 10 mm dot: ratio map, masks for this target and for a 50 mm square,
+    /// the dot seen with each), `fig8` (a content image at lambda = 1, lambda*, 0.1).
     #[arg(long)]
     experiment: Experiment,
     /// Content image for `fig8`.
@@ -41,6 +42,7 @@ pub struct Args {
 enum Experiment {
     Table1,
     Hand,
+    Fig6,
     Fig8,
 }
 
@@ -112,6 +114,91 @@ pub fn run(args: &Args) -> Result<ExitCode> {
                 "hand on rig {}: shadow region {:.0} mm^2; light kept in it: normal projection {:.3}, shadowless {:.3}, with the universal mask {:.3}",
                 rig.name, rn.region_mm2, rn.retention, rs.retention, rm.retention
             );
+        }
+        Experiment::Fig6 => {
+            // The dot: a white 10 mm circle at the centre of the target's surface coordinates.
+            let extent_of = |t: &optics::Scene| t.target.aabb().map_or(1.0, |b| b.size().x.max(b.size().y).max(1e-9));
+            let extent = extent_of(&scene);
+            let dot = |t: &optics::Scene| -> Vec<f32> {
+                let extent = extent_of(t);
+                optics::surface_uv(&t.target, &t.target_elements)
+                    .into_iter()
+                    .map(|(u, v)| f32::from(u8::from(((u - 0.5).hypot(v - 0.5)) * extent <= 5.0)))
+                    .collect()
+            };
+            let l = dot(&scene);
+            let fl = optics::compute_fluxes(&scene, std::slice::from_ref(&l), &flux, &pb)?.remove(0);
+            let first = mask::solve(&fl, mask::Normalisation::Max, 0.01, Some(0.0))?;
+            let lit: Vec<bool> = fl.stray.iter().zip(&fl.converging).map(|(s, c)| *s > 0.0 || *c > 0.0).collect();
+            mask::files::write_ratio_png(&args.out.join("fig6-rho.png"), &scene.holes, &first.ratio, &lit, 2.0)?;
+            // The second mask: the same dot on the 50 mm square (the same plate, so the same holes).
+            let (_, small) = crate::prepare_scene("square-50", Some(scene.optics), &flux)?;
+            let fl50 = optics::compute_fluxes(&small, &[dot(&small)], &flux, &pb)?.remove(0);
+            let second = mask::solve(&fl50, mask::Normalisation::Max, 0.01, Some(0.0))?;
+            let open_of = |m: &mask::Mask| (0..scene.holes.len()).map(|i| !m.covered(i)).collect::<Vec<bool>>();
+            let config = AppearanceConfig { flux, idealised: false };
+            let mut rows = Vec::new();
+            let mut gain = 1.0;
+            for (name, open) in
+                [("no_mask", None), ("mask200", Some(open_of(&first.mask))), ("mask50", Some(open_of(&second.mask)))]
+            {
+                let app = target_appearance(&scene, &l, open.as_deref(), None, &config, &pb)?;
+                if name == "no_mask" {
+                    // Gain for visible stray light: the no-mask stray's 99th percentile shows as white.
+                    let mut st = app.stray.clone();
+                    st.sort_by(f32::total_cmp);
+                    gain = 1.0 / (st[st.len() * 99 / 100] as f64).max(1e-12);
+                }
+                let total: Vec<f64> =
+                    app.converging.iter().zip(&app.stray).map(|(c, s)| (c + s) as f64 * gain).collect();
+                write_luminance(
+                    &args.out.join(format!("fig6-{name}.png")),
+                    &scene,
+                    &total,
+                    &view,
+                    flux.element_mm,
+                    1.0,
+                )?;
+                // Stray light inside and outside the central 50 mm of the target (surface coordinates).
+                let (mut inside, mut outside) = (0.0, 0.0);
+                for ((e, s), (u, v)) in scene
+                    .target_elements
+                    .iter()
+                    .zip(&app.stray)
+                    .zip(optics::surface_uv(&scene.target, &scene.target_elements))
+                {
+                    let f = *s as f64 * e.area;
+                    if ((u - 0.5).abs() * extent <= 25.0) && ((v - 0.5).abs() * extent <= 25.0) {
+                        inside += f
+                    } else {
+                        outside += f
+                    }
+                }
+                rows.push(serde_json::json!({"condition": name, "image": format!("fig6-{name}.png"), "stray_inside_50mm": inside, "stray_outside_50mm": outside, "converging_flux": app.converging_flux}));
+            }
+            pb.0.finish_and_clear();
+            write_json(
+                &args.out.join("fig6.json"),
+                &serde_json::json!({
+                    "rig": rig.name, "dot_diameter_mm": 10.0,
+                    "mask200_covered_fraction": first.covered_fraction, "mask50_covered_fraction": second.covered_fraction,
+                    "conditions": rows, "note": "images share one gain, set so the no-mask stray light is visible",
+                }),
+            )?;
+            println!(
+                "fig6 on rig {}: masks at lambda = 0 cover {:.1} % (this target) and {:.1} % (50 mm square) of the holes",
+                rig.name,
+                100.0 * first.covered_fraction,
+                100.0 * second.covered_fraction
+            );
+            for r in &rows {
+                println!(
+                    "  {:<8} stray inside the central 50 mm {:.3e}, outside {:.3e}",
+                    r["condition"].as_str().unwrap_or(""),
+                    r["stray_inside_50mm"].as_f64().unwrap_or(f64::NAN),
+                    r["stray_outside_50mm"].as_f64().unwrap_or(f64::NAN)
+                );
+            }
         }
         Experiment::Fig8 => {
             let img = mask::load_content_image_as(&args.content, 512, mask::Encoding::Linear)?;

@@ -175,3 +175,39 @@ fn simulate_table1_and_hand_on_a_small_rig() {
     assert!(t["mask"]["ansi_contrast"].as_f64().unwrap() > t["no_mask"]["ansi_contrast"].as_f64().unwrap());
     assert!(dir.path().join("hand/hand-normal.png").is_file());
 }
+
+#[test]
+fn simulate_fig6_the_50mm_mask_removes_stray_light_in_the_50mm_region_only() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("fig6");
+    let o = shadowless()
+        .args([
+            "simulate",
+            "--rig",
+            "paper-plane",
+            "--experiment",
+            "fig6",
+            "--element-mm",
+            "4",
+            "--node-stride",
+            "8",
+            "--pixels",
+            "64",
+            "--out",
+        ])
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&std::fs::read(out.join("fig6.json")).unwrap()).unwrap();
+    let c = v["conditions"].as_array().unwrap();
+    let get = |i: usize, k: &str| c[i][k].as_f64().unwrap();
+    // [no_mask, mask200, mask50]
+    assert!(
+        get(1, "stray_inside_50mm") + get(1, "stray_outside_50mm")
+            < 0.01 * (get(0, "stray_inside_50mm") + get(0, "stray_outside_50mm"))
+    );
+    assert!(get(2, "stray_inside_50mm") < 0.1 * get(0, "stray_inside_50mm"));
+    assert!(get(2, "stray_outside_50mm") > 0.5 * get(0, "stray_outside_50mm"));
+    assert!(out.join("fig6-rho.png").is_file() && out.join("fig6-mask50.png").is_file());
+}
