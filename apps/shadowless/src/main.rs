@@ -31,10 +31,10 @@ enum Command {
 }
 
 /// Load a rig, place its target, require its placement checks to pass, and prepare the optics
-/// scene with the rig's plate model (or `optics` when given).
+/// scene with the rig's plate model (or `optics(plate)` when given).
 pub fn prepare_scene(
     spec: &str,
-    optics: Option<optics::PlateOptics>,
+    optics: Option<&dyn Fn(&geometry::Plate) -> optics::PlateOptics>,
     flux: &optics::FluxConfig,
 ) -> anyhow::Result<(rig::Rig, optics::Scene)> {
     use anyhow::Context;
@@ -47,10 +47,13 @@ pub fn prepare_scene(
             rig.origin, rig.origin
         )
     })?;
-    let optics = optics.unwrap_or_else(|| {
-        let (refractive_index, reflectance) = rig.optics.values();
-        optics::PlateOptics { refractive_index, reflectance, ..optics::PlateOptics::paper(&rig.plate) }
-    });
+    let optics = match optics {
+        Some(f) => f(&rig.plate),
+        None => {
+            let (refractive_index, reflectance) = rig.optics.values();
+            optics::PlateOptics { refractive_index, reflectance, ..optics::PlateOptics::paper(&rig.plate) }
+        }
+    };
     let scene =
         optics::Scene::new(rig.plate, optics, placed.target, flux).with_context(|| format!("rig {}", rig.origin))?;
     Ok((rig, scene))

@@ -8,7 +8,6 @@ use anyhow::Result;
 use indicatif::{ProgressBar, ProgressStyle};
 use mask::files::{PrintConfig, Sheet};
 use optics::{Content, FluxConfig, PlateOptics, compute_fluxes, element_radiance};
-use rig::Rig;
 
 /// Arguments of `shadowless mask`.
 #[derive(clap::Args)]
@@ -100,10 +99,11 @@ pub fn run(args: &Args) -> Result<ExitCode> {
     if let Some(l) = args.lambda {
         anyhow::ensure!((0.0..=1.0).contains(&l), "--lambda {l}: must lie in [0, 1] (1 = no mask)");
     }
-    let plate_of = |spec: &str| Rig::load_or_builtin(spec).map(|r| r.plate);
+    let paper: &dyn Fn(&geometry::Plate) -> PlateOptics = &PlateOptics::paper;
+    let physical: &dyn Fn(&geometry::Plate) -> PlateOptics = &PlateOptics::physical;
     let optics = match args.preset {
-        Some(Preset::Paper) => Some(PlateOptics::paper(&plate_of(&args.rig)?)),
-        Some(Preset::Physical) => Some(PlateOptics::physical(&plate_of(&args.rig)?)),
+        Some(Preset::Paper) => Some(paper),
+        Some(Preset::Physical) => Some(physical),
         None => None,
     };
     let config = FluxConfig { element_mm: args.element_mm, node_stride: args.node_stride, ..FluxConfig::default() };

@@ -58,7 +58,7 @@ pub fn run(args: &Args) -> Result<ExitCode> {
             let (c, [normal, no_mask, mask]) = sim.table1(&pb)?;
             pb.0.finish_and_clear();
             for (name, l) in [("normal", &c.normal), ("no_mask", &c.no_mask), ("mask", &c.mask)] {
-                write_luminance(&args.out.join(format!("table1-{name}.png")), &scene, l, &view, flux.element_mm, 1.0)?;
+                write_luminance(&args.out.join(format!("table1-{name}.png")), &scene, l, &view, flux.element_mm)?;
             }
             let json = serde_json::json!({
                 "rig": rig.name,
@@ -95,11 +95,11 @@ pub fn run(args: &Args) -> Result<ExitCode> {
                 ("no_mask", &with.no_mask, &without.no_mask),
                 ("mask", &with.mask, &without.mask),
             ] {
-                write_luminance(&args.out.join(format!("hand-{name}.png")), &scene, w, &view, flux.element_mm, 1.0)?;
-                write_luminance(&args.out.join(format!("nohand-{name}.png")), &scene, wo, &view, flux.element_mm, 1.0)?;
+                write_luminance(&args.out.join(format!("hand-{name}.png")), &scene, w, &view, flux.element_mm)?;
+                write_luminance(&args.out.join(format!("nohand-{name}.png")), &scene, wo, &view, flux.element_mm)?;
             }
             let region_f: Vec<f64> = region.iter().map(|r| f64::from(u8::from(*r))).collect();
-            write_luminance(&args.out.join("hand-shadow-region.png"), &scene, &region_f, &view, flux.element_mm, 1.0)?;
+            write_luminance(&args.out.join("hand-shadow-region.png"), &scene, &region_f, &view, flux.element_mm)?;
             let json = serde_json::json!({
                 "rig": rig.name,
                 "pose": "touching the target's centre, arm from -y",
@@ -132,7 +132,7 @@ pub fn run(args: &Args) -> Result<ExitCode> {
             let lit: Vec<bool> = fl.stray.iter().zip(&fl.converging).map(|(s, c)| *s > 0.0 || *c > 0.0).collect();
             mask::files::write_ratio_png(&args.out.join("fig6-rho.png"), &scene.holes, &first.ratio, &lit, 2.0)?;
             // The second mask: the same dot on the 50 mm square (the same plate, so the same holes).
-            let (_, small) = crate::prepare_scene("square-50", Some(scene.optics), &flux)?;
+            let (_, small) = crate::prepare_scene("square-50", Some(&|_| scene.optics), &flux)?;
             let fl50 = optics::compute_fluxes(&small, &[dot(&small)], &flux, &pb)?.remove(0);
             let second = mask::solve(&fl50, mask::Normalisation::Max, 0.01, Some(0.0))?;
             let open_of = |m: &mask::Mask| (0..scene.holes.len()).map(|i| !m.covered(i)).collect::<Vec<bool>>();
@@ -149,16 +149,8 @@ pub fn run(args: &Args) -> Result<ExitCode> {
                     st.sort_by(f32::total_cmp);
                     gain = 1.0 / (st[st.len() * 99 / 100] as f64).max(1e-12);
                 }
-                let total: Vec<f64> =
-                    app.converging.iter().zip(&app.stray).map(|(c, s)| (c + s) as f64 * gain).collect();
-                write_luminance(
-                    &args.out.join(format!("fig6-{name}.png")),
-                    &scene,
-                    &total,
-                    &view,
-                    flux.element_mm,
-                    1.0,
-                )?;
+                let total: Vec<f64> = app.total().map(|v| v * gain).collect();
+                write_luminance(&args.out.join(format!("fig6-{name}.png")), &scene, &total, &view, flux.element_mm)?;
                 // Stray light inside and outside the central 50 mm of the target (surface coordinates).
                 let (mut inside, mut outside) = (0.0, 0.0);
                 for ((e, s), (u, v)) in scene
@@ -213,21 +205,13 @@ pub fn run(args: &Args) -> Result<ExitCode> {
             sorted.sort_by(f32::total_cmp);
             let gain = 1.0 / sorted[(sorted.len() * 99) / 100].max(1e-12) as f64;
             let conv: Vec<f64> = free.converging.iter().map(|v| *v as f64 * gain).collect();
-            write_luminance(&args.out.join("fig8-target.png"), &scene, &conv, &view, flux.element_mm, 1.0)?;
+            write_luminance(&args.out.join("fig8-target.png"), &scene, &conv, &view, flux.element_mm)?;
             for (name, lambda) in [("lambda1", 1.0), ("lambda_star", sol.lambda_star), ("lambda0.1", 0.1)] {
                 let s = mask::solve_at(&fl, sol.ratio.clone(), lambda)?;
                 let open: Vec<bool> = (0..scene.holes.len()).map(|i| !s.mask.covered(i)).collect();
                 let app = target_appearance(&scene, &l, Some(&open), None, &config, &pb)?;
-                let total: Vec<f64> =
-                    app.converging.iter().zip(&app.stray).map(|(c, s)| (c + s) as f64 * gain).collect();
-                write_luminance(
-                    &args.out.join(format!("fig8-{name}.png")),
-                    &scene,
-                    &total,
-                    &view,
-                    flux.element_mm,
-                    1.0,
-                )?;
+                let total: Vec<f64> = app.total().map(|v| v * gain).collect();
+                write_luminance(&args.out.join(format!("fig8-{name}.png")), &scene, &total, &view, flux.element_mm)?;
                 rows.push(
                     serde_json::json!({"image": format!("fig8-{name}.png"), "lambda": lambda, "energy": s.energy}),
                 );
@@ -253,15 +237,8 @@ fn write_json(path: &Path, v: &serde_json::Value) -> Result<()> {
 
 /// Per-element relative luminance as an 8-bit sRGB gray image along the plate normal (1 = white),
 /// background dark blue.
-fn write_luminance(
-    path: &Path,
-    scene: &Scene,
-    values: &[f64],
-    view: &TargetView,
-    element_mm: f64,
-    gain: f64,
-) -> Result<()> {
-    let v32: Vec<f32> = values.iter().map(|v| (v * gain) as f32).collect();
+fn write_luminance(path: &Path, scene: &Scene, values: &[f64], view: &TargetView, element_mm: f64) -> Result<()> {
+    let v32: Vec<f32> = values.iter().map(|v| *v as f32).collect();
     let img = Appearance::render(scene, &v32, view, element_mm, None);
     let mut rgb = vec![0u8; view.width * view.height * 3];
     for (i, (p, c)) in img.pixels.iter().zip(&img.covered).enumerate() {
@@ -275,13 +252,6 @@ fn write_luminance(
         };
         rgb[i * 3..i * 3 + 3].copy_from_slice(&px);
     }
-    geometry::io::write_atomic(path, |out| {
-        let mut enc = png::Encoder::new(out, view.width as u32, view.height as u32);
-        enc.set_color(png::ColorType::Rgb);
-        enc.set_depth(png::BitDepth::Eight);
-        let mut w = enc.write_header().map_err(std::io::Error::other)?;
-        w.write_image_data(&rgb).map_err(std::io::Error::other)?;
-        w.finish().map_err(std::io::Error::other)
-    })?;
+    mask::files::write_rgb_png(path, view.width, view.height, &rgb)?;
     Ok(())
 }

@@ -490,12 +490,17 @@ pub fn write_ratio_png(path: &Path, holes: &HoleGrid, ratio: &[f32], lit: &[bool
             }
         }
     });
+    write_rgb_png(path, w, h, &rgb)
+}
+
+/// An 8-bit RGB PNG of `width x height` pixels (`rgb` row-major, 3 bytes a pixel), atomically.
+pub fn write_rgb_png(path: &Path, width: usize, height: usize, rgb: &[u8]) -> Result<()> {
     write_atomic(path, |out| {
-        let mut enc = png::Encoder::new(out, w as u32, h as u32);
+        let mut enc = png::Encoder::new(out, width as u32, height as u32);
         enc.set_color(png::ColorType::Rgb);
         enc.set_depth(png::BitDepth::Eight);
         let mut writer = enc.write_header().map_err(std::io::Error::other)?;
-        writer.write_image_data(&rgb).map_err(std::io::Error::other)?;
+        writer.write_image_data(rgb).map_err(std::io::Error::other)?;
         writer.finish().map_err(std::io::Error::other)
     })?;
     Ok(())

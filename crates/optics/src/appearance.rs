@@ -451,6 +451,11 @@ pub struct TargetImage {
 }
 
 impl Appearance {
+    /// Converging plus stray irradiance per target element.
+    pub fn total(&self) -> impl Iterator<Item = f64> + '_ {
+        self.converging.iter().zip(&self.stray).map(|(c, s)| (c + s) as f64)
+    }
+
     /// Render per-element values (e.g. `converging`, or their sum with `stray`) as an image:
     /// each pixel takes the value of the target surface nearest to the plate above it, smoothed
     /// over the elements around it (a tent of one element size), then blurred by `psf` if given.

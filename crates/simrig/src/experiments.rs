@@ -106,7 +106,7 @@ impl<'a> SimRig<'a> {
             &config,
             progress,
         )?;
-        Ok(app.converging.iter().zip(&app.stray).map(|(c, s)| (c + s) as f64 / self.reference).collect())
+        Ok(app.total().map(|v| v / self.reference).collect())
     }
 
     /// Relative luminance of normal projection for `factor`, with an optional hand in the way.
