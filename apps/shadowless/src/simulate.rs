@@ -18,7 +18,8 @@ pub struct Args {
     rig: String,
     /// The experiment: `table1` (checker: peak luminance, ANSI contrast), `hand` (shadow
     /// retention), `fig6` (a 10 mm dot: ratio map, masks for this target and for a 50 mm square,
-    /// the dot seen with each), `fig8` (a content image at lambda = 1, lambda*, 0.1).
+    /// the dot seen with each), `fig8` (a content image at lambda = 1, lambda*, 0.1), `ir` (the IR
+    /// camera's frames of the proxy: no hand, a two-finger touch, a 10 mm hover; Fig. 12).
     #[arg(long)]
     experiment: Experiment,
     /// Content image for `fig8`.
@@ -30,6 +31,12 @@ pub struct Args {
     /// Exact evaluation every this many holes.
     #[arg(long, default_value_t = 4)]
     node_stride: usize,
+    /// Plate samples per side of the IR gather (`ir`; 24 gives 576 samples).
+    #[arg(long, default_value_t = 24)]
+    plate_samples: usize,
+    /// Seed of the IR camera noise and the plate sample jitter.
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
     /// Pixels along the longer side of the images.
     #[arg(long, default_value_t = 512)]
     pixels: usize,
@@ -44,6 +51,7 @@ enum Experiment {
     Hand,
     Fig6,
     Fig8,
+    Ir,
 }
 
 pub fn run(args: &Args) -> Result<ExitCode> {
@@ -224,6 +232,11 @@ pub fn run(args: &Args) -> Result<ExitCode> {
             )?;
             println!("fig8 on rig {}: lambda* = {:.2}; images in {}", rig.name, sol.lambda_star, args.out.display());
         }
+        Experiment::Ir => {
+            pb.0.finish_and_clear();
+            let json = run_ir(&scene, args)?;
+            write_json(&args.out.join("ir.json"), &json)?;
+        }
     }
     println!("  {:.1} s; wrote {}", t0.elapsed().as_secs_f64(), args.out.display());
     Ok(ExitCode::SUCCESS)
@@ -254,4 +267,77 @@ fn write_luminance(path: &Path, scene: &Scene, values: &[f64], view: &TargetView
     }
     mask::files::write_rgb_png(path, view.width, view.height, &rgb)?;
     Ok(())
+}
+
+/// The `ir` experiment: frames with no hand, a two-finger touch and a 10 mm hover at the target's
+/// centre, their ground truth, and how sharp the edges are at the touched points.
+fn run_ir(scene: &Scene, args: &Args) -> Result<serde_json::Value> {
+    use simrig::{HandPose, IrRig, edge_sharpness, two_fingers};
+    let gather = optics::GatherConfig { plate_samples: args.plate_samples, seed: args.seed, ..Default::default() };
+    let mut ir = IrRig::new(scene, gather)?;
+    let bb = scene.target.aabb().ok_or_else(|| anyhow::anyhow!("the target has no triangles"))?;
+    let c = bb.center();
+    let mut rows = Vec::new();
+    let pb = crate::mask::bar("ir background");
+    let t = Instant::now();
+    let background = ir.radiance(None, &pb)?;
+    pb.0.finish_and_clear();
+    let frame_seconds = t.elapsed().as_secs_f64();
+    ir.auto_exposure(&background, 200.0);
+    let (w, h) = (ir.camera.pinhole.width, ir.camera.pinhole.height);
+    let bg = ir.expose(&background, args.seed);
+    mask::files::write_gray_png(&args.out.join("ir-background.png"), w, h, &bg)?;
+    let mut sharp = serde_json::Map::new();
+    for (name, pose) in [("touch", HandPose::Touching), ("hover", HandPose::Hovering(10.0))] {
+        let hand = two_fingers(scene, c.x, c.y, pose)
+            .ok_or_else(|| anyhow::anyhow!("the target is not under the fingertips at its centre"))?;
+        let pb = crate::mask::bar(&format!("ir {name}"));
+        let (frame, radiance) = ir.frame(Some(&hand), args.seed + 1, &pb)?;
+        pb.0.finish_and_clear();
+        mask::files::write_gray_png(&args.out.join(format!("ir-{name}.png")), w, h, &frame.pixels)?;
+        // Sobel magnitude of the noise-free frame (in DN), for the eye.
+        let dn: Vec<f32> = radiance.iter().map(|v| (*v as f64 * ir.camera.exposure) as f32).collect();
+        let sobel: Vec<u8> = (0..w * h)
+            .map(|i| {
+                let p = glam::DVec2::new((i % w) as f64, (i / w) as f64);
+                (edge_sharpness(&dn, w, p, 0.0) / 4.0).round().clamp(0.0, 255.0) as u8
+            })
+            .collect();
+        mask::files::write_gray_png(&args.out.join(format!("ir-{name}-sobel.png")), w, h, &sobel)?;
+        let at: Vec<f64> =
+            frame.truth.iter().filter_map(|t| t.pixel).map(|p| edge_sharpness(&dn, w, p, 12.0)).collect();
+        sharp.insert(name.into(), serde_json::json!(at));
+        rows.push(serde_json::json!({
+            "frame": format!("ir-{name}.png"), "sobel": format!("ir-{name}-sobel.png"),
+            "pose": name, "truth": frame.truth,
+            "edge_sharpness_dn_per_px": at,
+        }));
+    }
+    let ratio = |k: usize| -> f64 {
+        let t = sharp["touch"][k].as_f64().unwrap_or(f64::NAN);
+        let h = sharp["hover"][k].as_f64().unwrap_or(f64::NAN);
+        t / h
+    };
+    println!(
+        "ir on rig {}: {} camera pixels see the proxy; one frame {:.1} s",
+        "",
+        ir.pixels_on_proxy(),
+        frame_seconds
+    );
+    for k in 0..2 {
+        println!(
+            "  finger {}: sharpest edge within 12 px of the touched point, touch / hover = {:.2}",
+            k + 1,
+            ratio(k)
+        );
+    }
+    Ok(serde_json::json!({
+        "camera": {"width": w, "height": h, "exposure_dn_per_radiance": ir.camera.exposure,
+                   "electrons_per_dn": ir.camera.electrons_per_dn, "read_noise_dn": ir.camera.read_noise_dn,
+                   "position_mm": ir.camera.pinhole.position.to_array()},
+        "leds": ir.leds.leds.len(), "materials": ir.materials, "gather": ir.gather,
+        "frames": rows, "background": "ir-background.png",
+        "touch_over_hover_sharpness": [ratio(0), ratio(1)],
+        "seconds_per_frame": frame_seconds, "seed": args.seed,
+    }))
 }

@@ -495,12 +495,21 @@ pub fn write_ratio_png(path: &Path, holes: &HoleGrid, ratio: &[f32], lit: &[bool
 
 /// An 8-bit RGB PNG of `width x height` pixels (`rgb` row-major, 3 bytes a pixel), atomically.
 pub fn write_rgb_png(path: &Path, width: usize, height: usize, rgb: &[u8]) -> Result<()> {
+    write_8bit_png(path, width, height, rgb, png::ColorType::Rgb)
+}
+
+/// An 8-bit grayscale PNG (a camera frame), written atomically.
+pub fn write_gray_png(path: &Path, width: usize, height: usize, gray: &[u8]) -> Result<()> {
+    write_8bit_png(path, width, height, gray, png::ColorType::Grayscale)
+}
+
+fn write_8bit_png(path: &Path, width: usize, height: usize, data: &[u8], color: png::ColorType) -> Result<()> {
     write_atomic(path, |out| {
         let mut enc = png::Encoder::new(out, width as u32, height as u32);
-        enc.set_color(png::ColorType::Rgb);
+        enc.set_color(color);
         enc.set_depth(png::BitDepth::Eight);
         let mut writer = enc.write_header().map_err(std::io::Error::other)?;
-        writer.write_image_data(rgb).map_err(std::io::Error::other)?;
+        writer.write_image_data(data).map_err(std::io::Error::other)?;
         writer.finish().map_err(std::io::Error::other)
     })?;
     Ok(())

@@ -63,6 +63,76 @@ impl Occluder {
     pub fn blocks(&self, o: DVec3, d: DVec3) -> bool {
         segment_hits_capsule(o, d, &self.bound) && self.capsules.iter().any(|c| segment_hits_capsule(o, d, c))
     }
+
+    /// The nearest surface of the occluder along the ray `o + t u` (`u` unit) with
+    /// `0 < t <= t_max`, seen from outside: `(capsule index, t, outward unit normal)`.
+    pub fn first_hit(&self, o: DVec3, u: DVec3, t_max: f64) -> Option<(usize, f64, DVec3)> {
+        if !segment_hits_capsule(o, u * t_max, &self.bound) {
+            return None;
+        }
+        let mut best: Option<(usize, f64, DVec3)> = None;
+        for (i, c) in self.capsules.iter().enumerate() {
+            if let Some(t) = ray_capsule(o, u, c)
+                && t <= t_max
+                && best.is_none_or(|b| t < b.1)
+            {
+                best = Some((i, t, c.normal_at(o + u * t)));
+            }
+        }
+        best
+    }
+}
+
+impl Capsule {
+    /// The parameter in `[0, 1]` of the axis point nearest `p`.
+    pub fn axis_param(&self, p: DVec3) -> f64 {
+        let ab = self.b - self.a;
+        let l2 = ab.length_squared();
+        if l2 <= 1e-18 { 0.0 } else { ((p - self.a).dot(ab) / l2).clamp(0.0, 1.0) }
+    }
+
+    /// The outward unit normal at (or the direction toward) surface point `p`.
+    pub fn normal_at(&self, p: DVec3) -> DVec3 {
+        let c = self.a + (self.b - self.a) * self.axis_param(p);
+        (p - c).normalize_or(DVec3::Z)
+    }
+}
+
+/// The first `t > 0` where the ray `o + t u` (`u` unit) enters capsule `c`, if it does (a ray
+/// starting inside gets `None`).
+fn ray_capsule(o: DVec3, u: DVec3, c: &Capsule) -> Option<f64> {
+    let sphere = |center: DVec3| -> Option<f64> {
+        let oc = o - center;
+        let b = u.dot(oc);
+        let h = b * b - (oc.length_squared() - c.radius * c.radius);
+        (h >= 0.0).then(|| -b - h.sqrt()).filter(|t| *t > 0.0)
+    };
+    let ba = c.b - c.a;
+    let baba = ba.length_squared();
+    if baba <= 1e-18 {
+        return sphere(c.a);
+    }
+    let oa = o - c.a;
+    let (bard, baoa, rdoa, oaoa) = (ba.dot(u), ba.dot(oa), u.dot(oa), oa.length_squared());
+    let a = baba - bard * bard;
+    let b = baba * rdoa - baoa * bard;
+    let cc = baba * oaoa - baoa * baoa - c.radius * c.radius * baba;
+    if a > 1e-12 * baba {
+        let h = b * b - a * cc;
+        if h < 0.0 {
+            return None;
+        }
+        let t = (-b - h.sqrt()) / a;
+        let y = baoa + t * bard;
+        if y > 0.0 && y < baba {
+            return (t > 0.0).then_some(t);
+        }
+    }
+    // The caps (or a ray along the axis).
+    match (sphere(c.a), sphere(c.b)) {
+        (Some(x), Some(y)) => Some(x.min(y)),
+        (x, y) => x.or(y),
+    }
 }
 
 /// Whether the segment `o + t d`, `t in [0, 1]`, comes within `c.radius` of the capsule's axis.
@@ -657,7 +727,7 @@ pub fn stray_landings(scene: &Scene, h: DVec2, p: DVec3, config: &FluxConfig) ->
 /// The depth at which a ray in direction `gc` (gnomonic) from the raster's point shifted by
 /// `off` meets the target: one fixed-point step, looking the shifted ray's hit up in the
 /// unshifted raster.
-fn shifted_depth(raster: &DirectionRaster, gc: DVec2, off: DVec2) -> Option<f64> {
+pub(crate) fn shifted_depth(raster: &DirectionRaster, gc: DVec2, off: DVec2) -> Option<f64> {
     let d1 = raster.depth_at(gc.x as f32, gc.y as f32)? as f64;
     if off == DVec2::ZERO {
         return Some(d1);

@@ -595,6 +595,16 @@ pub(crate) fn pair_terms(
     }
     let cos_in = pz * inv_d;
     let geo = els.aw[k] * cos_out * cos_in * inv_d * inv_d;
+    let splits = gnomonic_splits(o, gx, gy, cos_in);
+    Some(PairTerms { geo: geo as f64, splits, g: DVec2::new(gx as f64, gy as f64) })
+}
+
+/// Eq. 2 for a ray with gnomonic direction `(gx, gy)` (in-plane travel per unit of travel across
+/// the plate) meeting the plate at `cos_in` to its normal: `(top deflected, top straight, bottom
+/// deflected, bottom straight)`. The same for a ray and for its reverse, and for the four
+/// path classes' directions (each keeps `|g . e_t|` and `|g . e_b|`).
+#[inline(always)]
+pub(crate) fn gnomonic_splits(o: &PlateOptics, gx: f32, gy: f32, cos_in: f32) -> (f64, f64, f64, f64) {
     // Projected incidence tangents, tan(phi) = |g . e| (inside the glass when refracting).
     let scale = if o.refractive_index != 1.0 {
         let n = o.refractive_index as f32;
@@ -606,15 +616,14 @@ pub(crate) fn pair_terms(
     let k_q = (o.aspect() * std::f64::consts::FRAC_1_SQRT_2) as f32 * scale;
     let qt = k_q * (gx + gy).abs();
     let qb = k_q * (gx - gy).abs();
-    let splits = if o.reflectance == 1.0 {
+    if o.reflectance == 1.0 {
         let tri = |q: f32| 1.0 - ((q - 2.0 * (0.5 * q).floor()) - 1.0).abs();
         let (t, b) = (tri(qt), tri(qb));
         (t as f64, 1.0 - t as f64, b as f64, 1.0 - b as f64)
     } else {
         let (t, b) = (o.split(qt as f64), o.split(qb as f64));
         (t.deflected, t.straight, b.deflected, b.straight)
-    };
-    Some(PairTerms { geo: geo as f64, splits, g: DVec2::new(gx as f64, gy as f64) })
+    }
 }
 
 /// `[stray_0, converging_0, stray_1, converging_1, ...]` at plate point `h`.

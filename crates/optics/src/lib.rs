@@ -12,6 +12,7 @@ mod error;
 mod flux;
 pub mod holes;
 mod layer;
+mod reverse;
 pub mod tracer;
 
 pub use appearance::{
@@ -25,6 +26,7 @@ pub use flux::{
 };
 pub use holes::HoleGrid;
 pub use layer::{PathClass, Paths, PlateOptics, Split, deflected_fraction, exit_direction};
+pub use reverse::{GatherConfig, ProxyPoint, TargetSide, gather_on_proxy};
 
 /// Receives progress of long computations (the apps put a progress bar behind it).
 pub trait Progress: Sync {

@@ -232,3 +232,93 @@ fn rendering_keeps_values_and_covers_the_target() {
         assert!((img.pixels[row * view.width + px] - x).abs() < 1.0, "{} vs {x}", img.pixels[row * view.width + px]);
     }
 }
+
+/// A target side of uniform radiance and no occluder.
+struct Uniform(f32);
+impl optics::TargetSide for Uniform {
+    fn target_radiance(&self, _p: DVec3) -> f32 {
+        self.0
+    }
+    fn occluder(&self) -> Option<&Occluder> {
+        None
+    }
+    fn occluder_radiance(&self, _c: usize, _p: DVec3, _n: DVec3) -> f32 {
+        0.0
+    }
+}
+
+#[test]
+fn the_plate_run_backward_matches_the_forward_simulation_by_mirror_symmetry() {
+    // Uniform radiance on the proxy lights the target exactly as uniform radiance on the target
+    // lights the proxy (the rig is plane-symmetric). The forward deposit and the backward gather
+    // share no code beyond Eq. 2, so their agreement checks both.
+    let (scene, config) = scene([30.0, 0.0, 0.0], 50.0, 2.0);
+    let l = element_radiance(&scene.target, &scene.target_elements, Content::Uniform(1.0));
+    let app = target_appearance(&scene, &l, None, None, &config, &()).unwrap();
+    let centre = scene.target.aabb().unwrap().center();
+    let ids: Vec<usize> = (0..scene.target_elements.len())
+        .filter(|&k| {
+            let e = &scene.target_elements[k];
+            e.normal.z > 0.5 && (e.center - centre).length() < 14.0
+        })
+        .collect();
+    assert!(ids.len() > 50);
+    let points: Vec<optics::ProxyPoint> = ids
+        .iter()
+        .map(|&k| {
+            let e = scene.proxy_element(k);
+            optics::ProxyPoint { position: e.center, normal: e.normal }
+        })
+        .collect();
+    for stray in [false, true] {
+        let gather = optics::GatherConfig { plate_samples: 48, stray, ..Default::default() };
+        let back = optics::gather_on_proxy(&scene, &points, &Uniform(1.0), None, &gather, &()).unwrap();
+        let mean_back = back.iter().map(|v| *v as f64).sum::<f64>() / back.len() as f64;
+        let fwd: Vec<f64> =
+            ids.iter().map(|&k| app.converging[k] as f64 + if stray { app.stray[k] as f64 } else { 0.0 }).collect();
+        let mean_fwd = fwd.iter().sum::<f64>() / fwd.len() as f64;
+        println!("stray {stray}: backward {mean_back}, forward {mean_fwd}");
+        assert!((mean_back / mean_fwd - 1.0).abs() < 0.02, "stray {stray}: backward {mean_back}, forward {mean_fwd}");
+    }
+}
+
+#[test]
+fn a_ray_meets_a_capsule_where_marching_along_it_does() {
+    let occ = Occluder::new(vec![
+        Capsule { a: DVec3::new(0.0, 0.0, -50.0), b: DVec3::new(30.0, 10.0, -40.0), radius: 8.0 },
+        Capsule { a: DVec3::new(-20.0, 5.0, -45.0), b: DVec3::new(-20.0, 5.0, -45.0), radius: 6.0 },
+    ]);
+    let mut hits = 0;
+    for i in 0..400 {
+        let f = i as f64;
+        let o = DVec3::new((f * 0.37).sin() * 40.0, (f * 0.71).cos() * 30.0, 0.0);
+        let target = DVec3::new((f * 1.3).sin() * 30.0, (f * 0.23).cos() * 20.0, -60.0);
+        let u = (target - o).normalize();
+        let t_max = (target - o).length();
+        // March in 0.01 mm steps, with the segment test, to the first blocked point.
+        let mut marched = None;
+        let mut t = 0.0;
+        while t < t_max {
+            if occ.blocks(o, u * t) {
+                marched = Some(t);
+                break;
+            }
+            t += 0.01;
+        }
+        let got = occ.first_hit(o, u, t_max).map(|h| h.1);
+        match (got, marched) {
+            (Some(a), Some(b)) => {
+                hits += 1;
+                assert!((a - b).abs() < 0.02, "ray {i}: {a} vs marched {b}");
+                let (c, t, n) = occ.first_hit(o, u, t_max).unwrap();
+                let p = o + u * t;
+                let cap = occ.capsules()[c];
+                assert!((n.length() - 1.0).abs() < 1e-9 && n.dot(u) < 0.0, "outward normal, facing the ray");
+                assert!(((p - cap.a - (cap.b - cap.a) * cap.axis_param(p)).length() - cap.radius).abs() < 1e-6);
+            }
+            (None, None) => {}
+            (a, b) => panic!("ray {i}: hit {a:?}, marched {b:?}"),
+        }
+    }
+    assert!(hits > 40, "{hits} rays hit");
+}

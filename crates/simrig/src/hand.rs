@@ -17,10 +17,12 @@ pub enum HandPose {
 pub struct Hand {
     /// Its capsules.
     pub capsules: Vec<Capsule>,
-    /// Where the index fingertip's centre is (mm).
-    pub fingertip: DVec3,
-    /// The point of the surface under the fingertip.
-    pub contact: DVec3,
+    /// The centres of the extended fingers' tips (mm).
+    pub fingertips: Vec<DVec3>,
+    /// The surface points under the extended fingertips: the touched points when touching.
+    pub contacts: Vec<DVec3>,
+    /// The pose.
+    pub pose: HandPose,
 }
 
 impl Hand {
@@ -28,7 +30,16 @@ impl Hand {
     /// the arm coming from direction `from` (in the surface's plane, e.g. -y), the finger rising
     /// away from the surface at 35 deg toward the palm.
     pub fn pointing(contact: DVec3, normal: DVec3, from: DVec3, pose: HandPose) -> Hand {
-        let n = normal.normalize();
+        Hand::with_fingers(&[(contact, normal)], from, pose)
+    }
+
+    /// A hand with one extended finger per `(contact, surface normal)` (index, then middle,
+    /// ring, little; at most four), the others curled, the arm coming from `from`. Each extended
+    /// finger rises from its tip at 35 deg toward the palm; the palm and the curled fingers sit
+    /// behind the first finger's knuckle, as in [`Hand::pointing`].
+    pub fn with_fingers(touch: &[(DVec3, DVec3)], from: DVec3, pose: HandPose) -> Hand {
+        let touch = if touch.is_empty() { &[(DVec3::ZERO, DVec3::Z)][..] } else { &touch[..touch.len().min(4)] };
+        let n = touch.iter().map(|t| t.1).sum::<DVec3>().normalize_or(DVec3::Z);
         // In-plane direction toward the arm.
         let back = (from - n * from.dot(n)).normalize_or(n.any_orthonormal_vector());
         let side = n.cross(back).normalize();
@@ -37,12 +48,21 @@ impl Hand {
             HandPose::Touching => 0.0,
             HandPose::Hovering(h) => h.max(0.0),
         };
-        let tip = contact + n * (r + gap);
         let rise = (back * 35f64.to_radians().cos() + n * 35f64.to_radians().sin()).normalize();
-        let knuckle = tip + rise * 75.0;
-        let mut capsules = vec![Capsule { a: tip, b: knuckle, radius: r }];
-        // Three curled fingers beside the index, lifted off the surface.
-        for (i, len) in [(1.0, 45.0), (2.0, 40.0), (3.0, 35.0)] {
+        let mut capsules = Vec::new();
+        let mut fingertips = Vec::new();
+        let mut knuckle = DVec3::ZERO;
+        for (i, &(contact, normal)) in touch.iter().enumerate() {
+            let tip = contact + normal.normalize_or(n) * (r + gap);
+            let k = tip + rise * [75.0, 80.0, 75.0, 62.0][i];
+            if i == 0 {
+                knuckle = k;
+            }
+            capsules.push(Capsule { a: tip, b: k, radius: r });
+            fingertips.push(tip);
+        }
+        // The curled fingers beside the extended ones, lifted off the surface.
+        for (i, len) in [(1.0, 45.0), (2.0, 40.0), (3.0, 35.0)].into_iter().skip(touch.len() - 1) {
             let base = knuckle + side * (17.0 * i) + n * 4.0;
             capsules.push(Capsule { a: base, b: base - rise * len * 0.5 + n * 12.0, radius: r * 0.95 });
         }
@@ -53,7 +73,7 @@ impl Hand {
         // Thumb, on the other side.
         let thumb_base = knuckle - side * 12.0 + rise * 20.0;
         capsules.push(Capsule { a: thumb_base, b: thumb_base - side * 30.0 + n * 20.0, radius: 9.0 });
-        Hand { capsules, fingertip: tip, contact }
+        Hand { capsules, fingertips, contacts: touch.iter().map(|t| t.0).collect(), pose }
     }
 
     /// The hand as an occluder of rays.
@@ -65,4 +85,24 @@ impl Hand {
     pub fn blocks(&self, a: DVec3, b: DVec3) -> bool {
         self.occluder().blocks(a, b - a)
     }
+}
+
+/// The target's surface nearest the plate above plate point `(x, y)`, and its unit normal
+/// (turned toward the plate), if the target is there.
+pub fn surface_under(scene: &optics::Scene, x: f64, y: f64) -> Option<(DVec3, DVec3)> {
+    let bb = scene.target.aabb()?;
+    let caster = geometry::RayCaster::new(&scene.target);
+    let top = bb.max.z + 1.0;
+    let hit = caster.first_hit(DVec3::new(x, y, top), DVec3::NEG_Z, 0.0, f64::INFINITY, None)?;
+    let n = scene.target.cross(hit.triangle as usize).normalize_or(DVec3::Z);
+    Some((DVec3::new(x, y, top - hit.t), if n.z < 0.0 { -n } else { n }))
+}
+
+/// Two fingers (index and middle) on the target, 22 mm apart across the arm, centred on plate
+/// point `(x, y)`, the arm coming from `-y` (Fig. 12's two-finger touch); `None` where the
+/// target is not under both fingertips.
+pub fn two_fingers(scene: &optics::Scene, x: f64, y: f64, pose: HandPose) -> Option<Hand> {
+    let a = surface_under(scene, x - 11.0, y)?;
+    let b = surface_under(scene, x + 11.0, y)?;
+    Some(Hand::with_fingers(&[a, b], -DVec3::Y, pose))
 }

@@ -10,13 +10,15 @@
 mod error;
 mod experiments;
 mod hand;
+mod ir;
 mod metrics;
 mod pinhole;
 mod projector;
 
 pub use error::{Result, SimError};
 pub use experiments::{Conditions, Measure, SimRig};
-pub use hand::{Hand, HandPose};
+pub use hand::{Hand, HandPose, surface_under, two_fingers};
+pub use ir::{IrCamera, IrFrame, IrLed, IrLeds, IrMaterials, IrRig, TouchTruth, edge_sharpness};
 pub use metrics::{Checker, ShadowRetention, ansi_contrast, checker_radiance, shadow_region};
 pub use pinhole::Pinhole;
 pub use projector::{Projector, ProjectorImage};

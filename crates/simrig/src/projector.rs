@@ -68,28 +68,9 @@ impl Projector {
         })
     }
 
-    /// The default projector of a rig: on the proxy's side, 450 mm from the proxy's centre in
-    /// the direction the proxy's plate-facing surface faces (kept on the proxy side: its height is
-    /// half the proxy centre's), looking at the proxy's centre.
+    /// The default projector of a rig: at [`default_viewpoint`], looking at the proxy's centre.
     pub fn for_proxy(proxy: &Mesh) -> Result<Projector> {
-        let bb = proxy.aabb().ok_or(SimError::InvalidValue {
-            field: "proxy".into(),
-            value: "empty".into(),
-            fix: "the proxy needs triangles".into(),
-        })?;
-        let c = bb.center();
-        // Area-weighted normal of the faces that look toward the plate (-z).
-        let mut n = DVec3::ZERO;
-        for t in 0..proxy.triangles.len() {
-            let a = proxy.cross(t);
-            if a.z < 0.0 {
-                n += a;
-            }
-        }
-        let side = glam::DVec2::new(n.x, n.y);
-        let side =
-            if side.length() > 1e-9 * n.length().max(1e-300) { side.normalize() } else { glam::DVec2::new(0.0, -1.0) };
-        let position = DVec3::new(c.x + 450.0 * side.x, c.y + 450.0 * side.y, 0.5 * c.z);
+        let (position, c) = default_viewpoint(proxy)?;
         Projector::new(position, c)
     }
 
@@ -153,4 +134,27 @@ impl Projector {
             })
             .collect()
     }
+}
+
+/// Where the default projector stands, and the proxy's centre it looks at: on the proxy's side,
+/// 450 mm from the proxy's centre in the direction the proxy's plate-facing surface faces (kept
+/// on the proxy side: its height is half the proxy centre's).
+pub fn default_viewpoint(proxy: &Mesh) -> Result<(DVec3, DVec3)> {
+    let bb = proxy.aabb().ok_or(SimError::InvalidValue {
+        field: "proxy".into(),
+        value: "empty".into(),
+        fix: "the proxy needs triangles".into(),
+    })?;
+    let c = bb.center();
+    // Area-weighted normal of the faces that look toward the plate (-z).
+    let mut n = DVec3::ZERO;
+    for t in 0..proxy.triangles.len() {
+        let a = proxy.cross(t);
+        if a.z < 0.0 {
+            n += a;
+        }
+    }
+    let side = DVec2::new(n.x, n.y);
+    let side = if side.length() > 1e-9 * n.length().max(1e-300) { side.normalize() } else { DVec2::new(0.0, -1.0) };
+    Ok((DVec3::new(c.x + 450.0 * side.x, c.y + 450.0 * side.y, 0.5 * c.z), c))
 }
