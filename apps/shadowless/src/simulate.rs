@@ -234,7 +234,7 @@ pub fn run(args: &Args) -> Result<ExitCode> {
         }
         Experiment::Ir => {
             pb.0.finish_and_clear();
-            let json = run_ir(&scene, args)?;
+            let json = run_ir(&scene, &rig.name, args)?;
             write_json(&args.out.join("ir.json"), &json)?;
         }
     }
@@ -271,7 +271,7 @@ fn write_luminance(path: &Path, scene: &Scene, values: &[f64], view: &TargetView
 
 /// The `ir` experiment: frames with no hand, a two-finger touch and a 10 mm hover at the target's
 /// centre, their ground truth, and how sharp the edges are at the touched points.
-fn run_ir(scene: &Scene, args: &Args) -> Result<serde_json::Value> {
+fn run_ir(scene: &Scene, rig: &str, args: &Args) -> Result<serde_json::Value> {
     use simrig::{HandPose, IrRig, edge_sharpness, two_fingers};
     let gather = optics::GatherConfig { plate_samples: args.plate_samples, seed: args.seed, ..Default::default() };
     let mut ir = IrRig::new(scene, gather)?;
@@ -305,7 +305,7 @@ fn run_ir(scene: &Scene, args: &Args) -> Result<serde_json::Value> {
             .collect();
         mask::files::write_gray_png(&args.out.join(format!("ir-{name}-sobel.png")), w, h, &sobel)?;
         let at: Vec<f64> =
-            frame.truth.iter().filter_map(|t| t.pixel).map(|p| edge_sharpness(&dn, w, p, 12.0)).collect();
+            frame.truth.iter().filter_map(|t| t.pixel).map(|p| edge_sharpness(&dn, w, p, 20.0)).collect();
         sharp.insert(name.into(), serde_json::json!(at));
         rows.push(serde_json::json!({
             "frame": format!("ir-{name}.png"), "sobel": format!("ir-{name}-sobel.png"),
@@ -326,7 +326,7 @@ fn run_ir(scene: &Scene, args: &Args) -> Result<serde_json::Value> {
     );
     for k in 0..2 {
         println!(
-            "  finger {}: sharpest edge within 12 px of the touched point, touch / hover = {:.2}",
+            "  finger {}: sharpest edge within 20 px of the touched point, touch / hover = {:.2}",
             k + 1,
             ratio(k)
         );
@@ -336,7 +336,7 @@ fn run_ir(scene: &Scene, args: &Args) -> Result<serde_json::Value> {
                    "electrons_per_dn": ir.camera.electrons_per_dn, "read_noise_dn": ir.camera.read_noise_dn,
                    "position_mm": ir.camera.pinhole.position.to_array()},
         "leds": ir.leds.leds.len(), "materials": ir.materials, "gather": ir.gather,
-        "frames": rows, "background": "ir-background.png",
+        "rig": rig, "frames": rows, "background": "ir-background.png",
         "touch_over_hover_sharpness": [ratio(0), ratio(1)],
         "seconds_per_frame": frame_seconds, "seed": args.seed,
     }))

@@ -84,3 +84,60 @@ fn table1_and_the_hand_reproduce_the_papers_findings() {
     assert!(rs.retention > 0.5, "shadowless: most of the light stays");
     assert!(rm.retention > 0.3);
 }
+
+/// The paper rig's IR side with a half-resolution camera (360 x 270) and a coarse plate gather.
+fn small_ir(scene: &Scene) -> simrig::IrRig<'_> {
+    let gather = optics::GatherConfig { plate_samples: 16, ..Default::default() };
+    let mut ir = simrig::IrRig::new(scene, gather).unwrap();
+    let p = ir.camera.pinhole;
+    let camera = simrig::IrCamera {
+        pinhole: Pinhole { width: 360, height: 270, fx: p.fx / 2.0, fy: p.fy / 2.0, cx: p.cx / 2.0, cy: p.cy / 2.0, ..p },
+        ..ir.camera
+    };
+    ir = simrig::IrRig::with(scene, camera, ir.leds.clone(), ir.materials, gather).unwrap();
+    ir
+}
+
+#[test]
+fn ir_frames_show_a_touch_sharply_and_a_hover_blurred() {
+    let scene = paper_rig(&FluxConfig { element_mm: 4.0, ..FluxConfig::default() });
+    let mut ir = small_ir(&scene);
+    assert!(ir.pixels_on_proxy() > 20_000, "the camera sees the proxy");
+    let background = ir.radiance(None, &()).unwrap();
+    ir.auto_exposure(&background, 200.0);
+    let c = scene.target.aabb().unwrap().center();
+    let touch = simrig::two_fingers(&scene, c.x, c.y, HandPose::Touching).unwrap();
+    let hover = simrig::two_fingers(&scene, c.x, c.y, HandPose::Hovering(10.0)).unwrap();
+    let (ft, rt) = ir.frame(Some(&touch), 7, &()).unwrap();
+    let (fh, rh) = ir.frame(Some(&hover), 7, &()).unwrap();
+    assert_eq!(ft.truth.len(), 2);
+    for (k, (t, h)) in ft.truth.iter().zip(&fh.truth).enumerate() {
+        assert!(t.touching && !h.touching);
+        // The truth is the contact and its mirror, projected by the camera.
+        assert!((t.proxy_mm - DVec3::new(t.target_mm.x, t.target_mm.y, -t.target_mm.z)).length() < 1e-9);
+        let px = t.pixel.expect("the camera sees the touched point");
+        assert!((ir.camera.pinhole.project(t.proxy_mm).unwrap() - px).length() < 1e-9);
+        // The finger is where the truth says: the frame there is much darker than without a hand.
+        let i = px.y as usize * ft.width + px.x as usize;
+        assert!(rt[i] < 0.8 * background[i], "finger {k}: {} vs background {}", rt[i], background[i]);
+        // Sharper at the contact when touching: the largest gradient within a finger's radius.
+        let st = simrig::edge_sharpness(&rt, ft.width, px, 10.0);
+        let sh = simrig::edge_sharpness(&rh, fh.width, px, 10.0);
+        println!("finger {k}: sharpness touch {st:.3e}, hover {sh:.3e}, ratio {:.2}", st / sh);
+        assert!(st > 1.2 * sh, "finger {k}: touch {st} vs hover {sh}");
+    }
+    // The 8-bit frames are exposed, not saturated: the background reaches about 200 DN.
+    let max = *ft.pixels.iter().max().unwrap();
+    assert!((150..=255).contains(&max), "{max}");
+}
+
+#[test]
+fn the_same_seed_gives_the_same_ir_frame() {
+    let scene = paper_rig(&FluxConfig { element_mm: 4.0, ..FluxConfig::default() });
+    let ir = small_ir(&scene);
+    let a = ir.radiance(None, &()).unwrap();
+    let b = ir.radiance(None, &()).unwrap();
+    assert_eq!(a, b, "the plate sampling is seeded");
+    assert_eq!(ir.expose(&a, 3), ir.expose(&a, 3));
+    assert_ne!(ir.expose(&a, 3), ir.expose(&a, 4), "another seed, other noise");
+}
