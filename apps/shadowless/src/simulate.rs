@@ -19,7 +19,9 @@ pub struct Args {
     /// The experiment: `table1` (checker: peak luminance, ANSI contrast), `hand` (shadow
     /// retention), `fig6` (a 10 mm dot: ratio map, masks for this target and for a 50 mm square,
     /// the dot seen with each), `fig8` (a content image at lambda = 1, lambda*, 0.1), `ir` (the IR
-    /// camera's frames of the proxy: no hand, a two-finger touch, a 10 mm hover; Fig. 12).
+    /// camera's frames of the proxy: no hand, a two-finger touch, a 10 mm hover; Fig. 12),
+    /// `appearance` (a content image on the target: along the plate normal, through a virtual
+    /// camera, and in preview mode, timed).
     #[arg(long)]
     experiment: Experiment,
     /// Content image for `fig8`.
@@ -52,6 +54,7 @@ enum Experiment {
     Fig6,
     Fig8,
     Ir,
+    Appearance,
 }
 
 pub fn run(args: &Args) -> Result<ExitCode> {
@@ -232,6 +235,11 @@ pub fn run(args: &Args) -> Result<ExitCode> {
             )?;
             println!("fig8 on rig {}: lambda* = {:.2}; images in {}", rig.name, sol.lambda_star, args.out.display());
         }
+        Experiment::Appearance => {
+            pb.0.finish_and_clear();
+            let json = run_appearance(&scene, &rig, args, &view, flux)?;
+            write_json(&args.out.join("appearance.json"), &json)?;
+        }
         Experiment::Ir => {
             pb.0.finish_and_clear();
             let json = run_ir(&scene, &rig.name, args)?;
@@ -256,9 +264,7 @@ fn write_luminance(path: &Path, scene: &Scene, values: &[f64], view: &TargetView
     let mut rgb = vec![0u8; view.width * view.height * 3];
     for (i, (p, c)) in img.pixels.iter().zip(&img.covered).enumerate() {
         let px = if *c {
-            let v = p.clamp(0.0, 1.0) as f64;
-            let s = if v <= 0.0031308 { 12.92 * v } else { 1.055 * v.powf(1.0 / 2.4) - 0.055 };
-            let g = (s * 255.0).round() as u8;
+            let g = srgb8(*p as f64);
             [g, g, g]
         } else {
             [10, 20, 40]
@@ -319,8 +325,7 @@ fn run_ir(scene: &Scene, rig: &str, args: &Args) -> Result<serde_json::Value> {
         t / h
     };
     println!(
-        "ir on rig {}: {} camera pixels see the proxy; one frame {:.1} s",
-        "",
+        "ir on rig {rig}: {} camera pixels see the proxy; one frame {:.1} s",
         ir.pixels_on_proxy(),
         frame_seconds
     );
@@ -340,4 +345,121 @@ fn run_ir(scene: &Scene, rig: &str, args: &Args) -> Result<serde_json::Value> {
         "touch_over_hover_sharpness": [ratio(0), ratio(1)],
         "seconds_per_frame": frame_seconds, "seed": args.seed,
     }))
+}
+
+/// The `appearance` experiment: `--content` on the target through all holes, rendered along the
+/// plate normal and through the default viewer camera, then the same in preview mode, timed.
+fn run_appearance(
+    scene: &Scene,
+    rig: &rig::Rig,
+    args: &Args,
+    view: &TargetView,
+    flux: FluxConfig,
+) -> Result<serde_json::Value> {
+    let img = mask::load_content_image_as(&args.content, 512, mask::Encoding::Linear)?;
+    let l = element_radiance(&scene.target, &scene.target_elements, Content::Image(&img));
+    let config = AppearanceConfig { flux, idealised: false };
+    let pb = crate::mask::bar("appearance");
+    let t = Instant::now();
+    let app = target_appearance(scene, &l, None, None, &config, &pb)?;
+    let total: Vec<f32> = app.total().map(|v| v as f32).collect();
+    let surface = Appearance::render_surface(scene, &total, args.pixels, flux.element_mm);
+    let full_seconds = t.elapsed().as_secs_f64();
+    pb.0.finish_and_clear();
+    // One gain for every image: the surface image's brightest 1 % is white.
+    let mut sorted: Vec<f32> =
+        surface.pixels.iter().zip(&surface.covered).filter(|(_, c)| **c).map(|(p, _)| *p).collect();
+    sorted.sort_by(f32::total_cmp);
+    let gain = 1.0 / sorted.get(sorted.len() * 99 / 100).copied().unwrap_or(1.0).max(1e-12) as f64;
+    write_surface_image(&args.out.join("appearance.png"), &surface, gain)?;
+    let along = Appearance::render(scene, &total, view, flux.element_mm, None);
+    write_target_image(&args.out.join("appearance-plate-view.png"), &along, gain)?;
+    let viewer = simrig::Viewer::for_target(&scene.target, 800, 600)?;
+    let seen = viewer.view(&scene.target, &along);
+    write_gray(&args.out.join("appearance-camera.png"), 800, 600, &seen, gain)?;
+    // Preview: a coarse scene of the same rig, a 256-pixel surface image, timed over 5 frames.
+    let pflux = optics::FluxConfig::preview();
+    let (_, coarse) = crate::prepare_scene(&args.rig, Some(&|_| scene.optics), &pflux)?;
+    let lc = element_radiance(&coarse.target, &coarse.target_elements, Content::Image(&img));
+    let pconfig = AppearanceConfig { flux: pflux, idealised: false };
+    let psize = 256;
+    let mut times = Vec::new();
+    let mut preview = None;
+    let mut preview_flux = 0.0;
+    for _ in 0..5 {
+        let t = Instant::now();
+        let a = target_appearance(&coarse, &lc, None, None, &pconfig, &())?;
+        let tot: Vec<f32> = a.total().map(|v| v as f32).collect();
+        preview = Some(Appearance::render_surface(&coarse, &tot, psize, pflux.element_mm));
+        times.push(t.elapsed().as_secs_f64() * 1e3);
+        preview_flux = a.converging_flux + a.stray_flux;
+    }
+    times.sort_by(f64::total_cmp);
+    let preview = preview.ok_or_else(|| anyhow::anyhow!("no preview frame"))?;
+    write_surface_image(&args.out.join("appearance-preview.png"), &preview, gain)?;
+    // Fidelity: relative RMS difference to the full image at the preview's pixels.
+    let (mut num, mut den) = (0.0, 0.0);
+    for j in 0..psize {
+        for i in 0..psize {
+            let (fi, fj) = (i * surface.size / psize, j * surface.size / psize);
+            let (k, kf) = (j * psize + i, fj * surface.size + fi);
+            if preview.covered[k] && surface.covered[kf] {
+                num += ((preview.pixels[k] - surface.pixels[kf]) as f64).powi(2);
+                den += (surface.pixels[kf] as f64).powi(2);
+            }
+        }
+    }
+    let rel_rms = (num / den.max(f64::MIN_POSITIVE)).sqrt();
+    let flux_ratio = preview_flux / (app.converging_flux + app.stray_flux);
+    println!(
+        "appearance on rig {}: {s} x {s} surface image in {full_seconds:.1} s; preview {:.0} ms (median of 5), relative RMS difference {rel_rms:.3}, total flux ratio {flux_ratio:.3}",
+        rig.name,
+        times[2],
+        s = surface.size,
+    );
+    Ok(serde_json::json!({
+        "rig": rig.name, "content": args.content, "size": surface.size,
+        "seconds": full_seconds, "flux": flux,
+        "preview": {"flux": pflux, "size": psize, "median_ms": times[2], "relative_rms_difference": rel_rms, "total_flux_ratio": flux_ratio},
+        "images": ["appearance.png", "appearance-plate-view.png", "appearance-camera.png", "appearance-preview.png"],
+    }))
+}
+
+/// A target image as 8-bit sRGB gray (`gain` maps values to [0, 1]), background dark blue.
+fn write_target_image(path: &Path, img: &optics::TargetImage, gain: f64) -> Result<()> {
+    let mut rgb = vec![0u8; img.view.width * img.view.height * 3];
+    for (i, (p, c)) in img.pixels.iter().zip(&img.covered).enumerate() {
+        let px = if *c {
+            let g = srgb8(*p as f64 * gain);
+            [g, g, g]
+        } else {
+            [10, 20, 40]
+        };
+        rgb[i * 3..i * 3 + 3].copy_from_slice(&px);
+    }
+    mask::files::write_rgb_png(path, img.view.width, img.view.height, &rgb)?;
+    Ok(())
+}
+
+/// A surface image as 8-bit sRGB gray (`gain` maps values to [0, 1]), background dark blue.
+fn write_surface_image(path: &Path, img: &optics::SurfaceImage, gain: f64) -> Result<()> {
+    let view = TargetView { x0: 0.0, y0: 0.0, pixel_mm: 1.0, width: img.size, height: img.size };
+    write_target_image(
+        path,
+        &optics::TargetImage { view, pixels: img.pixels.clone(), covered: img.covered.clone() },
+        gain,
+    )
+}
+
+fn write_gray(path: &Path, w: usize, h: usize, values: &[f32], gain: f64) -> Result<()> {
+    let g: Vec<u8> = values.iter().map(|v| srgb8(*v as f64 * gain)).collect();
+    mask::files::write_gray_png(path, w, h, &g)?;
+    Ok(())
+}
+
+/// Linear [0, 1] to an 8-bit sRGB value.
+fn srgb8(v: f64) -> u8 {
+    let v = v.clamp(0.0, 1.0);
+    let s = if v <= 0.0031308 { 12.92 * v } else { 1.055 * v.powf(1.0 / 2.4) - 0.055 };
+    (s * 255.0).round() as u8
 }

@@ -233,6 +233,28 @@ fn rendering_keeps_values_and_covers_the_target() {
     }
 }
 
+#[test]
+fn surface_images_follow_the_uvs() {
+    let (scene, config) = scene([45.0, 0.0, 0.0], 50.0, 2.0);
+    // Per element: its surface coordinate u (and v), rendered back in surface coordinates.
+    let uv = optics::surface_uv(&scene.target, &scene.target_elements);
+    let us: Vec<f32> = uv.iter().map(|p| p.0 as f32).collect();
+    let vs: Vec<f32> = uv.iter().map(|p| p.1 as f32).collect();
+    let size = 64;
+    let iu = Appearance::render_surface(&scene, &us, size, config.flux.element_mm);
+    let iv = Appearance::render_surface(&scene, &vs, size, config.flux.element_mm);
+    assert_eq!(iu.pixels.len(), size * size);
+    assert!(iu.covered.iter().all(|c| *c), "the board's front face fills its UV square");
+    // Inside (away from the tent's reach of the edges), the image reproduces the coordinates.
+    for j in (8..size - 8).step_by(7) {
+        for i in (8..size - 8).step_by(7) {
+            let (u, v) = ((i as f32 + 0.5) / size as f32, 1.0 - (j as f32 + 0.5) / size as f32);
+            let (gu, gv) = (iu.pixels[j * size + i], iv.pixels[j * size + i]);
+            assert!((gu - u).abs() < 0.01 && (gv - v).abs() < 0.01, "({i}, {j}): ({gu}, {gv}) vs ({u}, {v})");
+        }
+    }
+}
+
 /// A target side of uniform radiance and no occluder.
 struct Uniform(f32);
 impl optics::TargetSide for Uniform {

@@ -24,7 +24,9 @@ use std::f64::consts::PI;
 
 use geometry::{Mesh, Plate, RayCaster};
 use glam::{DVec2, DVec3};
-use optics::{GatherConfig, Occluder, Progress, ProxyPoint, Scene, TargetSide, TargetView, gather_on_proxy};
+use optics::{
+    GatherConfig, Occluder, Progress, ProxyPoint, Scene, TargetImage, TargetSide, TargetView, gather_on_proxy,
+};
 use rand::{Rng, SeedableRng};
 use rand_distr::StandardNormal;
 use rayon::prelude::*;
@@ -345,9 +347,7 @@ fn camera_hits(pin: &Pinhole, proxy: &Mesh) -> Vec<(usize, ProxyPoint)> {
 
 /// The target side lit by the LEDs: the target's radiance on a grid, the hand's on a texture.
 struct LitTargetSide {
-    view: TargetView,
-    radiance: Vec<f32>,
-    covered: Vec<bool>,
+    target: TargetImage,
     occluder: Option<Occluder>,
     skin: Vec<CapsuleTexture>,
 }
@@ -446,33 +446,13 @@ impl LitTargetSide {
                 .collect(),
             _ => Vec::new(),
         };
-        LitTargetSide { view, radiance, covered, occluder, skin }
+        LitTargetSide { target: TargetImage { view, pixels: radiance, covered }, occluder, skin }
     }
 }
 
 impl TargetSide for LitTargetSide {
     fn target_radiance(&self, p: DVec3) -> f32 {
-        // Bilinear over the covered grid pixels around p.
-        let v = &self.view;
-        let fx = (p.x - v.x0) / v.pixel_mm - 0.5;
-        let fy = (v.y0 - p.y) / v.pixel_mm - 0.5;
-        let (ix, iy) = (fx.floor(), fy.floor());
-        let (tx, ty) = (fx - ix, fy - iy);
-        let (mut acc, mut w) = (0.0f64, 0.0f64);
-        for (dx, dy, wt) in
-            [(0, 0, (1.0 - tx) * (1.0 - ty)), (1, 0, tx * (1.0 - ty)), (0, 1, (1.0 - tx) * ty), (1, 1, tx * ty)]
-        {
-            let (x, y) = (ix as i64 + dx, iy as i64 + dy);
-            if x < 0 || y < 0 || x >= v.width as i64 || y >= v.height as i64 {
-                continue;
-            }
-            let i = y as usize * v.width + x as usize;
-            if self.covered[i] {
-                acc += wt * self.radiance[i] as f64;
-                w += wt;
-            }
-        }
-        if w > 0.0 { (acc / w) as f32 } else { 0.0 }
+        self.target.sample(p)
     }
 
     fn occluder(&self) -> Option<&Occluder> {

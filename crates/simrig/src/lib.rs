@@ -14,6 +14,7 @@ mod ir;
 mod metrics;
 mod pinhole;
 mod projector;
+mod viewer;
 
 pub use error::{Result, SimError};
 pub use experiments::{Conditions, Measure, SimRig};
@@ -21,4 +22,5 @@ pub use hand::{Hand, HandPose, surface_under, two_fingers};
 pub use ir::{IrCamera, IrFrame, IrLed, IrLeds, IrMaterials, IrRig, TouchTruth, edge_sharpness};
 pub use metrics::{Checker, ShadowRetention, ansi_contrast, checker_radiance, shadow_region};
 pub use pinhole::Pinhole;
-pub use projector::{Projector, ProjectorImage};
+pub use projector::{Projector, ProjectorImage, default_viewpoint};
+pub use viewer::Viewer;

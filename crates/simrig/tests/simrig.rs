@@ -91,7 +91,15 @@ fn small_ir(scene: &Scene) -> simrig::IrRig<'_> {
     let mut ir = simrig::IrRig::new(scene, gather).unwrap();
     let p = ir.camera.pinhole;
     let camera = simrig::IrCamera {
-        pinhole: Pinhole { width: 360, height: 270, fx: p.fx / 2.0, fy: p.fy / 2.0, cx: p.cx / 2.0, cy: p.cy / 2.0, ..p },
+        pinhole: Pinhole {
+            width: 360,
+            height: 270,
+            fx: p.fx / 2.0,
+            fy: p.fy / 2.0,
+            cx: p.cx / 2.0,
+            cy: p.cy / 2.0,
+            ..p
+        },
         ..ir.camera
     };
     ir = simrig::IrRig::with(scene, camera, ir.leds.clone(), ir.materials, gather).unwrap();
