@@ -21,10 +21,15 @@ pub struct Args {
     /// the dot seen with each), `fig8` (a content image at lambda = 1, lambda*, 0.1), `ir` (the IR
     /// camera's frames of the proxy: no hand, a two-finger touch, a 10 mm hover; Fig. 12),
     /// `appearance` (a content image on the target: along the plate normal, through a virtual
-    /// camera, and in preview mode, timed).
+    /// camera, and in preview mode, timed), `psf` (a 5 x 5 dot pattern through the universal
+    /// mask: each dot's point spread function; Fig. 11a), `fig9` (the universal mask against
+    /// each natural image's optimal mask: energies and masks).
     #[arg(long)]
     experiment: Experiment,
-    /// Content image for `fig8`.
+    /// Folder of content images for `fig9`.
+    #[arg(long, default_value = "fixtures/natural")]
+    images: PathBuf,
+    /// Content image for `fig8` and `appearance`.
     #[arg(long, default_value = "fixtures/natural/astronaut.png")]
     content: PathBuf,
     /// Largest proxy surface element (mm).
@@ -55,6 +60,8 @@ enum Experiment {
     Fig8,
     Ir,
     Appearance,
+    Psf,
+    Fig9,
 }
 
 pub fn run(args: &Args) -> Result<ExitCode> {
@@ -240,6 +247,53 @@ pub fn run(args: &Args) -> Result<ExitCode> {
             let json = run_appearance(&scene, &rig, args, &view, flux)?;
             write_json(&args.out.join("appearance.json"), &json)?;
         }
+        Experiment::Psf => {
+            let sim = SimRig::new(&scene, flux, &pb)?;
+            pb.0.finish_and_clear();
+            let json = run_psf(&scene, &rig.name, &sim.open, args)?;
+            write_json(&args.out.join("psf.json"), &json)?;
+        }
+        Experiment::Fig9 => {
+            pb.0.finish_and_clear();
+            let paths = crate::universal::image_paths(&args.images)?;
+            let out = crate::universal::experiment(&scene, &paths, mask::Encoding::Display, &flux)?;
+            mask::files::write_mask_preview_png(
+                &args.out.join("fig9-universal.png"),
+                &scene.holes,
+                &out.universal.mask,
+                0.5,
+            )?;
+            let mut rows = Vec::new();
+            let (mut names, mut eu, mut eo) = (Vec::new(), Vec::new(), Vec::new());
+            for (name, optimal, e) in &out.images {
+                let stem = name.rsplit_once('.').map_or(name.as_str(), |s| s.0).to_owned();
+                let file = format!("fig9-optimal-{stem}.png");
+                mask::files::write_mask_preview_png(&args.out.join(&file), &scene.holes, &optimal.mask, 0.5)?;
+                rows.push(serde_json::json!({"image": name, "universal_energy": e, "optimal_energy": optimal.energy,
+                    "optimal_lambda": optimal.lambda_star, "optimal_mask": file}));
+                names.push(stem);
+                eu.push(*e);
+                eo.push(optimal.energy);
+            }
+            mask::files::write_pair_bars_svg(
+                &args.out.join("fig9-energy.svg"),
+                "E per image: universal mask against the image's optimal mask (lower is better)",
+                &names,
+                [("universal", &eu), ("optimal", &eo)],
+            )?;
+            let n = eu.len().max(1) as f64;
+            let (mu, mo) = (eu.iter().sum::<f64>() / n, eo.iter().sum::<f64>() / n);
+            println!("fig9 on rig {}: mean E universal {mu:.4}, optimal {mo:.4} (the paper: 0.661, 0.656)", rig.name);
+            write_json(
+                &args.out.join("fig9.json"),
+                &serde_json::json!({
+                    "rig": rig.name, "encoding": "display", "universal_lambda": out.universal.lambda_star,
+                    "universal_mask": "fig9-universal.png", "images": rows, "chart": "fig9-energy.svg",
+                    "mean_universal_energy": mu, "mean_optimal_energy": mo,
+                    "paper": {"mean_universal_energy": 0.661, "mean_optimal_energy": 0.656},
+                }),
+            )?;
+        }
         Experiment::Ir => {
             pb.0.finish_and_clear();
             let json = run_ir(&scene, &rig.name, args)?;
@@ -324,11 +378,7 @@ fn run_ir(scene: &Scene, rig: &str, args: &Args) -> Result<serde_json::Value> {
         let h = sharp["hover"][k].as_f64().unwrap_or(f64::NAN);
         t / h
     };
-    println!(
-        "ir on rig {rig}: {} camera pixels see the proxy; one frame {:.1} s",
-        ir.pixels_on_proxy(),
-        frame_seconds
-    );
+    println!("ir on rig {rig}: {} camera pixels see the proxy; one frame {:.1} s", ir.pixels_on_proxy(), frame_seconds);
     for k in 0..2 {
         println!(
             "  finger {}: sharpest edge within 20 px of the touched point, touch / hover = {:.2}",
@@ -462,4 +512,84 @@ fn srgb8(v: f64) -> u8 {
     let v = v.clamp(0.0, 1.0);
     let s = if v <= 0.0031308 { 12.92 * v } else { 1.055 * v.powf(1.0 / 2.4) - 0.055 };
     (s * 255.0).round() as u8
+}
+
+/// The `psf` experiment (Fig. 11a): a 5 x 5 pattern of dots on the target, through the universal
+/// mask. Each dot's blur is the flux-weighted spread of where its converging rays leave the plate
+/// (the layer offsets over the open holes), convolved with the explicit tracer's residual.
+fn run_psf(scene: &Scene, rig: &str, open: &[bool], args: &Args) -> Result<serde_json::Value> {
+    use glam::{DVec2, DVec3};
+    use optics::Psf;
+    // The tracer's residual over directions spanning the plate as seen from the target.
+    let dirs: Vec<DVec3> = [(10.0f64, 20.0f64), (20.0, 80.0), (30.0, 160.0), (25.0, 250.0), (15.0, 320.0)]
+        .iter()
+        .map(|&(t, a)| {
+            let (t, a) = (t.to_radians(), a.to_radians());
+            DVec3::new(t.sin() * a.cos(), t.sin() * a.sin(), -t.cos())
+        })
+        .collect();
+    let cell = 0.05;
+    let residual = Psf::residual_from_tracer(&scene.optics, &dirs, 20_000, cell, args.seed);
+    let uv = optics::surface_uv(&scene.target, &scene.target_elements);
+    let grid = [0.1, 0.3, 0.5, 0.7, 0.9];
+    let tile = 160; // pixels per tile: +-4 mm at 0.05 mm
+    let mut montage = vec![0f32; 5 * tile * 5 * tile];
+    let mut rows = Vec::new();
+    for (j, &v) in grid.iter().rev().enumerate() {
+        for (i, &u) in grid.iter().enumerate() {
+            let Some(k) = (0..scene.target_elements.len()).filter(|&k| scene.target_elements[k].normal.z > 0.3).min_by(
+                |&a, &b| {
+                    let da = (uv[a].0 - u).hypot(uv[a].1 - v);
+                    let db = (uv[b].0 - u).hypot(uv[b].1 - v);
+                    da.total_cmp(&db)
+                },
+            ) else {
+                continue;
+            };
+            let x = scene.target_elements[k].center;
+            let psf = Psf::at_point(scene, x, Some(open), &residual, 23);
+            // Second moments: the blur's principal axes (the image is astigmatic).
+            let side = 2 * psf.radius + 1;
+            let (mut sxx, mut syy, mut sxy) = (0.0, 0.0, 0.0);
+            for (n, w) in psf.weights.iter().enumerate() {
+                let d = DVec2::new((n % side) as f64 - psf.radius as f64, psf.radius as f64 - (n / side) as f64) * cell
+                    - psf.mean_mm;
+                sxx += w * d.x * d.x;
+                syy += w * d.y * d.y;
+                sxy += w * d.x * d.y;
+            }
+            let tr = sxx + syy;
+            let disc = ((sxx - syy).powi(2) / 4.0 + sxy * sxy).sqrt();
+            let (major, minor) = ((tr / 2.0 + disc).max(0.0).sqrt(), (tr / 2.0 - disc).max(0.0).sqrt());
+            let angle = 0.5 * (2.0 * sxy).atan2(sxx - syy);
+            // The tile: the kernel around its mean, peak-normalised.
+            let peak = psf.weights.iter().copied().fold(0.0, f64::max).max(1e-300);
+            for (n, w) in psf.weights.iter().enumerate() {
+                let (kx, ky) = ((n % side) as i64 - psf.radius as i64, (n / side) as i64 - psf.radius as i64);
+                let (tx, ty) = (kx + (tile / 2) as i64, ky + (tile / 2) as i64);
+                if (0..tile as i64).contains(&tx) && (0..tile as i64).contains(&ty) {
+                    let idx = (j * tile + ty as usize) * 5 * tile + i * tile + tx as usize;
+                    montage[idx] = (w / peak) as f32;
+                }
+            }
+            rows.push(serde_json::json!({
+                "u": u, "v": v, "position_mm": x.to_array(),
+                "rms_mm": psf.rms_mm, "mean_offset_mm": psf.mean_mm.to_array(),
+                "sigma_major_mm": major, "sigma_minor_mm": minor, "major_axis_deg": angle.to_degrees(),
+            }));
+        }
+    }
+    write_gray(&args.out.join("psf-kernels.png"), 5 * tile, 5 * tile, &montage, 1.0)?;
+    let rms: Vec<f64> = rows.iter().filter_map(|r| r["rms_mm"].as_f64()).collect();
+    let (lo, hi) = (rms.iter().copied().fold(f64::INFINITY, f64::min), rms.iter().copied().fold(0.0, f64::max));
+    println!(
+        "psf on rig {rig}: {} dots through the universal mask; rms blur {lo:.2} to {hi:.2} mm (tracer residual {:.2} mm rms); kernels in psf-kernels.png (tiles +-4 mm)",
+        rows.len(),
+        residual.rms_mm
+    );
+    Ok(serde_json::json!({
+        "rig": rig, "dots": rows, "rms_min_mm": lo, "rms_max_mm": hi,
+        "residual_rms_mm": residual.rms_mm, "kernel_cell_mm": cell, "image": "psf-kernels.png",
+        "note": "blur in the plate plane (x, y); each tile spans +-4 mm around the dot's mean landing, peak-normalised",
+    }))
 }

@@ -31,6 +31,57 @@ pub struct Args {
     out: PathBuf,
 }
 
+/// The experiment's result: the universal mask and, per image, its optimal mask and both energies.
+pub struct Outcome {
+    /// The universal mask (uniform gray).
+    pub universal: mask::MaskSolution,
+    /// `(image file name, optimal solution, E of the universal mask on that image)`.
+    pub images: Vec<(String, mask::MaskSolution, f64)>,
+}
+
+/// The content images (PNG, JPEG) of a folder, sorted by name.
+pub fn image_paths(dir: &std::path::Path) -> Result<Vec<PathBuf>> {
+    let mut paths: Vec<PathBuf> = std::fs::read_dir(dir)
+        .with_context(|| format!("{}: cannot list the image folder", dir.display()))?
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| {
+            p.extension()
+                .and_then(|e| e.to_str())
+                .is_some_and(|e| matches!(e.to_ascii_lowercase().as_str(), "png" | "jpg" | "jpeg"))
+        })
+        .collect();
+    paths.sort();
+    anyhow::ensure!(!paths.is_empty(), "{}: no PNG or JPEG images in the folder", dir.display());
+    Ok(paths)
+}
+
+/// Fluxes of uniform gray and of each image in one pass, then the universal mask against each
+/// image's optimal mask.
+pub fn experiment(
+    scene: &optics::Scene,
+    paths: &[PathBuf],
+    encoding: mask::Encoding,
+    config: &FluxConfig,
+) -> Result<Outcome> {
+    let mut sets = vec![element_radiance(&scene.target, &scene.target_elements, Content::Uniform(0.5))];
+    for p in paths {
+        let img = mask::load_content_image_as(p, 512, encoding)?;
+        sets.push(element_radiance(&scene.target, &scene.target_elements, Content::Image(&img)));
+    }
+    let pb = crate::mask::bar("flux");
+    let fluxes = compute_fluxes(scene, &sets, config, &pb)?;
+    pb.0.finish();
+    let universal = mask::solve(&fluxes[0], mask::Normalisation::Max, 0.01, None)?;
+    let mut images = Vec::new();
+    for (p, flux) in paths.iter().zip(&fluxes[1..]) {
+        let optimal = mask::solve(flux, mask::Normalisation::Max, 0.01, None)?;
+        let eu = mask::energy_of(flux, &universal.mask);
+        let name = p.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+        images.push((name, optimal, eu));
+    }
+    Ok(Outcome { universal, images })
+}
+
 pub fn run(args: &Args) -> Result<ExitCode> {
     let t0 = Instant::now();
     let encoding = match args.encoding.as_str() {
@@ -40,36 +91,15 @@ pub fn run(args: &Args) -> Result<ExitCode> {
     };
     let config = FluxConfig { element_mm: args.element_mm, node_stride: args.node_stride, ..FluxConfig::default() };
     let (rig, scene) = crate::prepare_scene(&args.rig, None, &config)?;
-    let mut paths: Vec<PathBuf> = std::fs::read_dir(&args.images)
-        .with_context(|| format!("{}: cannot list the image folder", args.images.display()))?
-        .filter_map(|e| e.ok().map(|e| e.path()))
-        .filter(|p| {
-            p.extension()
-                .and_then(|e| e.to_str())
-                .is_some_and(|e| matches!(e.to_ascii_lowercase().as_str(), "png" | "jpg" | "jpeg"))
-        })
-        .collect();
-    paths.sort();
-    anyhow::ensure!(!paths.is_empty(), "{}: no PNG or JPEG images in the folder", args.images.display());
-    let mut sets = vec![element_radiance(&scene.target, &scene.target_elements, Content::Uniform(0.5))];
-    for p in &paths {
-        let img = mask::load_content_image_as(p, 512, encoding)?;
-        sets.push(element_radiance(&scene.target, &scene.target_elements, Content::Image(&img)));
-    }
-    let pb = crate::mask::bar("flux");
-    let fluxes = compute_fluxes(&scene, &sets, &config, &pb)?;
-    pb.0.finish();
-    let universal = mask::solve(&fluxes[0], mask::Normalisation::Max, 0.01, None)?;
+    let paths = image_paths(&args.images)?;
+    let Outcome { universal, images } = experiment(&scene, &paths, encoding, &config)?;
     let mut rows = Vec::new();
     let (mut su, mut so) = (0.0, 0.0);
     println!(
         "universal mask (lambda* = {:.2}) against each image's optimal mask, rig {}:",
         universal.lambda_star, rig.name
     );
-    for (p, flux) in paths.iter().zip(&fluxes[1..]) {
-        let optimal = mask::solve(flux, mask::Normalisation::Max, 0.01, None)?;
-        let eu = mask::energy_of(flux, &universal.mask);
-        let name = p.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+    for (name, optimal, eu) in &images {
         println!(
             "  {name:<16} universal E = {eu:.4}, optimal E = {:.4} (lambda* {:.2}), universal/optimal = {:.4}",
             optimal.energy,
@@ -80,7 +110,7 @@ pub fn run(args: &Args) -> Result<ExitCode> {
         su += eu;
         so += optimal.energy;
     }
-    let n = paths.len() as f64;
+    let n = images.len() as f64;
     println!(
         "  mean: universal {:.4}, optimal {:.4} (the paper: 0.661 and 0.656); {:.1} s",
         su / n,

@@ -493,6 +493,72 @@ pub fn write_ratio_png(path: &Path, holes: &HoleGrid, ratio: &[f32], lit: &[bool
     write_rgb_png(path, w, h, &rgb)
 }
 
+/// A small picture of a mask for figures (not for printing): covered holes black, open white,
+/// outside the plate light gray, `px_per_mm` pixels a millimetre.
+pub fn write_mask_preview_png(path: &Path, holes: &HoleGrid, mask: &Mask, px_per_mm: f64) -> Result<()> {
+    let w = (2.0 * holes.half[0] * px_per_mm).round().max(1.0) as usize;
+    let h = (2.0 * holes.half[1] * px_per_mm).round().max(1.0) as usize;
+    let mut rgb = vec![200u8; w * h * 3];
+    rgb.par_chunks_mut(w * 3).enumerate().for_each(|(py, row)| {
+        let y = holes.half[1] - (py as f64 + 0.5) / px_per_mm;
+        for px in 0..w {
+            let x = -holes.half[0] + (px as f64 + 0.5) / px_per_mm;
+            if let Some(id) = holes.id_at(glam::DVec2::new(x, y)) {
+                let c = if mask.covered(id) { 0 } else { 255 };
+                row[px * 3..px * 3 + 3].copy_from_slice(&[c, c, c]);
+            }
+        }
+    });
+    write_rgb_png(path, w, h, &rgb)
+}
+
+/// A grouped bar chart (SVG) of two values per named item: the paper's Fig. 9 comparison of E for
+/// the universal and the optimal mask per image.
+pub fn write_pair_bars_svg(path: &Path, title: &str, names: &[String], series: [(&str, &[f64]); 2]) -> Result<()> {
+    use plotters::prelude::*;
+    let mut svg = String::new();
+    {
+        let root = SVGBackend::with_string(&mut svg, (900, 480)).into_drawing_area();
+        let top = series.iter().flat_map(|s| s.1.iter().copied()).fold(0.0, f64::max).max(1e-9) * 1.15;
+        let n = names.len().max(1);
+        let plot = || -> std::result::Result<(), Box<dyn std::error::Error>> {
+            root.fill(&WHITE)?;
+            let mut chart = ChartBuilder::on(&root)
+                .caption(title, ("sans-serif", 20))
+                .margin(12)
+                .x_label_area_size(40)
+                .y_label_area_size(50)
+                .build_cartesian_2d(0.0..n as f64, 0.0..top)?;
+            chart.configure_mesh().disable_x_mesh().x_labels(0).y_desc("E").draw()?;
+            // Each item's name above its pair of bars.
+            chart.draw_series(names.iter().enumerate().map(|(i, name)| {
+                let v = series.iter().filter_map(|s| s.1.get(i)).copied().fold(0.0, f64::max);
+                Text::new(name.clone(), (i as f64 + 0.1, v + 0.03 * top), ("sans-serif", 13))
+            }))?;
+            for (k, (label, values)) in series.iter().enumerate() {
+                let color = if k == 0 { BLUE.mix(0.8) } else { RED.mix(0.8) };
+                chart
+                    .draw_series(values.iter().enumerate().map(|(i, v)| {
+                        let x0 = i as f64 + 0.1 + 0.4 * k as f64;
+                        Rectangle::new([(x0, 0.0), (x0 + 0.38, *v)], color.filled())
+                    }))?
+                    .label(*label)
+                    .legend(move |(x, y)| Rectangle::new([(x, y - 5), (x + 10, y + 5)], color.filled()));
+            }
+            chart.configure_series_labels().background_style(WHITE).border_style(BLACK).draw()?;
+            root.present()?;
+            Ok(())
+        };
+        plot().map_err(|e| MaskError::InvalidValue {
+            field: path.display().to_string(),
+            value: String::new(),
+            fix: format!("plotting failed: {e}"),
+        })?;
+    }
+    write_atomic(path, |w| w.write_all(svg.as_bytes()))?;
+    Ok(())
+}
+
 /// An 8-bit RGB PNG of `width x height` pixels (`rgb` row-major, 3 bytes a pixel), atomically.
 pub fn write_rgb_png(path: &Path, width: usize, height: usize, rgb: &[u8]) -> Result<()> {
     write_8bit_png(path, width, height, rgb, png::ColorType::Rgb)
