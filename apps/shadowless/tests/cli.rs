@@ -211,3 +211,61 @@ fn simulate_fig6_the_50mm_mask_removes_stray_light_in_the_50mm_region_only() {
     assert!(get(2, "stray_outside_50mm") > 0.5 * get(0, "stray_outside_50mm"));
     assert!(out.join("fig6-rho.png").is_file() && out.join("fig6-mask50.png").is_file());
 }
+
+fn simulate(rig: &std::path::Path, experiment: &str, out: &std::path::Path, extra: &[&str]) -> serde_json::Value {
+    let o = shadowless()
+        .args(["simulate", "--rig"])
+        .arg(rig)
+        .args(["--experiment", experiment, "--element-mm", "4", "--node-stride", "8", "--pixels", "64"])
+        .args(extra)
+        .arg("--out")
+        .arg(out)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{experiment}: {}", String::from_utf8_lossy(&o.stderr));
+    serde_json::from_slice(&std::fs::read(out.join(format!("{experiment}.json"))).unwrap()).unwrap()
+}
+
+#[test]
+fn simulate_ir_psf_fig9_and_appearance_write_their_figures() {
+    let dir = tempfile::tempdir().unwrap();
+    let rig = dir.path().join("small.toml");
+    std::fs::write(&rig, SMALL_RIG).unwrap();
+    let out = dir.path().join("out");
+    // IR: three frames, the truth of both fingers seen by the camera.
+    let ir = simulate(&rig, "ir", &out, &["--plate-samples", "8"]);
+    for f in ["ir-background.png", "ir-touch.png", "ir-hover.png", "ir-touch-sobel.png"] {
+        assert!(out.join(f).is_file(), "{f}");
+    }
+    let truth = ir["frames"][0]["truth"].as_array().unwrap();
+    assert_eq!(truth.len(), 2);
+    assert!(truth.iter().all(|t| t["pixel"].is_array() && t["touching"] == true));
+    assert!(ir["seconds_per_frame"].as_f64().unwrap() > 0.0);
+    // PSF: 25 dots, blurs of the order of a mirror height.
+    let psf = simulate(&rig, "psf", &out, &[]);
+    assert_eq!(psf["dots"].as_array().unwrap().len(), 25);
+    let (lo, hi) = (psf["rms_min_mm"].as_f64().unwrap(), psf["rms_max_mm"].as_f64().unwrap());
+    assert!(lo > 0.1 && hi < 5.0 && lo <= hi, "{lo} .. {hi}");
+    assert!(out.join("psf-kernels.png").is_file());
+    // Fig. 9: the nine images, never better than their optimum.
+    let images = fixtures::path("natural");
+    let fig9 = simulate(&rig, "fig9", &out, &["--images", images.to_str().unwrap()]);
+    let rows = fig9["images"].as_array().unwrap();
+    assert_eq!(rows.len(), 9);
+    for r in rows {
+        let (u, o) = (r["universal_energy"].as_f64().unwrap(), r["optimal_energy"].as_f64().unwrap());
+        assert!(u >= o - 1e-9, "{r}");
+    }
+    assert!(out.join("fig9-energy.svg").is_file() && out.join("fig9-universal.png").is_file());
+    // Appearance: the surface image, the camera view, the preview with its fidelity.
+    let content = fixtures::path("natural/astronaut.png");
+    let app = simulate(&rig, "appearance", &out, &["--content", content.to_str().unwrap()]);
+    assert_eq!(app["size"], 64);
+    let ratio = app["preview"]["total_flux_ratio"].as_f64().unwrap();
+    // The preview samples the content every 8 mm: on a 50 mm square that shifts the astronaut's
+    // total light by about 10 % (0.8 % on the paper's 200 mm plane).
+    assert!((ratio - 1.0).abs() < 0.15, "the preview keeps about the energy: {ratio}");
+    for f in ["appearance.png", "appearance-camera.png", "appearance-preview.png"] {
+        assert!(out.join(f).is_file(), "{f}");
+    }
+}

@@ -56,7 +56,9 @@ impl FluxConfig {
     /// Settings for interactive previews: elements of 8 mm, nodes every 32 holes (16 mm on the
     /// paper's plate), a 48-pixel direction raster. What it loses: detail finer than 8 mm on
     /// the target, and the plate's structure finer than 16 mm, so stray images and soft shadows
-    /// are smoothed and slightly misplaced. Energy stays that of Eq. 3 and 4 to about 1 %.
+    /// are smoothed and slightly misplaced. Energy stays that of Eq. 3 and 4 for the radiance
+    /// the elements sample, but a content image is sampled every 8 mm: the astronaut's total
+    /// light differs by 0.8 % on the paper's 200 mm plane and by 10 % on a 50 mm square.
     pub fn preview() -> FluxConfig {
         FluxConfig { element_mm: 8.0, node_stride: 32, direction_raster: 48, occlusion_tolerance_mm: 1.0 }
     }
