@@ -38,8 +38,8 @@ pub struct Args {
     /// Exact evaluation every this many holes.
     #[arg(long, default_value_t = 4)]
     node_stride: usize,
-    /// Plate samples per side of the IR gather (`ir`; 24 gives 576 samples).
-    #[arg(long, default_value_t = 24)]
+    /// Plate samples per side of the IR gather (`ir`; 20 gives 400 samples).
+    #[arg(long, default_value_t = 20)]
     plate_samples: usize,
     /// Seed of the IR camera noise and the plate sample jitter.
     #[arg(long, default_value_t = 1)]
@@ -352,7 +352,9 @@ fn run_ir(scene: &Scene, rig: &str, args: &Args) -> Result<serde_json::Value> {
         let hand = two_fingers(scene, c.x, c.y, pose)
             .ok_or_else(|| anyhow::anyhow!("the target is not under the fingertips at its centre"))?;
         let pb = crate::mask::bar(&format!("ir {name}"));
+        let t = Instant::now();
         let (frame, radiance) = ir.frame(Some(&hand), args.seed + 1, &pb)?;
+        let seconds = t.elapsed().as_secs_f64();
         pb.0.finish_and_clear();
         mask::files::write_gray_png(&args.out.join(format!("ir-{name}.png")), w, h, &frame.pixels)?;
         // Sobel magnitude of the noise-free frame (in DN), for the eye.
@@ -370,8 +372,9 @@ fn run_ir(scene: &Scene, rig: &str, args: &Args) -> Result<serde_json::Value> {
         rows.push(serde_json::json!({
             "frame": format!("ir-{name}.png"), "sobel": format!("ir-{name}-sobel.png"),
             "pose": name, "truth": frame.truth,
-            "edge_sharpness_dn_per_px": at,
+            "edge_sharpness_dn_per_px": at, "seconds": seconds,
         }));
+        println!("  {name}: frame with the hand in {seconds:.1} s");
     }
     let ratio = |k: usize| -> f64 {
         let t = sharp["touch"][k].as_f64().unwrap_or(f64::NAN);

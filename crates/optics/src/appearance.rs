@@ -64,6 +64,77 @@ impl Occluder {
         segment_hits_capsule(o, d, &self.bound) && self.capsules.iter().any(|c| segment_hits_capsule(o, d, c))
     }
 
+    /// A box in gnomonic coordinates seen from plate point `h` (a direction `g` is the ray
+    /// `h + g d`, `z = -d`) that holds every direction through the occluder: a ray whose direction
+    /// lies outside it cannot meet it (see [`GnomonicBox::may_hit_from`] for rays starting
+    /// elsewhere). `None` when a capsule reaches within its radius of the plate plane (then every
+    /// ray must be tested).
+    pub fn gnomonic_box(&self, h: DVec2) -> Option<GnomonicBox> {
+        let boxes = self.capsule_boxes(h)?;
+        let mut all = GnomonicBox {
+            lo: DVec2::splat(f64::INFINITY),
+            hi: DVec2::splat(f64::NEG_INFINITY),
+            nearest: f64::INFINITY,
+        };
+        for b in &boxes {
+            all = GnomonicBox { lo: all.lo.min(b.lo), hi: all.hi.max(b.hi), nearest: all.nearest.min(b.nearest) };
+        }
+        Some(all)
+    }
+
+    /// [`Self::gnomonic_box`] of each capsule.
+    pub fn capsule_boxes(&self, h: DVec2) -> Option<Vec<GnomonicBox>> {
+        self.capsules
+            .iter()
+            .map(|c| {
+                let (da, db) = (-c.a.z, -c.b.z);
+                let near = da.min(db) - c.radius;
+                if near <= 1e-6 * c.radius.max(1.0) {
+                    return None;
+                }
+                let ga = (DVec2::new(c.a.x, c.a.y) - h) / da;
+                let gb = (DVec2::new(c.b.x, c.b.y) - h) / db;
+                // A sphere of radius r at depth d seen in direction g spans at most
+                // (r / (d - r)) (1 + |g|^2) in gnomonic units (radially stretched by sec^2); the
+                // segment's projection is the segment between its ends', so the worst end bounds it.
+                let g2 = ga.length_squared().max(gb.length_squared());
+                let rho = 1.6 * c.radius / near * (1.0 + g2);
+                Some(GnomonicBox {
+                    lo: ga.min(gb) - DVec2::splat(rho),
+                    hi: ga.max(gb) + DVec2::splat(rho),
+                    nearest: near,
+                })
+            })
+            .collect()
+    }
+
+    /// [`Self::first_hit`] for a ray of gnomonic direction `g` that starts at most `offset_mm`
+    /// from the plate point of `boxes` (from [`Self::capsule_boxes`]): capsules whose box the
+    /// direction misses are skipped.
+    pub fn first_hit_boxed(
+        &self,
+        o: DVec3,
+        u: DVec3,
+        t_max: f64,
+        g: DVec2,
+        offset_mm: f64,
+        boxes: &[GnomonicBox],
+    ) -> Option<(usize, f64, DVec3)> {
+        let mut best: Option<(usize, f64, DVec3)> = None;
+        for (i, (c, b)) in self.capsules.iter().zip(boxes).enumerate() {
+            if !b.may_hit_from(g, offset_mm) {
+                continue;
+            }
+            if let Some(t) = ray_capsule(o, u, c)
+                && t <= t_max
+                && best.is_none_or(|b| t < b.1)
+            {
+                best = Some((i, t, c.normal_at(o + u * t)));
+            }
+        }
+        best
+    }
+
     /// The nearest surface of the occluder along the ray `o + t u` (`u` unit) with
     /// `0 < t <= t_max`, seen from outside: `(capsule index, t, outward unit normal)`.
     pub fn first_hit(&self, o: DVec3, u: DVec3, t_max: f64) -> Option<(usize, f64, DVec3)> {
@@ -80,6 +151,34 @@ impl Occluder {
             }
         }
         best
+    }
+}
+
+/// See [`Occluder::gnomonic_box`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct GnomonicBox {
+    /// Lower corner.
+    pub lo: DVec2,
+    /// Upper corner.
+    pub hi: DVec2,
+    /// The least depth of any point of the occluder (mm).
+    pub nearest: f64,
+}
+
+impl GnomonicBox {
+    /// Whether direction `g` may meet the occluder.
+    #[inline(always)]
+    pub fn may_hit(&self, g: DVec2) -> bool {
+        g.x >= self.lo.x && g.x <= self.hi.x && g.y >= self.lo.y && g.y <= self.hi.y
+    }
+
+    /// Whether a ray of direction `g` starting at most `offset_mm` from the box's plate point
+    /// (in the plate plane) may meet the occluder: seen from that point, the ray's points at
+    /// depth `d >= nearest` lie within `offset / d` of `g`.
+    #[inline(always)]
+    pub fn may_hit_from(&self, g: DVec2, offset_mm: f64) -> bool {
+        let e = offset_mm / self.nearest;
+        g.x >= self.lo.x - e && g.x <= self.hi.x + e && g.y >= self.lo.y - e && g.y <= self.hi.y + e
     }
 }
 
@@ -529,6 +628,18 @@ impl TargetImage {
         let fy = (v.y0 - p.y) / v.pixel_mm - 0.5;
         let (ix, iy) = (fx.floor(), fy.floor());
         let (tx, ty) = (fx - ix, fy - iy);
+        // Fast path: all four pixels inside and covered.
+        if ix >= 0.0 && iy >= 0.0 && ix + 1.0 < v.width as f64 && iy + 1.0 < v.height as f64 {
+            let i = iy as usize * v.width + ix as usize;
+            let c = &self.covered;
+            if c[i] && c[i + 1] && c[i + v.width] && c[i + v.width + 1] {
+                let p = &self.pixels;
+                let (tx, ty) = (tx as f32, ty as f32);
+                let top = p[i] + (p[i + 1] - p[i]) * tx;
+                let bottom = p[i + v.width] + (p[i + v.width + 1] - p[i + v.width]) * tx;
+                return top + (bottom - top) * ty;
+            }
+        }
         let (mut acc, mut w) = (0.0f64, 0.0f64);
         for (dx, dy, wt) in
             [(0, 0, (1.0 - tx) * (1.0 - ty)), (1, 0, tx * (1.0 - ty)), (0, 1, (1.0 - tx) * ty), (1, 1, tx * ty)]
@@ -779,6 +890,17 @@ impl DepositContext<'_> {
             DirectionRaster::new(&scene.target, scene.watertight(), h, self.config.flux.direction_raster, scratch);
         let h3 = DVec3::new(h.x, h.y, 0.0);
         let tol = self.config.flux.occlusion_tolerance_mm as f32;
+        // Whether the ray from h to `land` (under the plate) passes through the occluder.
+        let gbox = self.occluder.map(|o| o.gnomonic_box(h));
+        let blocked = |land: DVec3| -> bool {
+            let Some(o) = self.occluder else { return false };
+            if let Some(Some(b)) = gbox
+                && !b.may_hit((DVec2::new(land.x, land.y) - h) / -land.z)
+            {
+                return false;
+            }
+            o.blocks(h3, land - h3)
+        };
         for k in 0..els.px.len() {
             let Some(pair) = crate::flux::pair_terms(scene, els, &raster, h, k, tol) else { continue };
             let l = els.l[k] as f64 * weight;
@@ -788,7 +910,7 @@ impl DepositContext<'_> {
             let e_conv = pair.geo * td * bd * l;
             if e_conv > 0.0 {
                 let land = scene.target_elements[target_k].center;
-                if self.occluder.is_none_or(|o| !o.blocks(h3, land - h3)) {
+                if !blocked(land) {
                     conv[target_k] += e_conv;
                 }
             }
@@ -809,7 +931,7 @@ impl DepositContext<'_> {
                 }
                 let Some(d) = shifted_depth(&raster, gc, off) else { continue };
                 let land = DVec3::new(h.x + off.x + gc.x * d, h.y + off.y + gc.y * d, -d);
-                if self.occluder.is_some_and(|o| o.blocks(h3, land - h3)) {
+                if blocked(land) {
                     continue;
                 }
                 if let Some(t) = self.index.nearest(scene, land) {

@@ -16,8 +16,8 @@ mod reverse;
 pub mod tracer;
 
 pub use appearance::{
-    Appearance, AppearanceConfig, Capsule, Occluder, Psf, SurfaceImage, TargetImage, TargetView, converging_offset,
-    layer_offsets, stray_landings, target_appearance, traced_offsets,
+    Appearance, AppearanceConfig, Capsule, GnomonicBox, Occluder, Psf, SurfaceImage, TargetImage, TargetView,
+    converging_offset, layer_offsets, stray_landings, target_appearance, traced_offsets,
 };
 pub use content::{Content, LinearImage, element_radiance, surface_uv};
 pub use error::{OpticsError, Result};

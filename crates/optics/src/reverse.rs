@@ -18,8 +18,8 @@
 //!
 //! Sampling: `plate_samples^2` stratified points over the plate, jittered with a seeded generator.
 //! Every proxy point sees the same pattern, so images have no noise, only a faint structure. The
-//! structure's scale is the sample spacing times (depth offset / distance): about 0.5 mm for a
-//! 10 mm hover under the paper's plate.
+//! structure's scale is the sample spacing times (depth offset / distance): about 0.8 mm for a
+//! 10 mm hover under the paper's plate at the default 20 x 20 samples.
 
 use glam::{DVec2, DVec3};
 use rand::{Rng, SeedableRng};
@@ -42,7 +42,8 @@ pub trait TargetSide: Sync {
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct GatherConfig {
-    /// Plate samples along each side: `plate_samples^2` stratified, jittered points.
+    /// Plate samples along each side: `plate_samples^2` stratified, jittered points (20: 24 mm
+    /// apart on the paper's plate).
     pub plate_samples: usize,
     /// Pixels along the longer side of each sample's direction raster of the target.
     pub direction_raster: usize,
@@ -56,7 +57,7 @@ pub struct GatherConfig {
 
 impl Default for GatherConfig {
     fn default() -> Self {
-        Self { plate_samples: 24, direction_raster: 128, occlusion_tolerance_mm: 1.0, stray: true, seed: 1 }
+        Self { plate_samples: 20, direction_raster: 128, occlusion_tolerance_mm: 1.0, stray: true, seed: 1 }
     }
 }
 
@@ -186,14 +187,25 @@ fn gather_sample(
     let convex = scene.is_convex();
     // Where the ray leaving the plate backward from `o` in gnomonic direction `dir` (per unit
     // depth) comes from, at most `depth` deep: the occluder or the target, and its radiance.
+    let boxes = occluder.and_then(|o| o.capsule_boxes(h));
+    let all = occluder.and_then(|o| o.gnomonic_box(h));
     let source = |o: DVec2, dir: DVec2, depth: Option<f64>| -> f64 {
-        let u = DVec3::new(dir.x, dir.y, -1.0);
-        let len = u.length();
-        let u = u / len;
         let o3 = DVec3::new(o.x, o.y, 0.0);
-        let t_target = depth.map_or(f64::INFINITY, |d| d * len);
-        if let Some((c, t, n)) = occluder.and_then(|occ| occ.first_hit(o3, u, t_target.min(1e6))) {
-            return side.occluder_radiance(c, o3 + u * t, n) as f64;
+        if let Some(occ) = occluder
+            && all.is_none_or(|b| b.may_hit_from(dir, (o - h).length()))
+        {
+            let u = DVec3::new(dir.x, dir.y, -1.0);
+            let len = u.length();
+            let u = u / len;
+            let t_max = depth.map_or(1e6, |d| d * len);
+            // The ray starts at h shifted by a layer offset.
+            let hit = match &boxes {
+                Some(b) => occ.first_hit_boxed(o3, u, t_max, dir, (o - h).length(), b),
+                None => occ.first_hit(o3, u, t_max),
+            };
+            if let Some((c, t, n)) = hit {
+                return side.occluder_radiance(c, o3 + u * t, n) as f64;
+            }
         }
         depth.map_or(0.0, |d| side.target_radiance(DVec3::new(o.x + dir.x * d, o.y + dir.y * d, -d)) as f64)
     };

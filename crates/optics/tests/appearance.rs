@@ -344,3 +344,37 @@ fn a_ray_meets_a_capsule_where_marching_along_it_does() {
     }
     assert!(hits > 40, "{hits} rays hit");
 }
+
+#[test]
+fn the_gnomonic_box_holds_every_ray_that_meets_the_occluder() {
+    let occ = Occluder::new(vec![
+        Capsule { a: DVec3::new(0.0, 0.0, -250.0), b: DVec3::new(40.0, 30.0, -200.0), radius: 8.0 },
+        Capsule { a: DVec3::new(30.0, 60.0, -180.0), b: DVec3::new(70.0, 80.0, -150.0), radius: 25.0 },
+        Capsule { a: DVec3::new(-20.0, 5.0, -240.0), b: DVec3::new(-20.0, 5.0, -240.0), radius: 6.0 },
+    ]);
+    let (mut hits, mut outside) = (0, 0);
+    for i in 0..200 {
+        let f = i as f64;
+        let h = DVec2::new((f * 0.37).sin() * 240.0, (f * 0.71).cos() * 240.0);
+        let b = occ.gnomonic_box(h).unwrap();
+        for j in 0..200 {
+            let g = f64::from(j);
+            let end = DVec3::new((g * 1.3).sin() * 300.0, (g * 0.23).cos() * 300.0, -260.0);
+            let h3 = DVec3::new(h.x, h.y, 0.0);
+            let dir = (DVec2::new(end.x, end.y) - h) / 260.0;
+            if occ.blocks(h3, end - h3) {
+                hits += 1;
+                assert!(b.may_hit(dir), "h {h:?}, ray to {end:?} meets the occluder outside its box");
+            } else if !b.may_hit(dir) {
+                outside += 1;
+            }
+            // From a start 3 mm away, in the same direction.
+            let o = h3 + DVec3::new(2.0, -2.2, 0.0);
+            if occ.blocks(o, DVec3::new(dir.x, dir.y, -1.0) * 260.0) {
+                assert!(b.may_hit_from(dir, 3.0), "offset start");
+            }
+        }
+    }
+    assert!(hits > 200, "{hits} rays meet the occluder");
+    assert!(outside > 10_000, "the box rejects many rays ({outside} of 40000)");
+}
