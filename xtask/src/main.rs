@@ -1,6 +1,6 @@
 //! Workspace automation. `cargo xtask ci` runs everything CI checks; `cargo xtask demo` runs the
 //! main job on the built-in default rig; `cargo xtask bench` runs the benchmarks and prints the
-//! figures.
+//! figures; `cargo xtask paper` regenerates the paper's experiments into a report.
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -23,6 +23,14 @@ enum Task {
     Demo,
     /// Run the criterion benchmarks and print their medians.
     Bench,
+    /// Regenerate the paper's experiments on the simulated rig into target/paper/, with a
+    /// Markdown report (REPORT.md) beside the paper's numbers.
+    Paper {
+        /// Coarser settings (4 mm elements, nodes every 8 holes, 12 x 12 IR plate samples):
+        /// minutes instead of most of an hour.
+        #[arg(long)]
+        quick: bool,
+    },
     /// Only the layering check.
     Layering,
 }
@@ -60,6 +68,7 @@ fn main() -> Result<()> {
         Task::Ci => ci(),
         Task::Demo => demo(&root),
         Task::Bench => bench(&root),
+        Task::Paper { quick } => paper(&root, quick),
         Task::Layering => layering(),
     }
 }
@@ -192,6 +201,24 @@ fn demo(root: &Path) -> Result<()> {
         mask_dir.join("rho.png").display(),
         mask_dir.join("energy.svg").display()
     );
+    // What the bunny shows with a hand over it, and what the IR camera sees of a touch.
+    let hand_dir = out.join("bunny-hand");
+    run(Command::new(&exe).args(["simulate", "--rig", "paper-bunny", "--experiment", "hand", "--out"]).arg(&hand_dir))?;
+    let h: serde_json::Value = serde_json::from_slice(&std::fs::read(hand_dir.join("hand.json"))?)?;
+    println!(
+        "  hand over the bunny: light kept in its shadow: normal projection {:.3}, shadowless {:.3}, with the mask {:.3}",
+        h["shadow_retention"]["normal"].as_f64().unwrap_or(f64::NAN),
+        h["shadow_retention"]["no_mask"].as_f64().unwrap_or(f64::NAN),
+        h["shadow_retention"]["mask"].as_f64().unwrap_or(f64::NAN)
+    );
+    println!("    images: {}", hand_dir.join("hand-{normal,no_mask,mask}.png").display());
+    let ir_dir = out.join("bunny-ir");
+    run(Command::new(&exe).args(["simulate", "--rig", "paper-bunny", "--experiment", "ir", "--out"]).arg(&ir_dir))?;
+    let ir: serde_json::Value = serde_json::from_slice(&std::fs::read(ir_dir.join("ir.json"))?)?;
+    println!(
+        "  IR frames of a two-finger touch and a hover on the bunny: {} (truth in ir.json)",
+        ir_dir.join("ir-{touch,hover}.png").display()
+    );
     Ok(())
 }
 
@@ -237,6 +264,33 @@ fn bench(root: &Path) -> Result<()> {
         t.elapsed().as_secs_f64(),
         u["mean_universal_energy"].as_f64().unwrap_or(f64::NAN),
         u["mean_optimal_energy"].as_f64().unwrap_or(f64::NAN)
+    ));
+    // The simulation's targets: a 512 x 512 appearance image of the paper's plane, its preview,
+    // and a 720 x 540 IR frame.
+    let sim = |exp: &str| -> Result<serde_json::Value> {
+        let dir = out.join(exp);
+        let o = Command::new(&exe)
+            .args(["simulate", "--rig", "paper-plane", "--experiment", exp, "--out"])
+            .arg(&dir)
+            .output()?;
+        if !o.status.success() {
+            bail!("shadowless simulate --experiment {exp} failed: {}", String::from_utf8_lossy(&o.stderr));
+        }
+        Ok(serde_json::from_slice(&std::fs::read(dir.join(format!("{exp}.json")))?)?)
+    };
+    let a = sim("appearance")?;
+    lines.push(format!(
+        "  paper-plane {}^2 surface appearance image, all holes, 2 mm elements: {:.1} s (limit 60 s); preview {:.0} ms median (limit 200 ms), relative RMS difference {:.3}",
+        a["size"],
+        a["seconds"].as_f64().unwrap_or(f64::NAN),
+        a["preview"]["median_ms"].as_f64().unwrap_or(f64::NAN),
+        a["preview"]["relative_rms_difference"].as_f64().unwrap_or(f64::NAN)
+    ));
+    let ir = sim("ir")?;
+    lines.push(format!(
+        "  paper-plane 720 x 540 IR frame: {:.1} s without a hand, {:.1} s with the two-finger touch (limit 10 s)",
+        ir["seconds_per_frame"].as_f64().unwrap_or(f64::NAN),
+        ir["frames"][0]["seconds"].as_f64().unwrap_or(f64::NAN)
     ));
     println!("\nend-to-end ({}):", machine());
     for l in &lines {
@@ -288,4 +342,204 @@ fn machine() -> String {
         })
         .unwrap_or_else(|| "unknown CPU".into());
     format!("{cpu}, {} cores", std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1))
+}
+
+/// Run `shadowless simulate` for each experiment of the paper and write target/paper/REPORT.md.
+fn paper(root: &Path, quick: bool) -> Result<()> {
+    run(cargo().args(["build", "--release", "--package", "shadowless"]))?;
+    let exe = root.join("target/release/shadowless");
+    let out = root.join("target/paper");
+    let coarse: &[&str] =
+        if quick { &["--element-mm", "4", "--node-stride", "8", "--plate-samples", "12"] } else { &[] };
+    let mut seconds = Vec::new();
+    let runs: &[(&str, &str, &str)] = &[
+        ("table1", "paper-plane", "table1"),
+        ("hand", "paper-plane", "hand"),
+        ("fig6", "paper-plane", "fig6"),
+        ("fig8", "paper-plane", "fig8"),
+        ("fig9", "paper-plane", "fig9"),
+        ("psf", "paper-plane", "psf"),
+        ("ir", "paper-plane", "ir"),
+        ("ir-hemisphere", "hemisphere", "ir"),
+        ("appearance", "paper-plane", "appearance"),
+    ];
+    for (dir, rig, exp) in runs {
+        let t = std::time::Instant::now();
+        run(Command::new(&exe)
+            .args(["simulate", "--rig", rig, "--experiment", exp])
+            .args(coarse)
+            .arg("--out")
+            .arg(out.join(dir)))?;
+        seconds.push((dir.to_string(), t.elapsed().as_secs_f64()));
+    }
+    let read = |dir: &str, file: &str| -> Result<serde_json::Value> {
+        let p = out.join(dir).join(file);
+        Ok(serde_json::from_slice(&std::fs::read(&p).with_context(|| format!("{}", p.display()))?)?)
+    };
+    let f = |v: &serde_json::Value| v.as_f64().unwrap_or(f64::NAN);
+    let mut md = String::new();
+    use std::fmt::Write as _;
+    writeln!(md, "# The paper's experiments on the simulated rig\n")?;
+    writeln!(
+        md,
+        "Generated by `cargo xtask paper{}` on {}. Every number comes from the ray model (`optics`) and the simulated rig (`simrig`); nothing is tuned to the paper. Settings: {}.\n",
+        if quick { " --quick" } else { "" },
+        machine(),
+        if quick {
+            "4 mm elements, nodes every 8 holes, 12 x 12 IR plate samples"
+        } else {
+            "2 mm elements, nodes every 4 holes, 20 x 20 IR plate samples (the defaults)"
+        }
+    )?;
+    // Table 1.
+    let t1 = read("table1", "table1.json")?;
+    writeln!(md, "## Table 1: checker on the tilted plane\n")?;
+    writeln!(
+        md,
+        "| Condition | Peak luminance (ours) | Peak luminance (paper) | ANSI contrast (ours) | ANSI contrast (paper) |"
+    )?;
+    writeln!(md, "|---|---|---|---|---|")?;
+    for k in ["normal", "no_mask", "mask"] {
+        writeln!(
+            md,
+            "| {k} | {:.3} | {:.3} | {:.1}:1 | {:.0}:1 |",
+            f(&t1[k]["peak_luminance"]),
+            f(&t1["paper"][k]["peak_luminance"]),
+            f(&t1[k]["ansi_contrast"]),
+            f(&t1["paper"][k]["ansi_contrast"])
+        )?;
+    }
+    writeln!(
+        md,
+        "\n![normal](table1/table1-normal.png) ![no mask](table1/table1-no_mask.png) ![mask](table1/table1-mask.png)\n"
+    )?;
+    writeln!(
+        md,
+        "Why it differs: the model has no ambient light and no camera flare, so normal projection's contrast is the projector's 1 / black level (500:1) where the paper measured 43:1 in a room. The shadowless rig keeps less light than measured without a mask (the ray model counts only light that reaches the target through both layers; the real plate also scatters), and the universal mask's peak luminance matches.\n"
+    )?;
+    // Hand.
+    let h = read("hand", "hand.json")?;
+    writeln!(md, "## Fig. 1b: a hand over the target\n")?;
+    writeln!(
+        md,
+        "Shadow region (where the hand shadows normal projection): {:.0} mm^2. Light kept in it: normal projection {:.3}, shadowless without a mask {:.3}, with the universal mask {:.3}.\n",
+        f(&h["shadow_region_mm2"]),
+        f(&h["shadow_retention"]["normal"]),
+        f(&h["shadow_retention"]["no_mask"]),
+        f(&h["shadow_retention"]["mask"])
+    )?;
+    writeln!(md, "![normal](hand/hand-normal.png) ![no mask](hand/hand-no_mask.png) ![mask](hand/hand-mask.png)\n")?;
+    writeln!(
+        md,
+        "The paper shows this as images only; the shadow turns soft, with a dark spot where the finger meets the surface, as in its Fig. 1b.\n"
+    )?;
+    // Fig. 6.
+    let f6 = read("fig6", "fig6.json")?;
+    writeln!(md, "## Fig. 6: masks for a 10 mm dot\n")?;
+    writeln!(md, "| Condition | Stray light inside the central 50 mm | outside |")?;
+    writeln!(md, "|---|---|---|")?;
+    for c in f6["conditions"].as_array().into_iter().flatten() {
+        writeln!(
+            md,
+            "| {} | {:.3e} | {:.3e} |",
+            c["condition"].as_str().unwrap_or(""),
+            f(&c["stray_inside_50mm"]),
+            f(&c["stray_outside_50mm"])
+        )?;
+    }
+    writeln!(
+        md,
+        "\nThe lambda = 0 mask of the 200 mm square covers {:.1} % of the holes, that of the 50 mm square {:.1} %. As the paper says, the 50 mm mask removes stray light inside the 50 mm region only.\n",
+        100.0 * f(&f6["mask200_covered_fraction"]),
+        100.0 * f(&f6["mask50_covered_fraction"])
+    )?;
+    writeln!(
+        md,
+        "![rho](fig6/fig6-rho.png) ![no mask](fig6/fig6-no_mask.png) ![200 mm mask](fig6/fig6-mask200.png) ![50 mm mask](fig6/fig6-mask50.png)\n"
+    )?;
+    // Fig. 8.
+    let f8 = read("fig8", "fig8.json")?;
+    writeln!(md, "## Fig. 8: one image at lambda = 1, lambda*, 0.1\n")?;
+    writeln!(
+        md,
+        "lambda* = {:.2} (the paper: 0.25 in the text, 0.24 in the caption, for its image A). [E(lambda)](fig8/fig8-energy.svg)\n",
+        f(&f8["lambda_star"])
+    )?;
+    writeln!(
+        md,
+        "![target](fig8/fig8-target.png) ![lambda 1](fig8/fig8-lambda1.png) ![lambda*](fig8/fig8-lambda_star.png) ![lambda 0.1](fig8/fig8-lambda0.1.png)\n"
+    )?;
+    // Fig. 9.
+    let f9 = read("fig9", "fig9.json")?;
+    writeln!(md, "## Fig. 9: the universal mask against each image's optimal mask\n")?;
+    writeln!(md, "| Image | E universal | E optimal | ratio |")?;
+    writeln!(md, "|---|---|---|---|")?;
+    for r in f9["images"].as_array().into_iter().flatten() {
+        let (u, o) = (f(&r["universal_energy"]), f(&r["optimal_energy"]));
+        writeln!(md, "| {} | {u:.4} | {o:.4} | {:.3} |", r["image"].as_str().unwrap_or(""), u / o)?;
+    }
+    writeln!(
+        md,
+        "\nMean: universal {:.4}, optimal {:.4} (the paper: 0.661 and 0.656, on its own nine images). [Bars](fig9/fig9-energy.svg)\n",
+        f(&f9["mean_universal_energy"]),
+        f(&f9["mean_optimal_energy"])
+    )?;
+    writeln!(md, "![universal mask](fig9/fig9-universal.png)\n")?;
+    // PSF.
+    let p = read("psf", "psf.json")?;
+    writeln!(md, "## Fig. 11a: the point spread function of a dot pattern\n")?;
+    writeln!(
+        md,
+        "25 dots through the universal mask: rms blur {:.2} to {:.2} mm (the explicit tracer's residual alone: {:.2} mm). The blur varies over the target, as the paper observed; its shape comes from the two layers reflecting about their own middles (an astigmatic image) and from the mask.\n",
+        f(&p["rms_min_mm"]),
+        f(&p["rms_max_mm"]),
+        f(&p["residual_rms_mm"])
+    )?;
+    writeln!(md, "![kernels](psf/psf-kernels.png)\n")?;
+    // IR.
+    writeln!(md, "## Fig. 12: IR frames of a two-finger touch and a 10 mm hover\n")?;
+    for (dir, name) in [("ir", "tilted plane"), ("ir-hemisphere", "hemisphere")] {
+        let ir = read(dir, "ir.json")?;
+        let s = &ir["touch_over_hover_sharpness"];
+        writeln!(
+            md,
+            "On the {name}: the sharpest edge within 20 px of each touched point is {:.2} and {:.2} times that of the hover. One frame takes {:.1} s without the hand.\n",
+            f(&s[0]),
+            f(&s[1]),
+            f(&ir["seconds_per_frame"])
+        )?;
+        writeln!(
+            md,
+            "![background]({dir}/ir-background.png) ![touch]({dir}/ir-touch.png) ![hover]({dir}/ir-hover.png)\n"
+        )?;
+        writeln!(md, "![touch edges]({dir}/ir-touch-sobel.png) ![hover edges]({dir}/ir-hover-sobel.png)\n")?;
+    }
+    writeln!(
+        md,
+        "As in the paper, the hand darkens a larger area than the touch (it shadows the LEDs), and only the touching fingertips give a sharp edge. The touch error of Sec. 4.4 is measured by `shadowless touch-eval` (the touch issue).\n"
+    )?;
+    // Appearance.
+    let a = read("appearance", "appearance.json")?;
+    writeln!(md, "## A content image on the target\n")?;
+    writeln!(
+        md,
+        "A {}-pixel surface image in {:.1} s; the preview in {:.0} ms (relative RMS difference {:.3}).\n",
+        a["size"],
+        f(&a["seconds"]),
+        f(&a["preview"]["median_ms"]),
+        f(&a["preview"]["relative_rms_difference"])
+    )?;
+    writeln!(
+        md,
+        "![surface](appearance/appearance.png) ![camera](appearance/appearance-camera.png) ![preview](appearance/appearance-preview.png)\n"
+    )?;
+    writeln!(md, "## Run times\n")?;
+    for (d, t) in &seconds {
+        writeln!(md, "- {d}: {t:.1} s")?;
+    }
+    let tmp = out.join(".REPORT.md.tmp");
+    std::fs::write(&tmp, md)?;
+    std::fs::rename(&tmp, out.join("REPORT.md"))?;
+    println!("\npaper: wrote {}", out.join("REPORT.md").display());
+    Ok(())
 }

@@ -97,7 +97,14 @@ impl RayCaster {
 
     /// Call `f` on every triangle whose box the ray crosses, until it returns true.
     fn for_candidates(&self, origin: DVec3, dir: DVec3, mut f: impl FnMut(u32, &[DVec3; 3]) -> bool) {
-        let ray = Ray::new(Point3::new(origin.x, origin.y, origin.z), Vector3::new(dir.x, dir.y, dir.z));
+        // A zero direction component makes the slab test compute 0 * inf = NaN for a ray that
+        // starts exactly on a box face (a ray along -z at y = 0 over a mesh symmetric in y), and
+        // the box is wrongly skipped. A tilt of 1e-12 for the box test only avoids it; the
+        // triangle test uses the true direction.
+        let tiny = 1e-12 * dir.length().max(f64::MIN_POSITIVE);
+        let nudge = |c: f64| if c == 0.0 { tiny } else { c };
+        let ray =
+            Ray::new(Point3::new(origin.x, origin.y, origin.z), Vector3::new(nudge(dir.x), nudge(dir.y), nudge(dir.z)));
         for tri in self.bvh.traverse_iterator(&ray, &self.tris) {
             if f(tri.index, &tri.corners) {
                 return;
@@ -117,13 +124,16 @@ fn intersect(o: DVec3, d: DVec3, [a, b, c]: &[DVec3; 3]) -> Option<f64> {
     }
     let inv = 1.0 / det;
     let s = o - *a;
+    // A hair of tolerance on the barycentric bounds, so that a ray along a shared edge cannot
+    // slip between the two triangles through rounding.
+    const EPS: f64 = 1e-9;
     let u = s.dot(p) * inv;
-    if !(0.0..=1.0).contains(&u) {
+    if !(-EPS..=1.0 + EPS).contains(&u) {
         return None;
     }
     let q = s.cross(e1);
     let v = d.dot(q) * inv;
-    if v < 0.0 || u + v > 1.0 {
+    if v < -EPS || u + v > 1.0 + EPS {
         return None;
     }
     Some(e2.dot(q) * inv)

@@ -300,3 +300,17 @@ fn ray_caster_agrees_with_brute_force() {
     }
     assert!(hits > 50, "the test rays must hit the bunny often: {hits}");
 }
+
+#[test]
+fn rays_along_an_axis_on_a_symmetry_plane_still_hit() {
+    // A ray along -z starting exactly on a plane where BVH boxes have faces (y = 0 of a mesh
+    // symmetric in y) must not slip through the box test.
+    let m = placed("hemisphere-80", 300.0, [0.0, 0.0, 0.0]);
+    let rc = RayCaster::new(&m);
+    for x in [-60.0, -11.0, 0.0, 5.0, 11.0, 60.0] {
+        for y in [0.0, 20.0, -35.0] {
+            let hit = rc.first_hit(DVec3::new(x, y, 0.0), DVec3::NEG_Z, 0.0, f64::INFINITY, None);
+            assert!(hit.is_some(), "the ray at ({x}, {y}) misses the dome");
+        }
+    }
+}

@@ -131,18 +131,25 @@ pub struct IrCamera {
 }
 
 impl IrCamera {
-    /// The default camera of a rig: 720 x 540, 40 deg horizontal field of view. It sits beside
+    /// The default camera of a rig: 720 x 540, its lens framing the proxy (the proxy's bounding
+    /// sphere spans 85 % of the width; 10 to 69 deg horizontal field of view). It sits beside
     /// the default projector ([`crate::Projector::for_proxy`]): turned 30 deg about the vertical
-    /// through the proxy's centre, looking at that centre. Exposure 1 until set, for example by
+    /// through the proxy's centre, 400 mm from that vertical, at a fifth of the centre's height
+    /// (low, to look up at the plate-facing side), looking at the centre. Exposure 1 until set, for example by
     /// [`IrRig::auto_exposure`]; 10 electrons per DN and 1 DN of read noise.
     pub fn for_proxy(proxy: &Mesh) -> Result<IrCamera> {
         let (position, centre) = crate::projector::default_viewpoint(proxy)?;
-        let rel = position - centre;
+        // Lower than the projector, to see more of the plate-facing side: 400 mm out, at a fifth
+        // of the proxy centre's height.
+        let rel = DVec2::new(position.x - centre.x, position.y - centre.y).normalize_or(DVec2::NEG_Y) * 400.0;
         let (s, c) = 30f64.to_radians().sin_cos();
-        let position = centre + DVec3::new(c * rel.x - s * rel.y, s * rel.x + c * rel.y, rel.z);
+        let position = DVec3::new(centre.x + c * rel.x - s * rel.y, centre.y + s * rel.x + c * rel.y, 0.2 * centre.z);
         let up = if (centre - position).normalize_or_zero().z.abs() > 0.9 { DVec3::Y } else { DVec3::Z };
+        // The lens frames the proxy: its bounding sphere spans 85 % of the image width.
+        let radius = proxy.aabb().map_or(100.0, |b| 0.5 * b.size().length());
+        let hfov = (2.0 * (radius / (0.85 * (centre - position).length())).atan()).clamp(10f64.to_radians(), 1.2);
         Ok(IrCamera {
-            pinhole: Pinhole::looking_at(position, centre, up, 720, 540, 40f64.to_radians())?,
+            pinhole: Pinhole::looking_at(position, centre, up, 720, 540, hfov)?,
             exposure: 1.0,
             electrons_per_dn: 10.0,
             read_noise_dn: 1.0,
