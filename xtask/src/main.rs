@@ -203,7 +203,21 @@ fn demo(root: &Path) -> Result<()> {
     );
     // What the bunny shows with a hand over it, and what the IR camera sees of a touch.
     let hand_dir = out.join("bunny-hand");
-    run(Command::new(&exe).args(["simulate", "--rig", "paper-bunny", "--experiment", "hand", "--out"]).arg(&hand_dir))?;
+    // Coarser than the defaults (4 mm elements, nodes every 8 holes: about 30 s instead of 3 min).
+    run(Command::new(&exe)
+        .args([
+            "simulate",
+            "--rig",
+            "paper-bunny",
+            "--experiment",
+            "hand",
+            "--element-mm",
+            "4",
+            "--node-stride",
+            "8",
+            "--out",
+        ])
+        .arg(&hand_dir))?;
     let h: serde_json::Value = serde_json::from_slice(&std::fs::read(hand_dir.join("hand.json"))?)?;
     println!(
         "  hand over the bunny: light kept in its shadow: normal projection {:.3}, shadowless {:.3}, with the mask {:.3}",
@@ -215,9 +229,12 @@ fn demo(root: &Path) -> Result<()> {
     let ir_dir = out.join("bunny-ir");
     run(Command::new(&exe).args(["simulate", "--rig", "paper-bunny", "--experiment", "ir", "--out"]).arg(&ir_dir))?;
     let ir: serde_json::Value = serde_json::from_slice(&std::fs::read(ir_dir.join("ir.json"))?)?;
+    let truth = &ir["frames"][0]["truth"];
     println!(
-        "  IR frames of a two-finger touch and a hover on the bunny: {} (truth in ir.json)",
-        ir_dir.join("ir-{touch,hover}.png").display()
+        "  IR frames of a two-finger touch and a hover on the bunny: {} (truth in ir.json: touched at {} and {} mm)",
+        ir_dir.join("ir-{touch,hover}.png").display(),
+        truth[0]["target_mm"],
+        truth[1]["target_mm"]
     );
     Ok(())
 }
