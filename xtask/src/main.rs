@@ -432,7 +432,7 @@ fn paper(root: &Path, quick: bool) -> Result<()> {
     )?;
     writeln!(
         md,
-        "Why it differs: the model has no ambient light and no camera flare, so normal projection's contrast is the projector's 1 / black level (500:1) where the paper measured 43:1 in a room. The shadowless rig keeps less light than measured without a mask (the ray model counts only light that reaches the target through both layers; the real plate also scatters), and the universal mask's peak luminance matches.\n"
+        "Why it differs: the model has no ambient light and no camera flare, so normal projection's contrast is the projector's 1 / black level (500:1) where the paper measured 43:1 in a room. Without a mask the model predicts less peak luminance and more contrast than measured; it has no ambient light, no scattering in the plate and no camera flare, which all add light to a real measurement and lower its contrast. With the universal mask the peak luminance agrees.\n"
     )?;
     // Hand.
     let h = read("hand", "hand.json")?;

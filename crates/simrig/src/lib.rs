@@ -1,11 +1,15 @@
 //! The simulated rig: a projector that lights the proxy (or, for the baseline, the target
-//! directly), a posed hand in the way, and the paper's measures of a projection: peak luminance
-//! and ANSI contrast of a checker, and how much light a hand's shadow keeps. The optics crate
-//! computes where the light goes; this crate sets up what is projected and what is measured.
+//! directly), a posed hand in the way, a viewer camera, the paper's measures of a projection
+//! (peak luminance and ANSI contrast of a checker, how much light a hand's shadow keeps), and
+//! the IR path of touch sensing: LEDs lighting the target side, the plate carrying its image
+//! back onto the proxy, and the IR camera's 8-bit frames with their ground truth. The optics
+//! crate computes where the light goes; this crate sets up what is projected, lit, seen and
+//! measured.
 //!
 //! Invariants: no device, window or file IO (the apps write images); devices come later as
-//! traits, and [`Projector`] is the small type the simulated projector twin will wrap. Luminance
-//! is relative: projector white on a white target in normal projection is 1.
+//! traits, and [`Projector`], [`IrCamera`] and [`IrLeds`] are the small types the device twins
+//! will wrap. Luminance is relative: projector white on a white target in normal projection is
+//! 1. Noise is seeded.
 
 mod error;
 mod experiments;
