@@ -35,8 +35,9 @@ enum Task {
     Layering,
 }
 
-/// Debian packages the workspace needs to build (none yet: OpenCV arrives with `touch`).
-const SYSTEM_PACKAGES: &[&str] = &[];
+/// Debian packages the workspace needs to build: OpenCV 4 and libclang for the `opencv` crate
+/// (the `touch` crate).
+const SYSTEM_PACKAGES: &[&str] = &["libopencv-dev", "clang", "libclang-dev"];
 
 /// Crates that must never be below the pure computation crates, even transitively.
 const FORBIDDEN_BELOW_CORE: &[&str] = &[

@@ -8,6 +8,7 @@ use clap::{Parser, Subcommand};
 mod mask;
 mod proxy;
 mod simulate;
+mod touch_eval;
 mod universal;
 
 /// Design, predict and build shadowless projection-mapping rigs with a micro-mirror array plate.
@@ -26,8 +27,10 @@ enum Command {
     Mask(mask::Args),
     /// The universal mask against each image's optimal mask (the paper's Sec. 4.2.2).
     Universal(universal::Args),
-    /// Simulate what the target shows: the paper's Table 1, the hand, Fig. 8.
+    /// Simulate what the target shows and what the IR camera sees: the paper's experiments.
     Simulate(simulate::Args),
+    /// The touch accuracy study (Sec. 4.4) on frames of the simulated rig.
+    TouchEval(touch_eval::Args),
 }
 
 /// Load a rig, place its target, require its placement checks to pass, and prepare the optics
@@ -73,6 +76,7 @@ fn main() -> ExitCode {
         Command::Mask(args) => mask::run(&args),
         Command::Universal(args) => universal::run(&args),
         Command::Simulate(args) => simulate::run(&args),
+        Command::TouchEval(args) => touch_eval::run(&args),
     };
     match result {
         Ok(code) => code,

@@ -218,8 +218,8 @@ pub struct IrRig<'a> {
     /// The open holes (a mask), all when `None`.
     pub open: Option<Vec<bool>>,
     proxy: Mesh,
-    /// `(pixel index, proxy point)` for each camera pixel that sees the proxy.
-    seen: Vec<(usize, ProxyPoint)>,
+    /// `(pixel index, proxy point, proxy face)` for each camera pixel that sees the proxy.
+    seen: Vec<(usize, ProxyPoint, u32)>,
 }
 
 impl<'a> IrRig<'a> {
@@ -261,6 +261,18 @@ impl<'a> IrRig<'a> {
         self.seen.len()
     }
 
+    /// Per camera pixel (row-major): the target point whose image the pixel sees on the proxy
+    /// (the mirror of the proxy point at the pixel's centre) and the face it lies on (the same
+    /// index in target and proxy). The touch sensor's lookup map, from the rig's geometry.
+    pub fn surface_map(&self) -> Vec<Option<(DVec3, u32)>> {
+        let mut out = vec![None; self.camera.pinhole.width * self.camera.pinhole.height];
+        for (i, p, face) in &self.seen {
+            let q = p.position;
+            out[*i] = Some((DVec3::new(q.x, q.y, -q.z), *face));
+        }
+        out
+    }
+
     /// The proxy's radiance in each camera pixel (row-major; 0 where the camera sees no proxy),
     /// noise-free, with `hand` (if any) on the target side.
     pub fn radiance(&self, hand: Option<&Hand>, progress: &dyn Progress) -> Result<Vec<f32>> {
@@ -268,7 +280,7 @@ impl<'a> IrRig<'a> {
         let points: Vec<ProxyPoint> = self.seen.iter().map(|s| s.1).collect();
         let e = gather_on_proxy(self.scene, &points, &side, self.open.as_deref(), &self.gather, progress)?;
         let mut out = vec![0f32; self.camera.pinhole.width * self.camera.pinhole.height];
-        for ((i, _), e) in self.seen.iter().zip(e) {
+        for ((i, _, _), e) in self.seen.iter().zip(e) {
             out[*i] = (self.materials.proxy / PI) as f32 * e;
         }
         Ok(out)
@@ -336,7 +348,7 @@ impl<'a> IrRig<'a> {
 }
 
 /// The proxy point each camera pixel sees (pixel centres), with the normal facing the camera.
-fn camera_hits(pin: &Pinhole, proxy: &Mesh) -> Vec<(usize, ProxyPoint)> {
+fn camera_hits(pin: &Pinhole, proxy: &Mesh) -> Vec<(usize, ProxyPoint, u32)> {
     let caster = RayCaster::new(proxy);
     (0..pin.width * pin.height)
         .into_par_iter()
@@ -347,7 +359,7 @@ fn camera_hits(pin: &Pinhole, proxy: &Mesh) -> Vec<(usize, ProxyPoint)> {
             let q = pin.position + u * hit.t;
             let n = proxy.cross(hit.triangle as usize).normalize_or_zero();
             let n = if n.dot(u) > 0.0 { -n } else { n };
-            (q.z > 0.0 && n != DVec3::ZERO).then_some((i, ProxyPoint { position: q, normal: n }))
+            (q.z > 0.0 && n != DVec3::ZERO).then_some((i, ProxyPoint { position: q, normal: n }, hit.triangle))
         })
         .collect()
 }

@@ -1,0 +1,301 @@
+//! `shadowless touch-eval`: the paper's touch accuracy study (Sec. 4.4) on frames of the
+//! simulated rig. It uses 9 target points on a planar target (a 3 x 3 grid at 25, 50 and 75 %
+//! of its surface coordinates) and 8 on a curved one (a ring 30 deg from the top). Each point
+//! gets 3 touches, with the finger placed off the point by a seeded Gaussian scatter, and one
+//! 10 mm hover. The camera adds its noise.
+//!
+//! Errors are measured against the real contact point, which the simulation knows. They are
+//! also measured against the indicated point, as a user study must, where the user's scatter
+//! adds in. Planar targets use a homography fitted to 25 points, curved ones the lookup map
+//! from the rig's geometry. Four calibration touches on other known points measure the shift
+//! from the edge blob to the contact ([`touch::Locator`]).
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+use std::time::Instant;
+
+use anyhow::{Context, Result};
+use glam::{DVec2, DVec3};
+use optics::{FluxConfig, GatherConfig, Scene};
+use rand::SeedableRng;
+use rand_distr::{Distribution, Normal};
+use simrig::{Hand, HandPose, IrRig, surface_under};
+use touch::{Detector, DetectorConfig, Frame, Mapping, SurfacePoint};
+
+/// Arguments of `shadowless touch-eval`.
+#[derive(clap::Args)]
+pub struct Args {
+    /// Rig files (TOML) or built-in rig names; the paper's plane and hemisphere by default.
+    #[arg(long, num_args = 1.., default_values_t = ["paper-plane".to_string(), "hemisphere".to_string()])]
+    rig: Vec<String>,
+    /// Touches per target point.
+    #[arg(long, default_value_t = 3)]
+    touches: usize,
+    /// Standard deviation of where the finger lands around the indicated point (mm).
+    #[arg(long, default_value_t = 2.0)]
+    scatter_mm: f64,
+    /// Plate samples per side of the IR gather.
+    #[arg(long, default_value_t = 12)]
+    plate_samples: usize,
+    /// Detector settings (TOML, keys of touch::DetectorConfig); the defaults otherwise.
+    #[arg(long)]
+    detector: Option<PathBuf>,
+    /// Seed of the finger scatter and the camera noise.
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// Output folder (touch-eval.json, example frames and each stage of one detection).
+    #[arg(long)]
+    out: PathBuf,
+}
+
+pub fn run(args: &Args) -> Result<ExitCode> {
+    let config = match &args.detector {
+        Some(p) => DetectorConfig::from_toml(
+            &std::fs::read_to_string(p).with_context(|| format!("{}: cannot read", p.display()))?,
+            &p.display().to_string(),
+        )?,
+        None => DetectorConfig::default(),
+    };
+    let mut rigs = Vec::new();
+    for spec in &args.rig {
+        let t0 = Instant::now();
+        let r = eval_rig(spec, args, &config)?;
+        println!(
+            "touch-eval on rig {}: error {:.1} +- {:.1} mm ({:.1} +- {:.1} px), {:.1} +- {:.1} mm from the indicated point; recall {:.2}; hovers reported as touches {:.2} ({:.0} s)",
+            r["rig"].as_str().unwrap_or(""),
+            f(&r["mean_error_mm"]),
+            f(&r["sd_error_mm"]),
+            f(&r["mean_error_px"]),
+            f(&r["sd_error_px"]),
+            f(&r["mean_error_to_indicated_mm"]),
+            f(&r["sd_error_to_indicated_mm"]),
+            f(&r["recall"]),
+            f(&r["hover_false_positive_rate"]),
+            t0.elapsed().as_secs_f64()
+        );
+        rigs.push(r);
+    }
+    let json = serde_json::json!({
+        "rigs": rigs,
+        "detector": config,
+        "paper": {"plane": {"mean_error_mm": 7.6, "sd_error_mm": 2.9, "mean_error_px": 20.8, "sd_error_px": 8.5},
+                  "hemisphere": {"mean_error_px": 27.8, "sd_error_px": 13.8}},
+        "touches_per_point": args.touches, "scatter_mm": args.scatter_mm, "plate_samples": args.plate_samples, "seed": args.seed,
+    });
+    let bytes = serde_json::to_vec_pretty(&json)?;
+    geometry::io::write_atomic(&args.out.join("touch-eval.json"), |w| w.write_all(&bytes))?;
+    println!("  wrote {}", args.out.join("touch-eval.json").display());
+    Ok(ExitCode::SUCCESS)
+}
+
+fn f(v: &serde_json::Value) -> f64 {
+    v.as_f64().unwrap_or(f64::NAN)
+}
+
+/// A planar target: its front face's centre and in-plane axes, when all of the target's faces
+/// toward the plate share one normal.
+fn plane_frame(scene: &Scene) -> Option<(DVec3, DVec3, DVec3)> {
+    let front: Vec<_> = scene.target_elements.iter().filter(|e| e.normal.z > 0.2).collect();
+    let n = front.first()?.normal;
+    if front.iter().any(|e| e.normal.dot(n) < 0.9999) {
+        return None;
+    }
+    let area: f64 = front.iter().map(|e| e.area).sum();
+    let c = front.iter().map(|e| e.center * e.area).sum::<DVec3>() / area;
+    let e1 = n.cross(DVec3::Y).normalize_or(n.any_orthonormal_vector());
+    let e2 = n.cross(e1);
+    Some((c, e1, e2))
+}
+
+/// The touch evaluation of one rig.
+fn eval_rig(spec: &str, args: &Args, config: &DetectorConfig) -> Result<serde_json::Value> {
+    let flux = FluxConfig { element_mm: 8.0, ..FluxConfig::default() };
+    let (rig, scene) = crate::prepare_scene(spec, None, &flux)?;
+    let gather = GatherConfig { plate_samples: args.plate_samples, seed: args.seed, ..Default::default() };
+    let mut ir = IrRig::new(&scene, gather)?;
+    let background = ir.radiance(None, &())?;
+    ir.auto_exposure(&background, 200.0);
+    let (w, h) = (ir.camera.pinhole.width, ir.camera.pinhole.height);
+    let bg = ir.expose(&background, args.seed);
+    let dir = args.out.join(&rig.name);
+    std::fs::create_dir_all(&dir).with_context(|| format!("{}: cannot create", dir.display()))?;
+    mask::files::write_gray_png(&dir.join("background.png"), w, h, &bg)?;
+    let mut detector = Detector::new(*config, w, h, Some(Frame { width: w, height: h, pixels: &bg }))?;
+    // Pixel -> surface.
+    let plane = plane_frame(&scene);
+    let mapping = match plane {
+        Some((c, e1, e2)) => {
+            let mut pairs = Vec::new();
+            for j in 0..5 {
+                for i in 0..5 {
+                    let p = c + e1 * (-80.0 + 40.0 * i as f64) + e2 * (-80.0 + 40.0 * j as f64);
+                    let q = DVec3::new(p.x, p.y, -p.z);
+                    if let Some(px) = ir.camera.pinhole.project(q).filter(|px| ir.camera.pinhole.inside(*px)) {
+                        pairs.push((px, DVec2::new((p - c).dot(e1), (p - c).dot(e2))));
+                    }
+                }
+            }
+            Mapping::homography(&pairs)?
+        }
+        None => Mapping::lookup(
+            w,
+            h,
+            ir.surface_map()
+                .into_iter()
+                .map(|s| s.map(|(p, face)| SurfacePoint { position: p, face: Some(face) }))
+                .collect(),
+        )?,
+    };
+    // Where the error is measured: in the plane's 2-D coordinates or in 3-D.
+    let to_metric = |p: DVec3| -> DVec3 {
+        match plane {
+            Some((c, e1, e2)) => DVec3::new((p - c).dot(e1), (p - c).dot(e2), 0.0),
+            None => p,
+        }
+    };
+    // The indicated points.
+    let bb = scene.target.aabb().context("the target has no triangles")?;
+    let c = bb.center();
+    let targets: Vec<(DVec3, DVec3)> = match plane {
+        Some((pc, e1, e2)) => {
+            let mut v = Vec::new();
+            for j in [-1.0, 0.0, 1.0] {
+                for i in [-1.0, 0.0, 1.0] {
+                    let p = pc + e1 * (50.0 * i) + e2 * (50.0 * j);
+                    v.extend(surface_under(&scene, p.x, p.y));
+                }
+            }
+            v
+        }
+        None => {
+            let r = 0.5 * bb.size().x.min(bb.size().y);
+            (0..8)
+                .filter_map(|k| {
+                    let a = k as f64 * std::f64::consts::FRAC_PI_4;
+                    let rho = r * 30f64.to_radians().sin();
+                    surface_under(&scene, c.x + rho * a.cos(), c.y + rho * a.sin())
+                })
+                .collect()
+        }
+    };
+    anyhow::ensure!(!targets.is_empty(), "rig {}: no target point lies under the plate's view", rig.name);
+    // Calibration: four touches, exactly on known points away from the test points, measure the
+    // shift from the edge blob to the contact.
+    let calib: Vec<(DVec3, DVec3)> = match plane {
+        Some((pc, e1, e2)) => [(-1.0, -1.0), (1.0, -1.0), (-1.0, 1.0), (1.0, 1.0)]
+            .iter()
+            .filter_map(|&(i, j)| {
+                let p = pc + e1 * (25.0 * i) + e2 * (25.0 * j);
+                surface_under(&scene, p.x, p.y)
+            })
+            .collect(),
+        None => {
+            let rho = 0.5 * bb.size().x.min(bb.size().y) * 15f64.to_radians().sin();
+            (0..4)
+                .filter_map(|k| {
+                    let a = (k as f64 + 0.5) * std::f64::consts::FRAC_PI_2;
+                    surface_under(&scene, c.x + rho * a.cos(), c.y + rho * a.sin())
+                })
+                .collect()
+        }
+    };
+    let (mut pairs, mut px_shift) = (Vec::new(), Vec::new());
+    for (k, &(p, n)) in calib.iter().enumerate() {
+        let hand = Hand::pointing(p, n, -DVec3::Y, HandPose::Touching);
+        let (frame, _) = ir.frame(Some(&hand), args.seed * 7919 + k as u64, &())?;
+        let blobs =
+            detector.detect(Frame { width: w, height: h, pixels: &frame.pixels }, &format!("calibration {k}"))?;
+        if let Some(truth) = frame.truth.first().and_then(|t| t.pixel)
+            && let Some(b) = blobs
+                .iter()
+                .filter(|b| (b.centroid - truth).length() < 60.0)
+                .min_by(|a, b| (a.centroid - truth).length().total_cmp(&(b.centroid - truth).length()))
+        {
+            pairs.push((b.centroid, to_metric(p)));
+            px_shift.push(truth - b.centroid);
+        }
+    }
+    let locator = touch::Locator::calibrate(mapping, &pairs)
+        .with_context(|| format!("rig {}: no calibration touch was detected", rig.name))?;
+    // The same shift in pixels, for the error in camera pixels.
+    let offset_px = px_shift.iter().sum::<DVec2>() / px_shift.len().max(1) as f64;
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(args.seed);
+    let scatter = Normal::new(0.0, args.scatter_mm.max(0.0)).context("--scatter-mm")?;
+    let (mut err_mm, mut err_px, mut err_ind) = (Vec::new(), Vec::new(), Vec::new());
+    let (mut touches, mut found, mut hovers, mut false_pos) = (0usize, 0usize, 0usize, 0usize);
+    let mut frame_seed = args.seed * 1000;
+    let pb = indicatif::ProgressBar::new((targets.len() * (args.touches + 1)) as u64);
+    pb.set_message(format!("touch-eval {}", rig.name));
+    for (k, &(indicated, n)) in targets.iter().enumerate() {
+        for t in 0..=args.touches {
+            let hover = t == args.touches;
+            let contact = if hover {
+                indicated
+            } else {
+                let e1 = n.any_orthonormal_vector();
+                let e2 = n.cross(e1);
+                let p = indicated + e1 * scatter.sample(&mut rng) + e2 * scatter.sample(&mut rng);
+                surface_under(&scene, p.x, p.y).map_or(indicated, |s| s.0)
+            };
+            let normal = surface_under(&scene, contact.x, contact.y).map_or(n, |s| s.1);
+            let pose = if hover { HandPose::Hovering(10.0) } else { HandPose::Touching };
+            let hand = Hand::pointing(contact, normal, -DVec3::Y, pose);
+            frame_seed += 1;
+            let (frame, _) = ir.frame(Some(&hand), frame_seed, &())?;
+            let fr = Frame { width: w, height: h, pixels: &frame.pixels };
+            let blobs = if k == 0 && t == 0 {
+                let stages = dir.join("stages");
+                std::fs::create_dir_all(&stages)?;
+                mask::files::write_gray_png(&dir.join("touch.png"), w, h, &frame.pixels)?;
+                detector.detect_debug(fr, "touch", &stages)?
+            } else {
+                if k == 0 && hover {
+                    mask::files::write_gray_png(&dir.join("hover.png"), w, h, &frame.pixels)?;
+                }
+                detector.detect(fr, &format!("point {k} touch {t}"))?
+            };
+            pb.inc(1);
+            if hover {
+                hovers += 1;
+                false_pos += usize::from(!blobs.is_empty());
+                continue;
+            }
+            touches += 1;
+            let Some(truth_px) = frame.truth.first().and_then(|t| t.pixel) else { continue };
+            // The blob nearest the truth, within a finger's reach.
+            let Some(b) = blobs
+                .iter()
+                .filter(|b| (b.centroid - truth_px).length() < 60.0)
+                .min_by(|a, b| (a.centroid - truth_px).length().total_cmp(&(b.centroid - truth_px).length()))
+            else {
+                continue;
+            };
+            let Some(est) = locator.locate(b.centroid) else { continue };
+            found += 1;
+            err_px.push((b.centroid + offset_px - truth_px).length());
+            err_mm.push((est.position - to_metric(contact)).length());
+            err_ind.push((est.position - to_metric(indicated)).length());
+        }
+    }
+    pb.finish_and_clear();
+    let stats = |v: &[f64]| -> (f64, f64) {
+        let n = v.len().max(1) as f64;
+        let m = v.iter().sum::<f64>() / n;
+        (m, (v.iter().map(|x| (x - m).powi(2)).sum::<f64>() / (n - 1.0).max(1.0)).sqrt())
+    };
+    let (mm, sm) = stats(&err_mm);
+    let (mp, sp) = stats(&err_px);
+    let (mi, si) = stats(&err_ind);
+    Ok(serde_json::json!({
+        "rig": rig.name,
+        "mapping": if plane.is_some() { "homography" } else { "lookup map" },
+        "calibration_touches": pairs.len(), "calibrated_offset_mm": locator.offset_mm.to_array(),
+        "points": targets.len(), "touches": touches, "detected": found, "hovers": hovers,
+        "mean_error_mm": mm, "sd_error_mm": sm, "mean_error_px": mp, "sd_error_px": sp,
+        "mean_error_to_indicated_mm": mi, "sd_error_to_indicated_mm": si,
+        "recall": found as f64 / touches.max(1) as f64,
+        "hover_false_positive_rate": false_pos as f64 / hovers.max(1) as f64,
+        "frames": {"background": format!("{}/background.png", rig.name), "touch": format!("{}/touch.png", rig.name),
+                   "hover": format!("{}/hover.png", rig.name), "stages": format!("{}/stages", rig.name)},
+    }))
+}

@@ -1,0 +1,215 @@
+//! Camera pixel to target surface point (mm).
+
+use glam::{DVec2, DVec3};
+use opencv::calib3d;
+use opencv::core::{Mat, Point2f, Vector};
+use opencv::prelude::*;
+
+use crate::error::CvContext;
+use crate::{Result, TouchError};
+
+/// A point of the target's surface: position (plate frame, mm) and, where known, the face.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct SurfacePoint {
+    /// Position (mm). For a homography: the point in the plane's own 2-D coordinates, z = 0.
+    pub position: DVec3,
+    /// The mesh face there, when the mapping knows it.
+    pub face: Option<u32>,
+}
+
+/// How camera pixels map to the target's surface.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Mapping {
+    /// A planar target: a homography from pixels to the plane's 2-D coordinates (mm),
+    /// row-major 3 x 3.
+    Homography([f64; 9]),
+    /// Any target: the surface point each pixel sees (from the rig's geometry or a calibration
+    /// grid), looked up with bilinear interpolation between the pixels that see the surface.
+    Lookup {
+        /// Map width (the camera's).
+        width: usize,
+        /// Map height.
+        height: usize,
+        /// Per pixel: the surface point its centre sees.
+        points: Vec<Option<SurfacePoint>>,
+    },
+}
+
+impl Mapping {
+    /// A homography from at least four `(pixel, plane point in mm)` correspondences (OpenCV's
+    /// `findHomography`, least squares over all of them). Fails when they are fewer than four,
+    /// degenerate (three on a line) or give a singular matrix.
+    pub fn homography(pairs: &[(DVec2, DVec2)]) -> Result<Mapping> {
+        if pairs.len() < 4 {
+            return Err(TouchError::Mapping {
+                reason: format!("{} correspondences", pairs.len()),
+                fix: "a homography needs at least four pixel / plane-point pairs".into(),
+            });
+        }
+        if pairs.iter().any(|(a, b)| !(a.is_finite() && b.is_finite())) {
+            return Err(TouchError::Mapping {
+                reason: "a correspondence is not finite".into(),
+                fix: "give finite pixel and millimetre coordinates".into(),
+            });
+        }
+        let src: Vector<Point2f> = pairs.iter().map(|(p, _)| Point2f::new(p.x as f32, p.y as f32)).collect();
+        let dst: Vector<Point2f> = pairs.iter().map(|(_, q)| Point2f::new(q.x as f32, q.y as f32)).collect();
+        let mut mask = Mat::default();
+        let h = calib3d::find_homography(&src, &dst, &mut mask, 0, 3.0).cv("findHomography")?;
+        if h.rows() != 3 || h.cols() != 3 {
+            return Err(TouchError::Mapping {
+                reason: "the correspondences are degenerate (collinear or repeated points)".into(),
+                fix: "use four or more points spread over the plane, no three on a line".into(),
+            });
+        }
+        let mut m = [0.0; 9];
+        for (k, v) in m.iter_mut().enumerate() {
+            *v = *h.at_2d::<f64>((k / 3) as i32, (k % 3) as i32).cv("homography entry")?;
+        }
+        let det = m[0] * (m[4] * m[8] - m[5] * m[7]) - m[1] * (m[3] * m[8] - m[5] * m[6])
+            + m[2] * (m[3] * m[7] - m[4] * m[6]);
+        let scale = m.iter().map(|v| v.abs()).fold(0.0, f64::max).powi(3);
+        if !(det.is_finite() && det.abs() > 1e-12 * scale) {
+            return Err(TouchError::Mapping {
+                reason: format!("singular homography (determinant {det:.3e})"),
+                fix: "use four or more points spread over the plane, no three on a line".into(),
+            });
+        }
+        Ok(Mapping::Homography(m))
+    }
+
+    /// A lookup map of `width x height` pixels.
+    pub fn lookup(width: usize, height: usize, points: Vec<Option<SurfacePoint>>) -> Result<Mapping> {
+        if width == 0 || height == 0 || points.len() != width * height {
+            return Err(TouchError::Mapping {
+                reason: format!("{} entries for {width} x {height} pixels", points.len()),
+                fix: "a lookup map has one entry per camera pixel".into(),
+            });
+        }
+        if points.iter().flatten().all(|_| false) {
+            return Err(TouchError::Mapping {
+                reason: "no pixel sees the surface".into(),
+                fix: "the camera must see the proxy".into(),
+            });
+        }
+        Ok(Mapping::Lookup { width, height, points })
+    }
+
+    /// A lookup map from a calibration grid of touched points `(pixel, surface point)`: each
+    /// pixel takes the inverse-distance-squared blend of its four nearest grid points (exact at
+    /// the grid points). Pixels farther than `reach_px` from every grid point map to nothing.
+    pub fn from_calibration(width: usize, height: usize, grid: &[(DVec2, DVec3)], reach_px: f64) -> Result<Mapping> {
+        if grid.len() < 4 {
+            return Err(TouchError::Mapping {
+                reason: format!("{} calibration points", grid.len()),
+                fix: "touch at least four points spread over the target".into(),
+            });
+        }
+        let mut points = Vec::with_capacity(width * height);
+        for j in 0..height {
+            for i in 0..width {
+                let c = DVec2::new(i as f64 + 0.5, j as f64 + 0.5);
+                let mut near: Vec<(f64, DVec3)> = grid.iter().map(|(p, x)| ((*p - c).length_squared(), *x)).collect();
+                near.sort_by(|a, b| a.0.total_cmp(&b.0));
+                near.truncate(4);
+                if near[0].0.sqrt() > reach_px {
+                    points.push(None);
+                    continue;
+                }
+                if near[0].0 < 1e-12 {
+                    points.push(Some(SurfacePoint { position: near[0].1, face: None }));
+                    continue;
+                }
+                let (mut acc, mut w) = (DVec3::ZERO, 0.0);
+                for (d2, x) in &near {
+                    acc += *x / *d2;
+                    w += 1.0 / *d2;
+                }
+                points.push(Some(SurfacePoint { position: acc / w, face: None }));
+            }
+        }
+        Mapping::lookup(width, height, points)
+    }
+
+    /// The surface point at continuous pixel coordinates `p`, if the mapping covers it.
+    pub fn map(&self, p: DVec2) -> Option<SurfacePoint> {
+        match self {
+            Mapping::Homography(m) => {
+                let w = m[6] * p.x + m[7] * p.y + m[8];
+                if w.abs() < 1e-12 {
+                    return None;
+                }
+                let x = (m[0] * p.x + m[1] * p.y + m[2]) / w;
+                let y = (m[3] * p.x + m[4] * p.y + m[5]) / w;
+                Some(SurfacePoint { position: DVec3::new(x, y, 0.0), face: None })
+            }
+            Mapping::Lookup { width, height, points } => {
+                let fx = p.x - 0.5;
+                let fy = p.y - 0.5;
+                let (ix, iy) = (fx.floor(), fy.floor());
+                let (tx, ty) = (fx - ix, fy - iy);
+                let (mut acc, mut w, mut best) = (DVec3::ZERO, 0.0, (f64::NEG_INFINITY, None));
+                for (dx, dy, wt) in
+                    [(0, 0, (1.0 - tx) * (1.0 - ty)), (1, 0, tx * (1.0 - ty)), (0, 1, (1.0 - tx) * ty), (1, 1, tx * ty)]
+                {
+                    let (x, y) = (ix as i64 + dx, iy as i64 + dy);
+                    if x < 0 || y < 0 || x >= *width as i64 || y >= *height as i64 {
+                        continue;
+                    }
+                    if let Some(s) = points[y as usize * width + x as usize] {
+                        acc += s.position * wt;
+                        w += wt;
+                        if wt > best.0 {
+                            best = (wt, s.face);
+                        }
+                    }
+                }
+                (w > 0.0).then(|| SurfacePoint { position: acc / w, face: best.1 })
+            }
+        }
+    }
+}
+
+/// A [`Mapping`] with the calibrated shift from where the edge pipeline puts a touch to where
+/// the finger really meets the surface. The sharp edge is the fingertip's outline at the
+/// contact, about a finger radius from the contact point. Which way depends on how hands
+/// come in and how the camera looks, so the shift is measured once. The user touches known
+/// points; [`Locator::calibrate`] takes the mean of (true point - mapped centroid), in the
+/// mapping's millimetres.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Locator {
+    /// Pixel to surface.
+    pub mapping: Mapping,
+    /// Added to the mapped centroid (mm).
+    pub offset_mm: DVec3,
+}
+
+impl Locator {
+    /// A locator without a shift.
+    pub fn new(mapping: Mapping) -> Self {
+        Self { mapping, offset_mm: DVec3::ZERO }
+    }
+
+    /// Calibrate the shift from `(detected centroid, true surface point)` pairs, the surface
+    /// point in the mapping's coordinates. Centroids the mapping does not cover are skipped.
+    pub fn calibrate(mapping: Mapping, pairs: &[(DVec2, DVec3)]) -> Result<Locator> {
+        let shifts: Vec<DVec3> = pairs
+            .iter()
+            .filter(|(c, t)| c.is_finite() && t.is_finite())
+            .filter_map(|(c, t)| mapping.map(*c).map(|m| *t - m.position))
+            .collect();
+        if shifts.is_empty() {
+            return Err(TouchError::Mapping {
+                reason: format!("{} usable calibration touches", shifts.len()),
+                fix: "touch at least one known point (four spread over the target is better)".into(),
+            });
+        }
+        let offset_mm = shifts.iter().sum::<DVec3>() / shifts.len() as f64;
+        Ok(Locator { mapping, offset_mm })
+    }
+
+    /// The surface point of a touch whose edge blob has centroid `centroid`.
+    pub fn locate(&self, centroid: DVec2) -> Option<SurfacePoint> {
+        self.mapping.map(centroid).map(|s| SurfacePoint { position: s.position + self.offset_mm, face: s.face })
+    }
+}

@@ -1,0 +1,135 @@
+//! Where frames come from: a folder of 8-bit grayscale PNGs (sorted by name) or a video file
+//! (OpenCV's videoio, converted to gray). A live camera comes with the devices crate.
+
+use std::path::{Path, PathBuf};
+
+use opencv::core::Mat;
+use opencv::prelude::*;
+use opencv::{imgproc, videoio};
+
+use crate::error::CvContext;
+use crate::{Frame, Result, TouchError};
+
+/// A frame that owns its pixels, with a name for messages.
+#[derive(Debug, Clone, PartialEq)]
+pub struct OwnedFrame {
+    /// File name or frame number.
+    pub name: String,
+    /// Width.
+    pub width: usize,
+    /// Height.
+    pub height: usize,
+    /// Pixels.
+    pub pixels: Vec<u8>,
+}
+
+impl OwnedFrame {
+    /// Borrow it as a [`Frame`].
+    pub fn frame(&self) -> Frame<'_> {
+        Frame { width: self.width, height: self.height, pixels: &self.pixels }
+    }
+
+    /// Read an 8-bit grayscale PNG.
+    pub fn read_png(path: &Path) -> Result<OwnedFrame> {
+        let name = path.display().to_string();
+        let file = std::fs::File::open(path).map_err(|e| TouchError::Io { path: path.to_path_buf(), source: e })?;
+        let bad = |reason: String| TouchError::BadFrame {
+            frame: name.clone(),
+            reason,
+            fix: "frames are 8-bit grayscale PNGs (the IR camera's format)".into(),
+        };
+        let mut reader =
+            png::Decoder::new(std::io::BufReader::new(file)).read_info().map_err(|e| bad(e.to_string()))?;
+        let info = reader.info();
+        if info.color_type != png::ColorType::Grayscale || info.bit_depth != png::BitDepth::Eight {
+            return Err(bad(format!("{:?} at {:?} bits", info.color_type, info.bit_depth)));
+        }
+        let (w, h) = (info.width as usize, info.height as usize);
+        let mut buf = vec![0u8; reader.output_buffer_size().ok_or_else(|| bad("too large".into()))?];
+        let out = reader.next_frame(&mut buf).map_err(|e| bad(e.to_string()))?;
+        buf.truncate(out.buffer_size());
+        if buf.len() != w * h {
+            return Err(bad(format!("{} bytes for {w} x {h}", buf.len())));
+        }
+        Ok(OwnedFrame { name, width: w, height: h, pixels: buf })
+    }
+}
+
+/// A stream of frames.
+pub enum FrameSource {
+    /// PNG files, in name order.
+    Folder(std::vec::IntoIter<PathBuf>),
+    /// A video file.
+    Video {
+        /// The capture.
+        capture: videoio::VideoCapture,
+        /// Frames read so far.
+        index: usize,
+    },
+}
+
+impl FrameSource {
+    /// Frames from `path`: a folder of PNGs, or a video file.
+    pub fn open(path: &Path) -> Result<FrameSource> {
+        if path.is_dir() {
+            let mut files: Vec<PathBuf> = std::fs::read_dir(path)
+                .map_err(|e| TouchError::Io { path: path.to_path_buf(), source: e })?
+                .filter_map(|e| e.ok().map(|e| e.path()))
+                .filter(|p| p.extension().is_some_and(|e| e.eq_ignore_ascii_case("png")))
+                .collect();
+            files.sort();
+            return Ok(FrameSource::Folder(files.into_iter()));
+        }
+        if !path.is_file() {
+            return Err(TouchError::Io {
+                path: path.to_path_buf(),
+                source: std::io::Error::new(std::io::ErrorKind::NotFound, "no such folder or video file"),
+            });
+        }
+        let capture =
+            videoio::VideoCapture::from_file(&path.to_string_lossy(), videoio::CAP_ANY).cv("opening the video")?;
+        if !capture.is_opened().cv("opening the video")? {
+            return Err(TouchError::BadFrame {
+                frame: path.display().to_string(),
+                reason: "OpenCV cannot open it as a video".into(),
+                fix: "give a folder of PNG frames or a video OpenCV can read".into(),
+            });
+        }
+        Ok(FrameSource::Video { capture, index: 0 })
+    }
+}
+
+impl Iterator for FrameSource {
+    type Item = Result<OwnedFrame>;
+
+    fn next(&mut self) -> Option<Self::Item> {
+        match self {
+            FrameSource::Folder(files) => files.next().map(|p| OwnedFrame::read_png(&p)),
+            FrameSource::Video { capture, index } => {
+                let mut m = Mat::default();
+                match capture.read(&mut m) {
+                    Ok(true) if !m.empty() => {}
+                    Ok(_) => return None,
+                    Err(e) => {
+                        return Some(Err(TouchError::OpenCv {
+                            context: "reading a video frame".into(),
+                            message: e.message,
+                        }));
+                    }
+                }
+                *index += 1;
+                let name = format!("frame {index}");
+                Some((|| {
+                    let mut gray = Mat::default();
+                    if m.channels() == 1 {
+                        m.convert_to(&mut gray, opencv::core::CV_8U, 1.0, 0.0).cv("8-bit")?;
+                    } else {
+                        imgproc::cvt_color_def(&m, &mut gray, imgproc::COLOR_BGR2GRAY).cv("to gray")?;
+                    }
+                    let pixels = gray.data_bytes().cv("frame data")?.to_vec();
+                    Ok(OwnedFrame { name, width: gray.cols() as usize, height: gray.rows() as usize, pixels })
+                })())
+            }
+        }
+    }
+}
