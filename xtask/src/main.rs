@@ -163,7 +163,8 @@ fn layering() -> Result<()> {
 }
 
 fn demo(root: &Path) -> Result<()> {
-    run(cargo().args(["build", "--release", "--package", "shadowless"]))?;
+    ensure_system_packages(SYSTEM_PACKAGES)?;
+    run(cargo().args(["build", "--release", "--package", "shadowless", "--package", "shadowless-touch-app"]))?;
     let exe = root.join("target/release/shadowless");
     let out = root.join("target/demo");
     let bunny = out.join("bunny");
@@ -228,7 +229,12 @@ fn demo(root: &Path) -> Result<()> {
     );
     println!("    images: {}", hand_dir.join("hand-{normal,no_mask,mask}.png").display());
     let ir_dir = out.join("bunny-ir");
-    run(Command::new(&exe).args(["simulate", "--rig", "paper-bunny", "--experiment", "ir", "--out"]).arg(&ir_dir))?;
+    let segments = root.join("fixtures/segments/bunny.json");
+    run(Command::new(&exe)
+        .args(["simulate", "--rig", "paper-bunny", "--experiment", "ir", "--touch-segment", "ears", "--segments"])
+        .arg(&segments)
+        .arg("--out")
+        .arg(&ir_dir))?;
     let ir: serde_json::Value = serde_json::from_slice(&std::fs::read(ir_dir.join("ir.json"))?)?;
     let truth = &ir["frames"][0]["truth"];
     println!(
@@ -237,6 +243,26 @@ fn demo(root: &Path) -> Result<()> {
         truth[0]["target_mm"],
         truth[1]["target_mm"]
     );
+    // The touch sensor on the frames of a touch on the bunny's ear.
+    let o = Command::new(root.join("target/release/shadowless-touch"))
+        .arg("--frames")
+        .arg(ir_dir.join("ir-segment"))
+        .args(["--rig", "paper-bunny", "--segments"])
+        .arg(&segments)
+        .output()
+        .context("running shadowless-touch")?;
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    if !o.status.success() {
+        bail!("shadowless-touch failed: {stdout}{}", String::from_utf8_lossy(&o.stderr));
+    }
+    let downs: Vec<&str> = stdout.lines().filter(|l| l.contains("Down")).collect();
+    println!("  touch on the bunny's ear, as shadowless-touch reports it:");
+    for l in &downs {
+        println!("    {l}");
+    }
+    if !downs.iter().any(|l| l.contains("segment ears")) {
+        bail!("shadowless-touch did not name the ears for the touch on the ear:\n{stdout}");
+    }
     Ok(())
 }
 
@@ -390,6 +416,14 @@ fn paper(root: &Path, quick: bool) -> Result<()> {
             .arg(out.join(dir)))?;
         seconds.push((dir.to_string(), t.elapsed().as_secs_f64()));
     }
+    let t = std::time::Instant::now();
+    let mut te = Command::new(&exe);
+    te.args(["touch-eval", "--out"]).arg(out.join("touch-eval"));
+    if quick {
+        te.args(["--touches", "1", "--plate-samples", "8"]);
+    }
+    run(&mut te)?;
+    seconds.push(("touch-eval".into(), t.elapsed().as_secs_f64()));
     let read = |dir: &str, file: &str| -> Result<serde_json::Value> {
         let p = out.join(dir).join(file);
         Ok(serde_json::from_slice(&std::fs::read(&p).with_context(|| format!("{}", p.display()))?)?)
@@ -534,7 +568,35 @@ fn paper(root: &Path, quick: bool) -> Result<()> {
     }
     writeln!(
         md,
-        "As in the paper, the hand darkens a larger area than the touch (it shadows the LEDs), and only the touching fingertips give a sharp edge. The touch error of Sec. 4.4 is measured by `shadowless touch-eval` (the touch issue).\n"
+        "As in the paper, the hand darkens a larger area than the touch (it shadows the LEDs), and only the touching fingertips give a sharp edge.\n"
+    )?;
+    // Touch accuracy.
+    let te = read("touch-eval", "touch-eval.json")?;
+    writeln!(md, "## Sec. 4.4: touch accuracy\n")?;
+    writeln!(
+        md,
+        "| Rig | Error (mm) | Error (px) | From the indicated point (mm) | Recall | Hovers reported | Paper |"
+    )?;
+    writeln!(md, "|---|---|---|---|---|---|---|")?;
+    for r in te["rigs"].as_array().into_iter().flatten() {
+        let name = r["rig"].as_str().unwrap_or("");
+        let paper = if name.contains("plane") { "7.6 +- 2.9 mm, 20.8 +- 8.5 px" } else { "27.8 +- 13.8 px" };
+        writeln!(
+            md,
+            "| {name} | {:.1} +- {:.1} | {:.1} +- {:.1} | {:.1} +- {:.1} | {:.2} | {:.2} | {paper} |",
+            f(&r["mean_error_mm"]),
+            f(&r["sd_error_mm"]),
+            f(&r["mean_error_px"]),
+            f(&r["sd_error_px"]),
+            f(&r["mean_error_to_indicated_mm"]),
+            f(&r["sd_error_to_indicated_mm"]),
+            f(&r["recall"]),
+            f(&r["hover_false_positive_rate"])
+        )?;
+    }
+    writeln!(
+        md,
+        "\nThe paper measured against the indicated point, with its users' own scatter (under 5 mm by its estimate). Ours adds a 2 mm scatter; the first column measures against the true contact.\n"
     )?;
     // Appearance.
     let a = read("appearance", "appearance.json")?;

@@ -1,1 +1,169 @@
-fn main() {}
+//! `shadowless-touch`: touches from IR frames of the proxy. It reads a folder of 8-bit PNG
+//! frames or a video file; a live camera comes with the devices crate. It prints down / move /
+//! up events, or sends them as TUIO 1.1, and names the touched segment.
+//!
+//! With `--rig`, camera pixels map to the target's surface through the simulated rig's geometry
+//! (the rig's default IR camera). Without it, events are in pixels only. A frame that fails is
+//! reported and the stream goes on.
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+use std::time::Instant;
+
+use anyhow::{Context, Result};
+use clap::Parser;
+use glam::DVec2;
+use touch::{Detector, DetectorConfig, FrameSource, Locator, Mapping, OwnedFrame, SegmentMap, SurfacePoint, Tracker};
+
+/// Detect touches on the target from the IR camera's frames of the proxy.
+#[derive(Parser)]
+#[command(version, about, long_about = None)]
+struct Args {
+    /// A folder of 8-bit grayscale PNG frames (in name order) or a video file.
+    #[arg(long)]
+    frames: PathBuf,
+    /// The background frame (the proxy with no hand, 8-bit PNG) for flat-field normalisation;
+    /// by default the first frame, which must then show no hand.
+    #[arg(long)]
+    background: Option<PathBuf>,
+    /// Detector settings (TOML with keys of touch::DetectorConfig).
+    #[arg(long)]
+    detector: Option<PathBuf>,
+    /// Rig file or built-in rig: maps pixels to the target's surface (mm) with its geometry.
+    #[arg(long)]
+    rig: Option<String>,
+    /// Segment map (JSON) of the rig's target mesh, to name the touched segment (needs --rig).
+    #[arg(long)]
+    segments: Option<PathBuf>,
+    /// Send TUIO 1.1 to this address (default 127.0.0.1:3333 when given without a value).
+    #[arg(long, num_args = 0..=1, default_missing_value = "127.0.0.1:3333")]
+    tuio: Option<String>,
+    /// Frame rate of the frames (for the tracker's timing and the 1-euro filter).
+    #[arg(long, default_value_t = 120.0)]
+    fps: f64,
+}
+
+fn main() -> ExitCode {
+    match run(&Args::parse()) {
+        Ok(code) => code,
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            ExitCode::from(1)
+        }
+    }
+}
+
+fn run(args: &Args) -> Result<ExitCode> {
+    anyhow::ensure!(args.fps.is_finite() && args.fps > 0.0, "--fps {}: must be a positive frame rate", args.fps);
+    anyhow::ensure!(
+        args.segments.is_none() || args.rig.is_some(),
+        "--segments needs --rig: the segment map labels the rig's target mesh"
+    );
+    let config = match &args.detector {
+        Some(p) => DetectorConfig::from_toml(
+            &std::fs::read_to_string(p).with_context(|| format!("{}: cannot read", p.display()))?,
+            &p.display().to_string(),
+        )?,
+        None => DetectorConfig::default(),
+    };
+    let mut source = FrameSource::open(&args.frames)?;
+    let background = match &args.background {
+        Some(p) => OwnedFrame::read_png(p)?,
+        None => source.next().context("no frames")?.context("the first frame (the background)")?,
+    };
+    let (w, h) = (background.width, background.height);
+    let mut detector = Detector::new(config, w, h, Some(background.frame()))?;
+    // Pixel -> surface, and the segments.
+    let (locator, segments) = match &args.rig {
+        Some(spec) => {
+            let rig = rig::Rig::load_or_builtin(spec)?;
+            let placed = rig.place()?;
+            let faces = placed.target.triangles.len();
+            let flux = optics::FluxConfig { element_mm: 8.0, ..Default::default() };
+            let scene = optics::Scene::new(rig.plate, optics::PlateOptics::paper(&rig.plate), placed.target, &flux)?;
+            let ir = simrig::IrRig::new(&scene, optics::GatherConfig::default())?;
+            anyhow::ensure!(
+                (ir.camera.pinhole.width, ir.camera.pinhole.height) == (w, h),
+                "the frames are {w} x {h} but rig {}'s IR camera is {} x {}",
+                rig.name,
+                ir.camera.pinhole.width,
+                ir.camera.pinhole.height
+            );
+            let map = ir
+                .surface_map()
+                .into_iter()
+                .map(|s| s.map(|(p, face)| SurfacePoint { position: p, face: Some(face) }))
+                .collect();
+            let segments = args.segments.as_ref().map(|p| SegmentMap::load(p, faces)).transpose()?;
+            (Some(Locator::new(Mapping::lookup(w, h, map)?)), segments)
+        }
+        None => (None, None),
+    };
+    let mut tuio = args.tuio.as_deref().map(touch::TuioSender::new).transpose()?;
+    let mut tracker = Tracker::new(touch::TrackerConfig::default());
+    let (mut frames, mut failed) = (0usize, 0usize);
+    let mut latency = Vec::new();
+    for (k, item) in source.enumerate() {
+        let frame = match item {
+            Ok(f) => f,
+            Err(e) => {
+                eprintln!("skipped: {e}");
+                failed += 1;
+                continue;
+            }
+        };
+        let t0 = Instant::now();
+        let blobs = match detector.detect(frame.frame(), &frame.name) {
+            Ok(b) => b,
+            Err(e) => {
+                eprintln!("skipped: {e}");
+                failed += 1;
+                continue;
+            }
+        };
+        frames += 1;
+        let events = tracker.update(k as f64 / args.fps, &blobs.iter().map(|b| b.centroid).collect::<Vec<_>>());
+        let surface = |p: DVec2| locator.as_ref().and_then(|l| l.locate(p));
+        let segment_of = |s: Option<SurfacePoint>| -> Option<&str> {
+            let face = s?.face?;
+            segments.as_ref()?.name_of(face)
+        };
+        if let Some(t) = &mut tuio {
+            let active: Vec<_> = tracker.active().collect();
+            let touches: Vec<touch::TuioTouch<'_>> = active
+                .iter()
+                .map(|&(id, p, v)| {
+                    let s = surface(p);
+                    touch::TuioTouch {
+                        id,
+                        position: DVec2::new(p.x / w as f64, p.y / h as f64),
+                        velocity: DVec2::new(v.x / w as f64, v.y / h as f64),
+                        surface_mm: s.map(|s| s.position),
+                        segment: segment_of(s),
+                    }
+                })
+                .collect();
+            if let Err(e) = t.send(&touches) {
+                eprintln!("frame {}: {e}", frame.name);
+            }
+        }
+        latency.push(t0.elapsed().as_secs_f64() * 1e3);
+        for e in events {
+            let s = surface(e.position);
+            let mm = s.map_or(String::new(), |s| {
+                format!(" -> ({:.1}, {:.1}, {:.1}) mm", s.position.x, s.position.y, s.position.z)
+            });
+            let seg = segment_of(s).map_or(String::new(), |n| format!(", segment {n}"));
+            println!(
+                "{}: {:?} id {} at ({:.1}, {:.1}) px{mm}{seg}",
+                frame.name, e.phase, e.id, e.position.x, e.position.y
+            );
+        }
+    }
+    latency.sort_by(f64::total_cmp);
+    let median = latency.get(latency.len() / 2).copied().unwrap_or(f64::NAN);
+    println!(
+        "{frames} frames, {failed} failed; frame to event latency {median:.2} ms median (detection, tracking, TUIO)"
+    );
+    Ok(if failed > 0 { ExitCode::from(3) } else { ExitCode::SUCCESS })
+}

@@ -41,6 +41,13 @@ pub struct Args {
     /// Plate samples per side of the IR gather (`ir`; 20 gives 400 samples).
     #[arg(long, default_value_t = 20)]
     plate_samples: usize,
+    /// With `ir`: a segment map (JSON) of the target mesh, and ...
+    #[arg(long)]
+    segments: Option<PathBuf>,
+    /// ... the segment to touch with one finger (at its face nearest the plate that the IR
+    /// camera sees): writes the frame sequence `ir-segment/` for `shadowless-touch`.
+    #[arg(long, requires = "segments")]
+    touch_segment: Option<String>,
     /// Seed of the IR camera noise and the plate sample jitter.
     #[arg(long, default_value_t = 1)]
     seed: u64,
@@ -389,7 +396,12 @@ fn run_ir(scene: &Scene, rig: &str, args: &Args) -> Result<serde_json::Value> {
             ratio(k)
         );
     }
+    let segment = match (&args.segments, &args.touch_segment) {
+        (Some(path), Some(name)) => Some(segment_frames(scene, &ir, path, name, &bg, args)?),
+        _ => None,
+    };
     Ok(serde_json::json!({
+        "segment_touch": segment,
         "camera": {"width": w, "height": h, "exposure_dn_per_radiance": ir.camera.exposure,
                    "electrons_per_dn": ir.camera.electrons_per_dn, "read_noise_dn": ir.camera.read_noise_dn,
                    "position_mm": ir.camera.pinhole.position.to_array()},
@@ -595,4 +607,48 @@ fn run_psf(scene: &Scene, rig: &str, open: &[bool], args: &Args) -> Result<serde
         "residual_rms_mm": residual.rms_mm, "kernel_cell_mm": cell, "image": "psf-kernels.png",
         "note": "blur in the plate plane (x, y); each tile spans +-4 mm around the dot's mean landing, peak-normalised",
     }))
+}
+
+/// A one-finger touch on segment `name`: the background and four noisy frames of the touch in
+/// `ir-segment/`, for `shadowless-touch`.
+fn segment_frames(
+    scene: &Scene,
+    ir: &simrig::IrRig<'_>,
+    path: &Path,
+    name: &str,
+    background: &[u8],
+    args: &Args,
+) -> Result<serde_json::Value> {
+    let seg = touch::SegmentMap::load(path, scene.target.triangles.len())?;
+    let label = seg
+        .segments
+        .iter()
+        .position(|s| s == name)
+        .ok_or_else(|| anyhow::anyhow!("--touch-segment {name}: {} has {:?}", path.display(), seg.segments))?;
+    // The segment's faces the camera sees, nearest the plate first.
+    let seen: std::collections::HashSet<u32> = ir.surface_map().into_iter().flatten().map(|s| s.1).collect();
+    let mut faces: Vec<usize> = (0..scene.target.triangles.len())
+        .filter(|&f| seg.labels[f] as usize == label && seen.contains(&(f as u32)) && scene.target.cross(f).z > 0.0)
+        .collect();
+    let centre = |f: usize| {
+        let t = scene.target.triangles[f];
+        t.iter().map(|&i| scene.target.positions[i as usize]).sum::<glam::DVec3>() / 3.0
+    };
+    faces.sort_by(|a, b| centre(*b).z.total_cmp(&centre(*a).z));
+    let face = *faces.first().ok_or_else(|| anyhow::anyhow!("segment {name}: the IR camera sees none of its faces"))?;
+    let c = centre(face);
+    let (p, n) = simrig::surface_under(scene, c.x, c.y).ok_or_else(|| anyhow::anyhow!("segment {name}: no surface"))?;
+    let hand = simrig::Hand::pointing(p, n, -glam::DVec3::Y, simrig::HandPose::Touching);
+    let dir = args.out.join("ir-segment");
+    let (w, h) = (ir.camera.pinhole.width, ir.camera.pinhole.height);
+    mask::files::write_gray_png(&dir.join("000-background.png"), w, h, background)?;
+    let pb = crate::mask::bar(&format!("ir touch on {name}"));
+    let radiance = ir.radiance(Some(&hand), &pb)?;
+    pb.0.finish_and_clear();
+    for k in 1..=4u64 {
+        let px = ir.expose(&radiance, args.seed + 100 + k);
+        mask::files::write_gray_png(&dir.join(format!("{k:03}.png")), w, h, &px)?;
+    }
+    println!("  a touch on the {name}: frames in {}", dir.display());
+    Ok(serde_json::json!({"segment": name, "frames": "ir-segment", "truth": ir.truth(&hand)}))
 }

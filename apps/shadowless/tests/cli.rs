@@ -269,3 +269,27 @@ fn simulate_ir_psf_fig9_and_appearance_write_their_figures() {
         assert!(out.join(f).is_file(), "{f}");
     }
 }
+
+#[test]
+fn touch_eval_on_a_small_rig_reports_accuracy_and_hovers() {
+    let dir = tempfile::tempdir().unwrap();
+    let rig = dir.path().join("small.toml");
+    std::fs::write(&rig, SMALL_RIG).unwrap();
+    let out = dir.path().join("eval");
+    let o = shadowless()
+        .args(["touch-eval", "--rig"])
+        .arg(&rig)
+        .args(["--touches", "1", "--plate-samples", "6", "--out"])
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&std::fs::read(out.join("touch-eval.json")).unwrap()).unwrap();
+    let r = &v["rigs"][0];
+    for k in ["mean_error_mm", "sd_error_mm", "mean_error_px", "sd_error_px", "recall", "hover_false_positive_rate"] {
+        assert!(r[k].is_number(), "{k}: {r}");
+    }
+    assert_eq!(r["mapping"], "homography", "the square is planar");
+    assert!(r["recall"].as_f64().unwrap() > 0.0, "{r}");
+    assert!(out.join("small/stages/7-blobs.png").is_file());
+}

@@ -1,11 +1,23 @@
-//! The per-frame pipeline (the paper's Sec. 3.4, done faster): flat-field normalisation by a
-//! background frame, Gaussian smoothing, Sobel edge magnitude, threshold, morphology, connected
-//! components with statistics, blob filtering by area and shape, sub-pixel centroids.
+//! The per-frame pipeline (the paper's Sec. 3.4, done faster):
+//! 1. flat-field normalisation by a background frame, over the proxy's valid region only;
+//! 2. optional extra smoothing;
+//! 3. edge magnitude (a 7 x 7 Sobel-like filter) and threshold, in one fused pass;
+//! 4. optional morphology (OpenCV);
+//! 5. 8-connected components with statistics (run-length union-find, held to OpenCV's
+//!    `connectedComponentsWithStats` by a test), with pieces of one edge merged;
+//! 6. blob filtering by area and shape;
+//! 7. sub-pixel centroids weighted by edge magnitude.
 //!
 //! Why edges: a hand darkens a large part of the proxy's IR image, since it shadows the LEDs as
 //! well as the plate. So a darker area alone does not locate a touch. Only where a finger meets
 //! the surface is the dark area's border in focus on the proxy, and so sharp. A hovering finger
 //! gives a blurred border, whose gradient stays under the threshold.
+//!
+//! Speed: on one core, this OpenCV 4.6 build's Gaussian and box filters, Sobel,
+//! `connectedComponentsWithStats` and a 3 x 3 closing each take 0.2 to 1.8 ms on a 720 x 540
+//! frame. Together they are several times the 0.5 ms budget. So the hot loops (edges, labelling)
+//! are written here, in 16-bit lanes, and OpenCV keeps the setup work: the valid region's
+//! erosion, optional morphology, homographies and video.
 
 use std::path::Path;
 
@@ -69,18 +81,21 @@ pub struct DetectorConfig {
     /// With a background frame: the valid region is shrunk by this many pixels, so the proxy's
     /// silhouette never counts as an edge.
     pub border_px: i32,
-    /// Gaussian smoothing before the edge filter, sigma in pixels (0: none). Keeps camera noise
-    /// from making edges.
-    pub blur_sigma_px: f64,
-    /// Sobel aperture: 1, 3, 5 or 7.
-    pub sobel_ksize: i32,
-    /// Edge magnitude threshold, on `(|dx| + |dy|) / 8` of the Sobel filter (3 x 3: about the
-    /// brightness change per pixel, in DN of the normalised frame).
+    /// Extra passes of 3 x 3 binomial smoothing (`[1 2 1]` both ways, variance 0.5 px^2 a
+    /// pass) before the edge filter, which smooths by itself (sigma 1.22 px). For noisier
+    /// cameras.
+    pub smooth_passes: u32,
+    /// Edge magnitude threshold, on `|dx| + |dy|` of the 7 x 7 Sobel-like filter of the
+    /// flat-fielded frame, scaled to the brightness change per pixel (DN at `flat_level`).
     pub edge_threshold: f64,
     /// Closing kernel diameter (px): joins the edge pixels of one fingertip (0: none).
     pub close_px: i32,
     /// Opening kernel diameter (px): removes specks of noise (0: none).
     pub open_px: i32,
+    /// Components whose bounding boxes come within this many pixels of each other are one
+    /// blob (the pieces of one fingertip's edge): a closing's job, on the few components
+    /// instead of every pixel (0: no merging).
+    pub merge_px: i32,
     /// Smallest blob (px).
     pub min_area_px: i32,
     /// Largest blob (px).
@@ -95,11 +110,11 @@ impl Default for DetectorConfig {
             flat_level: 128.0,
             min_background: 50.0,
             border_px: 6,
-            blur_sigma_px: 1.5,
-            sobel_ksize: 3,
+            smooth_passes: 0,
             edge_threshold: 4.0,
-            close_px: 5,
-            open_px: 3,
+            close_px: 0,
+            open_px: 0,
+            merge_px: 3,
             min_area_px: 12,
             max_area_px: 4000,
             max_aspect: 8.0,
@@ -122,17 +137,19 @@ impl DetectorConfig {
         if !(0..=100).contains(&self.border_px) {
             return bad("border_px", self.border_px.to_string(), "must lie in 0..=100");
         }
-        if !(self.blur_sigma_px.is_finite() && (0.0..=20.0).contains(&self.blur_sigma_px)) {
-            return bad("blur_sigma_px", self.blur_sigma_px.to_string(), "must lie in [0, 20]");
-        }
-        if ![1, 3, 5, 7].contains(&self.sobel_ksize) {
-            return bad("sobel_ksize", self.sobel_ksize.to_string(), "must be 1, 3, 5 or 7");
+        if self.smooth_passes > 16 {
+            return bad("smooth_passes", self.smooth_passes.to_string(), "must lie in 0..=16");
         }
         if !(self.edge_threshold.is_finite() && self.edge_threshold > 0.0) {
             return bad("edge_threshold", self.edge_threshold.to_string(), "must be positive");
         }
-        if !(0..=50).contains(&self.close_px) || !(0..=50).contains(&self.open_px) {
-            return bad("close_px/open_px", format!("{}/{}", self.close_px, self.open_px), "must lie in 0..=50");
+        if !(0..=50).contains(&self.close_px) || !(0..=50).contains(&self.open_px) || !(0..=50).contains(&self.merge_px)
+        {
+            return bad(
+                "close_px/open_px/merge_px",
+                format!("{}/{}/{}", self.close_px, self.open_px, self.merge_px),
+                "must lie in 0..=50",
+            );
         }
         if !(self.min_area_px >= 1 && self.max_area_px >= self.min_area_px) {
             return bad(
@@ -178,21 +195,23 @@ pub struct Blob {
 pub struct Detector {
     config: DetectorConfig,
     size: (usize, usize),
-    /// `flat_level / background`, per pixel, and the valid region (255 = use).
+    /// The background over the region of interest and the valid region there (255 = use).
     background: Option<(Mat, Mat)>,
+    /// The region processed: the bounding box of the valid region (the whole frame without a
+    /// background), as `(x, y, width, height)`.
+    roi: (usize, usize, usize, usize),
+    /// Per pixel of the region: `flat_level / background` in 8.8 fixed point, 0 outside the
+    /// valid region (256 everywhere without a background).
+    gain: Vec<u16>,
+    /// Per row of the region: the columns `[first, last)` where the gain is non-zero.
+    spans: Vec<(usize, usize)>,
+    /// Row buffer of the smoothing.
+    scratch: Vec<u16>,
     input: Mat,
-    norm: Mat,
     blur: Mat,
-    dx: Mat,
-    dy: Mat,
-    ax: Mat,
-    ay: Mat,
     mag: Mat,
     bin: Mat,
     tmp: Mat,
-    labels: Mat,
-    stats: Mat,
-    centroids: Mat,
     close_kernel: Mat,
     open_kernel: Mat,
 }
@@ -205,8 +224,20 @@ fn kernel(d: i32) -> Result<Mat> {
     if d <= 1 {
         return Ok(Mat::default());
     }
-    imgproc::get_structuring_element(imgproc::MORPH_ELLIPSE, Size::new(d, d), Point::new(-1, -1))
-        .cv("structuring element")
+    // Rectangular: OpenCV's fast separable path.
+    imgproc::get_structuring_element(imgproc::MORPH_RECT, Size::new(d, d), Point::new(-1, -1)).cv("structuring element")
+}
+
+/// The `roi` of a `width`-wide 8-bit image as a continuous Mat.
+fn crop(pixels: &[u8], width: usize, roi: (usize, usize, usize, usize)) -> Result<Mat> {
+    let (x0, y0, w, h) = roi;
+    let mut m = zeros(h, w, core::CV_8UC1)?;
+    let d = m.data_bytes_mut().cv("crop")?;
+    for y in 0..h {
+        let src = (y0 + y) * width + x0;
+        d[y * w..(y + 1) * w].copy_from_slice(&pixels[src..src + w]);
+    }
+    Ok(m)
 }
 
 impl Detector {
@@ -218,26 +249,9 @@ impl Detector {
         if width == 0 || height == 0 || width > 16_384 || height > 16_384 {
             probe.check("detector size")?;
         }
-        let mut d = Detector {
-            config,
-            size: (width, height),
-            background: None,
-            input: zeros(height, width, core::CV_8UC1)?,
-            norm: zeros(height, width, core::CV_8UC1)?,
-            blur: zeros(height, width, core::CV_8UC1)?,
-            dx: zeros(height, width, core::CV_16SC1)?,
-            dy: zeros(height, width, core::CV_16SC1)?,
-            ax: zeros(height, width, core::CV_8UC1)?,
-            ay: zeros(height, width, core::CV_8UC1)?,
-            mag: zeros(height, width, core::CV_8UC1)?,
-            bin: zeros(height, width, core::CV_8UC1)?,
-            tmp: zeros(height, width, core::CV_8UC1)?,
-            labels: Mat::default(),
-            stats: Mat::default(),
-            centroids: Mat::default(),
-            close_kernel: kernel(config.close_px)?,
-            open_kernel: kernel(config.open_px)?,
-        };
+        // The valid region and its bounding box.
+        let mut roi = (0, 0, width, height);
+        let mut bg_valid = None;
         if let Some(bg) = background {
             bg.check("background")?;
             if (bg.width, bg.height) != (width, height) {
@@ -247,26 +261,86 @@ impl Detector {
                     fix: format!("the background must be {width} x {height} like the frames"),
                 });
             }
-            let mut gain = zeros(height, width, core::CV_32FC1)?;
             let mut valid = zeros(height, width, core::CV_8UC1)?;
             {
-                let g = gain.data_typed_mut::<f32>().cv("background gain")?;
                 let v = valid.data_bytes_mut().cv("background mask")?;
-                for ((g, v), &b) in g.iter_mut().zip(v.iter_mut()).zip(bg.pixels) {
+                for (v, &b) in v.iter_mut().zip(bg.pixels) {
                     if b as f64 >= config.min_background {
-                        *g = (config.flat_level / b as f64) as f32;
                         *v = 255;
                     }
                 }
             }
             if config.border_px > 0 {
-                let k = kernel(2 * config.border_px + 1)?;
+                let k = imgproc::get_structuring_element(
+                    imgproc::MORPH_ELLIPSE,
+                    Size::new(2 * config.border_px + 1, 2 * config.border_px + 1),
+                    Point::new(-1, -1),
+                )
+                .cv("structuring element")?;
                 let src = valid.clone();
                 imgproc::erode(&src, &mut valid, &k, Point::new(-1, -1), 1, core::BORDER_CONSTANT, Scalar::all(0.0))
                     .cv("shrinking the valid region")?;
             }
-            d.background = Some((gain, valid));
+            let v = valid.data_bytes().cv("background mask")?;
+            let (mut x0, mut y0, mut x1, mut y1) = (width, height, 0, 0);
+            for y in 0..height {
+                for x in 0..width {
+                    if v[y * width + x] != 0 {
+                        x0 = x0.min(x);
+                        y0 = y0.min(y);
+                        x1 = x1.max(x + 1);
+                        y1 = y1.max(y + 1);
+                    }
+                }
+            }
+            if x1 <= x0 || y1 <= y0 {
+                return Err(TouchError::BadFrame {
+                    frame: "background".into(),
+                    reason: format!("no pixel reaches min_background = {}", config.min_background),
+                    fix: "the background frame must show the lit proxy (or lower detector.min_background)".into(),
+                });
+            }
+            roi = (x0, y0, x1 - x0, y1 - y0);
+            bg_valid = Some((crop(bg.pixels, width, roi)?, crop(v, width, roi)?));
         }
+        let (rw, rh) = (roi.2, roi.3);
+        let gain =
+            match &bg_valid {
+                Some((bg, valid)) => {
+                    let (b, v) = (bg.data_bytes().cv("background")?, valid.data_bytes().cv("valid")?);
+                    b.iter()
+                        .zip(v)
+                        .map(|(&b, &v)| {
+                            if v != 0 { (config.flat_level / b as f64 * 256.0).round().min(65535.0) as u16 } else { 0 }
+                        })
+                        .collect()
+                }
+                None => vec![256; rw * rh],
+            };
+        let spans = gain
+            .chunks(rw)
+            .map(|row| {
+                let first = row.iter().position(|g| *g != 0).unwrap_or(rw);
+                let last = row.iter().rposition(|g| *g != 0).map_or(first, |l| l + 1);
+                (first, last)
+            })
+            .collect();
+        let d = Detector {
+            gain,
+            spans,
+            scratch: Vec::new(),
+            config,
+            size: (width, height),
+            background: bg_valid,
+            roi,
+            input: zeros(rh, rw, core::CV_8UC1)?,
+            blur: zeros(rh, rw, core::CV_8UC1)?,
+            mag: zeros(rh, rw, core::CV_8UC1)?,
+            bin: zeros(rh, rw, core::CV_8UC1)?,
+            tmp: zeros(rh, rw, core::CV_8UC1)?,
+            close_kernel: kernel(config.close_px)?,
+            open_kernel: kernel(config.open_px)?,
+        };
         Ok(d)
     }
 
@@ -280,7 +354,8 @@ impl Detector {
         self.run(frame, name, None)
     }
 
-    /// [`Self::detect`], writing each stage's image into `dir` as 8-bit PNG:
+    /// [`Self::detect`], writing each stage's image into `dir` as 8-bit PNG (over the region
+    /// processed: the valid region's bounding box):
     /// `1-input`, `2-normalised`, `3-smoothed`, `4-edges` (magnitude x 8), `5-threshold`,
     /// `6-morphology`, `7-blobs` (kept blobs white, rejected gray).
     pub fn detect_debug(&mut self, frame: Frame<'_>, name: &str, dir: &Path) -> Result<Vec<Blob>> {
@@ -297,7 +372,14 @@ impl Detector {
             });
         }
         let c = self.config;
-        self.input.data_bytes_mut().cv("input")?.copy_from_slice(frame.pixels);
+        let (x0, y0, rw, rh) = self.roi;
+        {
+            let d = self.input.data_bytes_mut().cv("input")?;
+            for y in 0..rh {
+                let src = (y0 + y) * self.size.0 + x0;
+                d[y * rw..(y + 1) * rw].copy_from_slice(&frame.pixels[src..src + rw]);
+            }
+        }
         let dump = |m: &Mat, stage: &str| -> Result<()> {
             if let Some(dir) = debug {
                 write_png(&dir.join(format!("{stage}.png")), m)?;
@@ -305,53 +387,36 @@ impl Detector {
             Ok(())
         };
         dump(&self.input, "1-input")?;
-        // Flat field.
-        if let Some((gain, _)) = &self.background {
-            let src = self.input.data_bytes().cv("input")?;
-            let g = gain.data_typed::<f32>().cv("gain")?;
-            let dst = self.norm.data_bytes_mut().cv("normalised")?;
-            for ((d, s), g) in dst.iter_mut().zip(src).zip(g) {
-                *d = (*s as f32 * g).round().min(255.0) as u8;
-            }
-        } else {
-            self.input.copy_to(&mut self.norm).cv("copy")?;
+        if let (Some(dir), Some((bg, _))) = (debug, &self.background) {
+            let mut shown = Mat::default();
+            core::divide2(&self.input, bg, &mut shown, c.flat_level, -1).cv("flat field")?;
+            write_png(&dir.join("2-normalised.png"), &shown)?;
         }
-        dump(&self.norm, "2-normalised")?;
-        if c.blur_sigma_px > 0.0 {
-            imgproc::gaussian_blur(
-                &self.norm,
-                &mut self.blur,
-                Size::new(0, 0),
-                c.blur_sigma_px,
-                c.blur_sigma_px,
-                core::BORDER_REPLICATE,
-            )
-            .cv("smoothing")?;
-        } else {
-            self.norm.copy_to(&mut self.blur).cv("copy")?;
+        self.input.copy_to(&mut self.blur).cv("copy")?;
+        {
+            let b = self.blur.data_bytes_mut().cv("smoothing")?;
+            for _ in 0..c.smooth_passes {
+                smooth_121(b, &mut self.scratch, rw, rh);
+            }
         }
         dump(&self.blur, "3-smoothed")?;
-        // Edge magnitude (|dx| + |dy|) / 8.
-        let k = c.sobel_ksize;
-        imgproc::sobel(&self.blur, &mut self.dx, core::CV_16S, 1, 0, k, 1.0, 0.0, core::BORDER_REPLICATE)
-            .cv("Sobel x")?;
-        imgproc::sobel(&self.blur, &mut self.dy, core::CV_16S, 0, 1, k, 1.0, 0.0, core::BORDER_REPLICATE)
-            .cv("Sobel y")?;
-        let scale = 1.0 / 8.0;
-        core::convert_scale_abs(&self.dx, &mut self.ax, scale, 0.0).cv("|dx|")?;
-        core::convert_scale_abs(&self.dy, &mut self.ay, scale, 0.0).cv("|dy|")?;
-        core::add(&self.ax, &self.ay, &mut self.mag, &core::no_array(), -1).cv("magnitude")?;
-        if let Some((_, valid)) = &self.background {
-            core::bitwise_and(&self.mag, valid, &mut self.tmp, &core::no_array()).cv("valid region")?;
-            std::mem::swap(&mut self.mag, &mut self.tmp);
-        }
+        // Edge magnitude of the flat-fielded frame, thresholded, in one pass.
+        let threshold = c.edge_threshold.min(255.0) as u8;
+        sobel_flat_threshold(
+            self.blur.data_bytes().cv("smoothed")?,
+            &self.gain,
+            &self.spans,
+            rw,
+            rh,
+            threshold,
+            self.mag.data_bytes_mut().cv("magnitude")?,
+            self.bin.data_bytes_mut().cv("binary")?,
+        );
         if debug.is_some() {
             let mut shown = Mat::default();
             self.mag.convert_to(&mut shown, core::CV_8U, 8.0, 0.0).cv("edges image")?;
             dump(&shown, "4-edges")?;
         }
-        imgproc::threshold(&self.mag, &mut self.bin, c.edge_threshold, 255.0, imgproc::THRESH_BINARY)
-            .cv("threshold")?;
         dump(&self.bin, "5-threshold")?;
         let anchor = Point::new(-1, -1);
         let border = imgproc::morphology_default_border_value().cv("border value")?;
@@ -384,66 +449,37 @@ impl Detector {
             std::mem::swap(&mut self.bin, &mut self.tmp);
         }
         dump(&self.bin, "6-morphology")?;
-        let n = imgproc::connected_components_with_stats(
-            &self.bin,
-            &mut self.labels,
-            &mut self.stats,
-            &mut self.centroids,
-            8,
-            core::CV_32S,
-        )
-        .cv("connected components")?;
-        let width = self.size.0;
-        let labels = self.labels.data_typed::<i32>().cv("labels")?;
+        let width = rw;
+        let bin = self.bin.data_bytes().cv("binary")?;
         let mag = self.mag.data_bytes().cv("magnitude")?;
+        let components = merge_near(label_runs(bin, mag, width, rh), c.merge_px.max(0) as usize);
         let mut blobs = Vec::new();
-        let mut kept = vec![false; n.max(0) as usize];
-        for i in 1..n {
-            let stat = |k: i32| self.stats.at_2d::<i32>(i, k).copied().cv("component stats");
-            let (x, y, w, h, area) = (
-                stat(imgproc::CC_STAT_LEFT)?,
-                stat(imgproc::CC_STAT_TOP)?,
-                stat(imgproc::CC_STAT_WIDTH)?,
-                stat(imgproc::CC_STAT_HEIGHT)?,
-                stat(imgproc::CC_STAT_AREA)?,
-            );
+        let mut kept = vec![false; components.len()];
+        for (i, comp) in components.iter().enumerate() {
+            let (w, h) = (comp.x1 - comp.x0, comp.y1 - comp.y0);
             let aspect = w.max(h) as f64 / w.min(h).max(1) as f64;
-            if area < c.min_area_px || area > c.max_area_px || aspect > c.max_aspect {
+            if comp.area < c.min_area_px as u32
+                || comp.area > c.max_area_px as u32
+                || aspect > c.max_aspect
+                || comp.w <= 0.0
+            {
                 continue;
             }
-            // Edge-weighted centroid over the blob's pixels.
-            let (mut sx, mut sy, mut sw, mut peak) = (0.0f64, 0.0f64, 0.0f64, 0u8);
-            for py in y..y + h {
-                let row = py as usize * width;
-                for px in x..x + w {
-                    let j = row + px as usize;
-                    if labels[j] == i {
-                        let m = mag[j];
-                        let wt = m as f64;
-                        sx += wt * (px as f64 + 0.5);
-                        sy += wt * (py as f64 + 0.5);
-                        sw += wt;
-                        peak = peak.max(m);
-                    }
-                }
-            }
-            if sw <= 0.0 {
-                continue;
-            }
-            kept[i as usize] = true;
+            kept[i] = true;
+            // Back from the region processed to frame pixels.
             blobs.push(Blob {
-                centroid: DVec2::new(sx / sw, sy / sw),
-                area,
-                bbox: [x, y, w, h],
-                peak_edge: peak as f32,
+                centroid: DVec2::new(comp.wx / comp.w + x0 as f64, comp.wy / comp.w + y0 as f64),
+                area: comp.area as i32,
+                bbox: [(comp.x0 + x0) as i32, (comp.y0 + y0) as i32, w as i32, h as i32],
+                peak_edge: comp.peak as f32,
             });
         }
         if let Some(dir) = debug {
-            let mut shown = zeros(self.size.1, self.size.0, core::CV_8UC1)?;
+            let mut shown = zeros(rh, rw, core::CV_8UC1)?;
             let out = shown.data_bytes_mut().cv("blobs image")?;
-            for (o, l) in out.iter_mut().zip(labels) {
-                if *l > 0 {
-                    *o = if kept[*l as usize] { 255 } else { 90 };
+            for (comp, k) in components.iter().zip(&kept) {
+                for &(y, xa, xb) in &comp.runs {
+                    out[y * rw + xa..y * rw + xb].fill(if *k { 255 } else { 90 });
                 }
             }
             write_png(&dir.join("7-blobs.png"), &shown)?;
@@ -465,4 +501,298 @@ fn write_png(path: &Path, m: &Mat) -> Result<()> {
         writer.finish().map_err(std::io::Error::other)
     })
     .map_err(|e| TouchError::Io { path: path.to_path_buf(), source: std::io::Error::other(e.to_string()) })
+}
+
+/// One 8-connected component of a binary image, with its statistics.
+#[derive(Debug, Clone, PartialEq)]
+pub(crate) struct Component {
+    /// Pixels.
+    pub(crate) area: u32,
+    /// Bounding box, half-open.
+    pub(crate) x0: usize,
+    pub(crate) y0: usize,
+    pub(crate) x1: usize,
+    pub(crate) y1: usize,
+    /// Sums of weight, weight x (x + 0.5), weight x (y + 0.5) (weights from `weights`).
+    pub(crate) w: f64,
+    pub(crate) wx: f64,
+    pub(crate) wy: f64,
+    /// Largest weight.
+    pub(crate) peak: u8,
+    /// Its runs `(row, x start, x end)`.
+    pub(crate) runs: Vec<(usize, usize, usize)>,
+}
+
+/// The 8-connected components of the non-zero pixels of `bin` (`width x height`), by runs
+/// and union-find, with statistics weighted by `weights`. This replaces OpenCV's
+/// `connectedComponentsWithStats`: on one core, OpenCV 4.6 takes 1.8 ms for a 600 x 450
+/// frame whatever its content (0.55 ms with BBDT). The edge image is nearly empty, and this
+/// takes a few hundredths of a millisecond. A test holds the two to the same components.
+pub(crate) fn label_runs(bin: &[u8], weights: &[u8], width: usize, height: usize) -> Vec<Component> {
+    // Runs, row by row; rows without any set pixel are skipped with one max-reduction.
+    let mut runs: Vec<(usize, usize, usize)> = Vec::new();
+    let mut row_start = Vec::with_capacity(height + 1);
+    for y in 0..height {
+        row_start.push(runs.len());
+        let row = &bin[y * width..(y + 1) * width];
+        if row.iter().copied().max().unwrap_or(0) == 0 {
+            continue;
+        }
+        let mut x = 0;
+        while x < width {
+            if row[x] != 0 {
+                let s = x;
+                while x < width && row[x] != 0 {
+                    x += 1;
+                }
+                runs.push((y, s, x));
+            } else {
+                x += 1;
+            }
+        }
+    }
+    row_start.push(runs.len());
+    // Union-find over runs: a run joins the previous row's runs it touches (8-connected).
+    let mut parent: Vec<usize> = (0..runs.len()).collect();
+    fn find(p: &mut [usize], mut i: usize) -> usize {
+        while p[i] != i {
+            p[i] = p[p[i]];
+            i = p[i];
+        }
+        i
+    }
+    for y in 1..height {
+        let (prev, cur) = (row_start[y - 1]..row_start[y], row_start[y]..row_start[y + 1]);
+        let mut j = prev.start;
+        for i in cur {
+            let (_, s, e) = runs[i];
+            while j < prev.end && runs[j].2 < s {
+                j += 1; // ends before this run's start - 1 (no touch even diagonally)
+            }
+            let mut k = j;
+            while k < prev.end && runs[k].1 <= e {
+                let (a, b) = (find(&mut parent, i), find(&mut parent, k));
+                if a != b {
+                    parent[a.max(b)] = a.min(b);
+                }
+                k += 1;
+            }
+        }
+    }
+    // Statistics per root, in order of first appearance (top to bottom).
+    let mut index = vec![usize::MAX; runs.len()];
+    let mut out: Vec<Component> = Vec::new();
+    for (i, &(y, s, e)) in runs.iter().enumerate() {
+        let r = find(&mut parent, i);
+        if index[r] == usize::MAX {
+            index[r] = out.len();
+            out.push(Component {
+                area: 0,
+                x0: s,
+                y0: y,
+                x1: e,
+                y1: y + 1,
+                w: 0.0,
+                wx: 0.0,
+                wy: 0.0,
+                peak: 0,
+                runs: Vec::new(),
+            });
+        }
+        let c = &mut out[index[r]];
+        c.area += (e - s) as u32;
+        c.x0 = c.x0.min(s);
+        c.x1 = c.x1.max(e);
+        c.y1 = c.y1.max(y + 1);
+        for x in s..e {
+            let m = weights[y * width + x];
+            let wt = m as f64;
+            c.w += wt;
+            c.wx += wt * (x as f64 + 0.5);
+            c.wy += wt * (y as f64 + 0.5);
+            c.peak = c.peak.max(m);
+        }
+        c.runs.push((y, s, e));
+    }
+    out
+}
+
+/// The components' `(area, bounding box)` by OpenCV's `connectedComponentsWithStats`, sorted:
+/// the reference for tests of [`label_runs`].
+#[doc(hidden)]
+pub fn opencv_components(bin: &[u8], width: usize, height: usize) -> Result<Vec<(u32, [usize; 4])>> {
+    let mut m = zeros(height, width, core::CV_8UC1)?;
+    m.data_bytes_mut().cv("binary")?.copy_from_slice(bin);
+    let (mut labels, mut stats, mut centroids) = (Mat::default(), Mat::default(), Mat::default());
+    let n = imgproc::connected_components_with_stats(&m, &mut labels, &mut stats, &mut centroids, 8, core::CV_32S)
+        .cv("connected components")?;
+    let mut out = Vec::new();
+    for i in 1..n {
+        let st = |k: i32| stats.at_2d::<i32>(i, k).copied().cv("stats");
+        let (x, y, w, h, a) = (
+            st(imgproc::CC_STAT_LEFT)? as usize,
+            st(imgproc::CC_STAT_TOP)? as usize,
+            st(imgproc::CC_STAT_WIDTH)? as usize,
+            st(imgproc::CC_STAT_HEIGHT)? as usize,
+            st(imgproc::CC_STAT_AREA)? as u32,
+        );
+        out.push((a, [x, y, x + w, y + h]));
+    }
+    out.sort();
+    Ok(out)
+}
+
+/// [`label_runs`]'s `(area, bounding box)`, sorted, for the tests.
+#[doc(hidden)]
+pub fn run_components(bin: &[u8], width: usize, height: usize) -> Vec<(u32, [usize; 4])> {
+    let mut v: Vec<_> =
+        label_runs(bin, bin, width, height).iter().map(|c| (c.area, [c.x0, c.y0, c.x1, c.y1])).collect();
+    v.sort();
+    v
+}
+
+/// The edge magnitude `(|gx| + |gy|)`, scaled so that a unit ramp gives 1 (the brightness
+/// change per pixel), times the flat-field `gain` (8.8 fixed point). The filter is 7 x 7
+/// Sobel-like: binomial smoothing `1 6 15 20 15 6 1` across (sigma 1.22 px), derivative
+/// `1 4 5 0 -5 -4 -1` along, each the 5 x 5 Sobel's convolved with `1 2 1`. It goes into `mag`
+/// (saturated to 255), and `bin` is 255 where it exceeds `threshold`. The three-pixel border
+/// is 0. Only each row's valid span (`spans`) is computed.
+///
+/// This is one fused, row-streaming pass in 16-bit lanes. On one core, OpenCV's blur, Sobel,
+/// abs, add, mask and threshold take eight passes over the frame and more than the whole 0.5 ms
+/// budget.
+///
+/// Smoothing the raw frame and scaling the gradient by the gain equals the gradient of the
+/// flat-fielded frame up to the gain's own gradient. The background changes over tens of
+/// pixels, a fingertip's edge over a few.
+#[doc(hidden)]
+#[allow(clippy::too_many_arguments, clippy::needless_range_loop)] // indexed lanes vectorise
+pub fn sobel_flat_threshold(
+    img: &[u8],
+    gain: &[u16],
+    spans: &[(usize, usize)],
+    w: usize,
+    h: usize,
+    threshold: u8,
+    mag: &mut [u8],
+    bin: &mut [u8],
+) {
+    mag.fill(0);
+    bin.fill(0);
+    if w < 7 || h < 7 {
+        return;
+    }
+    // Vertical sums, scaled down by 16 to stay in 16 bits after the horizontal pass:
+    // s <= 64 * 255 / 16, t <= 20 * 255 / 16; |gx|, |gy| <= 20400.
+    let mut s = vec![0i16; w];
+    let mut t = vec![0i16; w];
+    for y in 3..h - 3 {
+        let (first, last) = spans[y];
+        if first >= last {
+            continue;
+        }
+        let (lo, hi) = (first.saturating_sub(3), (last + 3).min(w));
+        // Exact-length slices, so the loop has no bounds checks and vectorises.
+        let len = hi - lo;
+        let r = |k: usize| &img[k * w + lo..][..len];
+        let (r0, r1, r2, r3, r4, r5, r6) = (r(y - 3), r(y - 2), r(y - 1), r(y), r(y + 1), r(y + 2), r(y + 3));
+        let (sw, tw) = (&mut s[lo..][..len], &mut t[lo..][..len]);
+        for i in 0..len {
+            let (a, b, c, d, e, f, g) =
+                (r0[i] as i16, r1[i] as i16, r2[i] as i16, r3[i] as i16, r4[i] as i16, r5[i] as i16, r6[i] as i16);
+            // 1 6 15 20 15 6 1 and 1 4 5 0 -5 -4 -1 (down minus up), / 16 in two steps.
+            sw[i] = ((a + g) + 6 * (b + f) + 15 * (c + e) + 20 * d) >> 4;
+            tw[i] = ((g - a) + 4 * (f - b) + 5 * (e - c)) >> 4;
+        }
+        let (x0, x1) = (first.max(3), last.min(w - 3));
+        if x0 >= x1 {
+            continue;
+        }
+        let n = x1 - x0;
+        let o = y * w + x0;
+        let (m, bn, gn) = (&mut mag[o..o + n], &mut bin[o..o + n], &gain[o..o + n]);
+        let k = x0 - 3;
+        let sl = |j: usize| &s[k + j..k + j + n];
+        let tl = |j: usize| &t[k + j..k + j + n];
+        let (s0, s1, s2, s4, s5, s6) = (sl(0), sl(1), sl(2), sl(4), sl(5), sl(6));
+        let (t0, t1, t2, t3, t4, t5, t6) = (tl(0), tl(1), tl(2), tl(3), tl(4), tl(5), tl(6));
+        for x in 0..n {
+            let gx = (s6[x] - s0[x]) + 4 * (s5[x] - s1[x]) + 5 * (s4[x] - s2[x]);
+            let gy = (t0[x] + t6[x]) + 6 * (t1[x] + t5[x]) + 15 * (t2[x] + t4[x]) + 20 * t3[x];
+            let sum = gx.unsigned_abs() + gy.unsigned_abs();
+            // A unit ramp gives 32 * 64 / 16 = 128 each: (sum / 128) * (gain / 256), as the
+            // high half of the 16 x 16 product, doubled.
+            let v = ((((sum as u32) * (gn[x] as u32)) >> 16) as u16) << 1;
+            let v = v.min(255) as u8;
+            m[x] = v;
+            bn[x] = if v > threshold { 255 } else { 0 };
+        }
+    }
+}
+
+/// One pass of 3 x 3 binomial smoothing (`[1 2 1] / 4` across, then down), in place, borders
+/// replicated, rounded. In 16-bit lanes; OpenCV's 3 x 3 box filter takes 0.4 ms on one core
+/// here, this a few hundredths.
+#[allow(clippy::needless_range_loop)] // indexed lanes vectorise
+fn smooth_121(img: &mut [u8], scratch: &mut Vec<u16>, w: usize, h: usize) {
+    if w < 3 || h < 3 {
+        return;
+    }
+    // Across: each row into `scratch` (values x 4).
+    scratch.resize(w * h, 0);
+    for y in 0..h {
+        let r = &img[y * w..(y + 1) * w];
+        let o = &mut scratch[y * w..(y + 1) * w];
+        o[0] = 3 * r[0] as u16 + r[1] as u16;
+        o[w - 1] = r[w - 2] as u16 + 3 * r[w - 1] as u16;
+        let (a, b, c) = (&r[0..w - 2], &r[1..w - 1], &r[2..w]);
+        let om = &mut o[1..w - 1];
+        for i in 0..w - 2 {
+            om[i] = a[i] as u16 + 2 * b[i] as u16 + c[i] as u16;
+        }
+    }
+    // Down: back into `img` (x 16 in all, rounded).
+    for y in 0..h {
+        let (ya, yc) = (y.saturating_sub(1), (y + 1).min(h - 1));
+        let (a, b, c) = (&scratch[ya * w..(ya + 1) * w], &scratch[y * w..(y + 1) * w], &scratch[yc * w..(yc + 1) * w]);
+        let o = &mut img[y * w..(y + 1) * w];
+        for i in 0..w {
+            o[i] = ((a[i] + 2 * b[i] + c[i] + 8) >> 4) as u8;
+        }
+    }
+}
+
+/// Merge components whose bounding boxes come within `gap` pixels (repeatedly, so chains join).
+fn merge_near(mut comps: Vec<Component>, gap: usize) -> Vec<Component> {
+    if gap == 0 || comps.len() < 2 {
+        return comps;
+    }
+    let near = |a: &Component, b: &Component| {
+        a.x0 <= b.x1 + gap && b.x0 <= a.x1 + gap && a.y0 <= b.y1 + gap && b.y0 <= a.y1 + gap
+    };
+    let mut merged = true;
+    while merged {
+        merged = false;
+        'outer: for i in 0..comps.len() {
+            for j in i + 1..comps.len() {
+                if near(&comps[i], &comps[j]) {
+                    let b = comps.swap_remove(j);
+                    let a = &mut comps[i];
+                    a.area += b.area;
+                    a.x0 = a.x0.min(b.x0);
+                    a.y0 = a.y0.min(b.y0);
+                    a.x1 = a.x1.max(b.x1);
+                    a.y1 = a.y1.max(b.y1);
+                    a.w += b.w;
+                    a.wx += b.wx;
+                    a.wy += b.wy;
+                    a.peak = a.peak.max(b.peak);
+                    a.runs.extend(b.runs);
+                    merged = true;
+                    break 'outer;
+                }
+            }
+        }
+    }
+    comps
 }

@@ -22,7 +22,7 @@ mod source;
 mod track;
 mod tuio;
 
-pub use detect::{Blob, Detector, DetectorConfig, Frame};
+pub use detect::{Blob, Detector, DetectorConfig, Frame, opencv_components, run_components, sobel_flat_threshold};
 pub use error::{Result, TouchError};
 pub use mapping::{Locator, Mapping, SurfacePoint};
 pub use segments::SegmentMap;

@@ -52,6 +52,40 @@ impl Mapping {
                 fix: "give finite pixel and millimetre coordinates".into(),
             });
         }
+        // Degenerate sets: fewer than four distinct points, or all on one line.
+        let spread = |pts: &[DVec2]| -> (usize, f64) {
+            let mut distinct: Vec<DVec2> = Vec::new();
+            for p in pts {
+                if distinct.iter().all(|q| (*q - *p).length() > 1e-9 * (1.0 + p.length())) {
+                    distinct.push(*p);
+                }
+            }
+            let n = pts.len() as f64;
+            let m = pts.iter().copied().sum::<DVec2>() / n;
+            let (mut sxx, mut syy, mut sxy) = (0.0, 0.0, 0.0);
+            for p in pts {
+                let d = *p - m;
+                sxx += d.x * d.x;
+                syy += d.y * d.y;
+                sxy += d.x * d.y;
+            }
+            let tr = sxx + syy;
+            let disc = ((sxx - syy).powi(2) / 4.0 + sxy * sxy).sqrt();
+            (distinct.len(), (tr / 2.0 - disc) / (tr / 2.0 + disc).max(f64::MIN_POSITIVE))
+        };
+        let (src_pts, dst_pts): (Vec<DVec2>, Vec<DVec2>) = pairs.iter().copied().unzip();
+        for (pts, what) in [(&src_pts, "pixels"), (&dst_pts, "plane points")] {
+            let (distinct, flatness) = spread(pts);
+            if distinct < 4 || flatness < 1e-6 {
+                return Err(TouchError::Mapping {
+                    reason: format!(
+                        "the {what} are degenerate ({distinct} distinct, all near one line: {})",
+                        flatness < 1e-6
+                    ),
+                    fix: "use four or more points spread over the plane, no three on a line".into(),
+                });
+            }
+        }
         let src: Vector<Point2f> = pairs.iter().map(|(p, _)| Point2f::new(p.x as f32, p.y as f32)).collect();
         let dst: Vector<Point2f> = pairs.iter().map(|(_, q)| Point2f::new(q.x as f32, q.y as f32)).collect();
         let mut mask = Mat::default();

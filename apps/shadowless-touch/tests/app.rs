@@ -1,0 +1,48 @@
+//! `shadowless-touch` on frames whose content is known: a background, frames with a sharp dark
+//! disc (a touch), and a broken frame in the middle of the stream.
+
+#![allow(clippy::unwrap_used)]
+
+use std::process::Command;
+
+fn write_gray(path: &std::path::Path, w: u32, h: u32, px: &[u8], depth: png::BitDepth) {
+    let file = std::fs::File::create(path).unwrap();
+    let mut enc = png::Encoder::new(file, w, h);
+    enc.set_color(png::ColorType::Grayscale);
+    enc.set_depth(depth);
+    enc.write_header().unwrap().write_image_data(px).unwrap();
+}
+
+#[test]
+fn a_touch_goes_down_and_a_broken_frame_is_skipped() {
+    let dir = tempfile::tempdir().unwrap();
+    let (w, h) = (160u32, 120u32);
+    let bg = vec![200u8; (w * h) as usize];
+    let mut touch = bg.clone();
+    for y in 0..h {
+        for x in 0..w {
+            if ((x as f64 - 80.0).powi(2) + (y as f64 - 60.0).powi(2)).sqrt() < 20.0 {
+                touch[(y * w + x) as usize] = 100;
+            }
+        }
+    }
+    write_gray(&dir.path().join("000.png"), w, h, &bg, png::BitDepth::Eight);
+    for k in 1..=3 {
+        write_gray(&dir.path().join(format!("00{k}.png")), w, h, &touch, png::BitDepth::Eight);
+    }
+    write_gray(&dir.path().join("002b.png"), 4, 4, &[0u8; 32], png::BitDepth::Sixteen);
+    let o = Command::new(env!("CARGO_BIN_EXE_shadowless-touch")).arg("--frames").arg(dir.path()).output().unwrap();
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(3), "a failed frame sets the exit status: {stdout}\n{stderr}");
+    assert!(stderr.contains("002b.png") && stderr.contains("skipped"), "{stderr}");
+    assert!(stdout.contains("Down id 1 at (80."), "{stdout}");
+    assert!(stdout.contains("003.png: Move id 1"), "the stream went on after the broken frame: {stdout}");
+    // Bad arguments are errors, not panics.
+    let o = Command::new(env!("CARGO_BIN_EXE_shadowless-touch"))
+        .args(["--frames", "/no/such/dir", "--tuio", "127.0.0.1:3333"])
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("/no/such/dir"));
+}

@@ -1,0 +1,281 @@
+//! The touch pipeline against frames whose answer is known by construction: sharp and blurred
+//! edges, a square drawn with sub-pixel coverage, exact projective maps, and the protocol
+//! decoded by an independent OSC decoder.
+
+#![allow(clippy::unwrap_used)]
+
+use glam::{DVec2, DVec3};
+use touch::{Detector, DetectorConfig, Frame, Mapping, SegmentMap, TouchError, TouchPhase, Tracker, TrackerConfig};
+
+const W: usize = 200;
+const H: usize = 150;
+
+/// A frame of background 200 with a dark disc (100) of radius 25 at `c`, its edge blurred by a
+/// Gaussian of `sigma` pixels (0: a sharp edge with exact area coverage), plus seeded noise.
+fn disc(c: DVec2, sigma: f64, noise: f64, seed: u64) -> Vec<u8> {
+    let mut s = seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) | 1;
+    let mut rnd = || {
+        s ^= s << 13;
+        s ^= s >> 7;
+        s ^= s << 17;
+        (s >> 11) as f64 / (1u64 << 53) as f64
+    };
+    let mut out = vec![0u8; W * H];
+    for y in 0..H {
+        for x in 0..W {
+            // Coverage of the disc in this pixel (4 x 4 supersampling for the sharp edge; the
+            // error function profile for the blurred one).
+            let inside = if sigma == 0.0 {
+                let mut n = 0;
+                for sy in 0..4 {
+                    for sx in 0..4 {
+                        let p = DVec2::new(x as f64 + (sx as f64 + 0.5) / 4.0, y as f64 + (sy as f64 + 0.5) / 4.0);
+                        n += usize::from((p - c).length() < 25.0);
+                    }
+                }
+                n as f64 / 16.0
+            } else {
+                let d = (DVec2::new(x as f64 + 0.5, y as f64 + 0.5) - c).length() - 25.0;
+                0.5 * erfc(d / (sigma * std::f64::consts::SQRT_2))
+            };
+            let v = 200.0 - 100.0 * inside + noise * (rnd() + rnd() + rnd() - 1.5) * 2.0;
+            out[y * W + x] = v.round().clamp(0.0, 255.0) as u8;
+        }
+    }
+    out
+}
+
+fn erfc(x: f64) -> f64 {
+    // Abramowitz and Stegun 7.1.26 (error below 1.5e-7).
+    let t = 1.0 / (1.0 + 0.327_591_1 * x.abs());
+    let y = t * (0.254_829_592 + t * (-0.284_496_736 + t * (1.421_413_741 + t * (-1.453_152_027 + t * 1.061_405_429))));
+    let e = y * (-x * x).exp();
+    if x >= 0.0 { e } else { 2.0 - e }
+}
+
+fn detector() -> Detector {
+    let bg = vec![200u8; W * H];
+    Detector::new(DetectorConfig::default(), W, H, Some(Frame { width: W, height: H, pixels: &bg })).unwrap()
+}
+
+#[test]
+fn a_sharp_edge_makes_a_blob_and_a_blurred_one_does_not() {
+    let mut d = detector();
+    let c = DVec2::new(100.3, 70.7);
+    let sharp = disc(c, 0.0, 3.0, 1);
+    let blobs = d.detect(Frame { width: W, height: H, pixels: &sharp }, "sharp").unwrap();
+    assert_eq!(blobs.len(), 1, "{blobs:?}");
+    // The edge ring's centroid is the disc's centre, to a fraction of a pixel.
+    assert!((blobs[0].centroid - c).length() < 0.3, "{:?} vs {c:?}", blobs[0].centroid);
+    // The same disc with its edge blurred over 10 px (a hovering finger) gives nothing.
+    let blurred = disc(c, 10.0, 3.0, 2);
+    assert!(d.detect(Frame { width: W, height: H, pixels: &blurred }, "blurred").unwrap().is_empty());
+    // Noise alone gives nothing.
+    let flat = disc(DVec2::new(-100.0, -100.0), 0.0, 3.0, 3);
+    assert!(d.detect(Frame { width: W, height: H, pixels: &flat }, "flat").unwrap().is_empty());
+}
+
+#[test]
+fn debug_mode_writes_every_stage() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut d = detector();
+    let f = disc(DVec2::new(90.0, 80.0), 0.0, 2.0, 4);
+    let a = d.detect_debug(Frame { width: W, height: H, pixels: &f }, "f", dir.path()).unwrap();
+    let b = d.detect(Frame { width: W, height: H, pixels: &f }, "f").unwrap();
+    assert_eq!(a, b, "debug mode detects the same");
+    for s in ["1-input", "2-normalised", "3-smoothed", "4-edges", "5-threshold", "6-morphology", "7-blobs"] {
+        // Over the valid region: the frame less the 6 px border.
+        let frame = touch::OwnedFrame::read_png(&dir.path().join(format!("{s}.png"))).unwrap();
+        assert_eq!((frame.width, frame.height), (W - 12, H - 12), "{s}");
+    }
+}
+
+#[test]
+fn bad_frames_are_typed_errors_and_the_detector_goes_on() {
+    let mut d = detector();
+    let short = vec![0u8; 10];
+    for (f, what) in [
+        (Frame { width: W, height: H, pixels: &short }, "bytes"),
+        (Frame { width: 0, height: H, pixels: &[] }, "empty"),
+        (Frame { width: 10, height: 1, pixels: &short }, "10 x 1"),
+    ] {
+        match d.detect(f, "bad") {
+            Err(TouchError::BadFrame { reason, .. }) => assert!(reason.contains(what), "{reason}"),
+            other => panic!("{what}: {other:?}"),
+        }
+    }
+    let ok = disc(DVec2::new(100.0, 75.0), 0.0, 1.0, 5);
+    assert_eq!(d.detect(Frame { width: W, height: H, pixels: &ok }, "ok").unwrap().len(), 1);
+    // A 16-bit PNG is not an IR frame.
+    let dir = tempfile::tempdir().unwrap();
+    let p = dir.path().join("deep.png");
+    let file = std::fs::File::create(&p).unwrap();
+    let mut enc = png::Encoder::new(file, 4, 4);
+    enc.set_color(png::ColorType::Grayscale);
+    enc.set_depth(png::BitDepth::Sixteen);
+    enc.write_header().unwrap().write_image_data(&[0u8; 32]).unwrap();
+    assert!(matches!(touch::OwnedFrame::read_png(&p), Err(TouchError::BadFrame { .. })));
+    // Bad settings name the key.
+    let err = DetectorConfig::from_toml("blur_sigma_px = -1.0", "det.toml").unwrap_err().to_string();
+    assert!(err.contains("blur_sigma_px"), "{err}");
+    let err = DetectorConfig::from_toml("edge_treshold = 4", "det.toml").unwrap_err().to_string();
+    assert!(err.contains("det.toml") && err.contains("edge_treshold"), "{err}");
+}
+
+#[test]
+fn a_homography_from_four_points_reproduces_the_projective_map() {
+    // A known projective map, pixels -> mm.
+    let h = |p: DVec2| {
+        let w = 0.0004 * p.x - 0.0002 * p.y + 1.0;
+        DVec2::new((0.5 * p.x + 0.05 * p.y - 40.0) / w, (-0.03 * p.x + 0.45 * p.y + 12.0) / w)
+    };
+    let px = [DVec2::new(50.0, 40.0), DVec2::new(600.0, 60.0), DVec2::new(620.0, 500.0), DVec2::new(70.0, 480.0)];
+    let pairs: Vec<(DVec2, DVec2)> = px.iter().map(|p| (*p, h(*p))).collect();
+    let m = Mapping::homography(&pairs).unwrap();
+    for p in [DVec2::new(300.0, 300.0), DVec2::new(100.0, 450.0), DVec2::new(550.5, 77.25)] {
+        let got = m.map(p).unwrap().position;
+        assert!((DVec2::new(got.x, got.y) - h(p)).length() < 1e-3, "{got:?} vs {:?}", h(p));
+    }
+    // Three on a line and a repeated point: no homography.
+    let bad = [
+        (DVec2::new(0.0, 0.0), DVec2::ZERO),
+        (DVec2::new(1.0, 1.0), DVec2::ONE),
+        (DVec2::new(2.0, 2.0), DVec2::splat(2.0)),
+        (DVec2::new(2.0, 2.0), DVec2::splat(2.0)),
+    ];
+    assert!(matches!(Mapping::homography(&bad), Err(TouchError::Mapping { .. })));
+    assert!(matches!(Mapping::homography(&pairs[..3]), Err(TouchError::Mapping { .. })));
+}
+
+#[test]
+fn a_lookup_map_interpolates_and_a_segment_map_must_fit_its_mesh() {
+    let (w, h) = (4, 3);
+    let points = (0..w * h)
+        .map(|i| {
+            let p = DVec3::new((i % w) as f64 * 10.0, (i / w) as f64 * 10.0, 5.0);
+            Some(touch::SurfacePoint { position: p, face: Some((i % 2) as u32) })
+        })
+        .collect();
+    let m = Mapping::lookup(w, h, points).unwrap();
+    let s = m.map(DVec2::new(1.0, 1.5)).unwrap();
+    assert!((s.position - DVec3::new(5.0, 10.0, 5.0)).length() < 1e-9, "{s:?}");
+    assert!(matches!(Mapping::lookup(w, h, vec![None; 3]), Err(TouchError::Mapping { .. })));
+    let seg = SegmentMap::new(vec!["body".into(), "ears".into()], vec![0, 1, 1]).unwrap();
+    assert_eq!(seg.name_of(2), Some("ears"));
+    assert!(matches!(SegmentMap::new(vec!["body".into()], vec![0, 3]), Err(TouchError::SegmentMap { .. })));
+    let dir = tempfile::tempdir().unwrap();
+    let p = dir.path().join("seg.json");
+    seg.save(&p).unwrap();
+    assert_eq!(SegmentMap::load(&p, 3).unwrap(), seg);
+    let err = SegmentMap::load(&p, 5).unwrap_err().to_string();
+    assert!(err.contains("seg.json") && err.contains("5"), "{err}");
+}
+
+#[test]
+fn the_tracker_keeps_ids_debounces_and_smooths() {
+    let mut t = Tracker::new(TrackerConfig::default());
+    let mut downs = Vec::new();
+    let mut ups = Vec::new();
+    // One finger moving right 5 px a frame at 100 fps, with a one-frame blip elsewhere.
+    for k in 0..10 {
+        let mut c = vec![DVec2::new(100.0 + 5.0 * k as f64, 200.0)];
+        if k == 4 {
+            c.push(DVec2::new(500.0, 50.0));
+        }
+        for e in t.update(k as f64 * 0.01, &c) {
+            match e.phase {
+                TouchPhase::Down => downs.push(e.id),
+                TouchPhase::Up => ups.push(e.id),
+                TouchPhase::Move => assert_eq!(Some(&e.id), downs.first(), "one id for the whole stroke"),
+            }
+        }
+    }
+    assert_eq!(downs.len(), 1, "the blip never goes down: {downs:?}");
+    for k in 10..16 {
+        ups.extend(t.update(k as f64 * 0.01, &[]).into_iter().filter(|e| e.phase == TouchPhase::Up).map(|e| e.id));
+    }
+    assert_eq!(ups, downs, "lifted after the debounce");
+    // The 1-euro filter: a still finger with 1 px jitter comes out steadier.
+    let mut f = touch::OneEuro::new(1.0, 0.01, 1.0);
+    let (mut var_in, mut var_out) = (0.0, 0.0);
+    for k in 0..400 {
+        let j = if k % 2 == 0 { 1.0 } else { -1.0 };
+        let y = f.filter(k as f64 / 500.0, DVec2::new(50.0 + j, 50.0));
+        if k > 50 {
+            var_in += 1.0;
+            var_out += (y.x - 50.0).powi(2);
+        }
+    }
+    assert!(var_out < 0.1 * var_in, "{var_out} vs {var_in}");
+}
+
+#[test]
+fn tuio_bundles_decode_as_tuio_and_reach_a_udp_listener() {
+    let touches = [
+        touch::TuioTouch {
+            id: 7,
+            position: DVec2::new(0.25, 0.5),
+            velocity: DVec2::ZERO,
+            surface_mm: Some(DVec3::new(1.0, 2.0, -300.0)),
+            segment: Some("ears"),
+        },
+        touch::TuioTouch {
+            id: 9,
+            position: DVec2::new(0.75, 0.1),
+            velocity: DVec2::new(0.1, 0.0),
+            surface_mm: None,
+            segment: None,
+        },
+    ];
+    let bytes = rosc::encoder::encode(&touch::tuio_bundle(42, &touches)).unwrap();
+    let listener = std::net::UdpSocket::bind("127.0.0.1:0").unwrap();
+    listener.set_read_timeout(Some(std::time::Duration::from_secs(5))).unwrap();
+    let mut sender = touch::TuioSender::new(&listener.local_addr().unwrap().to_string()).unwrap();
+    sender.send(&touches).unwrap();
+    let mut buf = [0u8; 4096];
+    let n = listener.recv(&mut buf).unwrap();
+    assert_eq!(n, bytes.len());
+    let (_, packet) = rosc::decoder::decode_udp(&buf[..n]).unwrap();
+    let rosc::OscPacket::Bundle(b) = packet else { panic!("not a bundle") };
+    let msgs: Vec<rosc::OscMessage> = b
+        .content
+        .into_iter()
+        .map(|p| match p {
+            rosc::OscPacket::Message(m) => m,
+            rosc::OscPacket::Bundle(_) => panic!("nested"),
+        })
+        .collect();
+    let cmd = |m: &rosc::OscMessage| m.args.first().and_then(|a| a.clone().string()).unwrap_or_default();
+    assert!(msgs.iter().all(|m| m.addr == "/tuio/2Dcur" || m.addr == "/shadowless/touch"));
+    let alive = msgs.iter().find(|m| cmd(m) == "alive").unwrap();
+    assert_eq!(alive.args[1..], [rosc::OscType::Int(7), rosc::OscType::Int(9)]);
+    let sets: Vec<_> = msgs.iter().filter(|m| cmd(m) == "set").collect();
+    assert_eq!(sets.len(), 2);
+    assert_eq!(sets[0].args[2], rosc::OscType::Float(0.25));
+    let extra: Vec<_> = msgs.iter().filter(|m| m.addr == "/shadowless/touch").collect();
+    assert_eq!(extra[0].args[4], rosc::OscType::String("ears".into()));
+    assert_eq!(cmd(msgs.last().unwrap()), "fseq", "fseq closes the bundle");
+    // An address that cannot be reached is a clear error, not a panic.
+    assert!(matches!(touch::TuioSender::new("no-such-host.invalid:3333"), Err(TouchError::Tuio { .. })));
+    assert!(matches!(touch::TuioSender::new("127.0.0.1"), Err(TouchError::Tuio { .. })));
+}
+
+#[test]
+fn run_labelling_finds_the_components_opencv_finds() {
+    // Random blobs and speckles, 8-connected, against OpenCV's connectedComponentsWithStats.
+    let (w, h) = (97, 61);
+    let mut s = 12345u64;
+    for density in [2u64, 10, 35, 60] {
+        let mut bin = vec![0u8; w * h];
+        for v in bin.iter_mut() {
+            s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            if (s >> 33) % 100 < density {
+                *v = 255;
+            }
+        }
+        let ours = touch::run_components(&bin, w, h);
+        let theirs = touch::opencv_components(&bin, w, h).unwrap();
+        assert_eq!(ours, theirs, "density {density} %");
+        assert!(!ours.is_empty());
+    }
+}
