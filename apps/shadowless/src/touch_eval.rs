@@ -92,22 +92,35 @@ fn f(v: &serde_json::Value) -> f64 {
     v.as_f64().unwrap_or(f64::NAN)
 }
 
-/// A planar target: its front face's centre and in-plane axes, when all of the target's faces
-/// toward the plate share one normal.
+/// A planar target: its front face's centre and in-plane axes scaled to its half-size, when all
+/// of the target's faces toward the plate share one normal.
 fn plane_frame(scene: &Scene) -> Option<(DVec3, DVec3, DVec3)> {
-    let front: Vec<_> = scene.target_elements.iter().filter(|e| e.normal.z > 0.2).collect();
-    let n = front.first()?.normal;
-    if front.iter().any(|e| e.normal.dot(n) < 0.9999) {
-        return None;
-    }
+    // Planar: one normal holds at least 90 % of the area facing the plate (a board's thin
+    // sides are the rest).
+    let facing: Vec<_> = scene.target_elements.iter().filter(|e| e.normal.z > 0.2).collect();
+    let total: f64 = facing.iter().map(|e| e.area).sum();
+    let (n, _) = facing
+        .iter()
+        .map(|e| (e.normal, facing.iter().filter(|f| f.normal.dot(e.normal) > 0.9999).map(|f| f.area).sum::<f64>()))
+        .max_by(|a, b| a.1.total_cmp(&b.1))
+        .filter(|(_, a)| *a >= 0.9 * total)?;
+    let front: Vec<_> = facing.into_iter().filter(|e| e.normal.dot(n) > 0.9999).collect();
     let area: f64 = front.iter().map(|e| e.area).sum();
     let c = front.iter().map(|e| e.center * e.area).sum::<DVec3>() / area;
     let e1 = n.cross(DVec3::Y).normalize_or(n.any_orthonormal_vector());
     let e2 = n.cross(e1);
-    Some((c, e1, e2))
+    // Half the face's extent along each axis.
+    let half = |e: DVec3| front.iter().map(|el| (el.center - c).dot(e).abs()).fold(0.0, f64::max);
+    Some((c, e1 * half(e1) / 100.0, e2 * half(e2) / 100.0))
 }
 
-/// The touch evaluation of one rig.
+/// Plane coordinates (mm) of `p` in the frame of [`plane_frame`].
+fn to_metric_plane(p: DVec3, c: DVec3, e1: DVec3, e2: DVec3) -> DVec3 {
+    DVec3::new((p - c).dot(e1.normalize()), (p - c).dot(e2.normalize()), 0.0)
+}
+
+/// The touch evaluation of one rig. Offsets below are in percent of the plane's half-size
+/// (the axes of [`plane_frame`] are scaled so): for the paper's 200 mm square, millimetres.
 fn eval_rig(spec: &str, args: &Args, config: &DetectorConfig) -> Result<serde_json::Value> {
     let flux = FluxConfig { element_mm: 8.0, ..FluxConfig::default() };
     let (rig, scene) = crate::prepare_scene(spec, None, &flux)?;
@@ -131,7 +144,8 @@ fn eval_rig(spec: &str, args: &Args, config: &DetectorConfig) -> Result<serde_js
                     let p = c + e1 * (-80.0 + 40.0 * i as f64) + e2 * (-80.0 + 40.0 * j as f64);
                     let q = DVec3::new(p.x, p.y, -p.z);
                     if let Some(px) = ir.camera.pinhole.project(q).filter(|px| ir.camera.pinhole.inside(*px)) {
-                        pairs.push((px, DVec2::new((p - c).dot(e1), (p - c).dot(e2))));
+                        let m = to_metric_plane(p, c, e1, e2);
+                        pairs.push((px, DVec2::new(m.x, m.y)));
                     }
                 }
             }
@@ -149,7 +163,7 @@ fn eval_rig(spec: &str, args: &Args, config: &DetectorConfig) -> Result<serde_js
     // Where the error is measured: in the plane's 2-D coordinates or in 3-D.
     let to_metric = |p: DVec3| -> DVec3 {
         match plane {
-            Some((c, e1, e2)) => DVec3::new((p - c).dot(e1), (p - c).dot(e2), 0.0),
+            Some((c, e1, e2)) => to_metric_plane(p, c, e1, e2),
             None => p,
         }
     };

@@ -271,15 +271,14 @@ fn simulate_ir_psf_fig9_and_appearance_write_their_figures() {
 }
 
 #[test]
-fn touch_eval_on_a_small_rig_reports_accuracy_and_hovers() {
+fn touch_eval_on_the_paper_plane_reports_accuracy_and_hovers() {
+    // The paper's plane at coarse settings (one touch per point, 8 x 8 plate samples). The
+    // detector's threshold is in DN per pixel, so it suits the paper's camera framing; a small
+    // rig framed closer shows the same edges over more pixels.
     let dir = tempfile::tempdir().unwrap();
-    let rig = dir.path().join("small.toml");
-    std::fs::write(&rig, SMALL_RIG).unwrap();
     let out = dir.path().join("eval");
     let o = shadowless()
-        .args(["touch-eval", "--rig"])
-        .arg(&rig)
-        .args(["--touches", "1", "--plate-samples", "6", "--out"])
+        .args(["touch-eval", "--rig", "paper-plane", "--touches", "1", "--plate-samples", "8", "--out"])
         .arg(&out)
         .output()
         .unwrap();
@@ -290,6 +289,7 @@ fn touch_eval_on_a_small_rig_reports_accuracy_and_hovers() {
         assert!(r[k].is_number(), "{k}: {r}");
     }
     assert_eq!(r["mapping"], "homography", "the square is planar");
-    assert!(r["recall"].as_f64().unwrap() > 0.0, "{r}");
-    assert!(out.join("small/stages/7-blobs.png").is_file());
+    assert!(r["recall"].as_f64().unwrap() >= 0.5, "{r}");
+    assert!(r["mean_error_mm"].as_f64().unwrap() < 7.6, "better than the paper: {r}");
+    assert!(out.join("paper-plane/stages/7-blobs.png").is_file());
 }
