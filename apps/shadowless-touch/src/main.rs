@@ -59,13 +59,7 @@ fn run(args: &Args) -> Result<ExitCode> {
         args.segments.is_none() || args.rig.is_some(),
         "--segments needs --rig: the segment map labels the rig's target mesh"
     );
-    let config = match &args.detector {
-        Some(p) => DetectorConfig::from_toml(
-            &std::fs::read_to_string(p).with_context(|| format!("{}: cannot read", p.display()))?,
-            &p.display().to_string(),
-        )?,
-        None => DetectorConfig::default(),
-    };
+    let config = args.detector.as_deref().map(DetectorConfig::load).transpose()?.unwrap_or_default();
     let mut source = FrameSource::open(&args.frames)?;
     let background = match &args.background {
         Some(p) => OwnedFrame::read_png(p)?,

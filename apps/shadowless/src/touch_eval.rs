@@ -49,13 +49,7 @@ pub struct Args {
 }
 
 pub fn run(args: &Args) -> Result<ExitCode> {
-    let config = match &args.detector {
-        Some(p) => DetectorConfig::from_toml(
-            &std::fs::read_to_string(p).with_context(|| format!("{}: cannot read", p.display()))?,
-            &p.display().to_string(),
-        )?,
-        None => DetectorConfig::default(),
-    };
+    let config = args.detector.as_deref().map(DetectorConfig::load).transpose()?.unwrap_or_default();
     let mut rigs = Vec::new();
     for spec in &args.rig {
         let t0 = Instant::now();

@@ -477,35 +477,33 @@ pub fn write_pdf(path: &Path, holes: &HoleGrid, mask: &Mask, cfg: &PrintConfig, 
 /// A false-colour map of the normalised ratio (blue small, red large), `px_per_mm` pixels per
 /// millimetre; holes with no light are dark gray, outside the plate white.
 pub fn write_ratio_png(path: &Path, holes: &HoleGrid, ratio: &[f32], lit: &[bool], px_per_mm: f64) -> Result<()> {
-    let w = (2.0 * holes.half[0] * px_per_mm).round().max(1.0) as usize;
-    let h = (2.0 * holes.half[1] * px_per_mm).round().max(1.0) as usize;
-    let mut rgb = vec![255u8; w * h * 3];
-    rgb.par_chunks_mut(w * 3).enumerate().for_each(|(py, row)| {
-        let y = holes.half[1] - (py as f64 + 0.5) / px_per_mm;
-        for px in 0..w {
-            let x = -holes.half[0] + (px as f64 + 0.5) / px_per_mm;
-            if let Some(id) = holes.id_at(glam::DVec2::new(x, y)) {
-                let c = if lit[id] { colormap(ratio[id]) } else { [60, 60, 60] };
-                row[px * 3..px * 3 + 3].copy_from_slice(&c);
-            }
-        }
-    });
-    write_rgb_png(path, w, h, &rgb)
+    write_plate_png(path, holes, px_per_mm, 255, |id| if lit[id] { colormap(ratio[id]) } else { [60, 60, 60] })
 }
 
 /// A small picture of a mask for figures (not for printing): covered holes black, open white,
 /// outside the plate light gray, `px_per_mm` pixels a millimetre.
 pub fn write_mask_preview_png(path: &Path, holes: &HoleGrid, mask: &Mask, px_per_mm: f64) -> Result<()> {
+    write_plate_png(path, holes, px_per_mm, 200, |id| if mask.covered(id) { [0; 3] } else { [255; 3] })
+}
+
+/// The plate as an RGB picture: each pixel the colour `colour(hole)` of the hole under it,
+/// `outside` (gray level) off the plate.
+fn write_plate_png(
+    path: &Path,
+    holes: &HoleGrid,
+    px_per_mm: f64,
+    outside: u8,
+    colour: impl Fn(usize) -> [u8; 3] + Sync,
+) -> Result<()> {
     let w = (2.0 * holes.half[0] * px_per_mm).round().max(1.0) as usize;
     let h = (2.0 * holes.half[1] * px_per_mm).round().max(1.0) as usize;
-    let mut rgb = vec![200u8; w * h * 3];
+    let mut rgb = vec![outside; w * h * 3];
     rgb.par_chunks_mut(w * 3).enumerate().for_each(|(py, row)| {
         let y = holes.half[1] - (py as f64 + 0.5) / px_per_mm;
         for px in 0..w {
             let x = -holes.half[0] + (px as f64 + 0.5) / px_per_mm;
             if let Some(id) = holes.id_at(glam::DVec2::new(x, y)) {
-                let c = if mask.covered(id) { 0 } else { 255 };
-                row[px * 3..px * 3 + 3].copy_from_slice(&[c, c, c]);
+                row[px * 3..px * 3 + 3].copy_from_slice(&colour(id));
             }
         }
     });

@@ -816,15 +816,7 @@ pub fn target_appearance(
     if radiance.len() != scene.target_elements.len() {
         return Err(OpticsError::RadianceLength { set: 0, got: radiance.len(), expected: scene.target_elements.len() });
     }
-    if let Some(o) = open
-        && o.len() != scene.holes.len()
-    {
-        return Err(OpticsError::InvalidValue {
-            field: "mask".into(),
-            value: format!("{} holes", o.len()),
-            fix: format!("the mask must have one entry per hole of the plate ({})", scene.holes.len()),
-        });
-    }
+    scene.check_mask(open)?;
     let ne = scene.target_elements.len();
     let active = scene.active_elements();
     let els = Elements::new(scene, std::slice::from_ref(&radiance.to_vec()));

@@ -158,6 +158,18 @@ impl Scene {
         Ok(scene)
     }
 
+    /// A typed error unless `open` (if given) has one entry per hole.
+    pub(crate) fn check_mask(&self, open: Option<&[bool]>) -> Result<()> {
+        match open {
+            Some(o) if o.len() != self.holes.len() => Err(OpticsError::InvalidValue {
+                field: "mask".into(),
+                value: format!("{} holes", o.len()),
+                fix: format!("the mask must have one entry per hole of the plate ({})", self.holes.len()),
+            }),
+            _ => Ok(()),
+        }
+    }
+
     /// Whether the target is convex (then the proxy cannot shadow itself).
     pub fn is_convex(&self) -> bool {
         self.convex

@@ -131,15 +131,7 @@ pub fn gather_on_proxy(
     progress: &dyn Progress,
 ) -> Result<Vec<f32>> {
     config.validate()?;
-    if let Some(o) = open
-        && o.len() != scene.holes.len()
-    {
-        return Err(OpticsError::InvalidValue {
-            field: "mask".into(),
-            value: format!("{} holes", o.len()),
-            fix: format!("the mask must have one entry per hole of the plate ({})", scene.holes.len()),
-        });
-    }
+    scene.check_mask(open)?;
     if let Some(p) = points.iter().find(|p| !(p.position.is_finite() && p.position.z > 0.0 && p.normal.is_finite())) {
         return Err(OpticsError::InvalidValue {
             field: "proxy point".into(),

@@ -164,6 +164,12 @@ impl DetectorConfig {
         Ok(())
     }
 
+    /// Read a config from a TOML file; missing keys keep their defaults.
+    pub fn load(path: &Path) -> Result<DetectorConfig> {
+        let text = std::fs::read_to_string(path).map_err(|e| TouchError::Io { path: path.to_path_buf(), source: e })?;
+        DetectorConfig::from_toml(&text, &path.display().to_string())
+    }
+
     /// Read a config from TOML text (`origin` names the file in errors); missing keys keep
     /// their defaults.
     pub fn from_toml(text: &str, origin: &str) -> Result<DetectorConfig> {
