@@ -911,13 +911,8 @@ impl DepositContext<'_> {
             }
             // Stray: where each class's ray meets the target, leaving the plate shifted by the
             // offset of the layer that deflected it.
-            let g = pair.g;
-            let (off_t, off_b) = layer_offsets(&scene.optics, g);
-            for (gc, frac, off) in [
-                (g, ts * bs, DVec2::ZERO),
-                (DVec2::new(-g.y, -g.x), td * bs, off_t),
-                (DVec2::new(g.y, g.x), ts * bd, off_b),
-            ] {
+            let offsets = layer_offsets(&scene.optics, pair.g);
+            for (gc, frac, off) in stray_classes(pair.g, (td, ts, bd, bs), offsets) {
                 if frac <= 0.0 {
                     continue;
                 }
@@ -934,6 +929,18 @@ impl DepositContext<'_> {
     }
 }
 
+/// The three stray classes of a ray of forward gnomonic direction `g` (travel per unit depth
+/// under the plate) with Eq. 2's `splits` (top deflected, top straight, bottom deflected, bottom
+/// straight) and [`layer_offsets`] `(off_t, off_b)`: for neither, top only and bottom only,
+/// the direction it continues in, its fraction, and the in-plane offset it leaves the plate with.
+pub(crate) fn stray_classes(
+    g: DVec2,
+    (td, ts, bd, bs): (f64, f64, f64, f64),
+    (off_t, off_b): (DVec2, DVec2),
+) -> [(DVec2, f64, DVec2); 3] {
+    [(g, ts * bs, DVec2::ZERO), (DVec2::new(-g.y, -g.x), td * bs, off_t), (DVec2::new(g.y, g.x), ts * bd, off_b)]
+}
+
 /// Where the three stray classes (neither, top only, bottom only) of the ray from proxy point `p`
 /// through plate point `h` meet the target, as the simulation deposits them (from the per-node
 /// direction raster); `None` where a class misses the target.
@@ -941,8 +948,7 @@ pub fn stray_landings(scene: &Scene, h: DVec2, p: DVec3, config: &FluxConfig) ->
     let mut scratch = Vec::new();
     let raster = DirectionRaster::new(&scene.target, scene.watertight(), h, config.direction_raster, &mut scratch);
     let g = DVec2::new(h.x - p.x, h.y - p.y) / p.z;
-    let (off_t, off_b) = layer_offsets(&scene.optics, g);
-    [(g, DVec2::ZERO), (DVec2::new(-g.y, -g.x), off_t), (DVec2::new(g.y, g.x), off_b)].map(|(gc, off)| {
+    stray_classes(g, (1.0, 1.0, 1.0, 1.0), layer_offsets(&scene.optics, g)).map(|(gc, _, off)| {
         shifted_depth(&raster, gc, off).map(|d| DVec3::new(h.x + off.x + gc.x * d, h.y + off.y + gc.y * d, -d))
     })
 }

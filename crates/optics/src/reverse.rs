@@ -229,11 +229,7 @@ fn gather_sample(
             l += td * bd * source(h + off, g_out, Some(depth));
         }
         if config.stray {
-            for (dir, frac, off) in [
-                (gf, ts * bs, DVec2::ZERO),
-                (DVec2::new(-gf.y, -gf.x), td * bs, off_t),
-                (DVec2::new(gf.y, gf.x), ts * bd, off_b),
-            ] {
+            for (dir, frac, off) in crate::appearance::stray_classes(gf, (td, ts, bd, bs), (off_t, off_b)) {
                 if frac <= 0.0 {
                     continue;
                 }
