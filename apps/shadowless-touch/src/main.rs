@@ -3,7 +3,9 @@
 //! up events, or sends them as TUIO 1.1, and names the touched segment.
 //!
 //! With `--rig`, camera pixels map to the target's surface through the simulated rig's geometry
-//! (the rig's default IR camera). Without it, events are in pixels only. A frame that fails is
+//! (the rig's default IR camera), and the detector's edge threshold holds per millimetre of
+//! surface ([`touch::Detector::scale_to_surface`]). Without it, events are in pixels only. A
+//! frame that fails is
 //! reported and the stream goes on.
 
 use std::path::PathBuf;
@@ -89,7 +91,10 @@ fn run(args: &Args) -> Result<ExitCode> {
                 .map(|s| s.map(|(p, face)| SurfacePoint { position: p, face: Some(face) }))
                 .collect();
             let segments = args.segments.as_ref().map(|p| SegmentMap::load(p, faces)).transpose()?;
-            (Some(Locator::new(Mapping::lookup(w, h, map)?)), segments)
+            let mapping = Mapping::lookup(w, h, map)?;
+            // Thresholds per millimetre of surface: grazing views and depth edges need more.
+            detector.scale_to_surface(&mapping.footprint_mm(w, h))?;
+            (Some(Locator::new(mapping)), segments)
         }
         None => (None, None),
     };

@@ -43,6 +43,9 @@ pub struct Args {
     /// Seed of the finger scatter and the camera noise.
     #[arg(long, default_value_t = 1)]
     seed: u64,
+    /// Also write every frame, as `RIG/frames/point-K-touch-T.png` and `point-K-hover.png`.
+    #[arg(long)]
+    all_frames: bool,
     /// Output folder (touch-eval.json, example frames and each stage of one detection).
     #[arg(long)]
     out: PathBuf,
@@ -113,6 +116,78 @@ fn to_metric_plane(p: DVec3, c: DVec3, e1: DVec3, e2: DVec3) -> DVec3 {
     DVec3::new((p - c).dot(e1.normalize()), (p - c).dot(e2.normalize()), 0.0)
 }
 
+/// Points of a curved target (with their normals) for the study, spread out by farthest-point
+/// sampling from the middle point: the user study's points must be where the projector can show a
+/// cross and the camera can see the touch. So they are drawn from a 4 mm grid of the target's
+/// plate-facing surface, where the proxy point is visible to both, within 50 deg of its
+/// normal for the camera and 60 deg for the projector, 25 px inside the frame, and lit by the
+/// LEDs (the background there at least 40 % of its 99th percentile).
+fn well_seen_points(scene: &Scene, ir: &IrRig, background: &[u8]) -> Result<Vec<(DVec3, DVec3)>> {
+    let target = &scene.target;
+    let proxy = geometry::proxy_of(target);
+    let bb = target.aabb().context("the target has no triangles")?;
+    let (tc, pc) = (geometry::RayCaster::new(target), geometry::RayCaster::new(&proxy));
+    let (projector, _) = simrig::default_viewpoint(&proxy)?;
+    let pin = &ir.camera.pinhole;
+    let sees = |eye: DVec3, q: DVec3, n: DVec3, min_cos: f64| {
+        let d = eye - q;
+        let len = d.length();
+        n.dot(d / len) > min_cos && pc.first_hit(eye, -d / len, 0.0, len - 0.5, None).is_none()
+    };
+    // Lit: the background's 5 x 5 mean there is at least 40 % of its 99th percentile.
+    let mut sorted: Vec<u8> = background.iter().copied().filter(|v| *v > 0).collect();
+    sorted.sort_unstable();
+    let bright = sorted.get(sorted.len() * 99 / 100).copied().unwrap_or(0) as f64;
+    let lit = |px: DVec2| {
+        let (x, y) = (px.x as usize, px.y as usize);
+        let sum: f64 = (y - 2..=y + 2)
+            .flat_map(|j| (x - 2..=x + 2).map(move |i| background[j * pin.width + i] as f64))
+            .sum();
+        sum / 25.0 >= 0.4 * bright
+    };
+    let mut pts = Vec::new();
+    let step = 4.0;
+    let (nx, ny) = ((bb.size().x / step) as usize, (bb.size().y / step) as usize);
+    for j in 0..=ny {
+        for i in 0..=nx {
+            let (x, y) = (bb.min.x + i as f64 * step, bb.min.y + j as f64 * step);
+            let Some(hit) = tc.first_hit(DVec3::new(x, y, bb.max.z + 1.0), DVec3::NEG_Z, 0.0, f64::INFINITY, None)
+            else {
+                continue;
+            };
+            let p = DVec3::new(x, y, bb.max.z + 1.0 - hit.t);
+            let n = target.cross(hit.triangle as usize).normalize_or(DVec3::Z);
+            let n = if n.z < 0.0 { -n } else { n };
+            let (q, nq) = (DVec3::new(p.x, p.y, -p.z), DVec3::new(n.x, n.y, -n.z));
+            let inside = pin.project(q).is_some_and(|px| {
+                px.x > 25.0
+                    && px.y > 25.0
+                    && px.x < pin.width as f64 - 25.0
+                    && px.y < pin.height as f64 - 25.0
+                    && lit(px)
+            });
+            if inside && sees(pin.position, q, nq, 50f64.to_radians().cos()) && sees(projector, q, nq, 0.5) {
+                pts.push((p, n));
+            }
+        }
+    }
+    anyhow::ensure!(pts.len() >= 12, "the camera and the projector see too little of the target ({} points)", pts.len());
+    let mean = pts.iter().map(|p| p.0).sum::<DVec3>() / pts.len() as f64;
+    let first = (0..pts.len()).min_by(|&a, &b| (pts[a].0 - mean).length().total_cmp(&(pts[b].0 - mean).length()));
+    let mut chosen = vec![first.unwrap_or(0)];
+    let mut dist: Vec<f64> = pts.iter().map(|p| (p.0 - pts[chosen[0]].0).length()).collect();
+    while chosen.len() < 12 {
+        let Some(k) = (0..pts.len()).max_by(|&a, &b| dist[a].total_cmp(&dist[b])) else { break };
+        chosen.push(k);
+        for (d, p) in dist.iter_mut().zip(&pts) {
+            *d = d.min((p.0 - pts[k].0).length());
+        }
+    }
+    // The test points are the first 8 (the middle one and seven spread out), calibration the
+    // 4 after, in the gaps.
+    Ok(chosen.into_iter().map(|k| pts[k]).collect())
+}
+
 /// The touch evaluation of one rig. Offsets below are in percent of the plane's half-size
 /// (the axes of [`plane_frame`] are scaled so): for the paper's 200 mm square, millimetres.
 fn eval_rig(spec: &str, args: &Args, config: &DetectorConfig) -> Result<serde_json::Value> {
@@ -154,6 +229,7 @@ fn eval_rig(spec: &str, args: &Args, config: &DetectorConfig) -> Result<serde_js
                 .collect(),
         )?,
     };
+    detector.scale_to_surface(&mapping.footprint_mm(w, h))?;
     // Where the error is measured: in the plane's 2-D coordinates or in 3-D.
     let to_metric = |p: DVec3| -> DVec3 {
         match plane {
@@ -161,9 +237,9 @@ fn eval_rig(spec: &str, args: &Args, config: &DetectorConfig) -> Result<serde_js
             None => p,
         }
     };
-    // The indicated points.
-    let bb = scene.target.aabb().context("the target has no triangles")?;
-    let c = bb.center();
+    // The indicated points: on a curved target, 8 test points then 4 calibration points spread
+    // over what the camera and the projector both see well.
+    let curved_points = if plane.is_none() { well_seen_points(&scene, &ir, &bg)? } else { Vec::new() };
     let targets: Vec<(DVec3, DVec3)> = match plane {
         Some((pc, e1, e2)) => {
             let mut v = Vec::new();
@@ -175,16 +251,7 @@ fn eval_rig(spec: &str, args: &Args, config: &DetectorConfig) -> Result<serde_js
             }
             v
         }
-        None => {
-            let r = 0.5 * bb.size().x.min(bb.size().y);
-            (0..8)
-                .filter_map(|k| {
-                    let a = k as f64 * std::f64::consts::FRAC_PI_4;
-                    let rho = r * 30f64.to_radians().sin();
-                    surface_under(&scene, c.x + rho * a.cos(), c.y + rho * a.sin())
-                })
-                .collect()
-        }
+        None => curved_points.iter().copied().take(8).collect(),
     };
     anyhow::ensure!(!targets.is_empty(), "rig {}: no target point lies under the plate's view", rig.name);
     // Calibration: four touches, exactly on known points away from the test points, measure the
@@ -197,22 +264,21 @@ fn eval_rig(spec: &str, args: &Args, config: &DetectorConfig) -> Result<serde_js
                 surface_under(&scene, p.x, p.y)
             })
             .collect(),
-        None => {
-            let rho = 0.5 * bb.size().x.min(bb.size().y) * 15f64.to_radians().sin();
-            (0..4)
-                .filter_map(|k| {
-                    let a = (k as f64 + 0.5) * std::f64::consts::FRAC_PI_2;
-                    surface_under(&scene, c.x + rho * a.cos(), c.y + rho * a.sin())
-                })
-                .collect()
-        }
+        None => curved_points.iter().copied().skip(8).take(4).collect(),
     };
     let (mut pairs, mut px_shift) = (Vec::new(), Vec::new());
     for (k, &(p, n)) in calib.iter().enumerate() {
         let hand = Hand::pointing(p, n, -DVec3::Y, HandPose::Touching);
         let (frame, _) = ir.frame(Some(&hand), args.seed * 7919 + k as u64, &())?;
-        let blobs =
-            detector.detect(Frame { width: w, height: h, pixels: &frame.pixels }, &format!("calibration {k}"))?;
+        let fr = Frame { width: w, height: h, pixels: &frame.pixels };
+        let blobs = if k == 0 {
+            let stages = dir.join("stages-calibration");
+            std::fs::create_dir_all(&stages)?;
+            mask::files::write_gray_png(&dir.join("calibration.png"), w, h, &frame.pixels)?;
+            detector.detect_debug(fr, "calibration 0", &stages)?
+        } else {
+            detector.detect(fr, &format!("calibration {k}"))?
+        };
         if let Some(truth) = frame.truth.first().and_then(|t| t.pixel)
             && let Some(b) = blobs
                 .iter()
@@ -232,6 +298,8 @@ fn eval_rig(spec: &str, args: &Args, config: &DetectorConfig) -> Result<serde_js
     let (mut err_mm, mut err_px, mut err_ind) = (Vec::new(), Vec::new(), Vec::new());
     let (mut touches, mut found, mut hovers, mut false_pos) = (0usize, 0usize, 0usize, 0usize);
     let mut frame_seed = args.seed * 1000;
+    // Every frame's outcome, for the JSON.
+    let mut samples = Vec::new();
     let pb = indicatif::ProgressBar::new((targets.len() * (args.touches + 1)) as u64);
     pb.set_message(format!("touch-eval {}", rig.name));
     for (k, &(indicated, n)) in targets.iter().enumerate() {
@@ -262,27 +330,50 @@ fn eval_rig(spec: &str, args: &Args, config: &DetectorConfig) -> Result<serde_js
                 }
                 detector.detect(fr, &format!("point {k} touch {t}"))?
             };
+            if args.all_frames {
+                let frames = dir.join("frames");
+                std::fs::create_dir_all(&frames)?;
+                let name = if hover { format!("point-{k}-hover.png") } else { format!("point-{k}-touch-{t}.png") };
+                mask::files::write_gray_png(&frames.join(name), w, h, &frame.pixels)?;
+            }
             pb.inc(1);
+            let truth_px = frame.truth.first().and_then(|t| t.pixel);
+            let mut sample = serde_json::json!({
+                "point": k, "hover": hover, "indicated_mm": indicated.to_array(), "contact_mm": contact.to_array(),
+                "truth_px": truth_px.map(|p| p.to_array()),
+                "blobs": blobs.iter().map(|b| serde_json::json!({"centroid_px": b.centroid.to_array(), "area_px": b.area, "peak_edge": b.peak_edge, "elongation": b.elongation})).collect::<Vec<_>>(),
+            });
             if hover {
                 hovers += 1;
                 false_pos += usize::from(!blobs.is_empty());
+                samples.push(sample);
                 continue;
             }
             touches += 1;
-            let Some(truth_px) = frame.truth.first().and_then(|t| t.pixel) else { continue };
+            let Some(truth_px) = truth_px else {
+                samples.push(sample);
+                continue;
+            };
             // The blob nearest the truth, within a finger's reach.
             let Some(b) = blobs
                 .iter()
                 .filter(|b| (b.centroid - truth_px).length() < 60.0)
                 .min_by(|a, b| (a.centroid - truth_px).length().total_cmp(&(b.centroid - truth_px).length()))
             else {
+                samples.push(sample);
                 continue;
             };
-            let Some(est) = locator.locate(b.centroid) else { continue };
+            let Some(est) = locator.locate(b.centroid) else {
+                samples.push(sample);
+                continue;
+            };
             found += 1;
             err_px.push((b.centroid + offset_px - truth_px).length());
             err_mm.push((est.position - to_metric(contact)).length());
             err_ind.push((est.position - to_metric(indicated)).length());
+            sample["error_mm"] = serde_json::json!(err_mm.last());
+            sample["error_px"] = serde_json::json!(err_px.last());
+            samples.push(sample);
         }
     }
     pb.finish_and_clear();
@@ -296,6 +387,7 @@ fn eval_rig(spec: &str, args: &Args, config: &DetectorConfig) -> Result<serde_js
     let (mi, si) = stats(&err_ind);
     Ok(serde_json::json!({
         "rig": rig.name,
+        "camera_position_mm": ir.camera.pinhole.position.to_array(),
         "mapping": if plane.is_some() { "homography" } else { "lookup map" },
         "calibration_touches": pairs.len(), "calibrated_offset_mm": locator.offset_mm.to_array(),
         "points": targets.len(), "touches": touches, "detected": found, "hovers": hovers,
@@ -305,5 +397,6 @@ fn eval_rig(spec: &str, args: &Args, config: &DetectorConfig) -> Result<serde_js
         "hover_false_positive_rate": false_pos as f64 / hovers.max(1) as f64,
         "frames": {"background": format!("{}/background.png", rig.name), "touch": format!("{}/touch.png", rig.name),
                    "hover": format!("{}/hover.png", rig.name), "stages": format!("{}/stages", rig.name)},
+        "samples": samples,
     }))
 }

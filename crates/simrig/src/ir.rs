@@ -22,7 +22,7 @@
 
 use std::f64::consts::PI;
 
-use geometry::{Mesh, Plate, RayCaster};
+use geometry::{Mesh, Plate, RayCaster, SmoothNormals};
 use glam::{DVec2, DVec3};
 use optics::{
     GatherConfig, Occluder, Progress, ProxyPoint, Scene, TargetImage, TargetSide, TargetView, gather_on_proxy,
@@ -46,6 +46,9 @@ pub struct IrLed {
     pub exponent: f64,
 }
 
+/// LEDs per array in [`IrLeds::beside_plate`].
+pub const LEDS_PER_ARRAY: usize = 30;
+
 /// The LED arrays.
 #[derive(Debug, Clone, PartialEq, serde::Serialize)]
 pub struct IrLeds {
@@ -54,15 +57,21 @@ pub struct IrLeds {
 }
 
 impl IrLeds {
-    /// The default: four 1D arrays of 8 LEDs, one along each edge of the plate, 20 mm outside
-    /// it and 10 mm under its lower face, all aimed at `aim` (the target's centre). This is
-    /// "next to the MMAP to illuminate the target object from wide directions" (Sec. 4.1).
+    /// The default: four 1D arrays of [`LEDS_PER_ARRAY`] LEDs, one along each edge of the
+    /// plate, 20 mm outside it and 10 mm under its lower face, all aimed at `aim` (the target's
+    /// centre). This is "next to the MMAP to illuminate the target object from wide
+    /// directions" (Sec. 4.1). The paper does not say how many LEDs; an 850 nm LED bar has about
+    /// 60 a metre, 30 along the plate's 488 mm edge. How many matters: each LED is a point,
+    /// and casts the hand's shadow sharp on the target. With few LEDs, a hovering hand's shadow
+    /// is a staircase of a few sharp steps, which the touch detector cannot tell from a touch;
+    /// with a bar's many, it is a smooth ramp, as the paper observed.
     pub fn beside_plate(plate: &Plate, aim: DVec3) -> IrLeds {
         let [hx, hy] = plate.half_size();
         let z = -0.5 * plate.thickness_mm - 10.0;
         let mut leds = Vec::new();
-        for i in 0..8 {
-            let f = (i as f64 + 0.5) / 8.0 * 2.0 - 1.0;
+        let n = LEDS_PER_ARRAY;
+        for i in 0..n {
+            let f = (i as f64 + 0.5) / n as f64 * 2.0 - 1.0;
             for p in [
                 DVec3::new(f * hx, -hy - 20.0, z),
                 DVec3::new(f * hx, hy + 20.0, z),
@@ -72,7 +81,8 @@ impl IrLeds {
                 leds.push(IrLed {
                     position: p,
                     axis: (aim - p).normalize_or(-DVec3::Z),
-                    intensity: 1.0e4,
+                    // 8e4 in all per array, whatever the count.
+                    intensity: 8.0e4 / n as f64,
                     exponent: 1.5,
                 });
             }
@@ -132,21 +142,91 @@ pub struct IrCamera {
 
 impl IrCamera {
     /// The default camera of a rig: 720 x 540, its lens framing the proxy (the proxy's bounding
-    /// sphere spans 85 % of the width; 10 to 69 deg horizontal field of view). It sits beside
-    /// the default projector ([`crate::Projector::for_proxy`]): turned 30 deg about the vertical
-    /// through the proxy's centre, 400 mm from that vertical, at a fifth of the centre's height
-    /// (low, to look up at the plate-facing side), looking at the centre. Exposure 1 until set, for example by
-    /// [`IrRig::auto_exposure`]; 10 electrons per DN and 1 DN of read noise.
-    pub fn for_proxy(proxy: &Mesh) -> Result<IrCamera> {
-        let (position, centre) = crate::projector::default_viewpoint(proxy)?;
-        // Lower than the projector, to see more of the plate-facing side: 400 mm out, at a fifth
-        // of the proxy centre's height.
-        let rel = DVec2::new(position.x - centre.x, position.y - centre.y).normalize_or(DVec2::NEG_Y) * 400.0;
-        let (s, c) = 30f64.to_radians().sin_cos();
-        let position = DVec3::new(centre.x + c * rel.x - s * rel.y, centre.y + s * rel.x + c * rel.y, 0.2 * centre.z);
-        let up = if (centre - position).normalize_or_zero().z.abs() > 0.9 { DVec3::Y } else { DVec3::Z };
-        // The lens frames the proxy: its bounding sphere spans 85 % of the image width.
+    /// sphere spans 85 % of the width; 10 to 69 deg horizontal field of view), looking at the
+    /// proxy's centre. Exposure 1 until set, for example by [`IrRig::auto_exposure`]; 10
+    /// electrons per DN and 1 DN of read noise.
+    ///
+    /// Where it stands is chosen as a researcher would, from candidates beside the default
+    /// projector ([`crate::Projector::for_proxy`]): turned 30 deg either way about the vertical
+    /// through the proxy's centre, so it neither blocks the projector nor stands in its beam;
+    /// outside the plate's footprint (40 mm beyond its edge, beyond the LED arrays), so it
+    /// blocks none of the light between the proxy and the plate; on the proxy's side, 20 mm or
+    /// more from the plate, 10 to 70 deg above the proxy centre's horizontal, at the least
+    /// distance that allows or 100 or 200 mm farther out.
+    ///
+    /// It takes the candidate that sees the most of the proxy's plate-facing surface, counted
+    /// as projected area (area times the cosine of the viewing angle, each face's centre
+    /// checked for visibility by ray casting). With the lens fitted to the proxy, that is what
+    /// decides how many pixels carry the target's IR image, and how obliquely. From there, a
+    /// dome's far half is seen at grazing angles, if at all: no such place looks down on the
+    /// paper's 80 mm hemisphere 300 mm under the plate steeper than about 45 deg. (Neither
+    /// does the projector light it.)
+    pub fn for_rig(proxy: &Mesh, plate: &Plate) -> Result<IrCamera> {
+        let (projector, centre) = crate::projector::default_viewpoint(proxy)?;
         let radius = proxy.aabb().map_or(100.0, |b| 0.5 * b.size().length());
+        let azimuth0 = (projector.y - centre.y).atan2(projector.x - centre.x);
+        let [hx, hy] = plate.half_size().map(|h| h + 40.0);
+        let caster = RayCaster::new(proxy);
+        // The plate-facing faces (normals toward the plate, -z on the proxy side): centre,
+        // area vector.
+        let faces: Vec<(DVec3, DVec3)> = (0..proxy.triangles.len())
+            .filter_map(|t| {
+                let a = 0.5 * proxy.cross(t);
+                let [i, j, k] = proxy.triangles[t];
+                let c = (proxy.positions[i as usize] + proxy.positions[j as usize] + proxy.positions[k as usize]) / 3.0;
+                (a.z < 0.0).then_some((c, a))
+            })
+            .collect();
+        let score = |eye: DVec3| -> f64 {
+            faces
+                .par_iter()
+                .map(|&(c, a)| {
+                    let d = eye - c;
+                    let len = d.length();
+                    let u = d / len;
+                    let cos = a.dot(u);
+                    if cos <= 0.0 {
+                        return 0.0;
+                    }
+                    // Visible when nothing of the proxy lies between the face and the eye.
+                    let blocked = caster.first_hit(eye, -u, 0.0, len - 1e-3 * len.max(1.0), None).is_some();
+                    if blocked { 0.0 } else { cos }
+                })
+                .sum()
+        };
+        let mut candidates = Vec::new();
+        for turn in [30f64, -30.0] {
+            let a = azimuth0 + turn.to_radians();
+            let dir = DVec2::new(a.cos(), a.sin());
+            // The least distance from the centre's vertical that leaves the footprint.
+            let tx = if dir.x.abs() > 1e-9 { ((hx * dir.x.signum()) - centre.x) / dir.x } else { f64::INFINITY };
+            let ty = if dir.y.abs() > 1e-9 { ((hy * dir.y.signum()) - centre.y) / dir.y } else { f64::INFINITY };
+            let d_min = tx.min(ty).max(0.0).max(1.8 * radius);
+            for extra in [0.0, 100.0, 200.0] {
+                let d = d_min + extra;
+                for elevation in (1..=7).map(|k| (10.0 * k as f64).to_radians()) {
+                    let z = centre.z - d * elevation.tan();
+                    if z >= 20.0 + 0.5 * plate.thickness_mm {
+                        candidates.push(DVec3::new(centre.x + d * dir.x, centre.y + d * dir.y, z));
+                    }
+                }
+            }
+        }
+        let mut best: Option<(f64, DVec3)> = None;
+        for eye in candidates {
+            let s = score(eye);
+            if best.is_none_or(|(b, _)| s > b * (1.0 + 1e-9)) {
+                best = Some((s, eye));
+            }
+        }
+        let Some((_, position)) = best else {
+            return Err(SimError::InvalidValue {
+                field: "ir_camera position".into(),
+                value: format!("proxy centre {centre:?}"),
+                fix: "the proxy must lie farther from the plate for the IR camera to see it".into(),
+            });
+        };
+        let up = if (centre - position).normalize_or_zero().z.abs() > 0.9 { DVec3::Y } else { DVec3::Z };
         let hfov = (2.0 * (radius / (0.85 * (centre - position).length())).atan()).clamp(10f64.to_radians(), 1.2);
         Ok(IrCamera {
             pinhole: Pinhole::looking_at(position, centre, up, 720, 540, hfov)?,
@@ -220,13 +300,19 @@ pub struct IrRig<'a> {
     proxy: Mesh,
     /// `(pixel index, proxy point, proxy face)` for each camera pixel that sees the proxy.
     seen: Vec<(usize, ProxyPoint, u32)>,
+    /// The target's shading normals.
+    target_normals: SmoothNormals,
 }
+
+/// Surfaces are shaded with normals interpolated across edges sharper than this, not facet by
+/// facet ([`SmoothNormals`]): meshes are taken as tessellations of smooth objects.
+pub const SHADING_CREASE_DEG: f64 = 30.0;
 
 impl<'a> IrRig<'a> {
     /// The IR side of `scene` with the default LEDs and camera.
     pub fn new(scene: &'a Scene, gather: GatherConfig) -> Result<IrRig<'a>> {
         let proxy = geometry::proxy_of(&scene.target);
-        let camera = IrCamera::for_proxy(&proxy)?;
+        let camera = IrCamera::for_rig(&proxy, &scene.plate)?;
         let aim = scene.target.aabb().map_or(DVec3::new(0.0, 0.0, -200.0), |b| b.center());
         let leds = IrLeds::beside_plate(&scene.plate, aim);
         IrRig::with(scene, camera, leds, IrMaterials::default(), gather)
@@ -252,8 +338,10 @@ impl<'a> IrRig<'a> {
             }
         }
         let proxy = geometry::proxy_of(&scene.target);
-        let seen = camera_hits(&camera.pinhole, &proxy);
-        Ok(IrRig { scene, leds, camera, materials, gather, open: None, proxy, seen })
+        let crease = SHADING_CREASE_DEG.to_radians();
+        let seen = camera_hits(&camera.pinhole, &proxy, &SmoothNormals::new(&proxy, crease));
+        let target_normals = SmoothNormals::new(&scene.target, crease);
+        Ok(IrRig { scene, leds, camera, materials, gather, open: None, proxy, seen, target_normals })
     }
 
     /// How many camera pixels see the proxy.
@@ -276,7 +364,7 @@ impl<'a> IrRig<'a> {
     /// The proxy's radiance in each camera pixel (row-major; 0 where the camera sees no proxy),
     /// noise-free, with `hand` (if any) on the target side.
     pub fn radiance(&self, hand: Option<&Hand>, progress: &dyn Progress) -> Result<Vec<f32>> {
-        let side = LitTargetSide::new(self.scene, &self.leds, &self.materials, hand);
+        let side = LitTargetSide::new(self.scene, &self.target_normals, &self.leds, &self.materials, hand);
         let points: Vec<ProxyPoint> = self.seen.iter().map(|s| s.1).collect();
         let e = gather_on_proxy(self.scene, &points, &side, self.open.as_deref(), &self.gather, progress)?;
         let mut out = vec![0f32; self.camera.pinhole.width * self.camera.pinhole.height];
@@ -347,8 +435,9 @@ impl<'a> IrRig<'a> {
     }
 }
 
-/// The proxy point each camera pixel sees (pixel centres), with the normal facing the camera.
-fn camera_hits(pin: &Pinhole, proxy: &Mesh) -> Vec<(usize, ProxyPoint, u32)> {
+/// The proxy point each camera pixel sees (pixel centres), with its shading normal facing the
+/// camera.
+fn camera_hits(pin: &Pinhole, proxy: &Mesh, normals: &SmoothNormals) -> Vec<(usize, ProxyPoint, u32)> {
     let caster = RayCaster::new(proxy);
     (0..pin.width * pin.height)
         .into_par_iter()
@@ -357,8 +446,9 @@ fn camera_hits(pin: &Pinhole, proxy: &Mesh) -> Vec<(usize, ProxyPoint, u32)> {
             let u = pin.ray(p);
             let hit = caster.first_hit(pin.position, u, 0.0, f64::INFINITY, None)?;
             let q = pin.position + u * hit.t;
-            let n = proxy.cross(hit.triangle as usize).normalize_or_zero();
-            let n = if n.dot(u) > 0.0 { -n } else { n };
+            let flat = proxy.cross(hit.triangle as usize);
+            let n = normals.at(proxy, hit.triangle as usize, q);
+            let n = if flat.dot(u) > 0.0 { -n } else { n };
             (q.z > 0.0 && n != DVec3::ZERO).then_some((i, ProxyPoint { position: q, normal: n }, hit.triangle))
         })
         .collect()
@@ -398,7 +488,13 @@ impl CapsuleTexture {
 }
 
 impl LitTargetSide {
-    fn new(scene: &Scene, leds: &IrLeds, materials: &IrMaterials, hand: Option<&Hand>) -> LitTargetSide {
+    fn new(
+        scene: &Scene,
+        normals: &SmoothNormals,
+        leds: &IrLeds,
+        materials: &IrMaterials,
+        hand: Option<&Hand>,
+    ) -> LitTargetSide {
         let occluder = hand.map(Hand::occluder);
         let target = &scene.target;
         let bb = target.aabb().unwrap_or(geometry::Aabb { min: DVec3::ZERO, max: DVec3::ONE });
@@ -419,8 +515,9 @@ impl LitTargetSide {
                     return (0.0, false);
                 };
                 let p = DVec3::new(c.x, c.y, z_top - hit.t);
-                let n = target.cross(hit.triangle as usize).normalize_or(DVec3::Z);
-                let n = if n.z < 0.0 { -n } else { n };
+                let flat = target.cross(hit.triangle as usize);
+                let n = normals.at(target, hit.triangle as usize, p);
+                let n = if flat.z < 0.0 { -n } else { n };
                 let o = p + n * (1e-6 * scale);
                 let e = leds.irradiance(p, n, &|_, led| {
                     hand_blocks(o, led) || (!convex && caster.any_hit(o, led - o, 1e-9, 1.0, Some(hit.triangle)))

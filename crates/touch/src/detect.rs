@@ -102,6 +102,12 @@ pub struct DetectorConfig {
     pub max_area_px: i32,
     /// Largest bounding-box aspect ratio (long side over short side).
     pub max_aspect: f64,
+    /// Largest elongation ([`Blob::elongation`]), in any orientation. A fingertip's outline
+    /// is a short arc (3 to 6); the straight edge of a hand's shadow is a long stroke. Each LED
+    /// is a point, so where an edge of the hand runs parallel to an LED array, its shadow
+    /// on the target is sharp however far the hand is, and a threshold on sharpness alone
+    /// takes it for a touch.
+    pub max_elongation: f64,
 }
 
 impl Default for DetectorConfig {
@@ -111,13 +117,14 @@ impl Default for DetectorConfig {
             min_background: 50.0,
             border_px: 6,
             smooth_passes: 0,
-            edge_threshold: 4.0,
+            edge_threshold: 5.0,
             close_px: 0,
             open_px: 0,
             merge_px: 3,
-            min_area_px: 12,
+            min_area_px: 16,
             max_area_px: 4000,
             max_aspect: 8.0,
+            max_elongation: 10.0,
         }
     }
 }
@@ -161,6 +168,9 @@ impl DetectorConfig {
         if !(self.max_aspect.is_finite() && self.max_aspect >= 1.0) {
             return bad("max_aspect", self.max_aspect.to_string(), "must be >= 1");
         }
+        if !(self.max_elongation >= 1.0) {
+            return bad("max_elongation", self.max_elongation.to_string(), "must be >= 1 (inf: no limit)");
+        }
         Ok(())
     }
 
@@ -193,8 +203,11 @@ pub struct Blob {
     pub area: i32,
     /// Bounding box `(x, y, width, height)` (pixels).
     pub bbox: [i32; 4],
-    /// Largest edge magnitude in the blob.
+    /// Largest edge magnitude in the blob (DN per pixel at `flat_level`).
     pub peak_edge: f32,
+    /// How elongated the blob is, in any orientation: the square root of the ratio of its
+    /// pixels' principal variances (1 for a ring, several for a straight stroke).
+    pub elongation: f32,
 }
 
 /// The pipeline, with its buffers kept between frames.
@@ -350,6 +363,47 @@ impl Detector {
         Ok(d)
     }
 
+    /// Hold edges to one threshold per millimetre of surface rather than per pixel, given each
+    /// pixel's surface footprint (`footprint_mm`, row-major over the frame, as from
+    /// [`crate::Mapping::footprint_mm`]). Where a pixel spans more surface than the median
+    /// pixel of the valid region, its edge magnitude is scaled down by the ratio, so it needs
+    /// that much more contrast; pixels spanning less keep theirs.
+    ///
+    /// Why: a slow brightness change across the surface (the broad shadow of a hovering hand)
+    /// is steep in pixels where the camera sees the surface at a grazing angle, and a depth
+    /// edge (one part of the target in front of another) joins surface points far apart. Both
+    /// pass a threshold in pixels without any sharp edge on the surface. Pixels with an
+    /// infinite or non-finite footprint (no surface next to them) are ignored.
+    pub fn scale_to_surface(&mut self, footprint_mm: &[f32]) -> Result<()> {
+        let (w, h) = self.size;
+        if footprint_mm.len() != w * h {
+            return Err(TouchError::BadFrame {
+                frame: "surface footprint".into(),
+                reason: format!("{} values", footprint_mm.len()),
+                fix: format!("one value per pixel of the {w} x {h} frame"),
+            });
+        }
+        let (x0, y0, rw, rh) = self.roi;
+        let at = |k: usize| footprint_mm[(y0 + k / rw) * w + x0 + k % rw];
+        let mut used: Vec<f32> =
+            (0..rw * rh).filter(|&k| self.gain[k] != 0).map(at).filter(|f| f.is_finite() && *f > 0.0).collect();
+        if used.is_empty() {
+            return Err(TouchError::BadFrame {
+                frame: "surface footprint".into(),
+                reason: "no finite footprint over the valid region".into(),
+                fix: "the mapping must cover the pixels that see the proxy".into(),
+            });
+        }
+        let mid = used.len() / 2;
+        let (_, &mut median, _) = used.select_nth_unstable_by(mid, f32::total_cmp);
+        for k in 0..rw * rh {
+            let f = at(k);
+            let factor = if f.is_finite() && f > 0.0 { (median / f).min(1.0) } else if f == 0.0 { 1.0 } else { 0.0 };
+            self.gain[k] = (self.gain[k] as f32 * factor).round() as u16;
+        }
+        Ok(())
+    }
+
     /// The settings.
     pub fn config(&self) -> &DetectorConfig {
         &self.config
@@ -407,7 +461,7 @@ impl Detector {
         }
         dump(&self.blur, "3-smoothed")?;
         // Edge magnitude of the flat-fielded frame, thresholded, in one pass.
-        let threshold = c.edge_threshold.min(255.0) as u8;
+        let threshold = (c.edge_threshold * EDGE_STEPS_PER_DN).round().min(255.0) as u8;
         sobel_flat_threshold(
             self.blur.data_bytes().cv("smoothed")?,
             &self.gain,
@@ -420,7 +474,7 @@ impl Detector {
         );
         if debug.is_some() {
             let mut shown = Mat::default();
-            self.mag.convert_to(&mut shown, core::CV_8U, 8.0, 0.0).cv("edges image")?;
+            self.mag.convert_to(&mut shown, core::CV_8U, 8.0 / EDGE_STEPS_PER_DN, 0.0).cv("edges image")?;
             dump(&shown, "4-edges")?;
         }
         dump(&self.bin, "5-threshold")?;
@@ -468,6 +522,7 @@ impl Detector {
                 || comp.area > c.max_area_px as u32
                 || aspect > c.max_aspect
                 || comp.w <= 0.0
+                || comp.elongation() > c.max_elongation
             {
                 continue;
             }
@@ -477,7 +532,8 @@ impl Detector {
                 centroid: DVec2::new(comp.wx / comp.w + x0 as f64, comp.wy / comp.w + y0 as f64),
                 area: comp.area as i32,
                 bbox: [(comp.x0 + x0) as i32, (comp.y0 + y0) as i32, w as i32, h as i32],
-                peak_edge: comp.peak as f32,
+                peak_edge: (comp.peak as f64 / EDGE_STEPS_PER_DN) as f32,
+                elongation: comp.elongation() as f32,
             });
         }
         if let Some(dir) = debug {
@@ -523,6 +579,8 @@ pub(crate) struct Component {
     pub(crate) w: f64,
     pub(crate) wx: f64,
     pub(crate) wy: f64,
+    /// Unweighted sums of x, y, x^2, y^2, x y over the pixel centres (for the shape).
+    pub(crate) m: [f64; 5],
     /// Largest weight.
     pub(crate) peak: u8,
     /// Its runs `(row, x start, x end)`.
@@ -601,6 +659,7 @@ pub(crate) fn label_runs(bin: &[u8], weights: &[u8], width: usize, height: usize
                 w: 0.0,
                 wx: 0.0,
                 wy: 0.0,
+                m: [0.0; 5],
                 peak: 0,
                 runs: Vec::new(),
             });
@@ -618,9 +677,34 @@ pub(crate) fn label_runs(bin: &[u8], weights: &[u8], width: usize, height: usize
             c.wy += wt * (y as f64 + 0.5);
             c.peak = c.peak.max(m);
         }
+        // Run sums of x and x^2 over centres s + 0.5 .. e - 0.5, in closed form.
+        let (n, yc) = ((e - s) as f64, y as f64 + 0.5);
+        let (a, b) = (s as f64, e as f64);
+        let sx = 0.5 * (b * b - a * a);
+        let sxx = (b * b * b - a * a * a) / 3.0 - n / 12.0;
+        c.m[0] += sx;
+        c.m[1] += n * yc;
+        c.m[2] += sxx;
+        c.m[3] += n * yc * yc;
+        c.m[4] += sx * yc;
         c.runs.push((y, s, e));
     }
     out
+}
+
+impl Component {
+    /// Elongation: the square root of the ratio of the pixel positions' principal variances
+    /// (1 for a disc or a ring, about length / (width / sqrt 3) for a straight stroke), in any
+    /// orientation, unlike the bounding box's aspect ratio.
+    pub(crate) fn elongation(&self) -> f64 {
+        let n = self.area as f64;
+        let (mx, my) = (self.m[0] / n, self.m[1] / n);
+        // Each pixel is a unit square: add its own variance, 1/12 a side (x already has it).
+        let (vxx, vyy, vxy) = (self.m[2] / n - mx * mx, self.m[3] / n - my * my + 1.0 / 12.0, self.m[4] / n - mx * my);
+        let tr = 0.5 * (vxx + vyy);
+        let d = (0.25 * (vxx - vyy).powi(2) + vxy * vxy).sqrt();
+        ((tr + d) / (tr - d).max(1e-12)).sqrt()
+    }
 }
 
 /// The components' `(area, bounding box)` by OpenCV's `connectedComponentsWithStats`, sorted:
@@ -657,8 +741,12 @@ pub fn run_components(bin: &[u8], width: usize, height: usize) -> Vec<(u32, [usi
     v
 }
 
-/// The edge magnitude `(|gx| + |gy|)`, scaled so that a unit ramp gives 1 (the brightness
-/// change per pixel), times the flat-field `gain` (8.8 fixed point). The filter is 7 x 7
+/// Edge magnitudes are stored as `u8` in quarters of a DN per pixel: a ramp of 1 DN a pixel
+/// reads 4, and 63.75 DN a pixel saturates.
+pub const EDGE_STEPS_PER_DN: f64 = 4.0;
+
+/// The edge magnitude `(|gx| + |gy|)`, scaled so that a unit ramp gives
+/// [`EDGE_STEPS_PER_DN`] (the brightness change per pixel, in quarter DN), times the flat-field `gain` (8.8 fixed point). The filter is 7 x 7
 /// Sobel-like: binomial smoothing `1 6 15 20 15 6 1` across (sigma 1.22 px), derivative
 /// `1 4 5 0 -5 -4 -1` along, each the 5 x 5 Sobel's convolved with `1 2 1`. It goes into `mag`
 /// (saturated to 255), and `bin` is 255 where it exceeds `threshold`. The three-pixel border
@@ -726,10 +814,8 @@ pub fn sobel_flat_threshold(
             let gx = (s6[x] - s0[x]) + 4 * (s5[x] - s1[x]) + 5 * (s4[x] - s2[x]);
             let gy = (t0[x] + t6[x]) + 6 * (t1[x] + t5[x]) + 15 * (t2[x] + t4[x]) + 20 * t3[x];
             let sum = gx.unsigned_abs() + gy.unsigned_abs();
-            // A unit ramp gives 32 * 64 / 16 = 128 each: (sum / 128) * (gain / 256), as the
-            // high half of the 16 x 16 product, doubled.
-            let v = ((((sum as u32) * (gn[x] as u32)) >> 16) as u16) << 1;
-            let v = v.min(255) as u8;
+            // A unit ramp gives 32 * 64 / 16 = 128 each: 4 * (sum / 128) * (gain / 256).
+            let v = (((sum as u32) * (gn[x] as u32)) >> 13).min(255) as u8;
             m[x] = v;
             bn[x] = if v > threshold { 255 } else { 0 };
         }
@@ -793,6 +879,9 @@ fn merge_near(mut comps: Vec<Component>, gap: usize) -> Vec<Component> {
                     a.wx += b.wx;
                     a.wy += b.wy;
                     a.peak = a.peak.max(b.peak);
+                    for (x, y) in a.m.iter_mut().zip(b.m) {
+                        *x += y;
+                    }
                     a.runs.extend(b.runs);
                     merged = true;
                     break 'outer;

@@ -165,6 +165,28 @@ impl Mapping {
         Mapping::lookup(width, height, points)
     }
 
+    /// Per pixel of a `width x height` frame (row-major): how many millimetres of surface the
+    /// pixel spans, the larger of its two central differences (the foreshortened direction).
+    /// Infinite where the mapping does not cover a neighbour. At a depth edge of a lookup map
+    /// the neighbours lie on different surfaces, and the span is large.
+    pub fn footprint_mm(&self, width: usize, height: usize) -> Vec<f32> {
+        let mut out = Vec::with_capacity(width * height);
+        for j in 0..height {
+            for i in 0..width {
+                let c = DVec2::new(i as f64 + 0.5, j as f64 + 0.5);
+                let at = |d: DVec2| self.map(c + d).map(|s| s.position);
+                let span = |a: Option<DVec3>, b: Option<DVec3>| match (a, b) {
+                    (Some(a), Some(b)) => (a - b).length(),
+                    _ => f64::INFINITY,
+                };
+                let sx = span(at(DVec2::new(0.5, 0.0)), at(DVec2::new(-0.5, 0.0)));
+                let sy = span(at(DVec2::new(0.0, 0.5)), at(DVec2::new(0.0, -0.5)));
+                out.push(sx.max(sy) as f32);
+            }
+        }
+        out
+    }
+
     /// The surface point at continuous pixel coordinates `p`, if the mapping covers it.
     pub fn map(&self, p: DVec2) -> Option<SurfacePoint> {
         match self {
