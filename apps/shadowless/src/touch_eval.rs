@@ -140,9 +140,8 @@ fn well_seen_points(scene: &Scene, ir: &IrRig, background: &[u8]) -> Result<Vec<
     let bright = sorted.get(sorted.len() * 99 / 100).copied().unwrap_or(0) as f64;
     let lit = |px: DVec2| {
         let (x, y) = (px.x as usize, px.y as usize);
-        let sum: f64 = (y - 2..=y + 2)
-            .flat_map(|j| (x - 2..=x + 2).map(move |i| background[j * pin.width + i] as f64))
-            .sum();
+        let sum: f64 =
+            (y - 2..=y + 2).flat_map(|j| (x - 2..=x + 2).map(move |i| background[j * pin.width + i] as f64)).sum();
         sum / 25.0 >= 0.4 * bright
     };
     let mut pts = Vec::new();
@@ -171,7 +170,11 @@ fn well_seen_points(scene: &Scene, ir: &IrRig, background: &[u8]) -> Result<Vec<
             }
         }
     }
-    anyhow::ensure!(pts.len() >= 12, "the camera and the projector see too little of the target ({} points)", pts.len());
+    anyhow::ensure!(
+        pts.len() >= 12,
+        "the camera and the projector see too little of the target ({} points)",
+        pts.len()
+    );
     let mean = pts.iter().map(|p| p.0).sum::<DVec3>() / pts.len() as f64;
     let first = (0..pts.len()).min_by(|&a, &b| (pts[a].0 - mean).length().total_cmp(&(pts[b].0 - mean).length()));
     let mut chosen = vec![first.unwrap_or(0)];

@@ -93,7 +93,9 @@ mod tests {
         let (smooth, flat) = (smooth / n, flat_sum / n);
         assert!(smooth < 0.5 * flat, "smooth {smooth} flat {flat}");
         // The base (90 deg from the rim's faces) stays flat.
-        let base = (0..dome.triangles.len()).find(|&t| dome.cross(t).z < 0.0 && dome.corners(t).iter().all(|p| p.z.abs() < 1e-9)).unwrap();
+        let base = (0..dome.triangles.len())
+            .find(|&t| dome.cross(t).z < 0.0 && dome.corners(t).iter().all(|p| p.z.abs() < 1e-9))
+            .unwrap();
         let [a, b, c] = dome.corners(base);
         assert!(normals.at(&dome, base, (a + b + c) / 3.0).angle_between(DVec3::NEG_Z) < 1e-9);
         let board = targets::board(20.0, 20.0, 3.0);

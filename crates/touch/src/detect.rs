@@ -168,7 +168,7 @@ impl DetectorConfig {
         if !(self.max_aspect.is_finite() && self.max_aspect >= 1.0) {
             return bad("max_aspect", self.max_aspect.to_string(), "must be >= 1");
         }
-        if !(self.max_elongation >= 1.0) {
+        if self.max_elongation.is_nan() || self.max_elongation < 1.0 {
             return bad("max_elongation", self.max_elongation.to_string(), "must be >= 1 (inf: no limit)");
         }
         Ok(())
@@ -398,7 +398,13 @@ impl Detector {
         let (_, &mut median, _) = used.select_nth_unstable_by(mid, f32::total_cmp);
         for k in 0..rw * rh {
             let f = at(k);
-            let factor = if f.is_finite() && f > 0.0 { (median / f).min(1.0) } else if f == 0.0 { 1.0 } else { 0.0 };
+            let factor = if f.is_finite() && f > 0.0 {
+                (median / f).min(1.0)
+            } else if f == 0.0 {
+                1.0
+            } else {
+                0.0
+            };
             self.gain[k] = (self.gain[k] as f32 * factor).round() as u16;
         }
         Ok(())
@@ -699,8 +705,9 @@ impl Component {
     pub(crate) fn elongation(&self) -> f64 {
         let n = self.area as f64;
         let (mx, my) = (self.m[0] / n, self.m[1] / n);
-        // Each pixel is a unit square: add its own variance, 1/12 a side (x already has it).
-        let (vxx, vyy, vxy) = (self.m[2] / n - mx * mx, self.m[3] / n - my * my + 1.0 / 12.0, self.m[4] / n - mx * my);
+        // Each pixel is a unit square: add its own variance, 1/12 a side.
+        let (vxx, vyy, vxy) =
+            (self.m[2] / n - mx * mx + 1.0 / 12.0, self.m[3] / n - my * my + 1.0 / 12.0, self.m[4] / n - mx * my);
         let tr = 0.5 * (vxx + vyy);
         let d = (0.25 * (vxx - vyy).powi(2) + vxy * vxy).sqrt();
         ((tr + d) / (tr - d).max(1e-12)).sqrt()

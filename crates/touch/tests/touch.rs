@@ -279,3 +279,102 @@ fn run_labelling_finds_the_components_opencv_finds() {
         assert!(!ours.is_empty());
     }
 }
+
+/// A sharp straight step across the frame (the shadow edge of a hand parallel to an LED
+/// array), darker beyond the line `x + y = 170`, with seeded noise.
+fn straight_step(noise_seed: u64) -> Vec<u8> {
+    let with_disc = disc(DVec2::new(-100.0, -100.0), 0.0, 3.0, noise_seed);
+    with_disc
+        .iter()
+        .enumerate()
+        .map(|(i, &v)| {
+            let (x, y) = ((i % W) as f64 + 0.5, (i / W) as f64 + 0.5);
+            if x + y > 170.0 { v - 80 } else { v }
+        })
+        .collect()
+}
+
+#[test]
+fn a_long_straight_edge_is_no_touch_and_elongation_matches_the_pixels_covariance() {
+    let frame = straight_step(5);
+    // Without the elongation limit the edge is one blob.
+    let bg = vec![200u8; W * H];
+    let open = DetectorConfig { max_elongation: f64::INFINITY, ..DetectorConfig::default() };
+    let mut d = Detector::new(open, W, H, Some(Frame { width: W, height: H, pixels: &bg })).unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let blobs = d.detect_debug(Frame { width: W, height: H, pixels: &frame }, "step", dir.path()).unwrap();
+    assert_eq!(blobs.len(), 1, "{blobs:?}");
+    // Its elongation from the kept pixels, by brute force over the debug image.
+    // (The stages cover the valid region, the frame less its border.)
+    let img = touch::OwnedFrame::read_png(&dir.path().join("7-blobs.png")).unwrap();
+    let pts: Vec<DVec2> = img
+        .pixels
+        .iter()
+        .enumerate()
+        .filter(|(_, v)| **v == 255)
+        .map(|(i, _)| DVec2::new((i % img.width) as f64 + 0.5, (i / img.width) as f64 + 0.5))
+        .collect();
+    let n = pts.len() as f64;
+    let m = pts.iter().copied().sum::<DVec2>() / n;
+    let (mut sxx, mut syy, mut sxy) = (0.0, 0.0, 0.0);
+    for p in &pts {
+        let q = *p - m;
+        sxx += q.x * q.x / n;
+        syy += q.y * q.y / n;
+        sxy += q.x * q.y / n;
+    }
+    // Each pixel is a unit square.
+    let (sxx, syy) = (sxx + 1.0 / 12.0, syy + 1.0 / 12.0);
+    let (tr, det) = (sxx + syy, sxx * syy - sxy * sxy);
+    let l1 = 0.5 * tr + (0.25 * tr * tr - det).sqrt();
+    let l2 = 0.5 * tr - (0.25 * tr * tr - det).sqrt();
+    let brute = (l1 / l2).sqrt();
+    assert!(((blobs[0].elongation as f64) - brute).abs() < 1e-3 * brute, "{} vs {brute}", blobs[0].elongation);
+    // A diagonal stroke: its bounding box is nearly square, its elongation is large.
+    assert!(brute > 15.0, "{brute}");
+    let [_, _, bw, bh] = blobs[0].bbox;
+    assert!((bw.max(bh) as f64 / bw.min(bh) as f64) < 2.0);
+    // With the default limit it is rejected, while a fingertip's ring (1) is kept.
+    let mut d = detector();
+    assert!(d.detect(Frame { width: W, height: H, pixels: &frame }, "step").unwrap().is_empty());
+    let ring = disc(DVec2::new(100.0, 70.0), 0.0, 3.0, 6);
+    let kept = d.detect(Frame { width: W, height: H, pixels: &ring }, "ring").unwrap();
+    assert_eq!(kept.len(), 1);
+    assert!(kept[0].elongation < 1.3, "{}", kept[0].elongation);
+}
+
+#[test]
+fn footprints_follow_the_mapping_and_scale_the_threshold_per_millimetre() {
+    // A homography of 0.5 mm a pixel: every footprint is 0.5.
+    let h = Mapping::Homography([0.5, 0.0, 3.0, 0.0, 0.5, -2.0, 0.0, 0.0, 1.0]);
+    let f = h.footprint_mm(W, H);
+    assert!(f.iter().all(|v| (*v - 0.5).abs() < 1e-6));
+    // A lookup map with a depth step between columns 99 and 100: large there, 1 elsewhere.
+    let points = (0..W * H)
+        .map(|i| {
+            let (x, y) = ((i % W) as f64, (i / W) as f64);
+            Some(touch::SurfacePoint { position: DVec3::new(x, y, if x < 100.0 { 0.0 } else { 60.0 }), face: None })
+        })
+        .collect();
+    let f = Mapping::lookup(W, H, points).unwrap().footprint_mm(W, H);
+    assert!((f[50 * W + 40] - 1.0).abs() < 1e-6);
+    assert!(f[50 * W + 99] > 20.0 && f[50 * W + 100] > 20.0, "{} {}", f[50 * W + 99], f[50 * W + 100]);
+    // The disc's sharp edge is a touch where pixels span the median footprint, and not where
+    // they span six times it (a grazing view: the same edge is six times less steep per mm).
+    let c = DVec2::new(100.0, 70.0);
+    let frame = disc(c, 0.0, 3.0, 7);
+    let mut even = detector();
+    even.scale_to_surface(&vec![1.0; W * H]).unwrap();
+    assert_eq!(even.detect(Frame { width: W, height: H, pixels: &frame }, "even").unwrap().len(), 1);
+    let grazing: Vec<f32> = (0..W * H)
+        .map(|i| {
+            let p = DVec2::new((i % W) as f64 + 0.5, (i / W) as f64 + 0.5);
+            if (p - c).length() < 40.0 { 6.0 } else { 1.0 }
+        })
+        .collect();
+    let mut d = detector();
+    d.scale_to_surface(&grazing).unwrap();
+    assert!(d.detect(Frame { width: W, height: H, pixels: &frame }, "grazing").unwrap().is_empty());
+    // A footprint of the wrong size is an error.
+    assert!(matches!(d.scale_to_surface(&[1.0; 3]), Err(TouchError::BadFrame { .. })));
+}
