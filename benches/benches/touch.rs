@@ -31,7 +31,8 @@ fn pipeline(c: &mut Criterion) {
     let mut det =
         Detector::new(DetectorConfig::default(), w, h, Some(Frame { width: w, height: h, pixels: &bg })).unwrap();
     let found = det.detect(Frame { width: w, height: h, pixels: &frame }, "bench").unwrap();
-    eprintln!("touch bench: {} blobs in the three-finger frame", found.len());
+    let (_, _, rw, rh) = det.region();
+    eprintln!("touch bench: {} blobs in the three-finger frame, region {rw} x {rh} px", found.len());
     let mut tracker = Tracker::new(TrackerConfig::default());
     let mut t = 0.0;
     c.bench_function("touch/frame_720x540_three_fingers_one_core", |b| {

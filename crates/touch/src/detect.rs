@@ -219,8 +219,8 @@ pub struct Detector {
     /// The region processed: the bounding box of the valid region (the whole frame without a
     /// background), as `(x, y, width, height)`.
     roi: (usize, usize, usize, usize),
-    /// Per pixel of the region: `flat_level / background` in 8.8 fixed point, 0 outside the
-    /// valid region (256 everywhere without a background).
+    /// Per pixel of the region: `flat_level / background` in 5.11 fixed point (so at most
+    /// 32), 0 outside the valid region (2048 everywhere without a background).
     gain: Vec<u16>,
     /// Per row of the region: the columns `[first, last)` where the gain is non-zero.
     spans: Vec<(usize, usize)>,
@@ -330,11 +330,11 @@ impl Detector {
                     b.iter()
                         .zip(v)
                         .map(|(&b, &v)| {
-                            if v != 0 { (config.flat_level / b as f64 * 256.0).round().min(65535.0) as u16 } else { 0 }
+                            if v != 0 { (config.flat_level / b as f64 * GAIN_ONE).round().min(65535.0) as u16 } else { 0 }
                         })
                         .collect()
                 }
-                None => vec![256; rw * rh],
+                None => vec![GAIN_ONE as u16; rw * rh],
             };
         let spans = gain
             .chunks(rw)
@@ -408,6 +408,11 @@ impl Detector {
             self.gain[k] = (self.gain[k] as f32 * factor).round() as u16;
         }
         Ok(())
+    }
+
+    /// The region processed, `(x, y, width, height)`: the valid region's bounding box.
+    pub fn region(&self) -> (usize, usize, usize, usize) {
+        self.roi
     }
 
     /// The settings.
@@ -748,12 +753,16 @@ pub fn run_components(bin: &[u8], width: usize, height: usize) -> Vec<(u32, [usi
     v
 }
 
+/// The flat-field gain's fixed point: 1.0 reads 2048 (5.11 bits), so the edge pass scales by
+/// it with one 16 x 16 bit high multiply.
+const GAIN_ONE: f64 = 2048.0;
+
 /// Edge magnitudes are stored as `u8` in quarters of a DN per pixel: a ramp of 1 DN a pixel
 /// reads 4, and 63.75 DN a pixel saturates.
 pub const EDGE_STEPS_PER_DN: f64 = 4.0;
 
 /// The edge magnitude `(|gx| + |gy|)`, scaled so that a unit ramp gives
-/// [`EDGE_STEPS_PER_DN`] (the brightness change per pixel, in quarter DN), times the flat-field `gain` (8.8 fixed point). The filter is 7 x 7
+/// [`EDGE_STEPS_PER_DN`] (the brightness change per pixel, in quarter DN), times the flat-field `gain` (5.11 fixed point). The filter is 7 x 7
 /// Sobel-like: binomial smoothing `1 6 15 20 15 6 1` across (sigma 1.22 px), derivative
 /// `1 4 5 0 -5 -4 -1` along, each the 5 x 5 Sobel's convolved with `1 2 1`. It goes into `mag`
 /// (saturated to 255), and `bin` is 255 where it exceeds `threshold`. The three-pixel border
@@ -821,8 +830,9 @@ pub fn sobel_flat_threshold(
             let gx = (s6[x] - s0[x]) + 4 * (s5[x] - s1[x]) + 5 * (s4[x] - s2[x]);
             let gy = (t0[x] + t6[x]) + 6 * (t1[x] + t5[x]) + 15 * (t2[x] + t4[x]) + 20 * t3[x];
             let sum = gx.unsigned_abs() + gy.unsigned_abs();
-            // A unit ramp gives 32 * 64 / 16 = 128 each: 4 * (sum / 128) * (gain / 256).
-            let v = (((sum as u32) * (gn[x] as u32)) >> 13).min(255) as u8;
+            // A unit ramp gives 32 * 64 / 16 = 128 each: 4 * (sum / 128) * (gain / 2048) is
+            // the high half of the 16 x 16 bit product (one instruction a lane).
+            let v = ((((sum as u32) * (gn[x] as u32)) >> 16) as u16).min(255) as u8;
             m[x] = v;
             bn[x] = if v > threshold { 255 } else { 0 };
         }
