@@ -330,7 +330,11 @@ impl Detector {
                     b.iter()
                         .zip(v)
                         .map(|(&b, &v)| {
-                            if v != 0 { (config.flat_level / b as f64 * GAIN_ONE).round().min(65535.0) as u16 } else { 0 }
+                            if v != 0 {
+                                (config.flat_level / b as f64 * GAIN_ONE).round().min(65535.0) as u16
+                            } else {
+                                0
+                            }
                         })
                         .collect()
                 }

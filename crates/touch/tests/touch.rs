@@ -378,3 +378,75 @@ fn footprints_follow_the_mapping_and_scale_the_threshold_per_millimetre() {
     // A footprint of the wrong size is an error.
     assert!(matches!(d.scale_to_surface(&[1.0; 3]), Err(TouchError::BadFrame { .. })));
 }
+
+#[test]
+fn a_video_file_is_read_frame_by_frame_in_gray() {
+    use opencv::core::{Mat, Scalar, Size};
+    use opencv::prelude::*;
+    use opencv::videoio;
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("frames.avi");
+    let (w, h) = (64usize, 48usize);
+    // OpenCV's own MJPEG writer, there in every build.
+    let fourcc = videoio::VideoWriter::fourcc('M', 'J', 'P', 'G').unwrap();
+    let mut writer = videoio::VideoWriter::new_with_backend(
+        &path.to_string_lossy(),
+        videoio::CAP_OPENCV_MJPEG,
+        fourcc,
+        30.0,
+        Size::new(w as i32, h as i32),
+        true,
+    )
+    .unwrap();
+    assert!(writer.is_opened().unwrap());
+    // Three frames: a horizontal ramp, brighter each frame, written as colour.
+    let truth: Vec<Vec<u8>> = (0..3).map(|k| (0..w * h).map(|i| (40 + 2 * (i % w) + 30 * k) as u8).collect()).collect();
+    for t in &truth {
+        let mut bgr =
+            Mat::new_rows_cols_with_default(h as i32, w as i32, opencv::core::CV_8UC3, Scalar::all(0.0)).unwrap();
+        for (px, v) in bgr.data_bytes_mut().unwrap().chunks_mut(3).zip(t) {
+            px.fill(*v);
+        }
+        writer.write(&bgr).unwrap();
+    }
+    writer.release().unwrap();
+    let frames: Vec<_> = touch::FrameSource::open(&path).unwrap().collect::<Result<_, _>>().unwrap();
+    assert_eq!(frames.len(), 3);
+    for (f, t) in frames.iter().zip(&truth) {
+        assert_eq!((f.width, f.height), (w, h));
+        // JPEG is lossy: within a few DN on average.
+        let err = f.pixels.iter().zip(t).map(|(a, b)| (*a as f64 - *b as f64).abs()).sum::<f64>() / t.len() as f64;
+        assert!(err < 3.0, "{}: mean error {err}", f.name);
+    }
+    // Not a video: a typed error, not a panic.
+    let junk = dir.path().join("junk.avi");
+    std::fs::write(&junk, b"not a video").unwrap();
+    match touch::FrameSource::open(&junk) {
+        Err(_) => {}
+        Ok(mut s) => assert!(s.next().is_none_or(|r| r.is_err())),
+    }
+}
+
+#[test]
+fn a_calibration_grid_maps_its_points_exactly_and_blends_between_them() {
+    // A tilted plane seen by an affine camera: pixel (u, v) -> (0.4 u + 10, 0.3 v - 5, 0.2 u).
+    let surface = |p: DVec2| DVec3::new(0.4 * p.x + 10.0, 0.3 * p.y - 5.0, 0.2 * p.x);
+    let grid: Vec<(DVec2, DVec3)> = (0..5)
+        .flat_map(|j| (0..5).map(move |i| DVec2::new(20.0 + 40.0 * i as f64, 15.0 + 30.0 * j as f64)))
+        .map(|p| (p, surface(p)))
+        .collect();
+    let m = Mapping::from_calibration(W, H, &grid, 30.0).unwrap();
+    // At a grid point's pixel centre: exact.
+    let at = m.map(DVec2::new(60.5, 45.5)).unwrap().position;
+    assert!((at - surface(DVec2::new(60.0, 45.0))).length() < 0.05 * 0.4, "{at:?}");
+    // Between grid points: an inverse-distance blend, within the grid step's variation.
+    let p = DVec2::new(80.5, 60.5);
+    let e = (m.map(p).unwrap().position - surface(DVec2::new(80.0, 60.0))).length();
+    assert!(e < 0.5 * 40.0 * 0.45, "{e}");
+    // Beyond the reach of every grid point: unmapped (25 px from the nearest, reach 10).
+    let near_only = Mapping::from_calibration(W, H, &grid, 10.0).unwrap();
+    assert!(near_only.map(DVec2::new(40.5, 30.5)).is_none());
+    assert!(near_only.map(DVec2::new(20.5, 15.5)).is_some());
+    // Too few points: an error.
+    assert!(Mapping::from_calibration(W, H, &grid[..3], 30.0).is_err());
+}
