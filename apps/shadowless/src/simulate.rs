@@ -625,22 +625,45 @@ fn segment_frames(
         .iter()
         .position(|s| s == name)
         .ok_or_else(|| anyhow::anyhow!("--touch-segment {name}: {} has {:?}", path.display(), seg.segments))?;
-    // The segment's faces the camera sees, nearest the plate first.
+    // Where a user would touch for the demonstration: a face of the segment that faces the
+    // plate (normal within 60 deg of it), is the first surface under the plate there, and that
+    // the camera sees brightest (the background's 5 x 5 mean at its mirror's pixel): a touch
+    // the camera can see.
     let seen: std::collections::HashSet<u32> = ir.surface_map().into_iter().flatten().map(|s| s.1).collect();
-    let mut faces: Vec<usize> = (0..scene.target.triangles.len())
-        .filter(|&f| seg.labels[f] as usize == label && seen.contains(&(f as u32)) && scene.target.cross(f).z > 0.0)
-        .collect();
+    let pin = &ir.camera.pinhole;
+    let (w, h) = (pin.width, pin.height);
     let centre = |f: usize| {
         let t = scene.target.triangles[f];
         t.iter().map(|&i| scene.target.positions[i as usize]).sum::<glam::DVec3>() / 3.0
     };
-    faces.sort_by(|a, b| centre(*b).z.total_cmp(&centre(*a).z));
-    let face = *faces.first().ok_or_else(|| anyhow::anyhow!("segment {name}: the IR camera sees none of its faces"))?;
+    let brightness = |c: glam::DVec3| -> f64 {
+        let Some(px) = pin.project(glam::DVec3::new(c.x, c.y, -c.z)) else { return 0.0 };
+        let (x, y) = (px.x.floor() as i64, px.y.floor() as i64);
+        if x < 2 || y < 2 || x + 2 >= w as i64 || y + 2 >= h as i64 {
+            return 0.0;
+        }
+        (y - 2..=y + 2)
+            .flat_map(|j| (x - 2..=x + 2).map(move |i| background[j as usize * w + i as usize] as f64))
+            .sum::<f64>()
+            / 25.0
+    };
+    let caster = geometry::RayCaster::new(&scene.target);
+    let top = scene.target.aabb().map_or(0.0, |b| b.max.z) + 1.0;
+    let face = (0..scene.target.triangles.len())
+        .filter(|&f| seg.labels[f] as usize == label && seen.contains(&(f as u32)))
+        .filter(|&f| scene.target.cross(f).normalize_or_zero().z > 0.5)
+        .filter(|&f| {
+            let c = centre(f);
+            caster
+                .first_hit(glam::DVec3::new(c.x, c.y, top), glam::DVec3::NEG_Z, 0.0, f64::INFINITY, None)
+                .is_some_and(|hit| hit.triangle as usize == f)
+        })
+        .max_by(|a, b| brightness(centre(*a)).total_cmp(&brightness(centre(*b))))
+        .ok_or_else(|| anyhow::anyhow!("segment {name}: the IR camera sees none of its plate-facing faces"))?;
     let c = centre(face);
     let (p, n) = simrig::surface_under(scene, c.x, c.y).ok_or_else(|| anyhow::anyhow!("segment {name}: no surface"))?;
     let hand = simrig::Hand::pointing(p, n, -glam::DVec3::Y, simrig::HandPose::Touching);
     let dir = args.out.join("ir-segment");
-    let (w, h) = (ir.camera.pinhole.width, ir.camera.pinhole.height);
     mask::files::write_gray_png(&dir.join("000-background.png"), w, h, background)?;
     let pb = crate::mask::bar(&format!("ir touch on {name}"));
     let radiance = ir.radiance(Some(&hand), &pb)?;

@@ -369,9 +369,10 @@ impl Detector {
 
     /// Hold edges to one threshold per millimetre of surface rather than per pixel, given each
     /// pixel's surface footprint (`footprint_mm`, row-major over the frame, as from
-    /// [`crate::Mapping::footprint_mm`]). Where a pixel spans more surface than the median
-    /// pixel of the valid region, its edge magnitude is scaled down by the ratio, so it needs
-    /// that much more contrast; pixels spanning less keep theirs.
+    /// [`crate::Mapping::footprint_mm`]). Each pixel takes the largest footprint in the edge
+    /// filter's 7 x 7 window. Where that is more surface than the median pixel of the valid
+    /// region spans, its edge magnitude is scaled down by the ratio, so it needs that much more
+    /// contrast; pixels spanning less keep theirs.
     ///
     /// Why: a slow brightness change across the surface (the broad shadow of a hovering hand)
     /// is steep in pixels where the camera sees the surface at a grazing angle, and a depth
@@ -388,7 +389,25 @@ impl Detector {
             });
         }
         let (x0, y0, rw, rh) = self.roi;
-        let at = |k: usize| footprint_mm[(y0 + k / rw) * w + x0 + k % rw];
+        // The edge filter reads a 7 x 7 window, so each pixel takes the largest footprint
+        // there: a window that straddles a depth edge counts as one (separable max filter;
+        // non-finite values count as infinite).
+        let clean: Vec<f32> = footprint_mm.iter().map(|f| if f.is_nan() { f32::INFINITY } else { *f }).collect();
+        let mut across = vec![0f32; w * h];
+        for y in 0..h {
+            for x in 0..w {
+                let (a, b) = (x.saturating_sub(3), (x + 4).min(w));
+                across[y * w + x] = clean[y * w + a..y * w + b].iter().copied().fold(0.0, f32::max);
+            }
+        }
+        let mut window = vec![0f32; w * h];
+        for y in 0..h {
+            let (a, b) = (y.saturating_sub(3), (y + 4).min(h));
+            for x in 0..w {
+                window[y * w + x] = (a..b).map(|j| across[j * w + x]).fold(0.0, f32::max);
+            }
+        }
+        let at = |k: usize| window[(y0 + k / rw) * w + x0 + k % rw];
         let mut used: Vec<f32> =
             (0..rw * rh).filter(|&k| self.gain[k] != 0).map(at).filter(|f| f.is_finite() && *f > 0.0).collect();
         if used.is_empty() {
