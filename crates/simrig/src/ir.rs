@@ -63,8 +63,10 @@ impl IrLeds {
     /// directions" (Sec. 4.1). The paper does not say how many LEDs; an 850 nm LED bar has about
     /// 60 a metre, 30 along the plate's 488 mm edge. How many matters: each LED is a point,
     /// and casts the hand's shadow sharp on the target. With few LEDs, a hovering hand's shadow
-    /// is a staircase of a few sharp steps, which the touch detector cannot tell from a touch;
-    /// with a bar's many, it is a smooth ramp, as the paper observed.
+    /// is a staircase of a few sharp steps; with a bar's many, the steps are small and most of
+    /// the shadow's border is a ramp. Not where an edge of the hand runs parallel to a bar,
+    /// though: the shadows from all of that bar's LEDs coincide, and that border stays sharp at
+    /// any height. The touch detector rejects such long straight edges by their shape.
     pub fn beside_plate(plate: &Plate, aim: DVec3) -> IrLeds {
         let [hx, hy] = plate.half_size();
         let z = -0.5 * plate.thickness_mm - 10.0;
