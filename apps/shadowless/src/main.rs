@@ -62,6 +62,18 @@ pub fn prepare_scene(
     Ok((rig, scene))
 }
 
+/// The mean of the 5 x 5 pixels of an 8-bit `width`-wide image around continuous pixel
+/// coordinates `px`; 0 where that window leaves the image.
+pub fn mean_5x5(image: &[u8], width: usize, px: glam::DVec2) -> f64 {
+    let height = image.len() / width.max(1);
+    let (x, y) = (px.x.floor() as i64, px.y.floor() as i64);
+    if x < 2 || y < 2 || x + 2 >= width as i64 || y + 2 >= height as i64 {
+        return 0.0;
+    }
+    let (x, y) = (x as usize, y as usize);
+    (y - 2..=y + 2).flat_map(|j| (x - 2..=x + 2).map(move |i| image[j * width + i] as f64)).sum::<f64>() / 25.0
+}
+
 /// Peak resident memory of this process (Linux), for the summaries.
 pub fn peak_memory() -> Option<String> {
     let status = std::fs::read_to_string("/proc/self/status").ok()?;

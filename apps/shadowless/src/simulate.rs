@@ -637,15 +637,7 @@ fn segment_frames(
         t.iter().map(|&i| scene.target.positions[i as usize]).sum::<glam::DVec3>() / 3.0
     };
     let brightness = |c: glam::DVec3| -> f64 {
-        let Some(px) = pin.project(glam::DVec3::new(c.x, c.y, -c.z)) else { return 0.0 };
-        let (x, y) = (px.x.floor() as i64, px.y.floor() as i64);
-        if x < 2 || y < 2 || x + 2 >= w as i64 || y + 2 >= h as i64 {
-            return 0.0;
-        }
-        (y - 2..=y + 2)
-            .flat_map(|j| (x - 2..=x + 2).map(move |i| background[j as usize * w + i as usize] as f64))
-            .sum::<f64>()
-            / 25.0
+        pin.project(glam::DVec3::new(c.x, c.y, -c.z)).map_or(0.0, |px| crate::mean_5x5(background, w, px))
     };
     let caster = geometry::RayCaster::new(&scene.target);
     let top = scene.target.aabb().map_or(0.0, |b| b.max.z) + 1.0;

@@ -138,12 +138,7 @@ fn well_seen_points(scene: &Scene, ir: &IrRig, background: &[u8]) -> Result<Vec<
     let mut sorted: Vec<u8> = background.iter().copied().filter(|v| *v > 0).collect();
     sorted.sort_unstable();
     let bright = sorted.get(sorted.len() * 99 / 100).copied().unwrap_or(0) as f64;
-    let lit = |px: DVec2| {
-        let (x, y) = (px.x as usize, px.y as usize);
-        let sum: f64 =
-            (y - 2..=y + 2).flat_map(|j| (x - 2..=x + 2).map(move |i| background[j * pin.width + i] as f64)).sum();
-        sum / 25.0 >= 0.4 * bright
-    };
+    let lit = |px: DVec2| crate::mean_5x5(background, pin.width, px) >= 0.4 * bright;
     let mut pts = Vec::new();
     let step = 4.0;
     let (nx, ny) = ((bb.size().x / step) as usize, (bb.size().y / step) as usize);
