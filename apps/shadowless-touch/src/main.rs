@@ -25,9 +25,13 @@ struct Args {
     #[arg(long)]
     frames: PathBuf,
     /// The background frame (the proxy with no hand, 8-bit PNG) for flat-field normalisation;
-    /// by default the first frame, which must then show no hand.
+    /// by default the first frames (`--background-frames`), which must then show no hand.
     #[arg(long)]
     background: Option<PathBuf>,
+    /// Without `--background`: average this many first frames into the background (less
+    /// noise in it means fewer of its noise edges counted as the proxy's own).
+    #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..=10_000))]
+    background_frames: u32,
     /// Detector settings (TOML with keys of touch::DetectorConfig).
     #[arg(long)]
     detector: Option<PathBuf>,
@@ -43,6 +47,10 @@ struct Args {
     /// Frame rate of the frames (for the tracker's timing and the 1-euro filter).
     #[arg(long, default_value_t = 120.0)]
     fps: f64,
+    /// Write each frame's detector stages (normalised, edges, threshold, blobs...) as PNG into
+    /// DIR/<frame name>/; slower, for tuning the detector (latency is then not representative).
+    #[arg(long, value_name = "DIR")]
+    debug: Option<PathBuf>,
 }
 
 fn main() -> ExitCode {
@@ -65,7 +73,22 @@ fn run(args: &Args) -> Result<ExitCode> {
     let mut source = FrameSource::open(&args.frames)?;
     let background = match &args.background {
         Some(p) => OwnedFrame::read_png(p)?,
-        None => source.next().context("no frames")?.context("the first frame (the background)")?,
+        None => {
+            let mut first = Vec::new();
+            for k in 0..args.background_frames {
+                let f = source
+                    .next()
+                    .with_context(|| format!("{}: {k} frames, fewer than --background-frames", args.frames.display()))?
+                    .with_context(|| format!("background frame {k}"))?;
+                first.push(f);
+            }
+            if first.len() == 1 {
+                first.swap_remove(0)
+            } else {
+                let views: Vec<touch::Frame<'_>> = first.iter().map(OwnedFrame::frame).collect();
+                OwnedFrame::mean("background", &views)?
+            }
+        }
     };
     let (w, h) = (background.width, background.height);
     let mut detector = Detector::new(config, w, h, Some(background.frame()))?;
@@ -112,7 +135,18 @@ fn run(args: &Args) -> Result<ExitCode> {
             }
         };
         let t0 = Instant::now();
-        let blobs = match detector.detect(frame.frame(), &frame.name) {
+        let detected = match &args.debug {
+            Some(dir) => {
+                let stem = std::path::Path::new(&frame.name)
+                    .file_stem()
+                    .map_or_else(|| format!("{k:06}"), |s| s.to_string_lossy().into_owned());
+                let dir = dir.join(stem);
+                std::fs::create_dir_all(&dir).with_context(|| format!("--debug: creating {}", dir.display()))?;
+                detector.detect_debug(frame.frame(), &frame.name, &dir)
+            }
+            None => detector.detect(frame.frame(), &frame.name),
+        };
+        let blobs = match detected {
             Ok(b) => b,
             Err(e) => {
                 eprintln!("skipped: {e}");

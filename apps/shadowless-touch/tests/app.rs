@@ -46,3 +46,50 @@ fn a_touch_goes_down_and_a_broken_frame_is_skipped() {
     assert_eq!(o.status.code(), Some(1));
     assert!(String::from_utf8_lossy(&o.stderr).contains("/no/such/dir"));
 }
+
+#[test]
+fn a_background_from_several_frames_and_the_debug_stages() {
+    let dir = tempfile::tempdir().unwrap();
+    let frames = dir.path().join("frames");
+    std::fs::create_dir_all(&frames).unwrap();
+    let (w, h) = (160u32, 120u32);
+    // Three background frames (alternating 199 / 201: their mean is 200), then a touch.
+    for k in 0..3u8 {
+        let bg: Vec<u8> = (0..w * h).map(|i| if (i + k as u32).is_multiple_of(2) { 199 } else { 201 }).collect();
+        write_gray(&frames.join(format!("00{k}.png")), w, h, &bg, png::BitDepth::Eight);
+    }
+    let touch: Vec<u8> = (0..w * h)
+        .map(|i| {
+            let (x, y) = ((i % w) as f64, (i / w) as f64);
+            if ((x - 80.0).powi(2) + (y - 60.0).powi(2)).sqrt() < 20.0 { 100 } else { 200 }
+        })
+        .collect();
+    for k in 3..6 {
+        write_gray(&frames.join(format!("00{k}.png")), w, h, &touch, png::BitDepth::Eight);
+    }
+    let debug = dir.path().join("debug");
+    let o = Command::new(env!("CARGO_BIN_EXE_shadowless-touch"))
+        .arg("--frames")
+        .arg(&frames)
+        .args(["--background-frames", "3", "--debug"])
+        .arg(&debug)
+        .output()
+        .unwrap();
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    assert!(o.status.success(), "{stdout}{}", String::from_utf8_lossy(&o.stderr));
+    // The three background frames are not processed as frames; the touch is.
+    assert!(stdout.contains("Down id 1 at (80."), "{stdout}");
+    assert!(stdout.contains("3 frames, 0 failed"), "{stdout}");
+    for stage in ["1-input", "4-edges", "5-threshold", "7-blobs"] {
+        assert!(debug.join("003").join(format!("{stage}.png")).is_file(), "{stage}");
+    }
+    // More background frames than there are is an error that says so.
+    let o = Command::new(env!("CARGO_BIN_EXE_shadowless-touch"))
+        .arg("--frames")
+        .arg(&frames)
+        .args(["--background-frames", "9"])
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("--background-frames"));
+}

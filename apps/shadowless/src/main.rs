@@ -74,6 +74,22 @@ pub fn mean_5x5(image: &[u8], width: usize, px: glam::DVec2) -> f64 {
     (y - 2..=y + 2).flat_map(|j| (x - 2..=x + 2).map(move |i| image[j * width + i] as f64)).sum::<f64>() / 25.0
 }
 
+/// How many frames the simulated background is averaged over, as one records it at setup
+/// (half a second at 120 fps): it flat-fields every frame, and the detector takes its edges as
+/// the proxy's own (`touch::DetectorConfig::background_edge_factor`), so its noise should be
+/// well under a frame's (an eighth, here).
+pub const BACKGROUND_FRAMES: u64 = 64;
+
+/// The background frame of `radiance` (no hand): the mean of [`BACKGROUND_FRAMES`] noisy
+/// exposures, seeded from `seed`.
+pub fn background_frame(ir: &simrig::IrRig<'_>, radiance: &[f32], seed: u64) -> anyhow::Result<Vec<u8>> {
+    let (w, h) = (ir.camera.pinhole.width, ir.camera.pinhole.height);
+    let frames: Vec<Vec<u8>> =
+        (0..BACKGROUND_FRAMES).map(|k| ir.expose(radiance, seed.wrapping_mul(1000) + k)).collect();
+    let views: Vec<touch::Frame<'_>> = frames.iter().map(|p| touch::Frame { width: w, height: h, pixels: p }).collect();
+    Ok(touch::OwnedFrame::mean("background", &views)?.pixels)
+}
+
 /// Peak resident memory of this process (Linux), for the summaries.
 pub fn peak_memory() -> Option<String> {
     let status = std::fs::read_to_string("/proc/self/status").ok()?;

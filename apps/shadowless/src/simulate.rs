@@ -352,7 +352,7 @@ fn run_ir(scene: &Scene, rig: &str, args: &Args) -> Result<serde_json::Value> {
     let frame_seconds = t.elapsed().as_secs_f64();
     ir.auto_exposure(&background, 200.0);
     let (w, h) = (ir.camera.pinhole.width, ir.camera.pinhole.height);
-    let bg = ir.expose(&background, args.seed);
+    let bg = crate::background_frame(&ir, &background, args.seed)?;
     mask::files::write_gray_png(&args.out.join("ir-background.png"), w, h, &bg)?;
     let mut sharp = serde_json::Map::new();
     for (name, pose) in [("touch", HandPose::Touching), ("hover", HandPose::Hovering(10.0))] {
@@ -625,36 +625,27 @@ fn segment_frames(
         .iter()
         .position(|s| s == name)
         .ok_or_else(|| anyhow::anyhow!("--touch-segment {name}: {} has {:?}", path.display(), seg.segments))?;
-    // Where a user would touch for the demonstration: a face of the segment that faces the
-    // plate (normal within 60 deg of it), is the first surface under the plate there, and that
-    // the camera sees brightest (the background's 5 x 5 mean at its mirror's pixel): a touch
-    // the camera can see.
-    let seen: std::collections::HashSet<u32> = ir.surface_map().into_iter().flatten().map(|s| s.1).collect();
-    let pin = &ir.camera.pinhole;
-    let (w, h) = (pin.width, pin.height);
-    let centre = |f: usize| {
-        let t = scene.target.triangles[f];
-        t.iter().map(|&i| scene.target.positions[i as usize]).sum::<glam::DVec3>() / 3.0
-    };
-    let brightness = |c: glam::DVec3| -> f64 {
-        pin.project(glam::DVec3::new(c.x, c.y, -c.z)).map_or(0.0, |px| crate::mean_5x5(background, w, px))
-    };
-    let caster = geometry::RayCaster::new(&scene.target);
-    let top = scene.target.aabb().map_or(0.0, |b| b.max.z) + 1.0;
-    let face = (0..scene.target.triangles.len())
-        .filter(|&f| seg.labels[f] as usize == label && seen.contains(&(f as u32)))
-        .filter(|&f| scene.target.cross(f).normalize_or_zero().z > 0.5)
-        .filter(|&f| {
-            let c = centre(f);
-            caster
-                .first_hit(glam::DVec3::new(c.x, c.y, top), glam::DVec3::NEG_Z, 0.0, f64::INFINITY, None)
-                .is_some_and(|hit| hit.triangle as usize == f)
-        })
-        .max_by(|a, b| brightness(centre(*a)).total_cmp(&brightness(centre(*b))))
-        .ok_or_else(|| anyhow::anyhow!("segment {name}: the IR camera sees none of its plate-facing faces"))?;
-    let c = centre(face);
+    // Where a user would touch for the demonstration: of the segment's touchable points (a
+    // 2 mm grid; seen well by the camera, lit, and clear of what the default detector ignores:
+    // the proxy's silhouette and its dark parts), one where the surface is tilted at least
+    // 45 deg from the plate if there is any (facing the plate, the fingertip hides its contact
+    // from the whole plate, and the edge the detector needs is blurred), and of those the one
+    // whose surroundings the camera sees brightest (the largest darkest pixel near it).
+    let tilted = |t: &crate::touch_eval::Touchable| t.normal.z <= std::f64::consts::FRAC_1_SQRT_2;
+    let face = crate::touch_eval::touchable_points(scene, ir, background, 2.0, &touch::DetectorConfig::default())?
+        .into_iter()
+        .filter(|t| seg.labels.get(t.triangle as usize).is_some_and(|&l| l as usize == label))
+        .max_by(|a, b| tilted(a).cmp(&tilted(b)).then(a.darkest_near.total_cmp(&b.darkest_near)))
+        .ok_or_else(|| anyhow::anyhow!("segment {name}: the IR camera sees none of it well enough to touch"))?;
+    let c = face.point;
+    let (w, h) = (ir.camera.pinhole.width, ir.camera.pinhole.height);
     let (p, n) = simrig::surface_under(scene, c.x, c.y).ok_or_else(|| anyhow::anyhow!("segment {name}: no surface"))?;
-    let hand = simrig::Hand::pointing(p, n, -glam::DVec3::Y, simrig::HandPose::Touching);
+    // The arm comes from down the slope (away from the plate along the surface), so the
+    // finger lies below the contact as the plate sees it: a fingertip on a surface covers the
+    // contact from straight above, and only the slope above it shows the plate the sharp edge.
+    let down = -(glam::DVec3::Z - n * n.z);
+    let from = if down.length() > 0.2 { down.normalize() } else { -glam::DVec3::Y };
+    let hand = simrig::Hand::pointing(p, n, from, simrig::HandPose::Touching);
     let dir = args.out.join("ir-segment");
     mask::files::write_gray_png(&dir.join("000-background.png"), w, h, background)?;
     let pb = crate::mask::bar(&format!("ir touch on {name}"));

@@ -1,6 +1,7 @@
 //! `shadowless touch-eval`: the paper's touch accuracy study (Sec. 4.4) on frames of the
 //! simulated rig. It uses 9 target points on a planar target (a 3 x 3 grid at 25, 50 and 75 %
-//! of its surface coordinates) and 8 on a curved one (a ring 30 deg from the top). Each point
+//! of its surface coordinates) and 8 on a curved one (spread over the surface the camera and
+//! the projector see well, [`touchable_points`]). Each point
 //! gets 3 touches, with the finger placed off the point by a seeded Gaussian scatter, and one
 //! 10 mm hover. The camera adds its noise.
 //!
@@ -58,7 +59,7 @@ pub fn run(args: &Args) -> Result<ExitCode> {
         let t0 = Instant::now();
         let r = eval_rig(spec, args, &config)?;
         println!(
-            "touch-eval on rig {}: error {:.1} +- {:.1} mm ({:.1} +- {:.1} px), {:.1} +- {:.1} mm from the indicated point; recall {:.2}; hovers reported as touches {:.2} ({:.0} s)",
+            "touch-eval on rig {}: error {:.1} +- {:.1} mm ({:.1} +- {:.1} px), {:.1} +- {:.1} mm from the indicated point; recall {:.2}; false touches {:.2} a frame; hovers reported as touches {:.2} ({:.0} s)",
             r["rig"].as_str().unwrap_or(""),
             f(&r["mean_error_mm"]),
             f(&r["sd_error_mm"]),
@@ -67,6 +68,7 @@ pub fn run(args: &Args) -> Result<ExitCode> {
             f(&r["mean_error_to_indicated_mm"]),
             f(&r["sd_error_to_indicated_mm"]),
             f(&r["recall"]),
+            f(&r["false_touches_per_frame"]),
             f(&r["hover_false_positive_rate"]),
             t0.elapsed().as_secs_f64()
         );
@@ -116,13 +118,34 @@ fn to_metric_plane(p: DVec3, c: DVec3, e1: DVec3, e2: DVec3) -> DVec3 {
     DVec3::new((p - c).dot(e1.normalize()), (p - c).dot(e2.normalize()), 0.0)
 }
 
-/// Points of a curved target (with their normals) for the study, spread out by farthest-point
-/// sampling from the middle point: the user study's points must be where the projector can show a
-/// cross and the camera can see the touch. So they are drawn from a 4 mm grid of the target's
-/// plate-facing surface, where the proxy point is visible to both, within 50 deg of its
-/// normal for the camera and 60 deg for the projector, 25 px inside the frame, and lit by the
-/// LEDs (the background there at least 40 % of its 99th percentile).
-fn well_seen_points(scene: &Scene, ir: &IrRig, background: &[u8]) -> Result<Vec<(DVec3, DVec3)>> {
+/// A point of the target that a user can touch where the IR camera sees it well.
+pub(crate) struct Touchable {
+    /// On the target (mm).
+    pub point: DVec3,
+    /// The target's normal there, toward the plate.
+    pub normal: DVec3,
+    /// The target's face.
+    pub triangle: u32,
+    /// The background's darkest pixel within `border_px + 4` px of that pixel (DN).
+    pub darkest_near: f64,
+    /// The projector sees its proxy point within 60 deg of the normal.
+    pub projector_sees: bool,
+}
+
+/// The touchable points of a `step` mm grid of the target's plate-facing surface (the first
+/// surface under the plate): the proxy point is visible to the IR camera within 50 deg of its
+/// normal, 25 px inside the frame, lit by the LEDs (the background's 5 x 5 mean at least 40 %
+/// of its 99th percentile), and clear of what `config`'s detector ignores: every background
+/// pixel within `border_px + 4` px (the shrunk border and the edge filter's half-width) reads at
+/// least `min_background`. [`Touchable::projector_sees`] says whether the projector sees it
+/// within 60 deg too, as a study point needs (the projector shows a cross there).
+pub(crate) fn touchable_points(
+    scene: &Scene,
+    ir: &IrRig,
+    background: &[u8],
+    step: f64,
+    config: &DetectorConfig,
+) -> Result<Vec<Touchable>> {
     let target = &scene.target;
     let proxy = geometry::proxy_of(target);
     let bb = target.aabb().context("the target has no triangles")?;
@@ -134,13 +157,16 @@ fn well_seen_points(scene: &Scene, ir: &IrRig, background: &[u8]) -> Result<Vec<
         let len = d.length();
         n.dot(d / len) > min_cos && pc.first_hit(eye, -d / len, 0.0, len - 0.5, None).is_none()
     };
-    // Lit: the background's 5 x 5 mean there is at least 40 % of its 99th percentile.
     let mut sorted: Vec<u8> = background.iter().copied().filter(|v| *v > 0).collect();
     sorted.sort_unstable();
     let bright = sorted.get(sorted.len() * 99 / 100).copied().unwrap_or(0) as f64;
-    let lit = |px: DVec2| crate::mean_5x5(background, pin.width, px) >= 0.4 * bright;
+    let (w, h) = (pin.width, pin.height);
+    let r = (config.border_px.max(0) + 4) as usize;
+    let window_min = |px: DVec2| {
+        let (x, y) = (px.x as usize, px.y as usize);
+        (y - r..=y + r).flat_map(|j| (x - r..=x + r).map(move |i| background[j * w + i])).min().unwrap_or(0) as f64
+    };
     let mut pts = Vec::new();
-    let step = 4.0;
     let (nx, ny) = ((bb.size().x / step) as usize, (bb.size().y / step) as usize);
     for j in 0..=ny {
         for i in 0..=nx {
@@ -153,18 +179,41 @@ fn well_seen_points(scene: &Scene, ir: &IrRig, background: &[u8]) -> Result<Vec<
             let n = target.cross(hit.triangle as usize).normalize_or(DVec3::Z);
             let n = if n.z < 0.0 { -n } else { n };
             let (q, nq) = (DVec3::new(p.x, p.y, -p.z), DVec3::new(n.x, n.y, -n.z));
-            let inside = pin.project(q).is_some_and(|px| {
-                px.x > 25.0
-                    && px.y > 25.0
-                    && px.x < pin.width as f64 - 25.0
-                    && px.y < pin.height as f64 - 25.0
-                    && lit(px)
-            });
-            if inside && sees(pin.position, q, nq, 50f64.to_radians().cos()) && sees(projector, q, nq, 0.5) {
-                pts.push((p, n));
+            let margin = 25f64.max(r as f64 + 1.0);
+            let Some(px) = pin
+                .project(q)
+                .filter(|px| px.x > margin && px.y > margin && px.x < w as f64 - margin && px.y < h as f64 - margin)
+            else {
+                continue;
+            };
+            let brightness = crate::mean_5x5(background, w, px);
+            let darkest_near = window_min(px);
+            if brightness >= 0.4 * bright
+                && darkest_near >= config.min_background
+                && sees(pin.position, q, nq, 50f64.to_radians().cos())
+            {
+                let projector_sees = sees(projector, q, nq, 0.5);
+                pts.push(Touchable { point: p, normal: n, triangle: hit.triangle, darkest_near, projector_sees });
             }
         }
     }
+    Ok(pts)
+}
+
+/// Points of a curved target (with their normals) for the study, spread out by farthest-point
+/// sampling from the middle point of the [`touchable_points`] of a 4 mm grid that the
+/// projector sees too.
+fn well_seen_points(
+    scene: &Scene,
+    ir: &IrRig,
+    background: &[u8],
+    config: &DetectorConfig,
+) -> Result<Vec<(DVec3, DVec3)>> {
+    let pts: Vec<(DVec3, DVec3)> = touchable_points(scene, ir, background, 4.0, config)?
+        .into_iter()
+        .filter(|t| t.projector_sees)
+        .map(|t| (t.point, t.normal))
+        .collect();
     anyhow::ensure!(
         pts.len() >= 12,
         "the camera and the projector see too little of the target ({} points)",
@@ -196,7 +245,7 @@ fn eval_rig(spec: &str, args: &Args, config: &DetectorConfig) -> Result<serde_js
     let background = ir.radiance(None, &())?;
     ir.auto_exposure(&background, 200.0);
     let (w, h) = (ir.camera.pinhole.width, ir.camera.pinhole.height);
-    let bg = ir.expose(&background, args.seed);
+    let bg = crate::background_frame(&ir, &background, args.seed)?;
     let dir = args.out.join(&rig.name);
     std::fs::create_dir_all(&dir).with_context(|| format!("{}: cannot create", dir.display()))?;
     mask::files::write_gray_png(&dir.join("background.png"), w, h, &bg)?;
@@ -237,7 +286,7 @@ fn eval_rig(spec: &str, args: &Args, config: &DetectorConfig) -> Result<serde_js
     };
     // The indicated points: on a curved target, 8 test points then 4 calibration points spread
     // over what the camera and the projector both see well.
-    let curved_points = if plane.is_none() { well_seen_points(&scene, &ir, &bg)? } else { Vec::new() };
+    let curved_points = if plane.is_none() { well_seen_points(&scene, &ir, &bg, config)? } else { Vec::new() };
     let targets: Vec<(DVec3, DVec3)> = match plane {
         Some((pc, e1, e2)) => {
             let mut v = Vec::new();
@@ -295,6 +344,7 @@ fn eval_rig(spec: &str, args: &Args, config: &DetectorConfig) -> Result<serde_js
     let scatter = Normal::new(0.0, args.scatter_mm.max(0.0)).context("--scatter-mm")?;
     let (mut err_mm, mut err_px, mut err_ind) = (Vec::new(), Vec::new(), Vec::new());
     let (mut touches, mut found, mut hovers, mut false_pos) = (0usize, 0usize, 0usize, 0usize);
+    let mut false_touches = 0usize;
     let mut frame_seed = args.seed * 1000;
     // Every frame's outcome, for the JSON.
     let mut samples = Vec::new();
@@ -348,7 +398,10 @@ fn eval_rig(spec: &str, args: &Args, config: &DetectorConfig) -> Result<serde_js
                 continue;
             }
             touches += 1;
+            // Every blob but the one matched to the touch (below) is a false touch.
+            let extra = blobs.len();
             let Some(truth_px) = truth_px else {
+                false_touches += extra;
                 samples.push(sample);
                 continue;
             };
@@ -358,9 +411,11 @@ fn eval_rig(spec: &str, args: &Args, config: &DetectorConfig) -> Result<serde_js
                 .filter(|b| (b.centroid - truth_px).length() < 60.0)
                 .min_by(|a, b| (a.centroid - truth_px).length().total_cmp(&(b.centroid - truth_px).length()))
             else {
+                false_touches += extra;
                 samples.push(sample);
                 continue;
             };
+            false_touches += extra - 1;
             let Some(est) = locator.locate(b.centroid) else {
                 samples.push(sample);
                 continue;
@@ -392,6 +447,7 @@ fn eval_rig(spec: &str, args: &Args, config: &DetectorConfig) -> Result<serde_js
         "mean_error_mm": mm, "sd_error_mm": sm, "mean_error_px": mp, "sd_error_px": sp,
         "mean_error_to_indicated_mm": mi, "sd_error_to_indicated_mm": si,
         "recall": found as f64 / touches.max(1) as f64,
+        "false_touches_per_frame": false_touches as f64 / touches.max(1) as f64,
         "hover_false_positive_rate": false_pos as f64 / hovers.max(1) as f64,
         "frames": {"background": format!("{}/background.png", rig.name), "touch": format!("{}/touch.png", rig.name),
                    "hover": format!("{}/hover.png", rig.name), "stages": format!("{}/stages", rig.name)},

@@ -13,6 +13,20 @@
 //! the surface is the dark area's border in focus on the proxy, and so sharp. A hovering finger
 //! gives a blurred border, whose gradient stays under the threshold.
 //!
+//! The proxy's own edges: the flat field takes out smooth shading, but not a depth edge (one
+//! part of the proxy in front of another), a crease or a facet, where the background itself
+//! has a sharp edge. A hand's light and shadow change such an edge's contrast without any
+//! touch, so a frame's edge must exceed `background_edge_factor` times the background's own
+//! edge there as well as the threshold ([`DetectorConfig::background_edge_factor`]).
+//!
+//! Where it cannot work: a fingertip on a surface that faces the plate hides its contact from
+//! the whole plate (every ray from the contact to the plate passes through the finger). Only
+//! the finger's outline, several millimetres up, reaches the proxy, blurred by the plate's
+//! aperture. On the simulated rigs, touches are found where the surface is tilted 45 deg or
+//! more from the plate (the paper's tilted plane, the hemisphere's flanks), rarely within
+//! about 35 deg of facing it (the hemisphere's top), and not on the faceted bunny, where the
+//! fingertip's edge is no sharper than the facets' own.
+//!
 //! Speed: on one core, this OpenCV 4.6 build's Gaussian and box filters, Sobel,
 //! `connectedComponentsWithStats` and a 3 x 3 closing each take 0.2 to 1.8 ms on a 720 x 540
 //! frame. Together they are several times the 0.5 ms budget. So the hot loops (edges, labelling)
@@ -41,7 +55,7 @@ pub struct Frame<'a> {
 }
 
 impl Frame<'_> {
-    fn check(&self, name: &str) -> Result<()> {
+    pub(crate) fn check(&self, name: &str) -> Result<()> {
         if self.width == 0 || self.height == 0 {
             return Err(TouchError::BadFrame {
                 frame: name.into(),
@@ -88,6 +102,15 @@ pub struct DetectorConfig {
     /// Edge magnitude threshold, on `|dx| + |dy|` of the 7 x 7 Sobel-like filter of the
     /// flat-fielded frame, scaled to the brightness change per pixel (DN at `flat_level`).
     pub edge_threshold: f64,
+    /// With a background frame: where the background has edges of its own (one part of the
+    /// proxy in front of another, a crease, a shadow of the proxy on itself), a frame's edge
+    /// must exceed both `edge_threshold` and this factor times the background's edge
+    /// magnitude there (its largest in 3 x 3). A hand's light and shadow change such an edge's
+    /// contrast by a fraction without any touch. Smooth surface, where the background's edges
+    /// (the LEDs' falloff, its noise) stay under `edge_threshold / background_edge_factor`,
+    /// keeps the plain threshold (0: off). Record the background as the mean of many frames
+    /// ([`crate::OwnedFrame::mean`]), so that its noise stays small.
+    pub background_edge_factor: f64,
     /// Closing kernel diameter (px): joins the edge pixels of one fingertip (0: none).
     pub close_px: i32,
     /// Opening kernel diameter (px): removes specks of noise (0: none).
@@ -118,13 +141,14 @@ impl Default for DetectorConfig {
             border_px: 6,
             smooth_passes: 0,
             edge_threshold: 5.0,
+            background_edge_factor: 2.0,
             close_px: 0,
             open_px: 0,
             merge_px: 3,
             min_area_px: 16,
             max_area_px: 4000,
             max_aspect: 8.0,
-            max_elongation: 10.0,
+            max_elongation: 7.0,
         }
     }
 }
@@ -149,6 +173,13 @@ impl DetectorConfig {
         }
         if !(self.edge_threshold.is_finite() && self.edge_threshold > 0.0) {
             return bad("edge_threshold", self.edge_threshold.to_string(), "must be positive");
+        }
+        if !(self.background_edge_factor.is_finite() && self.background_edge_factor >= 0.0) {
+            return bad(
+                "background_edge_factor",
+                self.background_edge_factor.to_string(),
+                "must be finite and >= 0 (0: off)",
+            );
         }
         if !(0..=50).contains(&self.close_px) || !(0..=50).contains(&self.open_px) || !(0..=50).contains(&self.merge_px)
         {
@@ -340,7 +371,7 @@ impl Detector {
                 }
                 None => vec![GAIN_ONE as u16; rw * rh],
             };
-        let spans = gain
+        let spans: Vec<(usize, usize)> = gain
             .chunks(rw)
             .map(|row| {
                 let first = row.iter().position(|g| *g != 0).unwrap_or(rw);
@@ -348,6 +379,10 @@ impl Detector {
                 (first, last)
             })
             .collect();
+        let mut gain = gain;
+        if let (Some((bg, _)), true) = (&bg_valid, config.background_edge_factor > 0.0) {
+            background_edge_gain(&config, bg.data_bytes().cv("background")?, &mut gain, &spans, rw, rh);
+        }
         let d = Detector {
             gain,
             spans,
@@ -774,6 +809,43 @@ pub fn run_components(bin: &[u8], width: usize, height: usize) -> Vec<(u32, [usi
         label_runs(bin, bin, width, height).iter().map(|c| (c.area, [c.x0, c.y0, c.x1, c.y1])).collect();
     v.sort();
     v
+}
+
+/// Scale `gain` down where the background (`bg`, the region's crop) has edges of its own, so
+/// that the threshold there becomes `max(edge_threshold, background_edge_factor * e)`. `e` is the
+/// background's edge magnitude through the same pipeline (smoothing, filter, flat-field gain),
+/// its largest in 3 x 3.
+fn background_edge_gain(
+    config: &DetectorConfig,
+    bg: &[u8],
+    gain: &mut [u16],
+    spans: &[(usize, usize)],
+    w: usize,
+    h: usize,
+) {
+    let mut b = bg.to_vec();
+    let mut scratch = Vec::new();
+    for _ in 0..config.smooth_passes {
+        smooth_121(&mut b, &mut scratch, w, h);
+    }
+    let (mut mag, mut bin) = (vec![0u8; w * h], vec![0u8; w * h]);
+    sobel_flat_threshold(&b, gain, spans, w, h, 255, &mut mag, &mut bin);
+    let t = config.edge_threshold * EDGE_STEPS_PER_DN;
+    let max3 = |x: usize, y: usize| {
+        (y.saturating_sub(1)..(y + 2).min(h))
+            .flat_map(|j| (x.saturating_sub(1)..(x + 2).min(w)).map(move |i| j * w + i))
+            .map(|i| mag[i])
+            .max()
+            .unwrap_or(0)
+    };
+    let e: Vec<u8> = (0..w * h).map(|k| if gain[k] == 0 { 0 } else { max3(k % w, k / w) }).collect();
+    for k in 0..w * h {
+        if gain[k] == 0 {
+            continue;
+        }
+        let factor = t / t.max(config.background_edge_factor * e[k] as f64);
+        gain[k] = ((gain[k] as f64 * factor).round() as u16).max(1);
+    }
 }
 
 /// The flat-field gain's fixed point: 1.0 reads 2048 (5.11 bits), so the edge pass scales by

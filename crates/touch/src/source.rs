@@ -29,6 +29,36 @@ impl OwnedFrame {
         Frame { width: self.width, height: self.height, pixels: &self.pixels }
     }
 
+    /// The pixel-wise mean of `frames` (rounded), named `name`: a background frame with less
+    /// noise, as one records it at setup (the noise falls with the square root of their
+    /// number). They must all have one size.
+    pub fn mean(name: &str, frames: &[Frame<'_>]) -> Result<OwnedFrame> {
+        let Some(first) = frames.first() else {
+            return Err(TouchError::BadFrame {
+                frame: name.into(),
+                reason: "no frames to average".into(),
+                fix: "give at least one frame".into(),
+            });
+        };
+        let mut sum = vec![0u32; first.width * first.height];
+        for (k, f) in frames.iter().enumerate() {
+            f.check(&format!("{name}, frame {k}"))?;
+            if (f.width, f.height) != (first.width, first.height) {
+                return Err(TouchError::BadFrame {
+                    frame: format!("{name}, frame {k}"),
+                    reason: format!("{} x {}", f.width, f.height),
+                    fix: format!("all frames must be {} x {} like the first", first.width, first.height),
+                });
+            }
+            for (s, &p) in sum.iter_mut().zip(f.pixels) {
+                *s += p as u32;
+            }
+        }
+        let n = frames.len() as u32;
+        let pixels = sum.into_iter().map(|s| ((s + n / 2) / n) as u8).collect();
+        Ok(OwnedFrame { name: name.into(), width: first.width, height: first.height, pixels })
+    }
+
     /// Read an 8-bit grayscale PNG.
     pub fn read_png(path: &Path) -> Result<OwnedFrame> {
         let name = path.display().to_string();

@@ -450,3 +450,55 @@ fn a_calibration_grid_maps_its_points_exactly_and_blends_between_them() {
     // Too few points: an error.
     assert!(Mapping::from_calibration(W, H, &grid[..3], 30.0).is_err());
 }
+
+#[test]
+fn the_backgrounds_own_edges_need_more_than_the_threshold() {
+    // The background has a sharp edge of its own: a darker round part of the proxy (100 DN,
+    // one part in front of another) on the brighter rest (200 DN).
+    let c = DVec2::new(70.3, 60.7);
+    let bg = disc(c, 0.0, 0.0, 1);
+    let noise = disc(DVec2::new(-100.0, -100.0), 0.0, 3.0, 7);
+    // The hand's light brightens the darker part by 30 %: that edge's contrast changes, and
+    // nothing touches it.
+    let lit: Vec<u8> = bg
+        .iter()
+        .zip(&noise)
+        .map(|(&b, &n)| (b as f64 + 0.3 * (200.0 - b as f64) + n as f64 - 200.0).round().clamp(0.0, 255.0) as u8)
+        .collect();
+    let with = |factor: f64| {
+        let config = DetectorConfig { background_edge_factor: factor, ..DetectorConfig::default() };
+        Detector::new(config, W, H, Some(Frame { width: W, height: H, pixels: &bg })).unwrap()
+    };
+    // Held to the plain threshold, the changed edge is a round blob: a false touch.
+    let plain = with(0.0).detect(Frame { width: W, height: H, pixels: &lit }, "lit").unwrap();
+    assert!(plain.iter().any(|b| (b.centroid - c).length() < 3.0), "{plain:?}");
+    // With the background's edges counted (the default), it is not.
+    let mut d = with(DetectorConfig::default().background_edge_factor);
+    assert!(d.detect(Frame { width: W, height: H, pixels: &lit }, "lit").unwrap().is_empty());
+    // A fingertip's sharp edge on the smooth part is still found, where it is.
+    let c2 = DVec2::new(150.6, 90.2);
+    let finger = disc(c2, 0.0, 0.0, 1);
+    let touched: Vec<u8> = lit.iter().zip(&finger).map(|(&v, &f)| v.saturating_sub(200 - f)).collect();
+    let blobs = d.detect(Frame { width: W, height: H, pixels: &touched }, "touched").unwrap();
+    assert_eq!(blobs.len(), 1, "{blobs:?}");
+    assert!((blobs[0].centroid - c2).length() < 0.5, "{:?} vs {c2:?}", blobs[0].centroid);
+}
+
+#[test]
+fn a_background_averaged_over_frames_has_less_noise_and_bad_sets_are_errors() {
+    // 16 noisy frames of a flat 200 DN background (noise sigma 4 DN): their mean is within
+    // about 1 DN of it (4 / sqrt(16)), a single frame is not.
+    let frames: Vec<Vec<u8>> = (0..16u64).map(|s| disc(DVec2::new(-100.0, -100.0), 0.0, 4.0, s + 20)).collect();
+    let views: Vec<Frame<'_>> = frames.iter().map(|p| Frame { width: W, height: H, pixels: p }).collect();
+    let mean = touch::OwnedFrame::mean("background", &views).unwrap();
+    let sd = |p: &[u8]| {
+        let m = p.iter().map(|&v| v as f64).sum::<f64>() / p.len() as f64;
+        (p.iter().map(|&v| (v as f64 - m).powi(2)).sum::<f64>() / p.len() as f64).sqrt()
+    };
+    let (one, avg) = (sd(&frames[0]), sd(&mean.pixels));
+    assert!(one > 3.0 && avg < 0.45 * one, "one frame {one:.2} DN, mean of 16 {avg:.2} DN");
+    assert!(matches!(touch::OwnedFrame::mean("empty", &[]), Err(TouchError::BadFrame { .. })));
+    let small = vec![0u8; 4];
+    let mixed = [views[0], Frame { width: 2, height: 2, pixels: &small }];
+    assert!(matches!(touch::OwnedFrame::mean("mixed", &mixed), Err(TouchError::BadFrame { .. })));
+}
