@@ -279,12 +279,12 @@ fn demo(root: &Path) -> Result<()> {
         bail!("shadowless-touch reported {} touch(es) where there is none:\n{stdout}", far.len());
     }
     if near.is_empty() {
-        // Known limit of the simulated rig (issue #5): the bunny's surfaces show the fingertip's
-        // edge no sharper than their own facets and creases, so the detector, which must not
-        // take those for touches, finds none. Said plainly rather than failed on.
+        // Known limit (issue #5): on the simulated bunny, no edge near a contact is sharper than
+        // the bunny's own shading, so the detector, which must not take that for touches,
+        // finds none. Said plainly rather than failed on.
         println!(
             "  NOT DETECTED: shadowless-touch found no touch on the ear (and, as it must, none elsewhere); \
-             see the touch crate's docs on plate-facing and faceted surfaces"
+             see \"Where it cannot work\" in the touch crate's detect.rs"
         );
         return Ok(());
     }

@@ -24,8 +24,10 @@
 //! the finger's outline, several millimetres up, reaches the proxy, blurred by the plate's
 //! aperture. On the simulated rigs, touches are found where the surface is tilted 45 deg or
 //! more from the plate (the paper's tilted plane, the hemisphere's flanks), rarely within
-//! about 35 deg of facing it (the hemisphere's top), and not on the faceted bunny, where the
-//! fingertip's edge is no sharper than the facets' own.
+//! about 35 deg of facing it (the hemisphere's top), and not at all on the bunny: there the
+//! plate sees the lit top of the fingertip over the contact, inside a soft ring of the hand's
+//! shadow, and no edge near the contact is sharper than the bunny's own shading (also with
+//! its facets shaded smooth up to 60 deg).
 //!
 //! Speed: on one core, this OpenCV 4.6 build's Gaussian and box filters, Sobel,
 //! `connectedComponentsWithStats` and a 3 x 3 closing each take 0.2 to 1.8 ms on a 720 x 540
