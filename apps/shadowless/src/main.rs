@@ -84,8 +84,10 @@ pub const BACKGROUND_FRAMES: u64 = 64;
 /// exposures, seeded from `seed`.
 pub fn background_frame(ir: &simrig::IrRig<'_>, radiance: &[f32], seed: u64) -> anyhow::Result<Vec<u8>> {
     let (w, h) = (ir.camera.pinhole.width, ir.camera.pinhole.height);
+    // A seed stream of its own: the frames' seeds are small numbers derived from `seed`, and a
+    // background sharing a frame's noise would flat-field that noise away.
     let frames: Vec<Vec<u8>> =
-        (0..BACKGROUND_FRAMES).map(|k| ir.expose(radiance, seed.wrapping_mul(1000) + k)).collect();
+        (0..BACKGROUND_FRAMES).map(|k| ir.expose(radiance, (seed ^ 0xBAC6_0000_0000_0000).wrapping_add(k))).collect();
     let views: Vec<touch::Frame<'_>> = frames.iter().map(|p| touch::Frame { width: w, height: h, pixels: p }).collect();
     Ok(touch::OwnedFrame::mean("background", &views)?.pixels)
 }
