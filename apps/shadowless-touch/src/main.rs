@@ -82,12 +82,8 @@ fn run(args: &Args) -> Result<ExitCode> {
                     .with_context(|| format!("background frame {k}"))?;
                 first.push(f);
             }
-            if first.len() == 1 {
-                first.swap_remove(0)
-            } else {
-                let views: Vec<touch::Frame<'_>> = first.iter().map(OwnedFrame::frame).collect();
-                OwnedFrame::mean("background", &views)?
-            }
+            let views: Vec<touch::Frame<'_>> = first.iter().map(OwnedFrame::frame).collect();
+            OwnedFrame::mean("background", &views)?
         }
     };
     let (w, h) = (background.width, background.height);

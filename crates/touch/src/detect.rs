@@ -356,7 +356,7 @@ impl Detector {
             bg_valid = Some((crop(bg.pixels, width, roi)?, crop(v, width, roi)?));
         }
         let (rw, rh) = (roi.2, roi.3);
-        let gain =
+        let mut gain: Vec<u16> =
             match &bg_valid {
                 Some((bg, valid)) => {
                     let (b, v) = (bg.data_bytes().cv("background")?, valid.data_bytes().cv("valid")?);
@@ -381,7 +381,6 @@ impl Detector {
                 (first, last)
             })
             .collect();
-        let mut gain = gain;
         if let (Some((bg, _)), true) = (&bg_valid, config.background_edge_factor > 0.0) {
             background_edge_gain(&config, bg.data_bytes().cv("background")?, &mut gain, &spans, rw, rh);
         }
@@ -833,20 +832,21 @@ fn background_edge_gain(
     let (mut mag, mut bin) = (vec![0u8; w * h], vec![0u8; w * h]);
     sobel_flat_threshold(&b, gain, spans, w, h, 255, &mut mag, &mut bin);
     let t = config.edge_threshold * EDGE_STEPS_PER_DN;
-    let max3 = |x: usize, y: usize| {
-        (y.saturating_sub(1)..(y + 2).min(h))
-            .flat_map(|j| (x.saturating_sub(1)..(x + 2).min(w)).map(move |i| j * w + i))
-            .map(|i| mag[i])
-            .max()
-            .unwrap_or(0)
-    };
-    let e: Vec<u8> = (0..w * h).map(|k| if gain[k] == 0 { 0 } else { max3(k % w, k / w) }).collect();
-    for k in 0..w * h {
-        if gain[k] == 0 {
-            continue;
+    // `mag` is read, `gain` written: one pass.
+    for y in 0..h {
+        for x in 0..w {
+            let k = y * w + x;
+            if gain[k] == 0 {
+                continue;
+            }
+            let e = (y.saturating_sub(1)..(y + 2).min(h))
+                .flat_map(|j| (x.saturating_sub(1)..(x + 2).min(w)).map(move |i| j * w + i))
+                .map(|i| mag[i])
+                .max()
+                .unwrap_or(0) as f64;
+            let factor = t / t.max(config.background_edge_factor * e);
+            gain[k] = ((gain[k] as f64 * factor).round() as u16).max(1);
         }
-        let factor = t / t.max(config.background_edge_factor * e[k] as f64);
-        gain[k] = ((gain[k] as f64 * factor).round() as u16).max(1);
     }
 }
 
