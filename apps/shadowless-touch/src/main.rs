@@ -35,6 +35,11 @@ struct Args {
     /// Detector settings (TOML with keys of touch::DetectorConfig).
     #[arg(long)]
     detector: Option<PathBuf>,
+    /// Measure the camera's noise from the background frames (photon transfer, at least 4:
+    /// `--background-frames`) and use it in place of the detector's `noise_*` settings, whose
+    /// defaults are the simulated rig's camera. For a real camera.
+    #[arg(long)]
+    fit_noise: bool,
     /// Rig file or built-in rig: maps pixels to the target's surface (mm) with its geometry.
     #[arg(long)]
     rig: Option<String>,
@@ -69,7 +74,11 @@ fn run(args: &Args) -> Result<ExitCode> {
         args.segments.is_none() || args.rig.is_some(),
         "--segments needs --rig: the segment map labels the rig's target mesh"
     );
-    let config = args.detector.as_deref().map(DetectorConfig::load).transpose()?.unwrap_or_default();
+    let mut config = args.detector.as_deref().map(DetectorConfig::load).transpose()?.unwrap_or_default();
+    anyhow::ensure!(
+        !args.fit_noise || (args.background.is_none() && args.background_frames >= 4),
+        "--fit-noise measures the noise over the background frames: give --background-frames 4 or more (and no --background)"
+    );
     let mut source = FrameSource::open(&args.frames)?;
     let background = match &args.background {
         Some(p) => OwnedFrame::read_png(p)?,
@@ -83,6 +92,17 @@ fn run(args: &Args) -> Result<ExitCode> {
                 first.push(f);
             }
             let views: Vec<touch::Frame<'_>> = first.iter().map(OwnedFrame::frame).collect();
+            if args.fit_noise {
+                let noise = touch::NoiseModel::fit("background frames", &views)?;
+                println!(
+                    "camera noise from {} background frames: {:.2} electrons per DN, read noise {:.2} DN ({} brightness levels)",
+                    views.len(),
+                    noise.electrons_per_dn,
+                    noise.read_dn,
+                    noise.levels
+                );
+                config = noise.apply(config);
+            }
             OwnedFrame::mean("background", &views)?
         }
     };

@@ -93,3 +93,75 @@ fn a_background_from_several_frames_and_the_debug_stages() {
     assert_eq!(o.status.code(), Some(1));
     assert!(String::from_utf8_lossy(&o.stderr).contains("--background-frames"));
 }
+
+#[test]
+fn the_cameras_noise_is_measured_from_the_background_frames() {
+    let dir = tempfile::tempdir().unwrap();
+    let frames = dir.path().join("frames");
+    std::fs::create_dir_all(&frames).unwrap();
+    let (w, h) = (160u32, 120u32);
+    // Six background frames of a ramp (30 to 220 DN) with the noise of a camera of 5 electrons
+    // per DN and 1.5 DN of read noise (seeded Gaussian), then a touch on it (three frames: the
+    // tracker debounces).
+    let mut s = 0x2545_F491_4F6C_DD1Du64;
+    let mut uniform = move || {
+        s ^= s << 13;
+        s ^= s >> 7;
+        s ^= s << 17;
+        ((s >> 11) as f64 + 0.5) / (1u64 << 53) as f64
+    };
+    let mut gauss = move || (-2.0 * uniform().ln()).sqrt() * (std::f64::consts::TAU * uniform()).cos();
+    let level = |i: u32| 30.0 + 190.0 * (i % w) as f64 / (w - 1) as f64;
+    for k in 0..6 {
+        let bg: Vec<u8> = (0..w * h)
+            .map(|i| {
+                let l = level(i);
+                (l + (l / 5.0 + 2.25).sqrt() * gauss()).round().clamp(0.0, 255.0) as u8
+            })
+            .collect();
+        write_gray(&frames.join(format!("00{k}.png")), w, h, &bg, png::BitDepth::Eight);
+    }
+    let touch: Vec<u8> = (0..w * h)
+        .map(|i| {
+            let (x, y) = ((i % w) as f64, (i / w) as f64);
+            let l = if ((x - 110.0).powi(2) + (y - 60.0).powi(2)).sqrt() < 20.0 { 0.5 * level(i) } else { level(i) };
+            l.round() as u8
+        })
+        .collect();
+    for k in 6..9 {
+        write_gray(&frames.join(format!("00{k}.png")), w, h, &touch, png::BitDepth::Eight);
+    }
+    let o = Command::new(env!("CARGO_BIN_EXE_shadowless-touch"))
+        .arg("--frames")
+        .arg(&frames)
+        .args(["--background-frames", "6", "--fit-noise"])
+        .output()
+        .unwrap();
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    assert!(o.status.success(), "{stdout}{}", String::from_utf8_lossy(&o.stderr));
+    let electrons: f64 = stdout
+        .split("camera noise from 6 background frames: ")
+        .nth(1)
+        .and_then(|r| r.split(' ').next())
+        .and_then(|v| v.parse().ok())
+        .unwrap_or_else(|| panic!("{stdout}"));
+    assert!((electrons / 5.0 - 1.0).abs() < 0.15, "{electrons} electrons per DN, drawn with 5: {stdout}");
+    // The touch, where it is (the ramp pulls the edge-weighted centroid toward the brighter
+    // side, by about a pixel).
+    let at: Vec<f64> = stdout
+        .split("Down id 1 at (")
+        .nth(1)
+        .and_then(|r| r.split(')').next())
+        .map(|xy| xy.split(',').filter_map(|v| v.trim().parse().ok()).collect())
+        .unwrap_or_else(|| panic!("{stdout}"));
+    assert!(at.len() == 2 && (at[0] - 110.0).abs() < 2.0 && (at[1] - 60.0).abs() < 2.0, "{stdout}");
+    // Too few frames to fit is an error that says what to give.
+    let o = Command::new(env!("CARGO_BIN_EXE_shadowless-touch"))
+        .arg("--frames")
+        .arg(&frames)
+        .args(["--background-frames", "2", "--fit-noise"])
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("--background-frames 4"));
+}

@@ -389,7 +389,7 @@ fn eval_rig(spec: &str, args: &Args, config: &DetectorConfig) -> Result<serde_js
             let mut sample = serde_json::json!({
                 "point": k, "hover": hover, "indicated_mm": indicated.to_array(), "contact_mm": contact.to_array(),
                 "truth_px": truth_px.map(|p| p.to_array()),
-                "blobs": blobs.iter().map(|b| serde_json::json!({"centroid_px": b.centroid.to_array(), "area_px": b.area, "peak_edge": b.peak_edge, "elongation": b.elongation})).collect::<Vec<_>>(),
+                "blobs": blobs.iter().map(|b| serde_json::json!({"centroid_px": b.centroid.to_array(), "area_px": b.area, "peak_edge": b.peak_edge, "elongation": b.elongation, "traced_elongation": b.traced_elongation})).collect::<Vec<_>>(),
             });
             if hover {
                 hovers += 1;

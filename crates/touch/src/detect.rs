@@ -113,6 +113,20 @@ pub struct DetectorConfig {
     /// keeps the plain threshold (0: off). Record the background as the mean of many frames
     /// ([`crate::OwnedFrame::mean`]), so that its noise stays small.
     pub background_edge_factor: f64,
+    /// With a background frame: the camera's gain in photo-electrons per DN, for its shot
+    /// noise (0: no noise model). The flat field divides by the background, so it amplifies
+    /// the camera's noise where the background is dim: there the noise's own edges, and a
+    /// soft shadow's border with noise on it, pass a threshold that suits the bright parts.
+    /// With the model, a pixel whose flat-fielded noise, `flat_level / b * sqrt(b /
+    /// noise_electrons_per_dn + noise_read_dn^2)` at background level `b`, exceeds that of a
+    /// pixel at `flat_level` has its edges scaled down by the ratio: the threshold holds the
+    /// same false-alarm rate over the frame (brighter pixels keep the plain threshold).
+    /// The default is the simulated rig's camera (simrig's `IrCamera`: 10 e-/DN and 1 DN of
+    /// read noise); [`crate::NoiseModel::fit`] measures a real camera's from a stack of
+    /// background frames.
+    pub noise_electrons_per_dn: f64,
+    /// Read noise (DN, rms) of the noise model ([`Self::noise_electrons_per_dn`]).
+    pub noise_read_dn: f64,
     /// Closing kernel diameter (px): joins the edge pixels of one fingertip (0: none).
     pub close_px: i32,
     /// Opening kernel diameter (px): removes specks of noise (0: none).
@@ -133,6 +147,17 @@ pub struct DetectorConfig {
     /// on the target is sharp however far the hand is, and a threshold on sharpness alone
     /// takes it for a touch.
     pub max_elongation: f64,
+    /// Hysteresis for the shape test: a blob's edge is followed, 8-connected, through pixels
+    /// whose edge magnitude reaches this fraction of `edge_threshold`, up to
+    /// `trace_radius_px` from the blob's centroid, and that traced edge must also keep within
+    /// `max_elongation` (0: off). Where a long, straight, soft border (a finger's or the hand's
+    /// shadow, parallel to an LED bar) crosses the threshold, only a short piece of it does, and
+    /// that piece is no longer than a fingertip's arc. Followed further at a lower level, it
+    /// shows itself as the stroke it is; a fingertip's arc stays a curve (it joins, at most,
+    /// the finger's shadow sides into a U or an L).
+    pub trace_fraction: f64,
+    /// How far the edge is followed from the blob's centroid (px).
+    pub trace_radius_px: i32,
 }
 
 impl Default for DetectorConfig {
@@ -144,6 +169,8 @@ impl Default for DetectorConfig {
             smooth_passes: 0,
             edge_threshold: 5.0,
             background_edge_factor: 2.0,
+            noise_electrons_per_dn: 10.0,
+            noise_read_dn: 1.0,
             close_px: 0,
             open_px: 0,
             merge_px: 3,
@@ -151,6 +178,8 @@ impl Default for DetectorConfig {
             max_area_px: 4000,
             max_aspect: 8.0,
             max_elongation: 7.0,
+            trace_fraction: 0.5,
+            trace_radius_px: 40,
         }
     }
 }
@@ -183,6 +212,16 @@ impl DetectorConfig {
                 "must be finite and >= 0 (0: off)",
             );
         }
+        if !(self.noise_electrons_per_dn.is_finite() && self.noise_electrons_per_dn >= 0.0) {
+            return bad(
+                "noise_electrons_per_dn",
+                self.noise_electrons_per_dn.to_string(),
+                "must be finite and >= 0 (0: no noise model)",
+            );
+        }
+        if !(self.noise_read_dn.is_finite() && self.noise_read_dn >= 0.0) {
+            return bad("noise_read_dn", self.noise_read_dn.to_string(), "must be finite and >= 0");
+        }
         if !(0..=50).contains(&self.close_px) || !(0..=50).contains(&self.open_px) || !(0..=50).contains(&self.merge_px)
         {
             return bad(
@@ -203,6 +242,12 @@ impl DetectorConfig {
         }
         if self.max_elongation.is_nan() || self.max_elongation < 1.0 {
             return bad("max_elongation", self.max_elongation.to_string(), "must be >= 1 (inf: no limit)");
+        }
+        if !(self.trace_fraction.is_finite() && (0.0..=1.0).contains(&self.trace_fraction)) {
+            return bad("trace_fraction", self.trace_fraction.to_string(), "must lie in [0, 1] (0: off)");
+        }
+        if !(1..=500).contains(&self.trace_radius_px) {
+            return bad("trace_radius_px", self.trace_radius_px.to_string(), "must lie in 1..=500");
         }
         Ok(())
     }
@@ -241,6 +286,9 @@ pub struct Blob {
     /// How elongated the blob is, in any orientation: the square root of the ratio of its
     /// pixels' principal variances (1 for a ring, several for a straight stroke).
     pub elongation: f32,
+    /// The elongation of its edge traced at the lower level ([`DetectorConfig::trace_fraction`];
+    /// the blob's own when that is off).
+    pub traced_elongation: f32,
 }
 
 /// The pipeline, with its buffers kept between frames.
@@ -259,6 +307,8 @@ pub struct Detector {
     spans: Vec<(usize, usize)>,
     /// Row buffer of the smoothing.
     scratch: Vec<u16>,
+    /// Visited marks of the edge tracing (region-sized, all false between calls).
+    visited: Vec<bool>,
     input: Mat,
     blur: Mat,
     mag: Mat,
@@ -356,23 +406,23 @@ impl Detector {
             bg_valid = Some((crop(bg.pixels, width, roi)?, crop(v, width, roi)?));
         }
         let (rw, rh) = (roi.2, roi.3);
-        let mut gain: Vec<u16> =
-            match &bg_valid {
-                Some((bg, valid)) => {
-                    let (b, v) = (bg.data_bytes().cv("background")?, valid.data_bytes().cv("valid")?);
-                    b.iter()
-                        .zip(v)
-                        .map(|(&b, &v)| {
-                            if v != 0 {
-                                (config.flat_level / b as f64 * GAIN_ONE).round().min(65535.0) as u16
-                            } else {
-                                0
-                            }
-                        })
-                        .collect()
-                }
-                None => vec![GAIN_ONE as u16; rw * rh],
-            };
+        let mut gain: Vec<u16> = match &bg_valid {
+            Some((bg, valid)) => {
+                let (b, v) = (bg.data_bytes().cv("background")?, valid.data_bytes().cv("valid")?);
+                b.iter()
+                    .zip(v)
+                    .map(|(&b, &v)| {
+                        if v != 0 {
+                            let g = config.flat_level / b as f64 * noise_scale(&config, b as f64);
+                            (g * GAIN_ONE).round().clamp(1.0, 65535.0) as u16
+                        } else {
+                            0
+                        }
+                    })
+                    .collect()
+            }
+            None => vec![GAIN_ONE as u16; rw * rh],
+        };
         let spans: Vec<(usize, usize)> = gain
             .chunks(rw)
             .map(|row| {
@@ -388,6 +438,7 @@ impl Detector {
             gain,
             spans,
             scratch: Vec::new(),
+            visited: vec![false; rw * rh],
             config,
             size: (width, height),
             background: bg_valid,
@@ -585,6 +636,7 @@ impl Detector {
         let components = merge_near(label_runs(bin, mag, width, rh), c.merge_px.max(0) as usize);
         let mut blobs = Vec::new();
         let mut kept = vec![false; components.len()];
+        let low = (c.trace_fraction * c.edge_threshold * EDGE_STEPS_PER_DN).round().clamp(1.0, 255.0) as u8;
         for (i, comp) in components.iter().enumerate() {
             let (w, h) = (comp.x1 - comp.x0, comp.y1 - comp.y0);
             let aspect = w.max(h) as f64 / w.min(h).max(1) as f64;
@@ -596,6 +648,15 @@ impl Detector {
             {
                 continue;
             }
+            let traced = if c.trace_fraction > 0.0 {
+                let centre = (comp.wx / comp.w, comp.wy / comp.w);
+                trace_elongation(mag, width, rh, comp, centre, low, c.trace_radius_px as usize, &mut self.visited)
+            } else {
+                comp.elongation()
+            };
+            if traced > c.max_elongation {
+                continue;
+            }
             kept[i] = true;
             // Back from the region processed to frame pixels.
             blobs.push(Blob {
@@ -604,6 +665,7 @@ impl Detector {
                 bbox: [(comp.x0 + x0) as i32, (comp.y0 + y0) as i32, w as i32, h as i32],
                 peak_edge: (comp.peak as f64 / EDGE_STEPS_PER_DN) as f32,
                 elongation: comp.elongation() as f32,
+                traced_elongation: traced as f32,
             });
         }
         if let Some(dir) = debug {
@@ -778,6 +840,68 @@ impl Component {
     }
 }
 
+/// The elongation ([`Component::elongation`]) of the edge that `comp` is a piece of: the
+/// pixels 8-connected to it through edge magnitudes of at least `low` in `mag` (`width x
+/// height`), within `radius` px (a square) of `centre` (region pixels). `visited` is
+/// `width * height` marks, all false, and is left so.
+#[allow(clippy::too_many_arguments)]
+fn trace_elongation(
+    mag: &[u8],
+    width: usize,
+    height: usize,
+    comp: &Component,
+    centre: (f64, f64),
+    low: u8,
+    radius: usize,
+    visited: &mut [bool],
+) -> f64 {
+    let (cx, cy) = (centre.0.max(0.0) as usize, centre.1.max(0.0) as usize);
+    let (x0, x1) = (cx.saturating_sub(radius), (cx + radius + 1).min(width));
+    let (y0, y1) = (cy.saturating_sub(radius), (cy + radius + 1).min(height));
+    let mut stack: Vec<(usize, usize)> = Vec::new();
+    let mut seen: Vec<usize> = Vec::new();
+    for &(y, xa, xb) in &comp.runs {
+        if !(y0..y1).contains(&y) {
+            continue;
+        }
+        for x in xa.max(x0)..xb.min(x1) {
+            let k = y * width + x;
+            if !visited[k] {
+                visited[k] = true;
+                seen.push(k);
+                stack.push((x, y));
+            }
+        }
+    }
+    let mut m = [0.0f64; 5];
+    while let Some((x, y)) = stack.pop() {
+        let (fx, fy) = (x as f64 + 0.5, y as f64 + 0.5);
+        m[0] += fx;
+        m[1] += fy;
+        m[2] += fx * fx;
+        m[3] += fy * fy;
+        m[4] += fx * fy;
+        for j in y.saturating_sub(1).max(y0)..(y + 2).min(y1) {
+            for i in x.saturating_sub(1).max(x0)..(x + 2).min(x1) {
+                let k = j * width + i;
+                if !visited[k] && mag[k] >= low {
+                    visited[k] = true;
+                    seen.push(k);
+                    stack.push((i, j));
+                }
+            }
+        }
+    }
+    for k in &seen {
+        visited[*k] = false;
+    }
+    if seen.is_empty() {
+        return comp.elongation();
+    }
+    Component { area: seen.len() as u32, x0, y0, x1, y1, w: 0.0, wx: 0.0, wy: 0.0, m, peak: 0, runs: Vec::new() }
+        .elongation()
+}
+
 /// The components' `(area, bounding box)` by OpenCV's `connectedComponentsWithStats`, sorted:
 /// the reference for tests of [`label_runs`].
 #[doc(hidden)]
@@ -848,6 +972,18 @@ fn background_edge_gain(
             gain[k] = ((gain[k] as f64 * factor).round() as u16).max(1);
         }
     }
+}
+
+/// The factor (at most 1) on the flat-field gain of a pixel whose background reads `b` DN:
+/// the flat-fielded noise at `flat_level` over that at `b` ([`DetectorConfig::noise_electrons_per_dn`]).
+fn noise_scale(config: &DetectorConfig, b: f64) -> f64 {
+    let e = config.noise_electrons_per_dn;
+    if e <= 0.0 || b <= 0.0 {
+        return 1.0;
+    }
+    let r2 = config.noise_read_dn * config.noise_read_dn;
+    let at = |level: f64| (level / e + r2).sqrt() / level;
+    (at(config.flat_level) / at(b)).min(1.0)
 }
 
 /// The flat-field gain's fixed point: 1.0 reads 2048 (5.11 bits), so the edge pass scales by

@@ -17,6 +17,7 @@
 mod detect;
 mod error;
 mod mapping;
+mod noise;
 mod segments;
 mod source;
 mod track;
@@ -25,6 +26,7 @@ mod tuio;
 pub use detect::{Blob, Detector, DetectorConfig, Frame, opencv_components, run_components, sobel_flat_threshold};
 pub use error::{Result, TouchError};
 pub use mapping::{Locator, Mapping, SurfacePoint};
+pub use noise::NoiseModel;
 pub use segments::SegmentMap;
 pub use source::{FrameSource, OwnedFrame};
 pub use track::{OneEuro, TouchEvent, TouchPhase, Tracker, TrackerConfig};

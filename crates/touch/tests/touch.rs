@@ -502,3 +502,155 @@ fn a_background_averaged_over_frames_has_less_noise_and_bad_sets_are_errors() {
     let mixed = [views[0], Frame { width: 2, height: 2, pixels: &small }];
     assert!(matches!(touch::OwnedFrame::mean("mixed", &mixed), Err(TouchError::BadFrame { .. })));
 }
+
+/// A seeded standard normal sample (Box-Muller over xorshift).
+fn normal_source(seed: u64) -> impl FnMut() -> f64 {
+    let mut s = seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) | 1;
+    let mut uniform = move || {
+        s ^= s << 13;
+        s ^= s >> 7;
+        s ^= s << 17;
+        ((s >> 11) as f64 + 0.5) / (1u64 << 53) as f64
+    };
+    move || (-2.0 * uniform().ln()).sqrt() * (std::f64::consts::TAU * uniform()).cos()
+}
+
+#[test]
+fn the_noise_model_holds_the_false_alarm_rate_in_dim_parts() {
+    // A background of three bands, 60, 128 and 200 DN, and frames of it with the noise the
+    // model describes (shot noise of 10 electrons per DN and 1 DN of read noise, Gaussian):
+    // nothing but noise. The threshold is set low, so that noise alone crosses it often.
+    let levels = [60.0, 128.0, 200.0];
+    let band = |x: usize| (x * 3 / W).min(2);
+    let bg: Vec<u8> = (0..W * H).map(|i| levels[band(i % W)] as u8).collect();
+    let mut gauss = normal_source(41);
+    let frames: Vec<Vec<u8>> = (0..4)
+        .map(|_| {
+            bg.iter()
+                .map(|&b| {
+                    let sd = (b as f64 / 10.0 + 1.0).sqrt();
+                    (b as f64 + sd * gauss()).round().clamp(0.0, 255.0) as u8
+                })
+                .collect()
+        })
+        .collect();
+    // The fraction of each band's pixels over the threshold (stage 5), away from the bands'
+    // borders and the frame's.
+    let rates = |config: DetectorConfig| -> [f64; 3] {
+        let mut d = Detector::new(config, W, H, Some(Frame { width: W, height: H, pixels: &bg })).unwrap();
+        let (mut over, mut all) = ([0usize; 3], [0usize; 3]);
+        for f in &frames {
+            let dir = tempfile::tempdir().unwrap();
+            d.detect_debug(Frame { width: W, height: H, pixels: f }, "noise", dir.path()).unwrap();
+            let bin = touch::OwnedFrame::read_png(&dir.path().join("5-threshold.png")).unwrap();
+            let (x0, y0, _, _) = d.region();
+            for y in 10..H - 10 {
+                for x in 10..W - 10 {
+                    let b = band(x);
+                    if band(x - 8) != b || band(x + 8) != b {
+                        continue;
+                    }
+                    all[b] += 1;
+                    over[b] += usize::from(bin.pixels[(y - y0) * bin.width + x - x0] != 0);
+                }
+            }
+        }
+        std::array::from_fn(|b| over[b] as f64 / all[b] as f64)
+    };
+    let low = DetectorConfig { edge_threshold: 1.8, background_edge_factor: 0.0, ..DetectorConfig::default() };
+    // Without the model, the flat field amplifies the dim band's noise, and it crosses the
+    // threshold several times as often as at flat_level.
+    let [dim, mid, bright] = rates(DetectorConfig { noise_electrons_per_dn: 0.0, ..low });
+    assert!(mid > 0.01 && dim > 3.0 * mid && bright < mid, "without the model: {dim:.4} {mid:.4} {bright:.4}");
+    // With it, the dim band's rate is the one at flat_level; the bright band keeps the
+    // plain threshold (its noise is lower).
+    let [dim, mid2, bright] = rates(low);
+    assert!((mid2 - mid).abs() < 1e-12, "flat_level keeps its gain");
+    assert!(dim < 1.5 * mid && dim > mid / 1.5, "with the model: {dim:.4} against {mid:.4}");
+    assert!(bright < mid, "{bright:.4} {mid:.4}");
+}
+
+#[test]
+fn a_long_soft_edge_that_crosses_the_threshold_only_in_a_piece_is_traced_and_rejected() {
+    // A straight shadow border across the frame (blurred by 1 px), its contrast 22 DN
+    // everywhere but where it rises smoothly to 40 DN, over about 12 px: only that piece
+    // crosses the threshold, and it is a short stroke. The rest of the border reaches half
+    // the threshold.
+    let bg = vec![200u8; W * H];
+    let mut gauss = normal_source(3);
+    let mut border = |contrast: &dyn Fn(f64) -> f64| -> Vec<u8> {
+        (0..W * H)
+            .map(|i| {
+                let (x, y) = ((i % W) as f64 + 0.5, (i / W) as f64 + 0.5);
+                let inside = 0.5 * erfc((y - 75.0) / std::f64::consts::SQRT_2);
+                (200.0 - contrast(x) * inside + 1.5 * gauss()).round().clamp(0.0, 255.0) as u8
+            })
+            .collect()
+    };
+    let stroke = border(&|x| 22.0 + 18.0 * (-((x - 100.0) / 6.0).powi(2)).exp());
+    let frame = Frame { width: W, height: H, pixels: &stroke };
+    let with = |trace_fraction: f64| {
+        let config = DetectorConfig { trace_fraction, ..DetectorConfig::default() };
+        Detector::new(config, W, H, Some(Frame { width: W, height: H, pixels: &bg })).unwrap()
+    };
+    // Held to its own pixels, the piece passes the shape test: a false touch.
+    let untraced = with(0.0).detect(frame, "stroke").unwrap();
+    assert_eq!(untraced.len(), 1, "{untraced:?}");
+    assert!((untraced[0].centroid - DVec2::new(100.0, 75.0)).length() < 3.0, "{untraced:?}");
+    assert!(untraced[0].elongation < 7.0, "{untraced:?}");
+    // Traced at half the threshold (the default), it is the 80 px stroke it is.
+    let traced = with(DetectorConfig::default().trace_fraction).detect(frame, "stroke").unwrap();
+    assert!(traced.is_empty(), "{traced:?}");
+    // The same contrast on a fingertip's round edge is kept, its traced shape still round.
+    let ring = disc(DVec2::new(100.0, 70.0), 1.0, 1.5, 9);
+    let ring: Vec<u8> = ring.iter().map(|&v| (200.0 - (200.0 - v as f64) * 0.4).round() as u8).collect();
+    let kept = with(DetectorConfig::default().trace_fraction)
+        .detect(Frame { width: W, height: H, pixels: &ring }, "ring")
+        .unwrap();
+    assert_eq!(kept.len(), 1, "{kept:?}");
+    assert!(kept[0].traced_elongation < 2.0, "{kept:?}");
+}
+
+#[test]
+fn the_photon_transfer_fit_finds_the_cameras_noise_and_bad_stacks_are_errors() {
+    // Frames of a still scene (a ramp from 20 to 230 DN across the frame), with shot and read
+    // noise drawn for two cameras.
+    let scene: Vec<f64> = (0..W * H).map(|i| 20.0 + 210.0 * (i % W) as f64 / (W - 1) as f64).collect();
+    let stack = |electrons: f64, read: f64, seed: u64| -> Vec<Vec<u8>> {
+        let mut gauss = normal_source(seed);
+        (0..8)
+            .map(|_| {
+                scene
+                    .iter()
+                    .map(|&l| (l + (l / electrons + read * read).sqrt() * gauss()).round().clamp(0.0, 255.0) as u8)
+                    .collect()
+            })
+            .collect()
+    };
+    for (electrons, read) in [(10.0, 1.0), (4.0, 2.5)] {
+        let frames = stack(electrons, read, 17);
+        let views: Vec<Frame<'_>> = frames.iter().map(|p| Frame { width: W, height: H, pixels: p }).collect();
+        let m = touch::NoiseModel::fit("stack", &views).unwrap();
+        // Rounding to whole DN adds 1/12 DN^2 to the read noise's variance.
+        let read_q = (read * read + 1.0 / 12.0_f64).sqrt();
+        assert!((m.electrons_per_dn / electrons - 1.0).abs() < 0.08, "{m:?} for {electrons} e-/DN");
+        assert!((m.read_dn - read_q).abs() < 0.35, "{m:?} for {read_q:.2} DN read noise");
+        assert!(m.levels >= 20, "{m:?}");
+        let config = m.apply(DetectorConfig::default());
+        assert_eq!((config.noise_electrons_per_dn, config.noise_read_dn), (m.electrons_per_dn, m.read_dn));
+    }
+    let frames = stack(10.0, 1.0, 18);
+    let views: Vec<Frame<'_>> = frames.iter().map(|p| Frame { width: W, height: H, pixels: p }).collect();
+    // Too few frames, one brightness only, no noise at all, mixed sizes: typed errors.
+    assert!(matches!(touch::NoiseModel::fit("few", &views[..3]), Err(TouchError::BadFrame { .. })));
+    let flat = vec![vec![120u8; W * H]; 6];
+    let flat_views: Vec<Frame<'_>> = flat.iter().map(|p| Frame { width: W, height: H, pixels: p }).collect();
+    assert!(matches!(touch::NoiseModel::fit("flat", &flat_views), Err(TouchError::BadFrame { .. })));
+    let still = vec![scene.iter().map(|&l| l.round() as u8).collect::<Vec<u8>>(); 6];
+    let still_views: Vec<Frame<'_>> = still.iter().map(|p| Frame { width: W, height: H, pixels: p }).collect();
+    assert!(matches!(touch::NoiseModel::fit("still", &still_views), Err(TouchError::BadFrame { .. })));
+    let small = vec![0u8; 4];
+    let mut mixed = views[..4].to_vec();
+    mixed.push(Frame { width: 2, height: 2, pixels: &small });
+    assert!(matches!(touch::NoiseModel::fit("mixed", &mixed), Err(TouchError::BadFrame { .. })));
+}
