@@ -352,7 +352,7 @@ fn run_ir(scene: &Scene, rig: &str, args: &Args) -> Result<serde_json::Value> {
     let frame_seconds = t.elapsed().as_secs_f64();
     ir.auto_exposure(&background, 200.0);
     let (w, h) = (ir.camera.pinhole.width, ir.camera.pinhole.height);
-    let bg = crate::background_frame(&ir, &background, args.seed)?;
+    let (bg, _) = crate::background_frame(&ir, &background, args.seed)?;
     mask::files::write_gray_png(&args.out.join("ir-background.png"), w, h, &bg)?;
     let mut sharp = serde_json::Map::new();
     for (name, pose) in [("touch", HandPose::Touching), ("hover", HandPose::Hovering(10.0))] {

@@ -9,7 +9,9 @@
 //! also measured against the indicated point, as a user study must, where the user's scatter
 //! adds in. Planar targets use a homography fitted to 25 points, curved ones the lookup map
 //! from the rig's geometry. Four calibration touches on other known points measure the shift
-//! from the edge blob to the contact ([`touch::Locator`]).
+//! from the edge blob to the contact ([`touch::Locator`]). The detector's noise model is
+//! measured from the background's frames ([`touch::NoiseModel::fit`]), as a user would with
+//! `shadowless-touch --fit-noise`, not taken from the simulated camera.
 
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -245,7 +247,10 @@ fn eval_rig(spec: &str, args: &Args, config: &DetectorConfig) -> Result<serde_js
     let background = ir.radiance(None, &())?;
     ir.auto_exposure(&background, 200.0);
     let (w, h) = (ir.camera.pinhole.width, ir.camera.pinhole.height);
-    let bg = crate::background_frame(&ir, &background, args.seed)?;
+    // The background, and the camera's noise measured from its frames, as at setup (the
+    // detector's noise model then holds its false-alarm rate: touch::DetectorConfig).
+    let (bg, noise) = crate::background_frame(&ir, &background, args.seed)?;
+    let config = &noise.apply(*config);
     let dir = args.out.join(&rig.name);
     std::fs::create_dir_all(&dir).with_context(|| format!("{}: cannot create", dir.display()))?;
     mask::files::write_gray_png(&dir.join("background.png"), w, h, &bg)?;
@@ -442,6 +447,7 @@ fn eval_rig(spec: &str, args: &Args, config: &DetectorConfig) -> Result<serde_js
         "rig": rig.name,
         "camera_position_mm": ir.camera.pinhole.position.to_array(),
         "mapping": if plane.is_some() { "homography" } else { "lookup map" },
+        "camera_noise": {"fitted": noise, "simulated": {"electrons_per_dn": ir.camera.electrons_per_dn, "read_dn": ir.camera.read_noise_dn}},
         "calibration_touches": pairs.len(), "calibrated_offset_mm": locator.offset_mm.to_array(),
         "points": targets.len(), "touches": touches, "detected": found, "hovers": hovers,
         "mean_error_mm": mm, "sd_error_mm": sm, "mean_error_px": mp, "sd_error_px": sp,

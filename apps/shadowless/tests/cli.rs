@@ -292,4 +292,11 @@ fn touch_eval_on_the_paper_plane_reports_accuracy_and_hovers() {
     assert!(r["recall"].as_f64().unwrap() >= 0.5, "{r}");
     assert!(r["mean_error_mm"].as_f64().unwrap() < 7.6, "better than the paper: {r}");
     assert!(out.join("paper-plane/stages/7-blobs.png").is_file());
+    // The noise measured from the background's frames is the simulated camera's (photon
+    // transfer against the camera model; the fit sees only the frames).
+    let noise = &r["camera_noise"];
+    let (fit, truth) = (&noise["fitted"], &noise["simulated"]);
+    let ratio = fit["electrons_per_dn"].as_f64().unwrap() / truth["electrons_per_dn"].as_f64().unwrap();
+    assert!((ratio - 1.0).abs() < 0.1, "{noise}");
+    assert!((fit["read_dn"].as_f64().unwrap() - truth["read_dn"].as_f64().unwrap()).abs() < 0.5, "{noise}");
 }
