@@ -1,12 +1,24 @@
 //! The per-frame pipeline (the paper's Sec. 3.4, done faster):
 //! 1. flat-field normalisation by a background frame, over the proxy's valid region only;
 //! 2. optional extra smoothing;
-//! 3. edge magnitude (a 7 x 7 Sobel-like filter) and threshold, in one fused pass;
+//! 3. edge magnitude (a 7 x 7 Sobel-like filter) and threshold, in one fused pass; the
+//!    threshold rises where the background has edges of its own, and where the flat field
+//!    amplifies the camera's noise (both folded into a per-pixel gain at setup);
 //! 4. optional morphology (OpenCV);
 //! 5. 8-connected components with statistics (run-length union-find, held to OpenCV's
 //!    `connectedComponentsWithStats` by a test), with pieces of one edge merged;
-//! 6. blob filtering by area and shape;
+//! 6. blob filtering by area and shape, the shape also of the edge traced on at half the
+//!    threshold;
 //! 7. sub-pixel centroids weighted by edge magnitude.
+//!
+//! The camera's noise: the flat field divides by the background, so where the proxy is dimly
+//! lit it multiplies the noise, and a soft shadow's border with noise on it crosses a
+//! threshold that suits the bright parts, in pieces. Each piece is short, so it passes the
+//! shape test. On the simulated hemisphere, such pieces of the finger's and the hand's
+//! shadows were the hovers taken for touches. A noise model
+//! ([`DetectorConfig::noise_electrons_per_dn`], measured by [`crate::NoiseModel::fit`]) holds
+//! one false-alarm rate over the frame, and tracing each blob's edge on at half the threshold
+//! ([`DetectorConfig::trace_fraction`]) shows a piece of a long straight border for what it is.
 //!
 //! Why edges: a hand darkens a large part of the proxy's IR image, since it shadows the LEDs as
 //! well as the plate. So a darker area alone does not locate a touch. Only where a finger meets
