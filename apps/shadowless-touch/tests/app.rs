@@ -103,14 +103,9 @@ fn the_cameras_noise_is_measured_from_the_background_frames() {
     // Six background frames of a ramp (30 to 220 DN) with the noise of a camera of 5 electrons
     // per DN and 1.5 DN of read noise (seeded Gaussian), then a touch on it (three frames: the
     // tracker debounces).
-    let mut s = 0x2545_F491_4F6C_DD1Du64;
-    let mut uniform = move || {
-        s ^= s << 13;
-        s ^= s >> 7;
-        s ^= s << 17;
-        ((s >> 11) as f64 + 0.5) / (1u64 << 53) as f64
-    };
-    let mut gauss = move || (-2.0 * uniform().ln()).sqrt() * (std::f64::consts::TAU * uniform()).cos();
+    use rand::{Rng, SeedableRng};
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
+    let mut gauss = move || -> f64 { rng.sample(rand_distr::StandardNormal) };
     let level = |i: u32| 30.0 + 190.0 * (i % w) as f64 / (w - 1) as f64;
     for k in 0..6 {
         let bg: Vec<u8> = (0..w * h)

@@ -410,11 +410,15 @@ fn eval_rig(spec: &str, args: &Args, config: &DetectorConfig) -> Result<serde_js
                 samples.push(sample);
                 continue;
             };
-            // The blob nearest the truth, within a finger's reach.
+            // The touch is the blob within a finger's reach of the truth whose located point
+            // (shifted by the calibrated offset) lies nearest it: the edge blob sits some 20 px
+            // from the contact, so the blob nearest the contact can be a piece of the finger's
+            // side. The others count as false touches.
+            let located = |b: &touch::Blob| (b.centroid + offset_px - truth_px).length();
             let Some(b) = blobs
                 .iter()
                 .filter(|b| (b.centroid - truth_px).length() < 60.0)
-                .min_by(|a, b| (a.centroid - truth_px).length().total_cmp(&(b.centroid - truth_px).length()))
+                .min_by(|a, b| located(a).total_cmp(&located(b)))
             else {
                 false_touches += extra;
                 samples.push(sample);

@@ -1055,9 +1055,11 @@ pub fn sobel_flat_threshold(
         for i in 0..len {
             let (a, b, c, d, e, f, g) =
                 (r0[i] as i16, r1[i] as i16, r2[i] as i16, r3[i] as i16, r4[i] as i16, r5[i] as i16, r6[i] as i16);
-            // 1 6 15 20 15 6 1 and 1 4 5 0 -5 -4 -1 (down minus up), / 16 in two steps.
-            sw[i] = ((a + g) + 6 * (b + f) + 15 * (c + e) + 20 * d) >> 4;
-            tw[i] = ((g - a) + 4 * (f - b) + 5 * (e - c)) >> 4;
+            // 1 6 15 20 15 6 1 and 1 4 5 0 -5 -4 -1 (down minus up), / 16 rounded (a plain
+            // shift floors, and the derivative's -1/2 step a sum would bias gy by a quarter
+            // DN per pixel, times the gain: most in the dim parts).
+            sw[i] = ((a + g) + 6 * (b + f) + 15 * (c + e) + 20 * d + 8) >> 4;
+            tw[i] = ((g - a) + 4 * (f - b) + 5 * (e - c) + 8) >> 4;
         }
         let (x0, x1) = (first.max(3), last.min(w - 3));
         if x0 >= x1 {

@@ -78,7 +78,8 @@ impl NoiseModel {
             .map(|b| {
                 let c = count[b] as f64;
                 let var = sum_var[b] / c;
-                (sum_mean[b] / c, var, c / var.max(1e-6).powi(2))
+                // Below the quantisation's 1/12 DN^2 a variance says nothing more.
+                (sum_mean[b] / c, var, c / var.max(1.0 / 12.0).powi(2))
             })
             .collect();
         let span = points.iter().map(|p| p.0).fold(f64::NEG_INFINITY, f64::max)

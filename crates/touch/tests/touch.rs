@@ -503,16 +503,11 @@ fn a_background_averaged_over_frames_has_less_noise_and_bad_sets_are_errors() {
     assert!(matches!(touch::OwnedFrame::mean("mixed", &mixed), Err(TouchError::BadFrame { .. })));
 }
 
-/// A seeded standard normal sample (Box-Muller over xorshift).
+/// Seeded standard normal samples.
 fn normal_source(seed: u64) -> impl FnMut() -> f64 {
-    let mut s = seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) | 1;
-    let mut uniform = move || {
-        s ^= s << 13;
-        s ^= s >> 7;
-        s ^= s << 17;
-        ((s >> 11) as f64 + 0.5) / (1u64 << 53) as f64
-    };
-    move || (-2.0 * uniform().ln()).sqrt() * (std::f64::consts::TAU * uniform()).cos()
+    use rand::{Rng, SeedableRng};
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+    move || rng.sample(rand_distr::StandardNormal)
 }
 
 #[test]
@@ -534,15 +529,16 @@ fn the_noise_model_holds_the_false_alarm_rate_in_dim_parts() {
                 .collect()
         })
         .collect();
-    // The fraction of each band's pixels over the threshold (stage 5), away from the bands'
-    // borders and the frame's.
-    let rates = |config: DetectorConfig| -> [f64; 3] {
+    // Per band, away from the bands' borders and the frame's: the fraction of pixels over the
+    // threshold (stage 5) and the mean edge magnitude (stage 4), over the frames.
+    let bands = |config: DetectorConfig| -> ([f64; 3], [f64; 3]) {
         let mut d = Detector::new(config, W, H, Some(Frame { width: W, height: H, pixels: &bg })).unwrap();
-        let (mut over, mut all) = ([0usize; 3], [0usize; 3]);
+        let (mut over, mut sum, mut all) = ([0usize; 3], [0f64; 3], [0usize; 3]);
         for f in &frames {
             let dir = tempfile::tempdir().unwrap();
             d.detect_debug(Frame { width: W, height: H, pixels: f }, "noise", dir.path()).unwrap();
             let bin = touch::OwnedFrame::read_png(&dir.path().join("5-threshold.png")).unwrap();
+            let mag = touch::OwnedFrame::read_png(&dir.path().join("4-edges.png")).unwrap();
             let (x0, y0, _, _) = d.region();
             for y in 10..H - 10 {
                 for x in 10..W - 10 {
@@ -550,24 +546,31 @@ fn the_noise_model_holds_the_false_alarm_rate_in_dim_parts() {
                     if band(x - 8) != b || band(x + 8) != b {
                         continue;
                     }
+                    let k = (y - y0) * bin.width + x - x0;
                     all[b] += 1;
-                    over[b] += usize::from(bin.pixels[(y - y0) * bin.width + x - x0] != 0);
+                    over[b] += usize::from(bin.pixels[k] != 0);
+                    sum[b] += mag.pixels[k] as f64;
                 }
             }
         }
-        std::array::from_fn(|b| over[b] as f64 / all[b] as f64)
+        (std::array::from_fn(|b| over[b] as f64 / all[b] as f64), std::array::from_fn(|b| sum[b] / all[b] as f64))
     };
     let low = DetectorConfig { edge_threshold: 1.8, background_edge_factor: 0.0, ..DetectorConfig::default() };
-    // Without the model, the flat field amplifies the dim band's noise, and it crosses the
+    // Without the model, the flat field amplifies the dim band's noise by the model's
+    // 1.52 (sqrt(60 / 10 + 1) * 128 / 60 over sqrt(128 / 10 + 1)), and it crosses the
     // threshold several times as often as at flat_level.
-    let [dim, mid, bright] = rates(DetectorConfig { noise_electrons_per_dn: 0.0, ..low });
-    assert!(mid > 0.01 && dim > 3.0 * mid && bright < mid, "without the model: {dim:.4} {mid:.4} {bright:.4}");
-    // With it, the dim band's rate is the one at flat_level; the bright band keeps the
-    // plain threshold (its noise is lower).
-    let [dim, mid2, bright] = rates(low);
-    assert!((mid2 - mid).abs() < 1e-12, "flat_level keeps its gain");
-    assert!(dim < 1.5 * mid && dim > mid / 1.5, "with the model: {dim:.4} against {mid:.4}");
-    assert!(bright < mid, "{bright:.4} {mid:.4}");
+    let ([dim, mid, bright], [m_dim, m_mid, _]) = bands(DetectorConfig { noise_electrons_per_dn: 0.0, ..low });
+    assert!(mid > 0.01 && dim > 5.0 * mid && bright < mid, "without the model: {dim:.4} {mid:.4} {bright:.4}");
+    // (Magnitudes are whole quarter DN, truncated: half a step off each mean, 5 % here.)
+    assert!((m_dim / m_mid / 1.52 - 1.0).abs() < 0.08, "edge noise {m_dim:.2} against {m_mid:.2}");
+    // With it, the dim band's edges are as noisy as at flat_level, and it crosses the
+    // threshold about as often (the rate is a far tail, so within 60 %); the bright band keeps
+    // the plain threshold (its noise is lower).
+    let ([dim, mid2, bright], [m_dim, m_mid2, m_bright]) = bands(low);
+    assert!((mid2 - mid).abs() < 1e-12 && (m_mid2 - m_mid).abs() < 1e-12, "flat_level keeps its gain");
+    assert!((m_dim / m_mid - 1.0).abs() < 0.06, "edge noise {m_dim:.2} against {m_mid:.2}");
+    assert!(dim < 1.6 * mid && dim > mid / 1.6, "with the model: {dim:.4} against {mid:.4}");
+    assert!(bright < mid && m_bright < m_mid, "{bright:.4} {mid:.4}");
 }
 
 #[test]
