@@ -83,18 +83,19 @@ pub const BACKGROUND_FRAMES: u64 = 64;
 /// The background frame of `radiance` (no hand): the mean of [`BACKGROUND_FRAMES`] noisy
 /// exposures, seeded from `seed`, and the camera's noise measured from them as at setup
 /// (`touch::NoiseModel::fit`, photon transfer), which knows nothing of the simulated camera.
+/// The fit can fail (a scene of one brightness) where the mean is still good.
 pub fn background_frame(
     ir: &simrig::IrRig<'_>,
     radiance: &[f32],
     seed: u64,
-) -> anyhow::Result<(Vec<u8>, touch::NoiseModel)> {
+) -> anyhow::Result<(Vec<u8>, touch::Result<touch::NoiseModel>)> {
     let (w, h) = (ir.camera.pinhole.width, ir.camera.pinhole.height);
     // A seed stream of its own: the frames' seeds are small numbers derived from `seed`, and a
     // background sharing a frame's noise would flat-field that noise away.
     let frames: Vec<Vec<u8>> =
         (0..BACKGROUND_FRAMES).map(|k| ir.expose(radiance, (seed ^ 0xBAC6_0000_0000_0000).wrapping_add(k))).collect();
     let views: Vec<touch::Frame<'_>> = frames.iter().map(|p| touch::Frame { width: w, height: h, pixels: p }).collect();
-    let noise = touch::NoiseModel::fit("background frames", &views)?;
+    let noise = touch::NoiseModel::fit("background frames", &views);
     Ok((touch::OwnedFrame::mean("background", &views)?.pixels, noise))
 }
 

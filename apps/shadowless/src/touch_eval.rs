@@ -250,6 +250,7 @@ fn eval_rig(spec: &str, args: &Args, config: &DetectorConfig) -> Result<serde_js
     // The background, and the camera's noise measured from its frames, as at setup (the
     // detector's noise model then holds its false-alarm rate: touch::DetectorConfig).
     let (bg, noise) = crate::background_frame(&ir, &background, args.seed)?;
+    let noise = noise.with_context(|| format!("rig {}: measuring the camera's noise", rig.name))?;
     let config = &noise.apply(*config);
     let dir = args.out.join(&rig.name);
     std::fs::create_dir_all(&dir).with_context(|| format!("{}: cannot create", dir.display()))?;
@@ -410,15 +411,13 @@ fn eval_rig(spec: &str, args: &Args, config: &DetectorConfig) -> Result<serde_js
                 samples.push(sample);
                 continue;
             };
-            // The touch is the blob within a finger's reach of the truth whose located point
-            // (shifted by the calibrated offset) lies nearest it: the edge blob sits some 20 px
+            // The touch is the blob whose located point (shifted by the calibrated offset)
+            // lies nearest the truth, within a finger's reach: the edge blob sits some 20 px
             // from the contact, so the blob nearest the contact can be a piece of the finger's
-            // side. The others count as false touches.
+            // side. The others count as false touches. (With several blobs, the error is so
+            // the best one's.)
             let located = |b: &touch::Blob| (b.centroid + offset_px - truth_px).length();
-            let Some(b) = blobs
-                .iter()
-                .filter(|b| (b.centroid - truth_px).length() < 60.0)
-                .min_by(|a, b| located(a).total_cmp(&located(b)))
+            let Some(b) = blobs.iter().filter(|b| located(b) < 60.0).min_by(|a, b| located(a).total_cmp(&located(b)))
             else {
                 false_touches += extra;
                 samples.push(sample);

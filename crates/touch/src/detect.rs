@@ -160,7 +160,7 @@ pub struct DetectorConfig {
     /// takes it for a touch.
     pub max_elongation: f64,
     /// Hysteresis for the shape test: a blob's edge is followed, 8-connected, through pixels
-    /// whose edge magnitude reaches this fraction of `edge_threshold`, up to
+    /// whose edge magnitude exceeds this fraction of `edge_threshold`, up to
     /// `trace_radius_px` from the blob's centroid, and that traced edge must also keep within
     /// `max_elongation` (0: off). Where a long, straight, soft border (a finger's or the hand's
     /// shadow, parallel to an LED bar) crosses the threshold, only a short piece of it does, and
@@ -648,7 +648,8 @@ impl Detector {
         let components = merge_near(label_runs(bin, mag, width, rh), c.merge_px.max(0) as usize);
         let mut blobs = Vec::new();
         let mut kept = vec![false; components.len()];
-        let low = (c.trace_fraction * c.edge_threshold * EDGE_STEPS_PER_DN).round().clamp(1.0, 255.0) as u8;
+        // Over `low`, as the threshold keeps what is over `threshold`.
+        let low = (c.trace_fraction * c.edge_threshold * EDGE_STEPS_PER_DN).round().clamp(0.0, 255.0) as u8;
         for (i, comp) in components.iter().enumerate() {
             let (w, h) = (comp.x1 - comp.x0, comp.y1 - comp.y0);
             let aspect = w.max(h) as f64 / w.min(h).max(1) as f64;
@@ -853,7 +854,7 @@ impl Component {
 }
 
 /// The elongation ([`Component::elongation`]) of the edge that `comp` is a piece of: the
-/// pixels 8-connected to it through edge magnitudes of at least `low` in `mag` (`width x
+/// pixels 8-connected to it through edge magnitudes over `low` in `mag` (`width x
 /// height`), within `radius` px (a square) of `centre` (region pixels). `visited` is
 /// `width * height` marks, all false, and is left so.
 #[allow(clippy::too_many_arguments)]
@@ -896,7 +897,7 @@ fn trace_elongation(
         for j in y.saturating_sub(1).max(y0)..(y + 2).min(y1) {
             for i in x.saturating_sub(1).max(x0)..(x + 2).min(x1) {
                 let k = j * width + i;
-                if !visited[k] && mag[k] >= low {
+                if !visited[k] && mag[k] > low {
                     visited[k] = true;
                     seen.push(k);
                     stack.push((i, j));
@@ -1038,7 +1039,7 @@ pub fn sobel_flat_threshold(
         return;
     }
     // Vertical sums, scaled down by 16 to stay in 16 bits after the horizontal pass:
-    // s <= 64 * 255 / 16, t <= 20 * 255 / 16; |gx|, |gy| <= 20400.
+    // s <= 64 * 255 / 16 = 1020, |t| <= 10 * 255 / 16 = 159; |gx| + |gy| <= 20400.
     let mut s = vec![0i16; w];
     let mut t = vec![0i16; w];
     for y in 3..h - 3 {

@@ -27,7 +27,8 @@ impl NoiseModel {
     /// unbiased variance over the frames are binned by mean (8 DN bins, the dark and the
     /// saturated ends left out); the bins' mean variances are fitted by a line in the mean,
     /// each bin weighted by its pixel count over its variance squared (the variance of a
-    /// variance estimate grows as its square). The scene needs a range of brightness (at
+    /// variance estimate grows as its square); bins within 3 sigma of 0 or 255 are left out.
+    /// The scene needs a range of brightness (at
     /// least two bins 24 DN apart), as a lit proxy has.
     pub fn fit(name: &str, frames: &[Frame<'_>]) -> Result<NoiseModel> {
         let bad = |reason: String, fix: &str| TouchError::BadFrame { frame: name.into(), reason, fix: fix.into() };
@@ -72,7 +73,9 @@ impl NoiseModel {
             sum_mean[b] += mean;
             sum_var[b] += var;
         }
-        // The dark end (below 16 DN) is where the black level and clipping bend the line.
+        // The dark end (below 16 DN) is where the black level and clipping bend the line. A
+        // bin within 3 sigma of either end of the range is left out too: there the pixels
+        // that never clipped are the ones that happened to vary less.
         let points: Vec<(f64, f64, f64)> = (16 / BIN_DN..bins)
             .filter(|&b| count[b] >= MIN_PIXELS)
             .map(|b| {
@@ -81,6 +84,7 @@ impl NoiseModel {
                 // Below the quantisation's 1/12 DN^2 a variance says nothing more.
                 (sum_mean[b] / c, var, c / var.max(1.0 / 12.0).powi(2))
             })
+            .filter(|&(mean, var, _)| mean - 3.0 * var.sqrt() > 0.0 && mean + 3.0 * var.sqrt() < 255.0)
             .collect();
         let span = points.iter().map(|p| p.0).fold(f64::NEG_INFINITY, f64::max)
             - points.iter().map(|p| p.0).fold(f64::INFINITY, f64::min);

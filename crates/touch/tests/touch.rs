@@ -619,7 +619,10 @@ fn the_photon_transfer_fit_finds_the_cameras_noise_and_bad_stacks_are_errors() {
     // Frames of a still scene (a ramp from 20 to 230 DN across the frame), with shot and read
     // noise drawn for two cameras.
     let scene: Vec<f64> = (0..W * H).map(|i| 20.0 + 210.0 * (i % W) as f64 / (W - 1) as f64).collect();
-    let stack = |electrons: f64, read: f64, seed: u64| -> Vec<Vec<u8>> {
+    // A brighter one, a fifth of it saturated: the pixels that never clip near 255 are the
+    // quieter ones, and must not pull the fit.
+    let bright: Vec<f64> = (0..W * H).map(|i| 60.0 + 250.0 * (i % W) as f64 / (W - 1) as f64).collect();
+    let stack_of = |scene: &[f64], electrons: f64, read: f64, seed: u64| -> Vec<Vec<u8>> {
         let mut gauss = normal_source(seed);
         (0..8)
             .map(|_| {
@@ -630,15 +633,16 @@ fn the_photon_transfer_fit_finds_the_cameras_noise_and_bad_stacks_are_errors() {
             })
             .collect()
     };
-    for (electrons, read) in [(10.0, 1.0), (4.0, 2.5)] {
-        let frames = stack(electrons, read, 17);
+    let stack = |electrons: f64, read: f64, seed: u64| stack_of(&scene, electrons, read, seed);
+    for (electrons, read, saturated) in [(10.0, 1.0, false), (4.0, 2.5, false), (4.0, 2.5, true)] {
+        let frames = if saturated { stack_of(&bright, electrons, read, 17) } else { stack(electrons, read, 17) };
         let views: Vec<Frame<'_>> = frames.iter().map(|p| Frame { width: W, height: H, pixels: p }).collect();
         let m = touch::NoiseModel::fit("stack", &views).unwrap();
         // Rounding to whole DN adds 1/12 DN^2 to the read noise's variance.
         let read_q = (read * read + 1.0 / 12.0_f64).sqrt();
         assert!((m.electrons_per_dn / electrons - 1.0).abs() < 0.08, "{m:?} for {electrons} e-/DN");
         assert!((m.read_dn - read_q).abs() < 0.35, "{m:?} for {read_q:.2} DN read noise");
-        assert!(m.levels >= 20, "{m:?}");
+        assert!(m.levels >= 18, "{m:?}");
         let config = m.apply(DetectorConfig::default());
         assert_eq!((config.noise_electrons_per_dn, config.noise_read_dn), (m.electrons_per_dn, m.read_dn));
     }
