@@ -842,15 +842,20 @@ impl Component {
     /// (1 for a disc or a ring, about length / (width / sqrt 3) for a straight stroke), in any
     /// orientation, unlike the bounding box's aspect ratio.
     pub(crate) fn elongation(&self) -> f64 {
-        let n = self.area as f64;
-        let (mx, my) = (self.m[0] / n, self.m[1] / n);
-        // Each pixel is a unit square: add its own variance, 1/12 a side.
-        let (vxx, vyy, vxy) =
-            (self.m[2] / n - mx * mx + 1.0 / 12.0, self.m[3] / n - my * my + 1.0 / 12.0, self.m[4] / n - mx * my);
-        let tr = 0.5 * (vxx + vyy);
-        let d = (0.25 * (vxx - vyy).powi(2) + vxy * vxy).sqrt();
-        ((tr + d) / (tr - d).max(1e-12)).sqrt()
+        elongation(self.area, &self.m)
     }
+}
+
+/// [`Component::elongation`] of `area` pixels with unweighted sums `m` of x, y, x^2, y^2, x y
+/// over their centres.
+fn elongation(area: u32, m: &[f64; 5]) -> f64 {
+    let n = area as f64;
+    let (mx, my) = (m[0] / n, m[1] / n);
+    // Each pixel is a unit square: add its own variance, 1/12 a side.
+    let (vxx, vyy, vxy) = (m[2] / n - mx * mx + 1.0 / 12.0, m[3] / n - my * my + 1.0 / 12.0, m[4] / n - mx * my);
+    let tr = 0.5 * (vxx + vyy);
+    let d = (0.25 * (vxx - vyy).powi(2) + vxy * vxy).sqrt();
+    ((tr + d) / (tr - d).max(1e-12)).sqrt()
 }
 
 /// The elongation ([`Component::elongation`]) of the edge that `comp` is a piece of: the
@@ -911,8 +916,7 @@ fn trace_elongation(
     if seen.is_empty() {
         return comp.elongation();
     }
-    Component { area: seen.len() as u32, x0, y0, x1, y1, w: 0.0, wx: 0.0, wy: 0.0, m, peak: 0, runs: Vec::new() }
-        .elongation()
+    elongation(seen.len() as u32, &m)
 }
 
 /// The components' `(area, bounding box)` by OpenCV's `connectedComponentsWithStats`, sorted:
