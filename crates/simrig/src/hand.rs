@@ -12,6 +12,18 @@ pub enum HandPose {
     Hovering(f64),
 }
 
+/// Radius of the disc over which a touching fingertip's pad lies flat on the surface (mm).
+///
+/// A fingertip is soft: pressed on a surface with a light touch it flattens into a contact
+/// patch some 50 to 100 mm^2 in area, not a point. The hand's capsules are rigid, so a touching
+/// finger is sunk into the surface until its surface crosses the target's on a disc of this
+/// radius (4.5 mm: 64 mm^2, the lower end, a light touch), 1.35 mm deep for the 8 mm finger.
+/// This is an assumption of the model, not a measurement: it matters for the touch sensor,
+/// since the skin leaves the surface at the patch's rim at an angle (36 deg) instead of
+/// tangentially, so the finger's outline stays close to the surface around the patch, and its
+/// image on the proxy stays sharp there.
+pub const CONTACT_PATCH_RADIUS_MM: f64 = 4.5;
+
 /// A hand of adult size: finger radius 8 mm, index finger 75 mm long, palm 45 mm wide.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Hand {
@@ -28,7 +40,8 @@ pub struct Hand {
 impl Hand {
     /// A hand pointing at `contact` on a surface with unit normal `normal` (toward the plate),
     /// the arm coming from direction `from` (in the surface's plane, e.g. -y), the finger rising
-    /// away from the surface at 35 deg toward the palm.
+    /// away from the surface at 35 deg toward the palm. Touching, the fingertip's pad lies flat
+    /// on a disc of [`CONTACT_PATCH_RADIUS_MM`] around `contact`.
     pub fn pointing(contact: DVec3, normal: DVec3, from: DVec3, pose: HandPose) -> Hand {
         Hand::with_fingers(&[(contact, normal)], from, pose)
     }
@@ -45,7 +58,8 @@ impl Hand {
         let side = n.cross(back).normalize();
         let r = 8.0;
         let gap = match pose {
-            HandPose::Touching => 0.0,
+            // Sunk so that the tip's sphere meets the surface on the contact patch.
+            HandPose::Touching => -(r - (r * r - CONTACT_PATCH_RADIUS_MM * CONTACT_PATCH_RADIUS_MM).sqrt()),
             HandPose::Hovering(h) => h.max(0.0),
         };
         let rise = (back * 35f64.to_radians().cos() + n * 35f64.to_radians().sin()).normalize();
@@ -105,4 +119,47 @@ pub fn two_fingers(scene: &optics::Scene, x: f64, y: f64, pose: HandPose) -> Opt
     let a = surface_under(scene, x - 11.0, y)?;
     let b = surface_under(scene, x + 11.0, y)?;
     Some(Hand::with_fingers(&[a, b], -DVec3::Y, pose))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Whether point `p` lies inside one of the hand's capsules (distance to its axis segment).
+    fn inside(hand: &Hand, p: DVec3) -> bool {
+        hand.capsules.iter().any(|c| {
+            let d = c.b - c.a;
+            let t = ((p - c.a).dot(d) / d.length_squared()).clamp(0.0, 1.0);
+            (p - (c.a + d * t)).length() < c.radius
+        })
+    }
+
+    #[test]
+    fn a_touching_fingertip_lies_flat_on_its_contact_patch_and_a_hovering_one_clears_the_surface() {
+        // A plane tilted 45 deg about x, as in the paper's rig; the arm from -y.
+        let n = DVec3::new(0.0, -1.0, 1.0).normalize();
+        let (u, v) = (DVec3::X, n.cross(DVec3::X));
+        let contact = DVec3::new(10.0, -20.0, -300.0);
+        let touch = Hand::pointing(contact, n, -DVec3::Y, HandPose::Touching);
+        let hover = Hand::pointing(contact, n, -DVec3::Y, HandPose::Hovering(10.0));
+        let a = CONTACT_PATCH_RADIUS_MM;
+        for k in 0..16 {
+            let phi = k as f64 / 16.0 * std::f64::consts::TAU;
+            let dir = u * phi.cos() + v * phi.sin();
+            // The surface point itself, a hair above it (rays leave from there).
+            let at = |s: f64| contact + dir * s + n * 1e-6;
+            assert!(inside(&touch, at(0.97 * a)), "inside the patch at {phi:.2} rad");
+            assert!(!inside(&hover, at(0.0)) && !inside(&hover, at(0.97 * a)));
+        }
+        // Outside the patch, away from the arm (ahead of the tip and to its sides), the surface is
+        // clear of the finger.
+        for phi in [0.0, 0.25, 0.5, 0.75, 1.0].map(|f: f64| f * std::f64::consts::PI) {
+            let dir = u * phi.cos() + v * phi.sin();
+            assert!(!inside(&touch, contact + dir * (1.03 * a) + n * 1e-6), "outside the patch at {phi:.2} rad");
+        }
+        // The contact is the patch's centre: the tip's sphere sits straight over it.
+        let tip = touch.fingertips[0];
+        assert!(((tip - contact).normalize() - n).length() < 1e-9);
+        assert!((tip - contact).length() < 8.0 && (tip - contact).length() > 6.0);
+    }
 }
