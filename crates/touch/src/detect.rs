@@ -39,7 +39,15 @@
 //! about 35 deg of facing it (the hemisphere's top), and not at all on the bunny: there the
 //! plate sees the lit top of the fingertip over the contact, inside a soft ring of the hand's
 //! shadow, and no edge near the contact is sharper than the bunny's own shading (also with
-//! its facets shaded smooth up to 60 deg).
+//! its facets shaded smooth up to 60 deg). On its ears, too: of 10 points spread over the
+//! ears' touchable ones (tilted 54 deg or less), each touched with the arm from 4 sides
+//! (down or up the slope, either side), none gave a touch, with a 2 px border as with the
+//! default 6. Without the background's edge test (`background_edge_factor` 0), blobs appear 7
+//! to 35 px from those contacts, but so do pieces of the hand's shadow on the body, 100 to
+//! 400 px away; at factor 1, 1 of the 40 touches gives a blob within 21 px of its contact,
+//! and false ones 40 to 200 px away stay. The ear is about as wide as the finger in the
+//! camera's view. (Measured with a fingertip that met the surface at a point; with the
+//! flattened pad that simrig now models, the demo's touch on the ear is still not found.)
 //!
 //! Speed: on one core, this OpenCV 4.6 build's Gaussian and box filters, Sobel,
 //! `connectedComponentsWithStats` and a 3 x 3 closing each take 0.2 to 1.8 ms on a 720 x 540
