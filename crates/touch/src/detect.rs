@@ -8,8 +8,8 @@
 //! 5. 8-connected components with statistics (run-length union-find, held to OpenCV's
 //!    `connectedComponentsWithStats` by a test), with pieces of one edge merged;
 //! 6. blob filtering by area and shape, the shape also of the edge traced on at half the
-//!    threshold; blobs that the trace joins are pieces of one edge, and one blob;
-//! 7. sub-pixel centroids weighted by edge magnitude (of a joined blob's strongest piece).
+//!    threshold;
+//! 7. sub-pixel centroids weighted by edge magnitude.
 //!
 //! The camera's noise: the flat field divides by the background, so where the proxy is dimly
 //! lit it multiplies the noise, and a soft shadow's border with noise on it crosses a
@@ -174,8 +174,7 @@ pub struct DetectorConfig {
     /// shadow, parallel to an LED bar) crosses the threshold, only a short piece of it does, and
     /// that piece is no longer than a fingertip's arc. Followed further at a lower level, it
     /// shows itself as the stroke it is; a fingertip's arc stays a curve (it joins, at most,
-    /// the finger's shadow sides into a U or an L). Blobs whose traces reach each other are
-    /// pieces of one edge (a fingertip's outline, broken where it is weaker) and are one blob.
+    /// the finger's shadow sides into a U or an L).
     pub trace_fraction: f64,
     /// How far the edge is followed from the blob's centroid (px).
     pub trace_radius_px: i32,
@@ -296,9 +295,7 @@ impl DetectorConfig {
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
 pub struct Blob {
     /// Sub-pixel centroid, weighted by edge magnitude (pixel coordinates: pixel `(i, j)`
-    /// spans `[i, i + 1) x [j, j + 1)`). Of a blob joined from pieces of one edge (the
-    /// trace, [`DetectorConfig::trace_fraction`], reaches from one to another), that of its
-    /// strongest piece; its area, box and shape are of all its pieces.
+    /// spans `[i, i + 1) x [j, j + 1)`).
     pub centroid: DVec2,
     /// Area (pixels).
     pub area: i32,
@@ -657,11 +654,10 @@ impl Detector {
         let bin = self.bin.data_bytes().cv("binary")?;
         let mag = self.mag.data_bytes().cv("magnitude")?;
         let components = merge_near(label_runs(bin, mag, width, rh), c.merge_px.max(0) as usize);
+        let mut blobs = Vec::new();
         let mut kept = vec![false; components.len()];
         // Over `low`, as the threshold keeps what is over `threshold`.
         let low = (c.trace_fraction * c.edge_threshold * EDGE_STEPS_PER_DN).round().clamp(0.0, 255.0) as u8;
-        // The components that pass the filters: index, traced elongation, traced pixels (sorted).
-        let mut passing: Vec<(usize, f64, Vec<usize>)> = Vec::new();
         for (i, comp) in components.iter().enumerate() {
             let (w, h) = (comp.x1 - comp.x0, comp.y1 - comp.y0);
             let aspect = w.max(h) as f64 / w.min(h).max(1) as f64;
@@ -673,69 +669,23 @@ impl Detector {
             {
                 continue;
             }
-            let (traced, reach) = if c.trace_fraction > 0.0 {
+            let traced = if c.trace_fraction > 0.0 {
                 let centre = (comp.wx / comp.w, comp.wy / comp.w);
-                trace_edge(mag, width, rh, comp, centre, low, c.trace_radius_px as usize, &mut self.visited)
+                trace_elongation(mag, width, rh, comp, centre, low, c.trace_radius_px as usize, &mut self.visited)
             } else {
-                (comp.elongation(), Vec::new())
+                comp.elongation()
             };
             if traced > c.max_elongation {
                 continue;
             }
             kept[i] = true;
-            passing.push((i, traced, reach));
-        }
-        // Pieces of one edge: a kept component whose trace reaches another's pixels is one
-        // blob with it (a fingertip's outline that the threshold breaks where it is weaker):
-        // one touch, not two.
-        let mut root: Vec<usize> = (0..passing.len()).collect();
-        fn find(root: &mut [usize], mut a: usize) -> usize {
-            while root[a] != a {
-                root[a] = root[root[a]];
-                a = root[a];
-            }
-            a
-        }
-        for a in 0..passing.len() {
-            for b in 0..passing.len() {
-                if a != b && reaches(&passing[a].2, &components[passing[b].0], width) {
-                    let (ra, rb) = (find(&mut root, a), find(&mut root, b));
-                    root[ra.max(rb)] = ra.min(rb);
-                }
-            }
-        }
-        let mut blobs = Vec::new();
-        for g in 0..passing.len() {
-            if find(&mut root, g) != g {
-                continue;
-            }
-            let members: Vec<usize> = (0..passing.len()).filter(|&k| find(&mut root, k) == g).collect();
-            // Located at its strongest piece (the largest sum of edge magnitudes): the others
-            // can be a stretch of the finger's shadow that the trace joins to its tip.
-            let strongest = members
-                .iter()
-                .map(|&k| &components[passing[k].0])
-                .max_by(|a, b| a.w.total_cmp(&b.w))
-                .unwrap_or(&components[passing[g].0]);
-            let (mut area, mut m, mut peak, mut traced) = (0u32, [0.0f64; 5], 0u8, 0.0f64);
-            let (mut bx0, mut by0, mut bx1, mut by1) = (usize::MAX, usize::MAX, 0, 0);
-            for &k in &members {
-                let comp = &components[passing[k].0];
-                area += comp.area;
-                for (x, y) in m.iter_mut().zip(comp.m) {
-                    *x += y;
-                }
-                peak = peak.max(comp.peak);
-                traced = traced.max(passing[k].1);
-                (bx0, by0, bx1, by1) = (bx0.min(comp.x0), by0.min(comp.y0), bx1.max(comp.x1), by1.max(comp.y1));
-            }
             // Back from the region processed to frame pixels.
             blobs.push(Blob {
-                centroid: DVec2::new(strongest.wx / strongest.w + x0 as f64, strongest.wy / strongest.w + y0 as f64),
-                area: area as i32,
-                bbox: [(bx0 + x0) as i32, (by0 + y0) as i32, (bx1 - bx0) as i32, (by1 - by0) as i32],
-                peak_edge: (peak as f64 / EDGE_STEPS_PER_DN) as f32,
-                elongation: elongation(area, &m) as f32,
+                centroid: DVec2::new(comp.wx / comp.w + x0 as f64, comp.wy / comp.w + y0 as f64),
+                area: comp.area as i32,
+                bbox: [(comp.x0 + x0) as i32, (comp.y0 + y0) as i32, w as i32, h as i32],
+                peak_edge: (comp.peak as f64 / EDGE_STEPS_PER_DN) as f32,
+                elongation: comp.elongation() as f32,
                 traced_elongation: traced as f32,
             });
         }
@@ -916,12 +866,12 @@ fn elongation(area: u32, m: &[f64; 5]) -> f64 {
     ((tr + d) / (tr - d).max(1e-12)).sqrt()
 }
 
-/// The edge that `comp` is a piece of: the pixels 8-connected to it through edge magnitudes
-/// over `low` in `mag` (`width x height`), within `radius` px (a square) of `centre` (region
-/// pixels). Returns its elongation ([`Component::elongation`]) and its pixels' indices,
-/// sorted. `visited` is `width * height` marks, all false, and is left so.
+/// The elongation ([`Component::elongation`]) of the edge that `comp` is a piece of: the
+/// pixels 8-connected to it through edge magnitudes over `low` in `mag` (`width x
+/// height`), within `radius` px (a square) of `centre` (region pixels). `visited` is
+/// `width * height` marks, all false, and is left so.
 #[allow(clippy::too_many_arguments)]
-fn trace_edge(
+fn trace_elongation(
     mag: &[u8],
     width: usize,
     height: usize,
@@ -930,7 +880,7 @@ fn trace_edge(
     low: u8,
     radius: usize,
     visited: &mut [bool],
-) -> (f64, Vec<usize>) {
+) -> f64 {
     let (cx, cy) = (centre.0.max(0.0) as usize, centre.1.max(0.0) as usize);
     let (x0, x1) = (cx.saturating_sub(radius), (cx + radius + 1).min(width));
     let (y0, y1) = (cy.saturating_sub(radius), (cy + radius + 1).min(height));
@@ -972,19 +922,9 @@ fn trace_edge(
         visited[*k] = false;
     }
     if seen.is_empty() {
-        return (comp.elongation(), seen);
+        return comp.elongation();
     }
-    seen.sort_unstable();
-    (elongation(seen.len() as u32, &m), seen)
-}
-
-/// Whether any pixel of `comp` is among `traced` (sorted pixel indices, rows `width` wide).
-fn reaches(traced: &[usize], comp: &Component, width: usize) -> bool {
-    !traced.is_empty()
-        && comp.runs.iter().any(|&(y, xa, xb)| {
-            let i = traced.partition_point(|&k| k < y * width + xa);
-            traced.get(i).is_some_and(|&k| k < y * width + xb)
-        })
+    elongation(seen.len() as u32, &m)
 }
 
 /// The components' `(area, bounding box)` by OpenCV's `connectedComponentsWithStats`, sorted:

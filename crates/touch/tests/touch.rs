@@ -614,55 +614,6 @@ fn a_long_soft_edge_that_crosses_the_threshold_only_in_a_piece_is_traced_and_rej
     assert!(kept[0].traced_elongation < 2.0, "{kept:?}");
 }
 
-/// A frame of background 200 with a dark disc (150) of radius 25 at `c`, its edge blurred by
-/// a Gaussian of `sigma(angle)` pixels, plus seeded Gaussian noise of 1.5 DN.
-fn rim(c: DVec2, sigma: &dyn Fn(f64) -> f64, seed: u64) -> Vec<u8> {
-    let mut gauss = normal_source(seed);
-    (0..W * H)
-        .map(|i| {
-            let p = DVec2::new((i % W) as f64 + 0.5, (i / W) as f64 + 0.5) - c;
-            let s = sigma(p.y.atan2(p.x));
-            let inside = 0.5 * erfc((p.length() - 25.0) / (s * std::f64::consts::SQRT_2));
-            (200.0 - 50.0 * inside + 1.5 * gauss()).round().clamp(0.0, 255.0) as u8
-        })
-        .collect()
-}
-
-#[test]
-fn pieces_of_one_edge_joined_at_the_trace_level_are_one_blob_and_separate_edges_stay_two() {
-    let bg = vec![200u8; W * H];
-    let with = |trace_fraction: f64| {
-        let config = DetectorConfig { trace_fraction, ..DetectorConfig::default() };
-        Detector::new(config, W, H, Some(Frame { width: W, height: H, pixels: &bg })).unwrap()
-    };
-    // Where the rim is sharp: two arcs a quarter turn apart (35 px), at angles 0 and 90 deg
-    // (the first the longer), blurred by 0.7 px.
-    let arcs = |a: f64| (-(a / 0.4).powi(2)).exp() + (-((a - std::f64::consts::FRAC_PI_2) / 0.25).powi(2)).exp();
-    let c = DVec2::new(100.0, 75.0);
-    // One fingertip's outline: elsewhere blurred by 4.1 px. The edge filter (its own sigma
-    // 1.22 px) gives that 50 DN step 0.6 times the threshold across the x or y axis and 0.85
-    // times at 45 deg (its magnitude is |dx| + |dy|); the sharp arcs, 1.8 times. So the
-    // threshold keeps the two arcs, and the trace, at half the threshold, joins them along the rim.
-    let outline = rim(c, &|a| 4.1 - 3.4 * arcs(a), 5);
-    let frame = Frame { width: W, height: H, pixels: &outline };
-    let pieces = with(0.0).detect(frame, "outline").unwrap();
-    assert_eq!(pieces.len(), 2, "untraced, the two arcs are two blobs: {pieces:?}");
-    let one = with(DetectorConfig::default().trace_fraction).detect(frame, "outline").unwrap();
-    assert_eq!(one.len(), 1, "traced, one: {one:?}");
-    // It holds both arcs' pixels, and it is where the stronger arc is (the longer one, at 0 deg).
-    assert_eq!(one[0].area, pieces[0].area + pieces[1].area);
-    let long = pieces.iter().max_by_key(|b| b.area).unwrap();
-    assert!((long.centroid - (c + DVec2::new(25.0, 0.0))).length() < 3.0, "{pieces:?}");
-    assert!((one[0].centroid - long.centroid).length() < 1e-9, "{one:?} vs {long:?}");
-    // Two edges that do not meet at the trace level stay two blobs: the same arcs, the rim
-    // elsewhere blurred by 10 px (0.25 times the threshold).
-    let apart = rim(c, &|a| 10.0 - 9.3 * arcs(a), 6);
-    let two = with(DetectorConfig::default().trace_fraction)
-        .detect(Frame { width: W, height: H, pixels: &apart }, "apart")
-        .unwrap();
-    assert_eq!(two.len(), 2, "{two:?}");
-}
-
 #[test]
 fn the_photon_transfer_fit_finds_the_cameras_noise_and_bad_stacks_are_errors() {
     // Frames of a still scene (a ramp from 20 to 230 DN across the frame), with shot and read
