@@ -17,9 +17,9 @@ pub enum HandPose {
 /// A fingertip is soft: pressed on a surface with a light touch it flattens into a contact
 /// patch some 50 to 100 mm^2 in area, not a point. The hand's capsules are rigid, so a touching
 /// finger is sunk into the surface until its surface crosses the target's on a disc of this
-/// radius (4.5 mm: 64 mm^2, the lower end, a light touch), 1.35 mm deep for the 8 mm finger.
+/// radius (4.5 mm: 64 mm^2, the lower end, a light touch), 1.39 mm deep for the 8 mm finger.
 /// This is an assumption of the model, not a measurement: it matters for the touch sensor,
-/// since the skin leaves the surface at the patch's rim at an angle (36 deg) instead of
+/// since the skin leaves the surface at the patch's rim at an angle (34 deg) instead of
 /// tangentially, so the finger's outline stays close to the surface around the patch, and its
 /// image on the proxy stays sharp there.
 pub const CONTACT_PATCH_RADIUS_MM: f64 = 4.5;
