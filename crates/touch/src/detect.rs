@@ -44,8 +44,8 @@
 //! (down or up the slope, either side), none gave a touch, with a 2 px border as with the
 //! default 6. Without the background's edge test (`background_edge_factor` 0), blobs appear 7
 //! to 35 px from those contacts, but so do pieces of the hand's shadow on the body, 100 to
-//! 400 px away; at factor 1, 1 of the 40 touches gives a blob within 21 px of its contact,
-//! and false ones 40 to 200 px away stay. The ear is about as wide as the finger in the
+//! 400 px away; at factor 1 (2 px border), 1 of the 40 touches gives a blob within 21 px of
+//! its contact, and false ones 40 to 200 px away stay. The ear is about as wide as the finger in the
 //! camera's view. (Measured with a fingertip that met the surface at a point; with the
 //! flattened pad that simrig now models, the demo's touch on the ear is still not found.)
 //!
