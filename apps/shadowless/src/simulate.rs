@@ -44,8 +44,9 @@ pub struct Args {
     /// With `ir`: a segment map (JSON) of the target mesh, and ...
     #[arg(long)]
     segments: Option<PathBuf>,
-    /// ... the segment to touch with one finger (at its face nearest the plate that the IR
-    /// camera sees): writes the frame sequence `ir-segment/` for `shadowless-touch`.
+    /// ... the segment to touch with one finger, at points spread over what the IR camera sees
+    /// of it: writes the frame sequence `ir-segment/` for `shadowless-touch` (each touch's
+    /// frames and truth in ir.json's `segment_touch`).
     #[arg(long, requires = "segments")]
     touch_segment: Option<String>,
     /// Seed of the IR camera noise and the plate sample jitter.
@@ -397,7 +398,7 @@ fn run_ir(scene: &Scene, rig: &str, args: &Args) -> Result<serde_json::Value> {
         );
     }
     let segment = match (&args.segments, &args.touch_segment) {
-        (Some(path), Some(name)) => Some(segment_frames(scene, &ir, path, name, &bg, args)?),
+        (Some(path), Some(name)) => Some(segment_frames(scene, &ir, path, name, (&bg, &background), args)?),
         _ => None,
     };
     Ok(serde_json::json!({
@@ -609,14 +610,25 @@ fn run_psf(scene: &Scene, rig: &str, open: &[bool], args: &Args) -> Result<serde
     }))
 }
 
-/// A one-finger touch on segment `name`: the background and four noisy frames of the touch in
-/// `ir-segment/`, for `shadowless-touch`.
+/// Touches spread over segment `name` in `ir-segment/`, for `shadowless-touch`: the background
+/// (`000-background.png`), then for each touch [`SEGMENT_TOUCH_FRAMES`] noisy frames of it
+/// followed by as many of the bare proxy, so that each touch goes down and up again.
+///
+/// Where a user touches: [`SEGMENT_TOUCHES`] points spread (farthest-point sampling) over the
+/// segment's touchable points on a 2 mm grid (seen well by the camera, lit, and inside the
+/// default detector's valid region: clear of the proxy's silhouette and its dark parts), each
+/// with a hand that reaches into the target nowhere else ([`clear_pose`]; points without one
+/// are passed over). The arm comes from down the slope (away from the plate along the surface)
+/// where it can, so the finger lies below the contact as the plate sees it: a fingertip covers
+/// its contact from straight above, and only the slope above it shows the plate the sharp
+/// edge. Spread rather than picked, so that the demo reports how much of the segment the
+/// sensor covers, not its best point.
 fn segment_frames(
     scene: &Scene,
     ir: &simrig::IrRig<'_>,
     path: &Path,
     name: &str,
-    background: &[u8],
+    background: (&[u8], &[f32]),
     args: &Args,
 ) -> Result<serde_json::Value> {
     let seg = touch::SegmentMap::load(path, scene.target.triangles.len())?;
@@ -625,36 +637,78 @@ fn segment_frames(
         .iter()
         .position(|s| s == name)
         .ok_or_else(|| anyhow::anyhow!("--touch-segment {name}: {} has {:?}", path.display(), seg.segments))?;
-    // Where a user would touch for the demonstration: of the segment's touchable points (a
-    // 2 mm grid; seen well by the camera, lit, and clear of what the default detector ignores:
-    // the proxy's silhouette and its dark parts), one where the surface is tilted at least
-    // 45 deg from the plate if there is any (facing the plate, the fingertip hides its contact
-    // from the whole plate, and the edge the detector needs is blurred), and of those the one
-    // whose surroundings the camera sees brightest (the largest darkest pixel near it).
-    let tilted = |t: &crate::touch_eval::Touchable| t.normal.z <= std::f64::consts::FRAC_1_SQRT_2;
-    let face = crate::touch_eval::touchable_points(scene, ir, background, 2.0, &touch::DetectorConfig::default())?
-        .into_iter()
-        .filter(|t| seg.labels.get(t.triangle as usize).is_some_and(|&l| l as usize == label))
-        .max_by(|a, b| tilted(a).cmp(&tilted(b)).then(a.darkest_near.total_cmp(&b.darkest_near)))
-        .ok_or_else(|| anyhow::anyhow!("segment {name}: the IR camera sees none of it well enough to touch"))?;
-    let c = face.point;
+    let config = touch::DetectorConfig::default();
+    let points: Vec<glam::DVec3> =
+        crate::touch_eval::touchable_points(scene, ir, background.0, 2.0, &config, config.border_px.max(0) as usize)?
+            .into_iter()
+            .filter(|t| seg.labels.get(t.triangle as usize).is_some_and(|&l| l as usize == label))
+            .map(|t| t.point)
+            .collect();
+    anyhow::ensure!(!points.is_empty(), "segment {name}: the IR camera sees none of it well enough to touch");
     let (w, h) = (ir.camera.pinhole.width, ir.camera.pinhole.height);
-    let (p, n) = simrig::surface_under(scene, c.x, c.y).ok_or_else(|| anyhow::anyhow!("segment {name}: no surface"))?;
-    // The arm comes from down the slope (away from the plate along the surface), so the
-    // finger lies below the contact as the plate sees it: a fingertip on a surface covers the
-    // contact from straight above, and only the slope above it shows the plate the sharp edge.
-    let down = -(glam::DVec3::Z - n * n.z);
-    let from = if down.length() > 0.2 { down.normalize() } else { -glam::DVec3::Y };
-    let hand = simrig::Hand::pointing(p, n, from, simrig::HandPose::Touching);
     let dir = args.out.join("ir-segment");
-    mask::files::write_gray_png(&dir.join("000-background.png"), w, h, background)?;
-    let pb = crate::mask::bar(&format!("ir touch on {name}"));
-    let radiance = ir.radiance(Some(&hand), &pb)?;
-    pb.0.finish_and_clear();
-    for k in 1..=4u64 {
-        let px = ir.expose(&radiance, args.seed + 100 + k);
-        mask::files::write_gray_png(&dir.join(format!("{k:03}.png")), w, h, &px)?;
+    mask::files::write_gray_png(&dir.join("000-background.png"), w, h, background.0)?;
+    // In spread order, each point with a pose that keeps the hand out of the target elsewhere.
+    let mut posed = Vec::new();
+    for i in crate::touch_eval::spread(&points, points.len()) {
+        if posed.len() == SEGMENT_TOUCHES {
+            break;
+        }
+        let c = points[i];
+        let (p, n) =
+            simrig::surface_under(scene, c.x, c.y).ok_or_else(|| anyhow::anyhow!("segment {name}: no surface"))?;
+        if let Some(hand) = clear_pose(scene, p, n) {
+            posed.push(hand);
+        }
     }
-    println!("  a touch on the {name}: frames in {}", dir.display());
-    Ok(serde_json::json!({"segment": name, "frames": "ir-segment", "truth": ir.truth(&hand)}))
+    anyhow::ensure!(!posed.is_empty(), "segment {name}: no touchable point has a hand pose clear of the target");
+    let pb = indicatif::ProgressBar::new(posed.len() as u64).with_message(format!("ir touches on {name}"));
+    pb.set_style(
+        indicatif::ProgressStyle::with_template("{msg} [{bar:40}] {pos}/{len} touches, {elapsed} (eta {eta})")
+            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+    );
+    let mut touches = Vec::new();
+    let mut index = 1u64;
+    for (k, hand) in posed.iter().enumerate() {
+        let radiance = ir.radiance(Some(hand), &())?;
+        let mut names = Vec::new();
+        for (j, r) in std::iter::repeat_n(&radiance[..], SEGMENT_TOUCH_FRAMES)
+            .chain(std::iter::repeat_n(background.1, SEGMENT_TOUCH_FRAMES))
+            .enumerate()
+        {
+            let file = format!("{index:03}.png");
+            let px = ir.expose(r, args.seed + 100 + index);
+            mask::files::write_gray_png(&dir.join(&file), w, h, &px)?;
+            if j < SEGMENT_TOUCH_FRAMES {
+                names.push(file);
+            }
+            index += 1;
+        }
+        touches.push(serde_json::json!({"touch": k, "frames": names, "truth": ir.truth(hand)}));
+        pb.inc(1);
+    }
+    pb.finish_and_clear();
+    println!("  {} touches spread over the {name}: frames in {}", posed.len(), dir.display());
+    Ok(serde_json::json!({"segment": name, "frames": "ir-segment", "touches": touches}))
 }
+
+/// A touching hand at `p` (surface normal `n`) that reaches into the target nowhere else
+/// ([`simrig::Hand::penetration`]): the arm from down the slope if that is clear, else turned
+/// about the normal, 30 deg at a time either way, up to coming from up the slope.
+fn clear_pose(scene: &Scene, p: glam::DVec3, n: glam::DVec3) -> Option<simrig::Hand> {
+    let down = -(glam::DVec3::Z - n * n.z);
+    let down = if down.length() > 0.2 { down.normalize() } else { -glam::DVec3::Y };
+    let side = n.cross(down).normalize_or_zero();
+    [0.0f64, 30.0, -30.0, 60.0, -60.0, 90.0, -90.0, 120.0, -120.0, 150.0, -150.0, 180.0].into_iter().find_map(|deg| {
+        let (s, c) = deg.to_radians().sin_cos();
+        let hand = simrig::Hand::pointing(p, n, down * c + side * s, simrig::HandPose::Touching);
+        (hand.penetration(&scene.target) == 0.0).then_some(hand)
+    })
+}
+
+/// How many touches [`segment_frames`] spreads over a segment.
+pub const SEGMENT_TOUCHES: usize = 12;
+
+/// Frames of each touch in [`segment_frames`] (and of the bare proxy after it): enough for the
+/// tracker's debounce (down after 2, up after 3 missing).
+pub const SEGMENT_TOUCH_FRAMES: usize = 3;

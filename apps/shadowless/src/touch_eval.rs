@@ -128,8 +128,6 @@ pub(crate) struct Touchable {
     pub normal: DVec3,
     /// The target's face.
     pub triangle: u32,
-    /// The background's darkest pixel within `border_px + 4` px of that pixel (DN).
-    pub darkest_near: f64,
     /// The projector sees its proxy point within 60 deg of the normal.
     pub projector_sees: bool,
 }
@@ -138,8 +136,9 @@ pub(crate) struct Touchable {
 /// surface under the plate): the proxy point is visible to the IR camera within 50 deg of its
 /// normal, 25 px inside the frame, lit by the LEDs (the background's 5 x 5 mean at least 40 %
 /// of its 99th percentile), and clear of what `config`'s detector ignores: every background
-/// pixel within `border_px + 4` px (the shrunk border and the edge filter's half-width) reads at
-/// least `min_background`. [`Touchable::projector_sees`] says whether the projector sees it
+/// pixel within `clear_px` px reads at least `min_background` (`border_px`: the point lies in
+/// the detector's valid region; `border_px + 4`, the edge filter's half-width more: so does all
+/// that the filter reads around it). [`Touchable::projector_sees`] says whether the projector sees it
 /// within 60 deg too, as a study point needs (the projector shows a cross there).
 pub(crate) fn touchable_points(
     scene: &Scene,
@@ -147,6 +146,7 @@ pub(crate) fn touchable_points(
     background: &[u8],
     step: f64,
     config: &DetectorConfig,
+    clear_px: usize,
 ) -> Result<Vec<Touchable>> {
     let target = &scene.target;
     let proxy = geometry::proxy_of(target);
@@ -163,7 +163,7 @@ pub(crate) fn touchable_points(
     sorted.sort_unstable();
     let bright = sorted.get(sorted.len() * 99 / 100).copied().unwrap_or(0) as f64;
     let (w, h) = (pin.width, pin.height);
-    let r = (config.border_px.max(0) + 4) as usize;
+    let r = clear_px;
     let window_min = |px: DVec2| {
         let (x, y) = (px.x as usize, px.y as usize);
         (y - r..=y + r).flat_map(|j| (x - r..=x + r).map(move |i| background[j * w + i])).min().unwrap_or(0) as f64
@@ -195,11 +195,31 @@ pub(crate) fn touchable_points(
                 && sees(pin.position, q, nq, 50f64.to_radians().cos())
             {
                 let projector_sees = sees(projector, q, nq, 0.5);
-                pts.push(Touchable { point: p, normal: n, triangle: hit.triangle, darkest_near, projector_sees });
+                pts.push(Touchable { point: p, normal: n, triangle: hit.triangle, projector_sees });
             }
         }
     }
     Ok(pts)
+}
+
+/// Up to `count` of `points` spread out: farthest-point sampling from the one nearest their
+/// mean. Their indices, in the order chosen.
+pub(crate) fn spread(points: &[DVec3], count: usize) -> Vec<usize> {
+    if points.is_empty() {
+        return Vec::new();
+    }
+    let mean = points.iter().sum::<DVec3>() / points.len() as f64;
+    let first = (0..points.len()).min_by(|&a, &b| (points[a] - mean).length().total_cmp(&(points[b] - mean).length()));
+    let mut chosen = vec![first.unwrap_or(0)];
+    let mut dist: Vec<f64> = points.iter().map(|p| (*p - points[chosen[0]]).length()).collect();
+    while chosen.len() < count.min(points.len()) {
+        let Some(k) = (0..points.len()).max_by(|&a, &b| dist[a].total_cmp(&dist[b])) else { break };
+        chosen.push(k);
+        for (d, p) in dist.iter_mut().zip(points) {
+            *d = d.min((*p - points[k]).length());
+        }
+    }
+    chosen
 }
 
 /// Points of a curved target (with their normals) for the study, spread out by farthest-point
@@ -211,27 +231,18 @@ fn well_seen_points(
     background: &[u8],
     config: &DetectorConfig,
 ) -> Result<Vec<(DVec3, DVec3)>> {
-    let pts: Vec<(DVec3, DVec3)> = touchable_points(scene, ir, background, 4.0, config)?
-        .into_iter()
-        .filter(|t| t.projector_sees)
-        .map(|t| (t.point, t.normal))
-        .collect();
+    let pts: Vec<(DVec3, DVec3)> =
+        touchable_points(scene, ir, background, 4.0, config, config.border_px.max(0) as usize + 4)?
+            .into_iter()
+            .filter(|t| t.projector_sees)
+            .map(|t| (t.point, t.normal))
+            .collect();
     anyhow::ensure!(
         pts.len() >= 12,
         "the camera and the projector see too little of the target ({} points)",
         pts.len()
     );
-    let mean = pts.iter().map(|p| p.0).sum::<DVec3>() / pts.len() as f64;
-    let first = (0..pts.len()).min_by(|&a, &b| (pts[a].0 - mean).length().total_cmp(&(pts[b].0 - mean).length()));
-    let mut chosen = vec![first.unwrap_or(0)];
-    let mut dist: Vec<f64> = pts.iter().map(|p| (p.0 - pts[chosen[0]].0).length()).collect();
-    while chosen.len() < 12 {
-        let Some(k) = (0..pts.len()).max_by(|&a, &b| dist[a].total_cmp(&dist[b])) else { break };
-        chosen.push(k);
-        for (d, p) in dist.iter_mut().zip(&pts) {
-            *d = d.min((p.0 - pts[k].0).length());
-        }
-    }
+    let chosen = spread(&pts.iter().map(|p| p.0).collect::<Vec<_>>(), 12);
     // The test points are the first 8 (the middle one and seven spread out), calibration the
     // 4 after, in the gaps.
     Ok(chosen.into_iter().map(|k| pts[k]).collect())

@@ -24,6 +24,11 @@ pub enum HandPose {
 /// image on the proxy stays sharp there.
 pub const CONTACT_PATCH_RADIUS_MM: f64 = 4.5;
 
+/// Around a contact, the target may reach into the hand: within twice the contact patch's
+/// radius of the contact, [`Hand::penetration`] does not look. The fingertip is sunk into the
+/// surface there by design, and more so where the surface curves up around the patch.
+pub const CONTACT_CLEARANCE_MM: f64 = 2.0 * CONTACT_PATCH_RADIUS_MM;
+
 /// A hand of adult size: finger radius 8 mm, index finger 75 mm long, palm 45 mm wide.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Hand {
@@ -95,6 +100,41 @@ impl Hand {
         Occluder::new(self.capsules.clone())
     }
 
+    /// How deep the hand reaches into `target` (mm; 0 when clear), away from its contacts: over
+    /// the target's vertices, edge midpoints and face centres farther than
+    /// [`CONTACT_CLEARANCE_MM`] from every contact, the deepest inside a capsule.
+    ///
+    /// [`Hand::with_fingers`] poses the hand against the contact's tangent plane, blind to the
+    /// rest of the target. On a curved object, a finger rising from a contact on the bunny's
+    /// ear down the slope runs through its head: a pose no user can take, whose finger meets
+    /// the head's surface in a sharp edge, a second touch. Choose poses for which this is 0.
+    pub fn penetration(&self, target: &geometry::Mesh) -> f64 {
+        let inside = |p: DVec3| -> f64 {
+            if self.contacts.iter().any(|c| (p - *c).length() < CONTACT_CLEARANCE_MM) {
+                return 0.0;
+            }
+            self.capsules
+                .iter()
+                .map(|c| {
+                    let d = c.b - c.a;
+                    let t = ((p - c.a).dot(d) / d.length_squared().max(1e-12)).clamp(0.0, 1.0);
+                    c.radius - (p - (c.a + d * t)).length()
+                })
+                .fold(0.0, f64::max)
+        };
+        let v = |i: u32| target.positions.get(i as usize).copied().unwrap_or(DVec3::NAN);
+        target
+            .triangles
+            .iter()
+            .flat_map(|&[i, j, k]| {
+                let (a, b, c) = (v(i), v(j), v(k));
+                [a, (a + b) * 0.5, (b + c) * 0.5, (c + a) * 0.5, (a + b + c) / 3.0]
+            })
+            .filter(|p| p.is_finite())
+            .map(inside)
+            .fold(0.0, f64::max)
+    }
+
     /// Whether the segment from `a` to `b` passes through the hand.
     pub fn blocks(&self, a: DVec3, b: DVec3) -> bool {
         self.occluder().blocks(a, b - a)
@@ -161,5 +201,46 @@ mod tests {
         let tip = touch.fingertips[0];
         assert!(((tip - contact).normalize() - n).length() < 1e-9);
         assert!((tip - contact).length() < 8.0 && (tip - contact).length() > 6.0);
+    }
+
+    /// A tiny triangle (0.02 mm) centred on `c`, as mesh positions from index `base`.
+    fn speck(c: DVec3, base: u32) -> (Vec<DVec3>, [u32; 3]) {
+        let e = 0.01;
+        (
+            vec![c + DVec3::new(e, 0.0, 0.0), c + DVec3::new(-e, e, 0.0), c + DVec3::new(-e, -e, 0.0)],
+            [base, base + 1, base + 2],
+        )
+    }
+
+    #[test]
+    fn a_hand_reaching_into_the_target_away_from_its_contact_is_caught_by_its_depth() {
+        // A large floor at z = 0 under a touching hand, the arm from -y.
+        let contact = DVec3::ZERO;
+        let hand = Hand::pointing(contact, DVec3::Z, -DVec3::Y, HandPose::Touching);
+        let mut positions = vec![
+            DVec3::new(-300.0, -300.0, 0.0),
+            DVec3::new(300.0, -300.0, 0.0),
+            DVec3::new(300.0, 300.0, 0.0),
+            DVec3::new(-300.0, 300.0, 0.0),
+        ];
+        let mut triangles = vec![[0, 1, 2], [0, 2, 3]];
+        // A speck of the floor at the contact lies inside the sunk fingertip, as the pose intends.
+        let (p, t) = speck(contact, 4);
+        positions.extend(p);
+        triangles.push(t);
+        let floor = geometry::Mesh::new(positions.clone(), triangles.clone());
+        assert_eq!(hand.penetration(&floor), 0.0, "the contact patch is no penetration");
+        // A speck on the index finger's axis, 40 mm up from the tip: 8 mm deep (the radius).
+        let tip = hand.fingertips[0];
+        let rise = (hand.capsules[0].b - hand.capsules[0].a).normalize();
+        let (p, t) = speck(tip + rise * 40.0, positions.len() as u32);
+        positions.extend(p);
+        triangles.push(t);
+        let depth = Hand::penetration(&hand, &geometry::Mesh::new(positions, triangles));
+        assert!((depth - 8.0).abs() < 0.02, "depth {depth}");
+        // The same speck 2 mm outside the finger's surface: clear again.
+        let out = tip + rise * 40.0 + rise.cross(DVec3::X).normalize() * 10.0;
+        let (p, t) = speck(out, 0);
+        assert_eq!(hand.penetration(&geometry::Mesh::new(p, vec![t])), 0.0);
     }
 }
