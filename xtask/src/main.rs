@@ -255,30 +255,42 @@ fn demo(root: &Path) -> Result<()> {
     if !o.status.success() {
         bail!("shadowless-touch failed: {stdout}{}", String::from_utf8_lossy(&o.stderr));
     }
-    // Each Down against the touch whose frames it came in (ir.json's segment_touch).
+    // Each Down against the touch whose frames it came in (ir.json's segment_touch), by the
+    // distance on the surface (the reported point in mm against the touched one).
     let seg = &ir["segment_touch"];
     let name = seg["segment"].as_str().unwrap_or("?");
     let touches = seg["touches"].as_array().cloned().unwrap_or_default();
-    let truth_of = |frame: &str| -> Option<(usize, f64, f64)> {
+    let truth_of = |frame: &str| -> Option<(usize, [f64; 3])> {
         touches.iter().enumerate().find_map(|(k, t)| {
             let mine = t["frames"].as_array()?.iter().any(|f| f.as_str() == Some(frame));
-            let p = &t["truth"][0]["pixel"];
-            mine.then(|| (k, p[0].as_f64().unwrap_or(f64::NAN), p[1].as_f64().unwrap_or(f64::NAN)))
+            let p = &t["truth"][0]["target_mm"];
+            mine.then(|| (k, [0, 1, 2].map(|i| p[i].as_f64().unwrap_or(f64::NAN))))
         })
     };
-    // Within 25 px (the fingertip's 8 mm radius at the ear's 0.3 mm a pixel) a Down is its
-    // touch; anything else is a false touch.
+    let numbers = |text: &str| -> Vec<f64> { text.split(',').filter_map(|v| v.trim().parse().ok()).collect() };
+    // A report within the fingertip's radius (8 mm) of the touched point is that touch; within
+    // 15 mm, near it (the paper's plane study: 7.6 +- 2.9 mm, so mean + 2 sd); farther, or while
+    // nothing touches, a false touch.
+    let (touch_mm, near_mm) = (8.0, 15.0);
     let mut found: Vec<Option<(f64, String)>> = vec![None; touches.len()];
-    let mut false_touches = Vec::new();
+    let (mut near, mut false_touches) = (Vec::new(), Vec::new());
     for l in stdout.lines().filter(|l| l.contains(": Down id ")) {
         // "DIR/NNN.png: Down id N at (x, y) px -> (x, y, z) mm, segment S"
         let frame = l.split(": Down").next().and_then(|p| Path::new(p).file_name()).and_then(|f| f.to_str());
-        let at = l.split(" at (").nth(1).and_then(|r| r.split(") px").next()).unwrap_or("");
-        let xy: Vec<f64> = at.split(',').filter_map(|v| v.trim().parse().ok()).collect();
+        let mm = numbers(l.split(" -> (").nth(1).and_then(|r| r.split(") mm").next()).unwrap_or(""));
         let segment = l.split(", segment ").nth(1).unwrap_or("none").to_string();
-        match frame.and_then(truth_of) {
-            Some((k, tx, ty)) if xy.len() == 2 && (xy[0] - tx).hypot(xy[1] - ty) <= 25.0 => {
-                found[k].get_or_insert(((xy[0] - tx).hypot(xy[1] - ty), segment));
+        let d = match (frame.and_then(truth_of), mm.as_slice()) {
+            (Some((k, t)), [x, y, z]) => {
+                Some((k, ((x - t[0]).powi(2) + (y - t[1]).powi(2) + (z - t[2]).powi(2)).sqrt()))
+            }
+            _ => None,
+        };
+        match d {
+            Some((k, d)) if d <= touch_mm => {
+                found[k].get_or_insert((d, segment));
+            }
+            Some((k, d)) if d <= near_mm => {
+                near.push(format!("touch {}: {l} [{d:.1} mm from the touched point]", k + 1))
             }
             _ => false_touches.push(l.to_string()),
         }
@@ -287,19 +299,32 @@ fn demo(root: &Path) -> Result<()> {
     println!("  {} touches spread over the bunny's {name}, as shadowless-touch reports them:", touches.len());
     for (k, f) in found.iter().enumerate() {
         match f {
-            Some((d, s)) => println!("    touch {}: found {d:.1} px from the truth, segment {s}", k + 1),
+            Some((d, s)) => println!("    touch {}: found {d:.1} mm from the touched point, segment {s}", k + 1),
             None => println!("    touch {}: not found", k + 1),
         }
     }
-    for l in &false_touches {
-        println!("    FALSE TOUCH: {l}");
+    for l in &near {
+        println!("    near, not on it: {l}");
     }
     println!(
-        "  {name}: {hits} of {} touches found; {} false touch(es). On the simulated bunny the sharp edge \
-         the detector needs is rare near a contact: see \"Where it cannot work\" in the touch crate's detect.rs",
+        "  {name}: {hits} of {} touches found within {touch_mm} mm; {} more report(s) within {near_mm} mm; {} false touch(es)",
         touches.len(),
+        near.len(),
         false_touches.len()
     );
+    if hits < touches.len() {
+        println!(
+            "  Known limit (issue #5): near a contact on the simulated bunny the sharp edge that the detector needs is rare; \
+             see \"Where it cannot work\" in the touch crate's detect.rs"
+        );
+    }
+    if !false_touches.is_empty() {
+        bail!(
+            "shadowless-touch reported {} touch(es) where there is none:\n{}",
+            false_touches.len(),
+            false_touches.join("\n")
+        );
+    }
     if let Some((_, s)) = found.iter().flatten().find(|(_, s)| s != name) {
         bail!("shadowless-touch named a touch on the {name} as segment {s}:\n{stdout}");
     }

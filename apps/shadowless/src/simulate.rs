@@ -612,7 +612,8 @@ fn run_psf(scene: &Scene, rig: &str, open: &[bool], args: &Args) -> Result<serde
 
 /// Touches spread over segment `name` in `ir-segment/`, for `shadowless-touch`: the background
 /// (`000-background.png`), then for each touch [`SEGMENT_TOUCH_FRAMES`] noisy frames of it
-/// followed by as many of the bare proxy, so that each touch goes down and up again.
+/// followed by one more of the bare proxy than the tracker waits before a touch goes up, so
+/// that each touch goes down and up again and no id carries over to the next.
 ///
 /// Where a user touches: [`SEGMENT_TOUCHES`] points spread (farthest-point sampling) over the
 /// segment's touchable points on a 2 mm grid (seen well by the camera, lit, and inside the
@@ -638,12 +639,19 @@ fn segment_frames(
         .position(|s| s == name)
         .ok_or_else(|| anyhow::anyhow!("--touch-segment {name}: {} has {:?}", path.display(), seg.segments))?;
     let config = touch::DetectorConfig::default();
-    let points: Vec<glam::DVec3> =
-        crate::touch_eval::touchable_points(scene, ir, background.0, 2.0, &config, config.border_px.max(0) as usize)?
-            .into_iter()
-            .filter(|t| seg.labels.get(t.triangle as usize).is_some_and(|&l| l as usize == label))
-            .map(|t| t.point)
-            .collect();
+    let points: Vec<glam::DVec3> = crate::touch_eval::touchable_points(
+        scene,
+        ir,
+        background.0,
+        2.0,
+        &config,
+        config.border_px.max(0) as usize,
+        SEGMENT_VIEW_DEG,
+    )?
+    .into_iter()
+    .filter(|t| seg.labels.get(t.triangle as usize).is_some_and(|&l| l as usize == label))
+    .map(|t| t.point)
+    .collect();
     anyhow::ensure!(!points.is_empty(), "segment {name}: the IR camera sees none of it well enough to touch");
     let (w, h) = (ir.camera.pinhole.width, ir.camera.pinhole.height);
     let dir = args.out.join("ir-segment");
@@ -672,8 +680,9 @@ fn segment_frames(
     for (k, hand) in posed.iter().enumerate() {
         let radiance = ir.radiance(Some(hand), &())?;
         let mut names = Vec::new();
+        let bare = touch::TrackerConfig::default().up_frames as usize + 1;
         for (j, r) in std::iter::repeat_n(&radiance[..], SEGMENT_TOUCH_FRAMES)
-            .chain(std::iter::repeat_n(background.1, SEGMENT_TOUCH_FRAMES))
+            .chain(std::iter::repeat_n(background.1, bare))
             .enumerate()
         {
             let file = format!("{index:03}.png");
@@ -706,9 +715,13 @@ fn clear_pose(scene: &Scene, p: glam::DVec3, n: glam::DVec3) -> Option<simrig::H
     })
 }
 
+/// The most oblique view of a segment's point that [`segment_frames`] touches: the camera sees
+/// it within this angle of its normal.
+pub const SEGMENT_VIEW_DEG: f64 = 75.0;
+
 /// How many touches [`segment_frames`] spreads over a segment.
 pub const SEGMENT_TOUCHES: usize = 12;
 
-/// Frames of each touch in [`segment_frames`] (and of the bare proxy after it): enough for the
-/// tracker's debounce (down after 2, up after 3 missing).
+/// Frames of each touch in [`segment_frames`]: one more than the tracker's debounce needs
+/// before a touch goes down (2).
 pub const SEGMENT_TOUCH_FRAMES: usize = 3;

@@ -133,7 +133,7 @@ pub(crate) struct Touchable {
 }
 
 /// The touchable points of a `step` mm grid of the target's plate-facing surface (the first
-/// surface under the plate): the proxy point is visible to the IR camera within 50 deg of its
+/// surface under the plate): the proxy point is visible to the IR camera within `max_view_deg` of its
 /// normal, 25 px inside the frame, lit by the LEDs (the background's 5 x 5 mean at least 40 %
 /// of its 99th percentile), and clear of what `config`'s detector ignores: every background
 /// pixel within `clear_px` px reads at least `min_background` (`border_px`: the point lies in
@@ -147,6 +147,7 @@ pub(crate) fn touchable_points(
     step: f64,
     config: &DetectorConfig,
     clear_px: usize,
+    max_view_deg: f64,
 ) -> Result<Vec<Touchable>> {
     let target = &scene.target;
     let proxy = geometry::proxy_of(target);
@@ -192,7 +193,7 @@ pub(crate) fn touchable_points(
             let darkest_near = window_min(px);
             if brightness >= 0.4 * bright
                 && darkest_near >= config.min_background
-                && sees(pin.position, q, nq, 50f64.to_radians().cos())
+                && sees(pin.position, q, nq, max_view_deg.to_radians().cos())
             {
                 let projector_sees = sees(projector, q, nq, 0.5);
                 pts.push(Touchable { point: p, normal: n, triangle: hit.triangle, projector_sees });
@@ -232,7 +233,7 @@ fn well_seen_points(
     config: &DetectorConfig,
 ) -> Result<Vec<(DVec3, DVec3)>> {
     let pts: Vec<(DVec3, DVec3)> =
-        touchable_points(scene, ir, background, 4.0, config, config.border_px.max(0) as usize + 4)?
+        touchable_points(scene, ir, background, 4.0, config, config.border_px.max(0) as usize + 4, 50.0)?
             .into_iter()
             .filter(|t| t.projector_sees)
             .map(|t| (t.point, t.normal))

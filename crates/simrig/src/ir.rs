@@ -306,9 +306,13 @@ pub struct IrRig<'a> {
     target_normals: SmoothNormals,
 }
 
-/// Surfaces are shaded with normals interpolated across edges sharper than this, not facet by
-/// facet ([`SmoothNormals`]): meshes are taken as tessellations of smooth objects.
-pub const SHADING_CREASE_DEG: f64 = 30.0;
+/// Surfaces are shaded with normals interpolated across edges up to this sharp, not facet by
+/// facet ([`SmoothNormals`]): meshes are taken as tessellations of smooth objects, and sharper
+/// edges (a board's, the dome's rim: 90 deg) as edges of the object. 60 deg, because the
+/// 3674-face bunny's faces meet at up to 120 deg on its thin ears: at 30 deg its IR background
+/// stayed stepped at a quarter of its edges, at 60 at a fifteenth, and the steps, which a
+/// hand's shadow changes, were taken for touches.
+pub const SHADING_CREASE_DEG: f64 = 60.0;
 
 impl<'a> IrRig<'a> {
     /// The IR side of `scene` with the default LEDs and camera.

@@ -149,3 +149,48 @@ fn the_same_seed_gives_the_same_ir_frame() {
     assert_eq!(ir.expose(&a, 3), ir.expose(&a, 3));
     assert_ne!(ir.expose(&a, 3), ir.expose(&a, 4), "another seed, other noise");
 }
+
+/// Over the interior edges of `mesh`: the fraction where the shading normal jumps by more than
+/// 1 deg from one face to the other (at the edge's midpoint), and the largest jump (deg).
+fn shading_jumps(mesh: &Mesh, crease_deg: f64) -> (f64, f64) {
+    let normals = geometry::SmoothNormals::new(mesh, crease_deg.to_radians());
+    let mut faces_of = std::collections::HashMap::<(u32, u32), Vec<usize>>::new();
+    for (t, tri) in mesh.triangles.iter().enumerate() {
+        for k in 0..3 {
+            let (a, b) = (tri[k], tri[(k + 1) % 3]);
+            faces_of.entry((a.min(b), a.max(b))).or_default().push(t);
+        }
+    }
+    let (mut edges, mut jumps, mut largest) = (0usize, 0usize, 0f64);
+    for ((a, b), faces) in &faces_of {
+        let [f, g] = faces[..] else { continue };
+        let m = (mesh.positions[*a as usize] + mesh.positions[*b as usize]) * 0.5;
+        let angle = normals.at(mesh, f, m).angle_between(normals.at(mesh, g, m)).to_degrees();
+        edges += 1;
+        if angle > 1.0 {
+            jumps += 1;
+        }
+        largest = largest.max(angle);
+    }
+    (jumps as f64 / edges.max(1) as f64, largest)
+}
+
+#[test]
+fn the_bunny_shades_smooth_and_a_box_keeps_its_edges() {
+    // The IR background shades the target and the proxy with these normals. A tessellated
+    // smooth object must not show its facets, or the detector sees their steps as the proxy's
+    // own edges, which a hand's shadow changes: on the simulated bunny's ears, such a step
+    // was reported as a touch 18 mm from the finger. The 3674-face bunny's neighbouring faces
+    // meet at up to 120 deg (thin ears, slivers), so no crease under 90 deg makes it wholly
+    // smooth; 30 deg left its shading stepped at a quarter of its edges, 45 deg at an eighth.
+    let bunny = rig::Rig::builtin("paper-bunny").unwrap().target_mesh().unwrap();
+    let (fraction, _) = shading_jumps(&bunny, simrig::SHADING_CREASE_DEG);
+    assert!(fraction < 0.1, "the bunny's shading jumps at {:.1} % of its edges", fraction * 100.0);
+    // A box's 90 deg edges stay sharp.
+    let p = [0.0, 10.0];
+    let positions: Vec<DVec3> = (0..8).map(|i| DVec3::new(p[i & 1], p[(i >> 1) & 1], p[(i >> 2) & 1])).collect();
+    let quads = [[0, 2, 3, 1], [4, 5, 7, 6], [0, 1, 5, 4], [2, 6, 7, 3], [0, 4, 6, 2], [1, 3, 7, 5]];
+    let triangles = quads.iter().flat_map(|q| [[q[0], q[1], q[2]], [q[0], q[2], q[3]]]).collect();
+    let (_, largest) = shading_jumps(&Mesh::new(positions, triangles), simrig::SHADING_CREASE_DEG);
+    assert!((largest - 90.0).abs() < 1e-6, "the box's edges jump {largest} deg");
+}
