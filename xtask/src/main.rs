@@ -297,11 +297,12 @@ fn demo(root: &Path) -> Result<()> {
     }
     let hits = found.iter().flatten().count();
     println!("  {} touches spread over the bunny's {name}, as shadowless-touch reports them:", touches.len());
-    for (k, f) in found.iter().enumerate() {
-        match f {
-            Some((d, s)) => println!("    touch {}: found {d:.1} mm from the touched point, segment {s}", k + 1),
-            None => println!("    touch {}: not found", k + 1),
-        }
+    for (k, (d, s)) in found.iter().enumerate().filter_map(|(k, f)| f.as_ref().map(|f| (k, f))) {
+        println!("    touch {}: found {d:.1} mm from the touched point, segment {s}", k + 1);
+    }
+    let missed: Vec<String> = (0..found.len()).filter(|&k| found[k].is_none()).map(|k| (k + 1).to_string()).collect();
+    if !missed.is_empty() {
+        println!("    not found: touch {}", missed.join(", "));
     }
     for l in &near {
         println!("    near, not on it: {l}");

@@ -359,6 +359,12 @@ fn run_ir(scene: &Scene, rig: &str, args: &Args) -> Result<serde_json::Value> {
     for (name, pose) in [("touch", HandPose::Touching), ("hover", HandPose::Hovering(10.0))] {
         let hand = two_fingers(scene, c.x, c.y, pose)
             .ok_or_else(|| anyhow::anyhow!("the target is not under the fingertips at its centre"))?;
+        // The fingers are posed against their contacts' tangent planes: on a curved target
+        // they may reach into it elsewhere, a second contact no user makes. Said, not hidden.
+        let penetration = hand.penetration(&scene.target);
+        if penetration > 0.0 {
+            println!("  {name}: the hand reaches {penetration:.1} mm into the target away from its contacts");
+        }
         let pb = crate::mask::bar(&format!("ir {name}"));
         let t = Instant::now();
         let (frame, radiance) = ir.frame(Some(&hand), args.seed + 1, &pb)?;
@@ -380,7 +386,7 @@ fn run_ir(scene: &Scene, rig: &str, args: &Args) -> Result<serde_json::Value> {
         rows.push(serde_json::json!({
             "frame": format!("ir-{name}.png"), "sobel": format!("ir-{name}-sobel.png"),
             "pose": name, "truth": frame.truth,
-            "edge_sharpness_dn_per_px": at, "seconds": seconds,
+            "edge_sharpness_dn_per_px": at, "seconds": seconds, "penetration_mm": penetration,
         }));
         println!("  {name}: frame with the hand in {seconds:.1} s");
     }

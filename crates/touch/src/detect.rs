@@ -38,16 +38,21 @@
 //! more from the plate (the paper's tilted plane, the hemisphere's flanks), rarely within
 //! about 35 deg of facing it (the hemisphere's top), and not at all on the bunny: there the
 //! plate sees the lit top of the fingertip over the contact, inside a soft ring of the hand's
-//! shadow, and no edge near the contact is sharper than the bunny's own shading (also with
-//! its facets shaded smooth up to 60 deg). On its ears, too: of 10 points spread over the
-//! ears' touchable ones (tilted 54 deg or less), each touched with the arm from 4 sides
-//! (down or up the slope, either side), none gave a touch, with a 2 px border as with the
-//! default 6. Without the background's edge test (`background_edge_factor` 0), blobs appear 7
-//! to 35 px from those contacts, but so do pieces of the hand's shadow on the body, 100 to
-//! 400 px away; at factor 1 (2 px border), 1 of the 40 touches gives a blob within 21 px of
-//! its contact, and false ones 40 to 200 px away stay. The ear is about as wide as the finger in the
-//! camera's view. (Measured with a fingertip that met the surface at a point; with the
-//! flattened pad that simrig now models, the demo's touch on the ear is still not found.)
+//! shadow, and no edge near the contact is sharper than the bunny's own shading.
+//!
+//! On its ears, measured with temporary probes (not kept), with hand poses that would run
+//! through the bunny left out (simrig's `Hand::penetration`). Seen head-on at 0.2 mm a
+//! pixel, the proxy's own irradiance (no camera, no detector), flat-fielded: over 24 points
+//! spread over the ears, the arm from 4 sides, a touch's steepest edge within 8 mm is 1.0 to
+//! 7.7 times a 10 mm hover's (the tilted plane's: 2.2). It is high on the ears' steep flanks
+//! (tilted 65 deg or more from the plate) and outer rims, which the LEDs light dimly and the
+//! camera sees obliquely, at the valid region's edge; at 5 of the points the demo touches
+//! (tilted 33 to 55 deg, well seen) it is 1.0 to 1.5. Through the rig's camera and this
+//! detector's defaults, 1 of 82 touches (26 points, the arm from 4 sides) gave a blob within
+//! 25 px of its contact (19 px off), and none a false one. The same camera with an 8 deg lens
+//! (3.5 times the pixels on the ears) found none (measured before the poses were checked): the
+//! thresholds are per pixel, for the default camera's scale. `cargo xtask demo` touches 12
+//! points spread over the ears' well-seen parts: none is found, and nothing else is reported.
 //!
 //! Speed: on one core, this OpenCV 4.6 build's Gaussian and box filters, Sobel,
 //! `connectedComponentsWithStats` and a 3 x 3 closing each take 0.2 to 1.8 ms on a 720 x 540
