@@ -463,7 +463,7 @@ fn eval_rig(spec: &str, args: &Args, config: &DetectorConfig) -> Result<serde_js
         "camera_position_mm": ir.camera.pinhole.position.to_array(),
         "mapping": if plane.is_some() { "homography" } else { "lookup map" },
         "camera_noise": {"fitted": noise, "simulated": {"electrons_per_dn": ir.camera.electrons_per_dn, "read_dn": ir.camera.read_noise_dn}},
-        "calibration_touches": pairs.len(), "calibrated_offset_mm": locator.offset_mm.to_array(),
+        "calibration_touches": pairs.len(), "calibrated_offset_mm": locator.offset_mm.to_array(), "calibrated_tangent_offset_mm": locator.tangent_offset_mm.map(|d| d.to_array()),
         "points": targets.len(), "touches": touches, "detected": found, "hovers": hovers,
         "mean_error_mm": mm, "sd_error_mm": sm, "mean_error_px": mp, "sd_error_px": sp,
         "mean_error_to_indicated_mm": mi, "sd_error_to_indicated_mm": si,

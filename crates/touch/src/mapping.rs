@@ -187,6 +187,18 @@ impl Mapping {
         out
     }
 
+    /// The surface's unit normal at continuous pixel coordinates `p`, turned toward the plate
+    /// (+z), from the lookup map's central differences 1.5 px either way; `None` for a
+    /// homography (its plane is its own frame) and where the map does not cover the four.
+    pub fn normal(&self, p: DVec2) -> Option<DVec3> {
+        let Mapping::Lookup { .. } = self else { return None };
+        let at = |d: DVec2| self.map(p + d).map(|s| s.position);
+        let dx = at(DVec2::new(1.5, 0.0))? - at(DVec2::new(-1.5, 0.0))?;
+        let dy = at(DVec2::new(0.0, 1.5))? - at(DVec2::new(0.0, -1.5))?;
+        let n = dx.cross(dy).try_normalize()?;
+        Some(if n.z < 0.0 { -n } else { n })
+    }
+
     /// The surface point at continuous pixel coordinates `p`, if the mapping covers it.
     pub fn map(&self, p: DVec2) -> Option<SurfacePoint> {
         match self {
@@ -232,40 +244,72 @@ impl Mapping {
 /// come in and how the camera looks, so the shift is measured once. The user touches known
 /// points; [`Locator::calibrate`] takes the mean of (true point - mapped centroid), in the
 /// mapping's millimetres.
+///
+/// On a curved target (a lookup map) one shift in 3-D does not fit: the blob lies beside the
+/// contact along the surface, and the surface turns. There the shift is taken to follow the
+/// surface: a fixed vector `D` of the plate frame projected into the tangent plane at the
+/// touch, `D - n (n . D)`. That holds when users' arms come in from one side of the rig, as
+/// they do at a rig with a front, so the finger and its blob keep their direction as seen from
+/// above. `D` is fitted to the calibration touches by least squares.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Locator {
     /// Pixel to surface.
     pub mapping: Mapping,
-    /// Added to the mapped centroid (mm).
+    /// The mean shift, added to the mapped centroid (mm) where no tangent shift applies.
     pub offset_mm: DVec3,
+    /// On a lookup map: the vector `D` (plate frame, mm) whose projection into the tangent plane
+    /// is the shift.
+    pub tangent_offset_mm: Option<DVec3>,
 }
 
 impl Locator {
     /// A locator without a shift.
     pub fn new(mapping: Mapping) -> Self {
-        Self { mapping, offset_mm: DVec3::ZERO }
+        Self { mapping, offset_mm: DVec3::ZERO, tangent_offset_mm: None }
     }
 
     /// Calibrate the shift from `(detected centroid, true surface point)` pairs, the surface
     /// point in the mapping's coordinates. Centroids the mapping does not cover are skipped.
     pub fn calibrate(mapping: Mapping, pairs: &[(DVec2, DVec3)]) -> Result<Locator> {
-        let shifts: Vec<DVec3> = pairs
+        let usable: Vec<(DVec3, Option<DVec3>)> = pairs
             .iter()
             .filter(|(c, t)| c.is_finite() && t.is_finite())
-            .filter_map(|(c, t)| mapping.map(*c).map(|m| *t - m.position))
+            .filter_map(|(c, t)| mapping.map(*c).map(|m| (*t - m.position, mapping.normal(*c))))
             .collect();
-        if shifts.is_empty() {
+        if usable.is_empty() {
             return Err(TouchError::Mapping {
-                reason: format!("{} usable calibration touches", shifts.len()),
+                reason: format!("{} usable calibration touches", usable.len()),
                 fix: "touch at least one known point (four spread over the target is better)".into(),
             });
         }
-        let offset_mm = shifts.iter().sum::<DVec3>() / shifts.len() as f64;
-        Ok(Locator { mapping, offset_mm })
+        let offset_mm = usable.iter().map(|u| u.0).sum::<DVec3>() / usable.len() as f64;
+        // Least squares for D over the projections P_i = I - n_i n_i^T: (sum P_i) D = sum P_i s_i,
+        // held off singular (a plane's normal direction) by a small ridge.
+        let tangent_offset_mm = match &mapping {
+            Mapping::Lookup { .. } if usable.iter().all(|u| u.1.is_some()) => {
+                let (mut a, mut b) = (glam::DMat3::ZERO, DVec3::ZERO);
+                for (s, n) in &usable {
+                    let n = n.unwrap_or(DVec3::Z);
+                    let p = glam::DMat3::IDENTITY - glam::DMat3::from_cols(n * n.x, n * n.y, n * n.z);
+                    a += p;
+                    b += p * *s;
+                }
+                a += glam::DMat3::IDENTITY * (1e-6 * usable.len() as f64);
+                let d = a.inverse() * b;
+                d.is_finite().then_some(d)
+            }
+            _ => None,
+        };
+        Ok(Locator { mapping, offset_mm, tangent_offset_mm })
     }
 
     /// The surface point of a touch whose edge blob has centroid `centroid`.
     pub fn locate(&self, centroid: DVec2) -> Option<SurfacePoint> {
-        self.mapping.map(centroid).map(|s| SurfacePoint { position: s.position + self.offset_mm, face: s.face })
+        let s = self.mapping.map(centroid)?;
+        let shift = match (self.tangent_offset_mm, self.mapping.normal(centroid)) {
+            (Some(d), Some(n)) => d - n * n.dot(d),
+            _ => self.offset_mm,
+        };
+        Some(SurfacePoint { position: s.position + shift, face: s.face })
     }
 }

@@ -661,3 +661,57 @@ fn the_photon_transfer_fit_finds_the_cameras_noise_and_bad_stacks_are_errors() {
     mixed.push(Frame { width: 2, height: 2, pixels: &small });
     assert!(matches!(touch::NoiseModel::fit("mixed", &mixed), Err(TouchError::BadFrame { .. })));
 }
+
+/// A lookup map of a sphere (radius 80 mm, top 300 mm under the plate) seen straight from
+/// above, 0.5 mm a pixel, 400 x 400 pixels.
+fn sphere_map() -> (Mapping, impl Fn(DVec2) -> Option<(DVec3, DVec3)>) {
+    let (w, h, r, centre) = (400usize, 400usize, 80.0, DVec3::new(0.0, 0.0, -380.0));
+    let surface = move |p: DVec2| -> Option<(DVec3, DVec3)> {
+        let (x, y) = ((p.x - 200.0) * 0.5, (p.y - 200.0) * 0.5);
+        let z2 = r * r - x * x - y * y;
+        (z2 > 0.0).then(|| {
+            let q = DVec3::new(x, y, centre.z + z2.sqrt());
+            (q, (q - centre) / r)
+        })
+    };
+    let points = (0..w * h)
+        .map(|k| {
+            let p = DVec2::new((k % w) as f64 + 0.5, (k / w) as f64 + 0.5);
+            surface(p).map(|(q, _)| touch::SurfacePoint { position: q, face: None })
+        })
+        .collect();
+    (Mapping::lookup(w, h, points).unwrap(), surface)
+}
+
+#[test]
+fn on_a_curved_target_the_calibrated_shift_follows_the_surface() {
+    let (map, surface) = sphere_map();
+    // The lookup map's normals against the sphere's own, over the dome (up to 60 deg).
+    for (x, y) in [(200.0, 200.0), (260.0, 200.0), (200.0, 120.0), (300.0, 300.0), (110.0, 250.0)] {
+        let p = DVec2::new(x, y);
+        let (_, n) = surface(p).unwrap();
+        let m = map.normal(p).unwrap();
+        assert!(m.angle_between(n).to_degrees() < 0.5, "normal at {p}: {m} against {n}");
+    }
+    // Touches whose blob lies 6 mm from the contact along the surface, toward -y as seen from
+    // above (the arm comes in from -y): the contact is the tangent projection of D.
+    let d = DVec3::new(0.0, 6.0, 0.0);
+    let truth = |p: DVec2| {
+        let (q, n) = surface(p).unwrap();
+        q + (d - n * n.dot(d))
+    };
+    let calib: Vec<(DVec2, DVec3)> = [(200.0, 200.0), (280.0, 200.0), (200.0, 280.0), (130.0, 150.0)]
+        .map(|(x, y)| (DVec2::new(x, y), truth(DVec2::new(x, y))))
+        .to_vec();
+    let locator = touch::Locator::calibrate(map, &calib).unwrap();
+    let fixed = touch::Locator { tangent_offset_mm: None, ..locator.clone() };
+    let (mut worst, mut worst_fixed) = (0f64, 0f64);
+    for (x, y) in [(240.0, 240.0), (150.0, 200.0), (200.0, 110.0), (300.0, 150.0), (120.0, 300.0)] {
+        let p = DVec2::new(x, y);
+        worst = worst.max((locator.locate(p).unwrap().position - truth(p)).length());
+        worst_fixed = worst_fixed.max((fixed.locate(p).unwrap().position - truth(p)).length());
+    }
+    assert!(worst < 0.05, "the tangent shift misses by {worst:.3} mm");
+    // One shift in 3-D, the mean of the calibration's, misses by millimetres on the flanks.
+    assert!(worst_fixed > 1.0, "the fixed shift misses by {worst_fixed:.3} mm");
+}
