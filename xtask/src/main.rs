@@ -258,8 +258,11 @@ fn demo(root: &Path) -> Result<()> {
     // Each Down against the touch whose frames it came in (ir.json's segment_touch), by the
     // distance on the surface (the reported point in mm against the touched one).
     let seg = &ir["segment_touch"];
-    let name = seg["segment"].as_str().unwrap_or("?");
+    let name = seg["segment"].as_str().context("ir.json: segment_touch.segment is missing")?;
     let touches = seg["touches"].as_array().cloned().unwrap_or_default();
+    if touches.is_empty() {
+        bail!("ir.json: segment_touch.touches is empty or missing");
+    }
     let truth_of = |frame: &str| -> Option<(usize, [f64; 3])> {
         touches.iter().enumerate().find_map(|(k, t)| {
             let mine = t["frames"].as_array()?.iter().any(|f| f.as_str() == Some(frame));
@@ -268,31 +271,37 @@ fn demo(root: &Path) -> Result<()> {
         })
     };
     let numbers = |text: &str| -> Vec<f64> { text.split(',').filter_map(|v| v.trim().parse().ok()).collect() };
-    // A report within the fingertip's radius (8 mm) of the touched point is that touch; within
-    // 15 mm, near it (the paper's plane study: 7.6 +- 2.9 mm, so mean + 2 sd); farther, or while
-    // nothing touches, a false touch.
+    // shadowless-touch runs without a calibrated shift (touch::Locator::new), so its point is
+    // the edge blob's, beside the contact. A report within the fingertip's radius (8 mm) of
+    // the touched point is that touch; within 15 mm (about twice the paper's mean error on the
+    // plane, 7.6 mm), near it; one the map cannot place, in a touch's frames, unplaced; any
+    // other, or one while nothing touches, a false touch.
     let (touch_mm, near_mm) = (8.0, 15.0);
     let mut found: Vec<Option<(f64, String)>> = vec![None; touches.len()];
-    let (mut near, mut false_touches) = (Vec::new(), Vec::new());
+    let (mut near, mut false_touches, mut misnamed) = (Vec::new(), Vec::new(), Vec::new());
     for l in stdout.lines().filter(|l| l.contains(": Down id ")) {
         // "DIR/NNN.png: Down id N at (x, y) px -> (x, y, z) mm, segment S"
         let frame = l.split(": Down").next().and_then(|p| Path::new(p).file_name()).and_then(|f| f.to_str());
         let mm = numbers(l.split(" -> (").nth(1).and_then(|r| r.split(") mm").next()).unwrap_or(""));
         let segment = l.split(", segment ").nth(1).unwrap_or("none").to_string();
-        let d = match (frame.and_then(truth_of), mm.as_slice()) {
-            (Some((k, t)), [x, y, z]) => {
-                Some((k, ((x - t[0]).powi(2) + (y - t[1]).powi(2) + (z - t[2]).powi(2)).sqrt()))
-            }
-            _ => None,
+        let Some((k, t)) = frame.and_then(truth_of) else {
+            false_touches.push(l.to_string());
+            continue;
         };
-        match d {
-            Some((k, d)) if d <= touch_mm => {
-                found[k].get_or_insert((d, segment));
-            }
-            Some((k, d)) if d <= near_mm => {
-                near.push(format!("touch {}: {l} [{d:.1} mm from the touched point]", k + 1))
-            }
-            _ => false_touches.push(l.to_string()),
+        let [x, y, z] = mm[..] else {
+            near.push(format!("touch {}: {l} [not placed on the surface]", k + 1));
+            continue;
+        };
+        let d = ((x - t[0]).powi(2) + (y - t[1]).powi(2) + (z - t[2]).powi(2)).sqrt();
+        if d <= near_mm && segment != name {
+            misnamed.push(l.to_string());
+        }
+        if d <= touch_mm {
+            found[k].get_or_insert((d, segment));
+        } else if d <= near_mm {
+            near.push(format!("touch {}: {l} [{d:.1} mm from the touched point]", k + 1));
+        } else {
+            false_touches.push(l.to_string());
         }
     }
     let hits = found.iter().flatten().count();
@@ -326,8 +335,8 @@ fn demo(root: &Path) -> Result<()> {
             false_touches.join("\n")
         );
     }
-    if let Some((_, s)) = found.iter().flatten().find(|(_, s)| s != name) {
-        bail!("shadowless-touch named a touch on the {name} as segment {s}:\n{stdout}");
+    if !misnamed.is_empty() {
+        bail!("shadowless-touch named touches on the {name} as another segment:\n{}", misnamed.join("\n"));
     }
     Ok(())
 }

@@ -84,11 +84,18 @@ impl optics::Progress for Bar {
 }
 
 pub fn bar(message: &str) -> Bar {
+    bar_of(message, "nodes")
+}
+
+/// A progress bar counting `unit`s.
+pub fn bar_of(message: &str, unit: &str) -> Bar {
     let pb = ProgressBar::new(0);
     pb.set_style(
-        ProgressStyle::with_template("{msg} [{bar:40}] {pos}/{len} nodes, {elapsed} (eta {eta})")
-            .unwrap_or_else(|_| ProgressStyle::default_bar())
-            .progress_chars("=> "),
+        ProgressStyle::with_template(&format!(
+            "{{msg}} [{{bar:40}}] {{pos}}/{{len}} {unit}, {{elapsed}} (eta {{eta}})"
+        ))
+        .unwrap_or_else(|_| ProgressStyle::default_bar())
+        .progress_chars("=> "),
     );
     pb.set_message(message.to_owned());
     Bar(pb)

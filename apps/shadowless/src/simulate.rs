@@ -617,11 +617,11 @@ fn run_psf(scene: &Scene, rig: &str, open: &[bool], args: &Args) -> Result<serde
 }
 
 /// Touches spread over segment `name` in `ir-segment/`, for `shadowless-touch`: the background
-/// (`000-background.png`), then for each touch [`SEGMENT_TOUCH_FRAMES`] noisy frames of it
-/// followed by one more of the bare proxy than the tracker waits before a touch goes up, so
-/// that each touch goes down and up again and no id carries over to the next.
+/// (`000-background.png`), then for each touch noisy frames of it (one more than the tracker
+/// needs for a touch to go down) followed by one more of the bare proxy than it waits before a
+/// touch goes up, so that each touch goes down and up again and no id carries over.
 ///
-/// Where a user touches: [`SEGMENT_TOUCHES`] points spread (farthest-point sampling) over the
+/// Where a user touches: up to [`SEGMENT_TOUCHES`] points spread (farthest-point sampling) over the
 /// segment's touchable points on a 2 mm grid (seen well by the camera, lit, and inside the
 /// default detector's valid region: clear of the proxy's silhouette and its dark parts), each
 /// with a hand that reaches into the target nowhere else ([`clear_pose`]; points without one
@@ -661,6 +661,13 @@ fn segment_frames(
     anyhow::ensure!(!points.is_empty(), "segment {name}: the IR camera sees none of it well enough to touch");
     let (w, h) = (ir.camera.pinhole.width, ir.camera.pinhole.height);
     let dir = args.out.join("ir-segment");
+    // A rerun that poses fewer touches must not leave the last run's frames behind.
+    match std::fs::remove_dir_all(&dir) {
+        Err(e) if e.kind() != std::io::ErrorKind::NotFound => {
+            return Err(anyhow::anyhow!("clearing {}: {e}", dir.display()));
+        }
+        _ => {}
+    }
     mask::files::write_gray_png(&dir.join("000-background.png"), w, h, background.0)?;
     // In spread order, each point with a pose that keeps the hand out of the target elsewhere.
     let mut posed = Vec::new();
@@ -669,40 +676,37 @@ fn segment_frames(
             break;
         }
         let c = points[i];
-        let (p, n) =
-            simrig::surface_under(scene, c.x, c.y).ok_or_else(|| anyhow::anyhow!("segment {name}: no surface"))?;
-        if let Some(hand) = clear_pose(scene, p, n) {
+        if let Some(hand) = simrig::surface_under(scene, c.x, c.y).and_then(|(p, n)| clear_pose(scene, p, n)) {
             posed.push(hand);
         }
     }
     anyhow::ensure!(!posed.is_empty(), "segment {name}: no touchable point has a hand pose clear of the target");
-    let pb = indicatif::ProgressBar::new(posed.len() as u64).with_message(format!("ir touches on {name}"));
-    pb.set_style(
-        indicatif::ProgressStyle::with_template("{msg} [{bar:40}] {pos}/{len} touches, {elapsed} (eta {eta})")
-            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
-    );
+    let pb = crate::mask::bar_of(&format!("ir touches on {name}"), "touches");
+    pb.0.set_length(posed.len() as u64);
+    // One frame more than the tracker needs for a Down, then one more bare frame than it
+    // waits before an Up, so that each touch goes down and up and no id carries over.
+    let tracker = touch::TrackerConfig::default();
+    let (touch_frames, bare) = (tracker.down_frames as usize + 1, tracker.up_frames as usize + 1);
     let mut touches = Vec::new();
     let mut index = 1u64;
     for (k, hand) in posed.iter().enumerate() {
         let radiance = ir.radiance(Some(hand), &())?;
         let mut names = Vec::new();
-        let bare = touch::TrackerConfig::default().up_frames as usize + 1;
-        for (j, r) in std::iter::repeat_n(&radiance[..], SEGMENT_TOUCH_FRAMES)
-            .chain(std::iter::repeat_n(background.1, bare))
-            .enumerate()
+        for (j, r) in
+            std::iter::repeat_n(&radiance[..], touch_frames).chain(std::iter::repeat_n(background.1, bare)).enumerate()
         {
             let file = format!("{index:03}.png");
             let px = ir.expose(r, args.seed + 100 + index);
             mask::files::write_gray_png(&dir.join(&file), w, h, &px)?;
-            if j < SEGMENT_TOUCH_FRAMES {
+            if j < touch_frames {
                 names.push(file);
             }
             index += 1;
         }
         touches.push(serde_json::json!({"touch": k, "frames": names, "truth": ir.truth(hand)}));
-        pb.inc(1);
+        pb.0.inc(1);
     }
-    pb.finish_and_clear();
+    pb.0.finish_and_clear();
     println!("  {} touches spread over the {name}: frames in {}", posed.len(), dir.display());
     Ok(serde_json::json!({"segment": name, "frames": "ir-segment", "touches": touches}))
 }
@@ -727,7 +731,3 @@ pub const SEGMENT_VIEW_DEG: f64 = 75.0;
 
 /// How many touches [`segment_frames`] spreads over a segment.
 pub const SEGMENT_TOUCHES: usize = 12;
-
-/// Frames of each touch in [`segment_frames`]: one more than the tracker's debounce needs
-/// before a touch goes down (2).
-pub const SEGMENT_TOUCH_FRAMES: usize = 3;

@@ -108,7 +108,15 @@ impl Hand {
     /// rest of the target. On a curved object, a finger rising from a contact on the bunny's
     /// ear down the slope runs through its head: a pose no user can take, whose finger meets
     /// the head's surface in a sharp edge, a second touch. Choose poses for which this is 0.
+    ///
+    /// The target is sampled, not intersected exactly: a capsule that passes through a face
+    /// larger than itself between those samples (a board of two triangles) reads 0. For
+    /// tessellated objects (the bunny's faces are about 3 mm across, the fingers 16 mm thick)
+    /// the samples are close enough. A hand with non-finite capsules reads infinite.
     pub fn penetration(&self, target: &geometry::Mesh) -> f64 {
+        if !self.capsules.iter().all(|c| c.a.is_finite() && c.b.is_finite() && c.radius.is_finite()) {
+            return f64::INFINITY;
+        }
         let inside = |p: DVec3| -> f64 {
             if self.contacts.iter().any(|c| (p - *c).length() < CONTACT_CLEARANCE_MM) {
                 return 0.0;

@@ -51,8 +51,9 @@
 //! detector's defaults, 1 of 82 touches (26 points, the arm from 4 sides) gave a blob within
 //! 25 px of its contact (19 px off), and none a false one. The same camera with an 8 deg lens
 //! (3.5 times the pixels on the ears) found none (measured before the poses were checked): the
-//! thresholds are per pixel, for the default camera's scale. `cargo xtask demo` touches 12
-//! points spread over the ears' well-seen parts: none is found, and nothing else is reported.
+//! thresholds are per pixel, for the default camera's scale. `cargo xtask demo` touches up to
+//! 12 points spread over what the camera sees of the ears (within 75 deg of their normal,
+//! inside the valid region): none is found, and nothing else is reported.
 //!
 //! Speed: on one core, this OpenCV 4.6 build's Gaussian and box filters, Sobel,
 //! `connectedComponentsWithStats` and a 3 x 3 closing each take 0.2 to 1.8 ms on a 720 x 540

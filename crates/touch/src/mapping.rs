@@ -285,16 +285,17 @@ impl Locator {
         let offset_mm = usable.iter().map(|u| u.0).sum::<DVec3>() / usable.len() as f64;
         // Least squares for D over the projections P_i = I - n_i n_i^T: (sum P_i) D = sum P_i s_i,
         // held off singular (a plane's normal direction) by a small ridge.
+        // Over the touches where the map gives a normal (not at its edge).
+        let with_normal: Vec<(DVec3, DVec3)> = usable.iter().filter_map(|(s, n)| n.map(|n| (*s, n))).collect();
         let tangent_offset_mm = match &mapping {
-            Mapping::Lookup { .. } if usable.iter().all(|u| u.1.is_some()) => {
+            Mapping::Lookup { .. } if !with_normal.is_empty() => {
                 let (mut a, mut b) = (glam::DMat3::ZERO, DVec3::ZERO);
-                for (s, n) in &usable {
-                    let n = n.unwrap_or(DVec3::Z);
+                for (s, n) in &with_normal {
                     let p = glam::DMat3::IDENTITY - glam::DMat3::from_cols(n * n.x, n * n.y, n * n.z);
                     a += p;
                     b += p * *s;
                 }
-                a += glam::DMat3::IDENTITY * (1e-6 * usable.len() as f64);
+                a += glam::DMat3::IDENTITY * (1e-6 * with_normal.len() as f64);
                 let d = a.inverse() * b;
                 d.is_finite().then_some(d)
             }

@@ -694,7 +694,9 @@ fn on_a_curved_target_the_calibrated_shift_follows_the_surface() {
         assert!(m.angle_between(n).to_degrees() < 0.5, "normal at {p}: {m} against {n}");
     }
     // Touches whose blob lies 6 mm from the contact along the surface, toward -y as seen from
-    // above (the arm comes in from -y): the contact is the tangent projection of D.
+    // above (the arm comes in from -y): the contact is the tangent projection of D. This half
+    // checks the fit and its use against the model it assumes, not that blobs shift so: that
+    // evidence is touch-eval's on the simulated hemisphere (median error down on 2 of 3 seeds).
     let d = DVec3::new(0.0, 6.0, 0.0);
     let truth = |p: DVec2| {
         let (q, n) = surface(p).unwrap();
