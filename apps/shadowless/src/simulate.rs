@@ -340,7 +340,7 @@ fn write_luminance(path: &Path, scene: &Scene, values: &[f64], view: &TargetView
 /// The `ir` experiment: frames with no hand, a two-finger touch and a 10 mm hover at the target's
 /// centre, their ground truth, and how sharp the edges are at the touched points.
 fn run_ir(scene: &Scene, rig: &str, args: &Args) -> Result<serde_json::Value> {
-    use simrig::{HandPose, IrRig, edge_sharpness, two_fingers};
+    use simrig::{HandPose, IrRig, edge_sharpness, two_fingers_from};
     let gather = optics::GatherConfig { plate_samples: args.plate_samples, seed: args.seed, ..Default::default() };
     let mut ir = IrRig::new(scene, gather)?;
     let bb = scene.target.aabb().ok_or_else(|| anyhow::anyhow!("the target has no triangles"))?;
@@ -356,11 +356,30 @@ fn run_ir(scene: &Scene, rig: &str, args: &Args) -> Result<serde_json::Value> {
     let (bg, _) = crate::background_frame(&ir, &background, args.seed)?;
     mask::files::write_gray_png(&args.out.join("ir-background.png"), w, h, &bg)?;
     let mut sharp = serde_json::Map::new();
+    // The arm from -y (Fig. 12), unless the touching fingers would reach into the target away
+    // from their contacts there (they are posed against the contacts' tangent planes): then
+    // turned about the plate's normal, 30 deg at a time either way, to the first clear pose.
+    let from = [0.0f64, 30.0, -30.0, 60.0, -60.0, 90.0, -90.0, 120.0, -120.0, 150.0, -150.0, 180.0]
+        .into_iter()
+        .map(|deg| {
+            let (sn, cs) = deg.to_radians().sin_cos();
+            glam::DVec3::new(sn, -cs, 0.0)
+        })
+        .find(|&from| {
+            two_fingers_from(scene, c.x, c.y, from, HandPose::Touching)
+                .is_some_and(|h| h.penetration(&scene.target) == 0.0)
+        })
+        .unwrap_or(-glam::DVec3::Y);
+    if from != -glam::DVec3::Y {
+        println!(
+            "  the arm comes from ({:.2}, {:.2}) in the plate's plane: from -y the fingers would reach into the target",
+            from.x, from.y
+        );
+    }
     for (name, pose) in [("touch", HandPose::Touching), ("hover", HandPose::Hovering(10.0))] {
-        let hand = two_fingers(scene, c.x, c.y, pose)
+        let hand = two_fingers_from(scene, c.x, c.y, from, pose)
             .ok_or_else(|| anyhow::anyhow!("the target is not under the fingertips at its centre"))?;
-        // The fingers are posed against their contacts' tangent planes: on a curved target
-        // they may reach into it elsewhere, a second contact no user makes. Said, not hidden.
+        // Where no pose is clear, said, not hidden.
         let penetration = hand.penetration(&scene.target);
         if penetration > 0.0 {
             println!("  {name}: the hand reaches {penetration:.1} mm into the target away from its contacts");
@@ -397,11 +416,12 @@ fn run_ir(scene: &Scene, rig: &str, args: &Args) -> Result<serde_json::Value> {
     };
     println!("ir on rig {rig}: {} camera pixels see the proxy; one frame {:.1} s", ir.pixels_on_proxy(), frame_seconds);
     for k in 0..2 {
-        println!(
-            "  finger {}: sharpest edge within 20 px of the touched point, touch / hover = {:.2}",
-            k + 1,
-            ratio(k)
-        );
+        let r = ratio(k);
+        if r.is_finite() {
+            println!("  finger {}: sharpest edge within 20 px of the touched point, touch / hover = {r:.2}", k + 1);
+        } else {
+            println!("  finger {}: the camera does not see its touched point", k + 1);
+        }
     }
     let segment = match (&args.segments, &args.touch_segment) {
         (Some(path), Some(name)) => Some(segment_frames(scene, &ir, path, name, (&bg, &background), args)?),
@@ -413,7 +433,7 @@ fn run_ir(scene: &Scene, rig: &str, args: &Args) -> Result<serde_json::Value> {
                    "electrons_per_dn": ir.camera.electrons_per_dn, "read_noise_dn": ir.camera.read_noise_dn,
                    "position_mm": ir.camera.pinhole.position.to_array()},
         "leds": ir.leds.leds.len(), "materials": ir.materials, "gather": ir.gather,
-        "rig": rig, "frames": rows, "background": "ir-background.png",
+        "rig": rig, "frames": rows, "background": "ir-background.png", "arm_from": [from.x, from.y],
         "touch_over_hover_sharpness": [ratio(0), ratio(1)],
         "seconds_per_frame": frame_seconds, "seed": args.seed,
     }))

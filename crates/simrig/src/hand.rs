@@ -164,9 +164,17 @@ pub fn surface_under(scene: &optics::Scene, x: f64, y: f64) -> Option<(DVec3, DV
 /// point `(x, y)`, the arm coming from `-y` (Fig. 12's two-finger touch); `None` where the
 /// target is not under both fingertips.
 pub fn two_fingers(scene: &optics::Scene, x: f64, y: f64, pose: HandPose) -> Option<Hand> {
-    let a = surface_under(scene, x - 11.0, y)?;
-    let b = surface_under(scene, x + 11.0, y)?;
-    Some(Hand::with_fingers(&[a, b], -DVec3::Y, pose))
+    two_fingers_from(scene, x, y, -DVec3::Y, pose)
+}
+
+/// [`two_fingers`] with the arm coming from direction `from` (its part across the plate's
+/// normal, as seen from the plate): the fingertips 22 mm apart across it.
+pub fn two_fingers_from(scene: &optics::Scene, x: f64, y: f64, from: DVec3, pose: HandPose) -> Option<Hand> {
+    let back = DVec3::new(from.x, from.y, 0.0).try_normalize()?;
+    let across = DVec3::Z.cross(back) * 11.0;
+    let a = surface_under(scene, x - across.x, y - across.y)?;
+    let b = surface_under(scene, x + across.x, y + across.y)?;
+    Some(Hand::with_fingers(&[a, b], back, pose))
 }
 
 #[cfg(test)]

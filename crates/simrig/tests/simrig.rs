@@ -194,3 +194,22 @@ fn the_bunny_shades_smooth_and_a_box_keeps_its_edges() {
     let (_, largest) = shading_jumps(&Mesh::new(positions, triangles), simrig::SHADING_CREASE_DEG);
     assert!((largest - 90.0).abs() < 1e-6, "the box's edges jump {largest} deg");
 }
+
+#[test]
+fn two_fingers_sit_across_the_arm_whichever_way_it_comes() {
+    let scene = paper_rig(&FluxConfig { element_mm: 8.0, ..FluxConfig::default() });
+    let c = scene.target.aabb().unwrap().center();
+    let plain = simrig::two_fingers(&scene, c.x, c.y, HandPose::Touching).unwrap();
+    let from_y = simrig::two_fingers_from(&scene, c.x, c.y, -DVec3::Y, HandPose::Touching).unwrap();
+    assert_eq!(plain, from_y);
+    for deg in [30.0f64, 90.0, -120.0] {
+        let back = DVec3::new(deg.to_radians().sin(), -deg.to_radians().cos(), 0.0);
+        let hand = simrig::two_fingers_from(&scene, c.x, c.y, back, HandPose::Touching).unwrap();
+        let d = hand.contacts[1] - hand.contacts[0];
+        let flat = DVec2::new(d.x, d.y);
+        assert!((flat.length() - 22.0).abs() < 1e-9, "{deg} deg: {flat}");
+        assert!(flat.dot(DVec2::new(back.x, back.y)).abs() < 1e-9, "{deg} deg: not across the arm");
+        // The index finger keeps its side of the arm, as from -y (where it is at -x).
+        assert!(DVec2::new(back.x, back.y).perp_dot(flat) > 0.0, "{deg} deg: fingers swapped");
+    }
+}
