@@ -359,7 +359,7 @@ fn run_ir(scene: &Scene, rig: &str, args: &Args) -> Result<serde_json::Value> {
     // The arm from -y (Fig. 12), unless the touching fingers would reach into the target away
     // from their contacts there (they are posed against the contacts' tangent planes): then
     // turned about the plate's normal, 30 deg at a time either way, to the first clear pose.
-    let from = [0.0f64, 30.0, -30.0, 60.0, -60.0, 90.0, -90.0, 120.0, -120.0, 150.0, -150.0, 180.0]
+    let from = ARM_TURNS_DEG
         .into_iter()
         .map(|deg| {
             let (sn, cs) = deg.to_radians().sin_cos();
@@ -738,7 +738,7 @@ fn clear_pose(scene: &Scene, p: glam::DVec3, n: glam::DVec3) -> Option<simrig::H
     let down = -(glam::DVec3::Z - n * n.z);
     let down = if down.length() > 0.2 { down.normalize() } else { -glam::DVec3::Y };
     let side = n.cross(down).normalize_or_zero();
-    [0.0f64, 30.0, -30.0, 60.0, -60.0, 90.0, -90.0, 120.0, -120.0, 150.0, -150.0, 180.0].into_iter().find_map(|deg| {
+    ARM_TURNS_DEG.into_iter().find_map(|deg| {
         let (s, c) = deg.to_radians().sin_cos();
         let hand = simrig::Hand::pointing(p, n, down * c + side * s, simrig::HandPose::Touching);
         (hand.penetration(&scene.target) == 0.0).then_some(hand)
@@ -748,6 +748,10 @@ fn clear_pose(scene: &Scene, p: glam::DVec3, n: glam::DVec3) -> Option<simrig::H
 /// The most oblique view of a segment's point that [`segment_frames`] touches: the camera sees
 /// it within this angle of its normal.
 pub const SEGMENT_VIEW_DEG: f64 = 75.0;
+
+/// The turns of a hand's arm about the normal (deg) tried, in order, for a pose clear of the
+/// target: none first, then 30 deg at a time either way, to coming from the other side.
+const ARM_TURNS_DEG: [f64; 12] = [0.0, 30.0, -30.0, 60.0, -60.0, 90.0, -90.0, 120.0, -120.0, 150.0, -150.0, 180.0];
 
 /// How many touches [`segment_frames`] spreads over a segment.
 pub const SEGMENT_TOUCHES: usize = 12;
