@@ -665,7 +665,7 @@ fn segment_frames(
         .position(|s| s == name)
         .ok_or_else(|| anyhow::anyhow!("--touch-segment {name}: {} has {:?}", path.display(), seg.segments))?;
     let config = touch::DetectorConfig::default();
-    let points: Vec<glam::DVec3> = crate::touch_eval::touchable_points(
+    let touchable: Vec<(glam::DVec3, glam::DVec3)> = crate::touch_eval::touchable_points(
         scene,
         ir,
         background.0,
@@ -676,9 +676,9 @@ fn segment_frames(
     )?
     .into_iter()
     .filter(|t| seg.labels.get(t.triangle as usize).is_some_and(|&l| l as usize == label))
-    .map(|t| t.point)
+    .map(|t| (t.point, t.normal))
     .collect();
-    anyhow::ensure!(!points.is_empty(), "segment {name}: the IR camera sees none of it well enough to touch");
+    anyhow::ensure!(!touchable.is_empty(), "segment {name}: the IR camera sees none of it well enough to touch");
     let (w, h) = (ir.camera.pinhole.width, ir.camera.pinhole.height);
     let dir = args.out.join("ir-segment");
     // A rerun that poses fewer touches must not leave the last run's frames behind.
@@ -691,12 +691,13 @@ fn segment_frames(
     mask::files::write_gray_png(&dir.join("000-background.png"), w, h, background.0)?;
     // In spread order, each point with a pose that keeps the hand out of the target elsewhere.
     let mut posed = Vec::new();
+    let points: Vec<glam::DVec3> = touchable.iter().map(|t| t.0).collect();
     for i in crate::touch_eval::spread(&points, points.len()) {
         if posed.len() == SEGMENT_TOUCHES {
             break;
         }
-        let c = points[i];
-        if let Some(hand) = simrig::surface_under(scene, c.x, c.y).and_then(|(p, n)| clear_pose(scene, p, n)) {
+        let (p, n) = touchable[i];
+        if let Some(hand) = clear_pose(scene, p, n) {
             posed.push(hand);
         }
     }

@@ -123,11 +123,7 @@ impl Hand {
             }
             self.capsules
                 .iter()
-                .map(|c| {
-                    let d = c.b - c.a;
-                    let t = ((p - c.a).dot(d) / d.length_squared().max(1e-12)).clamp(0.0, 1.0);
-                    c.radius - (p - (c.a + d * t)).length()
-                })
+                .map(|c| c.radius - (p - (c.a + (c.b - c.a) * c.axis_param(p))).length())
                 .fold(0.0, f64::max)
         };
         let v = |i: u32| target.positions.get(i as usize).copied().unwrap_or(DVec3::NAN);

@@ -283,24 +283,21 @@ impl Locator {
             });
         }
         let offset_mm = usable.iter().map(|u| u.0).sum::<DVec3>() / usable.len() as f64;
-        // Least squares for D over the projections P_i = I - n_i n_i^T: (sum P_i) D = sum P_i s_i,
-        // held off singular (a plane's normal direction) by a small ridge.
-        // Over the touches where the map gives a normal (not at its edge).
+        // Least squares for D over the touches where the map gives a normal (a lookup map, away
+        // from its edge), with projections P_i = I - n_i n_i^T: (sum P_i) D = sum P_i s_i, held
+        // off singular (a plane's normal direction) by a small ridge.
         let with_normal: Vec<(DVec3, DVec3)> = usable.iter().filter_map(|(s, n)| n.map(|n| (*s, n))).collect();
-        let tangent_offset_mm = match &mapping {
-            Mapping::Lookup { .. } if !with_normal.is_empty() => {
-                let (mut a, mut b) = (glam::DMat3::ZERO, DVec3::ZERO);
-                for (s, n) in &with_normal {
-                    let p = glam::DMat3::IDENTITY - glam::DMat3::from_cols(n * n.x, n * n.y, n * n.z);
-                    a += p;
-                    b += p * *s;
-                }
-                a += glam::DMat3::IDENTITY * (1e-6 * with_normal.len() as f64);
-                let d = a.inverse() * b;
-                d.is_finite().then_some(d)
+        let tangent_offset_mm = (!with_normal.is_empty()).then(|| {
+            let (mut a, mut b) = (glam::DMat3::ZERO, DVec3::ZERO);
+            for (s, n) in &with_normal {
+                let p = glam::DMat3::IDENTITY - glam::DMat3::from_cols(n * n.x, n * n.y, n * n.z);
+                a += p;
+                b += p * *s;
             }
-            _ => None,
-        };
+            a += glam::DMat3::IDENTITY * (1e-6 * with_normal.len() as f64);
+            a.inverse() * b
+        });
+        let tangent_offset_mm = tangent_offset_mm.filter(|d| d.is_finite());
         Ok(Locator { mapping, offset_mm, tangent_offset_mm })
     }
 
