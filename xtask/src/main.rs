@@ -230,11 +230,7 @@ fn demo(root: &Path) -> Result<()> {
     println!("    images: {}", hand_dir.join("hand-{normal,no_mask,mask}.png").display());
     let ir_dir = out.join("bunny-ir");
     let segments = root.join("fixtures/segments/bunny.json");
-    run(Command::new(&exe)
-        .args(["simulate", "--rig", "paper-bunny", "--experiment", "ir", "--touch-segment", "ears", "--segments"])
-        .arg(&segments)
-        .arg("--out")
-        .arg(&ir_dir))?;
+    run(Command::new(&exe).args(["simulate", "--rig", "paper-bunny", "--experiment", "ir", "--out"]).arg(&ir_dir))?;
     let ir: serde_json::Value = serde_json::from_slice(&std::fs::read(ir_dir.join("ir.json"))?)?;
     let truth = &ir["frames"][0]["truth"];
     println!(
@@ -243,12 +239,23 @@ fn demo(root: &Path) -> Result<()> {
         truth[0]["target_mm"],
         truth[1]["target_mm"]
     );
-    // The touch sensor on the frames of the touches on the bunny's ears.
+    // Touches on the bunny's ears, seen by a second IR camera aimed at them (the bunny-ears
+    // rig: the paper-bunny rig with that camera; the default one, framing the whole bunny,
+    // finds none there), and the touch sensor on those frames with its detector settings.
+    let ears_dir = out.join("bunny-ears-ir");
+    run(Command::new(&exe)
+        .args(["simulate", "--rig", "bunny-ears", "--experiment", "ir", "--touch-segment", "ears", "--segments"])
+        .arg(&segments)
+        .arg("--out")
+        .arg(&ears_dir))?;
+    let ir: serde_json::Value = serde_json::from_slice(&std::fs::read(ears_dir.join("ir.json"))?)?;
     let o = Command::new(root.join("target/release/shadowless-touch"))
         .arg("--frames")
-        .arg(ir_dir.join("ir-segment"))
-        .args(["--rig", "paper-bunny", "--segments"])
+        .arg(ears_dir.join("ir-segment"))
+        .args(["--rig", "bunny-ears", "--segments"])
         .arg(&segments)
+        .arg("--detector")
+        .arg(root.join("fixtures/detectors/bunny-ears.toml"))
         .output()
         .context("running shadowless-touch")?;
     let stdout = String::from_utf8_lossy(&o.stdout);
@@ -324,9 +331,12 @@ fn demo(root: &Path) -> Result<()> {
     );
     if hits < touches.len() {
         println!(
-            "  Known limit (issue #5): near a contact on the simulated bunny the sharp edge that the detector needs is rare; \
-             see \"Where it cannot work\" in the touch crate's detect.rs"
+            "  Known limit (issue #5): near most contacts on the bunny's ears the sharp edge that the detector needs is \
+             missing, even for a camera aimed at them; see \"Where it cannot work\" in the touch crate's detect.rs"
         );
+    }
+    if hits == 0 {
+        bail!("no touch on the bunny's {name} was found (the demo found some before: a regression)");
     }
     if !false_touches.is_empty() {
         bail!(

@@ -3,7 +3,7 @@
 //! up events, or sends them as TUIO 1.1, and names the touched segment.
 //!
 //! With `--rig`, camera pixels map to the target's surface through the simulated rig's geometry
-//! (the rig's default IR camera), and the detector's edge threshold holds per millimetre of
+//! (the rig file's IR camera, or the simulation's default one), and the detector's edge threshold holds per millimetre of
 //! surface ([`touch::Detector::scale_to_surface`]). Without it, events are in pixels only. A
 //! frame that fails is
 //! reported and the stream goes on.
@@ -116,7 +116,7 @@ fn run(args: &Args) -> Result<ExitCode> {
             let faces = placed.target.triangles.len();
             let flux = optics::FluxConfig { element_mm: 8.0, ..Default::default() };
             let scene = optics::Scene::new(rig.plate, optics::PlateOptics::paper(&rig.plate), placed.target, &flux)?;
-            let ir = simrig::IrRig::new(&scene, optics::GatherConfig::default())?;
+            let ir = simrig::IrRig::with_camera(&scene, rig.ir_camera.as_ref(), optics::GatherConfig::default())?;
             anyhow::ensure!(
                 (ir.camera.pinhole.width, ir.camera.pinhole.height) == (w, h),
                 "the frames are {w} x {h} but rig {}'s IR camera is {} x {}",

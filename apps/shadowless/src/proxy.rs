@@ -50,6 +50,7 @@ pub fn run(args: &Args) -> Result<ExitCode> {
                 placement,
                 checks: Default::default(),
                 optics: Default::default(),
+                ir_camera: None,
             }
         }
         (None, None) => anyhow::bail!("give --rig RIG.toml or --target MESH"),

@@ -304,7 +304,7 @@ pub fn run(args: &Args) -> Result<ExitCode> {
         }
         Experiment::Ir => {
             pb.0.finish_and_clear();
-            let json = run_ir(&scene, &rig.name, args)?;
+            let json = run_ir(&scene, &rig, args)?;
             write_json(&args.out.join("ir.json"), &json)?;
         }
     }
@@ -339,10 +339,11 @@ fn write_luminance(path: &Path, scene: &Scene, values: &[f64], view: &TargetView
 
 /// The `ir` experiment: frames with no hand, a two-finger touch and a 10 mm hover at the target's
 /// centre, their ground truth, and how sharp the edges are at the touched points.
-fn run_ir(scene: &Scene, rig: &str, args: &Args) -> Result<serde_json::Value> {
+fn run_ir(scene: &Scene, rig_spec: &rig::Rig, args: &Args) -> Result<serde_json::Value> {
     use simrig::{HandPose, IrRig, edge_sharpness, two_fingers_from};
+    let rig = &rig_spec.name;
     let gather = optics::GatherConfig { plate_samples: args.plate_samples, seed: args.seed, ..Default::default() };
-    let mut ir = IrRig::new(scene, gather)?;
+    let mut ir = IrRig::with_camera(scene, rig_spec.ir_camera.as_ref(), gather)?;
     let bb = scene.target.aabb().ok_or_else(|| anyhow::anyhow!("the target has no triangles"))?;
     let c = bb.center();
     let mut rows = Vec::new();
@@ -431,7 +432,8 @@ fn run_ir(scene: &Scene, rig: &str, args: &Args) -> Result<serde_json::Value> {
         "segment_touch": segment,
         "camera": {"width": w, "height": h, "exposure_dn_per_radiance": ir.camera.exposure,
                    "electrons_per_dn": ir.camera.electrons_per_dn, "read_noise_dn": ir.camera.read_noise_dn,
-                   "position_mm": ir.camera.pinhole.position.to_array()},
+                   "position_mm": ir.camera.pinhole.position.to_array(),
+                   "from_rig_file": rig_spec.ir_camera.is_some()},
         "leds": ir.leds.leds.len(), "materials": ir.materials, "gather": ir.gather,
         "rig": rig, "frames": rows, "background": "ir-background.png", "arm_from": [from.x, from.y],
         "touch_over_hover_sharpness": [ratio(0), ratio(1)],
@@ -724,7 +726,9 @@ fn segment_frames(
             }
             index += 1;
         }
-        touches.push(serde_json::json!({"touch": k, "frames": names, "truth": ir.truth(hand)}));
+        touches.push(serde_json::json!({
+            "touch": k, "frames": names, "truth": ir.truth(hand), "clearance_mm": hand.clearance(&scene.target, SEGMENT_APART_MM),
+        }));
         pb.0.inc(1);
     }
     pb.0.finish_and_clear();
@@ -732,19 +736,29 @@ fn segment_frames(
     Ok(serde_json::json!({"segment": name, "frames": "ir-segment", "touches": touches}))
 }
 
-/// A touching hand at `p` (surface normal `n`) that reaches into the target nowhere else
-/// ([`simrig::Hand::penetration`]): the arm from down the slope if that is clear, else turned
-/// about the normal, 30 deg at a time either way, up to coming from up the slope.
+/// A touching hand at `p` (surface normal `n`) that reaches into the target nowhere and keeps
+/// [`SEGMENT_CLEARANCE_MM`] off it beyond [`SEGMENT_APART_MM`] ([`simrig::Hand::clearance`]): the arm from down the slope if that is clear, else
+/// turned about the normal, 30 deg at a time either way, up to coming from up the slope; the
+/// finger rising at [`simrig::FINGER_RISE_DEG`], else steeper ([`FINGER_RISES_DEG`]), as one
+/// reaches for a narrow part.
 fn clear_pose(scene: &Scene, p: glam::DVec3, n: glam::DVec3) -> Option<simrig::Hand> {
     let down = -(glam::DVec3::Z - n * n.z);
     let down = if down.length() > 0.2 { down.normalize() } else { -glam::DVec3::Y };
     let side = n.cross(down).normalize_or_zero();
-    ARM_TURNS_DEG.into_iter().find_map(|deg| {
-        let (s, c) = deg.to_radians().sin_cos();
-        let hand = simrig::Hand::pointing(p, n, down * c + side * s, simrig::HandPose::Touching);
-        (hand.penetration(&scene.target) == 0.0).then_some(hand)
+    FINGER_RISES_DEG.into_iter().find_map(|rise| {
+        ARM_TURNS_DEG.into_iter().find_map(|deg| {
+            let (s, c) = deg.to_radians().sin_cos();
+            let hand =
+                simrig::Hand::rising(&[(p, n)], down * c + side * s, simrig::HandPose::Touching, rise.to_radians());
+            (hand.penetration(&scene.target) == 0.0
+                && hand.clearance(&scene.target, SEGMENT_APART_MM) >= SEGMENT_CLEARANCE_MM)
+                .then_some(hand)
+        })
     })
 }
+
+/// The angles (deg) at which [`clear_pose`] tries the finger, in order.
+const FINGER_RISES_DEG: [f64; 4] = [simrig::FINGER_RISE_DEG, 50.0, 65.0, 80.0];
 
 /// The most oblique view of a segment's point that [`segment_frames`] touches: the camera sees
 /// it within this angle of its normal.
@@ -753,6 +767,17 @@ pub const SEGMENT_VIEW_DEG: f64 = 75.0;
 /// The turns of a hand's arm about the normal (deg) tried, in order, for a pose clear of the
 /// target: none first, then 30 deg at a time either way, to coming from the other side.
 const ARM_TURNS_DEG: [f64; 12] = [0.0, 30.0, -30.0, 60.0, -60.0, 90.0, -90.0, 120.0, -120.0, 150.0, -150.0, 180.0];
+
+/// How far a segment touch's hand stays off the target (mm; [`simrig::Hand::clearance`]) farther
+/// than [`SEGMENT_APART_MM`] from the contact: half the study's hover height. A knuckle or the
+/// palm a millimetre off the bunny's other ear gives the edge of a touch there, and for a
+/// sensor that sees light and shadow it is one: the study poses one touch at a time.
+const SEGMENT_CLEARANCE_MM: f64 = 5.0;
+
+/// Beyond this distance from the contact (mm) a report is another touch, not this one's (the
+/// demo's "near" radius): there the rest of the hand keeps [`SEGMENT_CLEARANCE_MM`] off the
+/// target. Nearer, the touching finger itself lies close to the surface.
+const SEGMENT_APART_MM: f64 = 15.0;
 
 /// How many touches [`segment_frames`] spreads over a segment.
 pub const SEGMENT_TOUCHES: usize = 12;

@@ -255,7 +255,7 @@ fn eval_rig(spec: &str, args: &Args, config: &DetectorConfig) -> Result<serde_js
     let flux = FluxConfig { element_mm: 8.0, ..FluxConfig::default() };
     let (rig, scene) = crate::prepare_scene(spec, None, &flux)?;
     let gather = GatherConfig { plate_samples: args.plate_samples, seed: args.seed, ..Default::default() };
-    let mut ir = IrRig::new(&scene, gather)?;
+    let mut ir = IrRig::with_camera(&scene, rig.ir_camera.as_ref(), gather)?;
     let background = ir.radiance(None, &())?;
     ir.auto_exposure(&background, 200.0);
     let (w, h) = (ir.camera.pinhole.width, ir.camera.pinhole.height);

@@ -23,6 +23,12 @@
 //! preset = "paper"   # or "physical" (glass index 1.52, mirror reflectance 0.87)
 //! # refractive_index = 1.52   # overrides the preset
 //! # reflectance = 0.87
+//! [ir_camera]        # optional: where the touch sensor's IR camera stands (plate frame, mm,
+//!                    # on the proxy's side, z > 0); the simulation places one itself otherwise
+//! position_mm = [147.0, -284.0, 60.0]
+//! look_at_mm = [-27.0, 16.0, 260.0]
+//! hfov_deg = 16.0
+//! resolution = [720, 540]   # optional, the paper's Basler acA720-520um
 //! ```
 
 use std::path::{Path, PathBuf};
@@ -110,6 +116,68 @@ pub struct Rig {
     pub checks: CheckConfig,
     /// The plate's optical model.
     pub optics: OpticsSpec,
+    /// The IR camera's pose and lens, when the rig gives them.
+    pub ir_camera: Option<IrCameraSpec>,
+}
+
+/// Where a rig's IR camera stands and what it sees: a pinhole at `position_mm` looking at
+/// `look_at_mm` (plate frame, mm: the proxy lies at z > 0), `hfov_deg` across its
+/// `resolution` (width, height). As a researcher measures it on a built rig, or as they would
+/// aim a camera at the part of the proxy they want to sense. Only checked here; the
+/// simulation turns it into a camera.
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize, serde::Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct IrCameraSpec {
+    /// The camera's centre of projection (mm).
+    pub position_mm: [f64; 3],
+    /// The point at the image's centre (mm).
+    pub look_at_mm: [f64; 3],
+    /// Horizontal field of view (degrees).
+    pub hfov_deg: f64,
+    /// Width and height in pixels.
+    #[serde(default = "IrCameraSpec::default_resolution")]
+    pub resolution: [usize; 2],
+}
+
+impl IrCameraSpec {
+    fn default_resolution() -> [usize; 2] {
+        [720, 540]
+    }
+
+    fn validate(&self) -> Result<(), GeometryError> {
+        let bad = |field: &str, value: String, fix: &str| GeometryError::InvalidValue {
+            field: format!("ir_camera.{field}"),
+            value,
+            fix: fix.into(),
+        };
+        let p = glam::DVec3::from_array(self.position_mm);
+        let t = glam::DVec3::from_array(self.look_at_mm);
+        if !p.is_finite() {
+            return Err(bad("position_mm", format!("{:?}", self.position_mm), "three finite numbers (mm)"));
+        }
+        if p.z <= 0.0 {
+            return Err(bad(
+                "position_mm",
+                format!("{:?}", self.position_mm),
+                "the camera looks at the proxy, so it stands on the proxy's side of the plate (z > 0)",
+            ));
+        }
+        if !t.is_finite() || (t - p).length() < 1.0 {
+            return Err(bad(
+                "look_at_mm",
+                format!("{:?}", self.look_at_mm),
+                "three finite numbers (mm), at least 1 mm from position_mm",
+            ));
+        }
+        if !(self.hfov_deg > 0.6 && self.hfov_deg < 170.0) {
+            return Err(bad("hfov_deg", self.hfov_deg.to_string(), "between 0.6 and 170 degrees"));
+        }
+        let [w, h] = self.resolution;
+        if w == 0 || h == 0 || w.saturating_mul(h) > 16_000_000 {
+            return Err(bad("resolution", format!("{:?}", self.resolution), "[width, height], at most 16 megapixels"));
+        }
+        Ok(())
+    }
 }
 
 /// The plate model a rig asks for: a preset and optional overrides. The optics crate turns it
@@ -186,6 +254,7 @@ struct RigFile {
     checks: CheckConfig,
     #[serde(default)]
     optics: OpticsSpec,
+    ir_camera: Option<IrCameraSpec>,
 }
 
 #[derive(Deserialize)]
@@ -236,6 +305,9 @@ impl Rig {
         file.plate.validate().map_err(value_err)?;
         file.checks.validate().map_err(value_err)?;
         file.optics.validate().map_err(value_err)?;
+        if let Some(c) = &file.ir_camera {
+            c.validate().map_err(value_err)?;
+        }
         let t = file.target;
         let target = match (t.builtin, t.mesh) {
             (Some(name), None) => {
@@ -269,6 +341,7 @@ impl Rig {
             placement,
             checks: file.checks,
             optics: file.optics,
+            ir_camera: file.ir_camera,
         })
     }
 
@@ -307,6 +380,14 @@ mod tests {
             }
             assert!(report.passed);
         }
+    }
+
+    #[test]
+    fn a_rig_without_an_ir_camera_leaves_it_to_the_simulation_and_one_with_keeps_its_pose() {
+        assert_eq!(Rig::builtin("paper-bunny").unwrap().ir_camera, None);
+        let c = Rig::builtin("bunny-ears").unwrap().ir_camera.expect("bunny-ears gives its IR camera");
+        assert_eq!(c.resolution, [720, 540]);
+        assert!(c.position_mm[2] > 0.0 && c.hfov_deg > 0.6);
     }
 
     #[test]
@@ -360,6 +441,26 @@ mod tests {
             (
                 "[optics]\nrefractive_index = 0.5\n[target]\nbuiltin = \"bunny\"\ndistance_mm = 300\n",
                 "optics.refractive_index",
+            ),
+            (
+                "[ir_camera]\nposition_mm = [0, 0, -10]\nlook_at_mm = [0, 0, 300]\nhfov_deg = 20\n[target]\nbuiltin = \"bunny\"\ndistance_mm = 300\n",
+                "ir_camera.position_mm",
+            ),
+            (
+                "[ir_camera]\nposition_mm = [0, 0, 10]\nlook_at_mm = [0, 0, 10]\nhfov_deg = 20\n[target]\nbuiltin = \"bunny\"\ndistance_mm = 300\n",
+                "ir_camera.look_at_mm",
+            ),
+            (
+                "[ir_camera]\nposition_mm = [0, 0, 10]\nlook_at_mm = [0, 0, 300]\nhfov_deg = 180\n[target]\nbuiltin = \"bunny\"\ndistance_mm = 300\n",
+                "ir_camera.hfov_deg",
+            ),
+            (
+                "[ir_camera]\nposition_mm = [0, 0, 10]\nlook_at_mm = [0, 0, 300]\nhfov_deg = 20\nresolution = [0, 540]\n[target]\nbuiltin = \"bunny\"\ndistance_mm = 300\n",
+                "ir_camera.resolution",
+            ),
+            (
+                "[ir_camera]\nposition_mm = [0, 0, 10]\nhfov_deg = 20\n[target]\nbuiltin = \"bunny\"\ndistance_mm = 300\n",
+                "look_at_mm",
             ),
         ];
         for (text, needle) in cases {

@@ -29,6 +29,9 @@ pub const CONTACT_PATCH_RADIUS_MM: f64 = 4.5;
 /// surface there by design, and more so where the surface curves up around the patch.
 pub const CONTACT_CLEARANCE_MM: f64 = 2.0 * CONTACT_PATCH_RADIUS_MM;
 
+/// The angle at which [`Hand::with_fingers`]'s fingers rise from the surface (deg).
+pub const FINGER_RISE_DEG: f64 = 35.0;
+
 /// A hand of adult size: finger radius 8 mm, index finger 75 mm long, palm 45 mm wide.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Hand {
@@ -56,6 +59,13 @@ impl Hand {
     /// finger rises from its tip at 35 deg toward the palm; the palm and the curled fingers sit
     /// behind the first finger's knuckle, as in [`Hand::pointing`].
     pub fn with_fingers(touch: &[(DVec3, DVec3)], from: DVec3, pose: HandPose) -> Hand {
+        Hand::rising(touch, from, pose, FINGER_RISE_DEG.to_radians())
+    }
+
+    /// [`Hand::with_fingers`] with the fingers rising from their tips at `rise_rad` to the
+    /// surface instead of [`FINGER_RISE_DEG`]: steeper to reach a narrow part (an ear) without
+    /// the palm coming down on what lies around it.
+    pub fn rising(touch: &[(DVec3, DVec3)], from: DVec3, pose: HandPose, rise_rad: f64) -> Hand {
         let touch = if touch.is_empty() { &[(DVec3::ZERO, DVec3::Z)][..] } else { &touch[..touch.len().min(4)] };
         let n = touch.iter().map(|t| t.1).sum::<DVec3>().normalize_or(DVec3::Z);
         // In-plane direction toward the arm.
@@ -67,7 +77,7 @@ impl Hand {
             HandPose::Touching => -(r - (r * r - CONTACT_PATCH_RADIUS_MM * CONTACT_PATCH_RADIUS_MM).sqrt()),
             HandPose::Hovering(h) => h.max(0.0),
         };
-        let rise = (back * 35f64.to_radians().cos() + n * 35f64.to_radians().sin()).normalize();
+        let rise = (back * rise_rad.cos() + n * rise_rad.sin()).normalize();
         let mut capsules = Vec::new();
         let mut fingertips = Vec::new();
         let mut knuckle = DVec3::ZERO;
@@ -114,17 +124,28 @@ impl Hand {
     /// tessellated objects (the bunny's faces are about 3 mm across, the fingers 16 mm thick)
     /// the samples are close enough. A hand with non-finite capsules reads infinite.
     pub fn penetration(&self, target: &geometry::Mesh) -> f64 {
+        (-self.clearance(target, CONTACT_CLEARANCE_MM)).max(0.0)
+    }
+
+    /// The least gap between the hand and `target` (mm; negative where the hand reaches into
+    /// it) over the samples of [`Hand::penetration`] farther than `beyond_mm` from every
+    /// contact: how close the rest of the hand comes to touching there. A part of the hand a
+    /// millimetre or two off the surface gives the edge of a touch too. Around the contact the
+    /// touching finger itself is near the surface (3 mm off a plane at [`CONTACT_CLEARANCE_MM`]),
+    /// so ask beyond that. Infinite with no sample that far out; minus infinity for a hand with
+    /// non-finite capsules.
+    pub fn clearance(&self, target: &geometry::Mesh, beyond_mm: f64) -> f64 {
         if !self.capsules.iter().all(|c| c.a.is_finite() && c.b.is_finite() && c.radius.is_finite()) {
-            return f64::INFINITY;
+            return f64::NEG_INFINITY;
         }
-        let inside = |p: DVec3| -> f64 {
-            if self.contacts.iter().any(|c| (p - *c).length() < CONTACT_CLEARANCE_MM) {
-                return 0.0;
+        let gap = |p: DVec3| -> f64 {
+            if self.contacts.iter().any(|c| (p - *c).length() < beyond_mm) {
+                return f64::INFINITY;
             }
             self.capsules
                 .iter()
-                .map(|c| c.radius - (p - (c.a + (c.b - c.a) * c.axis_param(p))).length())
-                .fold(0.0, f64::max)
+                .map(|c| (p - (c.a + (c.b - c.a) * c.axis_param(p))).length() - c.radius)
+                .fold(f64::INFINITY, f64::min)
         };
         let v = |i: u32| target.positions.get(i as usize).copied().unwrap_or(DVec3::NAN);
         target
@@ -135,8 +156,8 @@ impl Hand {
                 [a, (a + b) * 0.5, (b + c) * 0.5, (c + a) * 0.5, (a + b + c) / 3.0]
             })
             .filter(|p| p.is_finite())
-            .map(inside)
-            .fold(0.0, f64::max)
+            .map(gap)
+            .fold(f64::INFINITY, f64::min)
     }
 
     /// Whether the segment from `a` to `b` passes through the hand.
@@ -254,5 +275,42 @@ mod tests {
         let out = tip + rise * 40.0 + rise.cross(DVec3::X).normalize() * 10.0;
         let (p, t) = speck(out, 0);
         assert_eq!(hand.penetration(&geometry::Mesh::new(p, vec![t])), 0.0);
+    }
+
+    #[test]
+    fn clearance_reads_the_gap_to_the_rest_of_the_target_and_a_steeper_finger_widens_it() {
+        // A floor at z = 0 and a wall at y = 30 beyond the contact, facing it.
+        let floor = [
+            DVec3::new(-300.0, -300.0, 0.0),
+            DVec3::new(300.0, -300.0, 0.0),
+            DVec3::new(300.0, 30.0, 0.0),
+            DVec3::new(-300.0, 30.0, 0.0),
+        ];
+        let hovering = Hand::pointing(DVec3::ZERO, DVec3::Z, -DVec3::Y, HandPose::Hovering(10.0));
+        let plane = geometry::Mesh::new(floor.to_vec(), vec![[0, 1, 2], [0, 2, 3]]);
+        // Samples (vertices, edge midpoints, centres) near the contact, under the hovering
+        // tip: the gap there is the hover height, and nothing is nearer.
+        let mut positions = plane.positions.clone();
+        let mut triangles = plane.triangles.clone();
+        let (p, t) = speck(DVec3::new(0.0, 0.0, 0.0), positions.len() as u32);
+        positions.extend(p);
+        triangles.push(t);
+        let with_speck = geometry::Mesh::new(positions, triangles);
+        let gap = hovering.clearance(&with_speck, 0.0);
+        assert!((gap - 10.0).abs() < 0.05, "hover gap {gap}");
+        assert_eq!(hovering.penetration(&with_speck), 0.0);
+        // Beyond 15 mm only the floor's far samples count (its corners, edge midpoints and
+        // centres), and the finger rises away from the surface: the gap there is wider.
+        let far = hovering.clearance(&with_speck, 15.0);
+        assert!(far > 10.5 && far.is_finite(), "gap beyond 15 mm {far}");
+        // A speck 20 mm up, 25 mm beyond the tip along the arm: a finger at 35 deg passes
+        // through it, one at 80 deg clears it.
+        let (p, t) = speck(DVec3::new(0.0, -25.0, 20.0), 0);
+        let speck_mesh = geometry::Mesh::new(p, vec![t]);
+        let flat = Hand::pointing(DVec3::ZERO, DVec3::Z, -DVec3::Y, HandPose::Touching);
+        let steep = Hand::rising(&[(DVec3::ZERO, DVec3::Z)], -DVec3::Y, HandPose::Touching, 80f64.to_radians());
+        assert!(flat.clearance(&speck_mesh, 15.0) < 0.0 && flat.penetration(&speck_mesh) > 0.0);
+        assert!(steep.clearance(&speck_mesh, 15.0) > 5.0, "{}", steep.clearance(&speck_mesh, 15.0));
+        assert_eq!(flat, Hand::rising(&[(DVec3::ZERO, DVec3::Z)], -DVec3::Y, HandPose::Touching, 35f64.to_radians()));
     }
 }

@@ -230,12 +230,23 @@ impl IrCamera {
         };
         let up = if (centre - position).normalize_or_zero().z.abs() > 0.9 { DVec3::Y } else { DVec3::Z };
         let hfov = (2.0 * (radius / (0.85 * (centre - position).length())).atan()).clamp(10f64.to_radians(), 1.2);
-        Ok(IrCamera {
-            pinhole: Pinhole::looking_at(position, centre, up, 720, 540, hfov)?,
-            exposure: 1.0,
-            electrons_per_dn: 10.0,
-            read_noise_dn: 1.0,
-        })
+        Ok(IrCamera::of(Pinhole::looking_at(position, centre, up, 720, 540, hfov)?))
+    }
+
+    /// The camera a rig file gives ([`rig::IrCameraSpec`]: pose, field of view, resolution),
+    /// noise and exposure as in [`IrCamera::for_rig`]. Its roll keeps +z (away from the plate) up
+    /// in the image (or +y when it looks along z).
+    pub fn posed(spec: &rig::IrCameraSpec) -> Result<IrCamera> {
+        let (position, target) = (DVec3::from_array(spec.position_mm), DVec3::from_array(spec.look_at_mm));
+        let up = if (target - position).normalize_or_zero().z.abs() > 0.9 { DVec3::Y } else { DVec3::Z };
+        let [w, h] = spec.resolution;
+        Ok(IrCamera::of(Pinhole::looking_at(position, target, up, w, h, spec.hfov_deg.to_radians())?))
+    }
+
+    /// The paper's camera behind `pinhole`: exposure 1 until set, 10 electrons per DN, 1 DN of
+    /// read noise.
+    fn of(pinhole: Pinhole) -> IrCamera {
+        IrCamera { pinhole, exposure: 1.0, electrons_per_dn: 10.0, read_noise_dn: 1.0 }
     }
 
     /// Check the values.
@@ -317,8 +328,17 @@ pub const SHADING_CREASE_DEG: f64 = 60.0;
 impl<'a> IrRig<'a> {
     /// The IR side of `scene` with the default LEDs and camera.
     pub fn new(scene: &'a Scene, gather: GatherConfig) -> Result<IrRig<'a>> {
+        IrRig::with_camera(scene, None, gather)
+    }
+
+    /// The IR side of `scene` with the default LEDs and the camera `spec` gives (a rig file's
+    /// `[ir_camera]`), or the default camera ([`IrCamera::for_rig`]) without one.
+    pub fn with_camera(scene: &'a Scene, spec: Option<&rig::IrCameraSpec>, gather: GatherConfig) -> Result<IrRig<'a>> {
         let proxy = geometry::proxy_of(&scene.target);
-        let camera = IrCamera::for_rig(&proxy, &scene.plate)?;
+        let camera = match spec {
+            Some(spec) => IrCamera::posed(spec)?,
+            None => IrCamera::for_rig(&proxy, &scene.plate)?,
+        };
         let aim = scene.target.aabb().map_or(DVec3::new(0.0, 0.0, -200.0), |b| b.center());
         let leds = IrLeds::beside_plate(&scene.plate, aim);
         IrRig::with(scene, camera, leds, IrMaterials::default(), gather)

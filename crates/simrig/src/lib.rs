@@ -23,7 +23,8 @@ mod viewer;
 pub use error::{Result, SimError};
 pub use experiments::{Conditions, Measure, SimRig};
 pub use hand::{
-    CONTACT_CLEARANCE_MM, CONTACT_PATCH_RADIUS_MM, Hand, HandPose, surface_under, two_fingers, two_fingers_from,
+    CONTACT_CLEARANCE_MM, CONTACT_PATCH_RADIUS_MM, FINGER_RISE_DEG, Hand, HandPose, surface_under, two_fingers,
+    two_fingers_from,
 };
 pub use ir::{IrCamera, IrFrame, IrLed, IrLeds, IrMaterials, IrRig, SHADING_CREASE_DEG, TouchTruth, edge_sharpness};
 pub use metrics::{Checker, ShadowRetention, ansi_contrast, checker_radiance, shadow_region};

@@ -213,3 +213,37 @@ fn two_fingers_sit_across_the_arm_whichever_way_it_comes() {
         assert!(DVec2::new(back.x, back.y).perp_dot(flat) > 0.0, "{deg} deg: fingers swapped");
     }
 }
+
+#[test]
+fn a_rig_files_ir_camera_stands_where_it_says_and_sees_what_it_aims_at() {
+    let rig = rig::Rig::builtin("bunny-ears").unwrap();
+    let spec = rig.ir_camera.unwrap();
+    let cam = simrig::IrCamera::posed(&spec).unwrap();
+    let pin = cam.pinhole;
+    assert_eq!((pin.width, pin.height), (720, 540));
+    assert!((pin.position - DVec3::from_array(spec.position_mm)).length() < 1e-9);
+    // The aimed-at point lands on the image centre; a point at the edge of the field of view
+    // on the image's side.
+    let at = DVec3::from_array(spec.look_at_mm);
+    let centre = pin.project(at).unwrap();
+    assert!((centre - DVec2::new(360.0, 270.0)).length() < 1e-6, "{centre:?}");
+    let d = (at - pin.position).length();
+    let right = pin.ray(DVec2::new(720.0, 270.0));
+    let half = right.angle_between(pin.forward());
+    assert!((half - 0.5 * spec.hfov_deg.to_radians()).abs() < 1e-9, "half field {half}");
+    // Up in the image is +z, away from the plate: a point beyond the aim projects above the
+    // centre (row 0 is the top).
+    let above = pin.project(at + DVec3::Z * 0.05 * d).unwrap();
+    assert!(above.y < centre.y, "{above:?}");
+    // The rig's scene through that camera: the ears fill much of the frame.
+    let flux = FluxConfig { element_mm: 8.0, ..FluxConfig::default() };
+    let placed = rig.place().unwrap();
+    let scene = Scene::new(rig.plate, PlateOptics::paper(&rig.plate), placed.target, &flux).unwrap();
+    let gather = optics::GatherConfig { plate_samples: 4, ..Default::default() };
+    let ir = simrig::IrRig::with_camera(&scene, Some(&spec), gather).unwrap();
+    assert_eq!(ir.camera.pinhole, pin);
+    assert!(ir.pixels_on_proxy() > 720 * 540 / 5, "{} pixels see the proxy", ir.pixels_on_proxy());
+    // A camera at its own aim point is refused with the field named.
+    let bad = rig::IrCameraSpec { look_at_mm: spec.position_mm, ..spec };
+    assert!(matches!(simrig::IrCamera::posed(&bad), Err(simrig::SimError::InvalidValue { .. })));
+}

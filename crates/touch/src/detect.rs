@@ -51,9 +51,19 @@
 //! detector's defaults, 1 of 82 touches (26 points, the arm from 4 sides) gave a blob within
 //! 25 px of its contact (19 px off), and none a false one. The same camera with an 8 deg lens
 //! (3.5 times the pixels on the ears) found none (measured before the poses were checked): the
-//! thresholds are per pixel, for the default camera's scale. `cargo xtask demo` touches up to
-//! 12 points spread over what the camera sees of the ears (within 75 deg of their normal,
-//! inside the valid region): none is found, and nothing else is reported.
+//! thresholds are per pixel, for the default camera's scale.
+//!
+//! A second camera aimed at the ears (the `bunny-ears` rig: 0.16 mm a pixel, exposed for the
+//! ears alone) with settings for its scale (`fixtures/detectors/bunny-ears.toml`) finds some.
+//! `cargo xtask demo` touches 12 points spread over what it sees of the ears (within 75 deg of
+//! their normal, inside the valid region), each with a hand that keeps 5 mm off the bunny
+//! beyond 15 mm of the contact (simrig's `Hand::clearance`: a knuckle 1 mm off the other ear
+//! gave a touch there). It finds 1 of the 12, 5.8 mm from the contact, named `ears`, with no
+//! false touch, on camera-noise seeds 1, 2 and 3 alike; the default camera and detector find
+//! none of the same touches. Lower thresholds find 3 or 4, but the ear tip's facets (the
+//! 3674-face mesh's faces meet at up to 120 deg there), whose contrast any nearby hand's
+//! shadow changes, then also give false touches, and some of the "found" ones are those
+//! facets lying by chance near the contact.
 //!
 //! Speed: on one core, this OpenCV 4.6 build's Gaussian and box filters, Sobel,
 //! `connectedComponentsWithStats` and a 3 x 3 closing each take 0.2 to 1.8 ms on a 720 x 540
