@@ -277,6 +277,12 @@ fn demo(root: &Path) -> Result<()> {
             mine.then(|| (k, [0, 1, 2].map(|i| p[i].as_f64().unwrap_or(f64::NAN))))
         })
     };
+    // The frames of each touch's 10 mm hover: any report there is a hover taken for a touch.
+    let hover_of = |frame: &str| -> Option<usize> {
+        touches
+            .iter()
+            .position(|t| t["hover_frames"].as_array().is_some_and(|fs| fs.iter().any(|f| f.as_str() == Some(frame))))
+    };
     let numbers = |text: &str| -> Vec<f64> { text.split(',').filter_map(|v| v.trim().parse().ok()).collect() };
     // shadowless-touch runs without a calibrated shift (touch::Locator::new), so its point is
     // the edge blob's, beside the contact. A report within the fingertip's radius (8 mm) of
@@ -285,12 +291,16 @@ fn demo(root: &Path) -> Result<()> {
     // other, or one while nothing touches, a false touch.
     let (touch_mm, near_mm) = (8.0, 15.0);
     let mut found: Vec<Option<(f64, String)>> = vec![None; touches.len()];
-    let (mut near, mut false_touches, mut misnamed) = (Vec::new(), Vec::new(), Vec::new());
+    let (mut near, mut false_touches, mut misnamed, mut hovers) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
     for l in stdout.lines().filter(|l| l.contains(": Down id ")) {
         // "DIR/NNN.png: Down id N at (x, y) px -> (x, y, z) mm, segment S"
         let frame = l.split(": Down").next().and_then(|p| Path::new(p).file_name()).and_then(|f| f.to_str());
         let mm = numbers(l.split(" -> (").nth(1).and_then(|r| r.split(") mm").next()).unwrap_or(""));
         let segment = l.split(", segment ").nth(1).unwrap_or("none").to_string();
+        if let Some(k) = frame.and_then(hover_of) {
+            hovers.push(format!("hover {}: {l}", k + 1));
+            continue;
+        }
         let Some((k, t)) = frame.and_then(truth_of) else {
             false_touches.push(l.to_string());
             continue;
@@ -324,10 +334,13 @@ fn demo(root: &Path) -> Result<()> {
         println!("    near, not on it: {l}");
     }
     println!(
-        "  {name}: {hits} of {} touches found within {touch_mm} mm; {} more report(s) within {near_mm} mm; {} false touch(es)",
+        "  {name}: {hits} of {} touches found within {touch_mm} mm; {} more report(s) within {near_mm} mm; {} false touch(es); \
+         {} of {} hovers 10 mm up reported as touches",
         touches.len(),
         near.len(),
-        false_touches.len()
+        false_touches.len(),
+        hovers.len(),
+        touches.iter().filter(|t| t["hover_frames"].as_array().is_some_and(|f| !f.is_empty())).count()
     );
     if hits < touches.len() {
         println!(
@@ -344,6 +357,9 @@ fn demo(root: &Path) -> Result<()> {
             false_touches.len(),
             false_touches.join("\n")
         );
+    }
+    if !hovers.is_empty() {
+        bail!("shadowless-touch took hovers for touches:\n{}", hovers.join("\n"));
     }
     if !misnamed.is_empty() {
         bail!("shadowless-touch named touches on the {name} as another segment:\n{}", misnamed.join("\n"));

@@ -639,9 +639,10 @@ fn run_psf(scene: &Scene, rig: &str, open: &[bool], args: &Args) -> Result<serde
 }
 
 /// Touches spread over segment `name` in `ir-segment/`, for `shadowless-touch`: the background
-/// (`000-background.png`), then for each touch noisy frames of it (one more than the tracker
-/// needs for a touch to go down) followed by one more of the bare proxy than it waits before a
-/// touch goes up, so that each touch goes down and up again and no id carries over.
+/// (`000-background.png`), then for each touch [`SEGMENT_HOLD_FRAMES`] noisy frames of it
+/// followed by one more of the bare proxy than it waits before a
+/// touch goes up, so that each touch goes down and up again and no id carries over; then the
+/// same for the same hand hovering [`SEGMENT_HOVER_MM`] above the point, which must give none.
 ///
 /// Where a user touches: up to [`SEGMENT_TOUCHES`] points spread (farthest-point sampling) over the
 /// segment's touchable points on a 2 mm grid (seen well by the camera, lit, and inside the
@@ -699,35 +700,43 @@ fn segment_frames(
             break;
         }
         let (p, n) = touchable[i];
-        if let Some(hand) = clear_pose(scene, p, n) {
-            posed.push(hand);
+        if let Some(pair) = clear_pose(scene, p, n) {
+            posed.push(pair);
         }
     }
     anyhow::ensure!(!posed.is_empty(), "segment {name}: no touchable point has a hand pose clear of the target");
     let pb = crate::mask::bar_of(&format!("ir touches on {name}"), "touches");
     pb.0.set_length(posed.len() as u64);
-    // One frame more than the tracker needs for a Down, then one more bare frame than it
-    // waits before an Up, so that each touch goes down and up and no id carries over.
+    // Each touch (and hover) held for SEGMENT_HOLD_FRAMES (at least one frame more than the
+    // tracker needs for a Down), then one more bare frame than it waits before an Up, so that
+    // each touch goes down and up and no id carries over.
     let tracker = touch::TrackerConfig::default();
-    let (touch_frames, bare) = (tracker.down_frames as usize + 1, tracker.up_frames as usize + 1);
+    let (touch_frames, bare) =
+        (SEGMENT_HOLD_FRAMES.max(tracker.down_frames as usize + 1), tracker.up_frames as usize + 1);
     let mut touches = Vec::new();
     let mut index = 1u64;
-    for (k, hand) in posed.iter().enumerate() {
-        let radiance = ir.radiance(Some(hand), &())?;
-        let mut names = Vec::new();
-        for (j, r) in
-            std::iter::repeat_n(&radiance[..], touch_frames).chain(std::iter::repeat_n(background.1, bare)).enumerate()
-        {
-            let file = format!("{index:03}.png");
-            let px = ir.expose(r, args.seed + 100 + index);
-            mask::files::write_gray_png(&dir.join(&file), w, h, &px)?;
-            if j < touch_frames {
-                names.push(file);
+    for (k, (hand, hover)) in posed.iter().enumerate() {
+        // The touch, then the same hand 10 mm up: each held for `touch_frames`, then bare.
+        let mut names = [Vec::new(), Vec::new()];
+        for (which, pose) in [hand, hover].into_iter().enumerate() {
+            let radiance = ir.radiance(Some(pose), &())?;
+            for (j, r) in std::iter::repeat_n(&radiance[..], touch_frames)
+                .chain(std::iter::repeat_n(background.1, bare))
+                .enumerate()
+            {
+                let file = format!("{index:03}.png");
+                let px = ir.expose(r, args.seed + 100 + index);
+                mask::files::write_gray_png(&dir.join(&file), w, h, &px)?;
+                if j < touch_frames {
+                    names[which].push(file);
+                }
+                index += 1;
             }
-            index += 1;
         }
+        let [frames, hover_frames] = names;
         touches.push(serde_json::json!({
-            "touch": k, "frames": names, "truth": ir.truth(hand), "clearance_mm": hand.clearance(&scene.target, SEGMENT_APART_MM),
+            "touch": k, "frames": frames, "truth": ir.truth(hand), "hover_frames": hover_frames,
+            "hover_mm": SEGMENT_HOVER_MM, "clearance_mm": hand.clearance(&scene.target, SEGMENT_APART_MM),
         }));
         pb.0.inc(1);
     }
@@ -737,25 +746,35 @@ fn segment_frames(
 }
 
 /// A touching hand at `p` (surface normal `n`) that reaches into the target nowhere and keeps
-/// [`SEGMENT_CLEARANCE_MM`] off it beyond [`SEGMENT_APART_MM`] ([`simrig::Hand::clearance`]): the arm from down the slope if that is clear, else
-/// turned about the normal, 30 deg at a time either way, up to coming from up the slope; the
-/// finger rising at [`simrig::FINGER_RISE_DEG`], else steeper ([`FINGER_RISES_DEG`]), as one
-/// reaches for a narrow part.
-fn clear_pose(scene: &Scene, p: glam::DVec3, n: glam::DVec3) -> Option<simrig::Hand> {
+/// [`SEGMENT_CLEARANCE_MM`] off it beyond [`SEGMENT_APART_MM`] ([`simrig::Hand::clearance`]):
+/// the arm from down the slope if that is clear, else turned about the normal, 30 deg at a time
+/// either way, up to coming from up the slope; the finger rising at [`simrig::FINGER_RISE_DEG`],
+/// else steeper ([`FINGER_RISES_DEG`]), as one reaches for a narrow part. With it, the same
+/// hand hovering [`SEGMENT_HOVER_MM`] over `p`.
+fn clear_pose(scene: &Scene, p: glam::DVec3, n: glam::DVec3) -> Option<(simrig::Hand, simrig::Hand)> {
+    use simrig::{Hand, HandPose};
     let down = -(glam::DVec3::Z - n * n.z);
     let down = if down.length() > 0.2 { down.normalize() } else { -glam::DVec3::Y };
     let side = n.cross(down).normalize_or_zero();
     FINGER_RISES_DEG.into_iter().find_map(|rise| {
         ARM_TURNS_DEG.into_iter().find_map(|deg| {
             let (s, c) = deg.to_radians().sin_cos();
-            let hand =
-                simrig::Hand::rising(&[(p, n)], down * c + side * s, simrig::HandPose::Touching, rise.to_radians());
+            let pose = |pose| Hand::rising(&[(p, n)], down * c + side * s, pose, rise.to_radians());
+            let hand = pose(HandPose::Touching);
             (hand.penetration(&scene.target) == 0.0
                 && hand.clearance(&scene.target, SEGMENT_APART_MM) >= SEGMENT_CLEARANCE_MM)
-                .then_some(hand)
+                .then(|| (hand, pose(HandPose::Hovering(SEGMENT_HOVER_MM))))
         })
     })
 }
+
+/// How many frames each segment touch and hover lasts: a light tap takes about 100 ms, 12
+/// frames at `shadowless-touch`'s default 120 fps. Each frame has its own camera noise; the
+/// tracker reports a touch once the detector finds it in enough frames in a row.
+const SEGMENT_HOLD_FRAMES: usize = 12;
+
+/// How high each segment touch's hover is (mm): the study's, as in `touch-eval`.
+const SEGMENT_HOVER_MM: f64 = 10.0;
 
 /// The angles (deg) at which [`clear_pose`] tries the finger, in order.
 const FINGER_RISES_DEG: [f64; 4] = [simrig::FINGER_RISE_DEG, 50.0, 65.0, 80.0];

@@ -56,14 +56,17 @@
 //! A second camera aimed at the ears (the `bunny-ears` rig: 0.16 mm a pixel, exposed for the
 //! ears alone) with settings for its scale (`fixtures/detectors/bunny-ears.toml`) finds some.
 //! `cargo xtask demo` touches 12 points spread over what it sees of the ears (within 75 deg of
-//! their normal, inside the valid region), each with a hand that keeps 5 mm off the bunny
-//! beyond 15 mm of the contact (simrig's `Hand::clearance`: a knuckle 1 mm off the other ear
-//! gave a touch there). It finds 1 of the 12, 5.8 mm from the contact, named `ears`, with no
-//! false touch, on camera-noise seeds 1, 2 and 3 alike; the default camera and detector find
-//! none of the same touches. Lower thresholds find 3 or 4, but the ear tip's facets (the
-//! 3674-face mesh's faces meet at up to 120 deg there), whose contrast any nearby hand's
-//! shadow changes, then also give false touches, and some of the "found" ones are those
-//! facets lying by chance near the contact.
+//! their normal, inside the valid region), each for 12 frames (100 ms at 120 fps) and then
+//! hovering 10 mm above it for as long, with a hand that keeps 5 mm off the bunny beyond 15 mm
+//! of the contact (simrig's `Hand::clearance`: a knuckle 1 mm off the other ear gave a touch
+//! there). It finds 1 of the 12, 5.8 mm from the contact, named `ears`, with no false touch
+//! and no hover reported, on camera-noise seeds 1, 2 and 3 alike (seed 3 also a second,
+//! 6.3 mm off, where the ear tip's facets lie near the contact). The same study through the
+//! default camera and detector (the `paper-bunny` rig, its own 12 points) finds none. Lower thresholds find 3 or 4, but the ear tip's
+//! facets (the 3674-face mesh's faces meet at up to 120 deg there), whose contrast any nearby
+//! hand's shadow changes, then also give false touches, and some of the "found" ones are those
+//! facets lying by chance near the contact. With 3-frame taps the one touch was missed on
+//! seed 1: it lies near the threshold, found in some frames and not others.
 //!
 //! Speed: on one core, this OpenCV 4.6 build's Gaussian and box filters, Sobel,
 //! `connectedComponentsWithStats` and a 3 x 3 closing each take 0.2 to 1.8 ms on a 720 x 540
