@@ -270,46 +270,55 @@ fn demo(root: &Path) -> Result<()> {
     if touches.is_empty() {
         bail!("ir.json: segment_touch.touches is empty or missing");
     }
-    let truth_of = |frame: &str| -> Option<(usize, [f64; 3])> {
+    // The touch (or, `true`, the 10 mm hover of the same hand) whose frames `frame` is one of,
+    // and the touched point.
+    let truth_of = |frame: &str| -> Option<(usize, [f64; 3], bool)> {
         touches.iter().enumerate().find_map(|(k, t)| {
-            let mine = t["frames"].as_array()?.iter().any(|f| f.as_str() == Some(frame));
+            let has = |key: &str| t[key].as_array().is_some_and(|fs| fs.iter().any(|f| f.as_str() == Some(frame)));
+            let hover = has("hover_frames");
             let p = &t["truth"][0]["target_mm"];
-            mine.then(|| (k, [0, 1, 2].map(|i| p[i].as_f64().unwrap_or(f64::NAN))))
+            (hover || has("frames")).then(|| (k, [0, 1, 2].map(|i| p[i].as_f64().unwrap_or(f64::NAN)), hover))
         })
-    };
-    // The frames of each touch's 10 mm hover: any report there is a hover taken for a touch.
-    let hover_of = |frame: &str| -> Option<usize> {
-        touches
-            .iter()
-            .position(|t| t["hover_frames"].as_array().is_some_and(|fs| fs.iter().any(|f| f.as_str() == Some(frame))))
     };
     let numbers = |text: &str| -> Vec<f64> { text.split(',').filter_map(|v| v.trim().parse().ok()).collect() };
     // shadowless-touch runs without a calibrated shift (touch::Locator::new), so its point is
     // the edge blob's, beside the contact. A report within the fingertip's radius (8 mm) of
-    // the touched point is that touch; within 15 mm (about twice the paper's mean error on the
-    // plane, 7.6 mm), near it; one the map cannot place, in a touch's frames, unplaced; any
-    // other, or one while nothing touches, a false touch.
-    let (touch_mm, near_mm) = (8.0, 15.0);
+    // the touched point is that touch; within the study's `apart_mm` (15 mm, about twice the
+    // paper's mean error on the plane, 7.6 mm), near it; one the map cannot place, in a
+    // touch's frames, unplaced. In a hover's frames, a report within `apart_mm` of the point
+    // under the finger is the hover taken for a touch. Any other, or one while nothing
+    // touches, is a false touch.
+    let touch_mm = 8.0;
+    let near_mm = seg["apart_mm"].as_f64().context("ir.json: segment_touch.apart_mm is missing")?;
     let mut found: Vec<Option<(f64, String)>> = vec![None; touches.len()];
-    let (mut near, mut false_touches, mut misnamed, mut hovers) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+    let (mut near, mut false_touches, mut misnamed) = (Vec::new(), Vec::new(), Vec::new());
+    let mut hovers: Vec<(usize, String)> = Vec::new();
     for l in stdout.lines().filter(|l| l.contains(": Down id ")) {
-        // "DIR/NNN.png: Down id N at (x, y) px -> (x, y, z) mm, segment S"
+        // "DIR/NNNN.png: Down id N at (x, y) px -> (x, y, z) mm, segment S"
         let frame = l.split(": Down").next().and_then(|p| Path::new(p).file_name()).and_then(|f| f.to_str());
         let mm = numbers(l.split(" -> (").nth(1).and_then(|r| r.split(") mm").next()).unwrap_or(""));
         let segment = l.split(", segment ").nth(1).unwrap_or("none").to_string();
-        if let Some(k) = frame.and_then(hover_of) {
-            hovers.push(format!("hover {}: {l}", k + 1));
-            continue;
-        }
-        let Some((k, t)) = frame.and_then(truth_of) else {
+        let Some((k, t, hover)) = frame.and_then(truth_of) else {
             false_touches.push(l.to_string());
             continue;
         };
         let [x, y, z] = mm[..] else {
-            near.push(format!("touch {}: {l} [not placed on the surface]", k + 1));
+            if hover {
+                hovers.push((k, format!("hover {}: {l} [not placed on the surface]", k + 1)));
+            } else {
+                near.push(format!("touch {}: {l} [not placed on the surface]", k + 1));
+            }
             continue;
         };
         let d = ((x - t[0]).powi(2) + (y - t[1]).powi(2) + (z - t[2]).powi(2)).sqrt();
+        if hover {
+            if d <= near_mm {
+                hovers.push((k, format!("hover {}: {l} [{d:.1} mm from the point under the finger]", k + 1)));
+            } else {
+                false_touches.push(l.to_string());
+            }
+            continue;
+        }
         if d <= near_mm && segment != name {
             misnamed.push(l.to_string());
         }
@@ -339,7 +348,7 @@ fn demo(root: &Path) -> Result<()> {
         touches.len(),
         near.len(),
         false_touches.len(),
-        hovers.len(),
+        hovers.iter().map(|h| h.0).collect::<std::collections::BTreeSet<_>>().len(),
         touches.iter().filter(|t| t["hover_frames"].as_array().is_some_and(|f| !f.is_empty())).count()
     );
     if hits < touches.len() {
@@ -348,8 +357,14 @@ fn demo(root: &Path) -> Result<()> {
              missing, even for a camera aimed at them; see \"Where it cannot work\" in the touch crate's detect.rs"
         );
     }
+    // One touch of the 12 is found, near the detector's threshold (found in some of its frames,
+    // not in others): a change of OpenCV build or platform may tip it. That fails here, to be
+    // looked at, rather than passing unseen.
     if hits == 0 {
-        bail!("no touch on the bunny's {name} was found (the demo found some before: a regression)");
+        bail!(
+            "no touch on the bunny's {name} was found (the demo found one before: a regression, or the one touch \
+               near the threshold tipped; see \"Where it cannot work\" in the touch crate's detect.rs)"
+        );
     }
     if !false_touches.is_empty() {
         bail!(
@@ -359,7 +374,8 @@ fn demo(root: &Path) -> Result<()> {
         );
     }
     if !hovers.is_empty() {
-        bail!("shadowless-touch took hovers for touches:\n{}", hovers.join("\n"));
+        let lines: Vec<&str> = hovers.iter().map(|h| h.1.as_str()).collect();
+        bail!("shadowless-touch took hovers for touches:\n{}", lines.join("\n"));
     }
     if !misnamed.is_empty() {
         bail!("shadowless-touch named touches on the {name} as another segment:\n{}", misnamed.join("\n"));

@@ -45,8 +45,9 @@ pub struct Args {
     #[arg(long)]
     segments: Option<PathBuf>,
     /// ... the segment to touch with one finger, at points spread over what the IR camera sees
-    /// of it: writes the frame sequence `ir-segment/` for `shadowless-touch` (each touch's
-    /// frames and truth in ir.json's `segment_touch`).
+    /// of it, each touch followed by a 10 mm hover of the same hand: writes the frame sequence
+    /// `ir-segment/` for `shadowless-touch` (each touch's frames, hover frames and truth in
+    /// ir.json's `segment_touch`).
     #[arg(long, requires = "segments")]
     touch_segment: Option<String>,
     /// Seed of the IR camera noise and the plate sample jitter.
@@ -639,7 +640,7 @@ fn run_psf(scene: &Scene, rig: &str, open: &[bool], args: &Args) -> Result<serde
 }
 
 /// Touches spread over segment `name` in `ir-segment/`, for `shadowless-touch`: the background
-/// (`000-background.png`), then for each touch [`SEGMENT_HOLD_FRAMES`] noisy frames of it
+/// (`0000-background.png`), then for each touch [`SEGMENT_HOLD_FRAMES`] noisy frames of it
 /// followed by one more of the bare proxy than it waits before a
 /// touch goes up, so that each touch goes down and up again and no id carries over; then the
 /// same for the same hand hovering [`SEGMENT_HOVER_MM`] above the point, which must give none.
@@ -647,8 +648,8 @@ fn run_psf(scene: &Scene, rig: &str, open: &[bool], args: &Args) -> Result<serde
 /// Where a user touches: up to [`SEGMENT_TOUCHES`] points spread (farthest-point sampling) over the
 /// segment's touchable points on a 2 mm grid (seen well by the camera, lit, and inside the
 /// default detector's valid region: clear of the proxy's silhouette and its dark parts), each
-/// with a hand that reaches into the target nowhere else ([`clear_pose`]; points without one
-/// are passed over). The arm comes from down the slope (away from the plate along the surface)
+/// with a hand that reaches into the target nowhere and keeps clear of it away from the
+/// contact, touching and hovering ([`clear_pose`]; points without one are passed over). The arm comes from down the slope (away from the plate along the surface)
 /// where it can, so the finger lies below the contact as the plate sees it: a fingertip covers
 /// its contact from straight above, and only the slope above it shows the plate the sharp
 /// edge. Spread rather than picked, so that the demo reports how much of the segment the
@@ -691,8 +692,8 @@ fn segment_frames(
         }
         _ => {}
     }
-    mask::files::write_gray_png(&dir.join("000-background.png"), w, h, background.0)?;
-    // In spread order, each point with a pose that keeps the hand out of the target elsewhere.
+    mask::files::write_gray_png(&dir.join("0000-background.png"), w, h, background.0)?;
+    // In spread order, each point with a pose that keeps the hand clear of the target elsewhere.
     let mut posed = Vec::new();
     let points: Vec<glam::DVec3> = touchable.iter().map(|t| t.0).collect();
     for i in crate::touch_eval::spread(&points, points.len()) {
@@ -724,8 +725,9 @@ fn segment_frames(
                 .chain(std::iter::repeat_n(background.1, bare))
                 .enumerate()
             {
-                let file = format!("{index:03}.png");
-                let px = ir.expose(r, args.seed + 100 + index);
+                let file = format!("{index:04}.png");
+                // Each frame's noise its own, and no seed's frames another seed's shifted by one.
+                let px = ir.expose(r, frame_seed(args.seed, index));
                 mask::files::write_gray_png(&dir.join(&file), w, h, &px)?;
                 if j < touch_frames {
                     names[which].push(file);
@@ -737,12 +739,16 @@ fn segment_frames(
         touches.push(serde_json::json!({
             "touch": k, "frames": frames, "truth": ir.truth(hand), "hover_frames": hover_frames,
             "hover_mm": SEGMENT_HOVER_MM, "clearance_mm": hand.clearance(&scene.target, SEGMENT_APART_MM),
+            "hover_clearance_mm": hover.clearance(&scene.target, 0.0),
         }));
         pb.0.inc(1);
     }
     pb.0.finish_and_clear();
     println!("  {} touches spread over the {name}: frames in {}", posed.len(), dir.display());
-    Ok(serde_json::json!({"segment": name, "frames": "ir-segment", "touches": touches}))
+    Ok(serde_json::json!({
+        "segment": name, "frames": "ir-segment", "touches": touches, "apart_mm": SEGMENT_APART_MM,
+        "hold_frames": touch_frames,
+    }))
 }
 
 /// A touching hand at `p` (surface normal `n`) that reaches into the target nowhere and keeps
@@ -759,13 +765,24 @@ fn clear_pose(scene: &Scene, p: glam::DVec3, n: glam::DVec3) -> Option<(simrig::
     FINGER_RISES_DEG.into_iter().find_map(|rise| {
         ARM_TURNS_DEG.into_iter().find_map(|deg| {
             let (s, c) = deg.to_radians().sin_cos();
-            let pose = |pose| Hand::rising(&[(p, n)], down * c + side * s, pose, rise.to_radians());
-            let hand = pose(HandPose::Touching);
+            let posed = |pose| Hand::rising(&[(p, n)], down * c + side * s, pose, rise.to_radians());
+            let (hand, hover) = (posed(HandPose::Touching), posed(HandPose::Hovering(SEGMENT_HOVER_MM)));
+            // The hover, lifted along the normal, may come nearer another part of the target.
             (hand.penetration(&scene.target) == 0.0
-                && hand.clearance(&scene.target, SEGMENT_APART_MM) >= SEGMENT_CLEARANCE_MM)
-                .then(|| (hand, pose(HandPose::Hovering(SEGMENT_HOVER_MM))))
+                && hand.clearance(&scene.target, SEGMENT_APART_MM) >= SEGMENT_CLEARANCE_MM
+                && hover.clearance(&scene.target, 0.0) >= SEGMENT_CLEARANCE_MM)
+                .then_some((hand, hover))
         })
     })
+}
+
+/// The camera-noise seed of frame `index` of a segment study run with `seed` (splitmix64's
+/// mix, so that seeds 1 and 2 draw unrelated noise).
+fn frame_seed(seed: u64, index: u64) -> u64 {
+    let mut z = seed.wrapping_add(index.wrapping_mul(0x9E37_79B9_7F4A_7C15)).wrapping_add(0xD1B5_4A32_D192_ED03);
+    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+    z ^ (z >> 31)
 }
 
 /// How many frames each segment touch and hover lasts: a light tap takes about 100 ms, 12
@@ -791,7 +808,7 @@ const ARM_TURNS_DEG: [f64; 12] = [0.0, 30.0, -30.0, 60.0, -60.0, 90.0, -90.0, 12
 /// than [`SEGMENT_APART_MM`] from the contact: half the study's hover height. A knuckle or the
 /// palm a millimetre off the bunny's other ear gives the edge of a touch there, and for a
 /// sensor that sees light and shadow it is one: the study poses one touch at a time.
-const SEGMENT_CLEARANCE_MM: f64 = 5.0;
+const SEGMENT_CLEARANCE_MM: f64 = SEGMENT_HOVER_MM / 2.0;
 
 /// Beyond this distance from the contact (mm) a report is another touch, not this one's (the
 /// demo's "near" radius): there the rest of the hand keeps [`SEGMENT_CLEARANCE_MM`] off the

@@ -24,7 +24,8 @@
 //! # refractive_index = 1.52   # overrides the preset
 //! # reflectance = 0.87
 //! [ir_camera]        # optional: where the touch sensor's IR camera stands (plate frame, mm,
-//!                    # on the proxy's side, z > 0); the simulation places one itself otherwise
+//!                    # on the proxy's side, z > 0); the simulation places one itself otherwise.
+//!                    # These are the bunny-ears rig's, aimed at the bunny's ears.
 //! position_mm = [147.0, -284.0, 60.0]
 //! look_at_mm = [-27.0, 16.0, 260.0]
 //! hfov_deg = 16.0
@@ -144,7 +145,9 @@ impl IrCameraSpec {
         [720, 540]
     }
 
-    fn validate(&self) -> Result<(), GeometryError> {
+    /// Check the values (the camera's side of a plate of `thickness_mm` is checked by
+    /// [`Rig::parse`]): errors name `ir_camera.*`.
+    pub fn validate(&self) -> Result<(), GeometryError> {
         let bad = |field: &str, value: String, fix: &str| GeometryError::InvalidValue {
             field: format!("ir_camera.{field}"),
             value,
@@ -173,8 +176,12 @@ impl IrCameraSpec {
             return Err(bad("hfov_deg", self.hfov_deg.to_string(), "between 0.6 and 170 degrees"));
         }
         let [w, h] = self.resolution;
-        if w == 0 || h == 0 || w.saturating_mul(h) > 16_000_000 {
-            return Err(bad("resolution", format!("{:?}", self.resolution), "[width, height], at most 16 megapixels"));
+        if w == 0 || h == 0 || w > 16384 || h > 16384 || w.saturating_mul(h) > 16_000_000 {
+            return Err(bad(
+                "resolution",
+                format!("{:?}", self.resolution),
+                "[width, height], at most 16384 a side and 16 megapixels",
+            ));
         }
         Ok(())
     }
@@ -307,6 +314,18 @@ impl Rig {
         file.optics.validate().map_err(value_err)?;
         if let Some(c) = &file.ir_camera {
             c.validate().map_err(value_err)?;
+            // Not inside the plate, nor touching it.
+            let face = 0.5 * file.plate.thickness_mm;
+            if c.position_mm[2] <= face + 1.0 {
+                return Err(value_err(GeometryError::InvalidValue {
+                    field: "ir_camera.position_mm".into(),
+                    value: format!("{:?}", c.position_mm),
+                    fix: format!(
+                        "z must clear the plate's proxy-side face (z = {face} mm) by more than 1 mm; \
+                         a camera stands beside the proxy, outside the plate's footprint"
+                    ),
+                }));
+            }
         }
         let t = file.target;
         let target = match (t.builtin, t.mesh) {
@@ -388,6 +407,12 @@ mod tests {
         let c = Rig::builtin("bunny-ears").unwrap().ir_camera.expect("bunny-ears gives its IR camera");
         assert_eq!(c.resolution, [720, 540]);
         assert!(c.position_mm[2] > 0.0 && c.hfov_deg > 0.6);
+        // The same plate, bunny and placement as paper-bunny: only the camera differs.
+        let (ears, bunny) = (Rig::builtin("bunny-ears").unwrap(), Rig::builtin("paper-bunny").unwrap());
+        assert_eq!(
+            (ears.plate, &ears.target, ears.placement, ears.checks, ears.optics),
+            (bunny.plate, &bunny.target, bunny.placement, bunny.checks, bunny.optics)
+        );
     }
 
     #[test]
@@ -461,6 +486,14 @@ mod tests {
             (
                 "[ir_camera]\nposition_mm = [0, 0, 10]\nhfov_deg = 20\n[target]\nbuiltin = \"bunny\"\ndistance_mm = 300\n",
                 "look_at_mm",
+            ),
+            (
+                "[ir_camera]\nposition_mm = [0, 0, 2]\nlook_at_mm = [0, 0, 300]\nhfov_deg = 20\n[target]\nbuiltin = \"bunny\"\ndistance_mm = 300\n",
+                "plate's proxy-side face",
+            ),
+            (
+                "[ir_camera]\nposition_mm = [0, 0, 10]\nlook_at_mm = [0, 0, 300]\nhfov_deg = 20\nresolution = [20000, 100]\n[target]\nbuiltin = \"bunny\"\ndistance_mm = 300\n",
+                "ir_camera.resolution",
             ),
         ];
         for (text, needle) in cases {

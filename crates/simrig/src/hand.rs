@@ -131,7 +131,7 @@ impl Hand {
     /// it) over the samples of [`Hand::penetration`] farther than `beyond_mm` from every
     /// contact: how close the rest of the hand comes to touching there. A part of the hand a
     /// millimetre or two off the surface gives the edge of a touch too. Around the contact the
-    /// touching finger itself is near the surface (3 mm off a plane at [`CONTACT_CLEARANCE_MM`]),
+    /// touching finger itself is near the surface (about 3 mm off a plane at [`CONTACT_CLEARANCE_MM`]),
     /// so ask beyond that. Infinite with no sample that far out; minus infinity for a hand with
     /// non-finite capsules.
     pub fn clearance(&self, target: &geometry::Mesh, beyond_mm: f64) -> f64 {
@@ -279,7 +279,7 @@ mod tests {
 
     #[test]
     fn clearance_reads_the_gap_to_the_rest_of_the_target_and_a_steeper_finger_widens_it() {
-        // A floor at z = 0 and a wall at y = 30 beyond the contact, facing it.
+        // A floor at z = 0, ending 30 mm beyond the contact.
         let floor = [
             DVec3::new(-300.0, -300.0, 0.0),
             DVec3::new(300.0, -300.0, 0.0),

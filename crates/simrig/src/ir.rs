@@ -228,25 +228,30 @@ impl IrCamera {
                 fix: "the proxy must lie farther from the plate for the IR camera to see it".into(),
             });
         };
-        let up = if (centre - position).normalize_or_zero().z.abs() > 0.9 { DVec3::Y } else { DVec3::Z };
         let hfov = (2.0 * (radius / (0.85 * (centre - position).length())).atan()).clamp(10f64.to_radians(), 1.2);
-        Ok(IrCamera::of(Pinhole::looking_at(position, centre, up, 720, 540, hfov)?))
+        IrCamera::looking(position, centre, 720, 540, hfov)
     }
 
-    /// The camera a rig file gives ([`rig::IrCameraSpec`]: pose, field of view, resolution),
-    /// noise and exposure as in [`IrCamera::for_rig`]. Its roll keeps +z (away from the plate) up
-    /// in the image (or +y when it looks along z).
+    /// The camera a rig file gives ([`rig::IrCameraSpec`]: pose, field of view, resolution,
+    /// checked as the rig file is: errors name `ir_camera.*`), noise and exposure as in
+    /// [`IrCamera::for_rig`].
     pub fn posed(spec: &rig::IrCameraSpec) -> Result<IrCamera> {
-        let (position, target) = (DVec3::from_array(spec.position_mm), DVec3::from_array(spec.look_at_mm));
-        let up = if (target - position).normalize_or_zero().z.abs() > 0.9 { DVec3::Y } else { DVec3::Z };
+        spec.validate().map_err(|e| match e {
+            geometry::GeometryError::InvalidValue { field, value, fix } => SimError::InvalidValue { field, value, fix },
+            other => SimError::InvalidValue { field: "ir_camera".into(), value: other.to_string(), fix: String::new() },
+        })?;
         let [w, h] = spec.resolution;
-        Ok(IrCamera::of(Pinhole::looking_at(position, target, up, w, h, spec.hfov_deg.to_radians())?))
+        let (position, target) = (DVec3::from_array(spec.position_mm), DVec3::from_array(spec.look_at_mm));
+        IrCamera::looking(position, target, w, h, spec.hfov_deg.to_radians())
     }
 
-    /// The paper's camera behind `pinhole`: exposure 1 until set, 10 electrons per DN, 1 DN of
-    /// read noise.
-    fn of(pinhole: Pinhole) -> IrCamera {
-        IrCamera { pinhole, exposure: 1.0, electrons_per_dn: 10.0, read_noise_dn: 1.0 }
+    /// The paper's camera (exposure 1 until set, 10 electrons per DN, 1 DN of read noise) at
+    /// `position` looking at `target`, its roll keeping +z (away from the plate) up in the
+    /// image, or +y when it looks along z.
+    fn looking(position: DVec3, target: DVec3, width: usize, height: usize, hfov: f64) -> Result<IrCamera> {
+        let up = if (target - position).normalize_or_zero().z.abs() > 0.9 { DVec3::Y } else { DVec3::Z };
+        let pinhole = Pinhole::looking_at(position, target, up, width, height, hfov)?;
+        Ok(IrCamera { pinhole, exposure: 1.0, electrons_per_dn: 10.0, read_noise_dn: 1.0 })
     }
 
     /// Check the values.
@@ -341,7 +346,16 @@ impl<'a> IrRig<'a> {
         };
         let aim = scene.target.aabb().map_or(DVec3::new(0.0, 0.0, -200.0), |b| b.center());
         let leds = IrLeds::beside_plate(&scene.plate, aim);
-        IrRig::with(scene, camera, leds, IrMaterials::default(), gather)
+        let ir = IrRig::with(scene, camera, leds, IrMaterials::default(), gather)?;
+        if let Some(spec) = spec.filter(|_| ir.pixels_on_proxy() == 0) {
+            // A rig file's camera that misses the proxy would only give black frames.
+            return Err(SimError::InvalidValue {
+                field: "ir_camera.look_at_mm".into(),
+                value: format!("{:?}", spec.look_at_mm),
+                fix: "the camera sees none of the proxy: aim it at the proxy (z > 0, the target's mirror), within its field of view".into(),
+            });
+        }
+        Ok(ir)
     }
 
     /// The IR side with a given camera, LEDs and materials.

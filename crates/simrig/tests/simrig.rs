@@ -235,7 +235,7 @@ fn a_rig_files_ir_camera_stands_where_it_says_and_sees_what_it_aims_at() {
     // centre (row 0 is the top).
     let above = pin.project(at + DVec3::Z * 0.05 * d).unwrap();
     assert!(above.y < centre.y, "{above:?}");
-    // The rig's scene through that camera: the ears fill much of the frame.
+    // The rig's scene through that camera: the proxy (its ears and head) fills much of the frame.
     let flux = FluxConfig { element_mm: 8.0, ..FluxConfig::default() };
     let placed = rig.place().unwrap();
     let scene = Scene::new(rig.plate, PlateOptics::paper(&rig.plate), placed.target, &flux).unwrap();
@@ -245,5 +245,10 @@ fn a_rig_files_ir_camera_stands_where_it_says_and_sees_what_it_aims_at() {
     assert!(ir.pixels_on_proxy() > 720 * 540 / 5, "{} pixels see the proxy", ir.pixels_on_proxy());
     // A camera at its own aim point is refused with the field named.
     let bad = rig::IrCameraSpec { look_at_mm: spec.position_mm, ..spec };
-    assert!(matches!(simrig::IrCamera::posed(&bad), Err(simrig::SimError::InvalidValue { .. })));
+    let e = simrig::IrCamera::posed(&bad).unwrap_err().to_string();
+    assert!(e.contains("ir_camera.look_at_mm"), "{e}");
+    // One aimed away from the proxy sees none of it: refused, not a run of black frames.
+    let away = rig::IrCameraSpec { look_at_mm: [spec.position_mm[0], spec.position_mm[1] - 100.0, 30.0], ..spec };
+    let e = simrig::IrRig::with_camera(&scene, Some(&away), gather).err().unwrap().to_string();
+    assert!(e.contains("sees none of the proxy"), "{e}");
 }

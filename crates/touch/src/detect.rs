@@ -36,9 +36,10 @@
 //! the finger's outline, several millimetres up, reaches the proxy, blurred by the plate's
 //! aperture. On the simulated rigs, touches are found where the surface is tilted 45 deg or
 //! more from the plate (the paper's tilted plane, the hemisphere's flanks), rarely within
-//! about 35 deg of facing it (the hemisphere's top), and not at all on the bunny: there the
-//! plate sees the lit top of the fingertip over the contact, inside a soft ring of the hand's
-//! shadow, and no edge near the contact is sharper than the bunny's own shading.
+//! about 35 deg of facing it (the hemisphere's top), and through the default camera not at all
+//! on the bunny: there the plate sees the lit top of the fingertip over the contact, inside a
+//! soft ring of the hand's shadow, and no edge near the contact is sharper than the bunny's own
+//! shading. A camera aimed at the ears finds a few (below).
 //!
 //! On its ears, measured with temporary probes (not kept), with hand poses that would run
 //! through the bunny left out (simrig's `Hand::penetration`). Seen head-on at 0.2 mm a
@@ -60,8 +61,8 @@
 //! hovering 10 mm above it for as long, with a hand that keeps 5 mm off the bunny beyond 15 mm
 //! of the contact (simrig's `Hand::clearance`: a knuckle 1 mm off the other ear gave a touch
 //! there). It finds 1 of the 12, 5.8 mm from the contact, named `ears`, with no false touch
-//! and no hover reported, on camera-noise seeds 1, 2 and 3 alike (seed 3 also a second,
-//! 6.3 mm off, where the ear tip's facets lie near the contact). The same study through the
+//! and no hover reported, on camera-noise seeds 1 to 5 alike (seed 3 also a second, 5.6 mm
+//! off, where the ear tip's facets lie near the contact). The same study through the
 //! default camera and detector (the `paper-bunny` rig, its own 12 points) finds none. Lower thresholds find 3 or 4, but the ear tip's
 //! facets (the 3674-face mesh's faces meet at up to 120 deg there), whose contrast any nearby
 //! hand's shadow changes, then also give false touches, and some of the "found" ones are those
