@@ -270,7 +270,7 @@ fn demo(root: &Path) -> Result<()> {
     if touches.is_empty() {
         bail!("ir.json: segment_touch.touches is empty or missing");
     }
-    // The touch (or, `true`, the 10 mm hover of the same hand) whose frames `frame` is one of,
+    // The touch (or, `true`, the hover of the same hand) whose frames `frame` is one of,
     // and the touched point.
     let truth_of = |frame: &str| -> Option<(usize, [f64; 3], bool)> {
         touches.iter().enumerate().find_map(|(k, t)| {
@@ -290,6 +290,7 @@ fn demo(root: &Path) -> Result<()> {
     // touches, is a false touch.
     let touch_mm = 8.0;
     let near_mm = seg["apart_mm"].as_f64().context("ir.json: segment_touch.apart_mm is missing")?;
+    let hover_mm = seg["hover_mm"].as_f64().context("ir.json: segment_touch.hover_mm is missing")?;
     let mut found: Vec<Option<(f64, String)>> = vec![None; touches.len()];
     let (mut near, mut false_touches, mut misnamed) = (Vec::new(), Vec::new(), Vec::new());
     let mut hovers: Vec<(usize, String)> = Vec::new();
@@ -344,7 +345,7 @@ fn demo(root: &Path) -> Result<()> {
     }
     println!(
         "  {name}: {hits} of {} touches found within {touch_mm} mm; {} more report(s) within {near_mm} mm; {} false touch(es); \
-         {} of {} hovers 10 mm up reported as touches",
+         {} of {} hovers {hover_mm} mm up reported as touches",
         touches.len(),
         near.len(),
         false_touches.len(),

@@ -641,16 +641,16 @@ fn run_psf(scene: &Scene, rig: &str, open: &[bool], args: &Args) -> Result<serde
 
 /// Touches spread over segment `name` in `ir-segment/`, for `shadowless-touch`: the background
 /// (`0000-background.png`), then for each touch [`SEGMENT_HOLD_FRAMES`] noisy frames of it
-/// followed by one more of the bare proxy than it waits before a
-/// touch goes up, so that each touch goes down and up again and no id carries over; then the
-/// same for the same hand hovering [`SEGMENT_HOVER_MM`] above the point, which must give none.
+/// followed by one more of the bare proxy than the tracker waits before a touch goes up, so
+/// that each touch goes down and up again and no id carries over; then the same for the same
+/// hand hovering [`SEGMENT_HOVER_MM`] above the point, which must give none.
 ///
 /// Where a user touches: up to [`SEGMENT_TOUCHES`] points spread (farthest-point sampling) over the
 /// segment's touchable points on a 2 mm grid (seen well by the camera, lit, and inside the
 /// default detector's valid region: clear of the proxy's silhouette and its dark parts), each
 /// with a hand that reaches into the target nowhere and keeps clear of it away from the
-/// contact, touching and hovering ([`clear_pose`]; points without one are passed over). The arm comes from down the slope (away from the plate along the surface)
-/// where it can, so the finger lies below the contact as the plate sees it: a fingertip covers
+/// contact, touching and hovering ([`clear_pose`]; points without one are passed over). The
+/// arm comes from down the slope (away from the plate along the surface) where it can, so the finger lies below the contact as the plate sees it: a fingertip covers
 /// its contact from straight above, and only the slope above it shows the plate the sharp
 /// edge. Spread rather than picked, so that the demo reports how much of the segment the
 /// sensor covers, not its best point.
@@ -738,7 +738,7 @@ fn segment_frames(
         let [frames, hover_frames] = names;
         touches.push(serde_json::json!({
             "touch": k, "frames": frames, "truth": ir.truth(hand), "hover_frames": hover_frames,
-            "hover_mm": SEGMENT_HOVER_MM, "clearance_mm": hand.clearance(&scene.target, SEGMENT_APART_MM),
+            "clearance_mm": hand.clearance(&scene.target, SEGMENT_APART_MM),
             "hover_clearance_mm": hover.clearance(&scene.target, 0.0),
         }));
         pb.0.inc(1);
@@ -747,7 +747,7 @@ fn segment_frames(
     println!("  {} touches spread over the {name}: frames in {}", posed.len(), dir.display());
     Ok(serde_json::json!({
         "segment": name, "frames": "ir-segment", "touches": touches, "apart_mm": SEGMENT_APART_MM,
-        "hold_frames": touch_frames,
+        "hold_frames": touch_frames, "hover_mm": SEGMENT_HOVER_MM,
     }))
 }
 
