@@ -90,10 +90,8 @@ pub fn background_frame(
     seed: u64,
 ) -> anyhow::Result<(Vec<u8>, touch::Result<touch::NoiseModel>)> {
     let (w, h) = (ir.camera.pinhole.width, ir.camera.pinhole.height);
-    // A seed stream of its own: the frames' seeds are small numbers derived from `seed`, and a
-    // background sharing a frame's noise would flat-field that noise away.
     let frames: Vec<Vec<u8>> =
-        (0..BACKGROUND_FRAMES).map(|k| ir.expose(radiance, (seed ^ 0xBAC6_0000_0000_0000).wrapping_add(k))).collect();
+        (0..BACKGROUND_FRAMES).map(|k| ir.expose(radiance, base::seed::background(seed, k))).collect();
     let views: Vec<touch::Frame<'_>> = frames.iter().map(|p| touch::Frame { width: w, height: h, pixels: p }).collect();
     let noise = touch::NoiseModel::fit("background frames", &views);
     Ok((touch::OwnedFrame::mean("background", &views)?.pixels, noise))

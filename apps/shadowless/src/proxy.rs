@@ -61,7 +61,7 @@ pub fn run(args: &Args) -> Result<ExitCode> {
 
     let json = serde_json::to_vec_pretty(&report)?;
     let report_path = args.out.join("placement.json");
-    io::write_atomic(&report_path, |w| w.write_all(&json))?;
+    base::write_atomic(&report_path, |w| w.write_all(&json))?;
     let write_meshes = report.passed || args.force;
     if write_meshes {
         io::write_stl(&placed.proxy, &args.out.join("proxy.stl"))?;

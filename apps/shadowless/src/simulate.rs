@@ -315,7 +315,7 @@ pub fn run(args: &Args) -> Result<ExitCode> {
 
 fn write_json(path: &Path, v: &serde_json::Value) -> Result<()> {
     let bytes = serde_json::to_vec_pretty(v)?;
-    geometry::io::write_atomic(path, |w| w.write_all(&bytes))?;
+    base::write_atomic(path, |w| w.write_all(&bytes))?;
     Ok(())
 }
 
@@ -334,7 +334,7 @@ fn write_luminance(path: &Path, scene: &Scene, values: &[f64], view: &TargetView
         };
         rgb[i * 3..i * 3 + 3].copy_from_slice(&px);
     }
-    mask::files::write_rgb_png(path, view.width, view.height, &rgb)?;
+    base::png::write_rgb8(path, view.width, view.height, &rgb)?;
     Ok(())
 }
 
@@ -356,7 +356,7 @@ fn run_ir(scene: &Scene, rig_spec: &rig::Rig, args: &Args) -> Result<serde_json:
     ir.auto_exposure(&background, 200.0);
     let (w, h) = (ir.camera.pinhole.width, ir.camera.pinhole.height);
     let (bg, _) = crate::background_frame(&ir, &background, args.seed)?;
-    mask::files::write_gray_png(&args.out.join("ir-background.png"), w, h, &bg)?;
+    base::png::write_gray8(&args.out.join("ir-background.png"), w, h, &bg)?;
     let mut sharp = serde_json::Map::new();
     // The arm from -y (Fig. 12), unless the touching fingers would reach into the target away
     // from their contacts there (they are posed against the contacts' tangent planes): then
@@ -388,10 +388,10 @@ fn run_ir(scene: &Scene, rig_spec: &rig::Rig, args: &Args) -> Result<serde_json:
         }
         let pb = crate::mask::bar(&format!("ir {name}"));
         let t = Instant::now();
-        let (frame, radiance) = ir.frame(Some(&hand), args.seed + 1, &pb)?;
+        let (frame, radiance) = ir.frame(Some(&hand), base::seed::experiment_frame(args.seed), &pb)?;
         let seconds = t.elapsed().as_secs_f64();
         pb.0.finish_and_clear();
-        mask::files::write_gray_png(&args.out.join(format!("ir-{name}.png")), w, h, &frame.pixels)?;
+        base::png::write_gray8(&args.out.join(format!("ir-{name}.png")), w, h, &frame.pixels)?;
         // Sobel magnitude of the noise-free frame (in DN), for the eye.
         let dn: Vec<f32> = radiance.iter().map(|v| (*v as f64 * ir.camera.exposure) as f32).collect();
         let sobel: Vec<u8> = (0..w * h)
@@ -400,7 +400,7 @@ fn run_ir(scene: &Scene, rig_spec: &rig::Rig, args: &Args) -> Result<serde_json:
                 (edge_sharpness(&dn, w, p, 0.0) / 4.0).round().clamp(0.0, 255.0) as u8
             })
             .collect();
-        mask::files::write_gray_png(&args.out.join(format!("ir-{name}-sobel.png")), w, h, &sobel)?;
+        base::png::write_gray8(&args.out.join(format!("ir-{name}-sobel.png")), w, h, &sobel)?;
         let at: Vec<f64> =
             frame.truth.iter().filter_map(|t| t.pixel).map(|p| edge_sharpness(&dn, w, p, 20.0)).collect();
         sharp.insert(name.into(), serde_json::json!(at));
@@ -532,7 +532,7 @@ fn write_target_image(path: &Path, img: &optics::TargetImage, gain: f64) -> Resu
         };
         rgb[i * 3..i * 3 + 3].copy_from_slice(&px);
     }
-    mask::files::write_rgb_png(path, img.view.width, img.view.height, &rgb)?;
+    base::png::write_rgb8(path, img.view.width, img.view.height, &rgb)?;
     Ok(())
 }
 
@@ -548,7 +548,7 @@ fn write_surface_image(path: &Path, img: &optics::SurfaceImage, gain: f64) -> Re
 
 fn write_gray(path: &Path, w: usize, h: usize, values: &[f32], gain: f64) -> Result<()> {
     let g: Vec<u8> = values.iter().map(|v| srgb8(*v as f64 * gain)).collect();
-    mask::files::write_gray_png(path, w, h, &g)?;
+    base::png::write_gray8(path, w, h, &g)?;
     Ok(())
 }
 
@@ -692,7 +692,7 @@ fn segment_frames(
         }
         _ => {}
     }
-    mask::files::write_gray_png(&dir.join("0000-background.png"), w, h, background.0)?;
+    base::png::write_gray8(&dir.join("0000-background.png"), w, h, background.0)?;
     // In spread order, each point with a pose that keeps the hand clear of the target elsewhere.
     let mut posed = Vec::new();
     let points: Vec<glam::DVec3> = touchable.iter().map(|t| t.0).collect();
@@ -727,8 +727,8 @@ fn segment_frames(
             {
                 let file = format!("{index:04}.png");
                 // Each frame's noise its own, and no seed's frames another seed's shifted by one.
-                let px = ir.expose(r, frame_seed(args.seed, index));
-                mask::files::write_gray_png(&dir.join(&file), w, h, &px)?;
+                let px = ir.expose(r, base::seed::frame(args.seed, index));
+                base::png::write_gray8(&dir.join(&file), w, h, &px)?;
                 if j < touch_frames {
                     names[which].push(file);
                 }
@@ -774,15 +774,6 @@ fn clear_pose(scene: &Scene, p: glam::DVec3, n: glam::DVec3) -> Option<(simrig::
                 .then_some((hand, hover))
         })
     })
-}
-
-/// The camera-noise seed of frame `index` of a segment study run with `seed` (splitmix64's
-/// mix, so that seeds 1 and 2 draw unrelated noise).
-fn frame_seed(seed: u64, index: u64) -> u64 {
-    let mut z = seed.wrapping_add(index.wrapping_mul(0x9E37_79B9_7F4A_7C15)).wrapping_add(0xD1B5_4A32_D192_ED03);
-    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-    z ^ (z >> 31)
 }
 
 /// How many frames each segment touch and hover lasts: a light tap takes about 100 ms, 12

@@ -84,7 +84,7 @@ pub fn run(args: &Args) -> Result<ExitCode> {
         "touches_per_point": args.touches, "scatter_mm": args.scatter_mm, "plate_samples": args.plate_samples, "seed": args.seed,
     });
     let bytes = serde_json::to_vec_pretty(&json)?;
-    geometry::io::write_atomic(&args.out.join("touch-eval.json"), |w| w.write_all(&bytes))?;
+    base::write_atomic(&args.out.join("touch-eval.json"), |w| w.write_all(&bytes))?;
     println!("  wrote {}", args.out.join("touch-eval.json").display());
     Ok(ExitCode::SUCCESS)
 }
@@ -266,7 +266,7 @@ fn eval_rig(spec: &str, args: &Args, config: &DetectorConfig) -> Result<serde_js
     let config = &noise.apply(*config);
     let dir = args.out.join(&rig.name);
     std::fs::create_dir_all(&dir).with_context(|| format!("{}: cannot create", dir.display()))?;
-    mask::files::write_gray_png(&dir.join("background.png"), w, h, &bg)?;
+    base::png::write_gray8(&dir.join("background.png"), w, h, &bg)?;
     let mut detector = Detector::new(*config, w, h, Some(Frame { width: w, height: h, pixels: &bg }))?;
     // Pixel -> surface.
     let plane = plane_frame(&scene);
@@ -334,12 +334,12 @@ fn eval_rig(spec: &str, args: &Args, config: &DetectorConfig) -> Result<serde_js
     let (mut pairs, mut px_shift) = (Vec::new(), Vec::new());
     for (k, &(p, n)) in calib.iter().enumerate() {
         let hand = Hand::pointing(p, n, -DVec3::Y, HandPose::Touching);
-        let (frame, _) = ir.frame(Some(&hand), args.seed * 7919 + k as u64, &())?;
+        let (frame, _) = ir.frame(Some(&hand), base::seed::calibration_touch(args.seed, k as u64), &())?;
         let fr = Frame { width: w, height: h, pixels: &frame.pixels };
         let blobs = if k == 0 {
             let stages = dir.join("stages-calibration");
             std::fs::create_dir_all(&stages)?;
-            mask::files::write_gray_png(&dir.join("calibration.png"), w, h, &frame.pixels)?;
+            base::png::write_gray8(&dir.join("calibration.png"), w, h, &frame.pixels)?;
             detector.detect_debug(fr, "calibration 0", &stages)?
         } else {
             detector.detect(fr, &format!("calibration {k}"))?
@@ -363,7 +363,7 @@ fn eval_rig(spec: &str, args: &Args, config: &DetectorConfig) -> Result<serde_js
     let (mut err_mm, mut err_px, mut err_ind) = (Vec::new(), Vec::new(), Vec::new());
     let (mut touches, mut found, mut hovers, mut false_pos) = (0usize, 0usize, 0usize, 0usize);
     let mut false_touches = 0usize;
-    let mut frame_seed = args.seed * 1000;
+    let mut frame_index = 0;
     // Every frame's outcome, for the JSON.
     let mut samples = Vec::new();
     let pb = indicatif::ProgressBar::new((targets.len() * (args.touches + 1)) as u64);
@@ -382,17 +382,17 @@ fn eval_rig(spec: &str, args: &Args, config: &DetectorConfig) -> Result<serde_js
             let normal = surface_under(&scene, contact.x, contact.y).map_or(n, |s| s.1);
             let pose = if hover { HandPose::Hovering(10.0) } else { HandPose::Touching };
             let hand = Hand::pointing(contact, normal, -DVec3::Y, pose);
-            frame_seed += 1;
-            let (frame, _) = ir.frame(Some(&hand), frame_seed, &())?;
+            frame_index += 1;
+            let (frame, _) = ir.frame(Some(&hand), base::seed::study_touch(args.seed, frame_index), &())?;
             let fr = Frame { width: w, height: h, pixels: &frame.pixels };
             let blobs = if k == 0 && t == 0 {
                 let stages = dir.join("stages");
                 std::fs::create_dir_all(&stages)?;
-                mask::files::write_gray_png(&dir.join("touch.png"), w, h, &frame.pixels)?;
+                base::png::write_gray8(&dir.join("touch.png"), w, h, &frame.pixels)?;
                 detector.detect_debug(fr, "touch", &stages)?
             } else {
                 if k == 0 && hover {
-                    mask::files::write_gray_png(&dir.join("hover.png"), w, h, &frame.pixels)?;
+                    base::png::write_gray8(&dir.join("hover.png"), w, h, &frame.pixels)?;
                 }
                 detector.detect(fr, &format!("point {k} touch {t}"))?
             };
@@ -400,7 +400,7 @@ fn eval_rig(spec: &str, args: &Args, config: &DetectorConfig) -> Result<serde_js
                 let frames = dir.join("frames");
                 std::fs::create_dir_all(&frames)?;
                 let name = if hover { format!("point-{k}-hover.png") } else { format!("point-{k}-touch-{t}.png") };
-                mask::files::write_gray_png(&frames.join(name), w, h, &frame.pixels)?;
+                base::png::write_gray8(&frames.join(name), w, h, &frame.pixels)?;
             }
             pb.inc(1);
             let truth_px = frame.truth.first().and_then(|t| t.pixel);

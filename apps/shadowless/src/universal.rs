@@ -129,7 +129,7 @@ pub fn run(args: &Args) -> Result<ExitCode> {
         "seconds": t0.elapsed().as_secs_f64(),
     });
     let bytes = serde_json::to_vec_pretty(&json)?;
-    geometry::io::write_atomic(&args.out.join("universal.json"), |w| w.write_all(&bytes))?;
+    base::write_atomic(&args.out.join("universal.json"), |w| w.write_all(&bytes))?;
     println!("  wrote {}", args.out.join("universal.json").display());
     Ok(ExitCode::SUCCESS)
 }

@@ -6,7 +6,7 @@ use std::path::PathBuf;
 /// the element concerned, and says what to do about it.
 #[derive(Debug, thiserror::Error)]
 pub enum GeometryError {
-    /// A file could not be read or written.
+    /// A file could not be read.
     #[error("{path}: {action} failed: {source}")]
     Io {
         /// The file.
@@ -16,6 +16,9 @@ pub enum GeometryError {
         /// The underlying error.
         source: std::io::Error,
     },
+    /// A file could not be written atomically (nothing at its path changed).
+    #[error(transparent)]
+    Write(#[from] base::BaseError),
     /// A mesh file is not valid OBJ or STL.
     #[error("{path}{}: not a valid {format} mesh: {message}", line.map(|l| format!(":{l}")).unwrap_or_default())]
     Parse {

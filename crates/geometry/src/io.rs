@@ -1,41 +1,19 @@
-//! Mesh files: OBJ (through `tobj`) and STL (ASCII and binary, through `stl_io`), and the atomic
-//! file writing every crate uses so that a failed run never leaves a half-written file behind.
+//! Mesh files: OBJ (through `tobj`) and STL (ASCII and binary, through `stl_io`), written
+//! atomically (`base::write_atomic`) so that a failed run never leaves a half-written file behind.
 
-use std::io::{BufWriter, Write};
-use std::path::{Path, PathBuf};
+use std::io::Write;
+use std::path::Path;
 
 use glam::{DVec2, DVec3};
 
 use crate::{GeometryError, Mesh, Result};
 
-/// Write a file atomically: the content goes to a temporary file in the same folder, which is
-/// renamed over `path` only once everything was written and flushed. On error nothing at `path`
-/// changes.
-pub fn write_atomic<F>(path: &Path, write: F) -> Result<()>
+/// [`base::write_atomic`], its error as this crate's.
+fn write_atomic<F>(path: &Path, write: F) -> Result<()>
 where
     F: FnOnce(&mut dyn Write) -> std::io::Result<()>,
 {
-    let io_err = |source| GeometryError::Io { path: path.to_owned(), action: "writing", source };
-    let dir = match path.parent() {
-        Some(d) if !d.as_os_str().is_empty() => d.to_owned(),
-        _ => PathBuf::from("."),
-    };
-    std::fs::create_dir_all(&dir).map_err(io_err)?;
-    let tmp = tempfile::NamedTempFile::new_in(&dir).map_err(io_err)?;
-    {
-        let mut w = BufWriter::new(tmp.as_file());
-        write(&mut w).map_err(io_err)?;
-        w.flush().map_err(io_err)?;
-    }
-    tmp.as_file().sync_all().map_err(io_err)?;
-    // Temporary files are created private; the result is an ordinary user file.
-    #[cfg(unix)]
-    {
-        use std::os::unix::fs::PermissionsExt;
-        tmp.as_file().set_permissions(std::fs::Permissions::from_mode(0o644)).map_err(io_err)?;
-    }
-    tmp.persist(path).map_err(|e| io_err(e.error))?;
-    Ok(())
+    Ok(base::write_atomic(path, write)?)
 }
 
 /// Load a mesh from an `.obj` or `.stl` file (by extension, case-insensitive). OBJ files are

@@ -4,7 +4,7 @@
 //! and the splitting of a surface into the small area elements the optics integrates over.
 //!
 //! Invariants: no optics and no devices here; every length is in millimetres and every angle in
-//! radians; files are written atomically (see [`io::write_atomic`]).
+//! radians; files are written atomically (`base::write_atomic`).
 
 mod checks;
 mod error;

@@ -5,11 +5,10 @@
 //! (3 mm thick) so that they, and their proxies, are closed solids that a printer can make.
 
 use std::f64::consts::PI;
-use std::path::Path;
 
 use glam::{DVec2, DVec3};
 
-use crate::{GeometryError, Mesh, Result, io};
+use crate::{GeometryError, Mesh, Result};
 
 /// Thickness of the built-in square boards (mm).
 pub const BOARD_THICKNESS_MM: f64 = 3.0;
@@ -23,14 +22,17 @@ pub fn builtin(name: &str) -> Result<Mesh> {
         "plane-200" => Ok(board(200.0, 200.0, BOARD_THICKNESS_MM)),
         "square-50" => Ok(board(50.0, 50.0, BOARD_THICKNESS_MM)),
         "hemisphere-80" => Ok(hemisphere(80.0, 96, 32)),
+        #[cfg(feature = "builtin")]
         "bunny" => bunny(),
         _ => Err(GeometryError::UnknownBuiltin { name: name.into(), known: BUILTIN_NAMES.join(", ") }),
     }
 }
 
-/// The Stanford bunny, 110 mm tall, its `y` (up) as in the file.
+/// The Stanford bunny, 110 mm tall, its `y` (up) as in the file (embedded; the `builtin`
+/// feature, on by default).
+#[cfg(feature = "builtin")]
 pub fn bunny() -> Result<Mesh> {
-    let mesh = io::parse_obj(fixtures::BUNNY_OBJ, Path::new("<built-in bunny.obj>"))?;
+    let mesh = crate::io::parse_obj(fixtures::BUNNY_OBJ, std::path::Path::new("<built-in bunny.obj>"))?;
     mesh.validate("<built-in bunny.obj>")?;
     Ok(mesh)
 }

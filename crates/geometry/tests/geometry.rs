@@ -165,20 +165,6 @@ fn bad_meshes_get_typed_errors_naming_the_file_and_line() {
 }
 
 #[test]
-fn a_failed_write_leaves_the_old_file_untouched() {
-    let dir = tempfile::tempdir().unwrap();
-    let p = dir.path().join("keep.txt");
-    std::fs::write(&p, "old").unwrap();
-    let r = io::write_atomic(&p, |w| {
-        w.write_all(b"half")?;
-        Err(std::io::Error::other("disk full"))
-    });
-    assert!(r.is_err());
-    assert_eq!(std::fs::read_to_string(&p).unwrap(), "old");
-    assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 1, "no temporary file left behind");
-}
-
-#[test]
 fn placement_puts_the_reference_point_under_the_plate() {
     let t = placed("plane-200", 300.0, [45.0, 0.0, 0.0]);
     let bb = t.aabb().unwrap();

@@ -45,9 +45,9 @@ pub enum MaskError {
         /// What to do.
         fix: String,
     },
-    /// Writing a file failed.
+    /// Writing a file failed (nothing at its path changed).
     #[error(transparent)]
-    Write(#[from] geometry::GeometryError),
+    Write(#[from] base::BaseError),
     /// The optics failed.
     #[error(transparent)]
     Optics(#[from] optics::OpticsError),

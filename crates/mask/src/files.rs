@@ -10,7 +10,7 @@ use std::f64::consts::FRAC_1_SQRT_2;
 use std::io::Write;
 use std::path::Path;
 
-use geometry::io::write_atomic;
+use base::write_atomic;
 use optics::HoleGrid;
 use pdf_writer::{Content, Finish, Name, Pdf, Rect, Ref, Str};
 use rayon::prelude::*;
@@ -507,7 +507,7 @@ fn write_plate_png(
             }
         }
     });
-    write_rgb_png(path, w, h, &rgb)
+    Ok(base::png::write_rgb8(path, w, h, &rgb)?)
 }
 
 /// A grouped bar chart (SVG) of two values per named item: the paper's Fig. 9 comparison of E for
@@ -554,28 +554,6 @@ pub fn write_pair_bars_svg(path: &Path, title: &str, names: &[String], series: [
         })?;
     }
     write_atomic(path, |w| w.write_all(svg.as_bytes()))?;
-    Ok(())
-}
-
-/// An 8-bit RGB PNG of `width x height` pixels (`rgb` row-major, 3 bytes a pixel), atomically.
-pub fn write_rgb_png(path: &Path, width: usize, height: usize, rgb: &[u8]) -> Result<()> {
-    write_8bit_png(path, width, height, rgb, png::ColorType::Rgb)
-}
-
-/// An 8-bit grayscale PNG (a camera frame), written atomically.
-pub fn write_gray_png(path: &Path, width: usize, height: usize, gray: &[u8]) -> Result<()> {
-    write_8bit_png(path, width, height, gray, png::ColorType::Grayscale)
-}
-
-fn write_8bit_png(path: &Path, width: usize, height: usize, data: &[u8], color: png::ColorType) -> Result<()> {
-    write_atomic(path, |out| {
-        let mut enc = png::Encoder::new(out, width as u32, height as u32);
-        enc.set_color(color);
-        enc.set_depth(png::BitDepth::Eight);
-        let mut writer = enc.write_header().map_err(std::io::Error::other)?;
-        writer.write_image_data(data).map_err(std::io::Error::other)?;
-        writer.finish().map_err(std::io::Error::other)
-    })?;
     Ok(())
 }
 

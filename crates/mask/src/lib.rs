@@ -6,7 +6,7 @@
 //! the figures people look at (`rho.png`, `energy.svg`).
 //!
 //! Invariants: knows nothing about devices; every file is written atomically
-//! (`geometry::io::write_atomic`); lambda lives in `[0, 1]`.
+//! (`base::write_atomic`); lambda lives in `[0, 1]`.
 
 mod content;
 mod error;

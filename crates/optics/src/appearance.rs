@@ -425,7 +425,7 @@ impl Psf {
 
 /// `(real - ideal exit point at the mid-plane, u)` of both-deflected rays traced through one hole.
 pub fn traced_offsets(optics: &PlateOptics, u: DVec3, rays: usize, seed: u64) -> Vec<(DVec2, DVec3)> {
-    let mut state = seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) | 1;
+    let mut state = base::seed::jitter_state(seed);
     let mut rnd = || {
         state ^= state << 13;
         state ^= state >> 7;

@@ -727,15 +727,7 @@ impl Detector {
 fn write_png(path: &Path, m: &Mat) -> Result<()> {
     let (w, h) = (m.cols() as u32, m.rows() as u32);
     let data = m.data_bytes().cv("debug image")?.to_vec();
-    geometry::io::write_atomic(path, |out| {
-        let mut enc = png::Encoder::new(out, w, h);
-        enc.set_color(png::ColorType::Grayscale);
-        enc.set_depth(png::BitDepth::Eight);
-        let mut writer = enc.write_header().map_err(std::io::Error::other)?;
-        writer.write_image_data(&data).map_err(std::io::Error::other)?;
-        writer.finish().map_err(std::io::Error::other)
-    })
-    .map_err(|e| TouchError::Io { path: path.to_path_buf(), source: std::io::Error::other(e.to_string()) })
+    Ok(base::png::write_gray8(path, w as usize, h as usize, &data)?)
 }
 
 /// One 8-connected component of a binary image, with its statistics.

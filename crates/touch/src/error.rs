@@ -51,7 +51,10 @@ pub enum TouchError {
         /// What failed.
         reason: String,
     },
-    /// Reading or writing a file failed.
+    /// Writing a file failed (atomically: nothing at its path changed).
+    #[error(transparent)]
+    Write(#[from] base::BaseError),
+    /// Reading a file failed.
     #[error("{path}: {source}")]
     Io {
         /// The file.

@@ -74,7 +74,6 @@ impl SegmentMap {
             reason: e.to_string(),
             fix: String::new(),
         })?;
-        geometry::io::write_atomic(path, |w| w.write_all(&bytes))
-            .map_err(|e| TouchError::Io { path: path.to_path_buf(), source: std::io::Error::other(e.to_string()) })
+        Ok(base::write_atomic(path, |w| w.write_all(&bytes))?)
     }
 }

@@ -1,0 +1,60 @@
+//! The small base every shadowless crate may depend on without pulling in anything heavy: atomic
+//! file writes ([`write_atomic`]), 8-bit PNG writing ([`png`]) and the one home of seed
+//! derivation ([`seed`]). It depends on `png`, `tempfile` and `thiserror` only, so that a crate
+//! another rig reuses alone (the touch detector, say) does not drag meshes, ray casting or the
+//! embedded fixtures along.
+//!
+//! Invariants: no meshes, no optics, no devices; a file written here is either wholly there or
+//! not changed at all.
+//!
+//! ```
+//! let dir = tempfile::tempdir().unwrap();
+//! let path = dir.path().join("frame.png");
+//! // A 2 x 1 gray frame, written atomically, then read back.
+//! base::png::write_gray8(&path, 2, 1, &[0, 255]).unwrap();
+//! let decoder = png::Decoder::new(std::io::BufReader::new(std::fs::File::open(&path).unwrap()));
+//! assert_eq!(decoder.read_info().unwrap().info().width, 2);
+//! // Seeds: one stream per purpose, unrelated across neighbouring seeds.
+//! assert_ne!(base::seed::splitmix(1, 0), base::seed::splitmix(2, 0));
+//! ```
+
+mod atomic;
+pub mod png;
+pub mod seed;
+
+pub use atomic::write_atomic;
+
+use std::path::PathBuf;
+
+/// Everything that can go wrong in the base crate.
+#[derive(Debug, thiserror::Error)]
+pub enum BaseError {
+    /// A file could not be written (nothing at `path` changed).
+    #[error("{}: {action} failed: {source}", path.display())]
+    Io {
+        /// The file.
+        path: PathBuf,
+        /// What was being done ("writing").
+        action: &'static str,
+        /// The cause.
+        #[source]
+        source: std::io::Error,
+    },
+    /// An image's pixels do not match its stated size.
+    #[error("{}: {len} bytes for a {width} x {height} image of {channels} channel(s): the caller's buffer is wrong", path.display())]
+    ImageSize {
+        /// The file.
+        path: PathBuf,
+        /// Pixels across.
+        width: usize,
+        /// Pixels down.
+        height: usize,
+        /// Bytes a pixel.
+        channels: usize,
+        /// Bytes given.
+        len: usize,
+    },
+}
+
+/// Shorthand for results of this crate.
+pub type Result<T, E = BaseError> = std::result::Result<T, E>;
