@@ -2,8 +2,9 @@
 //! frames or a video file; a live camera comes with the devices crate. It prints down / move /
 //! up events, or sends them as TUIO 1.1, and names the touched segment.
 //!
-//! With `--rig`, camera pixels map to the target's surface through the simulated rig's geometry
-//! (the rig file's IR camera, or the simulation's default one), and the detector's edge threshold holds per millimetre of
+//! With `--rig`, camera pixels map to the target's surface through the rig's geometry (the rig
+//! file's IR camera, or the default placement, `rig::default_ir_camera`), ray cast against the
+//! proxy (`geometry::surface_map`); no simulation is involved. And the detector's edge threshold holds per millimetre of
 //! surface ([`touch::Detector::scale_to_surface`]). Without it, events are in pixels only. A
 //! frame that fails is
 //! reported and the stream goes on.
@@ -14,8 +15,9 @@ use std::time::Instant;
 
 use anyhow::{Context, Result};
 use clap::Parser;
+use geometry::SegmentMap;
 use glam::DVec2;
-use touch::{Detector, DetectorConfig, FrameSource, Locator, Mapping, OwnedFrame, SegmentMap, SurfacePoint, Tracker};
+use touch::{Detector, DetectorConfig, FrameSource, Locator, Mapping, OwnedFrame, SurfacePoint, Tracker};
 
 /// Detect touches on the target from the IR camera's frames of the proxy.
 #[derive(Parser)]
@@ -114,21 +116,25 @@ fn run(args: &Args) -> Result<ExitCode> {
             let rig = rig::Rig::load_or_builtin(spec)?;
             let placed = rig.place()?;
             let faces = placed.target.triangles.len();
-            let flux = optics::FluxConfig { element_mm: 8.0, ..Default::default() };
-            let scene = optics::Scene::new(rig.plate, optics::PlateOptics::paper(&rig.plate), placed.target, &flux)?;
-            let ir = simrig::IrRig::with_camera(&scene, rig.ir_camera.as_ref(), optics::GatherConfig::default())?;
+            // The rig's IR camera (its `[ir_camera]`, or the default placement) and the surface
+            // each pixel sees through the plate, from the rig's geometry alone.
+            let camera = rig.ir_camera(&placed.proxy)?;
             anyhow::ensure!(
-                (ir.camera.pinhole.width, ir.camera.pinhole.height) == (w, h),
+                (camera.width, camera.height) == (w, h),
                 "the frames are {w} x {h} but rig {}'s IR camera is {} x {}",
                 rig.name,
-                ir.camera.pinhole.width,
-                ir.camera.pinhole.height
+                camera.width,
+                camera.height
             );
-            let map = ir
-                .surface_map()
+            let map: Vec<Option<SurfacePoint>> = geometry::surface_map(&camera, &placed.proxy)
                 .into_iter()
                 .map(|s| s.map(|(p, face)| SurfacePoint { position: p, face: Some(face) }))
                 .collect();
+            anyhow::ensure!(
+                map.iter().any(Option::is_some),
+                "rig {}: its IR camera sees none of the proxy; aim `ir_camera.look_at_mm` at the proxy (z > 0)",
+                rig.name
+            );
             let segments = args.segments.as_ref().map(|p| SegmentMap::load(p, faces)).transpose()?;
             let mapping = Mapping::lookup(w, h, map)?;
             // Thresholds per millimetre of surface: grazing views and depth edges need more.

@@ -305,8 +305,8 @@ pub fn run(args: &Args) -> Result<ExitCode> {
         }
         Experiment::Ir => {
             pb.0.finish_and_clear();
-            let json = run_ir(&scene, &rig, args)?;
-            write_json(&args.out.join("ir.json"), &json)?;
+            let report = run_ir(&scene, &rig, args)?;
+            crate::sink::write_report(&args.out.join("ir.json"), &report)?;
         }
     }
     println!("  {:.1} s; wrote {}", t0.elapsed().as_secs_f64(), args.out.display());
@@ -336,110 +336,6 @@ fn write_luminance(path: &Path, scene: &Scene, values: &[f64], view: &TargetView
     }
     base::png::write_rgb8(path, view.width, view.height, &rgb)?;
     Ok(())
-}
-
-/// The `ir` experiment: frames with no hand, a two-finger touch and a 10 mm hover at the target's
-/// centre, their ground truth, and how sharp the edges are at the touched points.
-fn run_ir(scene: &Scene, rig_spec: &rig::Rig, args: &Args) -> Result<serde_json::Value> {
-    use simrig::{HandPose, IrRig, edge_sharpness, two_fingers_from};
-    let rig = &rig_spec.name;
-    let gather = optics::GatherConfig { plate_samples: args.plate_samples, seed: args.seed, ..Default::default() };
-    let mut ir = IrRig::with_camera(scene, rig_spec.ir_camera.as_ref(), gather)?;
-    let bb = scene.target.aabb().ok_or_else(|| anyhow::anyhow!("the target has no triangles"))?;
-    let c = bb.center();
-    let mut rows = Vec::new();
-    let pb = crate::mask::bar("ir background");
-    let t = Instant::now();
-    let background = ir.radiance(None, &pb)?;
-    pb.0.finish_and_clear();
-    let frame_seconds = t.elapsed().as_secs_f64();
-    ir.auto_exposure(&background, 200.0);
-    let (w, h) = (ir.camera.pinhole.width, ir.camera.pinhole.height);
-    let (bg, _) = crate::background_frame(&ir, &background, args.seed)?;
-    base::png::write_gray8(&args.out.join("ir-background.png"), w, h, &bg)?;
-    let mut sharp = serde_json::Map::new();
-    // The arm from -y (Fig. 12), unless the touching fingers would reach into the target away
-    // from their contacts there (they are posed against the contacts' tangent planes): then
-    // turned about the plate's normal, 30 deg at a time either way, to the first clear pose.
-    let from = ARM_TURNS_DEG
-        .into_iter()
-        .map(|deg| {
-            let (sn, cs) = deg.to_radians().sin_cos();
-            glam::DVec3::new(sn, -cs, 0.0)
-        })
-        .find(|&from| {
-            two_fingers_from(scene, c.x, c.y, from, HandPose::Touching)
-                .is_some_and(|h| h.penetration(&scene.target) == 0.0)
-        })
-        .unwrap_or(-glam::DVec3::Y);
-    if from != -glam::DVec3::Y {
-        println!(
-            "  the arm comes from ({:.2}, {:.2}) in the plate's plane: from -y the fingers would reach into the target",
-            from.x, from.y
-        );
-    }
-    for (name, pose) in [("touch", HandPose::Touching), ("hover", HandPose::Hovering(10.0))] {
-        let hand = two_fingers_from(scene, c.x, c.y, from, pose)
-            .ok_or_else(|| anyhow::anyhow!("the target is not under the fingertips at its centre"))?;
-        // Where no pose is clear, said, not hidden.
-        let penetration = hand.penetration(&scene.target);
-        if penetration > 0.0 {
-            println!("  {name}: the hand reaches {penetration:.1} mm into the target away from its contacts");
-        }
-        let pb = crate::mask::bar(&format!("ir {name}"));
-        let t = Instant::now();
-        let (frame, radiance) = ir.frame(Some(&hand), base::seed::experiment_frame(args.seed), &pb)?;
-        let seconds = t.elapsed().as_secs_f64();
-        pb.0.finish_and_clear();
-        base::png::write_gray8(&args.out.join(format!("ir-{name}.png")), w, h, &frame.pixels)?;
-        // Sobel magnitude of the noise-free frame (in DN), for the eye.
-        let dn: Vec<f32> = radiance.iter().map(|v| (*v as f64 * ir.camera.exposure) as f32).collect();
-        let sobel: Vec<u8> = (0..w * h)
-            .map(|i| {
-                let p = glam::DVec2::new((i % w) as f64, (i / w) as f64);
-                (edge_sharpness(&dn, w, p, 0.0) / 4.0).round().clamp(0.0, 255.0) as u8
-            })
-            .collect();
-        base::png::write_gray8(&args.out.join(format!("ir-{name}-sobel.png")), w, h, &sobel)?;
-        let at: Vec<f64> =
-            frame.truth.iter().filter_map(|t| t.pixel).map(|p| edge_sharpness(&dn, w, p, 20.0)).collect();
-        sharp.insert(name.into(), serde_json::json!(at));
-        rows.push(serde_json::json!({
-            "frame": format!("ir-{name}.png"), "sobel": format!("ir-{name}-sobel.png"),
-            "pose": name, "truth": frame.truth,
-            "edge_sharpness_dn_per_px": at, "seconds": seconds, "penetration_mm": penetration,
-        }));
-        println!("  {name}: frame with the hand in {seconds:.1} s");
-    }
-    let ratio = |k: usize| -> f64 {
-        let t = sharp["touch"][k].as_f64().unwrap_or(f64::NAN);
-        let h = sharp["hover"][k].as_f64().unwrap_or(f64::NAN);
-        t / h
-    };
-    println!("ir on rig {rig}: {} camera pixels see the proxy; one frame {:.1} s", ir.pixels_on_proxy(), frame_seconds);
-    for k in 0..2 {
-        let r = ratio(k);
-        if r.is_finite() {
-            println!("  finger {}: sharpest edge within 20 px of the touched point, touch / hover = {r:.2}", k + 1);
-        } else {
-            println!("  finger {}: the camera does not see its touched point", k + 1);
-        }
-    }
-    let segment = match (&args.segments, &args.touch_segment) {
-        (Some(path), Some(name)) => Some(segment_frames(scene, &ir, path, name, (&bg, &background), args)?),
-        _ => None,
-    };
-    Ok(serde_json::json!({
-        "segment_touch": segment,
-        "camera": {"width": w, "height": h, "exposure_dn_per_radiance": ir.camera.exposure,
-                   "electrons_per_dn": ir.camera.electrons_per_dn, "read_noise_dn": ir.camera.read_noise_dn,
-                   "position_mm": ir.camera.pinhole.position.to_array(),
-                   "from_rig_file": rig_spec.ir_camera.is_some()},
-        "leds": ir.leds.leds.len(), "materials": ir.materials, "gather": ir.gather,
-        "rig": rig, "frames": rows, "background": "ir-background.png", "arm_from": [from.x, from.y],
-        "touch_over_hover_sharpness": [ratio(0), ratio(1)],
-        "seconds_per_frame": frame_seconds, "seed": args.seed,
-    }))
 }
 
 /// The `appearance` experiment: `--content` on the target through all holes, rendered along the
@@ -639,172 +535,36 @@ fn run_psf(scene: &Scene, rig: &str, open: &[bool], args: &Args) -> Result<serde
     }))
 }
 
-/// Touches spread over segment `name` in `ir-segment/`, for `shadowless-touch`: the background
-/// (`0000-background.png`), then for each touch [`SEGMENT_HOLD_FRAMES`] noisy frames of it
-/// followed by one more of the bare proxy than the tracker waits before a touch goes up, so
-/// that each touch goes down and up again and no id carries over; then the same for the same
-/// hand hovering [`SEGMENT_HOVER_MM`] above the point, which must give none.
-///
-/// Where a user touches: up to [`SEGMENT_TOUCHES`] points spread (farthest-point sampling) over the
-/// segment's touchable points on a 2 mm grid (seen well by the camera, lit, and inside the
-/// default detector's valid region: clear of the proxy's silhouette and its dark parts), each
-/// with a hand that reaches into the target nowhere and keeps clear of it away from the
-/// contact, touching and hovering ([`clear_pose`]; points without one are passed over). The
-/// arm comes from down the slope (away from the plate along the surface) where it can, so the finger lies below the contact as the plate sees it: a fingertip covers
-/// its contact from straight above, and only the slope above it shows the plate the sharp
-/// edge. Spread rather than picked, so that the demo reports how much of the segment the
-/// sensor covers, not its best point.
-fn segment_frames(
-    scene: &Scene,
-    ir: &simrig::IrRig<'_>,
-    path: &Path,
-    name: &str,
-    background: (&[u8], &[f32]),
-    args: &Args,
-) -> Result<serde_json::Value> {
-    let seg = touch::SegmentMap::load(path, scene.target.triangles.len())?;
-    let label = seg
-        .segments
-        .iter()
-        .position(|s| s == name)
-        .ok_or_else(|| anyhow::anyhow!("--touch-segment {name}: {} has {:?}", path.display(), seg.segments))?;
-    let config = touch::DetectorConfig::default();
-    let touchable: Vec<(glam::DVec3, glam::DVec3)> = crate::touch_eval::touchable_points(
-        scene,
-        ir,
-        background.0,
-        2.0,
-        &config,
-        config.border_px.max(0) as usize,
-        SEGMENT_VIEW_DEG,
-    )?
-    .into_iter()
-    .filter(|t| seg.labels.get(t.triangle as usize).is_some_and(|&l| l as usize == label))
-    .map(|t| (t.point, t.normal))
-    .collect();
-    anyhow::ensure!(!touchable.is_empty(), "segment {name}: the IR camera sees none of it well enough to touch");
-    let (w, h) = (ir.camera.pinhole.width, ir.camera.pinhole.height);
-    let dir = args.out.join("ir-segment");
-    // A rerun that poses fewer touches must not leave the last run's frames behind.
-    match std::fs::remove_dir_all(&dir) {
-        Err(e) if e.kind() != std::io::ErrorKind::NotFound => {
-            return Err(anyhow::anyhow!("clearing {}: {e}", dir.display()));
-        }
-        _ => {}
-    }
-    base::png::write_gray8(&dir.join("0000-background.png"), w, h, background.0)?;
-    // In spread order, each point with a pose that keeps the hand clear of the target elsewhere.
-    let mut posed = Vec::new();
-    let points: Vec<glam::DVec3> = touchable.iter().map(|t| t.0).collect();
-    for i in crate::touch_eval::spread(&points, points.len()) {
-        if posed.len() == SEGMENT_TOUCHES {
-            break;
-        }
-        let (p, n) = touchable[i];
-        if let Some(pair) = clear_pose(scene, p, n) {
-            posed.push(pair);
-        }
-    }
-    anyhow::ensure!(!posed.is_empty(), "segment {name}: no touchable point has a hand pose clear of the target");
-    let pb = crate::mask::bar_of(&format!("ir touches on {name}"), "touches");
-    pb.0.set_length(posed.len() as u64);
-    // Each touch (and hover) held for SEGMENT_HOLD_FRAMES (at least one frame more than the
-    // tracker needs for a Down), then one more bare frame than it waits before an Up, so that
-    // each touch goes down and up and no id carries over.
-    let tracker = touch::TrackerConfig::default();
-    let (touch_frames, bare) =
-        (SEGMENT_HOLD_FRAMES.max(tracker.down_frames as usize + 1), tracker.up_frames as usize + 1);
-    let mut touches = Vec::new();
-    let mut index = 1u64;
-    for (k, (hand, hover)) in posed.iter().enumerate() {
-        // The touch, then the same hand 10 mm up: each held for `touch_frames`, then bare.
-        let mut names = [Vec::new(), Vec::new()];
-        for (which, pose) in [hand, hover].into_iter().enumerate() {
-            let radiance = ir.radiance(Some(pose), &())?;
-            for (j, r) in std::iter::repeat_n(&radiance[..], touch_frames)
-                .chain(std::iter::repeat_n(background.1, bare))
-                .enumerate()
-            {
-                let file = format!("{index:04}.png");
-                // Each frame's noise its own, and no seed's frames another seed's shifted by one.
-                let px = ir.expose(r, base::seed::frame(args.seed, index));
-                base::png::write_gray8(&dir.join(&file), w, h, &px)?;
-                if j < touch_frames {
-                    names[which].push(file);
+/// The `ir` experiment ([`simrig::ir_experiment`]), with the segment study when asked for: a
+/// rerun that poses fewer touches must not leave the last run's frames behind, so their folder
+/// is cleared first.
+fn run_ir(scene: &Scene, rig: &rig::Rig, args: &Args) -> Result<reports::IrReport> {
+    let segment = match (&args.segments, &args.touch_segment) {
+        (Some(path), Some(name)) => {
+            let segments = geometry::SegmentMap::load(path, scene.target.triangles.len())?;
+            let dir = args.out.join(simrig::experiments::ir::SEGMENT_FOLDER);
+            match std::fs::remove_dir_all(&dir) {
+                Err(e) if e.kind() != std::io::ErrorKind::NotFound => {
+                    anyhow::bail!("clearing {}: {e}", dir.display());
                 }
-                index += 1;
+                _ => {}
             }
+            // The study's frames are for the default detector and tracker.
+            let (detector, tracker) = (touch::DetectorConfig::default(), touch::TrackerConfig::default());
+            Some(simrig::SegmentStudy {
+                segments,
+                name: name.clone(),
+                reach: simrig::DetectorReach {
+                    clear_px: detector.border_px.max(0) as usize,
+                    min_background: detector.min_background,
+                },
+                down_frames: tracker.down_frames as usize,
+                up_frames: tracker.up_frames as usize,
+            })
         }
-        let [frames, hover_frames] = names;
-        touches.push(serde_json::json!({
-            "touch": k, "frames": frames, "truth": ir.truth(hand), "hover_frames": hover_frames,
-            "clearance_mm": hand.clearance(&scene.target, SEGMENT_APART_MM),
-            "hover_clearance_mm": hover.clearance(&scene.target, 0.0),
-        }));
-        pb.0.inc(1);
-    }
-    pb.0.finish_and_clear();
-    println!("  {} touches spread over the {name}: frames in {}", posed.len(), dir.display());
-    Ok(serde_json::json!({
-        "segment": name, "frames": "ir-segment", "touches": touches, "apart_mm": SEGMENT_APART_MM,
-        "hold_frames": touch_frames, "hover_mm": SEGMENT_HOVER_MM,
-    }))
+        _ => None,
+    };
+    let gather = optics::GatherConfig { plate_samples: args.plate_samples, seed: args.seed, ..Default::default() };
+    let config = simrig::IrExperiment { gather, seed: args.seed, segment };
+    Ok(simrig::ir_experiment(scene, rig, &config, &crate::sink::OutputSink { out: args.out.clone() })?)
 }
-
-/// A touching hand at `p` (surface normal `n`) that reaches into the target nowhere and keeps
-/// [`SEGMENT_CLEARANCE_MM`] off it beyond [`SEGMENT_APART_MM`] ([`simrig::Hand::clearance`]):
-/// the arm from down the slope if that is clear, else turned about the normal, 30 deg at a time
-/// either way, up to coming from up the slope; the finger rising at [`simrig::FINGER_RISE_DEG`],
-/// else steeper ([`FINGER_RISES_DEG`]), as one reaches for a narrow part. With it, the same
-/// hand hovering [`SEGMENT_HOVER_MM`] over `p`.
-fn clear_pose(scene: &Scene, p: glam::DVec3, n: glam::DVec3) -> Option<(simrig::Hand, simrig::Hand)> {
-    use simrig::{Hand, HandPose};
-    let down = -(glam::DVec3::Z - n * n.z);
-    let down = if down.length() > 0.2 { down.normalize() } else { -glam::DVec3::Y };
-    let side = n.cross(down).normalize_or_zero();
-    FINGER_RISES_DEG.into_iter().find_map(|rise| {
-        ARM_TURNS_DEG.into_iter().find_map(|deg| {
-            let (s, c) = deg.to_radians().sin_cos();
-            let posed = |pose| Hand::rising(&[(p, n)], down * c + side * s, pose, rise.to_radians());
-            let (hand, hover) = (posed(HandPose::Touching), posed(HandPose::Hovering(SEGMENT_HOVER_MM)));
-            // The hover, lifted along the normal, may come nearer another part of the target.
-            (hand.penetration(&scene.target) == 0.0
-                && hand.clearance(&scene.target, SEGMENT_APART_MM) >= SEGMENT_CLEARANCE_MM
-                && hover.clearance(&scene.target, 0.0) >= SEGMENT_CLEARANCE_MM)
-                .then_some((hand, hover))
-        })
-    })
-}
-
-/// How many frames each segment touch and hover lasts: a light tap takes about 100 ms, 12
-/// frames at `shadowless-touch`'s default 120 fps. Each frame has its own camera noise; the
-/// tracker reports a touch once the detector finds it in enough frames in a row.
-const SEGMENT_HOLD_FRAMES: usize = 12;
-
-/// How high each segment touch's hover is (mm): the study's, as in `touch-eval`.
-const SEGMENT_HOVER_MM: f64 = 10.0;
-
-/// The angles (deg) at which [`clear_pose`] tries the finger, in order.
-const FINGER_RISES_DEG: [f64; 4] = [simrig::FINGER_RISE_DEG, 50.0, 65.0, 80.0];
-
-/// The most oblique view of a segment's point that [`segment_frames`] touches: the camera sees
-/// it within this angle of its normal.
-pub const SEGMENT_VIEW_DEG: f64 = 75.0;
-
-/// The turns of a hand's arm about the normal (deg) tried, in order, for a pose clear of the
-/// target: none first, then 30 deg at a time either way, to coming from the other side.
-const ARM_TURNS_DEG: [f64; 12] = [0.0, 30.0, -30.0, 60.0, -60.0, 90.0, -90.0, 120.0, -120.0, 150.0, -150.0, 180.0];
-
-/// How far a segment touch's hand stays off the target (mm; [`simrig::Hand::clearance`]) farther
-/// than [`SEGMENT_APART_MM`] from the contact: half the study's hover height. A knuckle or the
-/// palm a millimetre off the bunny's other ear gives the edge of a touch there, and for a
-/// sensor that sees light and shadow it is one: the study poses one touch at a time.
-const SEGMENT_CLEARANCE_MM: f64 = SEGMENT_HOVER_MM / 2.0;
-
-/// Beyond this distance from the contact (mm) a report is another touch, not this one's (the
-/// demo's "near" radius): there the rest of the hand keeps [`SEGMENT_CLEARANCE_MM`] off the
-/// target. Nearer, the touching finger itself lies close to the surface.
-const SEGMENT_APART_MM: f64 = 15.0;
-
-/// How many touches [`segment_frames`] spreads over a segment.
-pub const SEGMENT_TOUCHES: usize = 12;

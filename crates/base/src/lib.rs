@@ -19,6 +19,8 @@
 //! ```
 
 mod atomic;
+pub mod camera;
+pub mod limits;
 pub mod png;
 pub mod seed;
 
@@ -58,3 +60,21 @@ pub enum BaseError {
 
 /// Shorthand for results of this crate.
 pub type Result<T, E = BaseError> = std::result::Result<T, E>;
+
+/// The pixel-wise mean of equally sized 8-bit frames, rounded to the nearest value (halves up):
+/// a background recorded over many exposures, whose noise is then far under a frame's. `None`
+/// for no frames or frames of different sizes.
+pub fn mean8(frames: &[&[u8]]) -> Option<Vec<u8>> {
+    let first = frames.first()?;
+    if frames.iter().any(|f| f.len() != first.len()) {
+        return None;
+    }
+    let mut sum = vec![0u32; first.len()];
+    for f in frames {
+        for (s, &p) in sum.iter_mut().zip(f.iter()) {
+            *s += u32::from(p);
+        }
+    }
+    let n = frames.len() as u32;
+    Some(sum.into_iter().map(|s| ((s + n / 2) / n) as u8).collect())
+}

@@ -19,6 +19,16 @@ pub enum GeometryError {
     /// A file could not be written atomically (nothing at its path changed).
     #[error(transparent)]
     Write(#[from] base::BaseError),
+    /// A segment map does not fit the mesh or cannot be read.
+    #[error("{path}: {reason}; {fix}")]
+    SegmentMap {
+        /// The segment file.
+        path: PathBuf,
+        /// What is wrong.
+        reason: String,
+        /// How to fix it.
+        fix: String,
+    },
     /// A mesh file is not valid OBJ or STL.
     #[error("{path}{}: not a valid {format} mesh: {message}", line.map(|l| format!(":{l}")).unwrap_or_default())]
     Parse {

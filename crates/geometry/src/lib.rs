@@ -6,6 +6,7 @@
 //! Invariants: no optics and no devices here; every length is in millimetres and every angle in
 //! radians; files are written atomically (`base::write_atomic`).
 
+pub mod camera;
 mod checks;
 mod error;
 pub mod io;
@@ -15,8 +16,10 @@ mod placement;
 mod plate;
 mod raycast;
 mod sampling;
+mod segments;
 pub mod targets;
 
+pub use camera::{CameraHit, Pinhole, camera_hits, surface_map};
 pub use checks::{Check, CheckConfig, MeshStats, PlacementReport, PlateReport, check_placement, visible_area_fraction};
 pub use error::{GeometryError, Result};
 pub use mesh::{Aabb, Mesh, Topology};
@@ -25,3 +28,4 @@ pub use placement::{Placement, proxy_of};
 pub use plate::Plate;
 pub use raycast::{Hit, RayCaster};
 pub use sampling::{Element, sample_surface};
+pub use segments::SegmentMap;

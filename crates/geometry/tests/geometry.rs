@@ -300,3 +300,20 @@ fn rays_along_an_axis_on_a_symmetry_plane_still_hit() {
         }
     }
 }
+
+#[test]
+fn a_segment_map_names_faces_and_refuses_labels_of_another_mesh() {
+    use geometry::SegmentMap;
+    let seg = SegmentMap::new(vec!["body".into(), "ears".into()], vec![0, 1, 1]).unwrap();
+    assert_eq!(seg.name_of(2), Some("ears"));
+    assert_eq!((seg.label_of(0), seg.label_named("ears"), seg.faces()), (Some(0), Some(1), 3));
+    assert!(matches!(SegmentMap::new(vec!["body".into()], vec![0, 3]), Err(GeometryError::SegmentMap { .. })));
+    let dir = tempfile::tempdir().unwrap();
+    let p = dir.path().join("seg.json");
+    seg.save(&p).unwrap();
+    assert_eq!(SegmentMap::load(&p, 3).unwrap(), seg);
+    let err = SegmentMap::load(&p, 5).unwrap_err();
+    assert!(matches!(err, GeometryError::SegmentMap { .. }), "{err}");
+    assert!(err.to_string().contains("seg.json") && err.to_string().contains("5"), "{err}");
+    assert!(matches!(SegmentMap::load(&dir.path().join("none.json"), 3), Err(GeometryError::Io { .. })));
+}

@@ -24,13 +24,17 @@
 //! # refractive_index = 1.52   # overrides the preset
 //! # reflectance = 0.87
 //! [ir_camera]        # optional: where the touch sensor's IR camera stands (plate frame, mm,
-//!                    # on the proxy's side, z > 0); the simulation places one itself otherwise.
+//!                    # on the proxy's side, z > 0); otherwise `default_ir_camera` places one.
 //!                    # These are the bunny-ears rig's, aimed at the bunny's ears.
 //! position_mm = [147.0, -284.0, 60.0]
 //! look_at_mm = [-27.0, 16.0, 260.0]
 //! hfov_deg = 16.0
 //! resolution = [720, 540]   # optional, the paper's Basler acA720-520um
 //! ```
+
+mod cameras;
+
+pub use cameras::{default_ir_camera, default_viewpoint};
 
 use std::path::{Path, PathBuf};
 
@@ -124,8 +128,8 @@ pub struct Rig {
 /// Where a rig's IR camera stands and what it sees: a pinhole at `position_mm` looking at
 /// `look_at_mm` (plate frame, mm: the proxy lies at z > 0), `hfov_deg` across its
 /// `resolution` (width, height). As a researcher measures it on a built rig, or as they would
-/// aim a camera at the part of the proxy they want to sense. Only checked here; the
-/// simulation turns it into a camera.
+/// aim a camera at the part of the proxy they want to sense. [`IrCameraSpec::pinhole`] turns it
+/// into a camera model.
 #[derive(Debug, Clone, Copy, PartialEq, Deserialize, serde::Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct IrCameraSpec {
@@ -176,7 +180,8 @@ impl IrCameraSpec {
             return Err(bad("hfov_deg", self.hfov_deg.to_string(), "between 0.6 and 170 degrees"));
         }
         let [w, h] = self.resolution;
-        if w == 0 || h == 0 || w > 16384 || h > 16384 || w.saturating_mul(h) > 16_000_000 {
+        let side = base::limits::MAX_IMAGE_SIDE_PX;
+        if w == 0 || h == 0 || w > side || h > side || w.saturating_mul(h) > base::limits::MAX_CAMERA_PIXELS {
             return Err(bad(
                 "resolution",
                 format!("{:?}", self.resolution),

@@ -13,6 +13,44 @@ pub enum SimError {
         /// What a valid value looks like.
         fix: String,
     },
+    /// An experiment's output could not be kept (the sink's reason).
+    #[error("{name}: {reason}")]
+    Output {
+        /// The image or file.
+        name: String,
+        /// Why.
+        reason: String,
+    },
+    /// The experiment cannot run on this rig (what is missing, and what to change).
+    #[error("{what}: {fix}")]
+    Unsuitable {
+        /// What the rig lacks.
+        what: String,
+        /// What to change.
+        fix: String,
+    },
+    /// The rig file.
+    #[error(transparent)]
+    Rig(#[from] rig::RigError),
+    /// The rig's placement fails its checks.
+    #[error("rig {rig}: the placement fails its checks (run `shadowless proxy --rig {rig}` for the report): {cause}")]
+    Placement {
+        /// The rig's origin.
+        rig: String,
+        /// The first failed check (in the message, so not chained again).
+        cause: Box<geometry::GeometryError>,
+    },
+    /// The rig's optics scene cannot be prepared.
+    #[error("rig {rig}: {cause}")]
+    Scene {
+        /// The rig's origin.
+        rig: String,
+        /// Why (in the message, so not chained again).
+        cause: Box<optics::OpticsError>,
+    },
+    /// A camera, placement or mesh value is impossible (the geometry crate says which).
+    #[error(transparent)]
+    Geometry(#[from] geometry::GeometryError),
     /// The optics failed.
     #[error(transparent)]
     Optics(#[from] optics::OpticsError),

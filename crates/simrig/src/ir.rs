@@ -31,7 +31,9 @@ use rand::{Rng, SeedableRng};
 use rand_distr::StandardNormal;
 use rayon::prelude::*;
 
-use crate::{Hand, Pinhole, Result, SimError};
+use geometry::Pinhole;
+
+use crate::{Hand, Result, SimError};
 
 /// One IR LED: radiant intensity `intensity * cos(angle to axis)^exponent`.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
@@ -145,113 +147,30 @@ pub struct IrCamera {
 impl IrCamera {
     /// The default camera of a rig: 720 x 540, its lens framing the proxy (the proxy's bounding
     /// sphere spans 85 % of the width; 10 to 69 deg horizontal field of view), looking at the
-    /// proxy's centre. Exposure 1 until set, for example by [`IrRig::auto_exposure`]; 10
-    /// electrons per DN and 1 DN of read noise.
-    ///
-    /// Where it stands is chosen as a researcher would, from candidates beside the default
-    /// projector ([`crate::Projector::for_proxy`]): turned 30 deg either way about the vertical
-    /// through the proxy's centre, so it neither blocks the projector nor stands in its beam;
-    /// outside the plate's footprint (40 mm beyond its edge, beyond the LED arrays), so it
-    /// blocks none of the light between the proxy and the plate; on the proxy's side, 20 mm or
-    /// more from the plate, 10 to 70 deg above the proxy centre's horizontal, at the least
-    /// distance that allows or 100 or 200 mm farther out.
-    ///
-    /// It takes the candidate that sees the most of the proxy's plate-facing surface, counted
-    /// as projected area (area times the cosine of the viewing angle, each face's centre
-    /// checked for visibility by ray casting). With the lens fitted to the proxy, that is what
-    /// decides how many pixels carry the target's IR image, and how obliquely. From there, a
-    /// dome's far half is seen at grazing angles, if at all: no such place looks down on the
-    /// paper's 80 mm hemisphere 300 mm under the plate steeper than about 45 deg. (Neither
-    /// does the projector light it.)
+    /// proxy's centre, where [`rig::default_ir_camera`] places it (as a researcher would: beside
+    /// the default projector, outside the plate's footprint, seeing the most of the proxy's
+    /// plate-facing surface). Exposure 1 until set, for example by [`IrRig::auto_exposure`];
+    /// the paper's camera's noise ([`base::camera`]).
     pub fn for_rig(proxy: &Mesh, plate: &Plate) -> Result<IrCamera> {
-        let (projector, centre) = crate::projector::default_viewpoint(proxy)?;
-        let radius = proxy.aabb().map_or(100.0, |b| 0.5 * b.size().length());
-        let azimuth0 = (projector.y - centre.y).atan2(projector.x - centre.x);
-        let [hx, hy] = plate.half_size().map(|h| h + 40.0);
-        let caster = RayCaster::new(proxy);
-        // The plate-facing faces (normals toward the plate, -z on the proxy side): centre,
-        // area vector.
-        let faces: Vec<(DVec3, DVec3)> = (0..proxy.triangles.len())
-            .filter_map(|t| {
-                let a = 0.5 * proxy.cross(t);
-                let [i, j, k] = proxy.triangles[t];
-                let c = (proxy.positions[i as usize] + proxy.positions[j as usize] + proxy.positions[k as usize]) / 3.0;
-                (a.z < 0.0).then_some((c, a))
-            })
-            .collect();
-        let score = |eye: DVec3| -> f64 {
-            faces
-                .par_iter()
-                .map(|&(c, a)| {
-                    let d = eye - c;
-                    let len = d.length();
-                    let u = d / len;
-                    let cos = a.dot(u);
-                    if cos <= 0.0 {
-                        return 0.0;
-                    }
-                    // Visible when nothing of the proxy lies between the face and the eye.
-                    let blocked = caster.first_hit(eye, -u, 0.0, len - 1e-3 * len.max(1.0), None).is_some();
-                    if blocked { 0.0 } else { cos }
-                })
-                .sum()
-        };
-        let mut candidates = Vec::new();
-        for turn in [30f64, -30.0] {
-            let a = azimuth0 + turn.to_radians();
-            let dir = DVec2::new(a.cos(), a.sin());
-            // The least distance from the centre's vertical that leaves the footprint.
-            let tx = if dir.x.abs() > 1e-9 { ((hx * dir.x.signum()) - centre.x) / dir.x } else { f64::INFINITY };
-            let ty = if dir.y.abs() > 1e-9 { ((hy * dir.y.signum()) - centre.y) / dir.y } else { f64::INFINITY };
-            let d_min = tx.min(ty).max(0.0).max(1.8 * radius);
-            for extra in [0.0, 100.0, 200.0] {
-                let d = d_min + extra;
-                for elevation in (1..=7).map(|k| (10.0 * k as f64).to_radians()) {
-                    let z = centre.z - d * elevation.tan();
-                    if z >= 20.0 + 0.5 * plate.thickness_mm {
-                        candidates.push(DVec3::new(centre.x + d * dir.x, centre.y + d * dir.y, z));
-                    }
-                }
-            }
-        }
-        let mut best: Option<(f64, DVec3)> = None;
-        for eye in candidates {
-            let s = score(eye);
-            if best.is_none_or(|(b, _)| s > b * (1.0 + 1e-9)) {
-                best = Some((s, eye));
-            }
-        }
-        let Some((_, position)) = best else {
-            return Err(SimError::InvalidValue {
-                field: "ir_camera position".into(),
-                value: format!("proxy centre {centre:?}"),
-                fix: "the proxy must lie farther from the plate for the IR camera to see it".into(),
-            });
-        };
-        let hfov = (2.0 * (radius / (0.85 * (centre - position).length())).atan()).clamp(10f64.to_radians(), 1.2);
-        IrCamera::looking(position, centre, 720, 540, hfov)
+        Ok(IrCamera::with_pinhole(rig::default_ir_camera(proxy, plate)?))
     }
 
     /// The camera a rig file gives ([`rig::IrCameraSpec`]: pose, field of view, resolution,
     /// checked as the rig file is: errors name `ir_camera.*`), noise and exposure as in
     /// [`IrCamera::for_rig`].
     pub fn posed(spec: &rig::IrCameraSpec) -> Result<IrCamera> {
-        spec.validate().map_err(|e| match e {
-            geometry::GeometryError::InvalidValue { field, value, fix } => SimError::InvalidValue { field, value, fix },
-            other => SimError::InvalidValue { field: "ir_camera".into(), value: other.to_string(), fix: String::new() },
-        })?;
-        let [w, h] = spec.resolution;
-        let (position, target) = (DVec3::from_array(spec.position_mm), DVec3::from_array(spec.look_at_mm));
-        IrCamera::looking(position, target, w, h, spec.hfov_deg.to_radians())
+        Ok(IrCamera::with_pinhole(spec.pinhole()?))
     }
 
-    /// The paper's camera (exposure 1 until set, 10 electrons per DN, 1 DN of read noise) at
-    /// `position` looking at `target`, its roll keeping +z (away from the plate) up in the
-    /// image, or +y when it looks along z.
-    fn looking(position: DVec3, target: DVec3, width: usize, height: usize, hfov: f64) -> Result<IrCamera> {
-        let up = if (target - position).normalize_or_zero().z.abs() > 0.9 { DVec3::Y } else { DVec3::Z };
-        let pinhole = Pinhole::looking_at(position, target, up, width, height, hfov)?;
-        Ok(IrCamera { pinhole, exposure: 1.0, electrons_per_dn: 10.0, read_noise_dn: 1.0 })
+    /// The paper's camera (exposure 1 until set, [`base::camera::SIM_ELECTRONS_PER_DN`],
+    /// [`base::camera::SIM_READ_NOISE_DN`]) with `pinhole`'s pose and lens.
+    pub fn with_pinhole(pinhole: Pinhole) -> IrCamera {
+        IrCamera {
+            pinhole,
+            exposure: 1.0,
+            electrons_per_dn: base::camera::SIM_ELECTRONS_PER_DN,
+            read_noise_dn: base::camera::SIM_READ_NOISE_DN,
+        }
     }
 
     /// Check the values.
@@ -268,7 +187,7 @@ impl IrCamera {
         if !(self.read_noise_dn.is_finite() && self.read_noise_dn >= 0.0) {
             return bad("read_noise_dn", self.read_noise_dn, "must be >= 0");
         }
-        if self.pinhole.width * self.pinhole.height > 16_000_000 {
+        if self.pinhole.width * self.pinhole.height > base::limits::MAX_CAMERA_PIXELS {
             return bad("resolution", (self.pinhole.width * self.pinhole.height) as f64, "at most 16 megapixels");
         }
         Ok(())
@@ -478,18 +397,17 @@ impl<'a> IrRig<'a> {
 /// The proxy point each camera pixel sees (pixel centres), with its shading normal facing the
 /// camera.
 fn camera_hits(pin: &Pinhole, proxy: &Mesh, normals: &SmoothNormals) -> Vec<(usize, ProxyPoint, u32)> {
-    let caster = RayCaster::new(proxy);
-    (0..pin.width * pin.height)
-        .into_par_iter()
-        .filter_map(|i| {
-            let p = DVec2::new((i % pin.width) as f64 + 0.5, (i / pin.width) as f64 + 0.5);
-            let u = pin.ray(p);
-            let hit = caster.first_hit(pin.position, u, 0.0, f64::INFINITY, None)?;
-            let q = pin.position + u * hit.t;
-            let flat = proxy.cross(hit.triangle as usize);
-            let n = normals.at(proxy, hit.triangle as usize, q);
-            let n = if flat.dot(u) > 0.0 { -n } else { n };
-            (q.z > 0.0 && n != DVec3::ZERO).then_some((i, ProxyPoint { position: q, normal: n }, hit.triangle))
+    geometry::camera_hits(pin, proxy)
+        .into_iter()
+        .filter_map(|h| {
+            let flat = proxy.cross(h.triangle as usize);
+            let n = normals.at(proxy, h.triangle as usize, h.point);
+            let n = if flat.dot(h.ray) > 0.0 { -n } else { n };
+            (h.point.z > 0.0 && n != DVec3::ZERO).then_some((
+                h.pixel,
+                ProxyPoint { position: h.point, normal: n },
+                h.triangle,
+            ))
         })
         .collect()
 }

@@ -12,22 +12,30 @@
 //! 1. Noise is seeded.
 
 mod error;
-mod experiments;
+pub mod experiments;
 mod hand;
 mod ir;
 mod metrics;
-mod pinhole;
 mod projector;
+mod scene;
 mod viewer;
 
 pub use error::{Result, SimError};
+pub use experiments::ir::{
+    ARM_TURNS_DEG, BACKGROUND_FRAMES, IrExperiment, SegmentStudy, background_exposures, background_frame, clear_pose,
+    ir_experiment,
+};
+pub use experiments::sink::{Image, Sink};
+pub use experiments::touchable::{DetectorReach, Touchable, mean_5x5, spread, touchable_points};
 pub use experiments::{Conditions, Measure, SimRig};
+pub use geometry::Pinhole;
 pub use hand::{
     CONTACT_CLEARANCE_MM, CONTACT_PATCH_RADIUS_MM, FINGER_RISE_DEG, Hand, HandPose, surface_under, two_fingers,
     two_fingers_from,
 };
 pub use ir::{IrCamera, IrFrame, IrLed, IrLeds, IrMaterials, IrRig, SHADING_CREASE_DEG, TouchTruth, edge_sharpness};
 pub use metrics::{Checker, ShadowRetention, ansi_contrast, checker_radiance, shadow_region};
-pub use pinhole::Pinhole;
-pub use projector::{Projector, ProjectorImage, default_viewpoint};
+pub use projector::{Projector, ProjectorImage};
+pub use rig::default_viewpoint;
+pub use scene::prepare_scene;
 pub use viewer::Viewer;

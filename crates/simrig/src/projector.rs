@@ -3,7 +3,10 @@
 use geometry::{Element, Mesh, RayCaster};
 use glam::{DVec2, DVec3};
 
-use crate::{Pinhole, Result, SimError};
+use geometry::Pinhole;
+use rig::default_viewpoint;
+
+use crate::{Result, SimError};
 
 /// What the projector shows: `width x height` values in `[0, 1]` (pixel values, before gamma),
 /// row-major, row 0 at the top.
@@ -134,27 +137,4 @@ impl Projector {
             })
             .collect()
     }
-}
-
-/// Where the default projector stands, and the proxy's centre it looks at: on the proxy's side,
-/// 450 mm from the proxy's centre in the direction the proxy's plate-facing surface faces (kept
-/// on the proxy side: its height is half the proxy centre's).
-pub fn default_viewpoint(proxy: &Mesh) -> Result<(DVec3, DVec3)> {
-    let bb = proxy.aabb().ok_or(SimError::InvalidValue {
-        field: "proxy".into(),
-        value: "empty".into(),
-        fix: "the proxy needs triangles".into(),
-    })?;
-    let c = bb.center();
-    // Area-weighted normal of the faces that look toward the plate (-z).
-    let mut n = DVec3::ZERO;
-    for t in 0..proxy.triangles.len() {
-        let a = proxy.cross(t);
-        if a.z < 0.0 {
-            n += a;
-        }
-    }
-    let side = DVec2::new(n.x, n.y);
-    let side = if side.length() > 1e-9 * n.length().max(1e-300) { side.normalize() } else { DVec2::new(0.0, -1.0) };
-    Ok((DVec3::new(c.x + 450.0 * side.x, c.y + 450.0 * side.y, 0.5 * c.z), c))
 }

@@ -5,7 +5,9 @@ use glam::{DVec2, DVec3};
 use optics::TargetImage;
 use rayon::prelude::*;
 
-use crate::{Pinhole, Result};
+use geometry::Pinhole;
+
+use crate::Result;
 
 /// A viewer camera on the target's side.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -20,7 +22,7 @@ impl Viewer {
     /// with a 40 deg horizontal field of view.
     pub fn for_target(target: &Mesh, width: usize, height: usize) -> Result<Viewer> {
         let proxy = geometry::proxy_of(target);
-        let (p, c) = crate::projector::default_viewpoint(&proxy)?;
+        let (p, c) = rig::default_viewpoint(&proxy)?;
         let (p, c) = (DVec3::new(p.x, p.y, -p.z), DVec3::new(c.x, c.y, -c.z));
         let up = if (c - p).normalize_or_zero().z.abs() > 0.9 { DVec3::Y } else { DVec3::Z };
         Ok(Viewer { pinhole: Pinhole::looking_at(p, c, up, width, height, 40f64.to_radians())? })

@@ -33,16 +33,6 @@ pub enum TouchError {
         /// How to fix it.
         fix: String,
     },
-    /// A segment map does not fit the mesh or cannot be read.
-    #[error("{path}: {reason}; {fix}")]
-    SegmentMap {
-        /// The segment file.
-        path: PathBuf,
-        /// What is wrong.
-        reason: String,
-        /// How to fix it.
-        fix: String,
-    },
     /// TUIO output failed.
     #[error("TUIO to {address}: {reason}")]
     Tuio {

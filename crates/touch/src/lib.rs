@@ -4,8 +4,8 @@
 //!
 //! The crate runs the per-frame edge pipeline on OpenCV ([`Detector`]). It maps camera pixels to
 //! the target's surface in millimetres ([`Mapping`]: a homography for planar targets, a per-pixel
-//! lookup map for curved ones). It names the touched segment of the mesh ([`SegmentMap`]),
-//! tracks touches across frames ([`Tracker`]: stable ids, down / move / up, a 1-euro filter,
+//! lookup map for curved ones), each point with the mesh face it lies on, which names the
+//! touched segment (a `geometry::SegmentMap` in the app). It tracks touches across frames ([`Tracker`]: stable ids, down / move / up, a 1-euro filter,
 //! debounce), and sends them as TUIO 1.1 ([`TuioSender`]).
 //!
 //! Invariants: this crate and the camera backend of `devices` are the only places OpenCV may
@@ -18,7 +18,6 @@ mod detect;
 mod error;
 mod mapping;
 mod noise;
-mod segments;
 mod source;
 mod track;
 mod tuio;
@@ -27,7 +26,6 @@ pub use detect::{Blob, Detector, DetectorConfig, Frame, opencv_components, run_c
 pub use error::{Result, TouchError};
 pub use mapping::{Locator, Mapping, SurfacePoint};
 pub use noise::NoiseModel;
-pub use segments::SegmentMap;
 pub use source::{FrameSource, OwnedFrame};
 pub use track::{OneEuro, TouchEvent, TouchPhase, Tracker, TrackerConfig};
 pub use tuio::{TuioSender, TuioTouch, tuio_bundle};

@@ -5,7 +5,7 @@
 #![allow(clippy::unwrap_used)]
 
 use glam::{DVec2, DVec3};
-use touch::{Detector, DetectorConfig, Frame, Mapping, SegmentMap, TouchError, TouchPhase, Tracker, TrackerConfig};
+use touch::{Detector, DetectorConfig, Frame, Mapping, TouchError, TouchPhase, Tracker, TrackerConfig};
 
 const W: usize = 200;
 const H: usize = 150;
@@ -160,15 +160,6 @@ fn a_lookup_map_interpolates_and_a_segment_map_must_fit_its_mesh() {
     let s = m.map(DVec2::new(1.0, 1.5)).unwrap();
     assert!((s.position - DVec3::new(5.0, 10.0, 5.0)).length() < 1e-9, "{s:?}");
     assert!(matches!(Mapping::lookup(w, h, vec![None; 3]), Err(TouchError::Mapping { .. })));
-    let seg = SegmentMap::new(vec!["body".into(), "ears".into()], vec![0, 1, 1]).unwrap();
-    assert_eq!(seg.name_of(2), Some("ears"));
-    assert!(matches!(SegmentMap::new(vec!["body".into()], vec![0, 3]), Err(TouchError::SegmentMap { .. })));
-    let dir = tempfile::tempdir().unwrap();
-    let p = dir.path().join("seg.json");
-    seg.save(&p).unwrap();
-    assert_eq!(SegmentMap::load(&p, 3).unwrap(), seg);
-    let err = SegmentMap::load(&p, 5).unwrap_err().to_string();
-    assert!(err.contains("seg.json") && err.contains("5"), "{err}");
 }
 
 #[test]

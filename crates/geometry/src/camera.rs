@@ -1,8 +1,11 @@
-//! A pinhole model shared by the projector and the cameras.
+//! The pinhole camera model (shared by projectors and cameras, simulated or real) and the
+//! ray-cast map from a camera's pixels to the surface it sees: what a live touch sensor needs to
+//! turn pixels into millimetres, with no simulation involved.
 
 use glam::{DMat3, DVec2, DVec3};
+use rayon::prelude::*;
 
-use crate::{Result, SimError};
+use crate::{GeometryError, Mesh, RayCaster, Result};
 
 /// A pinhole: intrinsics in pixels and a pose in the plate frame. The camera frame has `x` right,
 /// `y` down, `z` forward; `rotation` maps camera axes to plate axes (its columns are them).
@@ -40,14 +43,14 @@ impl Pinhole {
         let forward = (target - position).normalize_or_zero();
         let right = forward.cross(up).normalize_or_zero();
         if forward == DVec3::ZERO || right == DVec3::ZERO || width == 0 || height == 0 {
-            return Err(SimError::InvalidValue {
+            return Err(GeometryError::InvalidValue {
                 field: "pinhole pose".into(),
                 value: format!("{position:?} -> {target:?}"),
                 fix: "the pinhole must look at a point other than its own position, not along `up`, with a non-empty image".into(),
             });
         }
         if !(hfov_rad > 0.01 && hfov_rad < 3.0) {
-            return Err(SimError::InvalidValue {
+            return Err(GeometryError::InvalidValue {
                 field: "field of view".into(),
                 value: hfov_rad.to_degrees().to_string(),
                 fix: "must lie between 0.6 and 170 degrees".into(),
@@ -95,4 +98,45 @@ impl Pinhole {
     pub fn forward(&self) -> DVec3 {
         self.rotation.col(2)
     }
+}
+
+/// What one camera pixel's centre ray meets first on a mesh.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CameraHit {
+    /// Row-major pixel index.
+    pub pixel: usize,
+    /// The point met (mm, plate frame).
+    pub point: DVec3,
+    /// The mesh face it lies on.
+    pub triangle: u32,
+    /// The ray's unit direction.
+    pub ray: DVec3,
+}
+
+/// For each pixel of `pin` whose centre ray meets `mesh`, the first point it meets (ray cast
+/// with the BVH; in parallel). Pixels that see nothing are left out.
+pub fn camera_hits(pin: &Pinhole, mesh: &Mesh) -> Vec<CameraHit> {
+    let caster = RayCaster::new(mesh);
+    (0..pin.width * pin.height)
+        .into_par_iter()
+        .filter_map(|pixel| {
+            let p = DVec2::new((pixel % pin.width) as f64 + 0.5, (pixel / pin.width) as f64 + 0.5);
+            let ray = pin.ray(p);
+            let hit = caster.first_hit(pin.position, ray, 0.0, f64::INFINITY, None)?;
+            Some(CameraHit { pixel, point: pin.position + ray * hit.t, triangle: hit.triangle, ray })
+        })
+        .collect()
+}
+
+/// A touch camera's pixel-to-surface map: per pixel of `pin` (row-major), the target point whose
+/// image the pixel sees on the proxy (the plate mirrors the proxy point at the pixel's centre,
+/// `(x, y, z) -> (x, y, -z)`) and the face it lies on (the same index in target and proxy), or
+/// `None` where the pixel sees no proxy on the proxy's side of the plate (`z > 0`). Built from
+/// the rig's geometry alone, so a live sensor and the simulated rig share it.
+pub fn surface_map(pin: &Pinhole, proxy: &Mesh) -> Vec<Option<(DVec3, u32)>> {
+    let mut out = vec![None; pin.width * pin.height];
+    for h in camera_hits(pin, proxy).into_iter().filter(|h| h.point.z > 0.0) {
+        out[h.pixel] = Some((DVec3::new(h.point.x, h.point.y, -h.point.z), h.triangle));
+    }
+    out
 }

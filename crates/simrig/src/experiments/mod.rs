@@ -1,6 +1,13 @@
 //! The paper's projection experiments on a simulated rig: Table 1 (peak luminance and ANSI
 //! contrast of a checker for normal projection, the shadowless rig without and with the universal
-//! mask) and the hand (how much light the shadow of a hand keeps).
+//! mask) and the hand (how much light the shadow of a hand keeps), here; the IR experiment
+//! ([`ir`]), where a study may touch ([`touchable`]), and how experiments hand over their images
+//! ([`sink`]) in the submodules. Each returns a report from the `reports` crate, which the apps
+//! write as JSON.
+
+pub mod ir;
+pub mod sink;
+pub mod touchable;
 
 use std::f64::consts::PI;
 

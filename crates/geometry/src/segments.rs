@@ -5,26 +5,34 @@
 
 use std::path::{Path, PathBuf};
 
-use crate::{Result, TouchError};
+use crate::{GeometryError, Result};
 
-/// A label per mesh face.
+/// A label per mesh face. Built only through [`SegmentMap::load`] or [`SegmentMap::new`], which
+/// check it, so every label indexes a segment and there is one per face.
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct SegmentMap {
     /// Number of faces of the mesh it labels.
-    pub faces: usize,
+    faces: usize,
     /// Segment names.
-    pub segments: Vec<String>,
+    segments: Vec<String>,
     /// Per face, an index into `segments`.
-    pub labels: Vec<u32>,
+    labels: Vec<u32>,
 }
 
 impl SegmentMap {
     /// Read and check a segment file against a mesh of `mesh_faces` faces.
     pub fn load(path: &Path, mesh_faces: usize) -> Result<SegmentMap> {
-        let text = std::fs::read_to_string(path).map_err(|e| TouchError::Io { path: path.to_path_buf(), source: e })?;
-        let bad =
-            |reason: String, fix: &str| TouchError::SegmentMap { path: PathBuf::from(path), reason, fix: fix.into() };
+        let text = std::fs::read_to_string(path).map_err(|e| GeometryError::Io {
+            path: path.to_path_buf(),
+            action: "reading",
+            source: e,
+        })?;
+        let bad = |reason: String, fix: &str| GeometryError::SegmentMap {
+            path: PathBuf::from(path),
+            reason,
+            fix: fix.into(),
+        };
         let m: SegmentMap = serde_json::from_str(&text).map_err(|e| {
             bad(e.to_string(), "expected {\"faces\": N, \"segments\": [names], \"labels\": [one per face]}")
         })?;
@@ -54,12 +62,32 @@ impl SegmentMap {
     /// A map built in code (checked like a file).
     pub fn new(segments: Vec<String>, labels: Vec<u32>) -> Result<SegmentMap> {
         let m = SegmentMap { faces: labels.len(), segments, labels };
-        m.check(m.faces).map_err(|(reason, fix)| TouchError::SegmentMap {
+        m.check(m.faces).map_err(|(reason, fix)| GeometryError::SegmentMap {
             path: PathBuf::from("<in memory>"),
             reason,
             fix,
         })?;
         Ok(m)
+    }
+
+    /// The number of faces of the mesh it labels.
+    pub fn faces(&self) -> usize {
+        self.faces
+    }
+
+    /// The segments' names, in label order.
+    pub fn segments(&self) -> &[String] {
+        &self.segments
+    }
+
+    /// The label (an index into [`SegmentMap::segments`]) of face `face`.
+    pub fn label_of(&self, face: u32) -> Option<u32> {
+        self.labels.get(face as usize).copied()
+    }
+
+    /// The label of the segment named `name`.
+    pub fn label_named(&self, name: &str) -> Option<u32> {
+        self.segments.iter().position(|s| s == name).map(|i| i as u32)
     }
 
     /// The name of the segment face `face` belongs to.
@@ -69,7 +97,7 @@ impl SegmentMap {
 
     /// Write it as JSON (atomically).
     pub fn save(&self, path: &Path) -> Result<()> {
-        let bytes = serde_json::to_vec(self).map_err(|e| TouchError::SegmentMap {
+        let bytes = serde_json::to_vec(self).map_err(|e| GeometryError::SegmentMap {
             path: path.to_path_buf(),
             reason: e.to_string(),
             fix: String::new(),

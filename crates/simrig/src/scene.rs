@@ -1,0 +1,30 @@
+//! A rig made ready for the experiments: loaded, placed, its placement checked, and its optics
+//! scene prepared.
+
+use optics::{FluxConfig, PlateOptics, Scene};
+
+use crate::{Result, SimError};
+
+/// Load a rig (a file or a built-in name), place its target, require its placement checks to
+/// pass, and prepare the optics scene with the rig's plate model (or `optics(plate)` when
+/// given).
+pub fn prepare_scene(
+    spec: &str,
+    optics: Option<&dyn Fn(&geometry::Plate) -> PlateOptics>,
+    flux: &FluxConfig,
+) -> Result<(rig::Rig, Scene)> {
+    let rig = rig::Rig::load_or_builtin(spec)?;
+    let placed = rig.place()?;
+    let report = geometry::check_placement(&placed.target, &placed.proxy, &rig.plate, &rig.placement, &rig.checks);
+    report.as_result(&rig.checks).map_err(|e| SimError::Placement { rig: rig.origin.clone(), cause: Box::new(e) })?;
+    let optics = match optics {
+        Some(f) => f(&rig.plate),
+        None => {
+            let (refractive_index, reflectance) = rig.optics.values();
+            PlateOptics { refractive_index, reflectance, ..PlateOptics::paper(&rig.plate) }
+        }
+    };
+    let scene = Scene::new(rig.plate, optics, placed.target, flux)
+        .map_err(|e| SimError::Scene { rig: rig.origin.clone(), cause: Box::new(e) })?;
+    Ok((rig, scene))
+}

@@ -1,0 +1,423 @@
+//! The touch accuracy study of one rig (see the crate's docs).
+
+use std::path::{Path, PathBuf};
+
+use glam::{DVec2, DVec3};
+use optics::{FluxConfig, GatherConfig, Scene};
+use rand::SeedableRng;
+use rand_distr::{Distribution, Normal};
+use reports::{RigTouchEval, SimulatedNoise, StudyBlob, StudyFrames, StudyNoise, StudySample};
+use simrig::{DetectorReach, Hand, HandPose, IrRig, surface_under, touchable_points};
+use touch::{Detector, DetectorConfig, Frame, Mapping, SurfacePoint};
+
+use crate::{Result, StudyError};
+
+/// The study's settings.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TouchEval {
+    /// Touches per target point.
+    pub touches: usize,
+    /// Standard deviation of where the finger lands around the indicated point (mm).
+    pub scatter_mm: f64,
+    /// Plate samples per side of the IR gather.
+    pub plate_samples: usize,
+    /// Seed of the finger scatter and the camera noise.
+    pub seed: u64,
+}
+
+impl Default for TouchEval {
+    fn default() -> Self {
+        Self { touches: 3, scatter_mm: 2.0, plate_samples: 12, seed: 1 }
+    }
+}
+
+/// Where the study writes its example frames and detector stages (under `dir/RIG/`), and
+/// whether every frame (`all_frames`); nowhere with [`Files::none`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct Files {
+    /// The folder, or none.
+    pub dir: Option<PathBuf>,
+    /// Write every frame too, as `RIG/frames/point-K-touch-T.png` and `point-K-hover.png`.
+    pub all_frames: bool,
+}
+
+impl Files {
+    /// Write nothing.
+    pub fn none() -> Files {
+        Files { dir: None, all_frames: false }
+    }
+
+    fn gray(&self, rel: &str, w: usize, h: usize, px: &[u8]) -> Result<()> {
+        if let Some(d) = &self.dir {
+            base::png::write_gray8(&d.join(rel), w, h, px)?;
+        }
+        Ok(())
+    }
+
+    fn stages(&self, rel: &str) -> Result<Option<PathBuf>> {
+        let Some(d) = &self.dir else { return Ok(None) };
+        let p = d.join(rel);
+        std::fs::create_dir_all(&p).map_err(|e| StudyError::InvalidValue {
+            field: "output folder".into(),
+            value: p.display().to_string(),
+            fix: format!("cannot be created ({e}): give a writable --out"),
+        })?;
+        Ok(Some(p))
+    }
+}
+
+fn detect(detector: &mut Detector, frame: Frame<'_>, name: &str, stages: Option<&Path>) -> Result<Vec<touch::Blob>> {
+    Ok(match stages {
+        Some(dir) => detector.detect_debug(frame, name, dir)?,
+        None => detector.detect(frame, name)?,
+    })
+}
+
+/// A planar target: its front face's centre and in-plane axes scaled to its half-size, when all
+/// of the target's faces toward the plate share one normal.
+fn plane_frame(scene: &Scene) -> Option<(DVec3, DVec3, DVec3)> {
+    // Planar: one normal holds at least 90 % of the area facing the plate (a board's thin
+    // sides are the rest).
+    let facing: Vec<_> = scene.target_elements.iter().filter(|e| e.normal.z > 0.2).collect();
+    let total: f64 = facing.iter().map(|e| e.area).sum();
+    let (n, _) = facing
+        .iter()
+        .map(|e| (e.normal, facing.iter().filter(|f| f.normal.dot(e.normal) > 0.9999).map(|f| f.area).sum::<f64>()))
+        .max_by(|a, b| a.1.total_cmp(&b.1))
+        .filter(|(_, a)| *a >= 0.9 * total)?;
+    let front: Vec<_> = facing.into_iter().filter(|e| e.normal.dot(n) > 0.9999).collect();
+    let area: f64 = front.iter().map(|e| e.area).sum();
+    let c = front.iter().map(|e| e.center * e.area).sum::<DVec3>() / area;
+    let e1 = n.cross(DVec3::Y).normalize_or(n.any_orthonormal_vector());
+    let e2 = n.cross(e1);
+    // Half the face's extent along each axis.
+    let half = |e: DVec3| front.iter().map(|el| (el.center - c).dot(e).abs()).fold(0.0, f64::max);
+    Some((c, e1 * half(e1) / 100.0, e2 * half(e2) / 100.0))
+}
+
+/// Plane coordinates (mm) of `p` in the frame of [`plane_frame`].
+fn to_metric_plane(p: DVec3, c: DVec3, e1: DVec3, e2: DVec3) -> DVec3 {
+    DVec3::new((p - c).dot(e1.normalize()), (p - c).dot(e2.normalize()), 0.0)
+}
+
+/// What the detector of `config` ignores, with `extra` pixels more around each point.
+fn reach(config: &DetectorConfig, extra: usize) -> DetectorReach {
+    DetectorReach { clear_px: config.border_px.max(0) as usize + extra, min_background: config.min_background }
+}
+
+/// Points of a curved target (with their normals) for the study, spread out by farthest-point
+/// sampling from the middle point of the [`touchable_points`] of a 4 mm grid that the
+/// projector sees too.
+fn well_seen_points(
+    scene: &Scene,
+    ir: &IrRig,
+    background: &[u8],
+    config: &DetectorConfig,
+    rig: &str,
+) -> Result<Vec<(DVec3, DVec3)>> {
+    let pts: Vec<(DVec3, DVec3)> = touchable_points(scene, ir, background, 4.0, reach(config, 4), 50.0)?
+        .into_iter()
+        .filter(|t| t.projector_sees)
+        .map(|t| (t.point, t.normal))
+        .collect();
+    if pts.len() < 12 {
+        return Err(StudyError::Unsuitable {
+            rig: rig.into(),
+            reason: format!("the camera and the projector see too little of the target ({} points)", pts.len()),
+        });
+    }
+    let chosen = simrig::spread(&pts.iter().map(|p| p.0).collect::<Vec<_>>(), 12);
+    // The test points are the first 8 (the middle one and seven spread out), calibration the
+    // 4 after, in the gaps.
+    Ok(chosen.into_iter().map(|k| pts[k]).collect())
+}
+
+/// The touch accuracy study of rig `spec` (a file or a built-in name) with `settings` and the
+/// detector `config` (its noise model then measured from the background's frames). Offsets
+/// below are in percent of the plane's half-size (the axes of [`plane_frame`] are scaled so):
+/// for the paper's 200 mm square, millimetres.
+pub fn touch_eval(
+    spec: &str,
+    settings: &TouchEval,
+    config: &DetectorConfig,
+    files: &Files,
+    progress: &dyn optics::Progress,
+) -> Result<RigTouchEval> {
+    let args = settings;
+    if !(args.scatter_mm.is_finite() && (0.0..=50.0).contains(&args.scatter_mm)) {
+        return Err(StudyError::InvalidValue {
+            field: "scatter_mm".into(),
+            value: args.scatter_mm.to_string(),
+            fix: "a finger's scatter around the indicated point: 0 to 50 mm".into(),
+        });
+    }
+    if args.touches == 0 {
+        return Err(StudyError::InvalidValue {
+            field: "touches".into(),
+            value: "0".into(),
+            fix: "at least 1 touch a point".into(),
+        });
+    }
+    let flux = FluxConfig { element_mm: 8.0, ..FluxConfig::default() };
+    let (rig, scene) = simrig::prepare_scene(spec, None, &flux)?;
+    let gather = GatherConfig { plate_samples: args.plate_samples, seed: args.seed, ..Default::default() };
+    let mut ir = IrRig::with_camera(&scene, rig.ir_camera.as_ref(), gather)?;
+    let background = ir.radiance(None, &())?;
+    ir.auto_exposure(&background, 200.0);
+    let (w, h) = (ir.camera.pinhole.width, ir.camera.pinhole.height);
+    // The background, and the camera's noise measured from its frames, as at setup (the
+    // detector's noise model then holds its false-alarm rate: touch::DetectorConfig).
+    let exposures = simrig::background_exposures(&ir, &background, args.seed);
+    let views: Vec<Frame<'_>> = exposures.iter().map(|p| Frame { width: w, height: h, pixels: p }).collect();
+    let noise = touch::NoiseModel::fit("background frames", &views)?;
+    let bg = touch::OwnedFrame::mean("background", &views)?.pixels;
+    let config = &noise.apply(*config);
+    let name = rig.name.clone();
+    files.gray(&format!("{name}/background.png"), w, h, &bg)?;
+    let mut detector = Detector::new(*config, w, h, Some(Frame { width: w, height: h, pixels: &bg }))?;
+    // Pixel -> surface.
+    let plane = plane_frame(&scene);
+    let mapping = match plane {
+        Some((c, e1, e2)) => {
+            let mut pairs = Vec::new();
+            for j in 0..5 {
+                for i in 0..5 {
+                    let p = c + e1 * (-80.0 + 40.0 * i as f64) + e2 * (-80.0 + 40.0 * j as f64);
+                    let q = DVec3::new(p.x, p.y, -p.z);
+                    if let Some(px) = ir.camera.pinhole.project(q).filter(|px| ir.camera.pinhole.inside(*px)) {
+                        let m = to_metric_plane(p, c, e1, e2);
+                        pairs.push((px, DVec2::new(m.x, m.y)));
+                    }
+                }
+            }
+            Mapping::homography(&pairs)?
+        }
+        None => Mapping::lookup(
+            w,
+            h,
+            ir.surface_map()
+                .into_iter()
+                .map(|s| s.map(|(p, face)| SurfacePoint { position: p, face: Some(face) }))
+                .collect(),
+        )?,
+    };
+    detector.scale_to_surface(&mapping.footprint_mm(w, h))?;
+    // Where the error is measured: in the plane's 2-D coordinates or in 3-D.
+    let to_metric = |p: DVec3| -> DVec3 {
+        match plane {
+            Some((c, e1, e2)) => to_metric_plane(p, c, e1, e2),
+            None => p,
+        }
+    };
+    // The indicated points: on a curved target, 8 test points then 4 calibration points spread
+    // over what the camera and the projector both see well.
+    let curved_points =
+        if plane.is_none() { well_seen_points(&scene, &ir, &bg, config, &rig.name)? } else { Vec::new() };
+    let targets: Vec<(DVec3, DVec3)> = match plane {
+        Some((pc, e1, e2)) => {
+            let mut v = Vec::new();
+            for j in [-1.0, 0.0, 1.0] {
+                for i in [-1.0, 0.0, 1.0] {
+                    let p = pc + e1 * (50.0 * i) + e2 * (50.0 * j);
+                    v.extend(surface_under(&scene, p.x, p.y));
+                }
+            }
+            v
+        }
+        None => curved_points.iter().copied().take(8).collect(),
+    };
+    if targets.is_empty() {
+        return Err(StudyError::Unsuitable {
+            rig: rig.name,
+            reason: "no target point lies under the plate's view".into(),
+        });
+    }
+    // Calibration: four touches, exactly on known points away from the test points, measure the
+    // shift from the edge blob to the contact.
+    let calib: Vec<(DVec3, DVec3)> = match plane {
+        Some((pc, e1, e2)) => [(-1.0, -1.0), (1.0, -1.0), (-1.0, 1.0), (1.0, 1.0)]
+            .iter()
+            .filter_map(|&(i, j)| {
+                let p = pc + e1 * (25.0 * i) + e2 * (25.0 * j);
+                surface_under(&scene, p.x, p.y)
+            })
+            .collect(),
+        None => curved_points.iter().copied().skip(8).take(4).collect(),
+    };
+    let (mut pairs, mut px_shift) = (Vec::new(), Vec::new());
+    for (k, &(p, n)) in calib.iter().enumerate() {
+        let hand = Hand::pointing(p, n, -DVec3::Y, HandPose::Touching);
+        let (frame, _) = ir.frame(Some(&hand), base::seed::calibration_touch(args.seed, k as u64), &())?;
+        let fr = Frame { width: w, height: h, pixels: &frame.pixels };
+        let blobs = if k == 0 {
+            let stages = files.stages(&format!("{name}/stages-calibration"))?;
+            files.gray(&format!("{name}/calibration.png"), w, h, &frame.pixels)?;
+            detect(&mut detector, fr, "calibration 0", stages.as_deref())?
+        } else {
+            detector.detect(fr, &format!("calibration {k}"))?
+        };
+        if let Some(truth) = frame.truth.first().and_then(|t| t.pixel)
+            && let Some(b) = blobs
+                .iter()
+                .filter(|b| (b.centroid - truth).length() < 60.0)
+                .min_by(|a, b| (a.centroid - truth).length().total_cmp(&(b.centroid - truth).length()))
+        {
+            pairs.push((b.centroid, to_metric(p)));
+            px_shift.push(truth - b.centroid);
+        }
+    }
+    let locator = touch::Locator::calibrate(mapping, &pairs).map_err(|e| StudyError::Unsuitable {
+        rig: rig.name.clone(),
+        reason: format!("no calibration touch was detected ({e})"),
+    })?;
+    // The same shift in pixels, for the error in camera pixels.
+    let offset_px = px_shift.iter().sum::<DVec2>() / px_shift.len().max(1) as f64;
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(args.seed);
+    let scatter = Normal::new(0.0, args.scatter_mm).map_err(|e| StudyError::InvalidValue {
+        field: "scatter_mm".into(),
+        value: args.scatter_mm.to_string(),
+        fix: e.to_string(),
+    })?;
+    let (mut err_mm, mut err_px, mut err_ind) = (Vec::new(), Vec::new(), Vec::new());
+    let (mut touches, mut found, mut hovers, mut false_pos) = (0usize, 0usize, 0usize, 0usize);
+    let mut false_touches = 0usize;
+    let mut frame_index = 0;
+    // Every frame's outcome, for the JSON.
+    let mut samples = Vec::new();
+    progress.start((targets.len() * (args.touches + 1)) as u64);
+    for (k, &(indicated, n)) in targets.iter().enumerate() {
+        for t in 0..=args.touches {
+            let hover = t == args.touches;
+            let contact = if hover {
+                indicated
+            } else {
+                let e1 = n.any_orthonormal_vector();
+                let e2 = n.cross(e1);
+                let p = indicated + e1 * scatter.sample(&mut rng) + e2 * scatter.sample(&mut rng);
+                surface_under(&scene, p.x, p.y).map_or(indicated, |s| s.0)
+            };
+            let normal = surface_under(&scene, contact.x, contact.y).map_or(n, |s| s.1);
+            let pose = if hover { HandPose::Hovering(10.0) } else { HandPose::Touching };
+            let hand = Hand::pointing(contact, normal, -DVec3::Y, pose);
+            frame_index += 1;
+            let (frame, _) = ir.frame(Some(&hand), base::seed::study_touch(args.seed, frame_index), &())?;
+            let fr = Frame { width: w, height: h, pixels: &frame.pixels };
+            let blobs = if k == 0 && t == 0 {
+                let stages = files.stages(&format!("{name}/stages"))?;
+                files.gray(&format!("{name}/touch.png"), w, h, &frame.pixels)?;
+                detect(&mut detector, fr, "touch", stages.as_deref())?
+            } else {
+                if k == 0 && hover {
+                    files.gray(&format!("{name}/hover.png"), w, h, &frame.pixels)?;
+                }
+                detector.detect(fr, &format!("point {k} touch {t}"))?
+            };
+            if files.all_frames {
+                let file = if hover { format!("point-{k}-hover.png") } else { format!("point-{k}-touch-{t}.png") };
+                files.gray(&format!("{name}/frames/{file}"), w, h, &frame.pixels)?;
+            }
+            progress.advance(1);
+            let truth_px = frame.truth.first().and_then(|t| t.pixel);
+            let mut sample = StudySample {
+                point: k,
+                hover,
+                indicated_mm: indicated.to_array(),
+                contact_mm: contact.to_array(),
+                truth_px: truth_px.map(|p| p.to_array()),
+                blobs: blobs
+                    .iter()
+                    .map(|b| StudyBlob {
+                        centroid_px: b.centroid.to_array(),
+                        area_px: i64::from(b.area),
+                        peak_edge: f64::from(b.peak_edge),
+                        elongation: f64::from(b.elongation),
+                        traced_elongation: f64::from(b.traced_elongation),
+                    })
+                    .collect(),
+                error_mm: None,
+                error_px: None,
+            };
+            if hover {
+                hovers += 1;
+                false_pos += usize::from(!blobs.is_empty());
+                samples.push(sample);
+                continue;
+            }
+            touches += 1;
+            // Every blob but the one matched to the touch (below) is a false touch.
+            let extra = blobs.len();
+            let Some(truth_px) = truth_px else {
+                false_touches += extra;
+                samples.push(sample);
+                continue;
+            };
+            // The touch is the blob whose located point (shifted by the calibrated offset)
+            // lies nearest the truth, within a finger's reach: the edge blob sits some 20 px
+            // from the contact, so the blob nearest the contact can be a piece of the finger's
+            // side. The others count as false touches. (With several blobs, the error is so
+            // the best one's.)
+            let located = |b: &touch::Blob| (b.centroid + offset_px - truth_px).length();
+            let Some(b) = blobs.iter().filter(|b| located(b) < 60.0).min_by(|a, b| located(a).total_cmp(&located(b)))
+            else {
+                false_touches += extra;
+                samples.push(sample);
+                continue;
+            };
+            false_touches += extra - 1;
+            let Some(est) = locator.locate(b.centroid) else {
+                samples.push(sample);
+                continue;
+            };
+            found += 1;
+            err_px.push((b.centroid + offset_px - truth_px).length());
+            err_mm.push((est.position - to_metric(contact)).length());
+            err_ind.push((est.position - to_metric(indicated)).length());
+            sample.error_mm = err_mm.last().copied();
+            sample.error_px = err_px.last().copied();
+            samples.push(sample);
+        }
+    }
+    let stats = |v: &[f64]| -> (f64, f64) {
+        let n = v.len().max(1) as f64;
+        let m = v.iter().sum::<f64>() / n;
+        (m, (v.iter().map(|x| (x - m).powi(2)).sum::<f64>() / (n - 1.0).max(1.0)).sqrt())
+    };
+    let (mm, sm) = stats(&err_mm);
+    let (mp, sp) = stats(&err_px);
+    let (mi, si) = stats(&err_ind);
+    Ok(RigTouchEval {
+        rig: rig.name.clone(),
+        camera_position_mm: ir.camera.pinhole.position.to_array(),
+        mapping: if plane.is_some() { "homography" } else { "lookup map" }.into(),
+        camera_noise: StudyNoise {
+            fitted: serde_json::to_value(noise).unwrap_or_default(),
+            simulated: SimulatedNoise {
+                electrons_per_dn: ir.camera.electrons_per_dn,
+                read_dn: ir.camera.read_noise_dn,
+            },
+        },
+        calibration_touches: pairs.len(),
+        calibrated_offset_mm: locator.offset_mm.to_array(),
+        calibrated_tangent_offset_mm: locator.tangent_offset_mm.map(|d| d.to_array()),
+        points: targets.len(),
+        touches,
+        detected: found,
+        hovers,
+        mean_error_mm: mm,
+        sd_error_mm: sm,
+        mean_error_px: mp,
+        sd_error_px: sp,
+        mean_error_to_indicated_mm: mi,
+        sd_error_to_indicated_mm: si,
+        recall: found as f64 / touches.max(1) as f64,
+        false_touches_per_frame: false_touches as f64 / touches.max(1) as f64,
+        hover_false_positive_rate: false_pos as f64 / hovers.max(1) as f64,
+        frames: StudyFrames {
+            background: format!("{name}/background.png"),
+            touch: format!("{name}/touch.png"),
+            hover: format!("{name}/hover.png"),
+            stages: format!("{name}/stages"),
+        },
+        samples,
+    })
+}
