@@ -29,6 +29,9 @@ pub enum SimError {
         /// What to change.
         fix: String,
     },
+    /// The mask.
+    #[error(transparent)]
+    Mask(#[from] mask::MaskError),
     /// The rig file.
     #[error(transparent)]
     Rig(#[from] rig::RigError),

@@ -21,6 +21,10 @@ mod scene;
 mod viewer;
 
 pub use error::{Result, SimError};
+pub use experiments::appearance::{appearance_experiment, psf_experiment};
+pub use experiments::figures::{
+    Fig9Masks, RatioMap, fig6_experiment, fig8_experiment, fig9_experiment, hand_experiment, table1_experiment,
+};
 pub use experiments::ir::{
     ARM_TURNS_DEG, BACKGROUND_FRAMES, IrExperiment, SegmentStudy, background_exposures, background_frame, clear_pose,
     ir_experiment,

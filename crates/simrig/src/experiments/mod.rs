@@ -5,6 +5,9 @@
 //! ([`sink`]) in the submodules. Each returns a report from the `reports` crate, which the apps
 //! write as JSON.
 
+pub mod appearance;
+pub mod figures;
+mod images;
 pub mod ir;
 pub mod sink;
 pub mod touchable;
