@@ -58,6 +58,10 @@ struct Args {
     /// DIR/<frame name>/; slower, for tuning the detector (latency is then not representative).
     #[arg(long, value_name = "DIR")]
     debug: Option<PathBuf>,
+    /// Print each event, and the run's summary at the end, as one JSON object a line
+    /// (`reports::TouchLine`) instead of text: for programs that read the events.
+    #[arg(long)]
+    json: bool,
 }
 
 fn main() -> ExitCode {
@@ -205,6 +209,22 @@ fn run(args: &Args) -> Result<ExitCode> {
         latency.push(t0.elapsed().as_secs_f64() * 1e3);
         for e in events {
             let s = surface(e.position);
+            if args.json {
+                let line = reports::TouchLine::Event(reports::TouchEvent {
+                    frame: frame.name.clone(),
+                    phase: match e.phase {
+                        touch::TouchPhase::Down => reports::TouchPhase::Down,
+                        touch::TouchPhase::Move => reports::TouchPhase::Move,
+                        touch::TouchPhase::Up => reports::TouchPhase::Up,
+                    },
+                    id: e.id,
+                    pixel: e.position.to_array(),
+                    surface_mm: s.map(|s| s.position.to_array()),
+                    segment: segment_of(s).map(str::to_owned),
+                });
+                println!("{}", serde_json::to_string(&line)?);
+                continue;
+            }
             let mm = s.map_or(String::new(), |s| {
                 format!(" -> ({:.1}, {:.1}, {:.1}) mm", s.position.x, s.position.y, s.position.z)
             });
@@ -217,8 +237,14 @@ fn run(args: &Args) -> Result<ExitCode> {
     }
     latency.sort_by(f64::total_cmp);
     let median = latency.get(latency.len() / 2).copied().unwrap_or(f64::NAN);
-    println!(
-        "{frames} frames, {failed} failed; frame to event latency {median:.2} ms median (detection, tracking, TUIO)"
-    );
+    if args.json {
+        let summary =
+            reports::TouchLine::Summary(reports::TouchRunSummary { frames, failed, median_latency_ms: median });
+        println!("{}", serde_json::to_string(&summary)?);
+    } else {
+        println!(
+            "{frames} frames, {failed} failed; frame to event latency {median:.2} ms median (detection, tracking, TUIO)"
+        );
+    }
     Ok(if failed > 0 { ExitCode::from(3) } else { ExitCode::SUCCESS })
 }

@@ -160,3 +160,42 @@ fn the_cameras_noise_is_measured_from_the_background_frames() {
     assert_eq!(o.status.code(), Some(1));
     assert!(String::from_utf8_lossy(&o.stderr).contains("--background-frames 4"));
 }
+
+#[test]
+fn with_json_each_event_and_the_summary_is_a_typed_line() {
+    let dir = tempfile::tempdir().unwrap();
+    let (w, h) = (160u32, 120u32);
+    let bg = vec![200u8; (w * h) as usize];
+    // A dark disc of radius 20 px centred at (60, 50): a sharp-edged "touch".
+    let touch: Vec<u8> = (0..w * h)
+        .map(|i| if ((i % w) as f64 - 60.0).hypot((i / w) as f64 - 50.0) < 20.0 { 100 } else { 200 })
+        .collect();
+    write_gray(&dir.path().join("000.png"), w, h, &bg, png::BitDepth::Eight);
+    for k in 1..=4 {
+        write_gray(&dir.path().join(format!("00{k}.png")), w, h, &touch, png::BitDepth::Eight);
+    }
+    let o = Command::new(env!("CARGO_BIN_EXE_shadowless-touch"))
+        .arg("--frames")
+        .arg(dir.path())
+        .arg("--json")
+        .output()
+        .unwrap();
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    assert!(o.status.success(), "{stdout}{}", String::from_utf8_lossy(&o.stderr));
+    let lines: Vec<reports::TouchLine> =
+        stdout.lines().map(|l| serde_json::from_str(l).unwrap_or_else(|e| panic!("{l}: {e}"))).collect();
+    let downs: Vec<&reports::TouchEvent> = lines
+        .iter()
+        .filter_map(|l| match l {
+            reports::TouchLine::Event(e) if e.phase == reports::TouchPhase::Down => Some(e),
+            _ => None,
+        })
+        .collect();
+    assert_eq!(downs.len(), 1, "{stdout}");
+    // The disc's edge is symmetric about its centre, so the edge blob's centroid is the centre.
+    let [x, y] = downs[0].pixel;
+    assert!((x - 60.0).abs() < 1.5 && (y - 50.0).abs() < 1.5, "{:?}", downs[0]);
+    assert_eq!((downs[0].surface_mm.as_ref(), downs[0].segment.as_ref()), (None, None), "no --rig: pixels only");
+    let Some(reports::TouchLine::Summary(s)) = lines.last() else { panic!("no summary last: {stdout}") };
+    assert_eq!((s.frames, s.failed), (4, 0), "the first frame is the background");
+}
