@@ -1,0 +1,342 @@
+//! `cargo xtask demo`: the main job on the built-in bunny rig, step by step (the proxy, the mask,
+//! a hand over the bunny, the IR camera's frames, the touch study on its ears), written to
+//! target/demo/ with a summary of each step.
+
+use std::path::Path;
+use std::process::Command;
+
+use anyhow::{Context, Result, bail};
+
+use crate::ci::{SYSTEM_PACKAGES, ensure_system_packages};
+use crate::util::{cargo, read_json, run};
+
+/// Build the binaries, then run each step into `<root>/target/demo/`.
+pub fn demo(root: &Path) -> Result<()> {
+    ensure_system_packages(SYSTEM_PACKAGES)?;
+    run(cargo().args(["build", "--release", "--package", "shadowless", "--package", "shadowless-touch-app"]))?;
+    let exe = root.join("target/release/shadowless");
+    let touch_app = root.join("target/release/shadowless-touch");
+    let out = root.join("target/demo");
+    proxy_step(&exe, &out)?;
+    mask_step(&exe, &out)?;
+    hand_step(&exe, &out)?;
+    ir_step(&exe, &out)?;
+    ear_study(root, &exe, &touch_app, &out)
+}
+
+/// The bunny's proxy, to print, and its placement report.
+fn proxy_step(exe: &Path, out: &Path) -> Result<()> {
+    let bunny = out.join("bunny");
+    run(Command::new(exe).args(["proxy", "--rig", "paper-bunny", "--out"]).arg(&bunny))?;
+    let report = read_json(&bunny.join("placement.json"))?;
+    println!();
+    println!("demo: the built-in bunny rig (paper-bunny)");
+    println!(
+        "  proxy to print: {} ({} triangles, {:.0} mm^3)",
+        bunny.join("proxy.stl").display(),
+        report["proxy"]["triangles"],
+        report["proxy"]["volume_mm3"].as_f64().unwrap_or(f64::NAN)
+    );
+    println!(
+        "  placement report: {} (all checks passed: {})",
+        bunny.join("placement.json").display(),
+        report["passed"]
+    );
+    Ok(())
+}
+
+/// The universal stray-light mask, to print.
+fn mask_step(exe: &Path, out: &Path) -> Result<()> {
+    let mask_dir = out.join("bunny-mask");
+    run(Command::new(exe).args(["mask", "--rig", "paper-bunny", "--out"]).arg(&mask_dir))?;
+    let m = read_json(&mask_dir.join("mask.json"))?;
+    println!(
+        "  universal mask: lambda* = {:.2}, E = {:.4}, covers {:.1} % of the holes",
+        m["lambda"].as_f64().unwrap_or(f64::NAN),
+        m["energy"].as_f64().unwrap_or(f64::NAN),
+        100.0 * m["covered_fraction"].as_f64().unwrap_or(f64::NAN)
+    );
+    println!(
+        "    print at 100 %: {} ({} sheets)",
+        mask_dir.join("mask-print.pdf").display(),
+        m["print"]["pdf"]["sheets"].as_array().map_or(0, |a| a.len())
+    );
+    println!("    600 dpi raster: {}", mask_dir.join("mask-600dpi.png").display());
+    println!(
+        "    ratio map: {}, E(lambda): {}",
+        mask_dir.join("rho.png").display(),
+        mask_dir.join("energy.svg").display()
+    );
+    Ok(())
+}
+
+/// What the bunny shows with a hand over it.
+fn hand_step(exe: &Path, out: &Path) -> Result<()> {
+    let hand_dir = out.join("bunny-hand");
+    // Coarser than the defaults (4 mm elements, nodes every 8 holes: about 30 s instead of 3 min).
+    run(Command::new(exe)
+        .args([
+            "simulate",
+            "--rig",
+            "paper-bunny",
+            "--experiment",
+            "hand",
+            "--element-mm",
+            "4",
+            "--node-stride",
+            "8",
+            "--out",
+        ])
+        .arg(&hand_dir))?;
+    let h = read_json(&hand_dir.join("hand.json"))?;
+    println!(
+        "  hand over the bunny: light kept in its shadow: normal projection {:.3}, shadowless {:.3}, with the mask {:.3}",
+        h["shadow_retention"]["normal"].as_f64().unwrap_or(f64::NAN),
+        h["shadow_retention"]["no_mask"].as_f64().unwrap_or(f64::NAN),
+        h["shadow_retention"]["mask"].as_f64().unwrap_or(f64::NAN)
+    );
+    println!("    images: {}", hand_dir.join("hand-{normal,no_mask,mask}.png").display());
+    Ok(())
+}
+
+/// What the IR camera sees of a two-finger touch and a hover.
+fn ir_step(exe: &Path, out: &Path) -> Result<()> {
+    let ir_dir = out.join("bunny-ir");
+    run(Command::new(exe).args(["simulate", "--rig", "paper-bunny", "--experiment", "ir", "--out"]).arg(&ir_dir))?;
+    let ir = read_json(&ir_dir.join("ir.json"))?;
+    let truth = &ir["frames"][0]["truth"];
+    println!(
+        "  IR frames of a two-finger touch and a hover on the bunny: {} (truth in ir.json: touched at {} and {} mm)",
+        ir_dir.join("ir-{touch,hover}.png").display(),
+        truth[0]["target_mm"],
+        truth[1]["target_mm"]
+    );
+    Ok(())
+}
+
+/// Touches on the bunny's ears, seen by a second IR camera aimed at them (the bunny-ears rig: the
+/// paper-bunny rig with that camera; the default one, framing the whole bunny, finds none there),
+/// and the touch sensor on those frames with its detector settings. Fails on a false touch, a
+/// hover taken for a touch, a misnamed segment, or no touch found.
+fn ear_study(root: &Path, exe: &Path, touch_app: &Path, out: &Path) -> Result<()> {
+    let segments = root.join("fixtures/segments/bunny.json");
+    let ears_dir = out.join("bunny-ears-ir");
+    run(Command::new(exe)
+        .args(["simulate", "--rig", "bunny-ears", "--experiment", "ir", "--touch-segment", "ears", "--segments"])
+        .arg(&segments)
+        .arg("--out")
+        .arg(&ears_dir))?;
+    let ir = read_json(&ears_dir.join("ir.json"))?;
+    let o = Command::new(touch_app)
+        .arg("--frames")
+        .arg(ears_dir.join("ir-segment"))
+        .args(["--rig", "bunny-ears", "--segments"])
+        .arg(&segments)
+        .arg("--detector")
+        .arg(root.join("fixtures/detectors/bunny-ears.toml"))
+        .output()
+        .context("running shadowless-touch")?;
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    if !o.status.success() {
+        bail!("shadowless-touch failed: {stdout}{}", String::from_utf8_lossy(&o.stderr));
+    }
+    let study = Study::from_ir(&ir)?;
+    let score = score_reports(&study, &stdout);
+    print_score(&study, &score);
+    judge(&study, &score)
+}
+
+/// The touches of the ear study, as ir.json's `segment_touch` gives them.
+struct Study {
+    /// The segment touched.
+    segment: String,
+    /// Each touch, in order.
+    touches: Vec<StudyTouch>,
+    /// Reports this near a touched point (mm) count as near it, not as false touches.
+    apart_mm: f64,
+    /// How high the hand hovers after each touch (mm).
+    hover_mm: f64,
+}
+
+/// One touch of the ear study, and the hover of the same hand after it.
+struct StudyTouch {
+    /// The frames (file names) in which the finger touches.
+    frames: Vec<String>,
+    /// The frames in which the same hand hovers.
+    hover_frames: Vec<String>,
+    /// The touched point on the target (mm).
+    point_mm: [f64; 3],
+}
+
+impl Study {
+    /// ir.json's `segment_touch`: the only place the ear study reads ir.json.
+    fn from_ir(ir: &serde_json::Value) -> Result<Self> {
+        let seg = &ir["segment_touch"];
+        let segment = seg["segment"].as_str().context("ir.json: segment_touch.segment is missing")?.to_string();
+        let touches = seg["touches"].as_array().cloned().unwrap_or_default();
+        if touches.is_empty() {
+            bail!("ir.json: segment_touch.touches is empty or missing");
+        }
+        let names = |v: &serde_json::Value| -> Vec<String> {
+            v.as_array().into_iter().flatten().filter_map(|f| f.as_str().map(str::to_string)).collect()
+        };
+        let touches = touches
+            .iter()
+            .map(|t| {
+                let p = &t["truth"][0]["target_mm"];
+                StudyTouch {
+                    frames: names(&t["frames"]),
+                    hover_frames: names(&t["hover_frames"]),
+                    point_mm: [0, 1, 2].map(|i| p[i].as_f64().unwrap_or(f64::NAN)),
+                }
+            })
+            .collect();
+        let apart_mm = seg["apart_mm"].as_f64().context("ir.json: segment_touch.apart_mm is missing")?;
+        let hover_mm = seg["hover_mm"].as_f64().context("ir.json: segment_touch.hover_mm is missing")?;
+        Ok(Self { segment, touches, apart_mm, hover_mm })
+    }
+
+    /// The touch (or, `true`, the hover of the same hand) whose frames `frame` is one of, and the
+    /// touched point.
+    fn truth_of(&self, frame: &str) -> Option<(usize, [f64; 3], bool)> {
+        self.touches.iter().enumerate().find_map(|(k, t)| {
+            let hover = t.hover_frames.iter().any(|f| f == frame);
+            (hover || t.frames.iter().any(|f| f == frame)).then_some((k, t.point_mm, hover))
+        })
+    }
+}
+
+/// The reports of shadowless-touch, sorted against the study's touches.
+struct Score {
+    /// Per touch: the first report that found it (distance in mm, segment named).
+    found: Vec<Option<(f64, String)>>,
+    /// Reports near a touch but not on it, or in a touch's frames and not placed.
+    near: Vec<String>,
+    /// Reports where nothing touches.
+    false_touches: Vec<String>,
+    /// Reports of a touch named as another segment.
+    misnamed: Vec<String>,
+    /// Hovers reported as touches: the touch's index and the report.
+    hovers: Vec<(usize, String)>,
+    /// Reports within this distance (mm) of the touched point found it.
+    touch_mm: f64,
+}
+
+/// Each Down against the touch whose frames it came in (ir.json's segment_touch), by the distance
+/// on the surface (the reported point in mm against the touched one).
+fn score_reports(study: &Study, stdout: &str) -> Score {
+    let numbers = |text: &str| -> Vec<f64> { text.split(',').filter_map(|v| v.trim().parse().ok()).collect() };
+    // shadowless-touch runs without a calibrated shift (touch::Locator::new), so its point is
+    // the edge blob's, beside the contact. A report within the fingertip's radius (8 mm) of
+    // the touched point is that touch; within the study's `apart_mm` (15 mm, about twice the
+    // paper's mean error on the plane, 7.6 mm), near it; one the map cannot place, in a
+    // touch's frames, unplaced. In a hover's frames, a report within `apart_mm` of the point
+    // under the finger is the hover taken for a touch. Any other, or one while nothing
+    // touches, is a false touch.
+    let touch_mm = 8.0;
+    let near_mm = study.apart_mm;
+    let name = study.segment.as_str();
+    let mut found: Vec<Option<(f64, String)>> = vec![None; study.touches.len()];
+    let (mut near, mut false_touches, mut misnamed) = (Vec::new(), Vec::new(), Vec::new());
+    let mut hovers: Vec<(usize, String)> = Vec::new();
+    for l in stdout.lines().filter(|l| l.contains(": Down id ")) {
+        // "DIR/NNNN.png: Down id N at (x, y) px -> (x, y, z) mm, segment S"
+        let frame = l.split(": Down").next().and_then(|p| Path::new(p).file_name()).and_then(|f| f.to_str());
+        let mm = numbers(l.split(" -> (").nth(1).and_then(|r| r.split(") mm").next()).unwrap_or(""));
+        let segment = l.split(", segment ").nth(1).unwrap_or("none").to_string();
+        let Some((k, t, hover)) = frame.and_then(|f| study.truth_of(f)) else {
+            false_touches.push(l.to_string());
+            continue;
+        };
+        let [x, y, z] = mm[..] else {
+            if hover {
+                hovers.push((k, format!("hover {}: {l} [not placed on the surface]", k + 1)));
+            } else {
+                near.push(format!("touch {}: {l} [not placed on the surface]", k + 1));
+            }
+            continue;
+        };
+        let d = ((x - t[0]).powi(2) + (y - t[1]).powi(2) + (z - t[2]).powi(2)).sqrt();
+        if hover {
+            if d <= near_mm {
+                hovers.push((k, format!("hover {}: {l} [{d:.1} mm from the point under the finger]", k + 1)));
+            } else {
+                false_touches.push(l.to_string());
+            }
+            continue;
+        }
+        if d <= near_mm && segment != name {
+            misnamed.push(l.to_string());
+        }
+        if d <= touch_mm {
+            found[k].get_or_insert((d, segment));
+        } else if d <= near_mm {
+            near.push(format!("touch {}: {l} [{d:.1} mm from the touched point]", k + 1));
+        } else {
+            false_touches.push(l.to_string());
+        }
+    }
+    Score { found, near, false_touches, misnamed, hovers, touch_mm }
+}
+
+/// What was found, what was near, and the summary line.
+fn print_score(study: &Study, score: &Score) {
+    let (name, touches, found) = (&study.segment, &study.touches, &score.found);
+    let hits = found.iter().flatten().count();
+    println!("  {} touches spread over the bunny's {name}, as shadowless-touch reports them:", touches.len());
+    for (k, (d, s)) in found.iter().enumerate().filter_map(|(k, f)| f.as_ref().map(|f| (k, f))) {
+        println!("    touch {}: found {d:.1} mm from the touched point, segment {s}", k + 1);
+    }
+    let missed: Vec<String> = (0..found.len()).filter(|&k| found[k].is_none()).map(|k| (k + 1).to_string()).collect();
+    if !missed.is_empty() {
+        println!("    not found: touch {}", missed.join(", "));
+    }
+    for l in &score.near {
+        println!("    near, not on it: {l}");
+    }
+    let (touch_mm, near_mm, hover_mm) = (score.touch_mm, study.apart_mm, study.hover_mm);
+    println!(
+        "  {name}: {hits} of {} touches found within {touch_mm} mm; {} more report(s) within {near_mm} mm; {} false touch(es); \
+         {} of {} hovers {hover_mm} mm up reported as touches",
+        touches.len(),
+        score.near.len(),
+        score.false_touches.len(),
+        score.hovers.iter().map(|h| h.0).collect::<std::collections::BTreeSet<_>>().len(),
+        touches.iter().filter(|t| !t.hover_frames.is_empty()).count()
+    );
+    if hits < touches.len() {
+        println!(
+            "  Known limit (issue #5): near most contacts on the bunny's ears the sharp edge that the detector needs is \
+             missing, even for a camera aimed at them; see \"Where it cannot work\" in the touch crate's detect.rs"
+        );
+    }
+}
+
+/// Fail on no touch found, a false touch, a hover taken for a touch, or a misnamed segment.
+fn judge(study: &Study, score: &Score) -> Result<()> {
+    let name = &study.segment;
+    // One touch of the 12 is found, near the detector's threshold (found in some of its frames,
+    // not in others): a change of OpenCV build or platform may tip it. That fails here, to be
+    // looked at, rather than passing unseen.
+    if score.found.iter().flatten().count() == 0 {
+        bail!(
+            "no touch on the bunny's {name} was found (the demo found one before: a regression, or the one touch \
+               near the threshold tipped; see \"Where it cannot work\" in the touch crate's detect.rs)"
+        );
+    }
+    if !score.false_touches.is_empty() {
+        bail!(
+            "shadowless-touch reported {} touch(es) where there is none:\n{}",
+            score.false_touches.len(),
+            score.false_touches.join("\n")
+        );
+    }
+    if !score.hovers.is_empty() {
+        let lines: Vec<&str> = score.hovers.iter().map(|h| h.1.as_str()).collect();
+        bail!("shadowless-touch took hovers for touches:\n{}", lines.join("\n"));
+    }
+    if !score.misnamed.is_empty() {
+        bail!("shadowless-touch named touches on the {name} as another segment:\n{}", score.misnamed.join("\n"));
+    }
+    Ok(())
+}
