@@ -1,40 +1,38 @@
 //! `cargo xtask bench`: the criterion benchmarks, then end-to-end figures with the release binary
-//! (written to target/bench/), and every benchmark's median.
+//! (written to `<workspace root>/target/bench/`), and every benchmark's median (criterion's
+//! results, read from the target directory).
 
 use std::path::Path;
-use std::process::Command;
 
-use anyhow::{Result, bail};
+use anyhow::Result;
 
-use crate::util::{cargo, human_time, machine, read_json, run};
+use crate::dirs::{Bin, Dirs};
+use crate::util::{cargo, human_time, machine, read_json, run, run_captured};
 
 /// Run the benchmarks and the end-to-end jobs, and print their figures.
-pub fn bench(root: &Path) -> Result<()> {
+pub fn bench(dirs: &Dirs) -> Result<()> {
     run(cargo().args(["bench", "--package", "shadowless-benches"]))?;
     // End-to-end figures at the paper's resolution, with the release binary.
     run(cargo().args(["build", "--release", "--package", "shadowless"]))?;
-    let exe = root.join("target/release/shadowless");
-    let out = root.join("target/bench");
-    let lines = end_to_end(root, &exe, &out)?;
+    let exe = dirs.release_bin("shadowless", "shadowless");
+    let out = dirs.results("bench");
+    let lines = end_to_end(&dirs.root, &exe, &out)?;
     println!("\nend-to-end ({}):", machine());
     for l in &lines {
         println!("{l}");
     }
-    print_medians(&root.join("target/criterion"))
+    print_medians(&dirs.criterion())
 }
 
 /// The universal mask of two rigs, the universal-mask experiment, an appearance image and an IR
 /// frame, timed: one line each.
-fn end_to_end(root: &Path, exe: &Path, out: &Path) -> Result<Vec<String>> {
+fn end_to_end(root: &Path, exe: &Bin, out: &Path) -> Result<Vec<String>> {
     let mut lines = Vec::new();
     for rig in ["paper-plane", "paper-bunny"] {
         let dir = out.join(rig);
         let t = std::time::Instant::now();
-        let o = Command::new(exe).args(["mask", "--rig", rig, "--out"]).arg(&dir).output()?;
+        let o = run_captured(exe.command()?.args(["mask", "--rig", rig, "--out"]).arg(&dir))?;
         let wall = t.elapsed().as_secs_f64();
-        if !o.status.success() {
-            bail!("shadowless mask --rig {rig} failed: {}", String::from_utf8_lossy(&o.stderr));
-        }
         let m = read_json(&dir.join("mask.json"))?;
         let stdout = String::from_utf8_lossy(&o.stdout);
         let peak =
@@ -47,15 +45,13 @@ fn end_to_end(root: &Path, exe: &Path, out: &Path) -> Result<Vec<String>> {
         ));
     }
     let t = std::time::Instant::now();
-    let o = Command::new(exe)
-        .args(["universal", "--rig", "paper-plane", "--images"])
-        .arg(root.join("fixtures/natural"))
-        .arg("--out")
-        .arg(out.join("universal"))
-        .output()?;
-    if !o.status.success() {
-        bail!("shadowless universal failed: {}", String::from_utf8_lossy(&o.stderr));
-    }
+    run_captured(
+        exe.command()?
+            .args(["universal", "--rig", "paper-plane", "--images"])
+            .arg(root.join("fixtures/natural"))
+            .arg("--out")
+            .arg(out.join("universal")),
+    )?;
     let u = read_json(&out.join("universal/universal.json"))?;
     lines.push(format!(
         "  universal-mask experiment (9 images + gray, one pass): {:.1} s; mean E universal {:.4}, optimal {:.4} (paper 0.661, 0.656)",
@@ -67,13 +63,9 @@ fn end_to_end(root: &Path, exe: &Path, out: &Path) -> Result<Vec<String>> {
     // and a 720 x 540 IR frame.
     let sim = |exp: &str| -> Result<serde_json::Value> {
         let dir = out.join(exp);
-        let o = Command::new(exe)
-            .args(["simulate", "--rig", "paper-plane", "--experiment", exp, "--out"])
-            .arg(&dir)
-            .output()?;
-        if !o.status.success() {
-            bail!("shadowless simulate --experiment {exp} failed: {}", String::from_utf8_lossy(&o.stderr));
-        }
+        run_captured(
+            exe.command()?.args(["simulate", "--rig", "paper-plane", "--experiment", exp, "--out"]).arg(&dir),
+        )?;
         read_json(&dir.join(format!("{exp}.json")))
     };
     let a = sim("appearance")?;

@@ -1,12 +1,13 @@
-//! `cargo xtask ci`: everything CI checks. Also the system packages that the demo needs, and the
-//! layering check on its own.
+//! `cargo xtask ci`: everything CI checks. Also the system packages that the demo needs, the
+//! layering check on its own, and xtask's selftest (it finds the binaries where cargo put them).
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::process::Command;
 
 use anyhow::{Context, Result, bail};
 
-use crate::util::{cargo, run};
+use crate::dirs::Dirs;
+use crate::util::{cargo, run, run_captured};
 
 /// Debian packages the workspace needs to build: OpenCV 4 and libclang for the `opencv` crate
 /// (the `touch` crate).
@@ -34,12 +35,14 @@ const FORBIDDEN_BELOW_CORE: &[&str] = &[
 const CORE_CRATES: &[&str] =
     &["shadowless-geometry", "shadowless-rig", "shadowless-optics", "shadowless-mask", "shadowless-simrig"];
 
-/// System packages, fmt, clippy, tests, bench build, layering.
-pub fn ci() -> Result<()> {
+/// System packages, fmt, clippy, tests, xtask's selftest from another target directory, bench
+/// build, layering.
+pub fn ci(dirs: &Dirs) -> Result<()> {
     ensure_system_packages(SYSTEM_PACKAGES)?;
     run(cargo().args(["fmt", "--all", "--check"]))?;
     run(cargo().args(["clippy", "--workspace", "--all-targets", "--", "-D", "warnings"]))?;
     run(cargo().args(["test", "--workspace"]))?;
+    selftest_elsewhere(dirs)?;
     run(cargo().args(["bench", "--package", "shadowless-benches", "--no-run"]))?;
     layering()?;
     eprintln!("xtask ci: all checks passed");
@@ -64,7 +67,7 @@ pub fn ensure_system_packages(packages: &[&str]) -> Result<()> {
     let is_root = Command::new("id").arg("-u").output().is_ok_and(|o| o.stdout.starts_with(b"0"));
     let has_apt = Path::new("/usr/bin/apt-get").exists();
     if !(is_root && has_apt) {
-        bail!("missing system packages; install them with:\n  sudo apt-get install -y {}", missing.join(" "));
+        bail!("missing system packages {0}; install them with `sudo apt-get install -y {0}`", missing.join(" "));
     }
     run(Command::new("apt-get").arg("update"))?;
     run(Command::new("apt-get").args(["install", "-y", "--no-install-recommends"]).args(&missing))?;
@@ -75,13 +78,17 @@ pub fn ensure_system_packages(packages: &[&str]) -> Result<()> {
 pub fn layering() -> Result<()> {
     let mut problems = Vec::new();
     for krate in CORE_CRATES {
-        let out = cargo()
-            .args(["tree", "--package", krate, "--edges", "normal,build", "--prefix", "none", "--format", "{p}"])
-            .output()
-            .context("cargo tree")?;
-        if !out.status.success() {
-            bail!("cargo tree -p {krate} failed: {}", String::from_utf8_lossy(&out.stderr));
-        }
+        let out = run_captured(cargo().args([
+            "tree",
+            "--package",
+            krate,
+            "--edges",
+            "normal,build",
+            "--prefix",
+            "none",
+            "--format",
+            "{p}",
+        ]))?;
         for line in String::from_utf8_lossy(&out.stdout).lines() {
             let name = line.split_whitespace().next().unwrap_or("");
             if FORBIDDEN_BELOW_CORE.contains(&name) {
@@ -97,4 +104,70 @@ pub fn layering() -> Result<()> {
     }
     eprintln!("layering: {} core crates free of {}", CORE_CRATES.len(), FORBIDDEN_BELOW_CORE.join(", "));
     Ok(())
+}
+
+/// `cargo xtask selftest`: build the `shadowless` binary and run `shadowless --version` from the
+/// target directory that `cargo metadata` reports, as demo, bench and paper run theirs. With
+/// `CARGO_TARGET_DIR` set, first check that the target directory is the one it names.
+pub fn selftest(dirs: &Dirs) -> Result<()> {
+    if let Some(named) = std::env::var_os("CARGO_TARGET_DIR") {
+        // Relative to the workspace root, xtask's working directory and that of every cargo it runs.
+        let named = std::path::absolute(&named).context("CARGO_TARGET_DIR")?;
+        if dirs.target != named {
+            bail!(
+                "xtask resolved the target directory to {} but CARGO_TARGET_DIR names {}",
+                dirs.target.display(),
+                named.display()
+            );
+        }
+    }
+    // Built as ci's test step builds it: `cargo test --workspace` unifies features over the whole
+    // workspace and its dev-dependencies, and a plain `cargo build -p shadowless` would choose
+    // others (serde's, for one) and rebuild most of the graph. After that step this builds
+    // nothing; it leaves the binary in `<target>/debug/`, where the CLI's tests need it.
+    run(cargo().args(["test", "--workspace", "--no-run"]))?;
+    let bin = dirs.debug_bin("shadowless", "shadowless");
+    let out = run_captured(bin.command()?.arg("--version"))?;
+    let version = String::from_utf8_lossy(&out.stdout);
+    if !version.starts_with("shadowless ") {
+        bail!("`{} --version` printed {:?}, not `shadowless <version>`", bin.path.display(), version.trim());
+    }
+    eprintln!("selftest: {} is {}", bin.path.display(), version.trim());
+    Ok(())
+}
+
+/// Run `cargo xtask selftest` with `CARGO_TARGET_DIR` naming a folder that is not
+/// `<workspace>/target`: a symlink, in the system's temporary folder, to the target directory in
+/// use, removed afterwards.
+///
+/// Why a symlink: a fresh, empty target directory would make cargo rebuild every dependency
+/// (OpenCV's bindings among them: many minutes on 2 cores). Cargo's fingerprints do not depend on
+/// where the target directory is (dep-info is stored relative to it, build scripts' `OUT_DIR` is
+/// rewritten), so through the symlink cargo finds what the test step just built and builds
+/// nothing, while every path that xtask forms, the binary it starts included, is spelled under the
+/// symlink: xtask must take it from `cargo metadata`. The file is the same one that
+/// `<workspace>/target/debug/shadowless` names when the target directory is the default, so
+/// starting it would not tell a stale path from the right one; the selftest's check that the
+/// resolved directory is the one `CARGO_TARGET_DIR` names does.
+fn selftest_elsewhere(dirs: &Dirs) -> Result<()> {
+    let link = std::env::temp_dir().join(format!("shadowless-xtask-selftest-{}", std::process::id()));
+    let _ = std::fs::remove_file(&link);
+    #[cfg(unix)]
+    std::os::unix::fs::symlink(&dirs.target, &link)
+        .with_context(|| format!("cannot make the symlink {} to {}", link.display(), dirs.target.display()))?;
+    #[cfg(not(unix))]
+    let link = dirs.target.clone(); // No cheap symlink: the target directory itself, named explicitly.
+    let _remove = RemoveOnDrop(link.clone());
+    run(cargo().args(["xtask", "selftest"]).env("CARGO_TARGET_DIR", &link))
+}
+
+/// Removes a symlink when dropped.
+struct RemoveOnDrop(PathBuf);
+
+impl Drop for RemoveOnDrop {
+    fn drop(&mut self) {
+        if self.0.is_symlink() {
+            let _ = std::fs::remove_file(&self.0);
+        }
+    }
 }

@@ -1,33 +1,34 @@
 //! `cargo xtask demo`: the main job on the built-in bunny rig, step by step (the proxy, the mask,
 //! a hand over the bunny, the IR camera's frames, the touch study on its ears), written to
-//! target/demo/ with a summary of each step.
+//! `<workspace root>/target/demo/` with a summary of each step.
 
 use std::path::Path;
-use std::process::Command;
 
 use anyhow::{Context, Result, bail};
 
 use crate::ci::{SYSTEM_PACKAGES, ensure_system_packages};
-use crate::util::{cargo, read_json, run};
+use crate::dirs::{Bin, Dirs};
+use crate::util::{cargo, read_json, run, run_captured};
 
-/// Build the binaries, then run each step into `<root>/target/demo/`.
-pub fn demo(root: &Path) -> Result<()> {
+/// Build the binaries (run from the target directory), then run each step into
+/// `<workspace root>/target/demo/`.
+pub fn demo(dirs: &Dirs) -> Result<()> {
     ensure_system_packages(SYSTEM_PACKAGES)?;
     run(cargo().args(["build", "--release", "--package", "shadowless", "--package", "shadowless-touch-app"]))?;
-    let exe = root.join("target/release/shadowless");
-    let touch_app = root.join("target/release/shadowless-touch");
-    let out = root.join("target/demo");
+    let exe = dirs.release_bin("shadowless", "shadowless");
+    let touch_app = dirs.release_bin("shadowless-touch-app", "shadowless-touch");
+    let out = dirs.results("demo");
     proxy_step(&exe, &out)?;
     mask_step(&exe, &out)?;
     hand_step(&exe, &out)?;
     ir_step(&exe, &out)?;
-    ear_study(root, &exe, &touch_app, &out)
+    ear_study(&dirs.root, &exe, &touch_app, &out)
 }
 
 /// The bunny's proxy, to print, and its placement report.
-fn proxy_step(exe: &Path, out: &Path) -> Result<()> {
+fn proxy_step(exe: &Bin, out: &Path) -> Result<()> {
     let bunny = out.join("bunny");
-    run(Command::new(exe).args(["proxy", "--rig", "paper-bunny", "--out"]).arg(&bunny))?;
+    run(exe.command()?.args(["proxy", "--rig", "paper-bunny", "--out"]).arg(&bunny))?;
     let report = read_json(&bunny.join("placement.json"))?;
     println!();
     println!("demo: the built-in bunny rig (paper-bunny)");
@@ -46,9 +47,9 @@ fn proxy_step(exe: &Path, out: &Path) -> Result<()> {
 }
 
 /// The universal stray-light mask, to print.
-fn mask_step(exe: &Path, out: &Path) -> Result<()> {
+fn mask_step(exe: &Bin, out: &Path) -> Result<()> {
     let mask_dir = out.join("bunny-mask");
-    run(Command::new(exe).args(["mask", "--rig", "paper-bunny", "--out"]).arg(&mask_dir))?;
+    run(exe.command()?.args(["mask", "--rig", "paper-bunny", "--out"]).arg(&mask_dir))?;
     let m = read_json(&mask_dir.join("mask.json"))?;
     println!(
         "  universal mask: lambda* = {:.2}, E = {:.4}, covers {:.1} % of the holes",
@@ -71,10 +72,11 @@ fn mask_step(exe: &Path, out: &Path) -> Result<()> {
 }
 
 /// What the bunny shows with a hand over it.
-fn hand_step(exe: &Path, out: &Path) -> Result<()> {
+fn hand_step(exe: &Bin, out: &Path) -> Result<()> {
     let hand_dir = out.join("bunny-hand");
     // Coarser than the defaults (4 mm elements, nodes every 8 holes: about 30 s instead of 3 min).
-    run(Command::new(exe)
+    run(exe
+        .command()?
         .args([
             "simulate",
             "--rig",
@@ -100,9 +102,9 @@ fn hand_step(exe: &Path, out: &Path) -> Result<()> {
 }
 
 /// What the IR camera sees of a two-finger touch and a hover.
-fn ir_step(exe: &Path, out: &Path) -> Result<()> {
+fn ir_step(exe: &Bin, out: &Path) -> Result<()> {
     let ir_dir = out.join("bunny-ir");
-    run(Command::new(exe).args(["simulate", "--rig", "paper-bunny", "--experiment", "ir", "--out"]).arg(&ir_dir))?;
+    run(exe.command()?.args(["simulate", "--rig", "paper-bunny", "--experiment", "ir", "--out"]).arg(&ir_dir))?;
     let ir = read_json(&ir_dir.join("ir.json"))?;
     let truth = &ir["frames"][0]["truth"];
     println!(
@@ -118,28 +120,27 @@ fn ir_step(exe: &Path, out: &Path) -> Result<()> {
 /// paper-bunny rig with that camera; the default one, framing the whole bunny, finds none there),
 /// and the touch sensor on those frames with its detector settings. Fails on a false touch, a
 /// hover taken for a touch, a misnamed segment, or no touch found.
-fn ear_study(root: &Path, exe: &Path, touch_app: &Path, out: &Path) -> Result<()> {
+fn ear_study(root: &Path, exe: &Bin, touch_app: &Bin, out: &Path) -> Result<()> {
     let segments = root.join("fixtures/segments/bunny.json");
     let ears_dir = out.join("bunny-ears-ir");
-    run(Command::new(exe)
+    run(exe
+        .command()?
         .args(["simulate", "--rig", "bunny-ears", "--experiment", "ir", "--touch-segment", "ears", "--segments"])
         .arg(&segments)
         .arg("--out")
         .arg(&ears_dir))?;
     let ir = read_json(&ears_dir.join("ir.json"))?;
-    let o = Command::new(touch_app)
-        .arg("--frames")
-        .arg(ears_dir.join("ir-segment"))
-        .args(["--rig", "bunny-ears", "--segments"])
-        .arg(&segments)
-        .arg("--detector")
-        .arg(root.join("fixtures/detectors/bunny-ears.toml"))
-        .output()
-        .context("running shadowless-touch")?;
+    let o = run_captured(
+        touch_app
+            .command()?
+            .arg("--frames")
+            .arg(ears_dir.join("ir-segment"))
+            .args(["--rig", "bunny-ears", "--segments"])
+            .arg(&segments)
+            .arg("--detector")
+            .arg(root.join("fixtures/detectors/bunny-ears.toml")),
+    )?;
     let stdout = String::from_utf8_lossy(&o.stdout);
-    if !o.status.success() {
-        bail!("shadowless-touch failed: {stdout}{}", String::from_utf8_lossy(&o.stderr));
-    }
     let study = Study::from_ir(&ir)?;
     let score = score_reports(&study, &stdout);
     print_score(&study, &score);
@@ -340,3 +341,7 @@ fn judge(study: &Study, score: &Score) -> Result<()> {
     }
     Ok(())
 }
+
+#[cfg(test)]
+#[path = "demo_tests.rs"]
+mod tests;

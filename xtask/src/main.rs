@@ -1,16 +1,19 @@
 //! Workspace automation. `cargo xtask ci` runs everything CI checks; `cargo xtask demo` runs the
 //! main job on the built-in default rig; `cargo xtask bench` runs the benchmarks and prints the
-//! figures; `cargo xtask paper` regenerates the paper's experiments into a report.
+//! figures; `cargo xtask paper` regenerates the paper's experiments into a report. Binaries are
+//! run from the target directory that cargo reports; results for the user go to
+//! `<workspace root>/target/{demo,bench,paper}/` (see `dirs`).
 
 mod bench;
 mod ci;
 mod demo;
+mod dirs;
 mod paper;
 mod util;
 
-use std::path::{Path, PathBuf};
+use std::process::ExitCode;
 
-use anyhow::Result;
+use anyhow::{Context, Result};
 use clap::{Parser, Subcommand};
 
 #[derive(Parser)]
@@ -38,21 +41,36 @@ enum Task {
     },
     /// Only the layering check.
     Layering,
+    /// Check that xtask runs the binaries where cargo put them: build shadowless (as `cargo test
+    /// --workspace` does: free after it) and run `shadowless --version` from the target directory
+    /// that `cargo metadata` reports (CARGO_TARGET_DIR, build.target-dir or the default). `ci`
+    /// runs it with CARGO_TARGET_DIR naming another path.
+    Selftest,
 }
 
-fn main() -> Result<()> {
-    let cli = Cli::parse();
-    let root = workspace_root();
-    std::env::set_current_dir(&root)?;
-    match cli.task {
-        Task::Ci => ci::ci(),
-        Task::Demo => demo::demo(&root),
-        Task::Bench => bench::bench(&root),
-        Task::Paper { quick } => paper::paper(&root, quick),
-        Task::Layering => ci::layering(),
+/// Run the task; on failure print one line, `error: what failed: why[; what to do]`, and exit
+/// with status 1. Never a backtrace: anyhow captures one when RUST_BACKTRACE or RUST_LIB_BACKTRACE
+/// is set (CI sets RUST_BACKTRACE=1), and `{:#}` prints the chain of causes without it.
+fn main() -> ExitCode {
+    match dispatch(Cli::parse()) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            ExitCode::FAILURE
+        }
     }
 }
 
-fn workspace_root() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).parent().expect("xtask sits in the workspace").to_path_buf()
+fn dispatch(cli: Cli) -> Result<()> {
+    let dirs = dirs::Dirs::resolve()?;
+    std::env::set_current_dir(&dirs.root)
+        .with_context(|| format!("cannot enter the workspace {}", dirs.root.display()))?;
+    match cli.task {
+        Task::Ci => ci::ci(&dirs),
+        Task::Demo => demo::demo(&dirs),
+        Task::Bench => bench::bench(&dirs),
+        Task::Paper { quick } => paper::paper(&dirs, quick),
+        Task::Layering => ci::layering(),
+        Task::Selftest => ci::selftest(&dirs),
+    }
 }

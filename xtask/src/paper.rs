@@ -1,14 +1,15 @@
-//! `cargo xtask paper`: every experiment of the paper on the simulated rig, into target/paper/,
+//! `cargo xtask paper`: every experiment of the paper on the simulated rig, into
+//! `<workspace root>/target/paper/`,
 //! and REPORT.md beside the paper's numbers: the runs first, then one function per section, each
 //! reading its experiment's JSON at its top.
 
 use std::fmt::Write as _;
 use std::path::Path;
-use std::process::Command;
 
 use anyhow::{Context, Result};
 
-use crate::util::{cargo, machine, run};
+use crate::dirs::{Bin, Dirs};
+use crate::util::{cargo, machine, read_json, run};
 
 /// The simulate runs: output folder, rig, experiment.
 const RUNS: &[(&str, &str, &str)] = &[
@@ -24,10 +25,10 @@ const RUNS: &[(&str, &str, &str)] = &[
 ];
 
 /// Run `shadowless simulate` for each experiment of the paper and write target/paper/REPORT.md.
-pub fn paper(root: &Path, quick: bool) -> Result<()> {
+pub fn paper(dirs: &Dirs, quick: bool) -> Result<()> {
     run(cargo().args(["build", "--release", "--package", "shadowless"]))?;
-    let exe = root.join("target/release/shadowless");
-    let out = root.join("target/paper");
+    let exe = dirs.release_bin("shadowless", "shadowless");
+    let out = dirs.results("paper");
     let seconds = run_experiments(&exe, &out, quick)?;
     let mut md = String::new();
     header(&mut md, quick)?;
@@ -42,20 +43,21 @@ pub fn paper(root: &Path, quick: bool) -> Result<()> {
     appearance(&mut md, &out)?;
     run_times(&mut md, &seconds)?;
     let tmp = out.join(".REPORT.md.tmp");
-    std::fs::write(&tmp, md)?;
-    std::fs::rename(&tmp, out.join("REPORT.md"))?;
+    std::fs::write(&tmp, md).with_context(|| format!("cannot write {}", tmp.display()))?;
+    std::fs::rename(&tmp, out.join("REPORT.md")).with_context(|| format!("cannot rename {}", tmp.display()))?;
     println!("\npaper: wrote {}", out.join("REPORT.md").display());
     Ok(())
 }
 
 /// Every simulate run of [`RUNS`] and the touch study, into `out`; the seconds each took.
-fn run_experiments(exe: &Path, out: &Path, quick: bool) -> Result<Vec<(String, f64)>> {
+fn run_experiments(exe: &Bin, out: &Path, quick: bool) -> Result<Vec<(String, f64)>> {
     let coarse: &[&str] =
         if quick { &["--element-mm", "4", "--node-stride", "8", "--plate-samples", "12"] } else { &[] };
     let mut seconds = Vec::new();
     for (dir, rig, exp) in RUNS {
         let t = std::time::Instant::now();
-        run(Command::new(exe)
+        run(exe
+            .command()?
             .args(["simulate", "--rig", rig, "--experiment", exp])
             .args(coarse)
             .arg("--out")
@@ -63,7 +65,7 @@ fn run_experiments(exe: &Path, out: &Path, quick: bool) -> Result<Vec<(String, f
         seconds.push((dir.to_string(), t.elapsed().as_secs_f64()));
     }
     let t = std::time::Instant::now();
-    let mut te = Command::new(exe);
+    let mut te = exe.command()?;
     te.args(["touch-eval", "--out"]).arg(out.join("touch-eval"));
     if quick {
         te.args(["--touches", "1", "--plate-samples", "8"]);
@@ -75,8 +77,7 @@ fn run_experiments(exe: &Path, out: &Path, quick: bool) -> Result<Vec<(String, f
 
 /// An experiment's JSON: `out/dir/file`.
 fn read(out: &Path, dir: &str, file: &str) -> Result<serde_json::Value> {
-    let p = out.join(dir).join(file);
-    Ok(serde_json::from_slice(&std::fs::read(&p).with_context(|| format!("{}", p.display()))?)?)
+    read_json(&out.join(dir).join(file))
 }
 
 /// A number, or NaN where it is missing.

@@ -2,7 +2,7 @@
 //! figures' formatting.
 
 use std::path::Path;
-use std::process::Command;
+use std::process::{Command, Output};
 
 use anyhow::{Context, Result, bail};
 
@@ -16,9 +16,25 @@ pub fn run(cmd: &mut Command) -> Result<()> {
     Ok(())
 }
 
-/// The command as one would type it (program and arguments, without quoting).
+/// Run the command with its output captured, and fail unless it succeeds: the error says what
+/// ran, its status and what it wrote to stderr.
+pub fn run_captured(cmd: &mut Command) -> Result<Output> {
+    let out = cmd.output().with_context(|| format!("cannot start {}", describe(cmd)))?;
+    if !out.status.success() {
+        match String::from_utf8_lossy(&out.stderr).trim() {
+            "" => bail!("`{}` failed with {}", describe(cmd), out.status),
+            said => bail!("`{}` failed with {}: {said}", describe(cmd), out.status),
+        }
+    }
+    Ok(out)
+}
+
+/// The command as one would type it (the variables it sets, program and arguments, without
+/// quoting).
 pub fn describe(cmd: &Command) -> String {
-    std::iter::once(cmd.get_program().to_string_lossy().into_owned())
+    cmd.get_envs()
+        .filter_map(|(k, v)| v.map(|v| format!("{}={}", k.to_string_lossy(), v.to_string_lossy())))
+        .chain(std::iter::once(cmd.get_program().to_string_lossy().into_owned()))
         .chain(cmd.get_args().map(|a| a.to_string_lossy().into_owned()))
         .collect::<Vec<_>>()
         .join(" ")
@@ -31,7 +47,8 @@ pub fn cargo() -> Command {
 
 /// A JSON file that a run of `shadowless` wrote.
 pub fn read_json(path: &Path) -> Result<serde_json::Value> {
-    Ok(serde_json::from_slice(&std::fs::read(path)?)?)
+    let bytes = std::fs::read(path).with_context(|| format!("cannot read {}", path.display()))?;
+    serde_json::from_slice(&bytes).with_context(|| format!("{} is not JSON", path.display()))
 }
 
 /// A duration in nanoseconds in the unit that suits it.
