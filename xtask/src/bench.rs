@@ -7,7 +7,7 @@ use std::path::Path;
 use anyhow::Result;
 
 use crate::dirs::{Bin, Dirs};
-use crate::util::{cargo, human_time, machine, read_json, run, run_captured};
+use crate::util::{cargo, human_time, machine, read_json, read_report, run, run_captured};
 
 /// Run the benchmarks and the end-to-end jobs, and print their figures.
 pub fn bench(dirs: &Dirs) -> Result<()> {
@@ -52,35 +52,32 @@ fn end_to_end(root: &Path, exe: &Bin, out: &Path) -> Result<Vec<String>> {
             .arg("--out")
             .arg(out.join("universal")),
     )?;
-    let u = read_json(&out.join("universal/universal.json"))?;
+    let u: reports::UniversalReport = read_report(&out.join("universal/universal.json"))?;
     lines.push(format!(
         "  universal-mask experiment (9 images + gray, one pass): {:.1} s; mean E universal {:.4}, optimal {:.4} (paper 0.661, 0.656)",
         t.elapsed().as_secs_f64(),
-        u["mean_universal_energy"].as_f64().unwrap_or(f64::NAN),
-        u["mean_optimal_energy"].as_f64().unwrap_or(f64::NAN)
+        u.mean_universal_energy,
+        u.mean_optimal_energy
     ));
     // The simulation's targets: a 512 x 512 appearance image of the paper's plane, its preview,
     // and a 720 x 540 IR frame.
-    let sim = |exp: &str| -> Result<serde_json::Value> {
+    let sim = |exp: &str| -> Result<std::path::PathBuf> {
         let dir = out.join(exp);
         run_captured(
             exe.command()?.args(["simulate", "--rig", "paper-plane", "--experiment", exp, "--out"]).arg(&dir),
         )?;
-        read_json(&dir.join(format!("{exp}.json")))
+        Ok(dir.join(format!("{exp}.json")))
     };
-    let a = sim("appearance")?;
+    let a: reports::AppearanceReport = read_report(&sim("appearance")?)?;
     lines.push(format!(
         "  paper-plane {}^2 surface appearance image, all holes, 2 mm elements: {:.1} s (limit 60 s); preview {:.0} ms median (limit 200 ms), relative RMS difference {:.3}",
-        a["size"],
-        a["seconds"].as_f64().unwrap_or(f64::NAN),
-        a["preview"]["median_ms"].as_f64().unwrap_or(f64::NAN),
-        a["preview"]["relative_rms_difference"].as_f64().unwrap_or(f64::NAN)
+        a.size, a.seconds, a.preview.median_ms, a.preview.relative_rms_difference
     ));
-    let ir = sim("ir")?;
+    let ir: reports::IrReport = read_report(&sim("ir")?)?;
     lines.push(format!(
         "  paper-plane 720 x 540 IR frame: {:.1} s without a hand, {:.1} s with the two-finger touch (limit 10 s)",
-        ir["seconds_per_frame"].as_f64().unwrap_or(f64::NAN),
-        ir["frames"][0]["seconds"].as_f64().unwrap_or(f64::NAN)
+        ir.seconds_per_frame,
+        ir.frames.first().map_or(f64::NAN, |f| f.seconds)
     ));
     Ok(lines)
 }

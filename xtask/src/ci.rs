@@ -32,8 +32,30 @@ const FORBIDDEN_BELOW_CORE: &[&str] = &[
 ];
 
 /// The pure computation crates (package names) held to [`FORBIDDEN_BELOW_CORE`].
-const CORE_CRATES: &[&str] =
-    &["shadowless-geometry", "shadowless-rig", "shadowless-optics", "shadowless-mask", "shadowless-simrig"];
+const CORE_CRATES: &[&str] = &[
+    "shadowless-base",
+    "shadowless-reports",
+    "shadowless-geometry",
+    "shadowless-rig",
+    "shadowless-optics",
+    "shadowless-mask",
+    "shadowless-simrig",
+];
+
+/// The simulation's crates: the live code (the touch sensor and its app) never carries them, so
+/// that the same loop runs on a real rig.
+const SIMULATION: &[&str] = &["shadowless-simrig", "shadowless-optics", "shadowless-mask", "shadowless-studies"];
+
+/// Each live crate, and what it must not carry even transitively: the touch crate stays small
+/// enough to reuse alone (no meshes, no BVH, no embedded fixtures), and the live touch app
+/// carries no simulation.
+const LIVE_RULES: &[(&str, &[&str])] = &[
+    (
+        "shadowless-touch",
+        &["shadowless-geometry", "bvh", "shadowless-fixtures", "shadowless-simrig", "shadowless-optics"],
+    ),
+    ("shadowless-touch-app", SIMULATION),
+];
 
 /// System packages, fmt, clippy, tests, xtask's selftest from another target directory, bench
 /// build, layering.
@@ -77,7 +99,8 @@ pub fn ensure_system_packages(packages: &[&str]) -> Result<()> {
 /// Fail when a pure computation crate depends, even transitively, on a device or window crate.
 pub fn layering() -> Result<()> {
     let mut problems = Vec::new();
-    for krate in CORE_CRATES {
+    let rules = CORE_CRATES.iter().map(|k| (*k, FORBIDDEN_BELOW_CORE)).chain(LIVE_RULES.iter().copied());
+    for (krate, forbidden) in rules {
         let out = run_captured(cargo().args([
             "tree",
             "--package",
@@ -91,18 +114,23 @@ pub fn layering() -> Result<()> {
         ]))?;
         for line in String::from_utf8_lossy(&out.stdout).lines() {
             let name = line.split_whitespace().next().unwrap_or("");
-            if FORBIDDEN_BELOW_CORE.contains(&name) {
+            if forbidden.contains(&name) {
                 problems.push(format!("{krate} depends on {name}"));
             }
         }
     }
     if !problems.is_empty() {
         bail!(
-            "layering violated (optics, geometry, mask, compensation stay free of OpenCV, serial ports and windows):\n  {}",
+            "layering violated (the core crates stay free of OpenCV, serial ports and windows; touch of meshes; the live touch app of the simulation; see ARCHITECTURE.md):\n  {}",
             problems.join("\n  ")
         );
     }
-    eprintln!("layering: {} core crates free of {}", CORE_CRATES.len(), FORBIDDEN_BELOW_CORE.join(", "));
+    eprintln!(
+        "layering: {} core crates free of {}; touch free of meshes; the touch app free of {}",
+        CORE_CRATES.len(),
+        FORBIDDEN_BELOW_CORE.join(", "),
+        SIMULATION.join(", ")
+    );
     Ok(())
 }
 

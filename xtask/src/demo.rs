@@ -8,7 +8,7 @@ use anyhow::{Context, Result, bail};
 
 use crate::ci::{SYSTEM_PACKAGES, ensure_system_packages};
 use crate::dirs::{Bin, Dirs};
-use crate::util::{cargo, read_json, run, run_captured};
+use crate::util::{cargo, read_json, read_report, run, run_captured};
 
 /// Build the binaries (run from the target directory), then run each step into
 /// `<workspace root>/target/demo/`.
@@ -90,13 +90,13 @@ fn hand_step(exe: &Bin, out: &Path) -> Result<()> {
             "--out",
         ])
         .arg(&hand_dir))?;
-    let h = read_json(&hand_dir.join("hand.json"))?;
+    let h: reports::HandReport = read_report(&hand_dir.join("hand.json"))?;
+    let r = h.shadow_retention;
     println!(
         "  hand over the bunny: light kept in its shadow: normal projection {:.3}, shadowless {:.3}, with the mask {:.3}",
-        h["shadow_retention"]["normal"].as_f64().unwrap_or(f64::NAN),
-        h["shadow_retention"]["no_mask"].as_f64().unwrap_or(f64::NAN),
-        h["shadow_retention"]["mask"].as_f64().unwrap_or(f64::NAN)
+        r.normal, r.no_mask, r.mask
     );
+
     println!("    images: {}", hand_dir.join("hand-{normal,no_mask,mask}.png").display());
     Ok(())
 }
@@ -105,13 +105,13 @@ fn hand_step(exe: &Bin, out: &Path) -> Result<()> {
 fn ir_step(exe: &Bin, out: &Path) -> Result<()> {
     let ir_dir = out.join("bunny-ir");
     run(exe.command()?.args(["simulate", "--rig", "paper-bunny", "--experiment", "ir", "--out"]).arg(&ir_dir))?;
-    let ir = read_json(&ir_dir.join("ir.json"))?;
-    let truth = &ir["frames"][0]["truth"];
+    let ir: reports::IrReport = read_report(&ir_dir.join("ir.json"))?;
+    let touched: Vec<String> =
+        ir.frames.first().map(|f| f.truth.iter().map(|t| format!("{:?}", t.target_mm)).collect()).unwrap_or_default();
     println!(
-        "  IR frames of a two-finger touch and a hover on the bunny: {} (truth in ir.json: touched at {} and {} mm)",
+        "  IR frames of a two-finger touch and a hover on the bunny: {} (truth in ir.json: touched at {} mm)",
         ir_dir.join("ir-{touch,hover}.png").display(),
-        truth[0]["target_mm"],
-        truth[1]["target_mm"]
+        touched.join(" and ")
     );
     Ok(())
 }
@@ -129,7 +129,7 @@ fn ear_study(root: &Path, exe: &Bin, touch_app: &Bin, out: &Path) -> Result<()> 
         .arg(&segments)
         .arg("--out")
         .arg(&ears_dir))?;
-    let ir = read_json(&ears_dir.join("ir.json"))?;
+    let ir: reports::IrReport = read_report(&ears_dir.join("ir.json"))?;
     let o = run_captured(
         touch_app
             .command()?
@@ -138,11 +138,19 @@ fn ear_study(root: &Path, exe: &Bin, touch_app: &Bin, out: &Path) -> Result<()> 
             .args(["--rig", "bunny-ears", "--segments"])
             .arg(&segments)
             .arg("--detector")
-            .arg(root.join("fixtures/detectors/bunny-ears.toml")),
+            .arg(root.join("fixtures/detectors/bunny-ears.toml"))
+            .arg("--json"),
     )?;
-    let stdout = String::from_utf8_lossy(&o.stdout);
+    let mut events = Vec::new();
+    for line in String::from_utf8_lossy(&o.stdout).lines() {
+        match serde_json::from_str::<reports::TouchLine>(line) {
+            Ok(reports::TouchLine::Event(e)) => events.push(e),
+            Ok(reports::TouchLine::Summary(_)) => {}
+            Err(e) => bail!("shadowless-touch --json printed a line that is no reports::TouchLine ({e}): {line}"),
+        }
+    }
     let study = Study::from_ir(&ir)?;
-    let score = score_reports(&study, &stdout);
+    let score = score_reports(&study, &events);
     print_score(&study, &score);
     judge(&study, &score)
 }
@@ -171,30 +179,21 @@ struct StudyTouch {
 
 impl Study {
     /// ir.json's `segment_touch`: the only place the ear study reads ir.json.
-    fn from_ir(ir: &serde_json::Value) -> Result<Self> {
-        let seg = &ir["segment_touch"];
-        let segment = seg["segment"].as_str().context("ir.json: segment_touch.segment is missing")?.to_string();
-        let touches = seg["touches"].as_array().cloned().unwrap_or_default();
-        if touches.is_empty() {
-            bail!("ir.json: segment_touch.touches is empty or missing");
+    fn from_ir(ir: &reports::IrReport) -> Result<Self> {
+        let seg = ir.segment_touch.as_ref().context("ir.json: no segment_touch (run with --touch-segment)")?;
+        if seg.touches.is_empty() {
+            bail!("ir.json: segment_touch.touches is empty");
         }
-        let names = |v: &serde_json::Value| -> Vec<String> {
-            v.as_array().into_iter().flatten().filter_map(|f| f.as_str().map(str::to_string)).collect()
-        };
-        let touches = touches
+        let touches = seg
+            .touches
             .iter()
-            .map(|t| {
-                let p = &t["truth"][0]["target_mm"];
-                StudyTouch {
-                    frames: names(&t["frames"]),
-                    hover_frames: names(&t["hover_frames"]),
-                    point_mm: [0, 1, 2].map(|i| p[i].as_f64().unwrap_or(f64::NAN)),
-                }
+            .map(|t| StudyTouch {
+                frames: t.frames.clone(),
+                hover_frames: t.hover_frames.clone(),
+                point_mm: t.truth.first().map_or([f64::NAN; 3], |t| t.target_mm),
             })
             .collect();
-        let apart_mm = seg["apart_mm"].as_f64().context("ir.json: segment_touch.apart_mm is missing")?;
-        let hover_mm = seg["hover_mm"].as_f64().context("ir.json: segment_touch.hover_mm is missing")?;
-        Ok(Self { segment, touches, apart_mm, hover_mm })
+        Ok(Self { segment: seg.segment.clone(), touches, apart_mm: seg.apart_mm, hover_mm: seg.hover_mm })
     }
 
     /// The touch (or, `true`, the hover of the same hand) whose frames `frame` is one of, and the
@@ -225,8 +224,7 @@ struct Score {
 
 /// Each Down against the touch whose frames it came in (ir.json's segment_touch), by the distance
 /// on the surface (the reported point in mm against the touched one).
-fn score_reports(study: &Study, stdout: &str) -> Score {
-    let numbers = |text: &str| -> Vec<f64> { text.split(',').filter_map(|v| v.trim().parse().ok()).collect() };
+fn score_reports(study: &Study, events: &[reports::TouchEvent]) -> Score {
     // shadowless-touch runs without a calibrated shift (touch::Locator::new), so its point is
     // the edge blob's, beside the contact. A report within the fingertip's radius (8 mm) of
     // the touched point is that touch; within the study's `apart_mm` (15 mm, about twice the
@@ -240,16 +238,15 @@ fn score_reports(study: &Study, stdout: &str) -> Score {
     let mut found: Vec<Option<(f64, String)>> = vec![None; study.touches.len()];
     let (mut near, mut false_touches, mut misnamed) = (Vec::new(), Vec::new(), Vec::new());
     let mut hovers: Vec<(usize, String)> = Vec::new();
-    for l in stdout.lines().filter(|l| l.contains(": Down id ")) {
-        // "DIR/NNNN.png: Down id N at (x, y) px -> (x, y, z) mm, segment S"
-        let frame = l.split(": Down").next().and_then(|p| Path::new(p).file_name()).and_then(|f| f.to_str());
-        let mm = numbers(l.split(" -> (").nth(1).and_then(|r| r.split(") mm").next()).unwrap_or(""));
-        let segment = l.split(", segment ").nth(1).unwrap_or("none").to_string();
+    for e in events.iter().filter(|e| e.phase == reports::TouchPhase::Down) {
+        let l = &describe_event(e);
+        let frame = Path::new(&e.frame).file_name().and_then(|f| f.to_str());
+        let segment = e.segment.clone().unwrap_or_else(|| "none".into());
         let Some((k, t, hover)) = frame.and_then(|f| study.truth_of(f)) else {
             false_touches.push(l.to_string());
             continue;
         };
-        let [x, y, z] = mm[..] else {
+        let Some([x, y, z]) = e.surface_mm else {
             if hover {
                 hovers.push((k, format!("hover {}: {l} [not placed on the surface]", k + 1)));
             } else {
@@ -278,6 +275,14 @@ fn score_reports(study: &Study, stdout: &str) -> Score {
         }
     }
     Score { found, near, false_touches, misnamed, hovers, touch_mm }
+}
+
+/// An event as shadowless-touch prints it without `--json`: "DIR/NNNN.png: Down id N at (x, y) px
+/// -> (x, y, z) mm, segment S".
+fn describe_event(e: &reports::TouchEvent) -> String {
+    let mm = e.surface_mm.map_or(String::new(), |[x, y, z]| format!(" -> ({x:.1}, {y:.1}, {z:.1}) mm"));
+    let seg = e.segment.as_ref().map_or(String::new(), |n| format!(", segment {n}"));
+    format!("{}: {:?} id {} at ({:.1}, {:.1}) px{mm}{seg}", e.frame, e.phase, e.id, e.pixel[0], e.pixel[1])
 }
 
 /// What was found, what was near, and the summary line.

@@ -4,7 +4,7 @@ use super::*;
 
 /// Two touches (frames 0000-0001 and 0004-0005), each followed by a hover (0002-0003, 0006-0007).
 fn study() -> Study {
-    let ir = serde_json::json!({"segment_touch": {
+    Study::from_ir(&ir_with(serde_json::json!({
         "segment": "ears",
         "apart_mm": 15.0,
         "hover_mm": 10.0,
@@ -14,29 +14,66 @@ fn study() -> Study {
             {"frames": ["0004.png", "0005.png"], "hover_frames": ["0006.png", "0007.png"],
              "truth": [{"target_mm": [50.0, 0.0, -300.0]}]}
         ]
-    }});
-    Study::from_ir(&ir).unwrap()
+    })))
+    .unwrap()
 }
 
-fn down(frame: &str, mm: &str, segment: &str) -> String {
-    format!("out/ir-segment/{frame}: Down id 1 at (10.0, 20.0) px -> ({mm}) mm, segment {segment}")
+/// An ir.json with this `segment_touch` (the rest as the ir experiment writes it).
+fn ir_with(segment_touch: serde_json::Value) -> reports::IrReport {
+    let truth = |p: [f64; 3]| serde_json::json!({"target_mm": p, "proxy_mm": [p[0], p[1], -p[2]], "pixel": null, "touching": true});
+    let mut seg = segment_touch;
+    for t in seg["touches"].as_array_mut().into_iter().flatten() {
+        let p: Vec<f64> = t["truth"][0]["target_mm"].as_array().unwrap().iter().map(|v| v.as_f64().unwrap()).collect();
+        t["truth"] = serde_json::json!([truth([p[0], p[1], p[2]])]);
+        t["touch"] = serde_json::json!(0);
+        t["clearance_mm"] = serde_json::json!(5.0);
+        t["hover_clearance_mm"] = serde_json::json!(5.0);
+    }
+    seg["frames"] = serde_json::json!("ir-segment");
+    seg["hold_frames"] = serde_json::json!(2);
+    serde_json::from_value(serde_json::json!({
+        "segment_touch": seg,
+        "camera": {"width": 720, "height": 540, "exposure_dn_per_radiance": 1.0, "electrons_per_dn": 10.0,
+                   "read_noise_dn": 1.0, "position_mm": [0.0, 0.0, 100.0], "from_rig_file": true},
+        "leds": 120, "materials": {}, "gather": {}, "rig": "test", "frames": [], "background": "ir-background.png",
+        "arm_from": [0.0, -1.0], "touch_over_hover_sharpness": [null, null], "seconds_per_frame": 1.0, "seed": 1
+    }))
+    .unwrap()
+}
+
+fn down(frame: &str, mm: [f64; 3], segment: &str) -> reports::TouchEvent {
+    reports::TouchEvent {
+        frame: format!("out/ir-segment/{frame}"),
+        phase: reports::TouchPhase::Down,
+        id: 1,
+        pixel: [10.0, 20.0],
+        surface_mm: Some(mm),
+        segment: Some(segment.into()),
+    }
 }
 
 #[test]
 fn sorts_reports_into_found_near_false_and_hovers() {
     let study = study();
-    let stdout = [
-        down("0000.png", "3.0, 4.0, -300.0", "ears"),   // touch 1, 5 mm off: found
-        down("0001.png", "1.0, 0.0, -300.0", "ears"),   // touch 1 again: the first one stays
-        down("0004.png", "60.0, 0.0, -300.0", "body"),  // touch 2, 10 mm off: near, misnamed
-        down("0006.png", "52.0, 0.0, -300.0", "ears"),  // hover 2 taken for a touch
-        down("0002.png", "200.0, 0.0, -300.0", "ears"), // in hover 1's frames, far: false
-        down("0009.png", "0.0, 0.0, -300.0", "ears"),   // while nothing touches: false
-        "out/ir-segment/0005.png: Down id 2 at (1.0, 2.0) px -> none".to_string(), // unplaced
-        "out/ir-segment/0005.png: Move id 2 at (1.0, 2.0) px".to_string(), // not a Down
-    ]
-    .join("\n");
-    let score = score_reports(&study, &stdout);
+    let unplaced = reports::TouchEvent {
+        frame: "out/ir-segment/0005.png".into(),
+        id: 2,
+        surface_mm: None,
+        segment: None,
+        ..down("0005.png", [0.0; 3], "")
+    };
+    let moved = reports::TouchEvent { phase: reports::TouchPhase::Move, ..unplaced.clone() };
+    let events = [
+        down("0000.png", [3.0, 4.0, -300.0], "ears"),   // touch 1, 5 mm off: found
+        down("0001.png", [1.0, 0.0, -300.0], "ears"),   // touch 1 again: the first one stays
+        down("0004.png", [60.0, 0.0, -300.0], "body"),  // touch 2, 10 mm off: near, misnamed
+        down("0006.png", [52.0, 0.0, -300.0], "ears"),  // hover 2 taken for a touch
+        down("0002.png", [200.0, 0.0, -300.0], "ears"), // in hover 1's frames, far: false
+        down("0009.png", [0.0, 0.0, -300.0], "ears"),   // while nothing touches: false
+        unplaced,                                       // in touch 2's frames, not placed
+        moved,                                          // not a Down
+    ];
+    let score = score_reports(&study, &events);
     assert_eq!(score.found.len(), 2);
     let (d, segment) = score.found[0].as_ref().unwrap();
     assert!((d - 5.0).abs() < 1e-9 && segment == "ears", "{d} {segment}");
@@ -54,16 +91,18 @@ fn sorts_reports_into_found_near_false_and_hovers() {
 #[test]
 fn fails_when_nothing_is_found() {
     let study = study();
-    let score = score_reports(&study, "");
+    let score = score_reports(&study, &[]);
     assert!(judge(&study, &score).unwrap_err().to_string().starts_with("no touch on the bunny's ears was found"));
-    let fine = score_reports(&study, &down("0000.png", "0.0, 0.0, -300.0", "ears"));
+    let fine = score_reports(&study, &[down("0000.png", [0.0, 0.0, -300.0], "ears")]);
     judge(&study, &fine).unwrap();
 }
 
 #[test]
 fn refuses_a_study_without_touches() {
-    let ir =
-        serde_json::json!({"segment_touch": {"segment": "ears", "touches": [], "apart_mm": 15.0, "hover_mm": 10.0}});
+    let ir = ir_with(serde_json::json!({"segment": "ears", "touches": [], "apart_mm": 15.0, "hover_mm": 10.0}));
     let err = Study::from_ir(&ir).err().unwrap().to_string();
-    assert_eq!(err, "ir.json: segment_touch.touches is empty or missing");
+    assert_eq!(err, "ir.json: segment_touch.touches is empty");
+    // A report of another shape is refused, naming the field.
+    let bad: Result<reports::IrReport, _> = serde_json::from_value(serde_json::json!({"segment_touch": null}));
+    assert!(bad.unwrap_err().to_string().contains("camera"));
 }

@@ -9,7 +9,7 @@ use std::path::Path;
 use anyhow::{Context, Result};
 
 use crate::dirs::{Bin, Dirs};
-use crate::util::{cargo, machine, read_json, run};
+use crate::util::{cargo, machine, read_report, run};
 
 /// The simulate runs: output folder, rig, experiment.
 const RUNS: &[(&str, &str, &str)] = &[
@@ -75,14 +75,9 @@ fn run_experiments(exe: &Bin, out: &Path, quick: bool) -> Result<Vec<(String, f6
     Ok(seconds)
 }
 
-/// An experiment's JSON: `out/dir/file`.
-fn read(out: &Path, dir: &str, file: &str) -> Result<serde_json::Value> {
-    read_json(&out.join(dir).join(file))
-}
-
-/// A number, or NaN where it is missing.
-fn f(v: &serde_json::Value) -> f64 {
-    v.as_f64().unwrap_or(f64::NAN)
+/// An experiment's report `out/dir/file`, as its typed contract (`reports`).
+fn read<T: serde::de::DeserializeOwned>(out: &Path, dir: &str, file: &str) -> Result<T> {
+    read_report(&out.join(dir).join(file))
 }
 
 /// The title, and how the report was made.
@@ -104,21 +99,22 @@ fn header(md: &mut String, quick: bool) -> Result<()> {
 
 /// Table 1.
 fn table1(md: &mut String, out: &Path) -> Result<()> {
-    let t1 = read(out, "table1", "table1.json")?;
+    let t1: reports::Table1Report = read(out, "table1", "table1.json")?;
     writeln!(md, "## Table 1: checker on the tilted plane\n")?;
     writeln!(
         md,
         "| Condition | Peak luminance (ours) | Peak luminance (paper) | ANSI contrast (ours) | ANSI contrast (paper) |"
     )?;
     writeln!(md, "|---|---|---|---|---|")?;
-    for k in ["normal", "no_mask", "mask"] {
+    for (k, ours, paper) in [
+        ("normal", t1.normal, t1.paper.normal),
+        ("no_mask", t1.no_mask, t1.paper.no_mask),
+        ("mask", t1.mask, t1.paper.mask),
+    ] {
         writeln!(
             md,
             "| {k} | {:.3} | {:.3} | {:.1}:1 | {:.0}:1 |",
-            f(&t1[k]["peak_luminance"]),
-            f(&t1["paper"][k]["peak_luminance"]),
-            f(&t1[k]["ansi_contrast"]),
-            f(&t1["paper"][k]["ansi_contrast"])
+            ours.peak_luminance, paper.peak_luminance, ours.ansi_contrast, paper.ansi_contrast
         )?;
     }
     writeln!(
@@ -134,15 +130,12 @@ fn table1(md: &mut String, out: &Path) -> Result<()> {
 
 /// Fig. 1b: a hand over the target.
 fn hand(md: &mut String, out: &Path) -> Result<()> {
-    let h = read(out, "hand", "hand.json")?;
+    let h: reports::HandReport = read(out, "hand", "hand.json")?;
     writeln!(md, "## Fig. 1b: a hand over the target\n")?;
     writeln!(
         md,
         "Shadow region (where the hand shadows normal projection): {:.0} mm^2. Light kept in it: normal projection {:.3}, shadowless without a mask {:.3}, with the universal mask {:.3}.\n",
-        f(&h["shadow_region_mm2"]),
-        f(&h["shadow_retention"]["normal"]),
-        f(&h["shadow_retention"]["no_mask"]),
-        f(&h["shadow_retention"]["mask"])
+        h.shadow_region_mm2, h.shadow_retention.normal, h.shadow_retention.no_mask, h.shadow_retention.mask
     )?;
     writeln!(md, "![normal](hand/hand-normal.png) ![no mask](hand/hand-no_mask.png) ![mask](hand/hand-mask.png)\n")?;
     writeln!(
@@ -154,24 +147,18 @@ fn hand(md: &mut String, out: &Path) -> Result<()> {
 
 /// Fig. 6: masks for a 10 mm dot.
 fn fig6(md: &mut String, out: &Path) -> Result<()> {
-    let f6 = read(out, "fig6", "fig6.json")?;
+    let f6: reports::Fig6Report = read(out, "fig6", "fig6.json")?;
     writeln!(md, "## Fig. 6: masks for a 10 mm dot\n")?;
     writeln!(md, "| Condition | Stray light inside the central 50 mm | outside |")?;
     writeln!(md, "|---|---|---|")?;
-    for c in f6["conditions"].as_array().into_iter().flatten() {
-        writeln!(
-            md,
-            "| {} | {:.3e} | {:.3e} |",
-            c["condition"].as_str().unwrap_or(""),
-            f(&c["stray_inside_50mm"]),
-            f(&c["stray_outside_50mm"])
-        )?;
+    for c in &f6.conditions {
+        writeln!(md, "| {} | {:.3e} | {:.3e} |", c.condition, c.stray_inside_50mm, c.stray_outside_50mm)?;
     }
     writeln!(
         md,
         "\nThe lambda = 0 mask of the 200 mm square covers {:.1} % of the holes, that of the 50 mm square {:.1} %. As the paper says, the 50 mm mask removes stray light inside the 50 mm region only.\n",
-        100.0 * f(&f6["mask200_covered_fraction"]),
-        100.0 * f(&f6["mask50_covered_fraction"])
+        100.0 * f6.mask200_covered_fraction,
+        100.0 * f6.mask50_covered_fraction
     )?;
     writeln!(
         md,
@@ -182,12 +169,12 @@ fn fig6(md: &mut String, out: &Path) -> Result<()> {
 
 /// Fig. 8: one image at lambda = 1, lambda*, 0.1.
 fn fig8(md: &mut String, out: &Path) -> Result<()> {
-    let f8 = read(out, "fig8", "fig8.json")?;
+    let f8: reports::Fig8Report = read(out, "fig8", "fig8.json")?;
     writeln!(md, "## Fig. 8: one image at lambda = 1, lambda*, 0.1\n")?;
     writeln!(
         md,
         "lambda* = {:.2} (the paper: 0.25 in the text, 0.24 in the caption, for its image A). [E(lambda)](fig8/fig8-energy.svg)\n",
-        f(&f8["lambda_star"])
+        f8.lambda_star
     )?;
     writeln!(
         md,
@@ -198,19 +185,18 @@ fn fig8(md: &mut String, out: &Path) -> Result<()> {
 
 /// Fig. 9: the universal mask against each image's optimal mask.
 fn fig9(md: &mut String, out: &Path) -> Result<()> {
-    let f9 = read(out, "fig9", "fig9.json")?;
+    let f9: reports::Fig9Report = read(out, "fig9", "fig9.json")?;
     writeln!(md, "## Fig. 9: the universal mask against each image's optimal mask\n")?;
     writeln!(md, "| Image | E universal | E optimal | ratio |")?;
     writeln!(md, "|---|---|---|---|")?;
-    for r in f9["images"].as_array().into_iter().flatten() {
-        let (u, o) = (f(&r["universal_energy"]), f(&r["optimal_energy"]));
-        writeln!(md, "| {} | {u:.4} | {o:.4} | {:.3} |", r["image"].as_str().unwrap_or(""), u / o)?;
+    for r in &f9.images {
+        let (u, o) = (r.universal_energy, r.optimal_energy);
+        writeln!(md, "| {} | {u:.4} | {o:.4} | {:.3} |", r.image, u / o)?;
     }
     writeln!(
         md,
         "\nMean: universal {:.4}, optimal {:.4} (the paper: 0.661 and 0.656, on its own nine images). [Bars](fig9/fig9-energy.svg)\n",
-        f(&f9["mean_universal_energy"]),
-        f(&f9["mean_optimal_energy"])
+        f9.mean_universal_energy, f9.mean_optimal_energy
     )?;
     writeln!(md, "![universal mask](fig9/fig9-universal.png)\n")?;
     Ok(())
@@ -218,14 +204,12 @@ fn fig9(md: &mut String, out: &Path) -> Result<()> {
 
 /// Fig. 11a: the point spread function of a dot pattern.
 fn psf(md: &mut String, out: &Path) -> Result<()> {
-    let p = read(out, "psf", "psf.json")?;
+    let p: reports::PsfReport = read(out, "psf", "psf.json")?;
     writeln!(md, "## Fig. 11a: the point spread function of a dot pattern\n")?;
     writeln!(
         md,
         "25 dots through the universal mask: rms blur {:.2} to {:.2} mm (the explicit tracer's residual alone: {:.2} mm). The blur varies over the target, as the paper observed; its shape comes from the two layers reflecting about their own middles (an astigmatic image) and from the mask.\n",
-        f(&p["rms_min_mm"]),
-        f(&p["rms_max_mm"]),
-        f(&p["residual_rms_mm"])
+        p.rms_min_mm, p.rms_max_mm, p.residual_rms_mm
     )?;
     writeln!(md, "![kernels](psf/psf-kernels.png)\n")?;
     Ok(())
@@ -235,14 +219,14 @@ fn psf(md: &mut String, out: &Path) -> Result<()> {
 fn ir(md: &mut String, out: &Path) -> Result<()> {
     writeln!(md, "## Fig. 12: IR frames of a two-finger touch and a 10 mm hover\n")?;
     for (dir, name) in [("ir", "tilted plane"), ("ir-hemisphere", "hemisphere")] {
-        let ir = read(out, dir, "ir.json")?;
-        let s = &ir["touch_over_hover_sharpness"];
+        let ir: reports::IrReport = read(out, dir, "ir.json")?;
+        let s = |k: usize| ir.touch_over_hover_sharpness.get(k).copied().unwrap_or(f64::NAN);
         writeln!(
             md,
             "On the {name}: the sharpest edge within 20 px of each touched point is {:.2} and {:.2} times that of the hover. One frame takes {:.1} s without the hand.\n",
-            f(&s[0]),
-            f(&s[1]),
-            f(&ir["seconds_per_frame"])
+            s(0),
+            s(1),
+            ir.seconds_per_frame
         )?;
         writeln!(
             md,
@@ -259,27 +243,27 @@ fn ir(md: &mut String, out: &Path) -> Result<()> {
 
 /// Sec. 4.4: touch accuracy.
 fn touch_accuracy(md: &mut String, out: &Path) -> Result<()> {
-    let te = read(out, "touch-eval", "touch-eval.json")?;
+    let te: reports::TouchEvalReport = read(out, "touch-eval", "touch-eval.json")?;
     writeln!(md, "## Sec. 4.4: touch accuracy\n")?;
     writeln!(
         md,
         "| Rig | Error (mm) | Error (px) | From the indicated point (mm) | Recall | Hovers reported | Paper |"
     )?;
     writeln!(md, "|---|---|---|---|---|---|---|")?;
-    for r in te["rigs"].as_array().into_iter().flatten() {
-        let name = r["rig"].as_str().unwrap_or("");
+    for r in &te.rigs {
+        let name = r.rig.as_str();
         let paper = if name.contains("plane") { "7.6 +- 2.9 mm, 20.8 +- 8.5 px" } else { "27.8 +- 13.8 px" };
         writeln!(
             md,
             "| {name} | {:.1} +- {:.1} | {:.1} +- {:.1} | {:.1} +- {:.1} | {:.2} | {:.2} | {paper} |",
-            f(&r["mean_error_mm"]),
-            f(&r["sd_error_mm"]),
-            f(&r["mean_error_px"]),
-            f(&r["sd_error_px"]),
-            f(&r["mean_error_to_indicated_mm"]),
-            f(&r["sd_error_to_indicated_mm"]),
-            f(&r["recall"]),
-            f(&r["hover_false_positive_rate"])
+            r.mean_error_mm,
+            r.sd_error_mm,
+            r.mean_error_px,
+            r.sd_error_px,
+            r.mean_error_to_indicated_mm,
+            r.sd_error_to_indicated_mm,
+            r.recall,
+            r.hover_false_positive_rate
         )?;
     }
     writeln!(
@@ -291,15 +275,12 @@ fn touch_accuracy(md: &mut String, out: &Path) -> Result<()> {
 
 /// A content image on the target, and the preview.
 fn appearance(md: &mut String, out: &Path) -> Result<()> {
-    let a = read(out, "appearance", "appearance.json")?;
+    let a: reports::AppearanceReport = read(out, "appearance", "appearance.json")?;
     writeln!(md, "## A content image on the target\n")?;
     writeln!(
         md,
         "A {}-pixel surface image in {:.1} s; the preview in {:.0} ms (relative RMS difference {:.3}).\n",
-        a["size"],
-        f(&a["seconds"]),
-        f(&a["preview"]["median_ms"]),
-        f(&a["preview"]["relative_rms_difference"])
+        a.size, a.seconds, a.preview.median_ms, a.preview.relative_rms_difference
     )?;
     writeln!(
         md,

@@ -46,6 +46,14 @@ pub fn cargo() -> Command {
 }
 
 /// A JSON file that a run of `shadowless` wrote.
+/// A report that a shadowless binary wrote, as its typed contract (`reports`): a renamed or
+/// missing field is an error naming the file, not a NaN.
+pub fn read_report<T: serde::de::DeserializeOwned>(path: &Path) -> Result<T> {
+    reports::read(path).map_err(anyhow::Error::msg)
+}
+
+/// An untyped JSON file (for reports that have no type in `reports` yet: placement.json,
+/// mask.json).
 pub fn read_json(path: &Path) -> Result<serde_json::Value> {
     let bytes = std::fs::read(path).with_context(|| format!("cannot read {}", path.display()))?;
     serde_json::from_slice(&bytes).with_context(|| format!("{} is not JSON", path.display()))
