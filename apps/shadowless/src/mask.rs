@@ -180,9 +180,9 @@ pub fn run(args: &Args) -> Result<ExitCode> {
     );
     println!(
         "  lambda* = {:.2}, E(lambda*) = {:.4} (exact optimum {:.4}); mask at lambda = {:.2}: E = {:.4}, covers {:.1} % of the holes",
-        sol.lambda_star,
-        sol.curve.iter().find(|c| c.0 == sol.lambda_star).map_or(f64::NAN, |c| c.1),
-        sol.exact_optimum_energy,
+        sol.search.lambda_star,
+        sol.search.energy_at_lambda_star().unwrap_or(f64::NAN),
+        sol.search.exact_optimum_energy,
         sol.lambda,
         sol.energy,
         100.0 * sol.covered_fraction

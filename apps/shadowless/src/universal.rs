@@ -97,16 +97,16 @@ pub fn run(args: &Args) -> Result<ExitCode> {
     let (mut su, mut so) = (0.0, 0.0);
     println!(
         "universal mask (lambda* = {:.2}) against each image's optimal mask, rig {}:",
-        universal.lambda_star, rig.name
+        universal.search.lambda_star, rig.name
     );
     for (name, optimal, eu) in &images {
         println!(
             "  {name:<16} universal E = {eu:.4}, optimal E = {:.4} (lambda* {:.2}), universal/optimal = {:.4}",
             optimal.energy,
-            optimal.lambda_star,
+            optimal.search.lambda_star,
             eu / optimal.energy
         );
-        rows.push(serde_json::json!({"image": name, "universal_energy": eu, "optimal_energy": optimal.energy, "optimal_lambda": optimal.lambda_star}));
+        rows.push(serde_json::json!({"image": name, "universal_energy": eu, "optimal_energy": optimal.energy, "optimal_lambda": optimal.search.lambda_star}));
         su += eu;
         so += optimal.energy;
     }
@@ -121,7 +121,7 @@ pub fn run(args: &Args) -> Result<ExitCode> {
         "rig": rig.name,
         "encoding": args.encoding,
         "flux": config,
-        "universal_lambda": universal.lambda_star,
+        "universal_lambda": universal.search.lambda_star,
         "universal_energy_gray": universal.energy,
         "images": rows,
         "mean_universal_energy": su / n,

@@ -29,17 +29,14 @@ pub fn load_content_image(path: &Path, max_side: u32) -> Result<LinearImage> {
 
 /// [`load_content_image`] with a choice of [`Encoding`].
 pub fn load_content_image_as(path: &Path, max_side: u32, encoding: Encoding) -> Result<LinearImage> {
-    let err = |message: String| MaskError::Image { path: path.to_owned(), message };
-    let mut reader = image::ImageReader::open(path)
-        .map_err(|e| err(e.to_string()))?
-        .with_guessed_format()
-        .map_err(|e| err(e.to_string()))?;
+    let err = |source: image::ImageError| MaskError::Image { path: path.to_owned(), source };
+    let mut reader = image::ImageReader::open(path).and_then(|r| r.with_guessed_format()).map_err(|e| err(e.into()))?;
     let mut limits = image::Limits::default();
     limits.max_image_width = Some(16_384);
     limits.max_image_height = Some(16_384);
     limits.max_alloc = Some(1 << 30);
     reader.limits(limits);
-    let mut img = reader.decode().map_err(|e| err(e.to_string()))?;
+    let mut img = reader.decode().map_err(err)?;
     // Shrink large images in 16-bit first so the float copy below stays small (at most 4x the
     // final size in each direction: the sRGB decoding then sees nearly final pixels).
     let cap = 4 * max_side.max(1);
@@ -49,7 +46,7 @@ pub fn load_content_image_as(path: &Path, max_side: u32, encoding: Encoding) -> 
     let rgb = img.to_rgb32f();
     let (w, h) = rgb.dimensions();
     if w == 0 || h == 0 {
-        return Err(err("the image has no pixels".into()));
+        return Err(MaskError::EmptyImage { path: path.to_owned() });
     }
     let lin = |c: f32| match encoding {
         Encoding::Display => c,
@@ -64,5 +61,6 @@ pub fn load_content_image_as(path: &Path, max_side: u32, encoding: Encoding) -> 
     let (nw, nh) = (((w as f64 * scale).round() as u32).max(1), ((h as f64 * scale).round() as u32).max(1));
     let small = if scale < 1.0 { image::imageops::resize(&luma, nw, nh, FilterType::Triangle) } else { luma };
     let (sw, sh) = small.dimensions();
-    LinearImage::new(sw as usize, sh as usize, small.into_raw()).map_err(|e| err(e.to_string()))
+    LinearImage::new(sw as usize, sh as usize, small.into_raw())
+        .map_err(|source| MaskError::ImagePixels { path: path.to_owned(), source })
 }

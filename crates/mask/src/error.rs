@@ -27,13 +27,29 @@ pub enum MaskError {
         /// Sum of converging flux.
         converging: f64,
     },
-    /// A content image could not be read.
-    #[error("{path}: cannot read the content image: {message}; give a PNG or JPEG file")]
+    /// A content image could not be opened or decoded.
+    #[error("{path}: cannot read the content image: {source}; give a PNG or JPEG file")]
     Image {
         /// The file.
         path: PathBuf,
-        /// What went wrong.
-        message: String,
+        /// What went wrong (opening the file is `ImageError::IoError`).
+        #[source]
+        source: image::ImageError,
+    },
+    /// A content image decoded to no pixels.
+    #[error("{path}: cannot read the content image: the image has no pixels; give a PNG or JPEG file")]
+    EmptyImage {
+        /// The file.
+        path: PathBuf,
+    },
+    /// A content image's pixels do not make a linear image (the optics refused them).
+    #[error("{path}: cannot read the content image: {source}; give a PNG or JPEG file")]
+    ImagePixels {
+        /// The file.
+        path: PathBuf,
+        /// What the optics said.
+        #[source]
+        source: optics::OpticsError,
     },
     /// A print setting is impossible.
     #[error("{field} = {value}: {fix}")]
@@ -44,6 +60,24 @@ pub enum MaskError {
         value: String,
         /// What to do.
         fix: String,
+    },
+    /// Drawing a figure (`energy.svg`, a bar chart) failed; nothing was written.
+    #[error("{path}: plotting failed: {source}")]
+    Plot {
+        /// The figure's file.
+        path: PathBuf,
+        /// What plotters said.
+        #[source]
+        source: plotters::drawing::DrawingAreaErrorKind<std::io::Error>,
+    },
+    /// `mask.json` could not be serialised; nothing was written.
+    #[error("{path}: cannot serialise the mask's figures: {source}")]
+    Json {
+        /// The file.
+        path: PathBuf,
+        /// What serde_json said.
+        #[source]
+        source: serde_json::Error,
     },
     /// Writing a file failed (nothing at its path changed).
     #[error(transparent)]

@@ -15,4 +15,6 @@ mod solve;
 
 pub use content::{Encoding, load_content_image, load_content_image_as};
 pub use error::{MaskError, Result};
-pub use solve::{Mask, MaskSolution, Normalisation, energy_of, normalised_ratio, solve, solve_at};
+pub use solve::{
+    LambdaSearch, Mask, MaskSolution, Normalisation, Thresholded, energy_of, normalised_ratio, solve, solve_at,
+};

@@ -10,6 +10,11 @@
 //! Covering hole i costs `w_c Phi_c(i)` and saves `w_s Phi_s(i)` in `E`, so the exact optimum
 //! covers the holes with `rho > sum Phi_s / sum Phi_c`; the linear search finds the best lambda
 //! on its grid, which the tests hold against that analytic optimum.
+//!
+//! **Results.** [`solve`] gives a [`MaskSolution`]: the mask thresholded at one `lambda` (the one
+//! asked for, else `lambda*`) with its figures, and apart from it the [`LambdaSearch`] (the curve
+//! `E(lambda)`, `lambda*`, the exact optimum), which does not depend on the lambda asked for.
+//! [`solve_at`] thresholds a given ratio without searching and gives a [`Thresholded`].
 
 use optics::HoleFlux;
 use serde::{Deserialize, Serialize};
@@ -136,12 +141,12 @@ pub fn energy_of(flux: &HoleFlux, mask: &Mask) -> f64 {
     s_open / flux.stray_sum() + c_cov / flux.converging_sum()
 }
 
-/// A solved mask with its figures.
+/// A mask thresholded at one lambda (Eq. 5) with its figures: what [`solve_at`] returns.
 #[derive(Debug, Clone, PartialEq)]
-pub struct MaskSolution {
-    /// The lambda the mask was thresholded at.
+pub struct Thresholded {
+    /// The threshold the mask was made with: hole `i` is covered iff `rho~(i) > lambda`.
     pub lambda: f64,
-    /// `E(lambda)`.
+    /// `E(lambda)` of this mask (Eq. 6).
     pub energy: f64,
     /// The mask.
     pub mask: Mask,
@@ -155,14 +160,54 @@ pub struct MaskSolution {
     pub converging_before: f64,
     /// Sum of `Phi_c` through the open holes.
     pub converging_after: f64,
-    /// The linear search: `(lambda, E(lambda))` over the whole grid.
+}
+
+/// The linear search of lambda: `E` over the grid, its minimiser `lambda*`, and the exact
+/// optimum to compare with. It does not depend on the lambda a mask is then thresholded at.
+#[derive(Debug, Clone, PartialEq)]
+pub struct LambdaSearch {
+    /// `(lambda, E(lambda))` over the whole grid `0, step', 2 step', ..., 1`.
     pub curve: Vec<(f64, f64)>,
     /// `lambda*`: the grid's minimiser of `E` (the first, where several tie).
     pub lambda_star: f64,
     /// `E` of the exact optimum (cover iff `rho > sum Phi_s / sum Phi_c`), for comparison.
     pub exact_optimum_energy: f64,
-    /// The normalised ratio per hole.
+}
+
+impl LambdaSearch {
+    /// `E(lambda*)`, read off the curve (`None` only for an empty curve).
+    pub fn energy_at_lambda_star(&self) -> Option<f64> {
+        self.curve.iter().find(|c| c.0 == self.lambda_star).map(|c| c.1)
+    }
+}
+
+/// What [`solve`] returns: the search of lambda and the mask thresholded at one lambda, the one
+/// asked for or else `lambda*`. `lambda` and the figures beside it describe that mask (as in
+/// [`Thresholded`]); `search.lambda_star` is the search's optimum, the same value only when no
+/// lambda was asked for.
+#[derive(Debug, Clone, PartialEq)]
+pub struct MaskSolution {
+    /// The threshold the mask was made with: the lambda given to [`solve`], else
+    /// `search.lambda_star`.
+    pub lambda: f64,
+    /// `E(lambda)` of this mask (Eq. 6).
+    pub energy: f64,
+    /// The mask.
+    pub mask: Mask,
+    /// Fraction of holes covered.
+    pub covered_fraction: f64,
+    /// Sum of `Phi_s` without mask.
+    pub stray_before: f64,
+    /// Sum of `Phi_s` through the open holes.
+    pub stray_after: f64,
+    /// Sum of `Phi_c` without mask.
+    pub converging_before: f64,
+    /// Sum of `Phi_c` through the open holes.
+    pub converging_after: f64,
+    /// The normalised ratio per hole, which the mask thresholds.
     pub ratio: Vec<f32>,
+    /// The search of lambda on the ratio.
+    pub search: LambdaSearch,
 }
 
 fn check_flux(flux: &HoleFlux) -> Result<(f64, f64)> {
@@ -210,17 +255,56 @@ pub fn solve(flux: &HoleFlux, normalisation: Normalisation, step: f64, lambda: O
     if !(step > 0.0 && step <= 0.01) {
         return Err(MaskError::Step { value: step });
     }
-    if let Some(l) = lambda
-        && !(0.0..=1.0).contains(&l)
-    {
-        return Err(MaskError::Lambda { value: l });
+    if let Some(l) = lambda {
+        check_lambda(l)?;
     }
     let totals = check_flux(flux)?;
     let ratio = normalised_ratio(flux, normalisation);
-    let curve = curve(flux, &ratio, step, totals);
+    let search = search(flux, &ratio, step, totals);
+    let Thresholded {
+        lambda,
+        energy,
+        mask,
+        covered_fraction,
+        stray_before,
+        stray_after,
+        converging_before,
+        converging_after,
+    } = thresholded(flux, &ratio, lambda.unwrap_or(search.lambda_star), totals);
+    Ok(MaskSolution {
+        lambda,
+        energy,
+        mask,
+        covered_fraction,
+        stray_before,
+        stray_after,
+        converging_before,
+        converging_after,
+        ratio,
+        search,
+    })
+}
+
+/// Threshold a given normalised ratio at `lambda` (no search).
+pub fn solve_at(flux: &HoleFlux, ratio: &[f32], lambda: f64) -> Result<Thresholded> {
+    check_lambda(lambda)?;
+    let totals = check_flux(flux)?;
+    Ok(thresholded(flux, ratio, lambda, totals))
+}
+
+fn check_lambda(lambda: f64) -> Result<()> {
+    if !(0.0..=1.0).contains(&lambda) {
+        return Err(MaskError::Lambda { value: lambda });
+    }
+    Ok(())
+}
+
+/// The search: the curve, its minimiser and the exact optimum's `E`.
+fn search(flux: &HoleFlux, ratio: &[f32], step: f64, totals: (f64, f64)) -> LambdaSearch {
+    let curve = curve(flux, ratio, step, totals);
     let (lambda_star, _) =
         curve.iter().copied().fold((f64::NAN, f64::INFINITY), |best, (l, e)| if e < best.1 { (l, e) } else { best });
-    let exact = {
+    let exact_optimum_energy = {
         let cut = totals.0 / totals.1;
         let mut m = Mask::open(ratio.len());
         for i in 0..ratio.len() {
@@ -231,20 +315,13 @@ pub fn solve(flux: &HoleFlux, normalisation: Normalisation, step: f64, lambda: O
         }
         energy_of(flux, &m)
     };
-    let mut sol = solve_at(flux, ratio, lambda.unwrap_or(lambda_star))?;
-    sol.curve = curve;
-    sol.lambda_star = lambda_star;
-    sol.exact_optimum_energy = exact;
-    Ok(sol)
+    LambdaSearch { curve, lambda_star, exact_optimum_energy }
 }
 
-/// Threshold a given normalised ratio at `lambda` (no search; `curve` left empty).
-pub fn solve_at(flux: &HoleFlux, ratio: Vec<f32>, lambda: f64) -> Result<MaskSolution> {
-    if !(0.0..=1.0).contains(&lambda) {
-        return Err(MaskError::Lambda { value: lambda });
-    }
-    let (stray_before, converging_before) = check_flux(flux)?;
-    let mask = threshold(&ratio, lambda);
+/// The mask at `lambda` and its figures; `totals` are the flux sums without mask.
+fn thresholded(flux: &HoleFlux, ratio: &[f32], lambda: f64, totals: (f64, f64)) -> Thresholded {
+    let (stray_before, converging_before) = totals;
+    let mask = threshold(ratio, lambda);
     let (mut stray_after, mut converging_after) = (0.0, 0.0);
     for i in 0..mask.len() {
         if !mask.covered(i) {
@@ -253,7 +330,7 @@ pub fn solve_at(flux: &HoleFlux, ratio: Vec<f32>, lambda: f64) -> Result<MaskSol
         }
     }
     let energy = stray_after / stray_before + (converging_before - converging_after) / converging_before;
-    Ok(MaskSolution {
+    Thresholded {
         lambda,
         energy,
         covered_fraction: mask.count() as f64 / mask.len().max(1) as f64,
@@ -262,9 +339,5 @@ pub fn solve_at(flux: &HoleFlux, ratio: Vec<f32>, lambda: f64) -> Result<MaskSol
         stray_after,
         converging_before,
         converging_after,
-        curve: Vec::new(),
-        lambda_star: lambda,
-        exact_optimum_energy: f64::NAN,
-        ratio,
-    })
+    }
 }

@@ -5,7 +5,7 @@
 
 use geometry::{Placement, Plate, targets};
 use mask::files::{PrintConfig, Sheet, write_pdf, write_png};
-use mask::{Mask, Normalisation, energy_of, load_content_image, solve};
+use mask::{Mask, MaskError, Normalisation, energy_of, load_content_image, normalised_ratio, solve, solve_at};
 use optics::{
     Content, FluxConfig, HoleFlux, LinearImage, PlateOptics, Scene, compute_fluxes, compute_fluxes_brute_force,
     element_radiance,
@@ -31,20 +31,45 @@ fn lambda_one_covers_nothing_and_the_search_finds_the_analytic_optimum() {
     assert_eq!(at_one.mask.count(), 0);
     assert!((at_one.energy - 1.0).abs() < 1e-12);
     let sol = solve(&flux, Normalisation::Max, 0.01, None).unwrap();
-    assert_eq!(sol.curve.len(), 101);
-    assert!((sol.curve[100].1 - 1.0).abs() < 1e-9, "E(1) = 1");
-    let min = sol.curve.iter().map(|c| c.1).fold(f64::INFINITY, f64::min);
+    let search = &sol.search;
+    assert_eq!(search.curve.len(), 101);
+    assert!((search.curve[100].1 - 1.0).abs() < 1e-9, "E(1) = 1");
+    let min = search.curve.iter().map(|c| c.1).fold(f64::INFINITY, f64::min);
     assert_eq!(sol.energy, min, "E(lambda*) is the curve's minimum");
+    assert_eq!(sol.lambda, search.lambda_star, "no lambda asked for: the mask is thresholded at lambda*");
+    assert_eq!(search.energy_at_lambda_star(), Some(sol.energy));
     // Eq. 6 is separable: the best of all masks covers exactly the holes with
     // Phi_s / Phi_c > sum Phi_s / sum Phi_c. No threshold can beat it; a fine grid comes close.
-    assert!(sol.exact_optimum_energy <= sol.energy + 1e-12);
-    assert!(sol.energy - sol.exact_optimum_energy < 0.01, "{} vs {}", sol.energy, sol.exact_optimum_energy);
+    let exact = search.exact_optimum_energy;
+    assert!(exact <= sol.energy + 1e-12);
+    assert!(sol.energy - exact < 0.01, "{} vs {exact}", sol.energy);
     // An independent count of E for the chosen mask.
     assert!((energy_of(&flux, &sol.mask) - sol.energy).abs() < 1e-9);
     assert!(sol.energy < 1.0 && sol.covered_fraction > 0.0);
     // The rank normalisation reaches the same optimum on its own grid, about as well.
     let rank = solve(&flux, Normalisation::Rank, 0.01, None).unwrap();
-    assert!(rank.energy - sol.exact_optimum_energy < 0.01);
+    assert!(rank.energy - exact < 0.01);
+}
+
+/// A lambda asked for sets the mask's threshold and leaves the search alone: `lambda` is the
+/// threshold, `search.lambda_star` the grid's optimum, and thresholding the same ratio with
+/// `solve_at` gives the same mask and figures.
+#[test]
+fn a_given_lambda_sets_the_threshold_not_the_search() {
+    let (scene, config) = reduced();
+    let flux = uniform_flux(&scene, &config);
+    let best = solve(&flux, Normalisation::Max, 0.01, None).unwrap();
+    let l = 0.5 * (best.lambda + 1.0);
+    let at = solve(&flux, Normalisation::Max, 0.01, Some(l)).unwrap();
+    assert_eq!(at.lambda, l);
+    assert_eq!(at.search, best.search, "the search does not depend on the lambda asked for");
+    assert_ne!(at.lambda, at.search.lambda_star);
+    assert!(at.energy >= best.energy && at.mask.count() <= best.mask.count());
+    let thr = solve_at(&flux, &at.ratio, l).unwrap();
+    assert_eq!((thr.lambda, thr.energy, thr.covered_fraction), (at.lambda, at.energy, at.covered_fraction));
+    assert_eq!(thr.mask, at.mask);
+    assert_eq!((thr.stray_after, thr.converging_after), (at.stray_after, at.converging_after));
+    assert_eq!(solve_at(&flux, &best.ratio, best.search.lambda_star).unwrap().mask, best.mask);
 }
 
 /// The accelerated evaluation (nodes every 4th hole, direction rasters, f32) against ray casting
@@ -171,7 +196,7 @@ fn universal_mask_keeps_most_of_each_images_optimal_improvement() {
             let e_universal = energy_of(flux, &universal.mask);
             println!(
                 "{encoding} {name}: universal {e_universal:.4}, optimal {:.4} (lambda* {:.2})",
-                optimal.energy, optimal.lambda_star
+                optimal.energy, optimal.search.lambda_star
             );
             rows.push((name, e_universal, optimal.energy));
             sum_u += e_universal;
@@ -315,20 +340,42 @@ fn bad_values_are_errors_not_panics() {
     let flux = uniform_flux(&scene, &config);
     for bad in [-0.1, 1.5, f64::NAN] {
         let e = solve(&flux, Normalisation::Max, 0.01, Some(bad)).unwrap_err();
-        assert!(e.to_string().contains("lambda"), "{e}");
+        assert!(matches!(e, MaskError::Lambda { value } if value.to_bits() == bad.to_bits()), "{e}");
+        let ratio = normalised_ratio(&flux, Normalisation::Max);
+        assert!(matches!(solve_at(&flux, &ratio, bad), Err(MaskError::Lambda { .. })));
     }
-    assert!(solve(&flux, Normalisation::Max, 0.05, None).unwrap_err().to_string().contains("step"));
+    let e = solve(&flux, Normalisation::Max, 0.05, None).unwrap_err();
+    assert!(matches!(e, MaskError::Step { value } if value == 0.05), "{e}");
     let dark = HoleFlux { stray: vec![0.0; 10], converging: vec![0.0; 10] };
-    assert!(solve(&dark, Normalisation::Max, 0.01, None).unwrap_err().to_string().contains("no light"));
+    let e = solve(&dark, Normalisation::Max, 0.01, None).unwrap_err();
+    assert!(matches!(e, MaskError::NoLight { stray: 0.0, converging: 0.0 }), "{e}");
     let dir = tempfile::tempdir().unwrap();
+    // Not an image: the decoder's error is kept as the source.
     let not_image = dir.path().join("x.png");
     std::fs::write(&not_image, b"not a png").unwrap();
-    let e = load_content_image(&not_image, 256).unwrap_err().to_string();
-    assert!(e.contains("x.png"), "{e}");
-    assert!(load_content_image(&dir.path().join("missing.jpg"), 256).is_err());
+    let e = load_content_image(&not_image, 256).unwrap_err();
+    assert!(matches!(&e, MaskError::Image { path, .. } if *path == not_image), "{e}");
+    assert!(e.to_string().contains("x.png"), "{e}");
+    assert!(std::error::Error::source(&e).is_some_and(|s| s.is::<image::ImageError>()));
+    // A missing file: the io error inside the image error.
+    let missing = dir.path().join("missing.jpg");
+    let e = load_content_image(&missing, 256).unwrap_err();
+    assert!(
+        matches!(&e, MaskError::Image { path, source: image::ImageError::IoError(io) }
+            if *path == missing && io.kind() == std::io::ErrorKind::NotFound),
+        "{e}"
+    );
     let (holes, m) = small_mask();
     let bad_cfg = PrintConfig { dpi: f64::NAN, ..PrintConfig::default() };
     let out = dir.path().join("never.png");
-    assert!(write_png(&out, &holes, &m, &bad_cfg).is_err());
+    let e = write_png(&out, &holes, &m, &bad_cfg).unwrap_err();
+    assert!(matches!(&e, MaskError::InvalidValue { field, .. } if field == "print.dpi"), "{e}");
     assert!(!out.exists(), "no partial file");
+    // A4 with 40 mm margins leaves less than four 40 mm overlaps either way round.
+    let cramped = PrintConfig { sheet: Sheet::A4, margin_mm: 40.0, overlap_mm: 40.0, ..PrintConfig::default() };
+    let e = write_pdf(&dir.path().join("never.pdf"), &holes, &m, &cramped, "t").unwrap_err();
+    assert!(matches!(&e, MaskError::InvalidValue { field, .. } if field.starts_with("print.margin_mm")), "{e}");
+    // A file that cannot be written (its folder would be a file): base's error, with io's inside.
+    let e = write_png(&not_image.join("m.png"), &holes, &m, &PrintConfig::default()).unwrap_err();
+    assert!(matches!(&e, MaskError::Write(base::BaseError::Io { .. })), "{e}");
 }
