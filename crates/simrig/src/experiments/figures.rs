@@ -232,8 +232,8 @@ pub fn fig8_experiment(
     let conv: Vec<f64> = free.converging.iter().map(|v| *v as f64 * gain).collect();
     keep_luminance(sink, "fig8-target.png", scene, &conv, view, flux.element_mm)?;
     let mut images = Vec::new();
-    for (name, lambda) in [("lambda1", 1.0), ("lambda_star", sol.lambda_star), ("lambda0.1", 0.1)] {
-        let s = mask::solve_at(&fl, sol.ratio.clone(), lambda).map_err(mask_err)?;
+    for (name, lambda) in [("lambda1", 1.0), ("lambda_star", sol.search.lambda_star), ("lambda0.1", 0.1)] {
+        let s = mask::solve_at(&fl, &sol.ratio, lambda).map_err(mask_err)?;
         let open: Vec<bool> = (0..scene.holes.len()).map(|i| !s.mask.covered(i)).collect();
         let app = target_appearance(scene, &l, Some(&open), None, &config, &*pb)?;
         let total: Vec<f64> = app.total().map(|v| v * gain).collect();
@@ -241,8 +241,8 @@ pub fn fig8_experiment(
         images.push(Fig8Image { image: format!("fig8-{name}.png"), lambda, energy: s.energy });
     }
     drop(pb);
-    sink.say(&format!("fig8 on rig {rig}: lambda* = {:.2}", sol.lambda_star));
-    Ok((Fig8Report { content: content.into(), lambda_star: sol.lambda_star, images }, sol.curve))
+    sink.say(&format!("fig8 on rig {rig}: lambda* = {:.2}", sol.search.lambda_star));
+    Ok((Fig8Report { content: content.into(), lambda_star: sol.search.lambda_star, images }, sol.search.curve))
 }
 
 /// Fig. 9: the universal mask (uniform gray) against each image's optimal mask, for `images`
@@ -272,7 +272,7 @@ pub fn fig9_experiment(
             image: name.clone(),
             universal_energy: eu,
             optimal_energy: best.energy,
-            optimal_lambda: best.lambda_star,
+            optimal_lambda: best.search.lambda_star,
             optimal_mask: format!("fig9-optimal-{stem}.png"),
         });
         optimal.push(best.mask);
@@ -284,7 +284,7 @@ pub fn fig9_experiment(
     let report = Fig9Report {
         rig: rig.into(),
         encoding: "display".into(),
-        universal_lambda: universal.lambda_star,
+        universal_lambda: universal.search.lambda_star,
         universal_mask: "fig9-universal.png".into(),
         images: rows,
         chart: "fig9-energy.svg".into(),
