@@ -68,15 +68,15 @@ impl OwnedFrame {
             reason,
             fix: "frames are 8-bit grayscale PNGs (the IR camera's format)".into(),
         };
-        let mut reader =
-            png::Decoder::new(std::io::BufReader::new(file)).read_info().map_err(|e| bad(e.to_string()))?;
+        let undecodable = |e| TouchError::Png { path: path.to_path_buf(), source: e };
+        let mut reader = png::Decoder::new(std::io::BufReader::new(file)).read_info().map_err(undecodable)?;
         let info = reader.info();
         if info.color_type != png::ColorType::Grayscale || info.bit_depth != png::BitDepth::Eight {
             return Err(bad(format!("{:?} at {:?} bits", info.color_type, info.bit_depth)));
         }
         let (w, h) = (info.width as usize, info.height as usize);
         let mut buf = vec![0u8; reader.output_buffer_size().ok_or_else(|| bad("too large".into()))?];
-        let out = reader.next_frame(&mut buf).map_err(|e| bad(e.to_string()))?;
+        let out = reader.next_frame(&mut buf).map_err(undecodable)?;
         buf.truncate(out.buffer_size());
         if buf.len() != w * h {
             return Err(bad(format!("{} bytes for {w} x {h}", buf.len())));
@@ -141,10 +141,7 @@ impl Iterator for FrameSource {
                     Ok(true) if !m.empty() => {}
                     Ok(_) => return None,
                     Err(e) => {
-                        return Some(Err(TouchError::OpenCv {
-                            context: "reading a video frame".into(),
-                            message: e.message,
-                        }));
+                        return Some(Err(TouchError::OpenCv { context: "reading a video frame".into(), source: e }));
                     }
                 }
                 *index += 1;

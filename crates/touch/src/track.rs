@@ -3,6 +3,8 @@
 
 use glam::DVec2;
 
+use crate::{Result, TouchError};
+
 /// The 1-euro filter of one coordinate pair: a low-pass filter whose cutoff rises with speed,
 /// so slow motion is smoothed and fast motion is not delayed.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -67,6 +69,33 @@ impl Default for TrackerConfig {
     }
 }
 
+impl TrackerConfig {
+    /// Check the values: `max_jump_px`, `min_cutoff_hz` and `d_cutoff_hz` finite and positive,
+    /// `beta` finite and not negative, `down_frames` at least 1. Any `up_frames` is valid (0: a
+    /// touch goes up in the first frame it is missing).
+    pub fn validate(&self) -> Result<()> {
+        let bad = |field: &str, value: String, fix: &str| {
+            Err(TouchError::InvalidValue { field: format!("tracker.{field}"), value, fix: fix.into() })
+        };
+        if !(self.max_jump_px.is_finite() && self.max_jump_px > 0.0) {
+            return bad("max_jump_px", self.max_jump_px.to_string(), "must be finite and positive (px)");
+        }
+        if self.down_frames == 0 {
+            return bad("down_frames", self.down_frames.to_string(), "must be at least 1 (frames seen before down)");
+        }
+        if !(self.min_cutoff_hz.is_finite() && self.min_cutoff_hz > 0.0) {
+            return bad("min_cutoff_hz", self.min_cutoff_hz.to_string(), "must be finite and positive (Hz)");
+        }
+        if !(self.beta.is_finite() && self.beta >= 0.0) {
+            return bad("beta", self.beta.to_string(), "must be finite and >= 0 (0: a fixed cutoff)");
+        }
+        if !(self.d_cutoff_hz.is_finite() && self.d_cutoff_hz > 0.0) {
+            return bad("d_cutoff_hz", self.d_cutoff_hz.to_string(), "must be finite and positive (Hz)");
+        }
+        Ok(())
+    }
+}
+
 /// What happened to a touch.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
 pub enum TouchPhase {
@@ -85,6 +114,17 @@ pub struct TouchEvent {
     pub id: u32,
     /// Down, move or up.
     pub phase: TouchPhase,
+    /// Filtered position (px).
+    pub position: DVec2,
+    /// Velocity of the filtered position (px/s).
+    pub velocity: DVec2,
+}
+
+/// A touch that is down now ([`Tracker::active`]).
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct ActiveTouch {
+    /// Stable id (as in its [`TouchEvent`]s).
+    pub id: u32,
     /// Filtered position (px).
     pub position: DVec2,
     /// Velocity of the filtered position (px/s).
@@ -113,25 +153,43 @@ pub struct Tracker {
 }
 
 impl Tracker {
-    /// A tracker with these settings.
+    /// A tracker with these settings, taken as they are (a `down_frames` of 0 acts as 1); see
+    /// [`Self::try_new`] for one that checks them.
     pub fn new(config: TrackerConfig) -> Self {
         Self { config, tracks: Vec::new(), next_id: 1 }
     }
 
-    /// The touches that are down now.
-    pub fn active(&self) -> impl Iterator<Item = (u32, DVec2, DVec2)> + '_ {
-        self.tracks.iter().filter(|t| t.down && t.missing == 0).map(|t| (t.id, t.filtered, t.velocity))
+    /// A tracker with these settings, once they pass [`TrackerConfig::validate`].
+    pub fn try_new(config: TrackerConfig) -> Result<Self> {
+        config.validate()?;
+        Ok(Self::new(config))
+    }
+
+    /// The touches that are down now (and were seen in the last frame).
+    pub fn active(&self) -> impl Iterator<Item = ActiveTouch> + '_ {
+        self.tracks.iter().filter(|t| t.down && t.missing == 0).map(|t| ActiveTouch {
+            id: t.id,
+            position: t.filtered,
+            velocity: t.velocity,
+        })
     }
 
     /// Feed the touch candidates of the frame at time `t` (seconds); get this frame's events.
     pub fn update(&mut self, t: f64, candidates: &[DVec2]) -> Vec<TouchEvent> {
-        let c = self.config;
-        // Greedy nearest pairing, closest pairs first.
+        let matched = self.follow(t, candidates);
+        self.start(t, candidates, &matched);
+        self.report()
+    }
+
+    /// Pair the tracks with `candidates`, greedily, closest pairs first, within `max_jump_px`
+    /// of where each was last seen; filter the paired ones to their new position and count the
+    /// others missing. Returns which candidates were paired.
+    fn follow(&mut self, t: f64, candidates: &[DVec2]) -> Vec<bool> {
         let mut pairs: Vec<(f64, usize, usize)> = Vec::new();
         for (ti, tr) in self.tracks.iter().enumerate() {
             for (ci, p) in candidates.iter().enumerate() {
                 let d = (*p - tr.raw).length();
-                if d <= c.max_jump_px {
+                if d <= self.config.max_jump_px {
                     pairs.push((d, ti, ci));
                 }
             }
@@ -161,7 +219,13 @@ impl Tracker {
                 self.tracks[ti].seen = 0;
             }
         }
-        for (ci, used) in cand_used.iter().enumerate() {
+        cand_used
+    }
+
+    /// A new track, not yet down, for each candidate that `matched` says no track took.
+    fn start(&mut self, t: f64, candidates: &[DVec2], matched: &[bool]) {
+        let c = self.config;
+        for (ci, used) in matched.iter().enumerate() {
             if !used {
                 let p = candidates[ci];
                 let mut filter = OneEuro::new(c.min_cutoff_hz, c.beta, c.d_cutoff_hz);
@@ -179,6 +243,13 @@ impl Tracker {
                 });
             }
         }
+    }
+
+    /// This frame's events: down for a candidate seen `down_frames` frames in a row, move for a
+    /// touch seen now, up for one missing more than `up_frames` (then dropped); a candidate
+    /// missed before it went down is dropped unreported.
+    fn report(&mut self) -> Vec<TouchEvent> {
+        let c = self.config;
         let mut events = Vec::new();
         let mut next_id = self.next_id;
         self.tracks.retain_mut(|tr| {

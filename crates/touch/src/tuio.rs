@@ -80,11 +80,9 @@ pub struct TuioSender {
 impl TuioSender {
     /// A sender to `address` (`host:port`; TUIO's default is `127.0.0.1:3333`).
     pub fn new(address: &str) -> Result<TuioSender> {
-        let err = |reason: String| TouchError::Tuio { address: address.into(), reason };
-        let socket = UdpSocket::bind("0.0.0.0:0").map_err(|e| err(format!("cannot open a UDP socket: {e}")))?;
-        socket
-            .connect(address)
-            .map_err(|e| err(format!("cannot reach it ({e}); give host:port, e.g. 127.0.0.1:3333")))?;
+        let err = |reason: &str, source| TouchError::Tuio { address: address.into(), reason: reason.into(), source };
+        let socket = UdpSocket::bind("0.0.0.0:0").map_err(|e| err("cannot open a UDP socket", e))?;
+        socket.connect(address).map_err(|e| err("cannot reach it (give host:port, e.g. 127.0.0.1:3333)", e))?;
         Ok(TuioSender { socket, address: address.into(), fseq: 0 })
     }
 
@@ -92,10 +90,12 @@ impl TuioSender {
     pub fn send(&mut self, touches: &[TuioTouch<'_>]) -> Result<()> {
         self.fseq = self.fseq.wrapping_add(1);
         let bytes = rosc::encoder::encode(&tuio_bundle(self.fseq, touches))
-            .map_err(|e| TouchError::Tuio { address: self.address.clone(), reason: format!("encoding: {e}") })?;
-        self.socket
-            .send(&bytes)
-            .map_err(|e| TouchError::Tuio { address: self.address.clone(), reason: format!("sending: {e}") })?;
+            .map_err(|source| TouchError::TuioEncoding { address: self.address.clone(), source })?;
+        self.socket.send(&bytes).map_err(|source| TouchError::Tuio {
+            address: self.address.clone(),
+            reason: "sending".into(),
+            source,
+        })?;
         Ok(())
     }
 }

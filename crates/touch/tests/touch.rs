@@ -115,11 +115,30 @@ fn bad_frames_are_typed_errors_and_the_detector_goes_on() {
     enc.set_depth(png::BitDepth::Sixteen);
     enc.write_header().unwrap().write_image_data(&[0u8; 32]).unwrap();
     assert!(matches!(touch::OwnedFrame::read_png(&p), Err(TouchError::BadFrame { .. })));
-    // Bad settings name the key.
-    let err = DetectorConfig::from_toml("blur_sigma_px = -1.0", "det.toml").unwrap_err().to_string();
-    assert!(err.contains("blur_sigma_px"), "{err}");
-    let err = DetectorConfig::from_toml("edge_treshold = 4", "det.toml").unwrap_err().to_string();
-    assert!(err.contains("det.toml") && err.contains("edge_treshold"), "{err}");
+    // Unknown keys are TOML errors from their file, with the parser's error kept as the
+    // source (its message names the key); a value out of range is an invalid value, named.
+    for (text, key) in [("blur_sigma_px = -1.0", "blur_sigma_px"), ("edge_treshold = 4", "edge_treshold")] {
+        let err = DetectorConfig::from_toml(text, "det.toml").unwrap_err();
+        assert!(
+            matches!(&err, TouchError::Toml { origin, source, .. } if origin == "det.toml" && source.message().contains(key)),
+            "{err:?}"
+        );
+        assert!(std::error::Error::source(&err).is_some(), "{err:?}");
+    }
+    let err = DetectorConfig::from_toml("edge_threshold = -4.0", "det.toml").unwrap_err();
+    assert!(matches!(&err, TouchError::InvalidValue { field, .. } if field == "detector.edge_threshold"), "{err:?}");
+    // A file that is not there is an IO error with its cause.
+    let missing = DetectorConfig::load(&dir.path().join("none.toml")).unwrap_err();
+    assert!(
+        matches!(&missing, TouchError::Io { source, .. } if source.kind() == std::io::ErrorKind::NotFound),
+        "{missing:?}"
+    );
+    // A file that is no PNG: the decoder's error, kept.
+    let junk = dir.path().join("junk.png");
+    std::fs::write(&junk, b"not a png").unwrap();
+    let err = touch::OwnedFrame::read_png(&junk).unwrap_err();
+    assert!(matches!(&err, TouchError::Png { path, .. } if *path == junk), "{err:?}");
+    assert!(std::error::Error::source(&err).is_some_and(|s| s.is::<png::DecodingError>()), "{err:?}");
 }
 
 #[test]
@@ -167,8 +186,8 @@ fn a_lookup_map_interpolates_and_a_segment_map_must_fit_its_mesh() {
     let p = dir.path().join("seg.json");
     seg.save(&p).unwrap();
     assert_eq!(SegmentMap::load(&p, 3).unwrap(), seg);
-    let err = SegmentMap::load(&p, 5).unwrap_err().to_string();
-    assert!(err.contains("seg.json") && err.contains("5"), "{err}");
+    let err = SegmentMap::load(&p, 5).unwrap_err();
+    assert!(matches!(&err, TouchError::SegmentMap { path, .. } if *path == p), "{err:?}");
 }
 
 #[test]
@@ -539,7 +558,7 @@ fn the_noise_model_holds_the_false_alarm_rate_in_dim_parts() {
             d.detect_debug(Frame { width: W, height: H, pixels: f }, "noise", dir.path()).unwrap();
             let bin = touch::OwnedFrame::read_png(&dir.path().join("5-threshold.png")).unwrap();
             let mag = touch::OwnedFrame::read_png(&dir.path().join("4-edges.png")).unwrap();
-            let (x0, y0, _, _) = d.region();
+            let touch::Region { x: x0, y: y0, .. } = d.region();
             for y in 10..H - 10 {
                 for x in 10..W - 10 {
                     let b = band(x);
