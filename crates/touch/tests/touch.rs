@@ -715,7 +715,7 @@ fn on_a_curved_target_the_calibrated_shift_follows_the_surface() {
     // Touches whose blob lies 6 mm from the contact along the surface, toward -y as seen from
     // above (the arm comes in from -y): the contact is the tangent projection of D. This half
     // checks the fit and its use against the model it assumes, not that blobs shift so: that
-    // evidence is touch-eval's on the simulated hemisphere (median error down on 2 of 3 seeds).
+    // evidence is touch-eval's on the simulated hemisphere (docs/touch-limits.md).
     let d = DVec3::new(0.0, 6.0, 0.0);
     let truth = |p: DVec2| {
         let (q, n) = surface(p).unwrap();

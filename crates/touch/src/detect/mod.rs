@@ -296,14 +296,13 @@ impl Detector {
     fn morphology(&mut self) -> Result<()> {
         let anchor = Point::new(-1, -1);
         let border = imgproc::morphology_default_border_value().cv("border value")?;
-        for (op, d, what) in [
-            (imgproc::MORPH_CLOSE, self.config.close_px, "closing"),
-            (imgproc::MORPH_OPEN, self.config.open_px, "opening"),
+        for (op, d, kernel, what) in [
+            (imgproc::MORPH_CLOSE, self.config.close_px, &self.close_kernel, "closing"),
+            (imgproc::MORPH_OPEN, self.config.open_px, &self.open_kernel, "opening"),
         ] {
             if d <= 1 {
                 continue;
             }
-            let kernel = if op == imgproc::MORPH_CLOSE { &self.close_kernel } else { &self.open_kernel };
             imgproc::morphology_ex(&self.bin, &mut self.tmp, op, kernel, anchor, 1, core::BORDER_CONSTANT, border)
                 .cv(what)?;
             std::mem::swap(&mut self.bin, &mut self.tmp);
