@@ -13,7 +13,7 @@ fn pipeline(c: &mut Criterion) {
     let mut det =
         Detector::new(DetectorConfig::default(), w, h, Some(Frame { width: w, height: h, pixels: &bg })).unwrap();
     let found = det.detect(Frame { width: w, height: h, pixels: &frame }, "bench").unwrap();
-    let (_, _, rw, rh) = det.region();
+    let touch::Region { width: rw, height: rh, .. } = det.region();
     eprintln!("touch bench: {} blobs in the three-finger frame, region {rw} x {rh} px", found.len());
     let mut tracker = Tracker::new(TrackerConfig::default());
     let mut t = 0.0;

@@ -313,7 +313,7 @@ fn print_score(study: &Study, score: &Score) {
     if hits < touches.len() {
         println!(
             "  Known limit (issue #5): near most contacts on the bunny's ears the sharp edge that the detector needs is \
-             missing, even for a camera aimed at them; see \"Where it cannot work\" in the touch crate's detect.rs"
+             missing, even for a camera aimed at them; see docs/touch-limits.md"
         );
     }
 }
@@ -327,7 +327,7 @@ fn judge(study: &Study, score: &Score) -> Result<()> {
     if score.found.iter().flatten().count() == 0 {
         bail!(
             "no touch on the bunny's {name} was found (the demo found one before: a regression, or the one touch \
-               near the threshold tipped; see \"Where it cannot work\" in the touch crate's detect.rs)"
+               near the threshold tipped; see docs/touch-limits.md)"
         );
     }
     if !score.false_touches.is_empty() {

@@ -191,7 +191,7 @@ fn run(args: &Args) -> Result<ExitCode> {
             let active: Vec<_> = tracker.active().collect();
             let touches: Vec<touch::TuioTouch<'_>> = active
                 .iter()
-                .map(|&(id, p, v)| {
+                .map(|&touch::ActiveTouch { id, position: p, velocity: v }| {
                     let s = surface(p);
                     touch::TuioTouch {
                         id,

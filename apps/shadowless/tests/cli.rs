@@ -157,7 +157,7 @@ fn simulate_table1_and_hand_on_a_small_rig() {
     let dir = tempfile::tempdir().unwrap();
     let rig = dir.path().join("small.toml");
     std::fs::write(&rig, SMALL_RIG).unwrap();
-    for (exp, json, key) in [("table1", "table1.json", "mask"), ("hand", "hand.json", "shadow_retention")] {
+    for exp in ["table1", "hand"] {
         let out = dir.path().join(exp);
         let o = shadowless()
             .args(["simulate", "--rig"])
@@ -167,13 +167,21 @@ fn simulate_table1_and_hand_on_a_small_rig() {
             .output()
             .unwrap();
         assert!(o.status.success(), "{exp}: {}", String::from_utf8_lossy(&o.stderr));
-        let v: serde_json::Value = serde_json::from_slice(&std::fs::read(out.join(json)).unwrap()).unwrap();
-        assert!(v.get(key).is_some(), "{exp}: {v}");
     }
-    let t: serde_json::Value =
-        serde_json::from_slice(&std::fs::read(dir.path().join("table1/table1.json")).unwrap()).unwrap();
-    assert!(t["mask"]["ansi_contrast"].as_f64().unwrap() > t["no_mask"]["ansi_contrast"].as_f64().unwrap());
-    assert!(dir.path().join("hand/hand-normal.png").is_file());
+    let t: reports::Table1Report = reports::read(&dir.path().join("table1/table1.json")).unwrap();
+    // Normal projection: white is 1 by definition of the unit, and with no ambient light its
+    // contrast is the projector's 1 / black level (0.002: 500:1).
+    assert!((t.normal.peak_luminance - 1.0).abs() < 0.02, "{t:?}");
+    assert!((t.normal.ansi_contrast / 500.0 - 1.0).abs() < 0.05, "{t:?}");
+    // Through the plate less light arrives than by direct projection, and the mask, which only
+    // blocks light, takes more away and raises the contrast.
+    assert!(t.no_mask.peak_luminance < 1.0 && t.mask.peak_luminance < t.no_mask.peak_luminance, "{t:?}");
+    assert!(t.mask.ansi_contrast > t.no_mask.ansi_contrast, "{t:?}");
+    let h: reports::HandReport = reports::read(&dir.path().join("hand/hand.json")).unwrap();
+    // The hand's hard shadow keeps little of normal projection's light; the plate lights the
+    // region from its whole area, so more is kept there.
+    let r = h.shadow_retention;
+    assert!(h.shadow_region_mm2 > 0.0 && r.normal < 0.2 && r.no_mask > r.normal + 0.2, "{h:?}");
 }
 
 #[test]

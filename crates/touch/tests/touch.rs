@@ -115,11 +115,30 @@ fn bad_frames_are_typed_errors_and_the_detector_goes_on() {
     enc.set_depth(png::BitDepth::Sixteen);
     enc.write_header().unwrap().write_image_data(&[0u8; 32]).unwrap();
     assert!(matches!(touch::OwnedFrame::read_png(&p), Err(TouchError::BadFrame { .. })));
-    // Bad settings name the key.
-    let err = DetectorConfig::from_toml("blur_sigma_px = -1.0", "det.toml").unwrap_err().to_string();
-    assert!(err.contains("blur_sigma_px"), "{err}");
-    let err = DetectorConfig::from_toml("edge_treshold = 4", "det.toml").unwrap_err().to_string();
-    assert!(err.contains("det.toml") && err.contains("edge_treshold"), "{err}");
+    // Unknown keys are TOML errors from their file, with the parser's error kept as the
+    // source (its message names the key); a value out of range is an invalid value, named.
+    for (text, key) in [("blur_sigma_px = -1.0", "blur_sigma_px"), ("edge_treshold = 4", "edge_treshold")] {
+        let err = DetectorConfig::from_toml(text, "det.toml").unwrap_err();
+        assert!(
+            matches!(&err, TouchError::Toml { origin, source, .. } if origin == "det.toml" && source.message().contains(key)),
+            "{err:?}"
+        );
+        assert!(std::error::Error::source(&err).is_some(), "{err:?}");
+    }
+    let err = DetectorConfig::from_toml("edge_threshold = -4.0", "det.toml").unwrap_err();
+    assert!(matches!(&err, TouchError::InvalidValue { field, .. } if field == "detector.edge_threshold"), "{err:?}");
+    // A file that is not there is an IO error with its cause.
+    let missing = DetectorConfig::load(&dir.path().join("none.toml")).unwrap_err();
+    assert!(
+        matches!(&missing, TouchError::Io { source, .. } if source.kind() == std::io::ErrorKind::NotFound),
+        "{missing:?}"
+    );
+    // A file that is no PNG: the decoder's error, kept.
+    let junk = dir.path().join("junk.png");
+    std::fs::write(&junk, b"not a png").unwrap();
+    let err = touch::OwnedFrame::read_png(&junk).unwrap_err();
+    assert!(matches!(&err, TouchError::Png { path, .. } if *path == junk), "{err:?}");
+    assert!(std::error::Error::source(&err).is_some_and(|s| s.is::<png::DecodingError>()), "{err:?}");
 }
 
 #[test]
@@ -530,7 +549,7 @@ fn the_noise_model_holds_the_false_alarm_rate_in_dim_parts() {
             d.detect_debug(Frame { width: W, height: H, pixels: f }, "noise", dir.path()).unwrap();
             let bin = touch::OwnedFrame::read_png(&dir.path().join("5-threshold.png")).unwrap();
             let mag = touch::OwnedFrame::read_png(&dir.path().join("4-edges.png")).unwrap();
-            let (x0, y0, _, _) = d.region();
+            let touch::Region { x: x0, y: y0, .. } = d.region();
             for y in 10..H - 10 {
                 for x in 10..W - 10 {
                     let b = band(x);
@@ -687,7 +706,7 @@ fn on_a_curved_target_the_calibrated_shift_follows_the_surface() {
     // Touches whose blob lies 6 mm from the contact along the surface, toward -y as seen from
     // above (the arm comes in from -y): the contact is the tangent projection of D. This half
     // checks the fit and its use against the model it assumes, not that blobs shift so: that
-    // evidence is touch-eval's on the simulated hemisphere (median error down on 2 of 3 seeds).
+    // evidence is touch-eval's on the simulated hemisphere (docs/touch-limits.md).
     let d = DVec3::new(0.0, 6.0, 0.0);
     let truth = |p: DVec2| {
         let (q, n) = surface(p).unwrap();
