@@ -85,44 +85,13 @@ pub fn target_appearance(
         return Err(OpticsError::RadianceLength { set: 0, got: radiance.len(), expected: scene.target_elements.len() });
     }
     scene.check_mask(open)?;
-    let ne = scene.target_elements.len();
     let active = scene.active_elements();
     let els = Elements::new(scene, std::slice::from_ref(&radiance.to_vec()));
     let index = ElementIndex::new(scene, config.flux.element_mm);
     let nodes = Nodes::new(&scene.holes, config.flux.node_stride);
     let weights = node_weights(scene, &nodes, open);
-    progress.start(nodes.active.len() as u64);
     let ctx = DepositContext { scene, els: &els, active: &active, occluder, config, index: &index };
-    let (conv, stray) = nodes
-        .active
-        .par_chunks(32)
-        .enumerate()
-        .fold(
-            || (vec![0f64; ne], vec![0f64; ne]),
-            |(mut conv, mut stray), (c, chunk)| {
-                let mut scratch = Vec::new();
-                for (n, &(i, j)) in chunk.iter().enumerate() {
-                    let weight = weights[c * 32 + n];
-                    if weight <= 0.0 {
-                        continue;
-                    }
-                    let a = nodes.a0 + nodes.stride * i as i32;
-                    let b = nodes.b0 + nodes.stride * j as i32;
-                    let h = scene.holes.cell_center(a as f64, b as f64);
-                    ctx.deposit_node(h, weight, &mut scratch, &mut conv, &mut stray);
-                }
-                progress.advance(chunk.len() as u64);
-                (conv, stray)
-            },
-        )
-        .reduce(
-            || (vec![0f64; ne], vec![0f64; ne]),
-            |(mut a, mut b), (c, d)| {
-                a.iter_mut().zip(&c).for_each(|(x, y)| *x += y);
-                b.iter_mut().zip(&d).for_each(|(x, y)| *x += y);
-                (a, b)
-            },
-        );
+    let (conv, stray) = ctx.deposit_nodes(&nodes, &weights, progress);
     let per_area =
         |v: &[f64]| -> Vec<f32> { v.iter().zip(&scene.target_elements).map(|(f, e)| (f / e.area) as f32).collect() };
     Ok(Appearance {
@@ -133,6 +102,15 @@ pub fn target_appearance(
     })
 }
 
+/// Two partial deposits `(converging, stray)` added up.
+fn add_deposits((mut a, mut b): (Vec<f64>, Vec<f64>), (c, d): (Vec<f64>, Vec<f64>)) -> (Vec<f64>, Vec<f64>) {
+    a.iter_mut().zip(&c).for_each(|(x, y)| *x += y);
+    b.iter_mut().zip(&d).for_each(|(x, y)| *x += y);
+    (a, b)
+}
+
+/// What every node's deposit reads: the scene, its active elements (in [`Elements`] form and
+/// as target element ids), the occluder, the settings and the nearest-element index.
 struct DepositContext<'a> {
     scene: &'a Scene,
     els: &'a Elements,
@@ -143,6 +121,38 @@ struct DepositContext<'a> {
 }
 
 impl DepositContext<'_> {
+    /// Every node of positive weight (`weights` in `nodes.active` order) deposited, in
+    /// parallel over chunks of nodes: `(converging, stray)` flux per target element.
+    fn deposit_nodes(&self, nodes: &Nodes, weights: &[f64], progress: &dyn Progress) -> (Vec<f64>, Vec<f64>) {
+        let ne = self.scene.target_elements.len();
+        progress.start(nodes.active.len() as u64);
+        nodes
+            .active
+            .par_chunks(32)
+            .enumerate()
+            .fold(
+                || (vec![0f64; ne], vec![0f64; ne]),
+                |(mut conv, mut stray), (c, chunk)| {
+                    let mut scratch = Vec::new();
+                    for (n, &(i, j)) in chunk.iter().enumerate() {
+                        let weight = weights[c * 32 + n];
+                        if weight <= 0.0 {
+                            continue;
+                        }
+                        let a = nodes.a0 + nodes.stride * i as i32;
+                        let b = nodes.b0 + nodes.stride * j as i32;
+                        let h = self.scene.holes.cell_center(a as f64, b as f64);
+                        self.deposit_node(h, weight, &mut scratch, &mut conv, &mut stray);
+                    }
+                    progress.advance(chunk.len() as u64);
+                    (conv, stray)
+                },
+            )
+            .reduce(|| (vec![0f64; ne], vec![0f64; ne]), add_deposits)
+    }
+
+    /// One node's deposit: each active element's light through the plate point `h`, weighted by
+    /// `weight` (the open holes the node stands for), added to `conv` and `stray`.
     fn deposit_node(&self, h: DVec2, weight: f64, scratch: &mut Vec<DVec3>, conv: &mut [f64], stray: &mut [f64]) {
         let scene = self.scene;
         let els = self.els;

@@ -85,16 +85,8 @@ impl Psf {
             let paths = scene.optics.paths(u);
             let w = paths.both * (-u.z) / d.length_squared();
             if w > 0.0 {
-                let off = converging_offset(&scene.optics, u);
                 // Spread each hole's sample over the residual kernel.
-                let side = 2 * residual.radius + 1;
-                for (i, rw) in residual.weights.iter().enumerate() {
-                    if *rw > 0.0 {
-                        let kx = (i % side) as f64 - residual.radius as f64;
-                        let ky = residual.radius as f64 - (i / side) as f64;
-                        samples.push((off + DVec2::new(kx, ky) * residual.cell_mm, w * rw));
-                    }
-                }
+                residual.spread(converging_offset(&scene.optics, u), w, &mut samples);
             }
         }
         Psf::from_samples(&samples, residual.cell_mm)
@@ -102,17 +94,8 @@ impl Psf {
 
     /// Convolve a `width x height` image with the kernel resampled to `pixel_mm` (zero outside).
     pub fn apply(&self, img: &[f32], width: usize, height: usize, pixel_mm: f64) -> Vec<f32> {
-        // Resample the kernel to the image's pixels.
-        let side = 2 * self.radius + 1;
-        let r = ((self.radius as f64 * self.cell_mm / pixel_mm).round() as i64).max(0);
+        let (k, r) = self.resampled(pixel_mm);
         let kside = (2 * r + 1) as usize;
-        let mut k = vec![0.0; kside * kside];
-        for (i, w) in self.weights.iter().enumerate() {
-            let dx = ((i % side) as f64 - self.radius as f64) * self.cell_mm / pixel_mm;
-            let dy = ((i / side) as f64 - self.radius as f64) * self.cell_mm / pixel_mm;
-            let (x, y) = ((dx.round() as i64 + r) as usize, (dy.round() as i64 + r) as usize);
-            k[y * kside + x] += w;
-        }
         let mut out = vec![0f32; img.len()];
         out.par_chunks_mut(width).enumerate().for_each(|(y, row)| {
             for (x, o) in row.iter_mut().enumerate() {
@@ -136,6 +119,34 @@ impl Psf {
             }
         });
         out
+    }
+
+    /// Add one sample at `center` of weight `weight`, spread over this kernel's cells, to `out`.
+    fn spread(&self, center: DVec2, weight: f64, out: &mut Vec<(DVec2, f64)>) {
+        let side = 2 * self.radius + 1;
+        for (i, rw) in self.weights.iter().enumerate() {
+            if *rw > 0.0 {
+                let kx = (i % side) as f64 - self.radius as f64;
+                let ky = self.radius as f64 - (i / side) as f64;
+                out.push((center + DVec2::new(kx, ky) * self.cell_mm, weight * rw));
+            }
+        }
+    }
+
+    /// The kernel resampled to square pixels of `pixel_mm`: `(weights, r)`, the weights
+    /// row-major on a `(2 r + 1)^2` grid (row 0 at -r, as the image's rows run).
+    fn resampled(&self, pixel_mm: f64) -> (Vec<f64>, i64) {
+        let side = 2 * self.radius + 1;
+        let r = ((self.radius as f64 * self.cell_mm / pixel_mm).round() as i64).max(0);
+        let kside = (2 * r + 1) as usize;
+        let mut k = vec![0.0; kside * kside];
+        for (i, w) in self.weights.iter().enumerate() {
+            let dx = ((i % side) as f64 - self.radius as f64) * self.cell_mm / pixel_mm;
+            let dy = ((i / side) as f64 - self.radius as f64) * self.cell_mm / pixel_mm;
+            let (x, y) = ((dx.round() as i64 + r) as usize, (dy.round() as i64 + r) as usize);
+            k[y * kside + x] += w;
+        }
+        (k, r)
     }
 }
 

@@ -113,24 +113,14 @@ impl TargetImage {
         if w > 0.0 { (acc / w) as f32 } else { 0.0 }
     }
 }
+
 impl Appearance {
     /// Render per-element values (e.g. `converging`, or their sum with `stray`) as an image:
     /// each pixel takes the value of the target surface nearest to the plate above it, smoothed
     /// over the elements around it (a tent of one element size, weighted by element area), then
     /// blurred by `psf` if given.
     pub fn render(scene: &Scene, values: &[f32], view: &TargetView, element_mm: f64, psf: Option<&Psf>) -> TargetImage {
-        let caster = geometry::RayCaster::new(&scene.target);
-        let z_top = scene.target.aabb().map_or(0.0, |b| b.max.z) + 1.0;
-        let points: Vec<Option<(DVec3, u32)>> = (0..view.width * view.height)
-            .into_par_iter()
-            .map(|i| {
-                let c = view.center(i % view.width, i / view.width);
-                // The surface seen from the plate side along -z.
-                caster
-                    .first_hit(DVec3::new(c.x, c.y, z_top), DVec3::NEG_Z, 0.0, f64::INFINITY, None)
-                    .map(|hit| (DVec3::new(c.x, c.y, z_top - hit.t), hit.triangle))
-            })
-            .collect();
+        let points = view_points(&scene.target, view);
         let r = element_mm.max(view.pixel_mm);
         let (mut pixels, covered) = shade(scene, values, &points, r);
         if let Some(psf) = psf {
@@ -151,61 +141,90 @@ impl Appearance {
     pub fn render_surface(scene: &Scene, values: &[f32], size: usize, element_mm: f64) -> SurfaceImage {
         let size = size.clamp(1, 16_384);
         let mesh = &scene.target;
-        let mut points: Vec<Option<(DVec3, u32)>> = vec![None; size * size];
-        let bb = mesh.aabb().unwrap_or(geometry::Aabb { min: DVec3::ZERO, max: DVec3::ONE });
-        match &mesh.uvs {
-            Some(uvs) => {
-                let mut best = vec![f64::NEG_INFINITY; size * size];
-                for (t, tri) in mesh.triangles.iter().enumerate() {
-                    if mesh.cross(t).z <= 0.0 {
-                        continue;
-                    }
-                    let q = tri.map(|i| {
-                        let uv = uvs[i as usize];
-                        DVec2::new(uv.x * size as f64, (1.0 - uv.y) * size as f64)
-                    });
-                    let x = tri.map(|i| mesh.positions[i as usize]);
-                    let area = (q[1] - q[0]).perp_dot(q[2] - q[0]);
-                    if area.abs() < 1e-12 {
-                        continue;
-                    }
-                    let lo = q[0].min(q[1]).min(q[2]).floor().max(DVec2::ZERO);
-                    let hi = q[0].max(q[1]).max(q[2]).ceil().min(DVec2::splat(size as f64));
-                    for py in lo.y as usize..hi.y as usize {
-                        for px in lo.x as usize..hi.x as usize {
-                            let c = DVec2::new(px as f64 + 0.5, py as f64 + 0.5);
-                            let w1 = (c - q[0]).perp_dot(q[2] - q[0]) / area;
-                            let w2 = (q[1] - q[0]).perp_dot(c - q[0]) / area;
-                            let w0 = 1.0 - w1 - w2;
-                            if w0 < -1e-9 || w1 < -1e-9 || w2 < -1e-9 {
-                                continue;
-                            }
-                            let p = x[0] * w0 + x[1] * w1 + x[2] * w2;
-                            let i = py * size + px;
-                            if p.z > best[i] {
-                                best[i] = p.z;
-                                points[i] = Some((p, t as u32));
-                            }
-                        }
-                    }
-                }
-            }
-            None => {
-                let caster = geometry::RayCaster::new(mesh);
-                let z_top = bb.max.z + 1.0;
-                let s = bb.size();
-                points.par_iter_mut().enumerate().for_each(|(i, pt)| {
-                    let x = bb.min.x + ((i % size) as f64 + 0.5) / size as f64 * s.x;
-                    let y = bb.max.y - ((i / size) as f64 + 0.5) / size as f64 * s.y;
-                    *pt = caster
-                        .first_hit(DVec3::new(x, y, z_top), DVec3::NEG_Z, 0.0, f64::INFINITY, None)
-                        .map(|hit| (DVec3::new(x, y, z_top - hit.t), hit.triangle));
-                });
-            }
-        }
+        let points = match &mesh.uvs {
+            Some(uvs) => uv_points(mesh, uvs, size),
+            None => box_points(mesh, size),
+        };
         let (pixels, covered) = shade(scene, values, &points, element_mm);
         SurfaceImage { size, pixels, covered }
     }
+}
+
+/// The target surface each pixel of `view` shows, seen from the plate side along -z: the point
+/// and its triangle, `None` where the view sees no target.
+fn view_points(target: &Mesh, view: &TargetView) -> Vec<Option<(DVec3, u32)>> {
+    let caster = geometry::RayCaster::new(target);
+    let z_top = target.aabb().map_or(0.0, |b| b.max.z) + 1.0;
+    (0..view.width * view.height)
+        .into_par_iter()
+        .map(|i| {
+            let c = view.center(i % view.width, i / view.width);
+            // The surface seen from the plate side along -z.
+            caster
+                .first_hit(DVec3::new(c.x, c.y, z_top), DVec3::NEG_Z, 0.0, f64::INFINITY, None)
+                .map(|hit| (DVec3::new(c.x, c.y, z_top - hit.t), hit.triangle))
+        })
+        .collect()
+}
+
+/// The surface point of each pixel of a `size x size` image over the mesh's UVs (row 0 at
+/// v = 1): the triangles facing the plate rasterised in UV space, the one nearest the plate
+/// kept where two share a pixel.
+fn uv_points(mesh: &Mesh, uvs: &[DVec2], size: usize) -> Vec<Option<(DVec3, u32)>> {
+    let mut points: Vec<Option<(DVec3, u32)>> = vec![None; size * size];
+    let mut best = vec![f64::NEG_INFINITY; size * size];
+    for (t, tri) in mesh.triangles.iter().enumerate() {
+        if mesh.cross(t).z <= 0.0 {
+            continue;
+        }
+        let q = tri.map(|i| {
+            let uv = uvs[i as usize];
+            DVec2::new(uv.x * size as f64, (1.0 - uv.y) * size as f64)
+        });
+        let x = tri.map(|i| mesh.positions[i as usize]);
+        let area = (q[1] - q[0]).perp_dot(q[2] - q[0]);
+        if area.abs() < 1e-12 {
+            continue;
+        }
+        let lo = q[0].min(q[1]).min(q[2]).floor().max(DVec2::ZERO);
+        let hi = q[0].max(q[1]).max(q[2]).ceil().min(DVec2::splat(size as f64));
+        for py in lo.y as usize..hi.y as usize {
+            for px in lo.x as usize..hi.x as usize {
+                let c = DVec2::new(px as f64 + 0.5, py as f64 + 0.5);
+                let w1 = (c - q[0]).perp_dot(q[2] - q[0]) / area;
+                let w2 = (q[1] - q[0]).perp_dot(c - q[0]) / area;
+                let w0 = 1.0 - w1 - w2;
+                if w0 < -1e-9 || w1 < -1e-9 || w2 < -1e-9 {
+                    continue;
+                }
+                let p = x[0] * w0 + x[1] * w1 + x[2] * w2;
+                let i = py * size + px;
+                if p.z > best[i] {
+                    best[i] = p.z;
+                    points[i] = Some((p, t as u32));
+                }
+            }
+        }
+    }
+    points
+}
+
+/// The surface point of each pixel of a `size x size` image stretched over the mesh's bounding
+/// box in x and y (row 0 at the largest y), seen from the plate side along -z.
+fn box_points(mesh: &Mesh, size: usize) -> Vec<Option<(DVec3, u32)>> {
+    let mut points: Vec<Option<(DVec3, u32)>> = vec![None; size * size];
+    let bb = mesh.aabb().unwrap_or(geometry::Aabb { min: DVec3::ZERO, max: DVec3::ONE });
+    let caster = geometry::RayCaster::new(mesh);
+    let z_top = bb.max.z + 1.0;
+    let s = bb.size();
+    points.par_iter_mut().enumerate().for_each(|(i, pt)| {
+        let x = bb.min.x + ((i % size) as f64 + 0.5) / size as f64 * s.x;
+        let y = bb.max.y - ((i / size) as f64 + 0.5) / size as f64 * s.y;
+        *pt = caster
+            .first_hit(DVec3::new(x, y, z_top), DVec3::NEG_Z, 0.0, f64::INFINITY, None)
+            .map(|hit| (DVec3::new(x, y, z_top - hit.t), hit.triangle));
+    });
+    points
 }
 
 /// An image in the target's surface coordinates (see [`Appearance::render_surface`]).

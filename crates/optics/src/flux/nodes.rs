@@ -143,9 +143,16 @@ pub fn compute_fluxes(
     scene.check_radiances(radiances)?;
     let els = Elements::new(scene, radiances);
     let nodes = Nodes::new(&scene.holes, config.node_stride);
-    let sets = radiances.len();
+    let values = node_values(scene, &els, &nodes, config, progress);
+    Ok(interpolate(scene, &nodes, &values, radiances.len()))
+}
+
+/// [`node_flux`] at every active node, in parallel over chunks of nodes: `2 * sets` values per
+/// node, in `nodes.active` order.
+fn node_values(scene: &Scene, els: &Elements, nodes: &Nodes, config: &FluxConfig, progress: &dyn Progress) -> Vec<f64> {
+    let sets = els.sets;
     progress.start(nodes.active.len() as u64);
-    let values: Vec<f64> = nodes
+    nodes
         .active
         .par_chunks(64)
         .flat_map_iter(|chunk| {
@@ -155,12 +162,17 @@ pub fn compute_fluxes(
                 let a = nodes.a0 + nodes.stride * i as i32;
                 let b = nodes.b0 + nodes.stride * j as i32;
                 let h = scene.holes.cell_center(a as f64, b as f64);
-                out.extend(node_flux(scene, &els, h, config, &mut scratch));
+                out.extend(node_flux(scene, els, h, config, &mut scratch));
             }
             progress.advance(chunk.len() as u64);
             out
         })
-        .collect();
+        .collect()
+}
+
+/// The node values (from [`node_values`]) interpolated bilinearly to every hole, one
+/// [`HoleFlux`] per radiance set.
+fn interpolate(scene: &Scene, nodes: &Nodes, values: &[f64], sets: usize) -> Vec<HoleFlux> {
     // Node values on the full node grid.
     let mut grid = vec![0f64; nodes.na * nodes.nb * 2 * sets];
     for (n, &(i, j)) in nodes.active.iter().enumerate() {
@@ -182,7 +194,7 @@ pub fn compute_fluxes(
             }
         }
     });
-    Ok(result)
+    result
 }
 
 impl Nodes {

@@ -24,6 +24,8 @@ pub(crate) struct DirectionRaster {
 }
 
 impl DirectionRaster {
+    /// The raster of `target` seen from plate point `h`, `resolution` pixels along its longer
+    /// side; `scratch` holds the vertices' gnomonic coordinates (reused across nodes).
     pub(crate) fn new(target: &Mesh, watertight: bool, h: DVec2, resolution: usize, scratch: &mut Vec<DVec3>) -> Self {
         // Gnomonic coordinates and depth of every vertex.
         scratch.clear();
@@ -31,24 +33,7 @@ impl DirectionRaster {
             let d = -x.z;
             DVec3::new((x.x - h.x) / d, (x.y - h.y) / d, d)
         }));
-        let (mut lo, mut hi) = (DVec2::splat(f64::INFINITY), DVec2::splat(f64::NEG_INFINITY));
-        for v in scratch.iter() {
-            lo = lo.min(v.truncate());
-            hi = hi.max(v.truncate());
-        }
-        let size = (hi - lo).max(DVec2::splat(1e-12));
-        let cell = size.max_element() / resolution as f64;
-        let nx = ((size.x / cell).ceil() as usize).clamp(1, resolution);
-        let ny = ((size.y / cell).ceil() as usize).clamp(1, resolution);
-        let mut r = DirectionRaster {
-            g0: lo,
-            inv_cell: 1.0 / cell,
-            nx,
-            ny,
-            depth: vec![f32::INFINITY; nx * ny],
-            g0f: [lo.x as f32, lo.y as f32],
-            inv_cell_f: (1.0 / cell) as f32,
-        };
+        let mut r = DirectionRaster::empty(scratch, resolution);
         let h3 = DVec3::new(h.x, h.y, 0.0);
         for (t, tri) in target.triangles.iter().enumerate() {
             if watertight {
@@ -62,6 +47,29 @@ impl DirectionRaster {
             r.fill_triangle(v);
         }
         r
+    }
+
+    /// An empty raster (every depth `INFINITY`) just covering the gnomonic coordinates of
+    /// `vertices` (x, y; z is the depth), square pixels, `resolution` along the longer side.
+    fn empty(vertices: &[DVec3], resolution: usize) -> Self {
+        let (mut lo, mut hi) = (DVec2::splat(f64::INFINITY), DVec2::splat(f64::NEG_INFINITY));
+        for v in vertices {
+            lo = lo.min(v.truncate());
+            hi = hi.max(v.truncate());
+        }
+        let size = (hi - lo).max(DVec2::splat(1e-12));
+        let cell = size.max_element() / resolution as f64;
+        let nx = ((size.x / cell).ceil() as usize).clamp(1, resolution);
+        let ny = ((size.y / cell).ceil() as usize).clamp(1, resolution);
+        DirectionRaster {
+            g0: lo,
+            inv_cell: 1.0 / cell,
+            nx,
+            ny,
+            depth: vec![f32::INFINITY; nx * ny],
+            g0f: [lo.x as f32, lo.y as f32],
+            inv_cell_f: (1.0 / cell) as f32,
+        }
     }
 
     /// Rasterise one triangle (gnomonic x, y and depth), sampling pixel centres, keeping the
@@ -94,20 +102,7 @@ impl DirectionRaster {
         }
         for y in y0..=y1 as usize {
             let cy = y as f64 + 0.5;
-            let (mut xl, mut xr) = (f64::NEG_INFINITY, f64::INFINITY);
-            for k in 0..3 {
-                let (a, b) = (p[k], p[(k + 1) % 3]);
-                // Inside: (b - a) x (c - a) >= 0, linear in c.x: dx_e * (cy - a.y) - dy_e * (c.x - a.x) >= 0.
-                let (ex, ey) = (b.x - a.x, b.y - a.y);
-                let rhs = ex * (cy - a.y);
-                if ey > 0.0 {
-                    xr = xr.min(a.x + rhs / ey);
-                } else if ey < 0.0 {
-                    xl = xl.max(a.x + rhs / ey);
-                } else if rhs < 0.0 {
-                    xr = f64::NEG_INFINITY;
-                }
-            }
+            let (xl, xr) = row_span(&p, cy);
             if xr < xl {
                 continue;
             }
@@ -165,4 +160,25 @@ impl DirectionRaster {
         let i = y0 * self.nx + x0;
         self.depth[i].max(self.depth[i + 1]).max(self.depth[i + self.nx]).max(self.depth[i + self.nx + 1])
     }
+}
+
+/// The span `(xl, xr)` of pixel x coordinates inside the counter-clockwise triangle `p` on the
+/// row at `cy` (empty when `xr < xl`): the intersection of the three edges' half-planes.
+#[inline(always)]
+fn row_span(p: &[DVec2; 3], cy: f64) -> (f64, f64) {
+    let (mut xl, mut xr) = (f64::NEG_INFINITY, f64::INFINITY);
+    for k in 0..3 {
+        let (a, b) = (p[k], p[(k + 1) % 3]);
+        // Inside: (b - a) x (c - a) >= 0, linear in c.x: dx_e * (cy - a.y) - dy_e * (c.x - a.x) >= 0.
+        let (ex, ey) = (b.x - a.x, b.y - a.y);
+        let rhs = ex * (cy - a.y);
+        if ey > 0.0 {
+            xr = xr.min(a.x + rhs / ey);
+        } else if ey < 0.0 {
+            xl = xl.max(a.x + rhs / ey);
+        } else if rhs < 0.0 {
+            xr = f64::NEG_INFINITY;
+        }
+    }
+    (xl, xr)
 }

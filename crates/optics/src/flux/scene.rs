@@ -98,17 +98,7 @@ impl Scene {
             return Err(OpticsError::TargetCrossesPlate { max_z_mm: max_z });
         }
         // Bound the work before sampling: a mesh in the wrong unit would ask for billions.
-        let estimate = target.area() / (config.element_mm * config.element_mm);
-        if estimate > MAX_ELEMENTS {
-            return Err(OpticsError::InvalidValue {
-                field: "flux.element_mm".into(),
-                value: config.element_mm.to_string(),
-                fix: format!(
-                    "splits the target ({:.0} mm^2) into about {estimate:.2e} elements, more than {MAX_ELEMENTS:.0e}; use larger elements (the paper: 2 mm) or check that the mesh is in millimetres",
-                    target.area()
-                ),
-            });
-        }
+        check_element_count(&target, config)?;
         let target_elements = sample_surface(&target, config.element_mm);
         let watertight = target.topology().is_watertight();
         let convex = watertight && is_convex(&target);
@@ -176,6 +166,23 @@ impl Scene {
 
 /// The most surface elements a scene may have.
 pub const MAX_ELEMENTS: f64 = 2.0e6;
+
+/// A typed error when `target` would split into more than [`MAX_ELEMENTS`] elements of
+/// `config.element_mm` (estimated from its area, before sampling).
+fn check_element_count(target: &Mesh, config: &FluxConfig) -> Result<()> {
+    let estimate = target.area() / (config.element_mm * config.element_mm);
+    if estimate > MAX_ELEMENTS {
+        return Err(OpticsError::InvalidValue {
+            field: "flux.element_mm".into(),
+            value: config.element_mm.to_string(),
+            fix: format!(
+                "splits the target ({:.0} mm^2) into about {estimate:.2e} elements, more than {MAX_ELEMENTS:.0e}; use larger elements (the paper: 2 mm) or check that the mesh is in millimetres",
+                target.area()
+            ),
+        });
+    }
+    Ok(())
+}
 
 /// All vertices on the inner side of every face plane (within a small tolerance). Meshes too big
 /// to test cheaply count as non-convex (the occlusion test then runs: correct, only slower).
