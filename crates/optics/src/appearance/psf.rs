@@ -2,8 +2,8 @@
 //!
 //! The thin-plate model puts converging light exactly at the mirror point. The real plate
 //! shifts it by a systematic, direction-dependent offset ([`crate::converging_offset`]: each
-//! layer reflects about its own middle) and scatters it a little more (where in the hole the ray
-//! enters). The kernel at a target point is the spread of the systematic offset over the holes
+//! layer reflects about its own middle) and scatters it a little more (the exit point also
+//! depends on where in the hole a ray enters). The kernel at a target point is the spread of the systematic offset over the holes
 //! the light comes through, convolved with the residual the explicit micro-mirror tracer
 //! measures ([`traced_offsets`]); images are blurred with it after rendering.
 
