@@ -33,14 +33,14 @@ fn end_to_end(root: &Path, exe: &Bin, out: &Path) -> Result<Vec<String>> {
         let t = std::time::Instant::now();
         let o = run_captured(exe.command()?.args(["mask", "--rig", rig, "--out"]).arg(&dir))?;
         let wall = t.elapsed().as_secs_f64();
-        let m = read_json(&dir.join("mask.json"))?;
+        let m: reports::MaskReport = read_report(&dir.join("mask.json"))?;
         let stdout = String::from_utf8_lossy(&o.stdout);
         let peak =
             stdout.split("peak memory ").nth(1).map(|s| s.split_whitespace().take(2).collect::<Vec<_>>().join(" "));
         lines.push(format!(
             "  {rig:<12} universal mask end to end {wall:.1} s (flux {:.1} s), {:.2e} hole x element pairs/s, peak memory {}",
-            m["meta"]["flux_seconds"].as_f64().unwrap_or(f64::NAN),
-            m["meta"]["hole_element_pairs_per_second"].as_f64().unwrap_or(f64::NAN),
+            m.meta.flux_seconds,
+            m.meta.hole_element_pairs_per_second,
             peak.unwrap_or_else(|| "n/a".into())
         ));
     }

@@ -50,18 +50,14 @@ fn proxy_step(exe: &Bin, out: &Path) -> Result<()> {
 fn mask_step(exe: &Bin, out: &Path) -> Result<()> {
     let mask_dir = out.join("bunny-mask");
     run(exe.command()?.args(["mask", "--rig", "paper-bunny", "--out"]).arg(&mask_dir))?;
-    let m = read_json(&mask_dir.join("mask.json"))?;
+    let m: reports::MaskReport = read_report(&mask_dir.join("mask.json"))?;
     println!(
         "  universal mask: lambda* = {:.2}, E = {:.4}, covers {:.1} % of the holes",
-        m["lambda"].as_f64().unwrap_or(f64::NAN),
-        m["energy"].as_f64().unwrap_or(f64::NAN),
-        100.0 * m["covered_fraction"].as_f64().unwrap_or(f64::NAN)
+        m.lambda,
+        m.energy,
+        100.0 * m.covered_fraction
     );
-    println!(
-        "    print at 100 %: {} ({} sheets)",
-        mask_dir.join("mask-print.pdf").display(),
-        m["print"]["pdf"]["sheets"].as_array().map_or(0, |a| a.len())
-    );
+    println!("    print at 100 %: {} ({} sheets)", mask_dir.join("mask-print.pdf").display(), m.print.pdf.sheets.len());
     println!("    600 dpi raster: {}", mask_dir.join("mask-600dpi.png").display());
     println!(
         "    ratio map: {}, E(lambda): {}",

@@ -117,19 +117,18 @@ pub fn run(args: &Args) -> Result<ExitCode> {
         so / n,
         t0.elapsed().as_secs_f64()
     );
-    let json = serde_json::json!({
-        "rig": rig.name,
-        "encoding": args.encoding,
-        "flux": config,
-        "universal_lambda": universal.search.lambda_star,
-        "universal_energy_gray": universal.energy,
-        "images": rows,
-        "mean_universal_energy": su / n,
-        "mean_optimal_energy": so / n,
-        "seconds": t0.elapsed().as_secs_f64(),
-    });
-    let bytes = serde_json::to_vec_pretty(&json)?;
-    base::write_atomic(&args.out.join("universal.json"), |w| w.write_all(&bytes))?;
+    let report = reports::UniversalReport {
+        rig: rig.name.clone(),
+        encoding: args.encoding.clone(),
+        flux: serde_json::to_value(config)?,
+        universal_lambda: universal.search.lambda_star,
+        universal_energy_gray: universal.energy,
+        images: rows,
+        mean_universal_energy: su / n,
+        mean_optimal_energy: so / n,
+        seconds: t0.elapsed().as_secs_f64(),
+    };
+    crate::sink::write_report(&args.out.join("universal.json"), &report)?;
     println!("  wrote {}", args.out.join("universal.json").display());
     Ok(ExitCode::SUCCESS)
 }

@@ -418,3 +418,124 @@ pub struct IrReport {
     /// The seed.
     pub seed: u64,
 }
+
+/// The 1-bit print raster (`mask-600dpi.png`).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct MaskPngReport {
+    /// Pixels across.
+    pub width: usize,
+    /// Pixels down.
+    pub height: usize,
+    /// Pixels per metre (pHYs).
+    pub pixels_per_metre: u32,
+    /// Black (covered) pixels.
+    pub black_pixels: u64,
+}
+
+/// One sheet of the tiled PDF.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct MaskSheetReport {
+    /// Label printed on it, e.g. `B2`.
+    pub label: String,
+    /// The global raster's columns it prints.
+    pub columns: [usize; 2],
+    /// The global raster's rows it prints.
+    pub rows: [usize; 2],
+    /// The cell to cut out (plate mm): x range.
+    pub cut_x_mm: [f64; 2],
+    /// The cell to cut out (plate mm): y range.
+    pub cut_y_mm: [f64; 2],
+}
+
+/// The tiled PDF (`mask-print.pdf`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct MaskPdfReport {
+    /// The sheet's size (mm).
+    pub sheet_mm: [f64; 2],
+    /// Sheets across and down.
+    pub grid: [usize; 2],
+    /// Each sheet.
+    pub sheets: Vec<MaskSheetReport>,
+}
+
+/// The print files of a mask.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct MaskPrintReport {
+    /// The raster's resolution.
+    pub dpi: f64,
+    /// `mask-600dpi.png`.
+    pub png: MaskPngReport,
+    /// `mask-print.pdf`.
+    pub pdf: MaskPdfReport,
+    /// The cut-paper SVG's cell (mm).
+    pub cut_cell_mm: f64,
+    /// Its black cells.
+    pub cut_black_cells: usize,
+}
+
+/// The rig and run a mask was computed for (`mask.json`'s `meta`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct MaskMeta {
+    /// The rig's name and origin.
+    pub rig: serde_json::Value,
+    /// The plate.
+    pub plate: serde_json::Value,
+    /// The plate's optics.
+    pub optics: serde_json::Value,
+    /// The flux settings.
+    pub flux: serde_json::Value,
+    /// Where the target sits.
+    pub placement: serde_json::Value,
+    /// The content (`uniform gray` for the universal mask, or the image's file).
+    pub content: String,
+    /// The ratio's normalisation.
+    pub normalisation: serde_json::Value,
+    /// Target surface elements.
+    pub elements: usize,
+    /// Time for the fluxes (s).
+    pub flux_seconds: f64,
+    /// Nodes evaluated exactly.
+    pub nodes: usize,
+    /// Elements that send light to the plate.
+    pub active_elements: usize,
+    /// Node x element pairs a second.
+    pub node_element_pairs_per_second: f64,
+    /// Hole x element pairs a second (what the interpolation stands for).
+    pub hole_element_pairs_per_second: f64,
+}
+
+/// `mask.json` (`shadowless mask`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct MaskReport {
+    /// The threshold the mask was made with.
+    pub lambda: f64,
+    /// The search's optimum.
+    pub lambda_star: f64,
+    /// E of this mask (Eq. 6).
+    pub energy: f64,
+    /// E at lambda*.
+    pub energy_at_lambda_star: Option<f64>,
+    /// E of the exact optimum.
+    #[serde(deserialize_with = "nan_if_null")]
+    pub exact_optimum_energy: f64,
+    /// Fraction of holes covered.
+    pub covered_fraction: f64,
+    /// Holes of the plate.
+    pub holes: usize,
+    /// Holes covered.
+    pub covered_holes: usize,
+    /// Stray flux without mask.
+    pub stray_sum_before: f64,
+    /// Stray flux through the open holes.
+    pub stray_sum_after: f64,
+    /// Converging flux without mask.
+    pub converging_sum_before: f64,
+    /// Converging flux through the open holes.
+    pub converging_sum_after: f64,
+    /// `(lambda, E(lambda))` of the search.
+    pub curve: Vec<[f64; 2]>,
+    /// The print files.
+    pub print: MaskPrintReport,
+    /// The rig and the run.
+    pub meta: MaskMeta,
+}

@@ -33,7 +33,7 @@ pub fn write_mask_dir(
     holes: &HoleGrid,
     flux: &optics::HoleFlux,
     sol: &MaskSolution,
-    meta: serde_json::Value,
+    meta: reports::MaskMeta,
     cfg: &PrintConfig,
     title: &str,
 ) -> Result<MaskFiles> {
@@ -50,29 +50,48 @@ pub fn write_mask_dir(
     let pdf = write_pdf(&dir.join("mask-print.pdf"), holes, &sol.mask, cfg, title)?;
     let cut_cells = write_cut_svg(&dir.join("mask-cut.svg"), holes, &sol.mask, cfg)?;
     let covered = sol.mask.count();
-    let json = serde_json::json!({
-        "lambda": sol.lambda,
-        "lambda_star": search.lambda_star,
-        "energy": sol.energy,
-        "energy_at_lambda_star": search.energy_at_lambda_star(),
-        "exact_optimum_energy": search.exact_optimum_energy,
-        "covered_fraction": sol.covered_fraction,
-        "holes": holes.len(),
-        "covered_holes": covered,
-        "stray_sum_before": sol.stray_before,
-        "stray_sum_after": sol.stray_after,
-        "converging_sum_before": sol.converging_before,
-        "converging_sum_after": sol.converging_after,
-        "curve": search.curve.iter().map(|(l, e)| [*l, *e]).collect::<Vec<_>>(),
-        "print": {
-            "dpi": cfg.dpi,
-            "png": png,
-            "pdf": pdf,
-            "cut_cell_mm": cfg.cut_cell_mm,
-            "cut_black_cells": cut_cells,
+    let json = reports::MaskReport {
+        lambda: sol.lambda,
+        lambda_star: search.lambda_star,
+        energy: sol.energy,
+        energy_at_lambda_star: search.energy_at_lambda_star(),
+        exact_optimum_energy: search.exact_optimum_energy,
+        covered_fraction: sol.covered_fraction,
+        holes: holes.len(),
+        covered_holes: covered,
+        stray_sum_before: sol.stray_before,
+        stray_sum_after: sol.stray_after,
+        converging_sum_before: sol.converging_before,
+        converging_sum_after: sol.converging_after,
+        curve: search.curve.iter().map(|(l, e)| [*l, *e]).collect(),
+        print: reports::MaskPrintReport {
+            dpi: cfg.dpi,
+            png: reports::MaskPngReport {
+                width: png.width,
+                height: png.height,
+                pixels_per_metre: png.pixels_per_metre,
+                black_pixels: png.black_pixels,
+            },
+            pdf: reports::MaskPdfReport {
+                sheet_mm: [pdf.sheet_mm.0, pdf.sheet_mm.1],
+                grid: [pdf.grid.0, pdf.grid.1],
+                sheets: pdf
+                    .sheets
+                    .iter()
+                    .map(|s| reports::MaskSheetReport {
+                        label: s.label.clone(),
+                        columns: [s.columns.0, s.columns.1],
+                        rows: [s.rows.0, s.rows.1],
+                        cut_x_mm: [s.cut_x_mm.0, s.cut_x_mm.1],
+                        cut_y_mm: [s.cut_y_mm.0, s.cut_y_mm.1],
+                    })
+                    .collect(),
+            },
+            cut_cell_mm: cfg.cut_cell_mm,
+            cut_black_cells: cut_cells,
         },
-        "meta": meta,
-    });
+        meta,
+    };
     let json_path = dir.join("mask.json");
     let text =
         serde_json::to_vec_pretty(&json).map_err(|source| MaskError::Json { path: json_path.clone(), source })?;
