@@ -102,8 +102,11 @@ fn ir_step(exe: &Bin, out: &Path) -> Result<()> {
     let ir_dir = out.join("bunny-ir");
     run(exe.command()?.args(["simulate", "--rig", "paper-bunny", "--experiment", "ir", "--out"]).arg(&ir_dir))?;
     let ir: reports::IrReport = read_report(&ir_dir.join("ir.json"))?;
-    let touched: Vec<String> =
-        ir.frames.first().map(|f| f.truth.iter().map(|t| format!("{:?}", t.target_mm)).collect()).unwrap_or_default();
+    let touched: Vec<String> = ir
+        .frames
+        .first()
+        .map(|f| f.truth.iter().map(|t| serde_json::to_string(&t.target_mm).unwrap_or_default()).collect())
+        .unwrap_or_default();
     println!(
         "  IR frames of a two-finger touch and a hover on the bunny: {} (truth in ir.json: touched at {} mm)",
         ir_dir.join("ir-{touch,hover}.png").display(),

@@ -32,8 +32,8 @@ pub fn load_content_image_as(path: &Path, max_side: u32, encoding: Encoding) -> 
     let err = |source: image::ImageError| MaskError::Image { path: path.to_owned(), source };
     let mut reader = image::ImageReader::open(path).and_then(|r| r.with_guessed_format()).map_err(|e| err(e.into()))?;
     let mut limits = image::Limits::default();
-    limits.max_image_width = Some(16_384);
-    limits.max_image_height = Some(16_384);
+    limits.max_image_width = Some(base::limits::MAX_IMAGE_SIDE_PX as u32);
+    limits.max_image_height = Some(base::limits::MAX_IMAGE_SIDE_PX as u32);
     limits.max_alloc = Some(1 << 30);
     reader.limits(limits);
     let mut img = reader.decode().map_err(err)?;

@@ -59,9 +59,11 @@ mod source;
 mod track;
 mod tuio;
 
-pub use detect::{
-    Blob, Detector, DetectorConfig, Frame, Region, opencv_components, run_components, sobel_flat_threshold,
-};
+pub use detect::{Blob, Detector, DetectorConfig, Frame, Region};
+/// Test hooks (the `test-hooks` feature): the connected components by the run-length labeller
+/// and by OpenCV, for the tests that hold one to the other.
+#[cfg(any(test, feature = "test-hooks"))]
+pub use detect::{opencv_components, run_components};
 pub use error::{Result, TouchError};
 pub use mapping::{Locator, Mapping, SurfacePoint};
 pub use noise::NoiseModel;

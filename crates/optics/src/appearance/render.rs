@@ -139,7 +139,7 @@ impl Appearance {
     /// faces share a UV, the one nearer the plate and facing it shows), else over its bounding
     /// box along the plate normal (as the content mapping does). Smoothed as in [`Self::render`].
     pub fn render_surface(scene: &Scene, values: &[f32], size: usize, element_mm: f64) -> SurfaceImage {
-        let size = size.clamp(1, 16_384);
+        let size = size.clamp(1, base::limits::MAX_IMAGE_SIDE_PX);
         let mesh = &scene.target;
         let points = match &mesh.uvs {
             Some(uvs) => uv_points(mesh, uvs, size),

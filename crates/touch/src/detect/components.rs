@@ -309,8 +309,8 @@ pub(crate) fn merge_near(mut comps: Vec<Component>, gap: usize) -> Vec<Component
 }
 
 /// The components' `(area, bounding box)` by OpenCV's `connectedComponentsWithStats`, sorted:
-/// the reference for tests of [`label_runs`].
-#[doc(hidden)]
+/// the reference for tests of [`label_runs`]. A test hook: only with the `test-hooks` feature.
+#[cfg(any(test, feature = "test-hooks"))]
 pub fn opencv_components(bin: &[u8], width: usize, height: usize) -> Result<Vec<(u32, [usize; 4])>> {
     let mut m = zeros(height, width, core::CV_8UC1)?;
     m.data_bytes_mut().cv("binary")?.copy_from_slice(bin);
@@ -333,8 +333,9 @@ pub fn opencv_components(bin: &[u8], width: usize, height: usize) -> Result<Vec<
     Ok(out)
 }
 
-/// [`label_runs`]'s `(area, bounding box)`, sorted, for the tests.
-#[doc(hidden)]
+/// [`label_runs`]'s `(area, bounding box)`, sorted, for the tests. A test hook: only with the
+/// `test-hooks` feature.
+#[cfg(any(test, feature = "test-hooks"))]
 pub fn run_components(bin: &[u8], width: usize, height: usize) -> Vec<(u32, [usize; 4])> {
     let mut v: Vec<_> =
         label_runs(bin, bin, width, height).iter().map(|c| (c.area, [c.x0, c.y0, c.x1, c.y1])).collect();

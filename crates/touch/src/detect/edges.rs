@@ -20,9 +20,8 @@ pub(crate) const EDGE_STEPS_PER_DN: f64 = 4.0;
 /// Smoothing the raw frame and scaling the gradient by the gain equals the gradient of the
 /// flat-fielded frame up to the gain's own gradient. The background changes over tens of
 /// pixels, a fingertip's edge over a few.
-#[doc(hidden)]
 #[allow(clippy::too_many_arguments, clippy::needless_range_loop)] // indexed lanes vectorise
-pub fn sobel_flat_threshold(
+pub(crate) fn sobel_flat_threshold(
     img: &[u8],
     gain: &[u16],
     spans: &[(usize, usize)],

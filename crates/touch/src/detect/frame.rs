@@ -30,11 +30,11 @@ impl Frame<'_> {
                 fix: "an 8-bit grayscale frame has one byte per pixel".into(),
             });
         }
-        if self.width > 16_384 || self.height > 16_384 {
+        if self.width > base::limits::MAX_IMAGE_SIDE_PX || self.height > base::limits::MAX_IMAGE_SIDE_PX {
             return Err(TouchError::BadFrame {
                 frame: name.into(),
                 reason: format!("{} x {} pixels", self.width, self.height),
-                fix: "at most 16384 pixels a side".into(),
+                fix: format!("at most {} pixels a side", base::limits::MAX_IMAGE_SIDE_PX),
             });
         }
         Ok(())

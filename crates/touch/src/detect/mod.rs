@@ -56,9 +56,10 @@ use opencv::core::{self, Mat, Point, Scalar, Size};
 use opencv::imgproc;
 use opencv::prelude::*;
 
+#[cfg(any(test, feature = "test-hooks"))]
 pub use components::{opencv_components, run_components};
 pub use config::DetectorConfig;
-pub use edges::sobel_flat_threshold;
+pub(crate) use edges::sobel_flat_threshold;
 pub use frame::{Frame, Region};
 
 use crate::error::CvContext;
@@ -143,7 +144,11 @@ impl Detector {
     pub fn new(config: DetectorConfig, width: usize, height: usize, background: Option<Frame<'_>>) -> Result<Self> {
         config.validate()?;
         let probe = Frame { width, height, pixels: &[] };
-        if width == 0 || height == 0 || width > 16_384 || height > 16_384 {
+        if width == 0
+            || height == 0
+            || width > base::limits::MAX_IMAGE_SIDE_PX
+            || height > base::limits::MAX_IMAGE_SIDE_PX
+        {
             probe.check("detector size")?;
         }
         // The valid region and its bounding box.
