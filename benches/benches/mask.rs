@@ -12,7 +12,7 @@ fn bench(c: &mut Criterion) {
     // The paper's elements (2 mm), exact every 16th hole: a sixteenth of the full run's nodes.
     let config = FluxConfig { node_stride: 16, ..FluxConfig::default() };
     let scene = Scene::new(rig.plate, PlateOptics::paper(&rig.plate), placed.target, &config).expect("scene");
-    let l = element_radiance(&scene.target, &scene.target_elements, Content::Uniform(0.5));
+    let l = element_radiance(scene.target(), scene.target_elements(), Content::Uniform(0.5));
     let mut g = c.benchmark_group("optics");
     g.sample_size(10);
     g.bench_function("paper_plane_flux_stride16", |b| {

@@ -29,7 +29,7 @@ pub fn three_fingers() -> ThreeFingers {
     let mut ir = IrRig::new(&scene, GatherConfig { plate_samples: 12, ..Default::default() }).expect("the IR rig");
     let bg = ir.radiance(None, &()).expect("the background");
     ir.auto_exposure(&bg, 200.0);
-    let c = scene.target.aabb().expect("the plane").center();
+    let c = scene.target().aabb().expect("the plane").center();
     let touch: Vec<(DVec3, DVec3)> = [-22.0, 0.0, 22.0]
         .iter()
         .map(|dx| surface_under(&scene, c.x + dx, c.y).expect("the plane under the fingers"))

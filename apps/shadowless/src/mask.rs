@@ -115,7 +115,7 @@ pub fn run(args: &Args) -> Result<ExitCode> {
     };
     let config = FluxConfig { element_mm: args.element_mm, node_stride: args.node_stride, ..FluxConfig::default() };
     let (rig, scene) = crate::prepare_scene(&args.rig, optics, &config)?;
-    let optics = scene.optics;
+    let optics = scene.optics();
     let (content_name, radiance) = match &args.content {
         Some(path) => {
             let encoding = match args.encoding {
@@ -123,11 +123,14 @@ pub fn run(args: &Args) -> Result<ExitCode> {
                 EncodingArg::Display => mask::Encoding::Display,
             };
             let img = mask::load_content_image_as(path, 512, encoding)?;
-            (path.display().to_string(), element_radiance(&scene.target, &scene.target_elements, Content::Image(&img)))
+            (
+                path.display().to_string(),
+                element_radiance(scene.target(), scene.target_elements(), Content::Image(&img)),
+            )
         }
         None => (
             "uniform gray (universal mask)".to_owned(),
-            element_radiance(&scene.target, &scene.target_elements, Content::Uniform(0.5)),
+            element_radiance(scene.target(), scene.target_elements(), Content::Uniform(0.5)),
         ),
     };
     let (nodes, active) = optics::flux_workload(&scene, &config);
@@ -155,25 +158,25 @@ pub fn run(args: &Args) -> Result<ExitCode> {
         "placement": { "distance_mm": rig.placement.distance_mm, "rotation_deg": rig.placement.rotation_rad.to_array().map(f64::to_degrees), "offset_mm": rig.placement.offset_mm.to_array() },
         "content": content_name,
         "normalisation": normalisation,
-        "elements": scene.target_elements.len(),
+        "elements": scene.target_elements().len(),
         "flux_seconds": t_flux.as_secs_f64(),
         "nodes": nodes,
         "active_elements": active,
         "node_element_pairs_per_second": (nodes * active) as f64 / t_flux.as_secs_f64(),
-        "hole_element_pairs_per_second": (scene.holes.len() * active) as f64 / t_flux.as_secs_f64(),
+        "hole_element_pairs_per_second": (scene.holes().len() * active) as f64 / t_flux.as_secs_f64(),
     });
     let title = format!("shadowless mask, rig {}, lambda {:.2}", rig.name, sol.lambda);
     let t1 = Instant::now();
-    let files = mask::files::write_mask_dir(&args.out, &scene.holes, &flux, &sol, meta, &print, &title)?;
+    let files = mask::files::write_mask_dir(&args.out, scene.holes(), &flux, &sol, meta, &print, &title)?;
     let t_files = t1.elapsed();
     println!("mask for rig {} ({})", rig.name, content_name);
     println!(
         "  {} holes x {} surface elements ({} facing the plate); flux in {:.1} s ({:.2e} hole x element pairs/s, exact at {} nodes), files in {:.1} s{}",
-        scene.holes.len(),
-        scene.target_elements.len(),
+        scene.holes().len(),
+        scene.target_elements().len(),
         active,
         t_flux.as_secs_f64(),
-        (scene.holes.len() * active) as f64 / t_flux.as_secs_f64(),
+        (scene.holes().len() * active) as f64 / t_flux.as_secs_f64(),
         nodes,
         t_files.as_secs_f64(),
         crate::peak_memory().map(|m| format!("; peak memory {m}")).unwrap_or_default()

@@ -79,7 +79,7 @@ pub fn run(args: &Args) -> Result<ExitCode> {
     let t0 = Instant::now();
     let flux = FluxConfig { element_mm: args.element_mm, node_stride: args.node_stride, ..FluxConfig::default() };
     let (rig, scene) = crate::prepare_scene(&args.rig, None, &flux)?;
-    let view = TargetView::of(&scene.target, args.pixels);
+    let view = TargetView::of(scene.target(), args.pixels);
     let sink = OutputSink { out: args.out.clone() };
     let report = |name: &str| args.out.join(format!("{name}.json"));
     match args.experiment {
@@ -93,9 +93,9 @@ pub fn run(args: &Args) -> Result<ExitCode> {
         }
         Experiment::Fig6 => {
             // The second mask: the same dot on the 50 mm square (the same plate, so the same holes).
-            let (_, small) = crate::prepare_scene("square-50", Some(&|_| scene.optics), &flux)?;
+            let (_, small) = crate::prepare_scene("square-50", Some(&|_| scene.optics()), &flux)?;
             let (r, rho) = simrig::fig6_experiment(&scene, &small, &rig.name, flux, &view, &sink)?;
-            mask::files::write_ratio_png(&args.out.join("fig6-rho.png"), &scene.holes, &rho.ratio, &rho.lit, 2.0)?;
+            mask::files::write_ratio_png(&args.out.join("fig6-rho.png"), scene.holes(), &rho.ratio, &rho.lit, 2.0)?;
             write_report(&report("fig6"), &r)?;
         }
         Experiment::Fig8 => {
@@ -128,7 +128,7 @@ pub fn run(args: &Args) -> Result<ExitCode> {
             }
             let (r, masks) = simrig::fig9_experiment(&scene, &rig.name, &images, &flux, &sink)?;
             let preview = |file: &str, m: &mask::Mask| {
-                mask::files::write_mask_preview_png(&args.out.join(file), &scene.holes, m, 0.5)
+                mask::files::write_mask_preview_png(&args.out.join(file), scene.holes(), m, 0.5)
             };
             preview(&r.universal_mask, &masks.universal)?;
             for (row, m) in r.images.iter().zip(&masks.optimal) {
@@ -164,7 +164,7 @@ pub fn run(args: &Args) -> Result<ExitCode> {
 fn run_ir(scene: &Scene, rig: &rig::Rig, args: &Args) -> Result<reports::IrReport> {
     let segment = match (&args.segments, &args.touch_segment) {
         (Some(path), Some(name)) => {
-            let segments = geometry::SegmentMap::load(path, scene.target.triangles.len())?;
+            let segments = geometry::SegmentMap::load(path, scene.target().triangles.len())?;
             let dir = args.out.join(simrig::experiments::ir::SEGMENT_FOLDER);
             match std::fs::remove_dir_all(&dir) {
                 Err(e) if e.kind() != std::io::ErrorKind::NotFound => {

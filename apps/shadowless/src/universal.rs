@@ -63,10 +63,10 @@ pub fn experiment(
     encoding: mask::Encoding,
     config: &FluxConfig,
 ) -> Result<Outcome> {
-    let mut sets = vec![element_radiance(&scene.target, &scene.target_elements, Content::Uniform(0.5))];
+    let mut sets = vec![element_radiance(scene.target(), scene.target_elements(), Content::Uniform(0.5))];
     for p in paths {
         let img = mask::load_content_image_as(p, 512, encoding)?;
-        sets.push(element_radiance(&scene.target, &scene.target_elements, Content::Image(&img)));
+        sets.push(element_radiance(scene.target(), scene.target_elements(), Content::Image(&img)));
     }
     let pb = crate::mask::bar("flux");
     let fluxes = compute_fluxes(scene, &sets, config, &pb)?;

@@ -25,7 +25,7 @@ pub use error::{GeometryError, Result};
 pub use mesh::{Aabb, Mesh, Topology};
 pub use normals::SmoothNormals;
 pub use placement::{Placement, proxy_of};
-pub use plate::Plate;
+pub use plate::{GLASS_REFRACTIVE_INDEX, MEASURED_MIRROR_REFLECTANCE, Plate};
 pub use raycast::{Hit, RayCaster};
 pub use sampling::{Element, sample_surface};
 pub use segments::SegmentMap;

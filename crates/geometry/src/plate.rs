@@ -14,6 +14,16 @@ use crate::{GeometryError, Result};
 /// ASUKA3D488's. Bounds memory and time for every per-hole computation.
 pub const MAX_HOLES: f64 = 2.0e7;
 
+/// Refractive index of the glass between a plate's mirrors in the physical plate model (1.52,
+/// common crown glass). The paper's model has none (index 1). The one home of this value: the
+/// optics crate's physical preset and the rig file's `physical` preset both use it.
+pub const GLASS_REFRACTIVE_INDEX: f64 = 1.52;
+
+/// Fraction of the energy each mirror reflection keeps in the physical plate model (0.87, a
+/// measured MMAP). The paper's model has perfect mirrors (1). The one home of this value, like
+/// [`GLASS_REFRACTIVE_INDEX`].
+pub const MEASURED_MIRROR_REFLECTANCE: f64 = 0.87;
+
 /// The plate's physical description. All lengths in millimetres.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]

@@ -19,7 +19,7 @@ fn reduced() -> (Scene, FluxConfig) {
 }
 
 fn uniform_flux(scene: &Scene, config: &FluxConfig) -> HoleFlux {
-    let l = element_radiance(&scene.target, &scene.target_elements, Content::Uniform(1.0));
+    let l = element_radiance(scene.target(), scene.target_elements(), Content::Uniform(1.0));
     compute_fluxes(scene, &[l], config, &()).unwrap().remove(0)
 }
 
@@ -83,7 +83,7 @@ fn accelerated_mask_agrees_with_brute_force() {
     let placed = rig.place().unwrap();
     let config = FluxConfig::default();
     let scene = Scene::new(rig.plate, PlateOptics::paper(&rig.plate), placed.target, &config).unwrap();
-    let l = element_radiance(&scene.target, &scene.target_elements, Content::Uniform(1.0));
+    let l = element_radiance(scene.target(), scene.target_elements(), Content::Uniform(1.0));
     let fast = compute_fluxes(&scene, std::slice::from_ref(&l), &config, &()).unwrap().remove(0);
     let sol = solve(&fast, Normalisation::Max, 0.01, None).unwrap();
     let max_rho = fast
@@ -94,7 +94,7 @@ fn accelerated_mask_agrees_with_brute_force() {
         .map(|(s, c)| *s as f64 / *c as f64)
         .fold(0.0, f64::max);
     let cut = sol.lambda * max_rho;
-    let ids: Vec<usize> = (0..scene.holes.len()).step_by(scene.holes.len() / 3000).collect();
+    let ids: Vec<usize> = (0..scene.holes().len()).step_by(scene.holes().len() / 3000).collect();
     let brute = compute_fluxes_brute_force(&scene, &[l], &ids).unwrap().remove(0);
     let bit = |s: f32, c: f32| s as f64 > cut * c as f64;
     let mut same = 0;
@@ -133,9 +133,9 @@ fn a_mirror_symmetric_rig_gives_a_mirror_symmetric_ratio() {
     let (scene, config) = reduced();
     let sol = solve(&uniform_flux(&scene, &config), Normalisation::Max, 0.01, None).unwrap();
     let (mut diff, mut n) = (0.0, 0);
-    for id in 0..scene.holes.len() {
-        let p = scene.holes.position(id);
-        let m = scene.holes.id_at(glam::DVec2::new(-p.x, p.y)).unwrap();
+    for id in 0..scene.holes().len() {
+        let p = scene.holes().position(id);
+        let m = scene.holes().id_at(glam::DVec2::new(-p.x, p.y)).unwrap();
         diff += (sol.ratio[id] - sol.ratio[m]).abs() as f64;
         n += 1;
     }
@@ -151,9 +151,9 @@ fn content_is_mapped_onto_the_target() {
     // Nearest sampling of the two pixels: build it 200 px wide so bilinear blur is negligible.
     let wide = LinearImage::new(200, 1, (0..200).map(|i| if i < 100 { 0.0 } else { 1.0 }).collect()).unwrap();
     let _ = img;
-    let l = element_radiance(&scene.target, &scene.target_elements, Content::Image(&wide));
+    let l = element_radiance(scene.target(), scene.target_elements(), Content::Image(&wide));
     let lit: f64 =
-        scene.target_elements.iter().zip(&l).filter(|(e, _)| e.center.x < -1.0).map(|(_, v)| *v as f64).sum();
+        scene.target_elements().iter().zip(&l).filter(|(e, _)| e.center.x < -1.0).map(|(_, v)| *v as f64).sum();
     assert_eq!(lit, 0.0, "the black half is black");
     let half = compute_fluxes(&scene, &[l], &config, &()).unwrap().remove(0);
     let full = uniform_flux(&scene, &config);
@@ -178,11 +178,11 @@ fn universal_mask_keeps_most_of_each_images_optimal_improvement() {
     // bench` runs the experiment at full resolution.
     let config = FluxConfig { element_mm: 4.0, node_stride: 8, ..FluxConfig::default() };
     let scene = Scene::new(rig.plate, PlateOptics::paper(&rig.plate), placed.target, &config).unwrap();
-    let mut sets = vec![element_radiance(&scene.target, &scene.target_elements, Content::Uniform(0.5))];
+    let mut sets = vec![element_radiance(scene.target(), scene.target_elements(), Content::Uniform(0.5))];
     for encoding in [mask::Encoding::Display, mask::Encoding::Linear] {
         for name in fixtures::NATURAL_IMAGES {
             let img = mask::load_content_image_as(&fixtures::path(&format!("natural/{name}")), 256, encoding).unwrap();
-            sets.push(element_radiance(&scene.target, &scene.target_elements, Content::Image(&img)));
+            sets.push(element_radiance(scene.target(), scene.target_elements(), Content::Image(&img)));
         }
     }
     let fluxes = compute_fluxes(&scene, &sets, &config, &()).unwrap();

@@ -21,15 +21,15 @@ pub const E_BOTTOM: DVec2 = DVec2::new(FRAC_1_SQRT_2, -FRAC_1_SQRT_2);
 #[derive(Debug, Clone, PartialEq)]
 pub struct HoleGrid {
     /// Mirror pitch `w` (mm).
-    pub pitch: f64,
+    pitch: f64,
     /// Half edge lengths of the plate (mm).
-    pub half: [f64; 2],
+    half: [f64; 2],
     /// Smallest row index `a`.
-    pub a_min: i32,
+    a_min: i32,
     /// Per row: the first `b` of the row.
-    pub row_b0: Vec<i32>,
+    row_b0: Vec<i32>,
     /// Per row: the id of the row's first hole; one extra entry holds the total.
-    pub row_start: Vec<u32>,
+    row_start: Vec<u32>,
 }
 
 impl HoleGrid {
@@ -65,6 +65,21 @@ impl HoleGrid {
             row_start.push(last + (b_hi - b_lo + 1) as u32);
         }
         Self { pitch: w, half, a_min: kept_a_min.unwrap_or(0), row_b0, row_start }
+    }
+
+    /// Mirror pitch `w` (mm).
+    pub fn pitch(&self) -> f64 {
+        self.pitch
+    }
+
+    /// Half edge lengths of the plate (mm).
+    pub fn half(&self) -> [f64; 2] {
+        self.half
+    }
+
+    /// The first row index `a` (inclusive; [`HoleGrid::a_max`] is the last).
+    pub fn a_min(&self) -> i32 {
+        self.a_min
     }
 
     /// Number of holes.

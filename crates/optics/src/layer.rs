@@ -81,9 +81,14 @@ impl PlateOptics {
         }
     }
 
-    /// A physical preset: glass index 1.52, mirror reflectance 0.87 (a published MMAP model).
+    /// A physical preset: glass index 1.52, mirror reflectance 0.87 (a published MMAP model;
+    /// [`geometry::GLASS_REFRACTIVE_INDEX`], [`geometry::MEASURED_MIRROR_REFLECTANCE`]).
     pub fn physical(plate: &geometry::Plate) -> Self {
-        Self { refractive_index: 1.52, reflectance: 0.87, ..Self::paper(plate) }
+        Self {
+            refractive_index: geometry::GLASS_REFRACTIVE_INDEX,
+            reflectance: geometry::MEASURED_MIRROR_REFLECTANCE,
+            ..Self::paper(plate)
+        }
     }
 
     /// Check the values.
@@ -106,13 +111,16 @@ impl PlateOptics {
             "optics.refractive_index",
             self.refractive_index,
             self.refractive_index >= 1.0,
-            "must be >= 1 (1 = the paper's model, 1.52 = glass)",
+            &format!("must be >= 1 (1 = the paper's model, {} = glass)", geometry::GLASS_REFRACTIVE_INDEX),
         )?;
         check(
             "optics.reflectance",
             self.reflectance,
             self.reflectance > 0.0 && self.reflectance <= 1.0,
-            "must lie in (0, 1] (1 = the paper's model, 0.87 = a measured MMAP)",
+            &format!(
+                "must lie in (0, 1] (1 = the paper's model, {} = a measured MMAP)",
+                geometry::MEASURED_MIRROR_REFLECTANCE
+            ),
         )
     }
 

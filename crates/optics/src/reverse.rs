@@ -101,7 +101,7 @@ pub struct ProxyPoint {
 /// The stratified, jittered plate samples of `config` that fall on open holes, with the plate
 /// area each stands for (mm^2).
 fn plate_samples(scene: &Scene, open: Option<&[bool]>, config: &GatherConfig) -> (Vec<DVec2>, f64) {
-    let [hx, hy] = scene.plate.half_size();
+    let [hx, hy] = scene.plate().half_size();
     let n = config.plate_samples;
     let (cx, cy) = (2.0 * hx / n as f64, 2.0 * hy / n as f64);
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(config.seed);
@@ -110,7 +110,7 @@ fn plate_samples(scene: &Scene, open: Option<&[bool]>, config: &GatherConfig) ->
         for i in 0..n {
             let p =
                 DVec2::new(-hx + (i as f64 + rng.random::<f64>()) * cx, -hy + (j as f64 + rng.random::<f64>()) * cy);
-            if let Some(id) = scene.holes.id_at(p)
+            if let Some(id) = scene.holes().id_at(p)
                 && open.is_none_or(|o| o[id])
             {
                 out.push(p);
@@ -172,7 +172,7 @@ fn gather_sample(
     scratch: &mut Vec<DVec3>,
     acc: &mut [f64],
 ) {
-    let raster = DirectionRaster::new(&scene.target, scene.watertight(), h, config.direction_raster, scratch);
+    let raster = DirectionRaster::new(scene.target(), scene.watertight(), h, config.direction_raster, scratch);
     let h3 = DVec3::new(h.x, h.y, 0.0);
     let occluder = side.occluder();
     let tol = config.occlusion_tolerance_mm;
@@ -213,8 +213,8 @@ fn gather_sample(
         // The exit direction per unit height, and the forward-convention gnomonic of its reverse.
         let g_out = DVec2::new(v.x, v.y) / v.z;
         let gf = -g_out;
-        let (td, ts, bd, bs) = gnomonic_splits(&scene.optics, gf.x as f32, gf.y as f32, cos_h as f32);
-        let (off_t, off_b) = layer_offsets(&scene.optics, gf);
+        let (td, ts, bd, bs) = gnomonic_splits(&scene.optics(), gf.x as f32, gf.y as f32, cos_h as f32);
+        let (off_t, off_b) = layer_offsets(&scene.optics(), gf);
         // Converging: back toward the mirror point, unless a nearer target surface hides it.
         let mut l = 0.0;
         if td * bd > 0.0 {

@@ -13,10 +13,12 @@ use optics::{
 
 /// The target element nearest `p` among those facing +z (the front of a board facing the plate).
 fn front_element(scene: &Scene, p: DVec3) -> usize {
-    (0..scene.target_elements.len())
-        .filter(|&k| scene.target_elements[k].normal.z > 0.9)
+    (0..scene.target_elements().len())
+        .filter(|&k| scene.target_elements()[k].normal.z > 0.9)
         .min_by(|&a, &b| {
-            (scene.target_elements[a].center - p).length().total_cmp(&(scene.target_elements[b].center - p).length())
+            (scene.target_elements()[a].center - p)
+                .length()
+                .total_cmp(&(scene.target_elements()[b].center - p).length())
         })
         .unwrap()
 }
@@ -32,14 +34,14 @@ fn scene(rot: [f64; 3], size: f64, element_mm: f64) -> (Scene, AppearanceConfig)
 #[test]
 fn light_reaching_the_target_is_the_flux_of_eq3_and_eq4() {
     let (scene, config) = scene([45.0, 0.0, 0.0], 50.0, 2.0);
-    let l = element_radiance(&scene.target, &scene.target_elements, Content::Uniform(1.0));
+    let l = element_radiance(scene.target(), scene.target_elements(), Content::Uniform(1.0));
     let flux = compute_fluxes(&scene, std::slice::from_ref(&l), &config.flux, &()).unwrap().remove(0);
     let app = target_appearance(&scene, &l, None, None, &config, &()).unwrap();
     let rc = app.converging_flux / flux.converging_sum();
     let rs = app.stray_flux / flux.stray_sum();
     assert!((rc - 1.0).abs() < 0.005 && (rs - 1.0).abs() < 0.005, "converging {rc}, stray {rs}");
     // Through a mask: only the open holes' flux.
-    let open: Vec<bool> = (0..scene.holes.len()).map(|i| scene.holes.position(i).x > 0.0).collect();
+    let open: Vec<bool> = (0..scene.holes().len()).map(|i| scene.holes().position(i).x > 0.0).collect();
     let masked = target_appearance(&scene, &l, Some(&open), None, &config, &()).unwrap();
     let expect: f64 = (0..open.len()).filter(|&i| open[i]).map(|i| flux.converging[i] as f64).sum();
     assert!((masked.converging_flux / expect - 1.0).abs() < 0.005, "{} vs {expect}", masked.converging_flux);
@@ -52,7 +54,7 @@ fn an_ideal_plate_gives_the_analytic_irradiance() {
     // c = A / sqrt(1 + A^2), A = half side / distance.
     let (scene, mut config) = scene([0.0, 0.0, 0.0], 20.0, 1.0);
     config.idealised = true;
-    let l = element_radiance(&scene.target, &scene.target_elements, Content::Uniform(1.0));
+    let l = element_radiance(scene.target(), scene.target_elements(), Content::Uniform(1.0));
     let app = target_appearance(&scene, &l, None, None, &config, &()).unwrap();
     // The front face is at z = -75 + 1.5 (the board is 3 mm thick, centred at 75 mm).
     let d: f64 = 75.0 - 1.5;
@@ -71,17 +73,17 @@ fn a_hand_leaves_a_soft_shadow_of_the_size_the_plate_predicts() {
     config.idealised = true;
     let finger = Capsule { a: DVec3::new(-8.0, 0.0, -48.0), b: DVec3::new(8.0, 0.0, -48.0), radius: 8.0 };
     let hand = Occluder::new(vec![finger]);
-    let l = element_radiance(&scene.target, &scene.target_elements, Content::Uniform(1.0));
+    let l = element_radiance(scene.target(), scene.target_elements(), Content::Uniform(1.0));
     let free = target_appearance(&scene, &l, None, None, &config, &()).unwrap();
     let shadowed = target_appearance(&scene, &l, None, Some(&hand), &config, &()).unwrap();
     let k = front_element(&scene, DVec3::new(0.0, 0.0, -73.5));
     let retention = shadowed.converging[k] as f64 / free.converging[k] as f64;
     // Independent count: the cos-weighted share of the plate's holes seen from the target point
     // (0, 0, -73.5) past the capsule.
-    let x = scene.target_elements[k].center;
+    let x = scene.target_elements()[k].center;
     let (mut seen, mut total) = (0.0, 0.0);
-    for id in (0..scene.holes.len()).step_by(7) {
-        let h = scene.holes.position(id);
+    for id in (0..scene.holes().len()).step_by(7) {
+        let h = scene.holes().position(id);
         let hp = DVec3::new(h.x, h.y, 0.0);
         let d = hp - x;
         // cos at the target x cos at the plate / d^2 (the planes are parallel: the same cosine).
@@ -148,8 +150,8 @@ fn the_converging_blur_of_a_point_spans_about_a_mirror_height() {
     let flux = FluxConfig { element_mm: 8.0, ..FluxConfig::default() };
     let scene = Scene::new(rig.plate, PlateOptics::paper(&rig.plate), placed.target, &flux).unwrap();
     let dirs = [DVec3::new(0.2, 0.1, -0.97).normalize(), DVec3::new(-0.3, 0.2, -0.93).normalize()];
-    let residual = Psf::residual_from_tracer(&scene.optics, &dirs, 5000, 0.1, 1);
-    let x = scene.target.aabb().unwrap().center() + DVec3::new(0.0, 0.0, 1.5);
+    let residual = Psf::residual_from_tracer(&scene.optics(), &dirs, 5000, 0.1, 1);
+    let x = scene.target().aabb().unwrap().center() + DVec3::new(0.0, 0.0, 1.5);
     let psf = Psf::at_point(&scene, x, None, &residual, 37);
     assert!(psf.rms_mm > 0.2 && psf.rms_mm < 3.0, "rms {} mm", psf.rms_mm);
 }
@@ -160,8 +162,8 @@ fn stray_light_lands_where_the_tracer_and_ray_casting_put_it() {
     // with the explicit tracer (random entry points around the hole), its real exit ray cast onto
     // the target mesh, against where the simulation deposits that class.
     let (scene, config) = scene([45.0, 0.0, 0.0], 50.0, 2.0);
-    let caster = geometry::RayCaster::new(&scene.target);
-    let optics = scene.optics;
+    let caster = geometry::RayCaster::new(scene.target());
+    let optics = scene.optics();
     let hm = optics.mirror_height_mm;
     let p = DVec3::new(3.0, -4.0, 75.0);
     let mut state = 9u64;
@@ -202,7 +204,7 @@ fn stray_light_lands_where_the_tracer_and_ray_casting_put_it() {
                 (None, None) => {}
                 // Within a pitch of the target's edge the two may disagree.
                 (Some(a), None) | (None, Some(a)) => {
-                    let bb = scene.target.aabb().unwrap();
+                    let bb = scene.target().aabb().unwrap();
                     let edge = (a.x.abs() - bb.max.x).abs().min((a.y - bb.min.y).abs()).min((a.y - bb.max.y).abs());
                     assert!(edge < 3.0, "class {want:?} at {h:?}: only one of simulation and tracer hits ({a:?})");
                 }
@@ -216,15 +218,15 @@ fn stray_light_lands_where_the_tracer_and_ray_casting_put_it() {
 #[test]
 fn rendering_keeps_values_and_covers_the_target() {
     let (scene, config) = scene([45.0, 0.0, 0.0], 50.0, 2.0);
-    let view = TargetView::of(&scene.target, 96);
-    let ones = vec![1.0f32; scene.target_elements.len()];
+    let view = TargetView::of(scene.target(), 96);
+    let ones = vec![1.0f32; scene.target_elements().len()];
     let img = Appearance::render(&scene, &ones, &view, config.flux.element_mm, None);
     let covered: Vec<f32> = img.pixels.iter().zip(&img.covered).filter(|(_, c)| **c).map(|(p, _)| *p).collect();
     // The tilted board fills its own bounding box seen along the plate normal.
     assert!(covered.len() as f64 > 0.95 * (view.width * view.height) as f64);
     assert!(covered.iter().all(|&v| (v - 1.0).abs() < 1e-5), "a uniform field renders uniform");
     // A field linear in x renders linear in x (the tent average is unbiased inside the board).
-    let lin: Vec<f32> = scene.target_elements.iter().map(|e| e.center.x as f32).collect();
+    let lin: Vec<f32> = scene.target_elements().iter().map(|e| e.center.x as f32).collect();
     let img = Appearance::render(&scene, &lin, &view, config.flux.element_mm, None);
     let row = view.height / 2;
     for px in (10..view.width - 10).step_by(10) {
@@ -237,7 +239,7 @@ fn rendering_keeps_values_and_covers_the_target() {
 fn surface_images_follow_the_uvs() {
     let (scene, config) = scene([45.0, 0.0, 0.0], 50.0, 2.0);
     // Per element: its surface coordinate u (and v), rendered back in surface coordinates.
-    let uv = optics::surface_uv(&scene.target, &scene.target_elements);
+    let uv = optics::surface_uv(scene.target(), scene.target_elements());
     let us: Vec<f32> = uv.iter().map(|p| p.0 as f32).collect();
     let vs: Vec<f32> = uv.iter().map(|p| p.1 as f32).collect();
     let size = 64;
@@ -275,12 +277,12 @@ fn the_plate_run_backward_matches_the_forward_simulation_by_mirror_symmetry() {
     // lights the proxy (the rig is plane-symmetric). The forward deposit and the backward gather
     // share no code beyond Eq. 2, so their agreement checks both.
     let (scene, config) = scene([30.0, 0.0, 0.0], 50.0, 2.0);
-    let l = element_radiance(&scene.target, &scene.target_elements, Content::Uniform(1.0));
+    let l = element_radiance(scene.target(), scene.target_elements(), Content::Uniform(1.0));
     let app = target_appearance(&scene, &l, None, None, &config, &()).unwrap();
-    let centre = scene.target.aabb().unwrap().center();
-    let ids: Vec<usize> = (0..scene.target_elements.len())
+    let centre = scene.target().aabb().unwrap().center();
+    let ids: Vec<usize> = (0..scene.target_elements().len())
         .filter(|&k| {
-            let e = &scene.target_elements[k];
+            let e = &scene.target_elements()[k];
             e.normal.z > 0.5 && (e.center - centre).length() < 14.0
         })
         .collect();

@@ -203,9 +203,9 @@ fn rel_l1(a: &[f32], b: &[f32]) -> f64 {
 fn accelerated_fluxes_agree_with_brute_force_on_a_reduced_plate() {
     let board = Placement::new(75.0, [45.0, 0.0, 0.0]).place(&targets::board(50.0, 50.0, 3.0)).unwrap();
     let (scene, config) = reduced_scene(board, 4.0);
-    let l = element_radiance(&scene.target, &scene.target_elements, Content::Uniform(1.0));
+    let l = element_radiance(scene.target(), scene.target_elements(), Content::Uniform(1.0));
     let fast = compute_fluxes(&scene, std::slice::from_ref(&l), &config, &()).unwrap();
-    let all: Vec<usize> = (0..scene.holes.len()).collect();
+    let all: Vec<usize> = (0..scene.holes().len()).collect();
     let slow = compute_fluxes_brute_force(&scene, &[l], &all).unwrap();
     let (f, s) = (&fast[0], &slow[0]);
     assert!(s.stray_sum() > 0.0 && s.converging_sum() > 0.0);
@@ -224,10 +224,10 @@ fn self_occlusion_of_the_bunny_agrees_with_ray_casting() {
     let target = Placement::new(70.0, [90.0, 0.0, 0.0]).place(&small).unwrap();
     let (scene, config) = reduced_scene(target, 3.0);
     assert!(!scene.is_convex());
-    let l = element_radiance(&scene.target, &scene.target_elements, Content::Uniform(1.0));
+    let l = element_radiance(scene.target(), scene.target_elements(), Content::Uniform(1.0));
     let fast = compute_fluxes(&scene, std::slice::from_ref(&l), &config, &()).unwrap();
     // Every 13th hole: enough for the statistics, a fraction of the brute force's time.
-    let ids: Vec<usize> = (0..scene.holes.len()).step_by(13).collect();
+    let ids: Vec<usize> = (0..scene.holes().len()).step_by(13).collect();
     let slow = compute_fluxes_brute_force(&scene, std::slice::from_ref(&l), &ids).unwrap();
     let pick = |v: &[f32]| ids.iter().map(|&i| v[i]).collect::<Vec<f32>>();
     let es = rel_l1(&pick(&fast[0].stray), &slow[0].stray);
@@ -247,13 +247,13 @@ fn a_mirror_symmetric_rig_gives_a_mirror_symmetric_flux() {
     // symmetry at the scale of an element; 1 mm elements keep that well under the bound.)
     let board = Placement::new(75.0, [45.0, 0.0, 0.0]).place(&targets::board(50.0, 50.0, 3.0)).unwrap();
     let (scene, config) = reduced_scene(board, 1.0);
-    let l = element_radiance(&scene.target, &scene.target_elements, Content::Uniform(1.0));
+    let l = element_radiance(scene.target(), scene.target_elements(), Content::Uniform(1.0));
     let f = &compute_fluxes(&scene, &[l], &config, &()).unwrap()[0];
     let mut num = [0.0; 2];
     let mut den = [0.0; 2];
-    for id in 0..scene.holes.len() {
-        let p = scene.holes.position(id);
-        let m = scene.holes.id_at(DVec2::new(-p.x, p.y)).unwrap();
+    for id in 0..scene.holes().len() {
+        let p = scene.holes().position(id);
+        let m = scene.holes().id_at(DVec2::new(-p.x, p.y)).unwrap();
         num[0] += (f.stray[id] - f.stray[m]).abs() as f64;
         num[1] += (f.converging[id] - f.converging[m]).abs() as f64;
         den[0] += f.stray[id] as f64;

@@ -38,7 +38,9 @@ pub use cameras::{default_ir_camera, default_viewpoint};
 
 use std::path::{Path, PathBuf};
 
-use geometry::{CheckConfig, GeometryError, Mesh, Placement, Plate};
+use geometry::{
+    CheckConfig, GLASS_REFRACTIVE_INDEX, GeometryError, MEASURED_MIRROR_REFLECTANCE, Mesh, Placement, Plate,
+};
 use glam::DVec2;
 use serde::Deserialize;
 
@@ -212,34 +214,48 @@ pub enum OpticsPreset {
     /// Index 1, reflectance 1: the paper's model.
     #[default]
     Paper,
-    /// Index 1.52, reflectance 0.87: a published MMAP model.
+    /// Index 1.52, reflectance 0.87: a published MMAP model ([`geometry::GLASS_REFRACTIVE_INDEX`],
+    /// [`geometry::MEASURED_MIRROR_REFLECTANCE`]).
     Physical,
 }
 
+/// The plate material a rig's [`OpticsSpec`] resolves to: its preset's values after the
+/// overrides ([`OpticsSpec::values`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PlateMaterial {
+    /// Refractive index of the glass between the mirrors (1 = the paper's model).
+    pub refractive_index: f64,
+    /// Fraction of the energy each reflection keeps (1 = the paper's model).
+    pub reflectance: f64,
+}
+
 impl OpticsSpec {
-    /// `(refractive_index, reflectance)` after the overrides.
-    pub fn values(&self) -> (f64, f64) {
+    /// The refractive index and reflectance after the overrides.
+    pub fn values(&self) -> PlateMaterial {
         let (n, r) = match self.preset {
             OpticsPreset::Paper => (1.0, 1.0),
-            OpticsPreset::Physical => (1.52, 0.87),
+            OpticsPreset::Physical => (GLASS_REFRACTIVE_INDEX, MEASURED_MIRROR_REFLECTANCE),
         };
-        (self.refractive_index.unwrap_or(n), self.reflectance.unwrap_or(r))
+        PlateMaterial {
+            refractive_index: self.refractive_index.unwrap_or(n),
+            reflectance: self.reflectance.unwrap_or(r),
+        }
     }
 
     fn validate(&self) -> Result<(), GeometryError> {
-        let (n, r) = self.values();
+        let PlateMaterial { refractive_index: n, reflectance: r } = self.values();
         if !(n.is_finite() && n >= 1.0) {
             return Err(GeometryError::InvalidValue {
                 field: "optics.refractive_index".into(),
                 value: n.to_string(),
-                fix: "must be >= 1 (1.52 for glass)".into(),
+                fix: format!("must be >= 1 ({GLASS_REFRACTIVE_INDEX} for glass)"),
             });
         }
         if !(r.is_finite() && r > 0.0 && r <= 1.0) {
             return Err(GeometryError::InvalidValue {
                 field: "optics.reflectance".into(),
                 value: r.to_string(),
-                fix: "must lie in (0, 1] (0.87 for a measured MMAP)".into(),
+                fix: format!("must lie in (0, 1] ({MEASURED_MIRROR_REFLECTANCE} for a measured MMAP)"),
             });
         }
         Ok(())

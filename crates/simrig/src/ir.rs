@@ -258,13 +258,13 @@ impl<'a> IrRig<'a> {
     /// The IR side of `scene` with the default LEDs and the camera `spec` gives (a rig file's
     /// `[ir_camera]`), or the default camera ([`IrCamera::for_rig`]) without one.
     pub fn with_camera(scene: &'a Scene, spec: Option<&rig::IrCameraSpec>, gather: GatherConfig) -> Result<IrRig<'a>> {
-        let proxy = geometry::proxy_of(&scene.target);
+        let proxy = geometry::proxy_of(scene.target());
         let camera = match spec {
             Some(spec) => IrCamera::posed(spec)?,
-            None => IrCamera::for_rig(&proxy, &scene.plate)?,
+            None => IrCamera::for_rig(&proxy, &scene.plate())?,
         };
-        let aim = scene.target.aabb().map_or(DVec3::new(0.0, 0.0, -200.0), |b| b.center());
-        let leds = IrLeds::beside_plate(&scene.plate, aim);
+        let aim = scene.target().aabb().map_or(DVec3::new(0.0, 0.0, -200.0), |b| b.center());
+        let leds = IrLeds::beside_plate(&scene.plate(), aim);
         let ir = IrRig::with(scene, camera, leds, IrMaterials::default(), gather)?;
         if let Some(spec) = spec.filter(|_| ir.pixels_on_proxy() == 0) {
             // A rig file's camera that misses the proxy would only give black frames.
@@ -296,10 +296,10 @@ impl<'a> IrRig<'a> {
                 });
             }
         }
-        let proxy = geometry::proxy_of(&scene.target);
+        let proxy = geometry::proxy_of(scene.target());
         let crease = SHADING_CREASE_DEG.to_radians();
         let seen = camera_hits(&camera.pinhole, &proxy, &SmoothNormals::new(&proxy, crease));
-        let target_normals = SmoothNormals::new(&scene.target, crease);
+        let target_normals = SmoothNormals::new(scene.target(), crease);
         Ok(IrRig { scene, leds, camera, materials, gather, open: None, proxy, seen, target_normals })
     }
 
@@ -454,7 +454,7 @@ impl LitTargetSide {
         hand: Option<&Hand>,
     ) -> LitTargetSide {
         let occluder = hand.map(Hand::occluder);
-        let target = &scene.target;
+        let target = scene.target();
         let bb = target.aabb().unwrap_or(geometry::Aabb { min: DVec3::ZERO, max: DVec3::ONE });
         let pixels = ((bb.size().x.max(bb.size().y) / 0.5).ceil() as usize).clamp(16, 2048);
         let view = TargetView::of(target, pixels);

@@ -20,7 +20,7 @@ pub fn prepare_scene(
     let optics = match optics {
         Some(f) => f(&rig.plate),
         None => {
-            let (refractive_index, reflectance) = rig.optics.values();
+            let rig::PlateMaterial { refractive_index, reflectance } = rig.optics.values();
             PlateOptics { refractive_index, reflectance, ..PlateOptics::paper(&rig.plate) }
         }
     };

@@ -113,7 +113,7 @@ fn ir_frames_show_a_touch_sharply_and_a_hover_blurred() {
     assert!(ir.pixels_on_proxy() > 20_000, "the camera sees the proxy");
     let background = ir.radiance(None, &()).unwrap();
     ir.auto_exposure(&background, 200.0);
-    let c = scene.target.aabb().unwrap().center();
+    let c = scene.target().aabb().unwrap().center();
     let touch = simrig::two_fingers(&scene, c.x, c.y, HandPose::Touching).unwrap();
     let hover = simrig::two_fingers(&scene, c.x, c.y, HandPose::Hovering(10.0)).unwrap();
     let (ft, rt) = ir.frame(Some(&touch), 7, &()).unwrap();
@@ -198,7 +198,7 @@ fn the_bunny_shades_smooth_and_a_box_keeps_its_edges() {
 #[test]
 fn two_fingers_sit_across_the_arm_whichever_way_it_comes() {
     let scene = paper_rig(&FluxConfig { element_mm: 8.0, ..FluxConfig::default() });
-    let c = scene.target.aabb().unwrap().center();
+    let c = scene.target().aabb().unwrap().center();
     let plain = simrig::two_fingers(&scene, c.x, c.y, HandPose::Touching).unwrap();
     let from_y = simrig::two_fingers_from(&scene, c.x, c.y, -DVec3::Y, HandPose::Touching).unwrap();
     assert_eq!(plain, from_y);

@@ -78,7 +78,7 @@ fn detect(detector: &mut Detector, frame: Frame<'_>, name: &str, stages: Option<
 fn plane_frame(scene: &Scene) -> Option<(DVec3, DVec3, DVec3)> {
     // Planar: one normal holds at least 90 % of the area facing the plate (a board's thin
     // sides are the rest).
-    let facing: Vec<_> = scene.target_elements.iter().filter(|e| e.normal.z > 0.2).collect();
+    let facing: Vec<_> = scene.target_elements().iter().filter(|e| e.normal.z > 0.2).collect();
     let total: f64 = facing.iter().map(|e| e.area).sum();
     let (n, _) = facing
         .iter()

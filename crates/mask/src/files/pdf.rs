@@ -98,7 +98,7 @@ fn cells(len: f64, avail: f64, overlap: f64) -> Option<usize> {
 /// [`MaskError::InvalidValue`] when margins and overlaps leave no room on the sheet.
 pub(super) fn layout(holes: &HoleGrid, cfg: &PrintConfig) -> Result<Tiling> {
     let (w, h) = cfg.sheet.size_mm();
-    let plate = (2.0 * holes.half[0], 2.0 * holes.half[1]);
+    let plate = (2.0 * holes.half()[0], 2.0 * holes.half()[1]);
     let mut best: Option<((f64, f64), (usize, usize))> = None;
     for (sw, sh) in [(h, w), (w, h)] {
         let avail = (sw - 2.0 * cfg.margin_mm, sh - 2.0 * cfg.margin_mm - HEADER_MM - FOOTER_MM);
@@ -144,15 +144,15 @@ impl Tile {
     /// The tile at `(row, col)` of `tiling`.
     fn new(holes: &HoleGrid, raster: &Raster, tiling: &Tiling, cfg: &PrintConfig, row: usize, col: usize) -> Self {
         let ((nx, ny), (cw, ch), px) = (tiling.grid, tiling.cell_mm, raster.px_mm);
-        let cut_x = (-holes.half[0] + col as f64 * cw, -holes.half[0] + (col + 1) as f64 * cw);
-        let cut_y = (holes.half[1] - (row + 1) as f64 * ch, holes.half[1] - row as f64 * ch);
+        let cut_x = (-holes.half()[0] + col as f64 * cw, -holes.half()[0] + (col + 1) as f64 * cw);
+        let cut_y = (holes.half()[1] - (row + 1) as f64 * ch, holes.half()[1] - row as f64 * ch);
         let ov = 0.5 * cfg.overlap_mm;
         let win_x = (cut_x.0 - if col > 0 { ov } else { 0.0 }, cut_x.1 + if col + 1 < nx { ov } else { 0.0 });
         let win_y = (cut_y.0 - if row + 1 < ny { ov } else { 0.0 }, cut_y.1 + if row > 0 { ov } else { 0.0 });
-        let c0 = ((win_x.0 + holes.half[0]) / px).floor().max(0.0) as usize;
-        let c1 = (((win_x.1 + holes.half[0]) / px).ceil() as usize).min(raster.width);
-        let r0 = ((holes.half[1] - win_y.1) / px).floor().max(0.0) as usize;
-        let r1 = (((holes.half[1] - win_y.0) / px).ceil() as usize).min(raster.height);
+        let c0 = ((win_x.0 + holes.half()[0]) / px).floor().max(0.0) as usize;
+        let c1 = (((win_x.1 + holes.half()[0]) / px).ceil() as usize).min(raster.width);
+        let r0 = ((holes.half()[1] - win_y.1) / px).floor().max(0.0) as usize;
+        let r1 = (((holes.half()[1] - win_y.0) / px).ceil() as usize).min(raster.height);
         Self { row, col, cut_x, cut_y, win_x, win_y, cols: c0..c1, rows: r0..r1 }
     }
 
@@ -187,8 +187,8 @@ impl Frame {
         Self {
             left: cfg.margin_mm,
             top: sheet_height - cfg.margin_mm - HEADER_MM,
-            x0: -holes.half[0] + tile.cols.start as f64 * raster.px_mm,
-            y0: holes.half[1] - tile.rows.start as f64 * raster.px_mm,
+            x0: -holes.half()[0] + tile.cols.start as f64 * raster.px_mm,
+            y0: holes.half()[1] - tile.rows.start as f64 * raster.px_mm,
         }
     }
 

@@ -79,13 +79,13 @@ fn write_plate_png(
     outside: u8,
     colour: impl Fn(usize) -> [u8; 3] + Sync,
 ) -> Result<()> {
-    let w = (2.0 * holes.half[0] * px_per_mm).round().max(1.0) as usize;
-    let h = (2.0 * holes.half[1] * px_per_mm).round().max(1.0) as usize;
+    let w = (2.0 * holes.half()[0] * px_per_mm).round().max(1.0) as usize;
+    let h = (2.0 * holes.half()[1] * px_per_mm).round().max(1.0) as usize;
     let mut rgb = vec![outside; w * h * 3];
     rgb.par_chunks_mut(w * 3).enumerate().for_each(|(py, row)| {
-        let y = holes.half[1] - (py as f64 + 0.5) / px_per_mm;
+        let y = holes.half()[1] - (py as f64 + 0.5) / px_per_mm;
         for px in 0..w {
-            let x = -holes.half[0] + (px as f64 + 0.5) / px_per_mm;
+            let x = -holes.half()[0] + (px as f64 + 0.5) / px_per_mm;
             if let Some(id) = holes.id_at(glam::DVec2::new(x, y)) {
                 row[px * 3..px * 3 + 3].copy_from_slice(&colour(id));
             }

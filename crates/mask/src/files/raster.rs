@@ -23,19 +23,19 @@ pub(super) struct Coverage {
 impl Coverage {
     /// The coverage of `mask` over the holes of `holes`.
     pub(super) fn new(holes: &HoleGrid, mask: &Mask) -> Self {
-        let a_min = holes.a_min;
-        let b_min = (holes.a_min..=holes.a_max()).map(|a| holes.row_range(a).start).min().unwrap_or(0);
-        let b_max = (holes.a_min..=holes.a_max()).map(|a| holes.row_range(a).end).max().unwrap_or(0);
+        let a_min = holes.a_min();
+        let b_min = (holes.a_min()..=holes.a_max()).map(|a| holes.row_range(a).start).min().unwrap_or(0);
+        let b_max = (holes.a_min()..=holes.a_max()).map(|a| holes.row_range(a).end).max().unwrap_or(0);
         let (na, nb) = (holes.rows() as i32, (b_max - b_min).max(0));
         let mut covered = vec![false; (na * nb) as usize];
         let mut id = 0;
-        for a in holes.a_min..=holes.a_max() {
+        for a in holes.a_min()..=holes.a_max() {
             for b in holes.row_range(a) {
                 covered[((a - a_min) * nb + (b - b_min)) as usize] = mask.covered(id);
                 id += 1;
             }
         }
-        Self { a_min, b_min, na, nb, inv_pitch: 1.0 / holes.pitch, covered }
+        Self { a_min, b_min, na, nb, inv_pitch: 1.0 / holes.pitch(), covered }
     }
 
     /// Whether the hole under plate point `(x, y)` (mm) is covered (false off the lattice).
@@ -65,9 +65,9 @@ impl Raster {
     /// The raster of `holes`' plate at `cfg.dpi`.
     pub(super) fn new(holes: &HoleGrid, cfg: &PrintConfig) -> Self {
         let px_mm = cfg.pixel_mm();
-        let width = (2.0 * holes.half[0] / px_mm).round() as usize;
-        let height = (2.0 * holes.half[1] / px_mm).round() as usize;
-        Self { px_mm, width, height, half: holes.half }
+        let width = (2.0 * holes.half()[0] / px_mm).round() as usize;
+        let height = (2.0 * holes.half()[1] / px_mm).round() as usize;
+        Self { px_mm, width, height, half: holes.half() }
     }
 
     /// Pack pixel rows `rows` of columns `cols` at 1 bit per pixel, MSB first, rows padded to a

@@ -15,13 +15,13 @@ use crate::{Mask, MaskError, Result};
 pub fn write_cut_svg(path: &Path, holes: &HoleGrid, mask: &Mask, cfg: &PrintConfig) -> Result<usize> {
     cfg.validate()?;
     let cell = cfg.cut_cell_mm;
-    let (pw, ph) = (2.0 * holes.half[0], 2.0 * holes.half[1]);
+    let (pw, ph) = (2.0 * holes.half()[0], 2.0 * holes.half()[1]);
     let (nx, ny) = ((pw / cell).ceil() as usize, (ph / cell).ceil() as usize);
     let mut count = vec![(0u32, 0u32); nx * ny];
     for id in 0..holes.len() {
         let p = holes.position(id);
-        let cx = (((p.x + holes.half[0]) / cell) as usize).min(nx - 1);
-        let cy = (((holes.half[1] - p.y) / cell) as usize).min(ny - 1);
+        let cx = (((p.x + holes.half()[0]) / cell) as usize).min(nx - 1);
+        let cy = (((holes.half()[1] - p.y) / cell) as usize).min(ny - 1);
         let c = &mut count[cy * nx + cx];
         c.0 += u32::from(mask.covered(id));
         c.1 += 1;

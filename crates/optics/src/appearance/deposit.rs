@@ -81,19 +81,23 @@ pub fn target_appearance(
     progress: &dyn Progress,
 ) -> Result<Appearance> {
     config.flux.validate()?;
-    if radiance.len() != scene.target_elements.len() {
-        return Err(OpticsError::RadianceLength { set: 0, got: radiance.len(), expected: scene.target_elements.len() });
+    if radiance.len() != scene.target_elements().len() {
+        return Err(OpticsError::RadianceLength {
+            set: 0,
+            got: radiance.len(),
+            expected: scene.target_elements().len(),
+        });
     }
     scene.check_mask(open)?;
     let active = scene.active_elements();
     let els = Elements::new(scene, std::slice::from_ref(&radiance.to_vec()));
     let index = ElementIndex::new(scene, config.flux.element_mm);
-    let nodes = Nodes::new(&scene.holes, config.flux.node_stride);
+    let nodes = Nodes::new(scene.holes(), config.flux.node_stride);
     let weights = node_weights(scene, &nodes, open);
     let ctx = DepositContext { scene, els: &els, active: &active, occluder, config, index: &index };
     let (conv, stray) = ctx.deposit_nodes(&nodes, &weights, progress);
     let per_area =
-        |v: &[f64]| -> Vec<f32> { v.iter().zip(&scene.target_elements).map(|(f, e)| (f / e.area) as f32).collect() };
+        |v: &[f64]| -> Vec<f32> { v.iter().zip(scene.target_elements()).map(|(f, e)| (f / e.area) as f32).collect() };
     Ok(Appearance {
         converging: per_area(&conv),
         stray: per_area(&stray),
@@ -124,7 +128,7 @@ impl DepositContext<'_> {
     /// Every node of positive weight (`weights` in `nodes.active` order) deposited, in
     /// parallel over chunks of nodes: `(converging, stray)` flux per target element.
     fn deposit_nodes(&self, nodes: &Nodes, weights: &[f64], progress: &dyn Progress) -> (Vec<f64>, Vec<f64>) {
-        let ne = self.scene.target_elements.len();
+        let ne = self.scene.target_elements().len();
         progress.start(nodes.active.len() as u64);
         nodes
             .active
@@ -141,7 +145,7 @@ impl DepositContext<'_> {
                         }
                         let a = nodes.a0 + nodes.stride * i as i32;
                         let b = nodes.b0 + nodes.stride * j as i32;
-                        let h = self.scene.holes.cell_center(a as f64, b as f64);
+                        let h = self.scene.holes().cell_center(a as f64, b as f64);
                         self.deposit_node(h, weight, &mut scratch, &mut conv, &mut stray);
                     }
                     progress.advance(chunk.len() as u64);
@@ -157,7 +161,7 @@ impl DepositContext<'_> {
         let scene = self.scene;
         let els = self.els;
         let raster =
-            DirectionRaster::new(&scene.target, scene.watertight(), h, self.config.flux.direction_raster, scratch);
+            DirectionRaster::new(scene.target(), scene.watertight(), h, self.config.flux.direction_raster, scratch);
         let h3 = DVec3::new(h.x, h.y, 0.0);
         let tol = self.config.flux.occlusion_tolerance_mm as f32;
         // Whether the ray from h to `land` (under the plate) passes through the occluder.
@@ -179,7 +183,7 @@ impl DepositContext<'_> {
             // Converging: to the mirror point of the element, which is target element k.
             let e_conv = pair.geo * td * bd * l;
             if e_conv > 0.0 {
-                let land = scene.target_elements[target_k].center;
+                let land = scene.target_elements()[target_k].center;
                 if !blocked(land) {
                     conv[target_k] += e_conv;
                 }
@@ -189,7 +193,7 @@ impl DepositContext<'_> {
             }
             // Stray: where each class's ray meets the target, leaving the plate shifted by the
             // offset of the layer that deflected it.
-            let offsets = layer_offsets(&scene.optics, pair.g);
+            let offsets = layer_offsets(&scene.optics(), pair.g);
             for (gc, frac, off) in stray_classes(pair.g, (td, ts, bd, bs), offsets) {
                 if frac <= 0.0 {
                     continue;
@@ -224,9 +228,9 @@ pub(crate) fn stray_classes(
 /// direction raster); `None` where a class misses the target.
 pub fn stray_landings(scene: &Scene, h: DVec2, p: DVec3, config: &FluxConfig) -> [Option<DVec3>; 3] {
     let mut scratch = Vec::new();
-    let raster = DirectionRaster::new(&scene.target, scene.watertight(), h, config.direction_raster, &mut scratch);
+    let raster = DirectionRaster::new(scene.target(), scene.watertight(), h, config.direction_raster, &mut scratch);
     let g = DVec2::new(h.x - p.x, h.y - p.y) / p.z;
-    stray_classes(g, (1.0, 1.0, 1.0, 1.0), layer_offsets(&scene.optics, g)).map(|(gc, _, off)| {
+    stray_classes(g, (1.0, 1.0, 1.0, 1.0), layer_offsets(&scene.optics(), g)).map(|(gc, _, off)| {
         shifted_depth(&raster, gc, off).map(|d| DVec3::new(h.x + off.x + gc.x * d, h.y + off.y + gc.y * d, -d))
     })
 }

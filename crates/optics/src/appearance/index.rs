@@ -22,7 +22,7 @@ pub(super) struct ElementIndex {
 
 impl ElementIndex {
     pub(super) fn new(scene: &Scene, cell: f64) -> Self {
-        let bb = scene.target.aabb().unwrap_or(geometry::Aabb { min: DVec3::ZERO, max: DVec3::ONE });
+        let bb = scene.target().aabb().unwrap_or(geometry::Aabb { min: DVec3::ZERO, max: DVec3::ONE });
         let nx = ((bb.size().x / cell).ceil() as usize).max(1);
         let ny = ((bb.size().y / cell).ceil() as usize).max(1);
         let cell_of = |p: DVec3| {
@@ -31,15 +31,15 @@ impl ElementIndex {
             iy * nx + ix
         };
         let mut count = vec![0u32; nx * ny + 1];
-        for e in &scene.target_elements {
+        for e in scene.target_elements() {
             count[cell_of(e.center) + 1] += 1;
         }
         for i in 1..count.len() {
             count[i] += count[i - 1];
         }
         let mut fill = count.clone();
-        let mut ids = vec![0u32; scene.target_elements.len()];
-        for (k, e) in scene.target_elements.iter().enumerate() {
+        let mut ids = vec![0u32; scene.target_elements().len()];
+        for (k, e) in scene.target_elements().iter().enumerate() {
             let c = cell_of(e.center);
             ids[fill[c] as usize] = k as u32;
             fill[c] += 1;
@@ -57,7 +57,7 @@ impl ElementIndex {
             }
             let c = iy as usize * self.nx + ix as usize;
             for &k in &self.ids[self.start[c] as usize..self.start[c + 1] as usize] {
-                let d = (scene.target_elements[k as usize].center - p).length_squared();
+                let d = (scene.target_elements()[k as usize].center - p).length_squared();
                 if best.is_none_or(|b| d < b.1) {
                     *best = Some((k as usize, d));
                 }

@@ -75,18 +75,18 @@ impl Psf {
         // Light reaching x comes from its mirror point p on the proxy.
         let p = DVec3::new(x.x, x.y, -x.z);
         let mut samples = Vec::new();
-        for id in (0..scene.holes.len()).step_by(step.max(1)) {
+        for id in (0..scene.holes().len()).step_by(step.max(1)) {
             if open.is_some_and(|o| !o[id]) {
                 continue;
             }
-            let h = scene.holes.position(id);
+            let h = scene.holes().position(id);
             let d = DVec3::new(h.x, h.y, 0.0) - p;
             let u = d.normalize();
-            let paths = scene.optics.paths(u);
+            let paths = scene.optics().paths(u);
             let w = paths.both * (-u.z) / d.length_squared();
             if w > 0.0 {
                 // Spread each hole's sample over the residual kernel.
-                residual.spread(converging_offset(&scene.optics, u), w, &mut samples);
+                residual.spread(converging_offset(&scene.optics(), u), w, &mut samples);
             }
         }
         Psf::from_samples(&samples, residual.cell_mm)

@@ -120,7 +120,7 @@ impl Appearance {
     /// over the elements around it (a tent of one element size, weighted by element area), then
     /// blurred by `psf` if given.
     pub fn render(scene: &Scene, values: &[f32], view: &TargetView, element_mm: f64, psf: Option<&Psf>) -> TargetImage {
-        let points = view_points(&scene.target, view);
+        let points = view_points(scene.target(), view);
         let r = element_mm.max(view.pixel_mm);
         let (mut pixels, covered) = shade(scene, values, &points, r);
         if let Some(psf) = psf {
@@ -140,7 +140,7 @@ impl Appearance {
     /// box along the plate normal (as the content mapping does). Smoothed as in [`Self::render`].
     pub fn render_surface(scene: &Scene, values: &[f32], size: usize, element_mm: f64) -> SurfaceImage {
         let size = size.clamp(1, 16_384);
-        let mesh = &scene.target;
+        let mesh = scene.target();
         let points = match &mesh.uvs {
             Some(uvs) => uv_points(mesh, uvs, size),
             None => box_points(mesh, size),
@@ -248,7 +248,7 @@ fn shade(scene: &Scene, values: &[f32], points: &[Option<(DVec3, u32)>], r: f64)
         .par_iter()
         .map(|pt| {
             let Some((p, tri)) = *pt else { return (0.0, false) };
-            let n_tri = scene.target.cross(tri as usize);
+            let n_tri = scene.target().cross(tri as usize);
             let (mut acc, mut wsum) = (0.0, 0.0);
             let fx = ((p.x - index.x0) / index.cell).floor() as i64;
             let fy = ((p.y - index.y0) / index.cell).floor() as i64;
@@ -256,7 +256,7 @@ fn shade(scene: &Scene, values: &[f32], points: &[Option<(DVec3, u32)>], r: f64)
                 for ix in (fx - 1).max(0)..=(fx + 1).min(index.nx as i64 - 1) {
                     let cell = iy as usize * index.nx + ix as usize;
                     for &k in &index.ids[index.start[cell] as usize..index.start[cell + 1] as usize] {
-                        let e = &scene.target_elements[k as usize];
+                        let e = &scene.target_elements()[k as usize];
                         let d = (e.center - p).length();
                         let w = (1.0 - d / r).max(0.0) * e.area * f64::from(u8::from(e.normal.dot(n_tri) > 0.0));
                         acc += w * values[k as usize] as f64;

@@ -53,10 +53,10 @@ struct Reference<'a> {
 
 impl<'a> Reference<'a> {
     fn new(scene: &'a Scene) -> Self {
-        let target_rc = RayCaster::new(&scene.target);
-        let proxy = geometry::proxy_of(&scene.target);
+        let target_rc = RayCaster::new(scene.target());
+        let proxy = geometry::proxy_of(scene.target());
         let proxy_rc = RayCaster::new(&proxy);
-        Reference { scene, target_rc, proxy_rc, active: scene.active_elements(), hole_area: scene.holes.hole_area() }
+        Reference { scene, target_rc, proxy_rc, active: scene.active_elements(), hole_area: scene.holes().hole_area() }
     }
 
     /// `[stray_0, converging_0, stray_1, converging_1, ...]` of hole `id`, summed over the
@@ -64,7 +64,7 @@ impl<'a> Reference<'a> {
     fn hole(&self, radiances: &[Vec<f32>], id: usize) -> Vec<f64> {
         let scene = self.scene;
         let sets = radiances.len();
-        let hp = scene.holes.position(id);
+        let hp = scene.holes().position(id);
         let h = DVec3::new(hp.x, hp.y, 0.0);
         let mut acc = vec![0f64; 2 * sets];
         for &k in &self.active {
@@ -81,7 +81,7 @@ impl<'a> Reference<'a> {
                 continue;
             }
             let phi = element_hole_flux(&e, hp, self.hole_area);
-            let paths = scene.optics.paths(u);
+            let paths = scene.optics().paths(u);
             let hits = |c: PathClass| self.target_rc.any_hit(h, exit_direction(u, c), 0.0, f64::INFINITY, None);
             let stray = paths.neither * f64::from(u8::from(hits(PathClass::Neither)))
                 + paths.top_only * f64::from(u8::from(hits(PathClass::TopOnly)))

@@ -56,7 +56,7 @@ impl Elements {
     pub(crate) fn new(scene: &Scene, radiances: &[Vec<f32>]) -> Self {
         let active = scene.active_elements();
         let sets = radiances.len();
-        let hole_area = scene.holes.hole_area();
+        let hole_area = scene.holes().hole_area();
         let mut e = Elements {
             px: Vec::with_capacity(active.len()),
             py: Vec::with_capacity(active.len()),
@@ -99,13 +99,13 @@ pub(crate) struct Nodes {
 impl Nodes {
     pub(crate) fn new(holes: &HoleGrid, stride: usize) -> Self {
         let g = stride as i32;
-        let a0 = holes.a_min;
-        let b0 = (holes.a_min..=holes.a_max()).map(|a| holes.row_range(a).start).min().unwrap_or(0);
-        let b_max = (holes.a_min..=holes.a_max()).map(|a| holes.row_range(a).end - 1).max().unwrap_or(0);
+        let a0 = holes.a_min();
+        let b0 = (holes.a_min()..=holes.a_max()).map(|a| holes.row_range(a).start).min().unwrap_or(0);
+        let b_max = (holes.a_min()..=holes.a_max()).map(|a| holes.row_range(a).end - 1).max().unwrap_or(0);
         let na = ((holes.a_max() - a0) / g + 2) as usize;
         let nb = ((b_max - b0) / g + 2) as usize;
         let mut need = vec![false; na * nb];
-        for a in holes.a_min..=holes.a_max() {
+        for a in holes.a_min()..=holes.a_max() {
             let r = holes.row_range(a);
             if r.is_empty() {
                 continue;
@@ -128,7 +128,7 @@ impl Nodes {
 /// The work [`compute_fluxes`] does for a scene: `(nodes evaluated, active elements)`; their
 /// product is the number of node x element pairs.
 pub fn flux_workload(scene: &Scene, config: &FluxConfig) -> (usize, usize) {
-    (Nodes::new(&scene.holes, config.node_stride).active.len(), scene.active_elements().len())
+    (Nodes::new(scene.holes(), config.node_stride).active.len(), scene.active_elements().len())
 }
 
 /// The stray and converging flux of every hole, for each radiance set (`radiances[j][k]` is the
@@ -142,7 +142,7 @@ pub fn compute_fluxes(
     config.validate()?;
     scene.check_radiances(radiances)?;
     let els = Elements::new(scene, radiances);
-    let nodes = Nodes::new(&scene.holes, config.node_stride);
+    let nodes = Nodes::new(scene.holes(), config.node_stride);
     let values = node_values(scene, &els, &nodes, config, progress);
     Ok(interpolate(scene, &nodes, &values, radiances.len()))
 }
@@ -161,7 +161,7 @@ fn node_values(scene: &Scene, els: &Elements, nodes: &Nodes, config: &FluxConfig
             for &(i, j) in chunk {
                 let a = nodes.a0 + nodes.stride * i as i32;
                 let b = nodes.b0 + nodes.stride * j as i32;
-                let h = scene.holes.cell_center(a as f64, b as f64);
+                let h = scene.holes().cell_center(a as f64, b as f64);
                 out.extend(node_flux(scene, els, h, config, &mut scratch));
             }
             progress.advance(chunk.len() as u64);
@@ -180,10 +180,10 @@ fn interpolate(scene: &Scene, nodes: &Nodes, values: &[f64], sets: usize) -> Vec
         grid[dst..dst + 2 * sets].copy_from_slice(&values[n * 2 * sets..(n + 1) * 2 * sets]);
     }
     // Bilinear interpolation to every hole.
-    let nh = scene.holes.len();
+    let nh = scene.holes().len();
     let mut result: Vec<HoleFlux> =
         (0..sets).map(|_| HoleFlux { stray: vec![0.0; nh], converging: vec![0.0; nh] }).collect();
-    nodes.for_each_hole(&scene.holes, |id, corners| {
+    nodes.for_each_hole(scene.holes(), |id, corners| {
         for q in 0..2 * sets {
             let v: f64 = corners.iter().map(|&(n, w)| w * grid[n * 2 * sets + q]).sum();
             let set = &mut result[q / 2];
@@ -202,7 +202,7 @@ impl Nodes {
     fn for_each_hole(&self, holes: &HoleGrid, mut f: impl FnMut(usize, [(usize, f64); 4])) {
         let g = self.stride as f64;
         let mut id = 0usize;
-        for a in holes.a_min..=holes.a_max() {
+        for a in holes.a_min()..=holes.a_max() {
             let fa = (a - self.a0) as f64 / g;
             let i0 = fa.floor() as usize;
             let ta = fa - i0 as f64;
@@ -231,7 +231,7 @@ impl Nodes {
 /// bilinear weight: what one node value stands for in the sum over holes.
 pub(crate) fn node_weights(scene: &Scene, nodes: &Nodes, open: Option<&[bool]>) -> Vec<f64> {
     let mut grid = vec![0f64; nodes.na * nodes.nb];
-    nodes.for_each_hole(&scene.holes, |id, corners| {
+    nodes.for_each_hole(scene.holes(), |id, corners| {
         if open.is_none_or(|o| o[id]) {
             for (n, w) in corners {
                 grid[n] += w;
@@ -262,7 +262,7 @@ pub(crate) fn pair_terms(
     k: usize,
     tol: f32,
 ) -> Option<PairTerms> {
-    let o = &scene.optics;
+    let o = &scene.optics();
     let (hx, hy) = (h.x as f32, h.y as f32);
     let (dx, dy, pz) = (hx - els.px[k], hy - els.py[k], els.pz[k]);
     let d2 = dx * dx + dy * dy + pz * pz;
@@ -273,7 +273,7 @@ pub(crate) fn pair_terms(
     }
     let ipz = els.inv_pz[k];
     let (gx, gy) = (dx * ipz, dy * ipz);
-    if !scene.convex && pz > raster.nearest_depth_bound(-gx, -gy) + tol {
+    if !scene.is_convex() && pz > raster.nearest_depth_bound(-gx, -gy) + tol {
         return None;
     }
     let cos_in = pz * inv_d;
@@ -311,7 +311,7 @@ pub(crate) fn gnomonic_splits(o: &PlateOptics, gx: f32, gy: f32, cos_in: f32) ->
 
 /// `[stray_0, converging_0, stray_1, converging_1, ...]` at plate point `h`.
 fn node_flux(scene: &Scene, els: &Elements, h: DVec2, config: &FluxConfig, scratch: &mut Vec<DVec3>) -> Vec<f64> {
-    let raster = DirectionRaster::new(&scene.target, scene.watertight, h, config.direction_raster, scratch);
+    let raster = DirectionRaster::new(scene.target(), scene.watertight(), h, config.direction_raster, scratch);
     let sets = els.sets;
     let mut acc = vec![0f64; 2 * sets];
     let tol = config.occlusion_tolerance_mm as f32;

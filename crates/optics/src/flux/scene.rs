@@ -68,22 +68,26 @@ impl FluxConfig {
 }
 
 /// A rig prepared for the flux computation.
+///
+/// Its parts stay consistent because only [`Scene::new`] builds them: the holes are the
+/// plate's, the elements sample the target, and the target's closedness and convexity are
+/// those of that mesh. Read them with the accessors.
 #[derive(Debug)]
 pub struct Scene {
     /// The plate.
-    pub plate: Plate,
+    plate: Plate,
     /// Its optics.
-    pub optics: PlateOptics,
+    optics: PlateOptics,
     /// Its holes.
-    pub holes: HoleGrid,
+    holes: HoleGrid,
     /// The target as placed (z < 0).
-    pub target: Mesh,
+    target: Mesh,
     /// Surface elements of the target; proxy element k is the mirror of target element k.
-    pub target_elements: Vec<Element>,
+    target_elements: Vec<Element>,
     /// Whether the target is closed (only triangles facing a viewpoint can be nearest).
-    pub(super) watertight: bool,
+    watertight: bool,
     /// Whether the target is convex (no self-occlusion at all).
-    pub(super) convex: bool,
+    convex: bool,
 }
 
 impl Scene {
@@ -107,6 +111,32 @@ impl Scene {
             return Err(OpticsError::NothingSeesThePlate { elements: scene.target_elements.len() });
         }
         Ok(scene)
+    }
+
+    /// The plate.
+    pub fn plate(&self) -> Plate {
+        self.plate
+    }
+
+    /// The plate's optics (pitch, mirror height, glass index, reflectance).
+    pub fn optics(&self) -> PlateOptics {
+        self.optics
+    }
+
+    /// The plate's holes.
+    pub fn holes(&self) -> &HoleGrid {
+        &self.holes
+    }
+
+    /// The target as placed (z < 0).
+    pub fn target(&self) -> &Mesh {
+        &self.target
+    }
+
+    /// Surface elements of the target (the paper's *k*); proxy element `k` is the mirror of
+    /// target element `k` ([`Scene::proxy_element`]).
+    pub fn target_elements(&self) -> &[Element] {
+        &self.target_elements
     }
 
     /// A typed error unless `open` (if given) has one entry per hole.

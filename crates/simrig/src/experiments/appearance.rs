@@ -31,7 +31,7 @@ pub fn appearance_experiment(
     flux: FluxConfig,
     sink: &dyn Sink,
 ) -> Result<AppearanceReport> {
-    let l = element_radiance(&scene.target, &scene.target_elements, Content::Image(img));
+    let l = element_radiance(scene.target(), scene.target_elements(), Content::Image(img));
     let config = AppearanceConfig { flux, idealised: false };
     let pb = sink.phase("appearance", "nodes");
     let t = Instant::now();
@@ -48,13 +48,13 @@ pub fn appearance_experiment(
     keep_surface_image(sink, "appearance.png", &surface, gain)?;
     let along = Appearance::render(scene, &total, view, flux.element_mm, None);
     keep_target_image(sink, "appearance-plate-view.png", &along, gain)?;
-    let viewer = crate::Viewer::for_target(&scene.target, 800, 600)?;
-    let seen = viewer.view(&scene.target, &along);
+    let viewer = crate::Viewer::for_target(scene.target(), 800, 600)?;
+    let seen = viewer.view(scene.target(), &along);
     keep_gray(sink, "appearance-camera.png", 800, 600, &seen, gain)?;
     // Preview: a coarse scene of the same rig, a 256-pixel surface image, timed over 5 frames.
     let pflux = optics::FluxConfig::preview();
-    let (coarse_rig, coarse) = crate::prepare_scene(rig, Some(&|_| scene.optics), &pflux)?;
-    let lc = element_radiance(&coarse.target, &coarse.target_elements, Content::Image(img));
+    let (coarse_rig, coarse) = crate::prepare_scene(rig, Some(&|_| scene.optics()), &pflux)?;
+    let lc = element_radiance(coarse.target(), coarse.target_elements(), Content::Image(img));
     let pconfig = AppearanceConfig { flux: pflux, idealised: false };
     let psize = 256;
     let mut times = Vec::new();
@@ -129,24 +129,25 @@ pub fn psf_experiment(scene: &Scene, rig: &str, open: &[bool], seed: u64, sink: 
         })
         .collect();
     let cell = 0.05;
-    let residual = Psf::residual_from_tracer(&scene.optics, &dirs, 20_000, cell, seed);
-    let uv = optics::surface_uv(&scene.target, &scene.target_elements);
+    let residual = Psf::residual_from_tracer(&scene.optics(), &dirs, 20_000, cell, seed);
+    let uv = optics::surface_uv(scene.target(), scene.target_elements());
     let grid = [0.1, 0.3, 0.5, 0.7, 0.9];
     let tile = 160; // pixels per tile: +-4 mm at 0.05 mm
     let mut montage = vec![0f32; 5 * tile * 5 * tile];
     let mut rows = Vec::new();
     for (j, &v) in grid.iter().rev().enumerate() {
         for (i, &u) in grid.iter().enumerate() {
-            let Some(k) = (0..scene.target_elements.len()).filter(|&k| scene.target_elements[k].normal.z > 0.3).min_by(
-                |&a, &b| {
+            let Some(k) = (0..scene.target_elements().len())
+                .filter(|&k| scene.target_elements()[k].normal.z > 0.3)
+                .min_by(|&a, &b| {
                     let da = (uv[a].0 - u).hypot(uv[a].1 - v);
                     let db = (uv[b].0 - u).hypot(uv[b].1 - v);
                     da.total_cmp(&db)
-                },
-            ) else {
+                })
+            else {
                 continue;
             };
-            let x = scene.target_elements[k].center;
+            let x = scene.target_elements()[k].center;
             let psf = Psf::at_point(scene, x, Some(open), &residual, 23);
             // Second moments: the blur's principal axes (the image is astigmatic).
             let side = 2 * psf.radius + 1;

@@ -128,11 +128,11 @@ pub fn fig6_experiment(
     view: &TargetView,
     sink: &dyn Sink,
 ) -> Result<(Fig6Report, RatioMap)> {
-    let extent_of = |t: &Scene| t.target.aabb().map_or(1.0, |b| b.size().x.max(b.size().y).max(1e-9));
+    let extent_of = |t: &Scene| t.target().aabb().map_or(1.0, |b| b.size().x.max(b.size().y).max(1e-9));
     let extent = extent_of(scene);
     let dot = |t: &Scene| -> Vec<f32> {
         let extent = extent_of(t);
-        optics::surface_uv(&t.target, &t.target_elements)
+        optics::surface_uv(t.target(), t.target_elements())
             .into_iter()
             .map(|(u, v)| f32::from(u8::from(((u - 0.5).hypot(v - 0.5)) * extent <= 5.0)))
             .collect()
@@ -144,7 +144,7 @@ pub fn fig6_experiment(
     let lit: Vec<bool> = fl.stray.iter().zip(&fl.converging).map(|(s, c)| *s > 0.0 || *c > 0.0).collect();
     let fl50 = optics::compute_fluxes(small, &[dot(small)], &flux, &*pb)?.remove(0);
     let second = mask::solve(&fl50, mask::Normalisation::Max, 0.01, Some(0.0)).map_err(mask_err)?;
-    let open_of = |m: &mask::Mask| (0..scene.holes.len()).map(|i| !m.covered(i)).collect::<Vec<bool>>();
+    let open_of = |m: &mask::Mask| (0..scene.holes().len()).map(|i| !m.covered(i)).collect::<Vec<bool>>();
     let config = AppearanceConfig { flux, idealised: false };
     let mut conditions = Vec::new();
     let mut gain = 1.0;
@@ -160,8 +160,11 @@ pub fn fig6_experiment(
         keep_luminance(sink, &format!("fig6-{name}.png"), scene, &total, view, flux.element_mm)?;
         // Stray light inside and outside the central 50 mm of the target (surface coordinates).
         let (mut inside, mut outside) = (0.0, 0.0);
-        for ((e, s), (u, v)) in
-            scene.target_elements.iter().zip(&app.stray).zip(optics::surface_uv(&scene.target, &scene.target_elements))
+        for ((e, s), (u, v)) in scene
+            .target_elements()
+            .iter()
+            .zip(&app.stray)
+            .zip(optics::surface_uv(scene.target(), scene.target_elements()))
         {
             let f = *s as f64 * e.area;
             if ((u - 0.5).abs() * extent <= 25.0) && ((v - 0.5).abs() * extent <= 25.0) {
@@ -223,7 +226,7 @@ pub fn fig8_experiment(
     sink: &dyn Sink,
 ) -> Result<(Fig8Report, Vec<(f64, f64)>)> {
     let pb = sink.phase("simulate", "nodes");
-    let l = element_radiance(&scene.target, &scene.target_elements, Content::Image(img));
+    let l = element_radiance(scene.target(), scene.target_elements(), Content::Image(img));
     let fl = optics::compute_fluxes(scene, std::slice::from_ref(&l), &flux, &*pb)?.remove(0);
     let sol = mask::solve(&fl, mask::Normalisation::Max, 0.01, None).map_err(mask_err)?;
     let config = AppearanceConfig { flux, idealised: false };
@@ -234,7 +237,7 @@ pub fn fig8_experiment(
     let mut images = Vec::new();
     for (name, lambda) in [("lambda1", 1.0), ("lambda_star", sol.search.lambda_star), ("lambda0.1", 0.1)] {
         let s = mask::solve_at(&fl, &sol.ratio, lambda).map_err(mask_err)?;
-        let open: Vec<bool> = (0..scene.holes.len()).map(|i| !s.mask.covered(i)).collect();
+        let open: Vec<bool> = (0..scene.holes().len()).map(|i| !s.mask.covered(i)).collect();
         let app = target_appearance(scene, &l, Some(&open), None, &config, &*pb)?;
         let total: Vec<f64> = app.total().map(|v| v * gain).collect();
         keep_luminance(sink, &format!("fig8-{name}.png"), scene, &total, view, flux.element_mm)?;
@@ -254,9 +257,9 @@ pub fn fig9_experiment(
     flux: &FluxConfig,
     sink: &dyn Sink,
 ) -> Result<(Fig9Report, Fig9Masks)> {
-    let mut sets = vec![element_radiance(&scene.target, &scene.target_elements, Content::Uniform(0.5))];
+    let mut sets = vec![element_radiance(scene.target(), scene.target_elements(), Content::Uniform(0.5))];
     for (_, img) in images {
-        sets.push(element_radiance(&scene.target, &scene.target_elements, Content::Image(img)));
+        sets.push(element_radiance(scene.target(), scene.target_elements(), Content::Image(img)));
     }
     let fluxes = {
         let pb = sink.phase("flux", "nodes");

@@ -111,7 +111,7 @@ fn truth_report(t: &TouchTruth) -> TruthReport {
 /// [`SEGMENT_FOLDER`]), the report comes back.
 pub fn ir_experiment(scene: &Scene, rig: &rig::Rig, config: &IrExperiment, sink: &dyn Sink) -> Result<IrReport> {
     let mut ir = IrRig::with_camera(scene, rig.ir_camera.as_ref(), config.gather)?;
-    let bb = scene.target.aabb().ok_or_else(|| SimError::Unsuitable {
+    let bb = scene.target().aabb().ok_or_else(|| SimError::Unsuitable {
         what: "the target has no triangles".into(),
         fix: "give a target mesh with faces".into(),
     })?;
@@ -194,7 +194,7 @@ fn arm_direction(scene: &Scene, c: DVec3) -> DVec3 {
         })
         .find(|&from| {
             two_fingers_from(scene, c.x, c.y, from, HandPose::Touching)
-                .is_some_and(|h| h.penetration(&scene.target) == 0.0)
+                .is_some_and(|h| h.penetration(scene.target()) == 0.0)
         })
         .unwrap_or(-DVec3::Y)
 }
@@ -218,7 +218,7 @@ fn two_finger_frame(
         fix: "place the target under the plate's centre".into(),
     })?;
     // Where no pose is clear, said, not hidden.
-    let penetration = hand.penetration(&scene.target);
+    let penetration = hand.penetration(scene.target());
     if penetration > 0.0 {
         sink.say(&format!("  {name}: the hand reaches {penetration:.1} mm into the target away from its contacts"));
     }
@@ -344,8 +344,8 @@ fn segment_frames(
             frames,
             truth: ir.truth(hand).iter().map(truth_report).collect(),
             hover_frames,
-            clearance_mm: hand.clearance(&scene.target, SEGMENT_APART_MM),
-            hover_clearance_mm: hover.clearance(&scene.target, 0.0),
+            clearance_mm: hand.clearance(scene.target(), SEGMENT_APART_MM),
+            hover_clearance_mm: hover.clearance(scene.target(), 0.0),
         });
         pb.advance(1);
     }
@@ -377,9 +377,9 @@ pub fn clear_pose(scene: &Scene, p: DVec3, n: DVec3) -> Option<(Hand, Hand)> {
             let posed = |pose| Hand::rising(&[(p, n)], down * c + side * s, pose, rise.to_radians());
             let (hand, hover) = (posed(HandPose::Touching), posed(HandPose::Hovering(SEGMENT_HOVER_MM)));
             // The hover, lifted along the normal, may come nearer another part of the target.
-            (hand.penetration(&scene.target) == 0.0
-                && hand.clearance(&scene.target, SEGMENT_APART_MM) >= SEGMENT_CLEARANCE_MM
-                && hover.clearance(&scene.target, 0.0) >= SEGMENT_CLEARANCE_MM)
+            (hand.penetration(scene.target()) == 0.0
+                && hand.clearance(scene.target(), SEGMENT_APART_MM) >= SEGMENT_CLEARANCE_MM
+                && hover.clearance(scene.target(), 0.0) >= SEGMENT_CLEARANCE_MM)
                 .then_some((hand, hover))
         })
     })

@@ -66,27 +66,27 @@ pub struct SimRig<'a> {
 impl<'a> SimRig<'a> {
     /// Set the rig up: the default projector, the universal mask (uniform gray, lambda*).
     pub fn new(scene: &'a Scene, flux: FluxConfig, progress: &dyn Progress) -> Result<SimRig<'a>> {
-        let proxy = geometry::proxy_of(&scene.target);
+        let proxy = geometry::proxy_of(scene.target());
         let projector = Projector::for_proxy(&proxy)?;
         projector.validate()?;
-        let proxy_elements: Vec<Element> = (0..scene.target_elements.len()).map(|k| scene.proxy_element(k)).collect();
+        let proxy_elements: Vec<Element> = (0..scene.target_elements().len()).map(|k| scene.proxy_element(k)).collect();
         let white = ProjectorImage::uniform(1, 1, 1.0);
         let proxy_white = projector.irradiance(&proxy, &proxy_elements, &white, &|_, _| false);
         let mirrored = Projector { pinhole: projector.pinhole.mirrored(), ..projector };
-        let normal_white = mirrored.irradiance(&scene.target, &scene.target_elements, &white, &|_, _| false);
+        let normal_white = mirrored.irradiance(scene.target(), scene.target_elements(), &white, &|_, _| false);
         let (mut s, mut a) = (0.0, 0.0);
-        for (e, w) in scene.target_elements.iter().zip(&normal_white) {
+        for (e, w) in scene.target_elements().iter().zip(&normal_white) {
             if *w > 0.0 {
                 s += w * e.area;
                 a += e.area;
             }
         }
-        let gray = element_radiance(&scene.target, &scene.target_elements, Content::Uniform(0.5));
+        let gray = element_radiance(scene.target(), scene.target_elements(), Content::Uniform(0.5));
         let flux_gray = compute_fluxes(scene, &[gray], &flux, progress)?.remove(0);
         let universal = mask::solve(&flux_gray, mask::Normalisation::Max, 0.01, None).map_err(|e| {
             crate::SimError::InvalidValue { field: "universal mask".into(), value: String::new(), fix: e.to_string() }
         })?;
-        let open = (0..scene.holes.len()).map(|i| !universal.mask.covered(i)).collect();
+        let open = (0..scene.holes().len()).map(|i| !universal.mask.covered(i)).collect();
         Ok(SimRig { scene, flux, projector, open, proxy_white, normal_white, reference: s / a.max(f64::MIN_POSITIVE) })
     }
 
@@ -126,8 +126,8 @@ impl<'a> SimRig<'a> {
             Some(hand) => {
                 let mirrored = Projector { pinhole: self.projector.pinhole.mirrored(), ..self.projector };
                 mirrored.irradiance(
-                    &self.scene.target,
-                    &self.scene.target_elements,
+                    self.scene.target(),
+                    self.scene.target_elements(),
                     &ProjectorImage::uniform(1, 1, 1.0),
                     &|a, b| hand.blocks(a, b),
                 )
@@ -138,7 +138,7 @@ impl<'a> SimRig<'a> {
 
     /// Table 1: a 4 x 4 checker in the three conditions.
     pub fn table1(&self, progress: &dyn Progress) -> Result<(Conditions, [Measure; 3])> {
-        let squares = checker_radiance(&self.scene.target, &self.scene.target_elements, Checker { n: 4 });
+        let squares = checker_radiance(self.scene.target(), self.scene.target_elements(), Checker { n: 4 });
         let (white, black) = (self.projector.response(1.0), self.projector.response(0.0));
         let factor: Vec<f64> = squares.iter().map(|(_, w)| if *w { white } else { black }).collect();
         let c = Conditions {
@@ -148,7 +148,7 @@ impl<'a> SimRig<'a> {
         };
         let lit = self.lit();
         let measure = |l: &[f64]| {
-            let (peak, contrast) = ansi_contrast(&self.scene.target_elements, &squares, l, &lit);
+            let (peak, contrast) = ansi_contrast(self.scene.target_elements(), &squares, l, &lit);
             Measure { peak_luminance: peak, ansi_contrast: contrast }
         };
         let m = [measure(&c.normal), measure(&c.no_mask), measure(&c.mask)];
@@ -157,12 +157,12 @@ impl<'a> SimRig<'a> {
 
     /// A hand touching (or hovering over) the target's centre, the arm coming from `-y`.
     pub fn hand_at_centre(&self, pose: HandPose) -> Hand {
-        let bb = self.scene.target.aabb().unwrap_or(geometry::Aabb { min: DVec3::ZERO, max: DVec3::ZERO });
+        let bb = self.scene.target().aabb().unwrap_or(geometry::Aabb { min: DVec3::ZERO, max: DVec3::ZERO });
         // The front element nearest the centre of the bounding box, seen from the plate.
         let c = bb.center();
         let e = self
             .scene
-            .target_elements
+            .target_elements()
             .iter()
             .filter(|e| e.normal.z > 0.3)
             .min_by(|a, b| {
@@ -171,7 +171,7 @@ impl<'a> SimRig<'a> {
                 da.total_cmp(&db)
             })
             .copied()
-            .unwrap_or(self.scene.target_elements[0]);
+            .unwrap_or(self.scene.target_elements()[0]);
         Hand::pointing(e.center, e.normal, -DVec3::Y, pose)
     }
 
@@ -184,7 +184,7 @@ impl<'a> SimRig<'a> {
         hand: &Hand,
         progress: &dyn Progress,
     ) -> Result<(Conditions, Conditions, Vec<bool>, [ShadowRetention; 3])> {
-        let factor = vec![self.projector.response(1.0); self.scene.target_elements.len()];
+        let factor = vec![self.projector.response(1.0); self.scene.target_elements().len()];
         let without = Conditions {
             normal: self.normal(&factor, None),
             no_mask: self.shadowless(&factor, false, None, progress)?,
@@ -196,7 +196,7 @@ impl<'a> SimRig<'a> {
             mask: self.shadowless(&factor, true, Some(hand), progress)?,
         };
         let region = shadow_region(&without.normal, &with.normal);
-        let els = &self.scene.target_elements;
+        let els = self.scene.target_elements();
         let r = [
             ShadowRetention::of(els, &region, &with.normal, &without.normal),
             ShadowRetention::of(els, &region, &with.no_mask, &without.no_mask),

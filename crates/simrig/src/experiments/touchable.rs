@@ -58,7 +58,7 @@ pub fn touchable_points(
     reach: DetectorReach,
     max_view_deg: f64,
 ) -> Result<Vec<Touchable>> {
-    let target = &scene.target;
+    let target = scene.target();
     let proxy = geometry::proxy_of(target);
     let bb = target.aabb().ok_or_else(|| SimError::Unsuitable {
         what: "the target has no triangles".into(),
