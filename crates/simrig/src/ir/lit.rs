@@ -51,7 +51,7 @@ impl LitTargetSide {
         hand: Option<&Hand>,
     ) -> LitTargetSide {
         let occluder = hand.map(Hand::occluder);
-        let target = &scene.target;
+        let target = scene.target();
         let bb = target.aabb().unwrap_or(geometry::Aabb { min: DVec3::ZERO, max: DVec3::ONE });
         let pixels = ((bb.size().x.max(bb.size().y) / 0.5).ceil() as usize).clamp(16, 2048);
         let view = TargetView::of(target, pixels);
