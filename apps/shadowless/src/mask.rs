@@ -150,7 +150,6 @@ pub fn run(args: &Args) -> Result<ExitCode> {
         },
         ..PrintConfig::default()
     };
-<<<<<<< HEAD
     let meta = reports::MaskMeta {
         rig: serde_json::json!({ "name": rig.name, "origin": rig.origin }),
         plate: serde_json::to_value(rig.plate)?,
@@ -159,30 +158,13 @@ pub fn run(args: &Args) -> Result<ExitCode> {
         placement: serde_json::json!({ "distance_mm": rig.placement.distance_mm, "rotation_deg": rig.placement.rotation_rad.to_array().map(f64::to_degrees), "offset_mm": rig.placement.offset_mm.to_array() }),
         content: content_name.clone(),
         normalisation: serde_json::to_value(normalisation)?,
-        elements: scene.target_elements.len(),
+        elements: scene.target_elements().len(),
         flux_seconds: t_flux.as_secs_f64(),
         nodes,
         active_elements: active,
         node_element_pairs_per_second: (nodes * active) as f64 / t_flux.as_secs_f64(),
         hole_element_pairs_per_second: (scene.holes().len() * active) as f64 / t_flux.as_secs_f64(),
     };
-=======
-    let meta = serde_json::json!({
-        "rig": { "name": rig.name, "origin": rig.origin },
-        "plate": rig.plate,
-        "optics": optics,
-        "flux": config,
-        "placement": { "distance_mm": rig.placement.distance_mm, "rotation_deg": rig.placement.rotation_rad.to_array().map(f64::to_degrees), "offset_mm": rig.placement.offset_mm.to_array() },
-        "content": content_name,
-        "normalisation": normalisation,
-        "elements": scene.target_elements().len(),
-        "flux_seconds": t_flux.as_secs_f64(),
-        "nodes": nodes,
-        "active_elements": active,
-        "node_element_pairs_per_second": (nodes * active) as f64 / t_flux.as_secs_f64(),
-        "hole_element_pairs_per_second": (scene.holes().len() * active) as f64 / t_flux.as_secs_f64(),
-    });
->>>>>>> wt-surface
     let title = format!("shadowless mask, rig {}, lambda {:.2}", rig.name, sol.lambda);
     let t1 = Instant::now();
     let files = mask::files::write_mask_dir(&args.out, scene.holes(), &flux, &sol, meta, &print, &title)?;

@@ -25,6 +25,34 @@ pub struct TouchEval {
     pub seed: u64,
 }
 
+impl TouchEval {
+    /// Check the settings, naming the one out of range.
+    pub fn validate(&self) -> Result<()> {
+        if !(self.scatter_mm.is_finite() && (0.0..=50.0).contains(&self.scatter_mm)) {
+            return Err(StudyError::InvalidValue {
+                field: "scatter_mm".into(),
+                value: self.scatter_mm.to_string(),
+                fix: "a finger's scatter around the indicated point: 0 to 50 mm".into(),
+            });
+        }
+        if self.touches == 0 {
+            return Err(StudyError::InvalidValue {
+                field: "touches".into(),
+                value: "0".into(),
+                fix: "at least 1 touch a point".into(),
+            });
+        }
+        if self.plate_samples == 0 {
+            return Err(StudyError::InvalidValue {
+                field: "plate_samples".into(),
+                value: "0".into(),
+                fix: "at least 1 plate sample a side (12 is the study's default)".into(),
+            });
+        }
+        Ok(())
+    }
+}
+
 impl Default for TouchEval {
     fn default() -> Self {
         Self { touches: 3, scatter_mm: 2.0, plate_samples: 12, seed: 1 }
@@ -144,20 +172,7 @@ pub fn touch_eval(
     progress: &dyn optics::Progress,
 ) -> Result<RigTouchEval> {
     let args = settings;
-    if !(args.scatter_mm.is_finite() && (0.0..=50.0).contains(&args.scatter_mm)) {
-        return Err(StudyError::InvalidValue {
-            field: "scatter_mm".into(),
-            value: args.scatter_mm.to_string(),
-            fix: "a finger's scatter around the indicated point: 0 to 50 mm".into(),
-        });
-    }
-    if args.touches == 0 {
-        return Err(StudyError::InvalidValue {
-            field: "touches".into(),
-            value: "0".into(),
-            fix: "at least 1 touch a point".into(),
-        });
-    }
+    args.validate()?;
     let flux = FluxConfig { element_mm: 8.0, ..FluxConfig::default() };
     let (rig, scene) = simrig::prepare_scene(spec, None, &flux)?;
     let gather = GatherConfig { plate_samples: args.plate_samples, seed: args.seed, ..Default::default() };
@@ -177,30 +192,7 @@ pub fn touch_eval(
     let mut detector = Detector::new(*config, w, h, Some(Frame { width: w, height: h, pixels: &bg }))?;
     // Pixel -> surface.
     let plane = plane_frame(&scene);
-    let mapping = match plane {
-        Some((c, e1, e2)) => {
-            let mut pairs = Vec::new();
-            for j in 0..5 {
-                for i in 0..5 {
-                    let p = c + e1 * (-80.0 + 40.0 * i as f64) + e2 * (-80.0 + 40.0 * j as f64);
-                    let q = DVec3::new(p.x, p.y, -p.z);
-                    if let Some(px) = ir.camera.pinhole.project(q).filter(|px| ir.camera.pinhole.inside(*px)) {
-                        let m = to_metric_plane(p, c, e1, e2);
-                        pairs.push((px, DVec2::new(m.x, m.y)));
-                    }
-                }
-            }
-            Mapping::homography(&pairs)?
-        }
-        None => Mapping::lookup(
-            w,
-            h,
-            ir.surface_map()
-                .into_iter()
-                .map(|s| s.map(|(p, face)| SurfacePoint { position: p, face: Some(face) }))
-                .collect(),
-        )?,
-    };
+    let mapping = mapping_of(&ir, plane)?;
     detector.scale_to_surface(&mapping.footprint_mm(w, h))?;
     // Where the error is measured: in the plane's 2-D coordinates or in 3-D.
     let to_metric = |p: DVec3| -> DVec3 {
@@ -213,19 +205,7 @@ pub fn touch_eval(
     // over what the camera and the projector both see well.
     let curved_points =
         if plane.is_none() { well_seen_points(&scene, &ir, &bg, config, &rig.name)? } else { Vec::new() };
-    let targets: Vec<(DVec3, DVec3)> = match plane {
-        Some((pc, e1, e2)) => {
-            let mut v = Vec::new();
-            for j in [-1.0, 0.0, 1.0] {
-                for i in [-1.0, 0.0, 1.0] {
-                    let p = pc + e1 * (50.0 * i) + e2 * (50.0 * j);
-                    v.extend(surface_under(&scene, p.x, p.y));
-                }
-            }
-            v
-        }
-        None => curved_points.iter().copied().take(8).collect(),
-    };
+    let (targets, calib) = study_points(&scene, plane, &curved_points);
     if targets.is_empty() {
         return Err(StudyError::Unsuitable {
             rig: rig.name,
@@ -234,16 +214,6 @@ pub fn touch_eval(
     }
     // Calibration: four touches, exactly on known points away from the test points, measure the
     // shift from the edge blob to the contact.
-    let calib: Vec<(DVec3, DVec3)> = match plane {
-        Some((pc, e1, e2)) => [(-1.0, -1.0), (1.0, -1.0), (-1.0, 1.0), (1.0, 1.0)]
-            .iter()
-            .filter_map(|&(i, j)| {
-                let p = pc + e1 * (25.0 * i) + e2 * (25.0 * j);
-                surface_under(&scene, p.x, p.y)
-            })
-            .collect(),
-        None => curved_points.iter().copied().skip(8).take(4).collect(),
-    };
     let (mut pairs, mut px_shift) = (Vec::new(), Vec::new());
     for (k, &(p, n)) in calib.iter().enumerate() {
         let hand = Hand::pointing(p, n, -DVec3::Y, HandPose::Touching);
@@ -256,14 +226,12 @@ pub fn touch_eval(
         } else {
             detector.detect(fr, &format!("calibration {k}"))?
         };
+        let centroids: Vec<DVec2> = blobs.iter().map(|b| b.centroid).collect();
         if let Some(truth) = frame.truth.first().and_then(|t| t.pixel)
-            && let Some(b) = blobs
-                .iter()
-                .filter(|b| (b.centroid - truth).length() < 60.0)
-                .min_by(|a, b| (a.centroid - truth).length().total_cmp(&(b.centroid - truth).length()))
+            && let Some(b) = match_blob(&centroids, truth, DVec2::ZERO)
         {
-            pairs.push((b.centroid, to_metric(p)));
-            px_shift.push(truth - b.centroid);
+            pairs.push((centroids[b], to_metric(p)));
+            px_shift.push(truth - centroids[b]);
         }
     }
     let locator = touch::Locator::calibrate(mapping, &pairs).map_err(|e| StudyError::Unsuitable {
@@ -356,9 +324,8 @@ pub fn touch_eval(
             // from the contact, so the blob nearest the contact can be a piece of the finger's
             // side. The others count as false touches. (With several blobs, the error is so
             // the best one's.)
-            let located = |b: &touch::Blob| (b.centroid + offset_px - truth_px).length();
-            let Some(b) = blobs.iter().filter(|b| located(b) < 60.0).min_by(|a, b| located(a).total_cmp(&located(b)))
-            else {
+            let centroids: Vec<DVec2> = blobs.iter().map(|b| b.centroid).collect();
+            let Some(b) = match_blob(&centroids, truth_px, offset_px).map(|i| &blobs[i]) else {
                 false_touches += extra;
                 samples.push(sample);
                 continue;
@@ -377,14 +344,9 @@ pub fn touch_eval(
             samples.push(sample);
         }
     }
-    let stats = |v: &[f64]| -> (f64, f64) {
-        let n = v.len().max(1) as f64;
-        let m = v.iter().sum::<f64>() / n;
-        (m, (v.iter().map(|x| (x - m).powi(2)).sum::<f64>() / (n - 1.0).max(1.0)).sqrt())
-    };
-    let (mm, sm) = stats(&err_mm);
-    let (mp, sp) = stats(&err_px);
-    let (mi, si) = stats(&err_ind);
+    let (mm, sm) = mean_sd(&err_mm);
+    let (mp, sp) = mean_sd(&err_px);
+    let (mi, si) = mean_sd(&err_ind);
     Ok(RigTouchEval {
         rig: rig.name.clone(),
         camera_position_mm: ir.camera.pinhole.position.to_array(),
@@ -420,4 +382,123 @@ pub fn touch_eval(
         },
         samples,
     })
+}
+
+/// How far (camera pixels) a blob's located point may lie from the contact's pixel and still be
+/// that touch: a finger's reach. The edge blob sits some 20 px from the contact.
+pub const MATCH_REACH_PX: f64 = 60.0;
+
+/// The blob that is the touch at `truth_px`: of the blob `centroids` shifted by `offset_px` (the
+/// calibrated shift from edge blob to contact), the one whose shifted point lies nearest the
+/// truth, within [`MATCH_REACH_PX`]. The nearest raw blob can be a piece of the finger's side,
+/// hence the shift. `None` when no blob is within reach.
+pub fn match_blob(centroids: &[DVec2], truth_px: DVec2, offset_px: DVec2) -> Option<usize> {
+    let located = |c: DVec2| (c + offset_px - truth_px).length();
+    (0..centroids.len())
+        .filter(|&i| located(centroids[i]) < MATCH_REACH_PX)
+        .min_by(|&a, &b| located(centroids[a]).total_cmp(&located(centroids[b])))
+}
+
+/// Mean and sample standard deviation (0 and 0 for no values, sd 0 for one).
+pub fn mean_sd(v: &[f64]) -> (f64, f64) {
+    let n = v.len().max(1) as f64;
+    let m = v.iter().sum::<f64>() / n;
+    (m, (v.iter().map(|x| (x - m).powi(2)).sum::<f64>() / (n - 1.0).max(1.0)).sqrt())
+}
+
+/// The pixel -> surface map of the study: on a planar target a homography fitted to a 5 x 5
+/// grid of the plane's points as the camera sees them (in the plane's 2-D coordinates), on a
+/// curved one the rig's lookup map.
+fn mapping_of(ir: &IrRig<'_>, plane: Option<(DVec3, DVec3, DVec3)>) -> Result<Mapping> {
+    let (w, h) = (ir.camera.pinhole.width, ir.camera.pinhole.height);
+    Ok(match plane {
+        Some((c, e1, e2)) => {
+            let mut pairs = Vec::new();
+            for j in 0..5 {
+                for i in 0..5 {
+                    let p = c + e1 * (-80.0 + 40.0 * i as f64) + e2 * (-80.0 + 40.0 * j as f64);
+                    let q = DVec3::new(p.x, p.y, -p.z);
+                    if let Some(px) = ir.camera.pinhole.project(q).filter(|px| ir.camera.pinhole.inside(*px)) {
+                        let m = to_metric_plane(p, c, e1, e2);
+                        pairs.push((px, DVec2::new(m.x, m.y)));
+                    }
+                }
+            }
+            Mapping::homography(&pairs)?
+        }
+        None => Mapping::lookup(
+            w,
+            h,
+            ir.surface_map()
+                .into_iter()
+                .map(|s| s.map(|(p, face)| SurfacePoint { position: p, face: Some(face) }))
+                .collect(),
+        )?,
+    })
+}
+
+/// The study's points with their normals: the test points (on a plane a 3 x 3 grid at 50 % of
+/// its half-size, on a curved target the first 8 of `curved`) and the calibration points (on a
+/// plane the 4 diagonals at 25 %, else the 4 after).
+fn study_points(
+    scene: &Scene,
+    plane: Option<(DVec3, DVec3, DVec3)>,
+    curved: &[(DVec3, DVec3)],
+) -> (Vec<(DVec3, DVec3)>, Vec<(DVec3, DVec3)>) {
+    match plane {
+        Some((pc, e1, e2)) => {
+            let at = |i: f64, j: f64, r: f64| {
+                let p = pc + e1 * (r * i) + e2 * (r * j);
+                surface_under(scene, p.x, p.y)
+            };
+            let grid = [-1.0, 0.0, 1.0];
+            let targets = grid.iter().flat_map(|&j| grid.iter().filter_map(move |&i| at(i, j, 50.0))).collect();
+            let calib = [(-1.0, -1.0), (1.0, -1.0), (-1.0, 1.0), (1.0, 1.0)]
+                .iter()
+                .filter_map(|&(i, j)| at(i, j, 25.0))
+                .collect();
+            (targets, calib)
+        }
+        None => (curved.iter().copied().take(8).collect(), curved.iter().copied().skip(8).take(4).collect()),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_touch_is_the_blob_whose_shifted_point_lies_nearest_within_reach() {
+        let truth = DVec2::new(100.0, 100.0);
+        // Blob 0 sits on the contact, blob 1 20 px below it, where the calibrated shift of
+        // (0, -20) puts it onto the contact: blob 1 is the touch, blob 0 a piece of the finger.
+        let blobs = [DVec2::new(100.0, 100.0), DVec2::new(100.0, 120.0), DVec2::new(300.0, 300.0)];
+        assert_eq!(match_blob(&blobs, truth, DVec2::new(0.0, -20.0)), Some(1));
+        assert_eq!(match_blob(&blobs, truth, DVec2::ZERO), Some(0));
+        // Beyond a finger's reach, none.
+        assert_eq!(match_blob(&[DVec2::new(100.0, 160.5)], truth, DVec2::ZERO), None);
+        assert_eq!(match_blob(&[DVec2::new(100.0, 159.5)], truth, DVec2::ZERO), Some(0));
+        assert_eq!(match_blob(&[], truth, DVec2::ZERO), None);
+    }
+
+    #[test]
+    fn mean_and_sample_deviation() {
+        // 2, 4, 4, 4, 5, 5, 7, 9: mean 5, sample variance 32 / 7.
+        let (m, sd) = mean_sd(&[2.0, 4.0, 4.0, 4.0, 5.0, 5.0, 7.0, 9.0]);
+        assert!((m - 5.0).abs() < 1e-12 && (sd - (32.0f64 / 7.0).sqrt()).abs() < 1e-12);
+        assert_eq!(mean_sd(&[]), (0.0, 0.0));
+        assert_eq!(mean_sd(&[3.0]), (3.0, 0.0));
+    }
+
+    #[test]
+    fn settings_out_of_range_are_named() {
+        let bad = |s: TouchEval, field: &str| {
+            assert!(matches!(s.validate(), Err(StudyError::InvalidValue { field: f, .. }) if f == field));
+        };
+        bad(TouchEval { scatter_mm: f64::NAN, ..Default::default() }, "scatter_mm");
+        bad(TouchEval { scatter_mm: 1e308, ..Default::default() }, "scatter_mm");
+        bad(TouchEval { touches: 0, ..Default::default() }, "touches");
+        bad(TouchEval { plate_samples: 0, ..Default::default() }, "plate_samples");
+        TouchEval::default().validate().unwrap();
+    }
 }

@@ -3,14 +3,16 @@
 
 use std::f64::consts::PI;
 
+use geometry::{RayCaster, SmoothNormals};
 use glam::DVec3;
 use optics::{Occluder, Scene, TargetImage, TargetSide, TargetView};
+use rayon::prelude::*;
 
 use super::{IrLeds, IrMaterials};
 use crate::Hand;
 
 /// The target side lit by the LEDs: the target's radiance on a grid, the hand's on a texture.
-struct LitTargetSide {
+pub(super) struct LitTargetSide {
     target: TargetImage,
     occluder: Option<Occluder>,
     skin: Vec<CapsuleTexture>,
@@ -43,7 +45,7 @@ impl CapsuleTexture {
 }
 
 impl LitTargetSide {
-    fn new(
+    pub(super) fn new(
         scene: &Scene,
         normals: &SmoothNormals,
         leds: &IrLeds,

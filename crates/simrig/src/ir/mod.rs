@@ -25,11 +25,11 @@ mod leds;
 mod lit;
 
 pub use camera::{IrCamera, edge_sharpness};
-pub use leds::{IrLed, IrLeds, IrMaterials, LEDS_PER_ARRAY};
+pub use leds::{IrLed, IrLeds, IrMaterials};
 
 use std::f64::consts::PI;
 
-use geometry::{Mesh, Pinhole, SmoothNormals};
+use geometry::{Mesh, Pinhole, RayCaster, SmoothNormals};
 use glam::{DVec2, DVec3};
 use optics::{GatherConfig, Progress, ProxyPoint, Scene, gather_on_proxy};
 use rand::{Rng, SeedableRng};
