@@ -55,7 +55,7 @@ struct Args {
     #[arg(long, default_value_t = 120.0)]
     fps: f64,
     /// Write each frame's detector stages (normalised, edges, threshold, blobs...) as PNG into
-    /// DIR/<frame name>/; slower, for tuning the detector (latency is then not representative).
+    /// DIR/FRAME/ (FRAME: the frame's file stem); slower, for tuning the detector (latency is then not representative).
     #[arg(long, value_name = "DIR")]
     debug: Option<PathBuf>,
     /// Print each event, and the run's summary at the end, as one JSON object a line

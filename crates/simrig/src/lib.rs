@@ -37,7 +37,10 @@ pub use hand::{
     CONTACT_CLEARANCE_MM, CONTACT_PATCH_RADIUS_MM, FINGER_RISE_DEG, Hand, HandPose, surface_under, two_fingers,
     two_fingers_from,
 };
-pub use ir::{IrCamera, IrFrame, IrLed, IrLeds, IrMaterials, IrRig, SHADING_CREASE_DEG, TouchTruth, edge_sharpness};
+pub use ir::{
+    IrCamera, IrFrame, IrLed, IrLeds, IrMaterials, IrRig, LEDS_PER_ARRAY, SHADING_CREASE_DEG, TouchTruth,
+    edge_sharpness,
+};
 pub use metrics::{Checker, ShadowRetention, ansi_contrast, checker_radiance, shadow_region};
 pub use projector::{Projector, ProjectorImage};
 pub use rig::default_viewpoint;

@@ -162,7 +162,7 @@ fn well_seen_points(
 
 /// The touch accuracy study of rig `spec` (a file or a built-in name) with `settings` and the
 /// detector `config` (its noise model then measured from the background's frames). Offsets
-/// below are in percent of the plane's half-size (the axes of [`plane_frame`] are scaled so):
+/// below are in percent of the plane's half-size (the axes of the plane frame are scaled so):
 /// for the paper's 200 mm square, millimetres.
 pub fn touch_eval(
     spec: &str,
@@ -437,6 +437,9 @@ fn mapping_of(ir: &IrRig<'_>, plane: Option<(DVec3, DVec3, DVec3)>) -> Result<Ma
     })
 }
 
+/// A point on the target (mm) and the target's normal there.
+type PointNormal = (DVec3, DVec3);
+
 /// The study's points with their normals: the test points (on a plane a 3 x 3 grid at 50 % of
 /// its half-size, on a curved target the first 8 of `curved`) and the calibration points (on a
 /// plane the 4 diagonals at 25 %, else the 4 after).
@@ -444,7 +447,7 @@ fn study_points(
     scene: &Scene,
     plane: Option<(DVec3, DVec3, DVec3)>,
     curved: &[(DVec3, DVec3)],
-) -> (Vec<(DVec3, DVec3)>, Vec<(DVec3, DVec3)>) {
+) -> (Vec<PointNormal>, Vec<PointNormal>) {
     match plane {
         Some((pc, e1, e2)) => {
             let at = |i: f64, j: f64, r: f64| {

@@ -26,7 +26,7 @@ impl IrCamera {
     /// sphere spans 85 % of the width; 10 to 69 deg horizontal field of view), looking at the
     /// proxy's centre, where [`rig::default_ir_camera`] places it (as a researcher would: beside
     /// the default projector, outside the plate's footprint, seeing the most of the proxy's
-    /// plate-facing surface). Exposure 1 until set, for example by [`IrRig::auto_exposure`];
+    /// plate-facing surface). Exposure 1 until set, for example by [`crate::IrRig::auto_exposure`];
     /// the paper's camera's noise ([`base::camera`]).
     pub fn for_rig(proxy: &Mesh, plate: &Plate) -> Result<IrCamera> {
         Ok(IrCamera::with_pinhole(rig::default_ir_camera(proxy, plate)?))

@@ -3,13 +3,7 @@
 //! of one edge merged ([`merge_near`]), and the shape tests on them: area, aspect, elongation,
 //! and the elongation of the edge traced on at a lower level ([`trace_elongation`]).
 
-use opencv::core::{self, Mat};
-use opencv::imgproc;
-use opencv::prelude::*;
-
-use super::zeros;
-use crate::error::CvContext;
-use crate::{DetectorConfig, Result};
+use crate::DetectorConfig;
 
 /// One run of set pixels: `(row, x start, x end)`, the end exclusive.
 type Run = (usize, usize, usize);
@@ -311,7 +305,13 @@ pub(crate) fn merge_near(mut comps: Vec<Component>, gap: usize) -> Vec<Component
 /// The components' `(area, bounding box)` by OpenCV's `connectedComponentsWithStats`, sorted:
 /// the reference for tests of [`label_runs`]. A test hook: only with the `test-hooks` feature.
 #[cfg(any(test, feature = "test-hooks"))]
-pub fn opencv_components(bin: &[u8], width: usize, height: usize) -> Result<Vec<(u32, [usize; 4])>> {
+pub fn opencv_components(bin: &[u8], width: usize, height: usize) -> crate::Result<Vec<(u32, [usize; 4])>> {
+    use opencv::core::{self, Mat};
+    use opencv::imgproc;
+    use opencv::prelude::*;
+
+    use super::zeros;
+    use crate::error::CvContext;
     let mut m = zeros(height, width, core::CV_8UC1)?;
     m.data_bytes_mut().cv("binary")?.copy_from_slice(bin);
     let (mut labels, mut stats, mut centroids) = (Mat::default(), Mat::default(), Mat::default());
