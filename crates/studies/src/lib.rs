@@ -14,17 +14,23 @@
 //! background's frames ([`touch::NoiseModel::fit`]), as a user would with
 //! `shadowless-touch --fit-noise`, not taken from the simulated camera.
 //!
-//! ```no_run
-//! // The study on the paper's tilted plane, 1 touch a point, coarse gather.
+//! ```
+//! use glam::DVec2;
+//! // The study on the paper's tilted plane, 1 touch a point, a coarse gather (minutes):
+//! // studies::touch_eval("paper-plane", &settings, &touch::DetectorConfig::default(),
+//! //                     &studies::Files::none(), &())
 //! let settings = studies::TouchEval { touches: 1, plate_samples: 8, ..Default::default() };
-//! let detector = touch::DetectorConfig::default();
-//! let report = studies::touch_eval("paper-plane", &settings, &detector, &studies::Files::none(), &()).unwrap();
-//! assert!(report.recall > 0.5);
+//! settings.validate().unwrap();
+//! // How a frame's blobs are matched to the touch: the calibrated shift from edge blob to
+//! // contact moves the second blob onto the contact, so it is the touch.
+//! let blobs = [DVec2::new(100.0, 100.0), DVec2::new(100.0, 120.0)];
+//! let touch = studies::match_blob(&blobs, DVec2::new(100.0, 100.0), DVec2::new(0.0, -20.0));
+//! assert_eq!(touch, Some(1));
 //! ```
 
 mod touch_eval;
 
-pub use touch_eval::{Files, TouchEval, touch_eval};
+pub use touch_eval::{Files, MATCH_REACH_PX, TouchEval, match_blob, mean_sd, touch_eval};
 
 /// Everything that can go wrong in a study.
 #[derive(Debug, thiserror::Error)]
