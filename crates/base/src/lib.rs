@@ -1,6 +1,6 @@
 //! The small base every shadowless crate may depend on without pulling in anything heavy: atomic
 //! file writes ([`write_atomic`]), 8-bit PNG writing ([`png`]) and the one home of seed
-//! derivation ([`seed`]). It depends on `png`, `tempfile` and `thiserror` only, so that a crate
+//! derivation ([`seed`]), and the frames devices deliver ([`frame`]). It depends on `png`, `tempfile` and `thiserror` only, so that a crate
 //! another rig reuses alone (the touch detector, say) does not drag meshes, ray casting or the
 //! embedded fixtures along.
 //!
@@ -20,6 +20,7 @@
 
 mod atomic;
 pub mod camera;
+pub mod frame;
 pub mod limits;
 pub mod png;
 pub mod seed;

@@ -30,11 +30,17 @@
 //! look_at_mm = [-27.0, 16.0, 260.0]
 //! hfov_deg = 16.0
 //! resolution = [720, 540]   # optional, the paper's Basler acA720-520um
+//! [devices]          # optional: what drives each device, see `devices`; missing means "sim"
+//! ir_camera = "sim"  # or "opencv:0", "file:frames/", "gst:PIPELINE"
+//! projector = "sim"  # or "window:1", "images:out/"
+//! ir_leds = "sim"    # or "serial:/dev/ttyACM0"
 //! ```
 
 mod cameras;
+pub mod devices;
 
 pub use cameras::{default_ir_camera, default_viewpoint};
+pub use devices::{CameraBackend, DevicesSpec, LedBackend, ProjectorBackend};
 
 use std::path::{Path, PathBuf};
 
@@ -125,6 +131,8 @@ pub struct Rig {
     pub optics: OpticsSpec,
     /// The IR camera's pose and lens, when the rig gives them.
     pub ir_camera: Option<IrCameraSpec>,
+    /// Which backend drives each device (`[devices]`; all simulated when absent).
+    pub devices: DevicesSpec,
 }
 
 /// Where a rig's IR camera stands and what it sees: a pinhole at `position_mm` looking at
@@ -283,6 +291,8 @@ struct RigFile {
     #[serde(default)]
     optics: OpticsSpec,
     ir_camera: Option<IrCameraSpec>,
+    #[serde(default)]
+    devices: devices::DevicesFile,
 }
 
 #[derive(Deserialize)]
@@ -382,6 +392,7 @@ impl Rig {
             checks: file.checks,
             optics: file.optics,
             ir_camera: file.ir_camera,
+            devices: file.devices.parse(base).map_err(value_err)?,
         })
     }
 
