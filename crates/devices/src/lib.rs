@@ -46,7 +46,7 @@ pub mod window;
 
 pub use base::frame::{GrayFrame, RgbFrame};
 pub use error::{DeviceError, Result};
-pub use open::{open_camera, open_leds, open_projector};
+pub use open::{Devices, SimWorld, open_camera, open_leds, open_projector};
 
 use std::time::{Duration, Instant};
 

@@ -120,3 +120,47 @@ fn no_world(device: &str) -> DeviceError {
         fix: "open it through devices::Devices::open(rig), which builds the simulated rig once".into(),
     }
 }
+
+/// Every device a rig's `[devices]` names, opened; the `sim` ones share one simulated world
+/// (built only when one of them is `sim`).
+pub struct Devices {
+    /// The IR camera (touch).
+    pub ir_camera: Box<dyn Camera>,
+    /// The visible camera.
+    pub camera: Box<dyn Camera>,
+    /// The projector.
+    pub projector: Box<dyn Projector>,
+    /// The IR LEDs.
+    pub ir_leds: Box<dyn IrLeds>,
+}
+
+impl Devices {
+    /// Open all of `rig`'s devices. `sim` configures the simulated world, when one is needed.
+    #[cfg(feature = "sim")]
+    pub fn open(rig: &rig::Rig, sim: crate::sim::SimConfig) -> Result<Devices> {
+        let d = &rig.devices;
+        let any_sim = d.ir_camera == CameraBackend::Sim
+            || d.camera == CameraBackend::Sim
+            || d.projector == ProjectorBackend::Sim
+            || d.ir_leds == LedBackend::Sim;
+        let world = if any_sim { Some(crate::sim::World::new(rig, sim)?) } else { None };
+        Ok(Devices {
+            ir_leds: open_leds(&d.ir_leds, world.as_ref())?,
+            projector: open_projector(&d.projector, world.as_ref())?,
+            ir_camera: open_camera(&d.ir_camera, true, world.as_ref())?,
+            camera: open_camera(&d.camera, false, world.as_ref())?,
+        })
+    }
+
+    /// Open all of `rig`'s devices (a build without the simulated twins: none may be `sim`).
+    #[cfg(not(feature = "sim"))]
+    pub fn open(rig: &rig::Rig) -> Result<Devices> {
+        let d = &rig.devices;
+        Ok(Devices {
+            ir_leds: open_leds(&d.ir_leds, None)?,
+            projector: open_projector(&d.projector, None)?,
+            ir_camera: open_camera(&d.ir_camera, true, None)?,
+            camera: open_camera(&d.camera, false, None)?,
+        })
+    }
+}

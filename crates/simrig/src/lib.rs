@@ -18,6 +18,7 @@ mod ir;
 mod metrics;
 mod projector;
 mod scene;
+pub mod script;
 mod viewer;
 
 pub use error::{Result, SimError};
@@ -38,11 +39,12 @@ pub use hand::{
     two_fingers_from,
 };
 pub use ir::{
-    IrCamera, IrFrame, IrLed, IrLeds, IrMaterials, IrRig, LEDS_PER_ARRAY, SHADING_CREASE_DEG, TouchTruth,
+    IrCamera, IrFrame, IrLed, IrLeds, IrMaterials, IrRig, LED_BARS, LEDS_PER_ARRAY, SHADING_CREASE_DEG, TouchTruth,
     edge_sharpness,
 };
 pub use metrics::{Checker, ShadowRetention, ansi_contrast, checker_radiance, shadow_region};
 pub use projector::{Projector, ProjectorImage};
 pub use rig::default_viewpoint;
-pub use scene::prepare_scene;
+pub use scene::{prepare_scene, scene_of};
+pub use script::{HandEvent, HandScript, ScriptPose};
 pub use viewer::Viewer;

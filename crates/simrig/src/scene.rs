@@ -14,6 +14,16 @@ pub fn prepare_scene(
     flux: &FluxConfig,
 ) -> Result<(rig::Rig, Scene)> {
     let rig = rig::Rig::load_or_builtin(spec)?;
+    let scene = scene_of(&rig, optics, flux)?;
+    Ok((rig, scene))
+}
+
+/// The optics scene of a loaded rig (see [`prepare_scene`]).
+pub fn scene_of(
+    rig: &rig::Rig,
+    optics: Option<&dyn Fn(&geometry::Plate) -> PlateOptics>,
+    flux: &FluxConfig,
+) -> Result<Scene> {
     let placed = rig.place()?;
     let report = geometry::check_placement(&placed.target, &placed.proxy, &rig.plate, &rig.placement, &rig.checks);
     report.as_result(&rig.checks).map_err(|e| SimError::Placement { rig: rig.origin.clone(), cause: Box::new(e) })?;
@@ -24,7 +34,6 @@ pub fn prepare_scene(
             PlateOptics { refractive_index, reflectance, ..PlateOptics::paper(&rig.plate) }
         }
     };
-    let scene = Scene::new(rig.plate, optics, placed.target, flux)
-        .map_err(|e| SimError::Scene { rig: rig.origin.clone(), cause: Box::new(e) })?;
-    Ok((rig, scene))
+    Scene::new(rig.plate, optics, placed.target, flux)
+        .map_err(|e| SimError::Scene { rig: rig.origin.clone(), cause: Box::new(e) })
 }

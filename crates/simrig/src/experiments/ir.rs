@@ -185,7 +185,7 @@ pub fn ir_experiment(scene: &Scene, rig: &rig::Rig, config: &IrExperiment, sink:
 /// The arm from -y (Fig. 12), unless the touching fingers would reach into the target away from
 /// their contacts there (they are posed against the contacts' tangent planes): then turned about
 /// the plate's normal, 30 deg at a time either way, to the first clear pose.
-fn arm_direction(scene: &Scene, c: DVec3) -> DVec3 {
+pub(crate) fn arm_direction(scene: &Scene, c: DVec3) -> DVec3 {
     ARM_TURNS_DEG
         .into_iter()
         .map(|deg| {

@@ -14,10 +14,16 @@ pub struct IrLed {
     pub intensity: f64,
     /// Beam exponent (1 = Lambertian; 1.5 gives a half-power half-angle of about 52 deg).
     pub exponent: f64,
+    /// The bar it belongs to (one driver channel, one PWM pin of the LED board).
+    pub bar: usize,
 }
 
 /// LEDs per array in [`IrLeds::beside_plate`].
 pub const LEDS_PER_ARRAY: usize = 30;
+
+/// Bars (arrays) in [`IrLeds::beside_plate`]: 0 along the plate's -y edge, 1 along +y, 2 along
+/// -x, 3 along +x. Each is one channel of the LED board.
+pub const LED_BARS: usize = 4;
 
 /// The LED arrays.
 #[derive(Debug, Clone, PartialEq, serde::Serialize)]
@@ -44,21 +50,36 @@ impl IrLeds {
         let n = LEDS_PER_ARRAY;
         for i in 0..n {
             let f = (i as f64 + 0.5) / n as f64 * 2.0 - 1.0;
-            for p in [
+            for (bar, p) in [
                 DVec3::new(f * hx, -hy - 20.0, z),
                 DVec3::new(f * hx, hy + 20.0, z),
                 DVec3::new(-hx - 20.0, f * hy, z),
                 DVec3::new(hx + 20.0, f * hy, z),
-            ] {
+            ]
+            .into_iter()
+            .enumerate()
+            {
                 leds.push(IrLed {
                     position: p,
                     axis: (aim - p).normalize_or(-DVec3::Z),
                     // 8e4 in all per array, whatever the count.
                     intensity: 8.0e4 / n as f64,
                     exponent: 1.5,
+                    bar,
                 });
             }
         }
+        IrLeds { leds }
+    }
+
+    /// These LEDs with each bar's intensity scaled by `levels[bar] / 255` (a PWM duty cycle: the
+    /// mean power follows it linearly); bars beyond `levels` are off.
+    pub fn dimmed(&self, levels: &[u8]) -> IrLeds {
+        let leds = self
+            .leds
+            .iter()
+            .map(|l| IrLed { intensity: l.intensity * f64::from(levels.get(l.bar).copied().unwrap_or(0)) / 255.0, ..*l })
+            .collect();
         IrLeds { leds }
     }
 

@@ -25,7 +25,7 @@ mod leds;
 mod lit;
 
 pub use camera::{IrCamera, edge_sharpness};
-pub use leds::{IrLed, IrLeds, IrMaterials, LEDS_PER_ARRAY};
+pub use leds::{IrLed, IrLeds, IrMaterials, LED_BARS, LEDS_PER_ARRAY};
 
 use std::f64::consts::PI;
 

@@ -1,0 +1,169 @@
+//! A scripted hand: touches and hovers over time, for the simulated IR camera and for scripted
+//! sessions of the live apps. A script is a TOML file:
+//!
+//! ```toml
+//! [[event]]
+//! start_s = 0.5          # from the session's start (simulated time: frame number / fps)
+//! end_s = 0.8
+//! at_mm = [0.0, 20.0]    # the plate point (x, y) over the target the fingertip goes to
+//! pose = "touch"         # or "hover", `hover_mm` above the surface (default 10)
+//! fingers = 1            # 1: the index finger; 2: index and middle, 22 mm apart
+//! ```
+//! Between events no hand is in view. Events may not overlap (one hand). The arm comes from
+//! -y, turned about the plate's normal where the fingers would otherwise reach into the target
+//! (as in the `ir` experiment).
+
+use glam::DVec3;
+use serde::Deserialize;
+
+use crate::{Hand, HandPose, Result, SimError, surface_under, two_fingers_from};
+
+/// How the scripted finger meets the target.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, serde::Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum ScriptPose {
+    /// Touching.
+    Touch,
+    /// Hovering `hover_mm` above.
+    Hover,
+}
+
+/// One touch or hover.
+#[derive(Debug, Clone, PartialEq, Deserialize, serde::Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct HandEvent {
+    /// When the hand arrives (s).
+    pub start_s: f64,
+    /// When it leaves (s).
+    pub end_s: f64,
+    /// The plate point over the target (mm).
+    pub at_mm: [f64; 2],
+    /// Touch or hover.
+    pub pose: ScriptPose,
+    /// The hover's height (mm).
+    #[serde(default = "default_hover")]
+    pub hover_mm: f64,
+    /// Extended fingers, 1 or 2.
+    #[serde(default = "one")]
+    pub fingers: usize,
+}
+
+fn default_hover() -> f64 {
+    10.0
+}
+fn one() -> usize {
+    1
+}
+
+/// A hand's script.
+#[derive(Debug, Clone, Default, PartialEq, Deserialize, serde::Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct HandScript {
+    /// The events, in time order.
+    #[serde(default, rename = "event")]
+    pub events: Vec<HandEvent>,
+}
+
+impl HandScript {
+    /// Parse and validate a script's text; `origin` names it in errors.
+    pub fn parse(text: &str, origin: &str) -> Result<HandScript> {
+        let script: HandScript = toml::from_str(text).map_err(|e| SimError::InvalidValue {
+            field: origin.into(),
+            value: String::new(),
+            fix: format!("not a hand script: {}", e.to_string().trim_end()),
+        })?;
+        script.validate(origin)?;
+        Ok(script)
+    }
+
+    /// Check times, order, heights and finger counts.
+    pub fn validate(&self, origin: &str) -> Result<()> {
+        let mut last_end = f64::NEG_INFINITY;
+        for (k, e) in self.events.iter().enumerate() {
+            let field = |name: &str| format!("{origin}: event[{k}].{name}");
+            let bad = |name: &str, value: String, fix: &str| SimError::InvalidValue {
+                field: field(name),
+                value,
+                fix: fix.into(),
+            };
+            if !(e.start_s.is_finite() && e.end_s.is_finite() && e.start_s >= 0.0 && e.end_s > e.start_s) {
+                return Err(bad("end_s", format!("{}..{}", e.start_s, e.end_s), "times are finite, start_s >= 0, end_s > start_s"));
+            }
+            if e.start_s < last_end {
+                return Err(bad("start_s", e.start_s.to_string(), "events are in time order and do not overlap (one hand)"));
+            }
+            last_end = e.end_s;
+            if !e.at_mm.iter().all(|v| v.is_finite() && v.abs() < 10_000.0) {
+                return Err(bad("at_mm", format!("{:?}", e.at_mm), "a plate point in mm, within 10 m"));
+            }
+            if !(e.hover_mm.is_finite() && (0.5..=200.0).contains(&e.hover_mm)) {
+                return Err(bad("hover_mm", e.hover_mm.to_string(), "a hover between 0.5 and 200 mm"));
+            }
+            if !(1..=2).contains(&e.fingers) {
+                return Err(bad("fingers", e.fingers.to_string(), "1 (index) or 2 (index and middle)"));
+            }
+        }
+        Ok(())
+    }
+
+    /// The event under way at time `t_s`, if any.
+    pub fn event_at(&self, t_s: f64) -> Option<&HandEvent> {
+        self.events.iter().find(|e| e.start_s <= t_s && t_s < e.end_s)
+    }
+
+    /// The hand at time `t_s` over `scene`'s target, if an event is under way and the target lies
+    /// under its fingertips.
+    pub fn hand_at(&self, scene: &optics::Scene, t_s: f64) -> Option<Hand> {
+        let e = self.event_at(t_s)?;
+        hand_of(scene, e)
+    }
+
+    /// The script's length (the last event's end, s).
+    pub fn duration_s(&self) -> f64 {
+        self.events.iter().map(|e| e.end_s).fold(0.0, f64::max)
+    }
+}
+
+/// The hand of event `e` on `scene`'s target.
+pub fn hand_of(scene: &optics::Scene, e: &HandEvent) -> Option<Hand> {
+    let pose = match e.pose {
+        ScriptPose::Touch => HandPose::Touching,
+        ScriptPose::Hover => HandPose::Hovering(e.hover_mm),
+    };
+    let [x, y] = e.at_mm;
+    let c = surface_under(scene, x, y)?.0;
+    let from = crate::experiments::ir::arm_direction(scene, DVec3::new(x, y, c.z));
+    if e.fingers == 2 {
+        two_fingers_from(scene, x, y, from, pose)
+    } else {
+        let (p, n) = surface_under(scene, x, y)?;
+        Some(Hand::pointing(p, n, from, pose))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn scripts_parse_and_bad_ones_name_the_event() {
+        let s = HandScript::parse(
+            "[[event]]\nstart_s = 0.1\nend_s = 0.3\nat_mm = [0, 0]\npose = \"touch\"\n\
+             [[event]]\nstart_s = 0.4\nend_s = 0.6\nat_mm = [10, 0]\npose = \"hover\"\nhover_mm = 12\nfingers = 2\n",
+            "s.toml",
+        )
+        .unwrap();
+        assert_eq!(s.event_at(0.2).map(|e| e.pose), Some(ScriptPose::Touch));
+        assert!(s.event_at(0.35).is_none());
+        assert_eq!(s.event_at(0.5).map(|e| e.hover_mm), Some(12.0));
+        assert_eq!(s.duration_s(), 0.6);
+        let overlap = "[[event]]\nstart_s = 0\nend_s = 1\nat_mm = [0, 0]\npose = \"touch\"\n\
+                       [[event]]\nstart_s = 0.5\nend_s = 2\nat_mm = [0, 0]\npose = \"touch\"\n";
+        let e = HandScript::parse(overlap, "s.toml").unwrap_err().to_string();
+        assert!(e.contains("event[1].start_s"), "{e}");
+        let e = HandScript::parse("[[event]]\nstart_s = 0\nend_s = 1\nat_mm = [0, 0]\npose = \"poke\"\n", "s.toml")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("s.toml"), "{e}");
+    }
+}
