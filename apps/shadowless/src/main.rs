@@ -5,6 +5,7 @@ use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
 
+mod devices_cmd;
 mod mask;
 mod proxy;
 mod simulate;
@@ -32,6 +33,10 @@ enum Command {
     Simulate(simulate::Args),
     /// The touch accuracy study (Sec. 4.4) on frames of the simulated rig.
     TouchEval(touch_eval::Args),
+    /// List the cameras, displays and serial ports this machine has.
+    Devices(devices_cmd::ListArgs),
+    /// Hardware-in-the-loop checks of a rig's devices (its `[devices]`; simulated by default).
+    Hil(devices_cmd::HilArgs),
 }
 
 pub use simrig::prepare_scene;
@@ -51,6 +56,8 @@ fn main() -> ExitCode {
         Command::Universal(args) => universal::run(&args),
         Command::Simulate(args) => simulate::run(&args),
         Command::TouchEval(args) => touch_eval::run(&args),
+        Command::Devices(args) => devices_cmd::list(&args),
+        Command::Hil(args) => devices_cmd::hil(&args),
     };
     match result {
         Ok(code) => code,

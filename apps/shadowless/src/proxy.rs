@@ -51,6 +51,7 @@ pub fn run(args: &Args) -> Result<ExitCode> {
                 checks: Default::default(),
                 optics: Default::default(),
                 ir_camera: None,
+                devices: Default::default(),
             }
         }
         (None, None) => anyhow::bail!("give --rig RIG.toml or --target MESH"),

@@ -32,6 +32,7 @@
 //! [`docs/ir-leds-protocol.md`]: https://example.invalid/shadowless/docs/ir-leds-protocol.md
 
 mod error;
+pub mod hil;
 pub mod images;
 mod open;
 #[cfg(feature = "opencv")]

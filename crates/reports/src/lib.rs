@@ -1,5 +1,5 @@
-//! The typed contracts between shadowless's binaries: what `shadowless simulate`, `touch-eval`
-//! and `shadowless-touch --json` write, and what `cargo xtask demo` and `paper` read. A field
+//! The typed contracts between shadowless's binaries: what `shadowless simulate`, `touch-eval`,
+//! `shadowless hil` and `shadowless-touch --json` write, and what `cargo xtask demo` and `paper` read. A field
 //! renamed on one side is a compile error on the other, not a NaN in a report.
 //!
 //! Each type serialises to the JSON the tools have always written (same keys). Plain data only:
@@ -16,9 +16,11 @@
 //! ```
 
 mod experiments;
+mod hil;
 mod touch;
 
 pub use experiments::*;
+pub use hil::*;
 pub use touch::*;
 
 use serde::{Deserialize, Deserializer, Serialize};
