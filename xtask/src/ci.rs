@@ -9,12 +9,29 @@ use anyhow::{Context, Result, bail};
 use crate::dirs::Dirs;
 use crate::util::{cargo, run, run_captured};
 
-/// Debian packages the workspace needs to build: OpenCV 4 and libclang for the `opencv` crate
-/// (the `touch` crate).
-pub const SYSTEM_PACKAGES: &[&str] = &["libopencv-dev", "clang", "libclang-dev"];
+/// Debian packages the workspace needs to build and test: OpenCV 4 and libclang for the
+/// `opencv` crate (touch, the devices' camera); avr-gcc and avr-libc for the LED board's
+/// firmware; Xvfb and the X libraries the window projector loads; GStreamer's base and good
+/// plugins for the live camera test (`videotestsrc`).
+pub const SYSTEM_PACKAGES: &[&str] = &[
+    "libopencv-dev",
+    "clang",
+    "libclang-dev",
+    "make",
+    "gcc-avr",
+    "avr-libc",
+    "xvfb",
+    "libxkbcommon-x11-0",
+    "libxcursor1",
+    "libxrandr2",
+    "libxi6",
+    "gstreamer1.0-plugins-base",
+    "gstreamer1.0-plugins-good",
+];
 
 /// Crates that must never be below the pure computation crates, even transitively.
 const FORBIDDEN_BELOW_CORE: &[&str] = &[
+    "shadowless-devices",
     "opencv",
     "serialport",
     "winit",
@@ -42,6 +59,10 @@ const CORE_CRATES: &[&str] = &[
     "shadowless-simrig",
 ];
 
+/// The devices crate with no features: its traits and plain backends, free of every heavy
+/// backend (each behind its own feature) and of the simulation.
+const DEVICES_CORE: &[&str] = &["opencv", "serialport", "winit", "softbuffer", "x11rb", "shadowless-simrig"];
+
 /// The simulation's crates: the live code (the touch sensor and its app) never carries them, so
 /// that the same loop runs on a real rig.
 const SIMULATION: &[&str] = &["shadowless-simrig", "shadowless-optics", "shadowless-mask", "shadowless-studies"];
@@ -55,20 +76,33 @@ const LIVE_RULES: &[(&str, &[&str])] = &[
         &["shadowless-geometry", "bvh", "shadowless-fixtures", "shadowless-simrig", "shadowless-optics"],
     ),
     ("shadowless-touch-app", SIMULATION),
+    ("shadowless-devices", DEVICES_CORE),
 ];
 
-/// System packages, fmt, clippy, tests, xtask's selftest from another target directory, bench
+/// System packages, fmt, clippy, the firmware build, tests (every backend), xtask's selftest
+/// from another target directory, the hardware-in-the-loop checks on the simulated rig, bench
 /// build, layering.
 pub fn ci(dirs: &Dirs) -> Result<()> {
     ensure_system_packages(SYSTEM_PACKAGES)?;
     run(cargo().args(["fmt", "--all", "--check"]))?;
-    run(cargo().args(["clippy", "--workspace", "--all-targets", "--", "-D", "warnings"]))?;
-    run(cargo().args(["test", "--workspace"]))?;
+    run(cargo().args(["clippy", "--workspace", "--all-targets", "--all-features", "--", "-D", "warnings"]))?;
+    firmware()?;
+    // Every backend's tests, and none of them may skip: the Xvfb window, the GStreamer camera.
+    run(cargo()
+        .args(["test", "--workspace", "--all-features"])
+        .env("SHADOWLESS_REQUIRE_XVFB", "1")
+        .env("SHADOWLESS_REQUIRE_GST", "1"))?;
     selftest_elsewhere(dirs)?;
+    crate::hil::hil(dirs, None)?;
     run(cargo().args(["bench", "--package", "shadowless-benches", "--no-run"]))?;
     layering()?;
     eprintln!("xtask ci: all checks passed");
     Ok(())
+}
+
+/// Build the LED board's firmware with avr-gcc and print its flash and RAM use.
+pub fn firmware() -> Result<()> {
+    run(Command::new("make").args(["-C", "firmware/ir-leds", "all", "size"]))
 }
 
 /// Install missing Debian packages with apt-get when root; otherwise print the command and stop.
@@ -126,10 +160,11 @@ pub fn layering() -> Result<()> {
         );
     }
     eprintln!(
-        "layering: {} core crates free of {}; touch free of meshes; the touch app free of {}",
+        "layering: {} core crates free of {}; touch free of meshes; the touch app free of {}; devices without features free of {}",
         CORE_CRATES.len(),
         FORBIDDEN_BELOW_CORE.join(", "),
-        SIMULATION.join(", ")
+        SIMULATION.join(", "),
+        DEVICES_CORE.join(", ")
     );
     Ok(())
 }

@@ -8,6 +8,7 @@ mod bench;
 mod ci;
 mod demo;
 mod dirs;
+mod hil;
 mod paper;
 mod util;
 
@@ -38,6 +39,13 @@ enum Task {
         /// minutes instead of most of an hour.
         #[arg(long)]
         quick: bool,
+    },
+    /// Hardware-in-the-loop checks on the devices a rig file names (the simulated rig by
+    /// default), into target/hil/report.json.
+    Hil {
+        /// The rig file whose `[devices]` to check.
+        #[arg(long)]
+        rig: Option<std::path::PathBuf>,
     },
     /// Only the layering check.
     Layering,
@@ -70,6 +78,7 @@ fn dispatch(cli: Cli) -> Result<()> {
         Task::Demo => demo::demo(&dirs),
         Task::Bench => bench::bench(&dirs),
         Task::Paper { quick } => paper::paper(&dirs, quick),
+        Task::Hil { rig } => hil::hil(&dirs, rig.as_deref()),
         Task::Layering => ci::layering(),
         Task::Selftest => ci::selftest(&dirs),
     }
