@@ -25,11 +25,8 @@ struct Found {
 }
 
 pub fn list(args: &ListArgs) -> Result<ExitCode> {
-    let found = Found {
-        cameras: devices::opencv_camera::list_cameras(),
-        serial_ports: serial_ports(),
-        displays: displays(),
-    };
+    let found =
+        Found { cameras: devices::opencv_camera::list_cameras(), serial_ports: serial_ports(), displays: displays() };
     if args.json {
         println!("{}", serde_json::to_string_pretty(&found)?);
         return Ok(ExitCode::SUCCESS);
@@ -94,7 +91,11 @@ pub fn hil(args: &HilArgs) -> Result<ExitCode> {
     if !(args.camera_seconds.is_finite() && (0.1..=600.0).contains(&args.camera_seconds)) {
         anyhow::bail!("--camera-seconds {}: give 0.1 to 600 seconds", args.camera_seconds);
     }
-    for (name, v) in [("--min-fps", args.min_fps), ("--max-latency-ms", args.max_latency_ms), ("--max-round-trip-ms", args.max_round_trip_ms)] {
+    for (name, v) in [
+        ("--min-fps", args.min_fps),
+        ("--max-latency-ms", args.max_latency_ms),
+        ("--max-round-trip-ms", args.max_round_trip_ms),
+    ] {
         if !(v.is_finite() && v >= 0.0) {
             anyhow::bail!("{name} {v}: give a finite value >= 0");
         }

@@ -26,8 +26,14 @@ pub struct GrayFrame {
 impl GrayFrame {
     /// An 8-bit frame stamped now. `None` when `pixels` does not hold `width * height` samples.
     pub fn new(seq: u64, width: usize, height: usize, pixels: Vec<u8>) -> Option<GrayFrame> {
-        (width.checked_mul(height) == Some(pixels.len()))
-            .then(|| GrayFrame { seq, timestamp: Instant::now(), width, height, pixels, pixels16: None })
+        (width.checked_mul(height) == Some(pixels.len())).then(|| GrayFrame {
+            seq,
+            timestamp: Instant::now(),
+            width,
+            height,
+            pixels,
+            pixels16: None,
+        })
     }
 
     /// The mean sample value (0 for an empty frame).

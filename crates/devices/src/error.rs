@@ -47,7 +47,9 @@ pub enum DeviceError {
         reason: String,
     },
     /// The device speaks another protocol version than this driver.
-    #[error("{device}: speaks protocol version {found}, this driver speaks {expected}; flash the firmware from this release (see README, \"IR LED board\")")]
+    #[error(
+        "{device}: speaks protocol version {found}, this driver speaks {expected}; flash the firmware from this release (see README, \"IR LED board\")"
+    )]
     Version {
         /// The device.
         device: String,
@@ -69,7 +71,9 @@ pub enum DeviceError {
         fix: String,
     },
     /// The backend was not compiled into this build.
-    #[error("{device}: this build has no `{feature}` backend; build with `--features {feature}` (cargo feature of shadowless-devices)")]
+    #[error(
+        "{device}: this build has no `{feature}` backend; build with `--features {feature}` (cargo feature of shadowless-devices)"
+    )]
     NotBuilt {
         /// The device.
         device: String,

@@ -17,7 +17,10 @@ pub struct ImageProjector {
 impl ImageProjector {
     /// A `width` x `height` projector writing into `dir` (created if missing).
     pub fn new(dir: &Path, width: usize, height: usize) -> Result<ImageProjector> {
-        if width == 0 || height == 0 || width > base::limits::MAX_IMAGE_SIDE_PX || height > base::limits::MAX_IMAGE_SIDE_PX
+        if width == 0
+            || height == 0
+            || width > base::limits::MAX_IMAGE_SIDE_PX
+            || height > base::limits::MAX_IMAGE_SIDE_PX
         {
             return Err(crate::DeviceError::InvalidValue {
                 device: format!("images:{}", dir.display()),

@@ -61,7 +61,11 @@ fn to_gray(m: &Mat, seq: u64, device: &str) -> Result<GrayFrame> {
     } else {
         let mut eight = Mat::default();
         gray.convert_to(&mut eight, CV_8U, 1.0, 0.0).map_err(&err)?;
-        let bytes = if eight.is_continuous() { eight.data_bytes().map_err(&err)?.to_vec() } else { eight.clone().data_bytes().map_err(&err)?.to_vec() };
+        let bytes = if eight.is_continuous() {
+            eight.data_bytes().map_err(&err)?.to_vec()
+        } else {
+            eight.clone().data_bytes().map_err(&err)?.to_vec()
+        };
         (bytes, None)
     };
     Ok(GrayFrame { seq, timestamp: Instant::now(), width: w, height: h, pixels, pixels16 })
@@ -97,7 +101,9 @@ impl OpenCvCamera {
         };
         let fix = match backend {
             CameraBackend::File(_) => "give a video file OpenCV can read (or a folder of PNG frames)",
-            CameraBackend::Gst(_) => "check the pipeline with gst-launch-1.0 and end it in appsink; OpenCV must be built with GStreamer",
+            CameraBackend::Gst(_) => {
+                "check the pipeline with gst-launch-1.0 and end it in appsink; OpenCV must be built with GStreamer"
+            }
             _ => "check that the camera is plugged in and free (`shadowless devices` lists the cameras found)",
         };
         let open_err = |reason: String| DeviceError::Open { device: device.clone(), reason, fix: fix.into() };
@@ -156,7 +162,10 @@ fn reader(
             Some(f) => f,
             None => {
                 let mut m = Mat::default();
-                let read = capture.lock().map_err(|_| "poisoned".to_string()).and_then(|mut c| c.read(&mut m).map_err(|e| e.to_string()));
+                let read = capture
+                    .lock()
+                    .map_err(|_| "poisoned".to_string())
+                    .and_then(|mut c| c.read(&mut m).map_err(|e| e.to_string()));
                 match read {
                     Ok(true) if !m.empty() => {}
                     Ok(_) => {
@@ -233,13 +242,21 @@ impl Camera for OpenCvCamera {
 
     fn grab(&mut self) -> Result<GrayFrame> {
         if let Some(reason) = &self.ended {
-            return Err(DeviceError::Gone { device: self.device.clone(), reason: reason.clone(), fix: "reopen it".into() });
+            return Err(DeviceError::Gone {
+                device: self.device.clone(),
+                reason: reason.clone(),
+                fix: "reopen it".into(),
+            });
         }
         match self.frames.recv_timeout(self.settings.timeout) {
             Ok(Msg::Frame(f)) => Ok(f),
             Ok(Msg::End(reason)) => {
                 self.ended = Some(reason.clone());
-                Err(DeviceError::Gone { device: self.device.clone(), reason, fix: "reopen it, or check the cable".into() })
+                Err(DeviceError::Gone {
+                    device: self.device.clone(),
+                    reason,
+                    fix: "reopen it, or check the cable".into(),
+                })
             }
             Err(RecvTimeoutError::Timeout) => Err(DeviceError::Timeout {
                 device: self.device.clone(),

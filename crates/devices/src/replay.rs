@@ -111,7 +111,12 @@ impl Camera for ReplayCamera {
         if (w, h) != self.size {
             return Err(DeviceError::Protocol {
                 device: self.device(),
-                reason: format!("{} is {w} x {h}, the recording's first frame {} x {}", path.display(), self.size.0, self.size.1),
+                reason: format!(
+                    "{} is {w} x {h}, the recording's first frame {} x {}",
+                    path.display(),
+                    self.size.0,
+                    self.size.1
+                ),
             });
         }
         let wide = matches!(img.color().bytes_per_pixel() / img.color().channel_count(), 2);

@@ -28,7 +28,9 @@ use optics::{Appearance, AppearanceConfig, FluxConfig, GatherConfig, Scene, Targ
 use rand::{Rng, SeedableRng};
 use simrig::{HandScript, IrRig, Projector as SimProjectorModel, ProjectorImage, Viewer};
 
-use crate::{Camera, CameraSettings, DeviceError, GrayFrame, IrLeds, Projector, Result, RgbFrame, check_bar, check_frame};
+use crate::{
+    Camera, CameraSettings, DeviceError, GrayFrame, IrLeds, Projector, Result, RgbFrame, check_bar, check_frame,
+};
 
 /// How finely the twins render.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
@@ -57,7 +59,13 @@ pub struct SimConfig {
 
 impl Default for SimConfig {
     fn default() -> Self {
-        SimConfig { quality: Quality::Preview, fps: 30.0, script: HandScript::default(), seed: 1, viewer_size: (640, 480) }
+        SimConfig {
+            quality: Quality::Preview,
+            fps: 30.0,
+            script: HandScript::default(),
+            seed: 1,
+            viewer_size: (640, 480),
+        }
     }
 }
 
@@ -120,9 +128,13 @@ impl World {
 
     fn gather(&self) -> GatherConfig {
         match self.config.quality {
-            Quality::Preview => {
-                GatherConfig { plate_samples: 8, direction_raster: 64, stray: false, seed: self.config.seed, ..Default::default() }
-            }
+            Quality::Preview => GatherConfig {
+                plate_samples: 8,
+                direction_raster: 64,
+                stray: false,
+                seed: self.config.seed,
+                ..Default::default()
+            },
             Quality::Full => GatherConfig { seed: self.config.seed, ..Default::default() },
         }
     }
@@ -191,7 +203,11 @@ impl Worker {
                 };
                 body(&init, req_rx, rep_tx);
             })
-            .map_err(|e| DeviceError::Open { device: name.into(), reason: e.to_string(), fix: "free some threads".into() })?;
+            .map_err(|e| DeviceError::Open {
+                device: name.into(),
+                reason: e.to_string(),
+                fix: "free some threads".into(),
+            })?;
         let size = match init_rx.recv() {
             Ok(Ok(size)) => size,
             Ok(Err(reason)) => {
@@ -431,7 +447,10 @@ impl SimViewerCamera {
                 };
                 let reply = match seen {
                     Ok(s) => {
-                        let px = expose(s.iter().map(|v| f64::from(*v) * gain), base::seed::splitmix(seed ^ 0x5eed, req.seq));
+                        let px = expose(
+                            s.iter().map(|v| f64::from(*v) * gain),
+                            base::seed::splitmix(seed ^ 0x5eed, req.seq),
+                        );
                         cache = Some((generation, s));
                         Ok(px)
                     }

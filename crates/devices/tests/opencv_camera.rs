@@ -3,7 +3,7 @@
 //! GStreamer backend; `cargo xtask ci` requires it with SHADOWLESS_REQUIRE_GST=1).
 
 use devices::{DeviceError, open_camera};
-use opencv::core::{Mat, Scalar, Size, CV_8UC3};
+use opencv::core::{CV_8UC3, Mat, Scalar, Size};
 use opencv::prelude::*;
 use opencv::videoio;
 use rig::CameraBackend;

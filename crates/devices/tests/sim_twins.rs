@@ -69,7 +69,8 @@ fn a_scripted_touch_shows_in_the_frames_while_it_lasts() {
     let after = cam.grab().unwrap(); // t = 0.2
     // Two exposures of one scene differ by noise of sigma <= 7 DN (shot noise at 200 DN, 10 e-/DN,
     // in both): more than 40 DN is a 6-sigma event, about none of 390 000 pixels.
-    let changed = |a: &[u8], b: &[u8]| a.iter().zip(b).filter(|(x, y)| (i16::from(**x) - i16::from(**y)).abs() > 40).count();
+    let changed =
+        |a: &[u8], b: &[u8]| a.iter().zip(b).filter(|(x, y)| (i16::from(**x) - i16::from(**y)).abs() > 40).count();
     assert!(changed(&before.pixels, &during.pixels) > 200, "the hand changes the frame");
     let (moved, stayed) = (changed(&before.pixels, &during.pixels), changed(&before.pixels, &after.pixels));
     assert!(stayed < 5, "and leaves it as it was (noise only): {stayed} pixels changed, {moved} with the hand");
@@ -92,10 +93,7 @@ fn what_the_projector_shows_reaches_the_visible_camera() {
     let half = mean(&cam.grab().unwrap().pixels);
     assert!(black < 1.0 && white > 20.0, "black {black:.2}, white {white:.2}");
     assert!(half > 0.2 * white && half < 0.8 * white, "half {half:.2} of white {white:.2}");
-    assert!(matches!(
-        projector.show(&RgbFrame::uniform(10, 10, [0; 3])),
-        Err(DeviceError::InvalidValue { .. })
-    ));
+    assert!(matches!(projector.show(&RgbFrame::uniform(10, 10, [0; 3])), Err(DeviceError::InvalidValue { .. })));
 }
 
 #[test]

@@ -111,7 +111,11 @@ const CAMERA_FORMS: &str =
 pub fn parse_camera(key: &str, text: &str) -> Result<CameraBackend, GeometryError> {
     let (scheme, rest) = split(text.trim());
     let need_rest = |what: &str| {
-        if rest.trim().is_empty() { Err(bad(key, text, &format!("{scheme}: needs {what} after the colon"))) } else { Ok(()) }
+        if rest.trim().is_empty() {
+            Err(bad(key, text, &format!("{scheme}: needs {what} after the colon")))
+        } else {
+            Ok(())
+        }
     };
     match scheme {
         "sim" if rest.is_empty() => Ok(CameraBackend::Sim),
@@ -164,7 +168,11 @@ impl DevicesFile {
     pub(crate) fn parse(self, base: Option<&std::path::Path>) -> Result<DevicesSpec, GeometryError> {
         let baud = self.baud.unwrap_or(DEFAULT_BAUD);
         if !(300..=4_000_000).contains(&baud) {
-            return Err(bad("baud", &baud.to_string(), "a serial rate between 300 and 4000000 (the firmware uses 115200)"));
+            return Err(bad(
+                "baud",
+                &baud.to_string(),
+                "a serial rate between 300 and 4000000 (the firmware uses 115200)",
+            ));
         }
         let resolve = |p: PathBuf| match base {
             Some(b) if p.is_relative() => b.join(p),
@@ -197,7 +205,10 @@ mod tests {
     fn every_documented_form_parses_and_typos_name_the_key() {
         assert_eq!(parse_camera("ir_camera", "sim").unwrap(), CameraBackend::Sim);
         assert_eq!(parse_camera("ir_camera", "opencv:0").unwrap(), CameraBackend::OpenCvIndex(0));
-        assert_eq!(parse_camera("ir_camera", "opencv:/dev/video2").unwrap(), CameraBackend::OpenCvPath("/dev/video2".into()));
+        assert_eq!(
+            parse_camera("ir_camera", "opencv:/dev/video2").unwrap(),
+            CameraBackend::OpenCvPath("/dev/video2".into())
+        );
         assert_eq!(
             parse_camera("camera", "gst:videotestsrc ! appsink").unwrap(),
             CameraBackend::Gst("videotestsrc ! appsink".into())

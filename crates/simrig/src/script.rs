@@ -87,10 +87,18 @@ impl HandScript {
                 fix: fix.into(),
             };
             if !(e.start_s.is_finite() && e.end_s.is_finite() && e.start_s >= 0.0 && e.end_s > e.start_s) {
-                return Err(bad("end_s", format!("{}..{}", e.start_s, e.end_s), "times are finite, start_s >= 0, end_s > start_s"));
+                return Err(bad(
+                    "end_s",
+                    format!("{}..{}", e.start_s, e.end_s),
+                    "times are finite, start_s >= 0, end_s > start_s",
+                ));
             }
             if e.start_s < last_end {
-                return Err(bad("start_s", e.start_s.to_string(), "events are in time order and do not overlap (one hand)"));
+                return Err(bad(
+                    "start_s",
+                    e.start_s.to_string(),
+                    "events are in time order and do not overlap (one hand)",
+                ));
             }
             last_end = e.end_s;
             if !e.at_mm.iter().all(|v| v.is_finite() && v.abs() < 10_000.0) {

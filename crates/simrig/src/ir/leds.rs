@@ -78,7 +78,10 @@ impl IrLeds {
         let leds = self
             .leds
             .iter()
-            .map(|l| IrLed { intensity: l.intensity * f64::from(levels.get(l.bar).copied().unwrap_or(0)) / 255.0, ..*l })
+            .map(|l| IrLed {
+                intensity: l.intensity * f64::from(levels.get(l.bar).copied().unwrap_or(0)) / 255.0,
+                ..*l
+            })
             .collect();
         IrLeds { leds }
     }
