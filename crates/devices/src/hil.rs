@@ -101,7 +101,7 @@ pub fn run(devices: &mut Devices, rig: &rig::Rig, options: &HilOptions, say: &dy
     if !leds.read_back_ok && !leds.drop_dn.is_empty() {
         failures.push("leds: the levels read back differ from those set".into());
     }
-    if !(leds.round_trip_ms <= options.max_round_trip_ms) && !leds.drop_dn.is_empty() {
+    if leds.round_trip_ms.is_nan() || leds.round_trip_ms > options.max_round_trip_ms && !leds.drop_dn.is_empty() {
         failures.push(format!("leds: round trip {:.2} ms over {} ms", leds.round_trip_ms, options.max_round_trip_ms));
     }
     say("IR camera: frame rate and dropped frames");
@@ -110,7 +110,7 @@ pub fn run(devices: &mut Devices, rig: &rig::Rig, options: &HilOptions, say: &dy
         HilCamera { fps: f64::NAN, dropped: 0, frames: 0, seconds: 0.0 }
     });
     if camera.frames > 0 {
-        if !(camera.fps >= options.min_fps) {
+        if camera.fps.is_nan() || camera.fps < options.min_fps {
             failures.push(format!("ir camera: {:.1} fps, under the {} fps asked for", camera.fps, options.min_fps));
         }
         let total = (camera.frames + camera.dropped) as f64;
@@ -123,7 +123,7 @@ pub fn run(devices: &mut Devices, rig: &rig::Rig, options: &HilOptions, say: &dy
         failures.push(format!("projector/camera: {e}"));
         HilProjector { latency_ms: f64::NAN, jitter_ms: f64::NAN, trials: 0, black_white_dn: [f64::NAN; 2] }
     });
-    if projector.trials > 0 && !(projector.latency_ms <= options.max_latency_ms) {
+    if projector.trials > 0 && (projector.latency_ms.is_nan() || projector.latency_ms > options.max_latency_ms) {
         failures.push(format!("projector: latency {:.1} ms over {} ms", projector.latency_ms, options.max_latency_ms));
     }
     HilReport { passed: failures.is_empty(), failures, rig: rig.name.clone(), devices: found, camera, projector, leds }

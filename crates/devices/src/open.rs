@@ -24,105 +24,105 @@ fn camera_name(backend: &CameraBackend) -> String {
 /// Open a camera. `ir` picks, for `sim`, the IR camera twin (else the visible one); `world` is
 /// the simulated rig the twins share (required for `sim`).
 pub fn open_camera(backend: &CameraBackend, ir: bool, world: Option<&SimWorld>) -> Result<Box<dyn Camera>> {
-    let device = camera_name(backend);
     match backend {
-        CameraBackend::Sim => {
-            #[cfg(feature = "sim")]
-            {
-                let world = world.ok_or_else(|| no_world(&device))?;
-                return Ok(if ir { Box::new(world.ir_camera()?) } else { Box::new(world.viewer_camera()?) });
-            }
-            #[cfg(not(feature = "sim"))]
-            {
-                let _ = (ir, world);
-                Err(DeviceError::NotBuilt { device, feature: "sim" })
-            }
-        }
+        CameraBackend::Sim => backends::sim_camera(ir, world),
         CameraBackend::File(path) if path.is_dir() => Ok(Box::new(crate::replay::ReplayCamera::open(path)?)),
-        CameraBackend::File(_)
-        | CameraBackend::OpenCvIndex(_)
-        | CameraBackend::OpenCvPath(_)
-        | CameraBackend::Gst(_) => {
-            #[cfg(feature = "opencv")]
-            {
-                return Ok(Box::new(crate::opencv_camera::OpenCvCamera::open(backend)?));
-            }
-            #[cfg(not(feature = "opencv"))]
-            Err(DeviceError::NotBuilt { device, feature: "opencv" })
-        }
+        _ => backends::opencv_camera(backend, camera_name(backend)),
     }
 }
 
 /// Open a projector.
 pub fn open_projector(backend: &ProjectorBackend, world: Option<&SimWorld>) -> Result<Box<dyn Projector>> {
     match backend {
-        ProjectorBackend::Sim => {
-            #[cfg(feature = "sim")]
-            {
-                let world = world.ok_or_else(|| no_world("sim"))?;
-                return Ok(Box::new(world.projector()));
-            }
-            #[cfg(not(feature = "sim"))]
-            {
-                let _ = world;
-                Err(DeviceError::NotBuilt { device: "sim".into(), feature: "sim" })
-            }
-        }
+        ProjectorBackend::Sim => backends::sim_projector(world),
         ProjectorBackend::Images(dir) => {
             let (w, h) = DEFAULT_PROJECTOR_SIZE;
             Ok(Box::new(crate::images::ImageProjector::new(dir, w, h)?))
         }
-        ProjectorBackend::Window(monitor) => {
-            #[cfg(feature = "window")]
-            {
-                return Ok(Box::new(crate::window::WindowProjector::open(*monitor)?));
-            }
-            #[cfg(not(feature = "window"))]
-            Err(DeviceError::NotBuilt { device: format!("window:{monitor}"), feature: "window" })
-        }
+        ProjectorBackend::Window(monitor) => backends::window(*monitor),
     }
 }
 
 /// Open the IR LEDs.
 pub fn open_leds(backend: &LedBackend, world: Option<&SimWorld>) -> Result<Box<dyn IrLeds>> {
     match backend {
-        LedBackend::Sim => {
-            #[cfg(feature = "sim")]
-            {
-                let world = world.ok_or_else(|| no_world("sim"))?;
-                return Ok(Box::new(world.leds()));
-            }
-            #[cfg(not(feature = "sim"))]
-            {
-                let _ = world;
-                Err(DeviceError::NotBuilt { device: "sim".into(), feature: "sim" })
-            }
-        }
-        LedBackend::Serial { path, baud } => {
-            #[cfg(feature = "serial")]
-            {
-                return Ok(Box::new(crate::serial::SerialLeds::open(path, *baud)?));
-            }
-            #[cfg(not(feature = "serial"))]
-            {
-                let _ = baud;
-                Err(DeviceError::NotBuilt { device: format!("serial:{}", path.display()), feature: "serial" })
-            }
-        }
+        LedBackend::Sim => backends::sim_leds(world),
+        LedBackend::Serial { path, baud } => backends::serial(path, *baud),
+    }
+}
+
+/// Each backend behind its feature, or the error that says which feature brings it.
+mod backends {
+    #[allow(unused_imports, reason = "which are used depends on the features")]
+    use super::{Camera, CameraBackend, DeviceError, IrLeds, Projector, Result, SimWorld};
+
+    #[cfg(feature = "sim")]
+    fn world_of(world: Option<&SimWorld>) -> Result<&SimWorld> {
+        world.ok_or_else(|| DeviceError::Open {
+            device: "sim".into(),
+            reason: "a simulated device needs the simulated rig".into(),
+            fix: "open it through devices::Devices::open(rig), which builds the simulated rig once".into(),
+        })
+    }
+
+    #[cfg(feature = "sim")]
+    pub fn sim_camera(ir: bool, world: Option<&SimWorld>) -> Result<Box<dyn Camera>> {
+        let world = world_of(world)?;
+        Ok(if ir { Box::new(world.ir_camera()?) } else { Box::new(world.viewer_camera()?) })
+    }
+    #[cfg(not(feature = "sim"))]
+    pub fn sim_camera(_ir: bool, _world: Option<&SimWorld>) -> Result<Box<dyn Camera>> {
+        Err(DeviceError::NotBuilt { device: "sim".into(), feature: "sim" })
+    }
+
+    #[cfg(feature = "sim")]
+    pub fn sim_projector(world: Option<&SimWorld>) -> Result<Box<dyn Projector>> {
+        Ok(Box::new(world_of(world)?.projector()))
+    }
+    #[cfg(not(feature = "sim"))]
+    pub fn sim_projector(_world: Option<&SimWorld>) -> Result<Box<dyn Projector>> {
+        Err(DeviceError::NotBuilt { device: "sim".into(), feature: "sim" })
+    }
+
+    #[cfg(feature = "sim")]
+    pub fn sim_leds(world: Option<&SimWorld>) -> Result<Box<dyn IrLeds>> {
+        Ok(Box::new(world_of(world)?.leds()))
+    }
+    #[cfg(not(feature = "sim"))]
+    pub fn sim_leds(_world: Option<&SimWorld>) -> Result<Box<dyn IrLeds>> {
+        Err(DeviceError::NotBuilt { device: "sim".into(), feature: "sim" })
+    }
+
+    #[cfg(feature = "opencv")]
+    pub fn opencv_camera(backend: &CameraBackend, _device: String) -> Result<Box<dyn Camera>> {
+        Ok(Box::new(crate::opencv_camera::OpenCvCamera::open(backend)?))
+    }
+    #[cfg(not(feature = "opencv"))]
+    pub fn opencv_camera(_backend: &CameraBackend, device: String) -> Result<Box<dyn Camera>> {
+        Err(DeviceError::NotBuilt { device, feature: "opencv" })
+    }
+
+    #[cfg(feature = "window")]
+    pub fn window(monitor: usize) -> Result<Box<dyn Projector>> {
+        Ok(Box::new(crate::window::WindowProjector::open(monitor)?))
+    }
+    #[cfg(not(feature = "window"))]
+    pub fn window(monitor: usize) -> Result<Box<dyn Projector>> {
+        Err(DeviceError::NotBuilt { device: format!("window:{monitor}"), feature: "window" })
+    }
+
+    #[cfg(feature = "serial")]
+    pub fn serial(path: &std::path::Path, baud: u32) -> Result<Box<dyn IrLeds>> {
+        Ok(Box::new(crate::serial::SerialLeds::open(path, baud)?))
+    }
+    #[cfg(not(feature = "serial"))]
+    pub fn serial(path: &std::path::Path, _baud: u32) -> Result<Box<dyn IrLeds>> {
+        Err(DeviceError::NotBuilt { device: format!("serial:{}", path.display()), feature: "serial" })
     }
 }
 
 /// The size of the image-sink projector: the paper's projector (a 1366 x 768 panel).
 pub const DEFAULT_PROJECTOR_SIZE: (usize, usize) = (1366, 768);
-
-#[cfg(feature = "sim")]
-fn no_world(device: &str) -> DeviceError {
-    DeviceError::Open {
-        device: device.into(),
-        reason: "a simulated device needs the simulated rig".into(),
-        fix: "open it through devices::Devices::open(rig), which builds the simulated rig once".into(),
-    }
-}
 
 /// Every device a rig's `[devices]` names, opened; the `sim` ones share one simulated world
 /// (built only when one of them is `sim`).

@@ -306,6 +306,9 @@ fn expose(signal: impl Iterator<Item = f64>, seed: u64) -> Vec<u8> {
         .collect()
 }
 
+/// What an IR frame's radiance depends on: the LED levels and the script's event under way.
+type IrKey = (Vec<u8>, Option<usize>);
+
 /// The IR camera twin.
 pub struct SimIrCamera {
     worker: Worker,
@@ -332,7 +335,7 @@ impl SimIrCamera {
             }
             init(Ok((ir.camera.pinhole.width, ir.camera.pinhole.height)));
             // The last noise-free radiance, reused while neither the LEDs nor the hand change.
-            let mut cache: Option<((Vec<u8>, Option<usize>), Vec<f32>)> = None;
+            let mut cache: Option<(IrKey, Vec<f32>)> = None;
             while let Ok(req) = requests.recv() {
                 let t = req.seq as f64 / fps;
                 let event = script.events.iter().position(|e| e.start_s <= t && t < e.end_s);

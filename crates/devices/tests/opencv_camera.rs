@@ -2,6 +2,8 @@
 //! `VideoWriter` wrote, and a live GStreamer `videotestsrc` pipeline (when OpenCV has the
 //! GStreamer backend; `cargo xtask ci` requires it with SHADOWLESS_REQUIRE_GST=1).
 
+#![allow(clippy::unwrap_used)]
+
 use devices::{DeviceError, open_camera};
 use opencv::core::{CV_8UC3, Mat, Scalar, Size};
 use opencv::prelude::*;

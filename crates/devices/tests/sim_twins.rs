@@ -3,6 +3,8 @@
 //! where that bar lit, a scripted touch shows where its ground truth says, what the projector
 //! shows reaches the visible camera, and a render that outlasts the timeout is an error.
 
+#![allow(clippy::unwrap_used)]
+
 use std::time::Duration;
 
 use devices::sim::{Quality, SimConfig, World};
