@@ -95,18 +95,18 @@ pub fn open_leds(backend: &LedBackend, world: Option<&SimWorld>) -> Result<Box<d
                 Err(DeviceError::NotBuilt { device: "sim".into(), feature: "sim" })
             }
         }
-        LedBackend::Serial { path, baud } => {
-            #[cfg(feature = "serial")]
-            {
-                return Ok(Box::new(crate::serial::SerialLeds::open(path, *baud)?));
-            }
-            #[cfg(not(feature = "serial"))]
-            {
-                let _ = baud;
-                Err(DeviceError::NotBuilt { device: format!("serial:{}", path.display()), feature: "serial" })
-            }
-        }
+        LedBackend::Serial { path, baud } => serial_leds(path, *baud),
     }
+}
+
+#[cfg(feature = "serial")]
+fn serial_leds(path: &std::path::Path, baud: u32) -> Result<Box<dyn IrLeds>> {
+    Ok(Box::new(crate::serial::SerialLeds::open(path, baud)?))
+}
+
+#[cfg(not(feature = "serial"))]
+fn serial_leds(path: &std::path::Path, _baud: u32) -> Result<Box<dyn IrLeds>> {
+    Err(DeviceError::NotBuilt { device: format!("serial:{}", path.display()), feature: "serial" })
 }
 
 /// The size of the image-sink projector: the paper's projector (a 1366 x 768 panel).

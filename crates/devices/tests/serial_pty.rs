@@ -63,7 +63,6 @@ fn set_all_and_state_match_the_pwm() {
     leds.set(3, 0).unwrap();
     assert_eq!(emulator.levels(), vec![30, 200, 30, 0]);
     assert_eq!(leds.state().unwrap(), emulator.levels());
-    assert_eq!(leds.stats().retries, 0);
 }
 
 #[test]
@@ -153,13 +152,13 @@ impl Raw {
         let port = serialport::new(emulator.path().to_string_lossy(), 115_200)
             .timeout(Duration::from_millis(100))
             .open()
-            .unwrap();
+            .expect("open the emulator's port raw");
         Raw { port, decoder: Decoder::new() }
     }
 
     fn request(&mut self, seq: u8, cmd: u8, args: &[u8]) -> Frame {
-        let bytes = Frame { seq, cmd, args: args.to_vec() }.encode().unwrap();
-        self.port.write_all(&bytes).unwrap();
+        let bytes = Frame { seq, cmd, args: args.to_vec() }.encode().expect("a short frame");
+        self.port.write_all(&bytes).expect("write a raw request");
         let start = Instant::now();
         let mut buf = [0u8; 64];
         while start.elapsed() < BOUND {

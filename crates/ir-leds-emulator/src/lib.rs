@@ -1,7 +1,7 @@
 //! The IR LED board emulated on a pseudo-terminal, for tests and benches of the host driver
 //! (`devices::serial`) without the board.
 //!
-//! What: [`Emulator`] runs the firmware's real protocol core ([`core`], the C file the board
+//! What: [`Emulator`] runs the firmware's real protocol core ([`irl`], the C file the board
 //! runs, compiled by `build.rs`) on the master side of a pty in a thread, and publishes a stable
 //! symlink ([`Emulator::path`], in a temporary folder, like `/dev/serial/by-id/...`) to the
 //! slave side, which the driver opens as it would the board's USB serial port.
@@ -20,7 +20,7 @@
 //! assert_eq!(emulator.levels(), vec![0; 4]);
 //! ```
 
-pub mod core;
+pub mod irl;
 
 use std::io::{Read, Write};
 use std::path::{Path, PathBuf};
@@ -31,7 +31,7 @@ use std::time::{Duration, Instant};
 
 use serialport::{SerialPort, TTYPort};
 
-pub use crate::core::Core;
+pub use crate::irl::Core;
 
 /// What can go wrong setting the emulator up.
 #[derive(Debug, thiserror::Error)]
@@ -127,7 +127,7 @@ impl Emulator {
             commands: Some(tx),
             thread: Some(thread),
             link,
-            bars: bars.clamp(1, core::MAX_BARS),
+            bars: bars.clamp(1, irl::MAX_BARS),
             watchdog_ms,
             start,
             _dir: dir,
@@ -165,7 +165,7 @@ impl Emulator {
         lock(&self.state).faults.delay_next = Some(delay);
     }
 
-    /// Report protocol version `version` in HELLO (the real one is [`core::PROTOCOL_VERSION`]).
+    /// Report protocol version `version` in HELLO (the real one is [`irl::PROTOCOL_VERSION`]).
     pub fn set_version(&self, version: u8) {
         let mut state = lock(&self.state);
         state.faults.version = Some(version);

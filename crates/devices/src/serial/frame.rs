@@ -212,7 +212,7 @@ mod tests {
         for _ in 0..20_000 {
             x = x.wrapping_mul(1_103_515_245).wrapping_add(12345);
             let b = (x >> 16) as u8;
-            d.push(&[if b % 7 == 0 { START } else { b }]);
+            d.push(&[if b.is_multiple_of(7) { START } else { b }]);
             while d.next_frame().is_some() {}
         }
     }
