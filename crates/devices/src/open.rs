@@ -39,7 +39,10 @@ pub fn open_camera(backend: &CameraBackend, ir: bool, world: Option<&SimWorld>) 
             }
         }
         CameraBackend::File(path) if path.is_dir() => Ok(Box::new(crate::replay::ReplayCamera::open(path)?)),
-        CameraBackend::File(_) | CameraBackend::OpenCvIndex(_) | CameraBackend::OpenCvPath(_) | CameraBackend::Gst(_) => {
+        CameraBackend::File(_)
+        | CameraBackend::OpenCvIndex(_)
+        | CameraBackend::OpenCvPath(_)
+        | CameraBackend::Gst(_) => {
             #[cfg(feature = "opencv")]
             {
                 return Ok(Box::new(crate::opencv_camera::OpenCvCamera::open(backend)?));

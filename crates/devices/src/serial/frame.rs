@@ -16,9 +16,8 @@ pub const MAX_ARGS: usize = MAX_LEN - 2;
 
 /// CRC-8, polynomial 0x07, init 0x00, no reflection, no final xor (CRC-8/SMBUS).
 pub fn crc8(data: &[u8]) -> u8 {
-    data.iter().fold(0u8, |crc, &byte| {
-        (0..8).fold(crc ^ byte, |c, _| if c & 0x80 != 0 { (c << 1) ^ 0x07 } else { c << 1 })
-    })
+    data.iter()
+        .fold(0u8, |crc, &byte| (0..8).fold(crc ^ byte, |c, _| if c & 0x80 != 0 { (c << 1) ^ 0x07 } else { c << 1 }))
 }
 
 /// One frame's payload.
@@ -125,8 +124,7 @@ impl Decoder {
             }
             match candidate(&self.buf) {
                 Candidate::Valid(n) => {
-                    let frame =
-                        Frame { seq: self.buf[2], cmd: self.buf[3], args: self.buf[4..n - 1].to_vec() };
+                    let frame = Frame { seq: self.buf[2], cmd: self.buf[3], args: self.buf[4..n - 1].to_vec() };
                     self.buf.drain(..n);
                     return Some(frame);
                 }

@@ -286,7 +286,11 @@ impl Link {
             return Err(self.protocol(format!("HELLO ack has {} bytes of arguments, not 6", reply.args.len())));
         };
         if protocol != PROTOCOL_VERSION {
-            return Err(DeviceError::Version { device: self.device.clone(), found: protocol, expected: PROTOCOL_VERSION });
+            return Err(DeviceError::Version {
+                device: self.device.clone(),
+                found: protocol,
+                expected: PROTOCOL_VERSION,
+            });
         }
         if bars == 0 || usize::from(bars) > frame::MAX_ARGS {
             return Err(self.protocol(format!("the board says it drives {bars} bars")));
@@ -336,10 +340,9 @@ impl Link {
                     if reply.cmd == cmd::NAK {
                         return Err(self.nak(command, args, &reply.args));
                     }
-                    return Err(self.protocol(format!(
-                        "reply 0x{:02X} to request 0x{command:02X} (SEQ {seq})",
-                        reply.cmd
-                    )));
+                    return Err(
+                        self.protocol(format!("reply 0x{:02X} to request 0x{command:02X} (SEQ {seq})", reply.cmd))
+                    );
                 }
                 let now = Instant::now();
                 if now >= try_end {
@@ -354,7 +357,9 @@ impl Link {
                 match port.read(&mut buf) {
                     Ok(0) => return Err(self.gone("end of file (hung up)".into())),
                     Ok(n) => self.decoder.push(&buf[..n]),
-                    Err(e) if matches!(e.kind(), ErrorKind::TimedOut | ErrorKind::Interrupted | ErrorKind::WouldBlock) => {}
+                    Err(e)
+                        if matches!(e.kind(), ErrorKind::TimedOut | ErrorKind::Interrupted | ErrorKind::WouldBlock) => {
+                    }
                     Err(e) => return Err(self.gone(format!("reading failed: {e}"))),
                 }
             }
@@ -378,9 +383,10 @@ impl Link {
             Some(nak::UNKNOWN_CMD) => self.protocol(format!(
                 "the board does not know command 0x{command:02X}; flash the firmware from this release"
             )),
-            Some(nak::BAD_LEN) => {
-                self.protocol(format!("the board rejected the length of request 0x{command:02X} ({} arguments)", args.len()))
-            }
+            Some(nak::BAD_LEN) => self.protocol(format!(
+                "the board rejected the length of request 0x{command:02X} ({} arguments)",
+                args.len()
+            )),
             code => self.protocol(format!("NAK with code {code:?} to request 0x{command:02X}")),
         }
     }
