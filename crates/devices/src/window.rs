@@ -1,0 +1,772 @@
+//! The projector as a borderless fullscreen window on one monitor of an X11 display.
+//!
+//! What: [`WindowProjector::open`] connects to the X server named by `DISPLAY`, finds the
+//! monitors through RandR ([`list_monitors`]), and covers monitor `monitor` with a borderless
+//! window (`_NET_WM_STATE_FULLSCREEN`, no decorations, no cursor, `_NET_WM_BYPASS_COMPOSITOR`)
+//! placed at the monitor's position and size. [`Projector::show`] converts the RGB frame to the
+//! server's 32-bit pixels, sends it with core `PutImage` requests (in bands that fit the
+//! server's request limit), and waits for a round trip, so the time it returns is after the X
+//! server has the frame in the window.
+//!
+//! Why X11 through [`x11rb`] and not winit + softbuffer: winit 0.30 allows one event loop per
+//! process, ever (a second `EventLoop::build`, even after the first was dropped or failed, is
+//! `EventLoopError::RecreationAttempt`), so a projector could not be opened twice in one process
+//! (calibration then the live loop, a failed open then a retry, [`list_monitors`] then open).
+//! x11rb is pure Rust (no unsafe in our code), its connections are ordinary values that any
+//! thread may own, and one connection is one window.
+//!
+//! Threading: the connection lives on a dedicated thread ("shadowless-window") that owns the
+//! window, redraws it on `Expose`, and notices when it is closed; [`WindowProjector`] talks to it
+//! through channels and waits for each answer at most [`SHOW_TIMEOUT`] ([`OPEN_TIMEOUT`] for the
+//! open), so a frozen X server is a [`DeviceError::Timeout`] and a window the user or window
+//! manager closed, a dead thread or a broken connection is a [`DeviceError::Gone`]; never a hang.
+//! On drop it shows black, destroys the window and joins the thread.
+//!
+//! Vsync: none. Core `PutImage` writes into the window as the server processes it, with no
+//! synchronisation to the display's refresh, so a frame can tear (softbuffer, the usual
+//! alternative, does the same on X11: `PutImage` or MIT-SHM, no vsync). Under a compositor the
+//! frame appears at the compositor's next repaint; `_NET_WM_BYPASS_COMPOSITOR` asks it to
+//! unredirect the fullscreen window. The returned [`Instant`] is "the X server has it", not
+//! "light left the lens"; measure the rest with the camera.
+//!
+//! Assumptions: an X server or XWayland (on a Wayland desktop `DISPLAY` is normally set for
+//! XWayland; there is no native Wayland path); a TrueColor visual of depth 24 or 32 with 32 bits
+//! a pixel (every current server); monitors at a scale of 1 (the window is in device pixels); a
+//! window manager, where there is one, that honours `_NET_WM_STATE_FULLSCREEN` on map (without
+//! one, as under Xvfb, the window's position and size already cover the monitor). The setup
+//! requests of the open and [`list_monitors`] wait on the server like any X client; the open
+//! does so on the window thread, under [`OPEN_TIMEOUT`].
+
+use std::sync::mpsc::{self, Receiver, RecvTimeoutError, Sender};
+use std::thread::JoinHandle;
+use std::time::{Duration, Instant};
+
+use x11rb::connection::{Connection, RequestConnection};
+use x11rb::errors::{ConnectionError, ReplyError, ReplyOrIdError};
+use x11rb::properties::{WmSizeHints, WmSizeHintsSpecification};
+use x11rb::protocol::Event;
+use x11rb::protocol::randr::ConnectionExt as _;
+use x11rb::protocol::xproto::{
+    AtomEnum, BackingStore, ConnectionExt as _, CreateGCAux, CreateWindowAux, EventMask, ImageFormat, ImageOrder,
+    PropMode, Screen, VisualClass, WindowClass,
+};
+use x11rb::rust_connection::RustConnection;
+use x11rb::wrapper::ConnectionExt as _;
+
+use crate::{DeviceError, Projector, Result, RgbFrame, check_frame};
+
+/// How long [`Projector::show`] waits for the window thread to confirm a frame.
+pub const SHOW_TIMEOUT: Duration = Duration::from_secs(2);
+/// How long [`WindowProjector::open`] waits for the window to be created and mapped.
+pub const OPEN_TIMEOUT: Duration = Duration::from_secs(5);
+/// How often the idle window thread looks at the window's events (redraws, close).
+const EVENT_POLL: Duration = Duration::from_millis(20);
+
+/// One monitor of the display, as [`list_monitors`] reports it.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct MonitorInfo {
+    /// Its index, as [`WindowProjector::open`] and the rig file's `window:N` take it.
+    pub index: usize,
+    /// Its name (the RandR monitor name, e.g. `HDMI-1`; `screen` without RandR).
+    pub name: String,
+    /// Whether it is the primary monitor.
+    pub primary: bool,
+    /// Its left edge on the X screen (pixels).
+    pub x: i32,
+    /// Its top edge on the X screen (pixels).
+    pub y: i32,
+    /// Pixels across.
+    pub width: usize,
+    /// Pixels down.
+    pub height: usize,
+    /// Its refresh rate (Hz), where RandR gives the mode.
+    pub refresh_hz: Option<f64>,
+}
+
+impl std::fmt::Display for MonitorInfo {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{}: {} {} x {} at +{}+{}", self.index, self.name, self.width, self.height, self.x, self.y)?;
+        if let Some(hz) = self.refresh_hz {
+            write!(f, " {hz:.2} Hz")?;
+        }
+        if self.primary {
+            write!(f, " (primary)")?;
+        }
+        Ok(())
+    }
+}
+
+/// The monitors of the X display named by `DISPLAY`, in the order RandR lists them (the
+/// primary first); the whole screen as one monitor where the server has no RandR 1.5.
+pub fn list_monitors() -> Result<Vec<MonitorInfo>> {
+    list_monitors_on(None)
+}
+
+/// The monitors of X display `display` (`None`: the one `DISPLAY` names), as [`list_monitors`].
+pub fn list_monitors_on(display: Option<&str>) -> Result<Vec<MonitorInfo>> {
+    let device = "window";
+    let (conn, screen_num, _) = connect(device, display)?;
+    let screen = screen_of(&conn, screen_num, device)?;
+    monitors(&conn, &screen).map_err(|e| broken(device, &e.to_string()))
+}
+
+/// A projector that is a borderless fullscreen window on one monitor.
+pub struct WindowProjector {
+    name: String,
+    describe: String,
+    monitor: MonitorInfo,
+    lsb_first: bool,
+    to_window: Sender<Command>,
+    from_window: Receiver<Reply>,
+    /// A pixel buffer to fill for the next frame (the window thread hands the previous one back).
+    spare: Vec<u8>,
+    /// The number of the last frame sent.
+    seq: u64,
+    /// Why the window is gone, once it is.
+    gone: Option<String>,
+    thread: Option<JoinHandle<()>>,
+}
+
+impl WindowProjector {
+    /// Open a borderless fullscreen window on monitor `monitor` (0 = the first of
+    /// [`list_monitors`]). Errors: no display or no connection ([`DeviceError::Open`], saying what
+    /// to try), an index that does not exist ([`DeviceError::InvalidValue`], listing the monitors
+    /// found), a window that does not appear within [`OPEN_TIMEOUT`] ([`DeviceError::Timeout`]).
+    pub fn open(monitor: usize) -> Result<WindowProjector> {
+        WindowProjector::open_on(None, monitor)
+    }
+
+    /// [`WindowProjector::open`] on X display `display` (e.g. `":0"`; `None`: the one `DISPLAY`
+    /// names), for callers that pick the display themselves (tests under their own Xvfb, a rig
+    /// whose projector is another X screen).
+    pub fn open_on(display: Option<&str>, monitor: usize) -> Result<WindowProjector> {
+        let display = display.map(str::to_owned);
+        let name = format!("window:{monitor}");
+        let (to_window, commands) = mpsc::channel();
+        let (replies, from_window) = mpsc::channel();
+        let (opened_tx, opened) = mpsc::channel();
+        let thread_name = name.clone();
+        let thread = std::thread::Builder::new()
+            .name("shadowless-window".into())
+            .spawn(move || match Window::create(&thread_name, display.as_deref(), monitor) {
+                Ok(window) => {
+                    let info = (window.monitor.clone(), window.lsb_first, window.display.clone());
+                    if opened_tx.send(Ok(info)).is_ok() {
+                        window.run(&commands, &replies);
+                    }
+                }
+                Err(e) => {
+                    let _ = opened_tx.send(Err(e));
+                }
+            })
+            .map_err(|e| DeviceError::Open {
+                device: name.clone(),
+                reason: format!("cannot start the window thread: {e}"),
+                fix: "the system is out of threads or memory; close other programs".into(),
+            })?;
+        let (monitor_info, lsb_first, display) = match opened.recv_timeout(OPEN_TIMEOUT) {
+            Ok(Ok(info)) => info,
+            Ok(Err(e)) => {
+                let _ = thread.join();
+                return Err(e);
+            }
+            Err(RecvTimeoutError::Timeout) => {
+                // The thread is left to finish on its own: joining it could hang.
+                return Err(DeviceError::Timeout {
+                    device: name,
+                    action: "creating and mapping the window".into(),
+                    waited_ms: millis(OPEN_TIMEOUT),
+                    fix: "the X server or window manager does not answer; check the display session".into(),
+                });
+            }
+            Err(RecvTimeoutError::Disconnected) => {
+                let _ = thread.join();
+                return Err(DeviceError::Open {
+                    device: name,
+                    reason: "the window thread ended while opening".into(),
+                    fix: "run again; report it if it repeats".into(),
+                });
+            }
+        };
+        let describe = format!(
+            "{name} (borderless fullscreen X11 window on {monitor_info}, display {display}, no vsync)"
+        );
+        Ok(WindowProjector {
+            name,
+            describe,
+            monitor: monitor_info,
+            lsb_first,
+            to_window,
+            from_window,
+            spare: Vec::new(),
+            seq: 0,
+            gone: None,
+            thread: Some(thread),
+        })
+    }
+
+    /// The monitor it covers.
+    pub fn monitor(&self) -> &MonitorInfo {
+        &self.monitor
+    }
+
+    fn gone_error(&self, reason: &str) -> DeviceError {
+        DeviceError::Gone {
+            device: self.name.clone(),
+            reason: reason.into(),
+            fix: "open the projector again (the window was closed or the display went away)".into(),
+        }
+    }
+
+    /// Fills the spare buffer with `frame` in the server's pixel layout.
+    fn convert(&mut self, frame: &RgbFrame) -> Vec<u8> {
+        let mut pixels = std::mem::take(&mut self.spare);
+        pixels.resize(4 * frame.width * frame.height, 0);
+        let lsb_first = self.lsb_first;
+        for (out, rgb) in pixels.chunks_exact_mut(4).zip(frame.rgb.chunks_exact(3)) {
+            // A 0x00RRGGBB pixel in the server's byte order.
+            if lsb_first {
+                out.copy_from_slice(&[rgb[2], rgb[1], rgb[0], 0]);
+            } else {
+                out.copy_from_slice(&[0, rgb[0], rgb[1], rgb[2]]);
+            }
+        }
+        pixels
+    }
+}
+
+impl Projector for WindowProjector {
+    fn describe(&self) -> String {
+        self.describe.clone()
+    }
+
+    fn size(&self) -> (usize, usize) {
+        (self.monitor.width, self.monitor.height)
+    }
+
+    fn show(&mut self, frame: &RgbFrame) -> Result<Instant> {
+        check_frame(&self.name, self.size(), frame)?;
+        if let Some(reason) = &self.gone {
+            return Err(self.gone_error(reason));
+        }
+        let pixels = self.convert(frame);
+        self.seq += 1;
+        let seq = self.seq;
+        if self.to_window.send(Command::Show { seq, pixels }).is_err() {
+            self.gone = Some("the window thread has ended".into());
+            return Err(self.gone_error("the window thread has ended"));
+        }
+        let deadline = Instant::now() + SHOW_TIMEOUT;
+        loop {
+            let left = deadline.saturating_duration_since(Instant::now());
+            match self.from_window.recv_timeout(left) {
+                // A late answer to a frame that timed out: keep its buffer, wait on.
+                Ok(Reply::Shown { seq: s, spare, .. }) if s != seq => self.spare = spare,
+                Ok(Reply::Shown { at, spare, .. }) => {
+                    self.spare = spare;
+                    return Ok(at);
+                }
+                Ok(Reply::Gone { reason, spare }) => {
+                    self.spare = spare;
+                    let error = self.gone_error(&reason);
+                    self.gone = Some(reason);
+                    return Err(error);
+                }
+                Err(RecvTimeoutError::Timeout) => {
+                    return Err(DeviceError::Timeout {
+                        device: self.name.clone(),
+                        action: "showing a frame".into(),
+                        waited_ms: millis(SHOW_TIMEOUT),
+                        fix: "the X server did not confirm the frame; is it stopped or overloaded?".into(),
+                    });
+                }
+                Ok(Reply::Closed) | Err(RecvTimeoutError::Disconnected) => {
+                    self.gone = Some("the window thread has ended".into());
+                    return Err(self.gone_error("the window thread has ended"));
+                }
+            }
+        }
+    }
+}
+
+impl Drop for WindowProjector {
+    fn drop(&mut self) {
+        // Black on drop, as every projector; a failure here has nowhere to go.
+        let _ = self.black();
+        if self.to_window.send(Command::Close).is_err() {
+            if let Some(thread) = self.thread.take() {
+                let _ = thread.join();
+            }
+            return;
+        }
+        let deadline = Instant::now() + SHOW_TIMEOUT;
+        loop {
+            let left = deadline.saturating_duration_since(Instant::now());
+            match self.from_window.recv_timeout(left) {
+                Ok(Reply::Closed) | Err(RecvTimeoutError::Disconnected) => {
+                    if let Some(thread) = self.thread.take() {
+                        let _ = thread.join();
+                    }
+                    return;
+                }
+                Ok(_) => {}
+                // A stuck thread is left behind rather than joined: joining could hang.
+                Err(RecvTimeoutError::Timeout) => return,
+            }
+        }
+    }
+}
+
+/// What the projector asks the window thread.
+enum Command {
+    /// Put these pixels (the server's layout, the monitor's size) into the window.
+    Show { seq: u64, pixels: Vec<u8> },
+    /// Destroy the window and end.
+    Close,
+}
+
+/// What the window thread answers.
+enum Reply {
+    /// Frame `seq` is in the window; `spare` is a buffer to reuse.
+    Shown { seq: u64, at: Instant, spare: Vec<u8> },
+    /// The window is gone; `spare` is the frame's buffer.
+    Gone { reason: String, spare: Vec<u8> },
+    /// The window is destroyed; the thread ends.
+    Closed,
+}
+
+/// The window, owned by the window thread.
+struct Window {
+    conn: RustConnection,
+    window: u32,
+    gc: u32,
+    cursor: u32,
+    depth: u8,
+    monitor: MonitorInfo,
+    display: String,
+    lsb_first: bool,
+    wm_protocols: u32,
+    wm_delete_window: u32,
+    /// Rows a `PutImage` request may carry.
+    band_rows: usize,
+    /// The frame in the window (for redraws), once there is one.
+    current: Option<Vec<u8>>,
+    gone: Option<String>,
+}
+
+impl Window {
+    /// Connects, finds the monitor and maps a window over it.
+    fn create(device: &str, display: Option<&str>, monitor: usize) -> Result<Window> {
+        let (conn, screen_num, display) = connect(device, display)?;
+        let screen = screen_of(&conn, screen_num, device)?;
+        let broken_ = |e: &dyn std::fmt::Display| broken(device, &e.to_string());
+        let found = monitors(&conn, &screen).map_err(|e| broken_(&e))?;
+        let Some(info) = found.get(monitor).cloned() else {
+            let list = found.iter().map(ToString::to_string).collect::<Vec<_>>().join("; ");
+            return Err(DeviceError::InvalidValue {
+                device: device.into(),
+                field: "monitor".into(),
+                value: monitor.to_string(),
+                fix: format!("display {display} has {} monitor(s): {list}", found.len()),
+            });
+        };
+        let (depth, lsb_first) = pixel_format(&conn, &screen, device)?;
+        let ids = create_window(&conn, &screen, &info).map_err(|e| broken_(&e))?;
+        let mut window = Window {
+            conn,
+            window: ids.window,
+            gc: ids.gc,
+            cursor: ids.cursor,
+            depth,
+            monitor: info,
+            display,
+            lsb_first,
+            wm_protocols: ids.wm_protocols,
+            wm_delete_window: ids.wm_delete_window,
+            band_rows: ids.band_rows,
+            current: None,
+            gone: None,
+        };
+        window.wait_mapped(device)?;
+        Ok(window)
+    }
+
+    /// Waits (under [`OPEN_TIMEOUT`]) until the window is mapped, so that the first frame is not
+    /// drawn into a window that is not on screen yet.
+    fn wait_mapped(&mut self, device: &str) -> Result<()> {
+        let deadline = Instant::now() + OPEN_TIMEOUT;
+        loop {
+            let event = self.conn.poll_for_event().map_err(|e| broken(device, &e.to_string()))?;
+            match event {
+                Some(Event::MapNotify(e)) if e.window == self.window => return Ok(()),
+                Some(_) => {}
+                None if Instant::now() >= deadline => {
+                    return Err(DeviceError::Timeout {
+                        device: device.into(),
+                        action: "waiting for the window to be mapped".into(),
+                        waited_ms: millis(OPEN_TIMEOUT),
+                        fix: "the window manager did not show the window; check the display session".into(),
+                    });
+                }
+                None => std::thread::sleep(Duration::from_millis(2)),
+            }
+        }
+    }
+
+    /// Serves the projector until it closes, the channel ends or the window is closed for good.
+    fn run(mut self, commands: &Receiver<Command>, replies: &Sender<Reply>) {
+        loop {
+            match commands.recv_timeout(EVENT_POLL) {
+                Ok(Command::Show { seq, pixels }) => {
+                    let reply = self.show(seq, pixels);
+                    if replies.send(reply).is_err() {
+                        break;
+                    }
+                }
+                Ok(Command::Close) => {
+                    self.close();
+                    let _ = replies.send(Reply::Closed);
+                    return;
+                }
+                Err(RecvTimeoutError::Timeout) => self.events(),
+                Err(RecvTimeoutError::Disconnected) => break,
+            }
+        }
+        self.close();
+    }
+
+    /// Puts `pixels` into the window and waits until the server has them.
+    fn show(&mut self, seq: u64, pixels: Vec<u8>) -> Reply {
+        self.events();
+        if let Some(reason) = &self.gone {
+            return Reply::Gone { reason: reason.clone(), spare: pixels };
+        }
+        let result = self.put(&pixels).and_then(|()| {
+            // A round trip: once its reply is here, the server has processed the frame.
+            self.conn.get_input_focus()?.reply()?;
+            Ok(())
+        });
+        match result {
+            Ok(()) => {
+                let at = Instant::now();
+                let spare = self.current.replace(pixels).unwrap_or_default();
+                Reply::Shown { seq, at, spare }
+            }
+            Err(e) => {
+                let reason = format!("the X connection broke: {e}");
+                self.gone = Some(reason.clone());
+                Reply::Gone { reason, spare: pixels }
+            }
+        }
+    }
+
+    /// Sends `pixels` as `PutImage` requests, in bands of rows that fit the request limit.
+    fn put(&self, pixels: &[u8]) -> std::result::Result<(), ReplyError> {
+        let (w, h) = (self.monitor.width, self.monitor.height);
+        let mut row = 0;
+        while row < h {
+            let rows = self.band_rows.min(h - row);
+            let band = &pixels[4 * w * row..4 * w * (row + rows)];
+            self.conn.put_image(
+                ImageFormat::Z_PIXMAP,
+                self.window,
+                self.gc,
+                to_u16(w),
+                to_u16(rows),
+                0,
+                to_i16(row as i32),
+                0,
+                self.depth,
+                band,
+            )?;
+            row += rows;
+        }
+        Ok(())
+    }
+
+    /// Handles what happened to the window: redraws after an expose, notes a close.
+    fn events(&mut self) {
+        if self.gone.is_some() {
+            return;
+        }
+        loop {
+            match self.conn.poll_for_event() {
+                Ok(None) => break,
+                Ok(Some(Event::Expose(e))) if e.count == 0 => {
+                    if let Some(pixels) = self.current.take() {
+                        let redrawn = self.put(&pixels);
+                        self.current = Some(pixels);
+                        if let Err(e) = redrawn {
+                            self.gone = Some(format!("the X connection broke: {e}"));
+                            return;
+                        }
+                    }
+                }
+                Ok(Some(Event::ClientMessage(m)))
+                    if m.type_ == self.wm_protocols && m.data.as_data32()[0] == self.wm_delete_window =>
+                {
+                    self.gone = Some("the window was closed (by the user or the window manager)".into());
+                    let _ = self.conn.destroy_window(self.window);
+                    let _ = self.conn.flush();
+                    return;
+                }
+                Ok(Some(Event::DestroyNotify(e))) if e.window == self.window => {
+                    self.gone = Some("the window was destroyed".into());
+                    return;
+                }
+                Ok(Some(Event::Error(e))) => {
+                    self.gone = Some(format!("the X server refused a request: {e:?}"));
+                    return;
+                }
+                Ok(Some(_)) => {}
+                Err(e) => {
+                    self.gone = Some(format!("the X connection broke: {e}"));
+                    return;
+                }
+            }
+        }
+    }
+
+    /// Destroys the window and frees what it used; errors have nowhere to go.
+    fn close(&mut self) {
+        if self.gone.is_none() {
+            let _ = self.conn.destroy_window(self.window);
+        }
+        let _ = self.conn.free_gc(self.gc);
+        let _ = self.conn.free_cursor(self.cursor);
+        if let Ok(cookie) = self.conn.get_input_focus() {
+            let _ = cookie.reply();
+        }
+    }
+}
+
+/// The X ids and atoms of a new window.
+struct WindowIds {
+    window: u32,
+    gc: u32,
+    cursor: u32,
+    wm_protocols: u32,
+    wm_delete_window: u32,
+    band_rows: usize,
+}
+
+/// Creates and maps the borderless fullscreen window over `info`, with an invisible cursor.
+fn create_window(conn: &RustConnection, screen: &Screen, info: &MonitorInfo) -> std::result::Result<WindowIds, ReplyOrIdError> {
+    let atom = |name: &str| -> std::result::Result<u32, ReplyError> {
+        Ok(conn.intern_atom(false, name.as_bytes())?.reply()?.atom)
+    };
+    let wm_protocols = atom("WM_PROTOCOLS")?;
+    let wm_delete_window = atom("WM_DELETE_WINDOW")?;
+    let net_wm_state = atom("_NET_WM_STATE")?;
+    let fullscreen = atom("_NET_WM_STATE_FULLSCREEN")?;
+    let bypass = atom("_NET_WM_BYPASS_COMPOSITOR")?;
+    let motif_hints = atom("_MOTIF_WM_HINTS")?;
+    let net_wm_name = atom("_NET_WM_NAME")?;
+    let utf8 = atom("UTF8_STRING")?;
+
+    // An invisible cursor: a 1 x 1 cursor whose mask is empty.
+    let pixmap = conn.generate_id()?;
+    conn.create_pixmap(1, pixmap, screen.root, 1, 1)?;
+    let cursor = conn.generate_id()?;
+    conn.create_cursor(cursor, pixmap, pixmap, 0, 0, 0, 0, 0, 0, 0, 0)?;
+    conn.free_pixmap(pixmap)?;
+
+    let (w, h) = (to_u16(info.width), to_u16(info.height));
+    let window = conn.generate_id()?;
+    let aux = CreateWindowAux::new()
+        .background_pixel(screen.black_pixel)
+        .backing_store(BackingStore::WHEN_MAPPED)
+        .cursor(cursor)
+        .event_mask(EventMask::STRUCTURE_NOTIFY | EventMask::EXPOSURE);
+    conn.create_window(
+        x11rb::COPY_DEPTH_FROM_PARENT,
+        window,
+        screen.root,
+        to_i16(info.x),
+        to_i16(info.y),
+        w,
+        h,
+        0,
+        WindowClass::INPUT_OUTPUT,
+        x11rb::COPY_FROM_PARENT,
+        &aux,
+    )?;
+    let title = b"shadowless projector";
+    conn.change_property8(PropMode::REPLACE, window, AtomEnum::WM_NAME, AtomEnum::STRING, title)?;
+    conn.change_property8(PropMode::REPLACE, window, net_wm_name, utf8, title)?;
+    conn.change_property32(PropMode::REPLACE, window, wm_protocols, AtomEnum::ATOM, &[wm_delete_window])?;
+    conn.change_property32(PropMode::REPLACE, window, net_wm_state, AtomEnum::ATOM, &[fullscreen])?;
+    conn.change_property32(PropMode::REPLACE, window, bypass, AtomEnum::CARDINAL, &[1])?;
+    // Motif hints: flags = "decorations given", decorations = none.
+    conn.change_property32(PropMode::REPLACE, window, motif_hints, motif_hints, &[2, 0, 0, 0, 0])?;
+    let hints = WmSizeHints {
+        position: Some((WmSizeHintsSpecification::UserSpecified, info.x, info.y)),
+        size: Some((WmSizeHintsSpecification::UserSpecified, i32::from(w), i32::from(h))),
+        ..WmSizeHints::default()
+    };
+    hints.set_normal_hints(conn, window)?;
+    let gc = conn.generate_id()?;
+    conn.create_gc(gc, window, &CreateGCAux::new().graphics_exposures(0))?;
+    conn.map_window(window)?;
+    conn.flush()?;
+    // Rows a request may carry: 24 bytes of header, then the pixels.
+    let row_bytes = 4 * info.width.max(1);
+    let band_rows = (conn.maximum_request_bytes().saturating_sub(24) / row_bytes).clamp(1, info.height.max(1));
+    Ok(WindowIds { window, gc, cursor, wm_protocols, wm_delete_window, band_rows })
+}
+
+/// Connects to `display` (`None`: the one `DISPLAY` names); returns the connection, the screen
+/// number and the display's name.
+fn connect(device: &str, display: Option<&str>) -> Result<(RustConnection, usize, String)> {
+    let display = display.map_or_else(|| std::env::var("DISPLAY").unwrap_or_default(), str::to_owned);
+    if display.is_empty() {
+        let wayland = std::env::var_os("WAYLAND_DISPLAY").is_some_and(|w| !w.is_empty());
+        return Err(DeviceError::Open {
+            device: device.into(),
+            reason: if wayland {
+                "WAYLAND_DISPLAY is set but DISPLAY is not: this projector is an X11 window and needs XWayland".into()
+            } else {
+                "no display: neither DISPLAY nor WAYLAND_DISPLAY is set".into()
+            },
+            fix: "run it inside the projector's desktop session or set DISPLAY (e.g. DISPLAY=:0, the X server or \
+                  XWayland there); without a screen start Xvfb (Xvfb :99 & then DISPLAY=:99) or use the `images:` \
+                  projector"
+                .into(),
+        });
+    }
+    let (conn, screen) = x11rb::connect(Some(&display)).map_err(|e| DeviceError::Open {
+        device: device.into(),
+        reason: format!("cannot connect to the X display {display:?}: {e}"),
+        fix: "check that the X server (or XWayland, or Xvfb) runs on that display and that this user may use it \
+              (XAUTHORITY, xhost)"
+            .into(),
+    })?;
+    Ok((conn, screen, display))
+}
+
+/// The connection's screen `n`.
+fn screen_of(conn: &RustConnection, n: usize, device: &str) -> Result<Screen> {
+    conn.setup().roots.get(n).cloned().ok_or_else(|| DeviceError::Open {
+        device: device.into(),
+        reason: format!("the display has no screen {n}"),
+        fix: "set DISPLAY to an existing screen (e.g. :0 or :0.0)".into(),
+    })
+}
+
+/// The screen's monitors from RandR 1.5; the screen as one monitor without it.
+fn monitors(conn: &RustConnection, screen: &Screen) -> std::result::Result<Vec<MonitorInfo>, ConnectionError> {
+    let whole = || {
+        vec![MonitorInfo {
+            index: 0,
+            name: "screen".into(),
+            primary: true,
+            x: 0,
+            y: 0,
+            width: usize::from(screen.width_in_pixels),
+            height: usize::from(screen.height_in_pixels),
+            refresh_hz: None,
+        }]
+    };
+    let version = match conn.randr_query_version(1, 6) {
+        Ok(cookie) => cookie.reply().ok(),
+        Err(ConnectionError::UnsupportedExtension) => None,
+        Err(e) => return Err(e),
+    };
+    if !version.is_some_and(|v| (v.major_version, v.minor_version) >= (1, 5)) {
+        return Ok(whole());
+    }
+    let Ok(reply) = conn.randr_get_monitors(screen.root, true)?.reply() else {
+        return Ok(whole());
+    };
+    if reply.monitors.is_empty() {
+        return Ok(whole());
+    }
+    let resources = conn.randr_get_screen_resources_current(screen.root)?.reply().ok();
+    let mut found = Vec::with_capacity(reply.monitors.len());
+    for (index, m) in reply.monitors.iter().enumerate() {
+        let name = match conn.get_atom_name(m.name)?.reply() {
+            Ok(n) => String::from_utf8_lossy(&n.name).into_owned(),
+            Err(_) => format!("monitor-{index}"),
+        };
+        let refresh_hz = match (&resources, m.outputs.first()) {
+            (Some(res), Some(&output)) => refresh_of(conn, res, output)?,
+            _ => None,
+        };
+        found.push(MonitorInfo {
+            index,
+            name,
+            primary: m.primary,
+            x: i32::from(m.x),
+            y: i32::from(m.y),
+            width: usize::from(m.width),
+            height: usize::from(m.height),
+            refresh_hz,
+        });
+    }
+    Ok(found)
+}
+
+/// The refresh rate of the mode that drives `output`, where there is one.
+fn refresh_of(
+    conn: &RustConnection,
+    resources: &x11rb::protocol::randr::GetScreenResourcesCurrentReply,
+    output: u32,
+) -> std::result::Result<Option<f64>, ConnectionError> {
+    let ts = resources.config_timestamp;
+    let Ok(out) = conn.randr_get_output_info(output, ts)?.reply() else { return Ok(None) };
+    if out.crtc == x11rb::NONE {
+        return Ok(None);
+    }
+    let Ok(crtc) = conn.randr_get_crtc_info(out.crtc, ts)?.reply() else { return Ok(None) };
+    Ok(resources.modes.iter().find(|m| m.id == crtc.mode).and_then(|m| {
+        let dots = f64::from(m.htotal) * f64::from(m.vtotal);
+        (dots > 0.0).then(|| f64::from(m.dot_clock) / dots)
+    }))
+}
+
+/// The root visual's depth and byte order, if it is 8-bit-a-channel TrueColor in 32-bit pixels.
+fn pixel_format(conn: &RustConnection, screen: &Screen, device: &str) -> Result<(u8, bool)> {
+    let setup = conn.setup();
+    let depth = screen.root_depth;
+    let visual = screen
+        .allowed_depths
+        .iter()
+        .flat_map(|d| d.visuals.iter())
+        .find(|v| v.visual_id == screen.root_visual);
+    let bpp = setup.pixmap_formats.iter().find(|f| f.depth == depth).map(|f| f.bits_per_pixel);
+    let ok = visual.is_some_and(|v| {
+        v.class == VisualClass::TRUE_COLOR && (v.red_mask, v.green_mask, v.blue_mask) == (0xff_0000, 0xff00, 0xff)
+    }) && bpp == Some(32);
+    if !ok {
+        return Err(DeviceError::Open {
+            device: device.into(),
+            reason: format!(
+                "the screen's pixels are not 8-bit RGB TrueColor in 32 bits (depth {depth}, {} bits a pixel)",
+                bpp.map_or_else(|| "?".into(), |b| b.to_string())
+            ),
+            fix: "run the X server at 24-bit colour (e.g. Xvfb -screen 0 1366x768x24)".into(),
+        });
+    }
+    Ok((depth, setup.image_byte_order == ImageOrder::LSB_FIRST))
+}
+
+/// An X connection that failed while talking to the server.
+fn broken(device: &str, what: &str) -> DeviceError {
+    DeviceError::Gone {
+        device: device.into(),
+        reason: format!("the X connection failed: {what}"),
+        fix: "check the X server on DISPLAY".into(),
+    }
+}
+
+fn to_u16(n: usize) -> u16 {
+    u16::try_from(n).unwrap_or(u16::MAX)
+}
+
+fn to_i16(n: i32) -> i16 {
+    i16::try_from(n).unwrap_or(i16::MAX)
+}
+
+fn millis(d: Duration) -> u64 {
+    u64::try_from(d.as_millis()).unwrap_or(u64::MAX)
+}
