@@ -14,6 +14,7 @@ use devices::window::{WindowProjector, list_monitors_on};
 use devices::{DeviceError, Projector, RgbFrame};
 use x11rb::connection::Connection;
 use x11rb::protocol::xproto::{ConnectionExt as _, ImageFormat};
+use x11rb::wrapper::ConnectionExt as _;
 
 const W: usize = 1366;
 const H: usize = 768;
@@ -32,7 +33,7 @@ impl Xvfb {
                 continue;
             }
             let child = Command::new("Xvfb")
-                .args([&format!(":{n}"), "-screen", "0", &format!("{W}x{H}x24"), "-nolisten", "tcp"])
+                .args([&format!(":{n}"), "-screen", "0", &format!("{W}x{H}x24"), "-nolisten", "tcp", "-noreset"])
                 .stdin(Stdio::null())
                 .stdout(Stdio::null())
                 .stderr(Stdio::null())
@@ -146,8 +147,8 @@ fn window_projector_under_xvfb() {
     projector.show(&frame).expect("show after the refusal");
     assert_screen(&display, &frame, "pattern after a refusal");
 
-    // Black on drop, and the window is gone (the root is black again: Xvfb's root is black
-    // only where the window painted it, so check the window is destroyed too).
+    // Drop: black, then the window is destroyed. (Xvfb's root is black too, so the read-back
+    // cannot tell the two apart; the window tree shows the window is gone.)
     drop(projector);
     assert_screen(&display, &RgbFrame::uniform(W, H, [0, 0, 0]), "after drop");
     let (conn, screen) = x11rb::connect(Some(&display)).unwrap();
