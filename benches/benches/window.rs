@@ -40,7 +40,9 @@ fn xvfb() -> Option<Xvfb> {
             if server.0.try_wait().ok().flatten().is_some() {
                 break;
             }
-            if Path::new(&format!("/tmp/.X11-unix/X{n}")).exists() && devices::window::list_monitors_on(Some(&server.1)).is_ok() {
+            if Path::new(&format!("/tmp/.X11-unix/X{n}")).exists()
+                && devices::window::list_monitors_on(Some(&server.1)).is_ok()
+            {
                 return Some(server);
             }
             std::thread::sleep(Duration::from_millis(20));

@@ -72,6 +72,7 @@ pub fn open_projector(backend: &ProjectorBackend, world: Option<&SimWorld>) -> R
         ProjectorBackend::Window(monitor) => {
             #[cfg(feature = "window")]
             {
+                #[allow(clippy::needless_return, reason = "without the feature, the arm below follows")]
                 return Ok(Box::new(crate::window::WindowProjector::open(*monitor)?));
             }
             #[cfg(not(feature = "window"))]

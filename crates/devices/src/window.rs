@@ -188,9 +188,8 @@ impl WindowProjector {
                 });
             }
         };
-        let describe = format!(
-            "{name} (borderless fullscreen X11 window on {monitor_info}, display {display}, no vsync)"
-        );
+        let describe =
+            format!("{name} (borderless fullscreen X11 window on {monitor_info}, display {display}, no vsync)");
         Ok(WindowProjector {
             name,
             describe,
@@ -551,7 +550,11 @@ struct WindowIds {
 }
 
 /// Creates and maps the borderless fullscreen window over `info`, with an invisible cursor.
-fn create_window(conn: &RustConnection, screen: &Screen, info: &MonitorInfo) -> std::result::Result<WindowIds, ReplyOrIdError> {
+fn create_window(
+    conn: &RustConnection,
+    screen: &Screen,
+    info: &MonitorInfo,
+) -> std::result::Result<WindowIds, ReplyOrIdError> {
     let atom = |name: &str| -> std::result::Result<u32, ReplyError> {
         Ok(conn.intern_atom(false, name.as_bytes())?.reply()?.atom)
     };
@@ -672,7 +675,7 @@ fn monitors(conn: &RustConnection, screen: &Screen) -> std::result::Result<Vec<M
         Err(ConnectionError::UnsupportedExtension) => None,
         Err(e) => return Err(e),
     };
-    if !version.is_some_and(|v| (v.major_version, v.minor_version) >= (1, 5)) {
+    if version.is_none_or(|v| (v.major_version, v.minor_version) < (1, 5)) {
         return Ok(whole());
     }
     let Ok(reply) = conn.randr_get_monitors(screen.root, true)?.reply() else {
@@ -728,11 +731,8 @@ fn refresh_of(
 fn pixel_format(conn: &RustConnection, screen: &Screen, device: &str) -> Result<(u8, bool)> {
     let setup = conn.setup();
     let depth = screen.root_depth;
-    let visual = screen
-        .allowed_depths
-        .iter()
-        .flat_map(|d| d.visuals.iter())
-        .find(|v| v.visual_id == screen.root_visual);
+    let visual =
+        screen.allowed_depths.iter().flat_map(|d| d.visuals.iter()).find(|v| v.visual_id == screen.root_visual);
     let bpp = setup.pixmap_formats.iter().find(|f| f.depth == depth).map(|f| f.bits_per_pixel);
     let ok = visual.is_some_and(|v| {
         v.class == VisualClass::TRUE_COLOR && (v.red_mask, v.green_mask, v.blue_mask) == (0xff_0000, 0xff00, 0xff)

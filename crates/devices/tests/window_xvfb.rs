@@ -77,7 +77,11 @@ fn screen_rgb(display: &str) -> Vec<u8> {
     let (conn, screen) = x11rb::connect(Some(display)).expect("connect to read back");
     let root = conn.setup().roots[screen].root;
     let lsb = conn.setup().image_byte_order == x11rb::protocol::xproto::ImageOrder::LSB_FIRST;
-    let image = conn.get_image(ImageFormat::Z_PIXMAP, root, 0, 0, W as u16, H as u16, !0).unwrap().reply().unwrap();
+    let image = conn
+        .get_image(ImageFormat::Z_PIXMAP, root, 0, 0, W as u16, H as u16, !0)
+        .expect("send GetImage")
+        .reply()
+        .expect("GetImage reply");
     assert_eq!(image.data.len(), 4 * W * H, "32-bit pixels expected");
     image.data.chunks_exact(4).flat_map(|p| if lsb { [p[2], p[1], p[0]] } else { [p[1], p[2], p[3]] }).collect()
 }
@@ -151,9 +155,12 @@ fn window_projector_under_xvfb() {
     // cannot tell the two apart; the window tree shows the window is gone.)
     drop(projector);
     assert_screen(&display, &RgbFrame::uniform(W, H, [0, 0, 0]), "after drop");
-    let (conn, screen) = x11rb::connect(Some(&display)).unwrap();
+    let (conn, screen) = x11rb::connect(Some(&display)).expect("connect");
     let root = conn.setup().roots[screen].root;
-    assert!(conn.query_tree(root).unwrap().reply().unwrap().children.is_empty(), "the window was not destroyed");
+    assert!(
+        conn.query_tree(root).expect("QueryTree").reply().expect("QueryTree reply").children.is_empty(),
+        "the window was not destroyed"
+    );
 
     // Reopening in the same process works (one connection per window, no global event loop).
     let mut again = WindowProjector::open_on(Some(&display), 0).expect("reopen");
@@ -161,10 +168,10 @@ fn window_projector_under_xvfb() {
     assert_screen(&display, &frame2, "after reopen");
 
     // A window someone else destroys is Gone, not a hang.
-    let children = conn.query_tree(root).unwrap().reply().unwrap().children;
+    let children = conn.query_tree(root).expect("QueryTree").reply().expect("QueryTree reply").children;
     assert_eq!(children.len(), 1);
-    conn.destroy_window(children[0]).unwrap();
-    conn.sync().unwrap();
+    conn.destroy_window(children[0]).expect("DestroyWindow");
+    conn.sync().expect("sync");
     let started = Instant::now();
     let err = loop {
         match again.show(&frame) {
