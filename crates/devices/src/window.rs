@@ -33,9 +33,12 @@
 //! XWayland; there is no native Wayland path); a TrueColor visual of depth 24 or 32 with 32 bits
 //! a pixel (every current server); monitors at a scale of 1 (the window is in device pixels); a
 //! window manager, where there is one, that honours `_NET_WM_STATE_FULLSCREEN` on map (without
-//! one, as under Xvfb, the window's position and size already cover the monitor). The setup
-//! requests of the open and [`list_monitors`] wait on the server like any X client; the open
-//! does so on the window thread, under [`OPEN_TIMEOUT`].
+//! one, as under Xvfb, the window's position and size already cover the monitor). The open's
+//! setup requests run on the window thread, under [`OPEN_TIMEOUT`]; [`list_monitors`] runs on
+//! the caller's thread without a timeout (a server that accepts the connection and never
+//! answers blocks it, as it would any X client). [`WindowProjector::open_on`] and
+//! [`list_monitors_on`] take the display by name, so that tests and tools need not change the
+//! process-wide `DISPLAY` (whose `set_var` is unsafe in edition 2024).
 
 use std::sync::mpsc::{self, Receiver, RecvTimeoutError, Sender};
 use std::thread::JoinHandle;
