@@ -1,5 +1,6 @@
 //! The window projector's `show` of a 1366 x 768 frame (convert to the server's pixels,
 //! `PutImage`, round trip) into a fullscreen window on its own Xvfb. Target: at most 4 ms.
+//! Beside it, `window/raw_put_image_1366x768`: the bare `PutImage` and round trip, the floor.
 //! Without Xvfb it prints "skipped: Xvfb not installed" and measures nothing.
 
 use std::path::Path;
@@ -70,7 +71,33 @@ fn bench(c: &mut Criterion) {
         })
     });
     drop(projector);
+    raw_put(c, &server.1);
     drop(server);
+}
+
+/// The floor under `show`: the same `PutImage` of a 1366 x 768 frame and round trip from a bare
+/// window on the same server, without the conversion from RGB and without the window thread.
+fn raw_put(c: &mut Criterion, display: &str) {
+    use x11rb::connection::Connection;
+    use x11rb::protocol::xproto::{ConnectionExt as _, CreateGCAux, CreateWindowAux, ImageFormat, WindowClass};
+    let (conn, n) = x11rb::connect(Some(display)).expect("connect");
+    let root = conn.setup().roots[n].root;
+    let window = conn.generate_id().expect("id");
+    let aux = CreateWindowAux::new().override_redirect(1);
+    conn.create_window(0, window, root, 0, 0, W as u16, H as u16, 0, WindowClass::INPUT_OUTPUT, 0, &aux)
+        .expect("CreateWindow");
+    let gc = conn.generate_id().expect("id");
+    conn.create_gc(gc, window, &CreateGCAux::new()).expect("CreateGC");
+    conn.map_window(window).expect("MapWindow");
+    conn.get_input_focus().expect("GetInputFocus").reply().expect("round trip");
+    let pixels = vec![7u8; 4 * W * H];
+    c.bench_function("window/raw_put_image_1366x768", |b| {
+        b.iter(|| {
+            conn.put_image(ImageFormat::Z_PIXMAP, window, gc, W as u16, H as u16, 0, 0, 0, 24, &pixels)
+                .expect("PutImage");
+            conn.get_input_focus().expect("GetInputFocus").reply().expect("round trip")
+        })
+    });
 }
 
 criterion_group!(benches, bench);

@@ -50,7 +50,7 @@ use x11rb::properties::{WmSizeHints, WmSizeHintsSpecification};
 use x11rb::protocol::Event;
 use x11rb::protocol::randr::ConnectionExt as _;
 use x11rb::protocol::xproto::{
-    AtomEnum, BackingStore, ConnectionExt as _, CreateGCAux, CreateWindowAux, EventMask, ImageFormat, ImageOrder,
+    AtomEnum, ConnectionExt as _, CreateGCAux, CreateWindowAux, EventMask, ImageFormat, ImageOrder,
     PropMode, Screen, VisualClass, WindowClass,
 };
 use x11rb::rust_connection::RustConnection;
@@ -581,7 +581,6 @@ fn create_window(
     let window = conn.generate_id()?;
     let aux = CreateWindowAux::new()
         .background_pixel(screen.black_pixel)
-        .backing_store(BackingStore::WHEN_MAPPED)
         .cursor(cursor)
         .event_mask(EventMask::STRUCTURE_NOTIFY | EventMask::EXPOSURE);
     conn.create_window(
