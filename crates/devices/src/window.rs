@@ -64,6 +64,9 @@ pub const SHOW_TIMEOUT: Duration = Duration::from_secs(2);
 pub const OPEN_TIMEOUT: Duration = Duration::from_secs(5);
 /// How often the idle window thread looks at the window's events (redraws, close).
 const EVENT_POLL: Duration = Duration::from_millis(20);
+/// Rows per band: [`Projector::show`] converts a frame band by band and the window thread sends
+/// each band to the server while the next is converted.
+const BAND_ROWS: usize = 64;
 
 /// One monitor of the display, as [`list_monitors`] reports it.
 #[derive(Debug, Clone, PartialEq, serde::Serialize)]
@@ -121,8 +124,10 @@ pub struct WindowProjector {
     lsb_first: bool,
     to_window: Sender<Command>,
     from_window: Receiver<Reply>,
-    /// A pixel buffer to fill for the next frame (the window thread hands the previous one back).
-    spare: Vec<u8>,
+    /// Band buffers to fill (the window thread hands them back once sent).
+    spare: Vec<Vec<u8>>,
+    /// Rows per band.
+    band_rows: usize,
     /// The number of the last frame sent.
     seq: u64,
     /// Why the window is gone, once it is.
@@ -153,7 +158,8 @@ impl WindowProjector {
             .name("shadowless-window".into())
             .spawn(move || match Window::create(&thread_name, display.as_deref(), monitor) {
                 Ok(window) => {
-                    let info = (window.monitor.clone(), window.lsb_first, window.display.clone());
+                    let info =
+                        (window.monitor.clone(), window.lsb_first, window.display.clone(), window.band_rows);
                     if opened_tx.send(Ok(info)).is_ok() {
                         window.run(&commands, &replies);
                     }
@@ -167,7 +173,7 @@ impl WindowProjector {
                 reason: format!("cannot start the window thread: {e}"),
                 fix: "the system is out of threads or memory; close other programs".into(),
             })?;
-        let (monitor_info, lsb_first, display) = match opened.recv_timeout(OPEN_TIMEOUT) {
+        let (monitor_info, lsb_first, display, band_rows) = match opened.recv_timeout(OPEN_TIMEOUT) {
             Ok(Ok(info)) => info,
             Ok(Err(e)) => {
                 let _ = thread.join();
@@ -201,6 +207,7 @@ impl WindowProjector {
             to_window,
             from_window,
             spare: Vec::new(),
+            band_rows: band_rows.min(BAND_ROWS),
             seq: 0,
             gone: None,
             thread: Some(thread),
@@ -220,20 +227,28 @@ impl WindowProjector {
         }
     }
 
-    /// Fills the spare buffer with `frame` in the server's pixel layout.
-    fn convert(&mut self, frame: &RgbFrame) -> Vec<u8> {
-        let mut pixels = std::mem::take(&mut self.spare);
-        pixels.resize(4 * frame.width * frame.height, 0);
-        let lsb_first = self.lsb_first;
-        for (out, rgb) in pixels.chunks_exact_mut(4).zip(frame.rgb.chunks_exact(3)) {
-            // A 0x00RRGGBB pixel in the server's byte order.
-            if lsb_first {
-                out.copy_from_slice(&[rgb[2], rgb[1], rgb[0], 0]);
-            } else {
-                out.copy_from_slice(&[0, rgb[0], rgb[1], rgb[2]]);
+    /// Sends `frame` to the window thread band by band, in the server's pixel layout.
+    fn send_bands(&mut self, seq: u64, frame: &RgbFrame) -> std::result::Result<(), ()> {
+        let (w, h) = self.size();
+        let mut row = 0;
+        while row < h {
+            let rows = self.band_rows.min(h - row);
+            let mut pixels = self.spare.pop().unwrap_or_default();
+            pixels.resize(4 * w * rows, 0);
+            let rgb = &frame.rgb[3 * w * row..3 * w * (row + rows)];
+            let lsb_first = self.lsb_first;
+            for (out, rgb) in pixels.chunks_exact_mut(4).zip(rgb.chunks_exact(3)) {
+                // A 0x00RRGGBB pixel in the server's byte order.
+                if lsb_first {
+                    out.copy_from_slice(&[rgb[2], rgb[1], rgb[0], 0]);
+                } else {
+                    out.copy_from_slice(&[0, rgb[0], rgb[1], rgb[2]]);
+                }
             }
+            self.to_window.send(Command::Band { row, rows, pixels }).map_err(|_| ())?;
+            row += rows;
         }
-        pixels
+        self.to_window.send(Command::Present { seq }).map_err(|_| ())
     }
 }
 
@@ -251,10 +266,9 @@ impl Projector for WindowProjector {
         if let Some(reason) = &self.gone {
             return Err(self.gone_error(reason));
         }
-        let pixels = self.convert(frame);
         self.seq += 1;
         let seq = self.seq;
-        if self.to_window.send(Command::Show { seq, pixels }).is_err() {
+        if self.send_bands(seq, frame).is_err() {
             self.gone = Some("the window thread has ended".into());
             return Err(self.gone_error("the window thread has ended"));
         }
@@ -263,13 +277,13 @@ impl Projector for WindowProjector {
             let left = deadline.saturating_duration_since(Instant::now());
             match self.from_window.recv_timeout(left) {
                 // A late answer to a frame that timed out: keep its buffer, wait on.
-                Ok(Reply::Shown { seq: s, spare, .. }) if s != seq => self.spare = spare,
+                Ok(Reply::Shown { seq: s, spare, .. }) if s != seq => self.spare.extend(spare),
                 Ok(Reply::Shown { at, spare, .. }) => {
-                    self.spare = spare;
+                    self.spare.extend(spare);
                     return Ok(at);
                 }
                 Ok(Reply::Gone { reason, spare }) => {
-                    self.spare = spare;
+                    self.spare.extend(spare);
                     let error = self.gone_error(&reason);
                     self.gone = Some(reason);
                     return Err(error);
@@ -321,18 +335,20 @@ impl Drop for WindowProjector {
 
 /// What the projector asks the window thread.
 enum Command {
-    /// Put these pixels (the server's layout, the monitor's size) into the window.
-    Show { seq: u64, pixels: Vec<u8> },
+    /// Put these pixels (the server's layout, `rows` full rows) into the window at row `row`.
+    Band { row: usize, rows: usize, pixels: Vec<u8> },
+    /// Frame `seq` is sent: confirm it once the server has it.
+    Present { seq: u64 },
     /// Destroy the window and end.
     Close,
 }
 
 /// What the window thread answers.
 enum Reply {
-    /// Frame `seq` is in the window; `spare` is a buffer to reuse.
-    Shown { seq: u64, at: Instant, spare: Vec<u8> },
-    /// The window is gone; `spare` is the frame's buffer.
-    Gone { reason: String, spare: Vec<u8> },
+    /// Frame `seq` is in the window; `spare` are its band buffers, to reuse.
+    Shown { seq: u64, at: Instant, spare: Vec<Vec<u8>> },
+    /// The window is gone; `spare` are the frame's band buffers.
+    Gone { reason: String, spare: Vec<Vec<u8>> },
     /// The window is destroyed; the thread ends.
     Closed,
 }
@@ -351,8 +367,10 @@ struct Window {
     wm_delete_window: u32,
     /// Rows a `PutImage` request may carry.
     band_rows: usize,
-    /// The frame in the window (for redraws), once there is one.
-    current: Option<Vec<u8>>,
+    /// The frame in the window (for redraws), black at first.
+    current: Vec<u8>,
+    /// Band buffers sent since the last present, to hand back.
+    sent: Vec<Vec<u8>>,
     gone: Option<String>,
 }
 
@@ -386,9 +404,11 @@ impl Window {
             wm_protocols: ids.wm_protocols,
             wm_delete_window: ids.wm_delete_window,
             band_rows: ids.band_rows,
-            current: None,
+            current: Vec::new(),
+            sent: Vec::new(),
             gone: None,
         };
+        window.current = vec![0; 4 * window.monitor.width * window.monitor.height];
         window.wait_mapped(device)?;
         Ok(window)
     }
@@ -419,8 +439,9 @@ impl Window {
     fn run(mut self, commands: &Receiver<Command>, replies: &Sender<Reply>) {
         loop {
             match commands.recv_timeout(EVENT_POLL) {
-                Ok(Command::Show { seq, pixels }) => {
-                    let reply = self.show(seq, pixels);
+                Ok(Command::Band { row, rows, pixels }) => self.band(row, rows, pixels),
+                Ok(Command::Present { seq }) => {
+                    let reply = self.present(seq);
                     if replies.send(reply).is_err() {
                         break;
                     }
@@ -437,50 +458,64 @@ impl Window {
         self.close();
     }
 
-    /// Puts `pixels` into the window and waits until the server has them.
-    fn show(&mut self, seq: u64, pixels: Vec<u8>) -> Reply {
-        self.events();
-        if let Some(reason) = &self.gone {
-            return Reply::Gone { reason: reason.clone(), spare: pixels };
+    /// Puts a band into the window (and into the frame kept for redraws).
+    fn band(&mut self, row: usize, rows: usize, pixels: Vec<u8>) {
+        if row == 0 {
+            self.events();
         }
-        let result = self.put(&pixels).and_then(|()| {
-            // A round trip: once its reply is here, the server has processed the frame.
-            self.conn.get_input_focus()?.reply()?;
-            Ok(())
-        });
-        match result {
-            Ok(()) => {
-                let at = Instant::now();
-                let spare = self.current.replace(pixels).unwrap_or_default();
-                Reply::Shown { seq, at, spare }
+        let start = 4 * self.monitor.width * row;
+        let fits = pixels.len() == 4 * self.monitor.width * rows && start + pixels.len() <= self.current.len();
+        if self.gone.is_none() && fits {
+            if let Err(e) = self.put_rows(row, rows, &pixels) {
+                self.gone = Some(format!("the X connection broke: {e}"));
             }
+            self.current[start..start + pixels.len()].copy_from_slice(&pixels);
+        }
+        self.sent.push(pixels);
+    }
+
+    /// Confirms frame `seq`: waits until the server has processed its bands.
+    fn present(&mut self, seq: u64) -> Reply {
+        self.events();
+        let spare = std::mem::take(&mut self.sent);
+        if let Some(reason) = &self.gone {
+            return Reply::Gone { reason: reason.clone(), spare };
+        }
+        // A round trip: once its reply is here, the server has processed the frame.
+        match self.conn.get_input_focus().map_err(ReplyError::from).and_then(|c| c.reply()) {
+            Ok(_) => Reply::Shown { seq, at: Instant::now(), spare },
             Err(e) => {
                 let reason = format!("the X connection broke: {e}");
                 self.gone = Some(reason.clone());
-                Reply::Gone { reason, spare: pixels }
+                Reply::Gone { reason, spare }
             }
         }
     }
 
-    /// Sends `pixels` as `PutImage` requests, in bands of rows that fit the request limit.
-    fn put(&self, pixels: &[u8]) -> std::result::Result<(), ReplyError> {
+    /// Puts `rows` rows of pixels at row `row` with one `PutImage`.
+    fn put_rows(&self, row: usize, rows: usize, pixels: &[u8]) -> std::result::Result<(), ConnectionError> {
+        self.conn.put_image(
+            ImageFormat::Z_PIXMAP,
+            self.window,
+            self.gc,
+            to_u16(self.monitor.width),
+            to_u16(rows),
+            0,
+            to_i16(i32::try_from(row).unwrap_or(i32::MAX)),
+            0,
+            self.depth,
+            pixels,
+        )?;
+        Ok(())
+    }
+
+    /// Sends the whole frame kept for redraws, in bands that fit the request limit.
+    fn redraw(&self) -> std::result::Result<(), ConnectionError> {
         let (w, h) = (self.monitor.width, self.monitor.height);
         let mut row = 0;
         while row < h {
             let rows = self.band_rows.min(h - row);
-            let band = &pixels[4 * w * row..4 * w * (row + rows)];
-            self.conn.put_image(
-                ImageFormat::Z_PIXMAP,
-                self.window,
-                self.gc,
-                to_u16(w),
-                to_u16(rows),
-                0,
-                to_i16(row as i32),
-                0,
-                self.depth,
-                band,
-            )?;
+            self.put_rows(row, rows, &self.current[4 * w * row..4 * w * (row + rows)])?;
             row += rows;
         }
         Ok(())
@@ -495,13 +530,9 @@ impl Window {
             match self.conn.poll_for_event() {
                 Ok(None) => break,
                 Ok(Some(Event::Expose(e))) if e.count == 0 => {
-                    if let Some(pixels) = self.current.take() {
-                        let redrawn = self.put(&pixels);
-                        self.current = Some(pixels);
-                        if let Err(e) = redrawn {
-                            self.gone = Some(format!("the X connection broke: {e}"));
-                            return;
-                        }
+                    if let Err(e) = self.redraw() {
+                        self.gone = Some(format!("the X connection broke: {e}"));
+                        return;
                     }
                 }
                 Ok(Some(Event::ClientMessage(m)))
