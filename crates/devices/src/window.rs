@@ -4,9 +4,11 @@
 //! monitors through RandR ([`list_monitors`]), and covers monitor `monitor` with a borderless
 //! window (`_NET_WM_STATE_FULLSCREEN`, no decorations, no cursor, `_NET_WM_BYPASS_COMPOSITOR`)
 //! placed at the monitor's position and size. [`Projector::show`] converts the RGB frame to the
-//! server's 32-bit pixels, sends it with core `PutImage` requests (in bands that fit the
-//! server's request limit), and waits for a round trip, so the time it returns is after the X
-//! server has the frame in the window.
+//! server's 32-bit pixels in bands of 64 rows, the window thread sends each band as a core
+//! `PutImage` request while the next is converted (this pipelining makes a 1366 x 768 `show`
+//! faster under Xvfb than one whole-frame `PutImage`), then waits for a round trip, so the time
+//! it returns is after the X server has the whole frame in the window. (MIT-SHM would save the
+//! copy through the socket, but mapping shared memory needs unsafe code.)
 //!
 //! Why X11 through [`x11rb`] and not winit + softbuffer: winit 0.30 allows one event loop per
 //! process, ever (a second `EventLoop::build`, even after the first was dropped or failed, is
@@ -50,8 +52,8 @@ use x11rb::properties::{WmSizeHints, WmSizeHintsSpecification};
 use x11rb::protocol::Event;
 use x11rb::protocol::randr::ConnectionExt as _;
 use x11rb::protocol::xproto::{
-    AtomEnum, ConnectionExt as _, CreateGCAux, CreateWindowAux, EventMask, ImageFormat, ImageOrder,
-    PropMode, Screen, VisualClass, WindowClass,
+    AtomEnum, ConnectionExt as _, CreateGCAux, CreateWindowAux, EventMask, ImageFormat, ImageOrder, PropMode, Screen,
+    VisualClass, WindowClass,
 };
 use x11rb::rust_connection::RustConnection;
 use x11rb::wrapper::ConnectionExt as _;
@@ -158,8 +160,7 @@ impl WindowProjector {
             .name("shadowless-window".into())
             .spawn(move || match Window::create(&thread_name, display.as_deref(), monitor) {
                 Ok(window) => {
-                    let info =
-                        (window.monitor.clone(), window.lsb_first, window.display.clone(), window.band_rows);
+                    let info = (window.monitor.clone(), window.lsb_first, window.display.clone(), window.band_rows);
                     if opened_tx.send(Ok(info)).is_ok() {
                         window.run(&commands, &replies);
                     }
