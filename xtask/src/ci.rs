@@ -11,7 +11,7 @@ use crate::util::{cargo, run, run_captured};
 
 /// Debian packages the workspace needs to build and test: OpenCV 4 and libclang for the
 /// `opencv` crate (touch, the devices' camera); avr-gcc and avr-libc for the LED board's
-/// firmware; Xvfb and the X libraries the window projector loads; GStreamer's base and good
+/// firmware; Xvfb for the window projector's test (x11rb speaks X11 itself, no X libraries); GStreamer's base and good
 /// plugins for the live camera test (`videotestsrc`).
 pub const SYSTEM_PACKAGES: &[&str] = &[
     "libopencv-dev",
@@ -21,10 +21,6 @@ pub const SYSTEM_PACKAGES: &[&str] = &[
     "gcc-avr",
     "avr-libc",
     "xvfb",
-    "libxkbcommon-x11-0",
-    "libxcursor1",
-    "libxrandr2",
-    "libxi6",
     "gstreamer1.0-plugins-base",
     "gstreamer1.0-plugins-good",
 ];

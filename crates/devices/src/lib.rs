@@ -4,10 +4,10 @@
 //!
 //! | backend | feature | camera | projector | IR LEDs |
 //! |---|---|---|---|---|
-//! | simulated twins ([`sim`]) | `sim` | IR frames of the simulated rig, a viewer's camera | lights the simulated proxy | sets the simulated LEDs |
+//! | simulated twins (`sim`) | `sim` | IR frames of the simulated rig, a viewer's camera | lights the simulated proxy | sets the simulated LEDs |
 //! | replay / image sink | always | a folder of PNG frames ([`replay`]) | writes PNGs ([`images`]) | |
 //! | OpenCV | `opencv` | `VideoCapture`: device, video file, GStreamer | | |
-//! | window | `window` | | borderless fullscreen window | |
+//! | window | `window` | | borderless fullscreen X11 window (x11rb) | |
 //! | serial | `serial` | | | the LED board ([`docs/ir-leds-protocol.md`]) |
 //!
 //! Invariants: the traits carry no OpenCV, window or serial types, so code written against them

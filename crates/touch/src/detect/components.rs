@@ -303,7 +303,7 @@ pub(crate) fn merge_near(mut comps: Vec<Component>, gap: usize) -> Vec<Component
 }
 
 /// The components' `(area, bounding box)` by OpenCV's `connectedComponentsWithStats`, sorted:
-/// the reference for tests of [`label_runs`]. A test hook: only with the `test-hooks` feature.
+/// the reference for tests of `label_runs`. A test hook: only with the `test-hooks` feature.
 #[cfg(any(test, feature = "test-hooks"))]
 pub fn opencv_components(bin: &[u8], width: usize, height: usize) -> crate::Result<Vec<(u32, [usize; 4])>> {
     use opencv::core::{self, Mat};
@@ -333,7 +333,7 @@ pub fn opencv_components(bin: &[u8], width: usize, height: usize) -> crate::Resu
     Ok(out)
 }
 
-/// [`label_runs`]'s `(area, bounding box)`, sorted, for the tests. A test hook: only with the
+/// `label_runs`'s `(area, bounding box)`, sorted, for the tests. A test hook: only with the
 /// `test-hooks` feature.
 #[cfg(any(test, feature = "test-hooks"))]
 pub fn run_components(bin: &[u8], width: usize, height: usize) -> Vec<(u32, [usize; 4])> {
