@@ -69,10 +69,10 @@ pub fn run(devices: &mut Devices, rig: &rig::Rig, options: &HilOptions, say: &dy
     let d = &rig.devices;
     let mut failures = Vec::new();
     let found = vec![
-        HilDevice { backend: format!("{:?}", d.ir_camera), describe: devices.ir_camera.describe() },
-        HilDevice { backend: format!("{:?}", d.camera), describe: devices.camera.describe() },
-        HilDevice { backend: format!("{:?}", d.projector), describe: devices.projector.describe() },
-        HilDevice { backend: format!("{:?}", d.ir_leds), describe: devices.ir_leds.describe() },
+        HilDevice { backend: d.ir_camera.to_string(), describe: devices.ir_camera.describe() },
+        HilDevice { backend: d.camera.to_string(), describe: devices.camera.describe() },
+        HilDevice { backend: d.projector.to_string(), describe: devices.projector.describe() },
+        HilDevice { backend: d.ir_leds.to_string(), describe: devices.ir_leds.describe() },
     ];
     for f in &found {
         say(&format!("found {}", f.describe));

@@ -11,23 +11,13 @@ pub type SimWorld = crate::sim::World;
 #[cfg(not(feature = "sim"))]
 pub enum SimWorld {}
 
-fn camera_name(backend: &CameraBackend) -> String {
-    match backend {
-        CameraBackend::Sim => "sim".into(),
-        CameraBackend::OpenCvIndex(i) => format!("opencv:{i}"),
-        CameraBackend::OpenCvPath(p) => format!("opencv:{}", p.display()),
-        CameraBackend::File(p) => format!("file:{}", p.display()),
-        CameraBackend::Gst(p) => format!("gst:{p}"),
-    }
-}
-
 /// Open a camera. `ir` picks, for `sim`, the IR camera twin (else the visible one); `world` is
 /// the simulated rig the twins share (required for `sim`).
 pub fn open_camera(backend: &CameraBackend, ir: bool, world: Option<&SimWorld>) -> Result<Box<dyn Camera>> {
     match backend {
         CameraBackend::Sim => backends::sim_camera(ir, world),
         CameraBackend::File(path) if path.is_dir() => Ok(Box::new(crate::replay::ReplayCamera::open(path)?)),
-        _ => backends::opencv_camera(backend, camera_name(backend)),
+        _ => backends::opencv_camera(backend, backend.to_string()),
     }
 }
 

@@ -197,6 +197,40 @@ impl DevicesFile {
     }
 }
 
+/// As written in a rig file.
+impl std::fmt::Display for CameraBackend {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            CameraBackend::Sim => write!(f, "sim"),
+            CameraBackend::OpenCvIndex(i) => write!(f, "opencv:{i}"),
+            CameraBackend::OpenCvPath(p) => write!(f, "opencv:{}", p.display()),
+            CameraBackend::File(p) => write!(f, "file:{}", p.display()),
+            CameraBackend::Gst(p) => write!(f, "gst:{p}"),
+        }
+    }
+}
+
+/// As written in a rig file.
+impl std::fmt::Display for ProjectorBackend {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            ProjectorBackend::Sim => write!(f, "sim"),
+            ProjectorBackend::Window(n) => write!(f, "window:{n}"),
+            ProjectorBackend::Images(p) => write!(f, "images:{}", p.display()),
+        }
+    }
+}
+
+/// As written in a rig file (the rate apart).
+impl std::fmt::Display for LedBackend {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            LedBackend::Sim => write!(f, "sim"),
+            LedBackend::Serial { path, baud } => write!(f, "serial:{} at {baud} baud", path.display()),
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -214,6 +248,11 @@ mod tests {
             CameraBackend::Gst("videotestsrc ! appsink".into())
         );
         assert_eq!(parse_projector("window:1").unwrap(), ProjectorBackend::Window(1));
+        // Written back as in the file.
+        for text in ["sim", "opencv:0", "opencv:/dev/video2", "file:frames", "gst:videotestsrc ! appsink"] {
+            assert_eq!(parse_camera("camera", text).unwrap().to_string(), text);
+        }
+        assert_eq!(parse_projector("images:out").unwrap().to_string(), "images:out");
         assert_eq!(
             parse_leds("serial:/dev/ttyACM0", 9600).unwrap(),
             LedBackend::Serial { path: "/dev/ttyACM0".into(), baud: 9600 }
