@@ -1,5 +1,5 @@
 //! The simulated twins of the rig's devices, sharing one simulated [`World`]:
-//! - [`SimIrCamera`]: the IR camera's frames of the proxy, rendered through `simrig` at the
+//! - [`SimCamera`] from [`World::ir_camera`]: the IR camera's frames of the proxy, rendered through `simrig` at the
 //!   rig's IR camera pose (the rig file's `[ir_camera]` or the default one), with the LEDs at the
 //!   levels the [`SimLeds`] twin holds and the scripted hand ([`simrig::HandScript`]) at the
 //!   frame's time (frame number / frame rate: simulated time, so a run is reproducible).
@@ -8,7 +8,7 @@
 //!   bar off darkens the IR frame where that bar lit, as the optics say.
 //! - [`SimProjector`]: 1366 x 768, the rig's default projector pose; what it shows lights the
 //!   simulated proxy.
-//! - [`SimViewerCamera`]: a visible camera beside the rig (the default viewer, 640 x 480) that
+//! - [`SimCamera`] from [`World::viewer_camera`]: a visible camera beside the rig (the default viewer, 640 x 480) that
 //!   sees the target lit by the plate from the proxy that the projector lights.
 //!
 //! Assumptions, named: the IR camera's exposure is set once, at open, so that the brightest
@@ -140,12 +140,12 @@ impl World {
     }
 
     /// The IR camera twin.
-    pub fn ir_camera(&self) -> Result<SimIrCamera> {
+    pub fn ir_camera(&self) -> Result<SimCamera> {
         SimIrCamera::spawn(self)
     }
 
     /// The visible camera twin.
-    pub fn viewer_camera(&self) -> Result<SimViewerCamera> {
+    pub fn viewer_camera(&self) -> Result<SimCamera> {
         SimViewerCamera::spawn(self)
     }
 
@@ -309,15 +309,42 @@ fn expose(signal: impl Iterator<Item = f64>, seed: u64) -> Vec<u8> {
 /// What an IR frame's radiance depends on: the LED levels and the script's event under way.
 type IrKey = (Vec<u8>, Option<usize>);
 
-/// The IR camera twin.
-pub struct SimIrCamera {
+/// A camera twin: the IR camera (it sees the LED twin's light and the scripted hand) or the
+/// visible one (it sees what the projector twin shows, through the plate).
+pub struct SimCamera {
     worker: Worker,
     shared: Arc<Mutex<Shared>>,
     describe: String,
+    ir: bool,
 }
 
+impl Camera for SimCamera {
+    fn describe(&self) -> String {
+        self.describe.clone()
+    }
+    fn size(&self) -> (usize, usize) {
+        self.worker.size
+    }
+    fn configure(&mut self, settings: &CameraSettings) -> Result<CameraSettings> {
+        self.worker.configure(settings)
+    }
+    fn grab(&mut self) -> Result<GrayFrame> {
+        let (levels, shown) = {
+            let s = lock(&self.shared);
+            if self.ir { (s.levels.clone(), None) } else { (Vec::new(), s.shown.clone().map(|f| (s.generation, f))) }
+        };
+        self.worker.grab(levels, shown)
+    }
+    fn dropped(&self) -> u64 {
+        self.worker.dropped
+    }
+}
+
+/// The IR camera twin's renderer.
+struct SimIrCamera;
+
 impl SimIrCamera {
-    fn spawn(world: &World) -> Result<SimIrCamera> {
+    fn spawn(world: &World) -> Result<SimCamera> {
         let scene = world.scene.clone();
         let spec = world.rig.ir_camera;
         let gather = world.gather();
@@ -362,42 +389,20 @@ impl SimIrCamera {
             }
         })?;
         let (w, h) = worker.size;
-        Ok(SimIrCamera {
+        Ok(SimCamera {
             worker,
             shared: world.shared.clone(),
+            ir: true,
             describe: format!("sim (IR camera twin of rig {}, {w} x {h}, {:?})", world.rig.name, world.config.quality),
         })
     }
 }
 
-impl Camera for SimIrCamera {
-    fn describe(&self) -> String {
-        self.describe.clone()
-    }
-    fn size(&self) -> (usize, usize) {
-        self.worker.size
-    }
-    fn configure(&mut self, settings: &CameraSettings) -> Result<CameraSettings> {
-        self.worker.configure(settings)
-    }
-    fn grab(&mut self) -> Result<GrayFrame> {
-        let levels = lock(&self.shared).levels.clone();
-        self.worker.grab(levels, None)
-    }
-    fn dropped(&self) -> u64 {
-        self.worker.dropped
-    }
-}
-
-/// The visible camera twin: what a camera beside the rig sees of the target.
-pub struct SimViewerCamera {
-    worker: Worker,
-    shared: Arc<Mutex<Shared>>,
-    describe: String,
-}
+/// The visible camera twin's renderer: what a camera beside the rig sees of the target.
+struct SimViewerCamera;
 
 impl SimViewerCamera {
-    fn spawn(world: &World) -> Result<SimViewerCamera> {
+    fn spawn(world: &World) -> Result<SimCamera> {
         let scene = world.scene.clone();
         let flux = world.flux;
         let (vw, vh) = world.config.viewer_size;
@@ -464,33 +469,12 @@ impl SimViewerCamera {
                 }
             }
         })?;
-        Ok(SimViewerCamera {
+        Ok(SimCamera {
             worker,
             shared: world.shared.clone(),
+            ir: false,
             describe: format!("sim (visible camera twin of rig {}, {vw} x {vh})", world.rig.name),
         })
-    }
-}
-
-impl Camera for SimViewerCamera {
-    fn describe(&self) -> String {
-        self.describe.clone()
-    }
-    fn size(&self) -> (usize, usize) {
-        self.worker.size
-    }
-    fn configure(&mut self, settings: &CameraSettings) -> Result<CameraSettings> {
-        self.worker.configure(settings)
-    }
-    fn grab(&mut self) -> Result<GrayFrame> {
-        let shown = {
-            let s = lock(&self.shared);
-            s.shown.clone().map(|f| (s.generation, f))
-        };
-        self.worker.grab(Vec::new(), shown)
-    }
-    fn dropped(&self) -> u64 {
-        self.worker.dropped
     }
 }
 
