@@ -19,7 +19,7 @@ mod sampling;
 mod segments;
 pub mod targets;
 
-pub use camera::{CameraHit, Pinhole, camera_hits, surface_map};
+pub use camera::{CameraHit, Distortion, Lens, Pinhole, camera_hits, surface_map};
 pub use checks::{Check, CheckConfig, MeshStats, PlacementReport, PlateReport, check_placement, visible_area_fraction};
 pub use error::{GeometryError, Result};
 pub use mesh::{Aabb, Mesh, Topology};
