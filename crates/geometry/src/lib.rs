@@ -6,6 +6,7 @@
 //! Invariants: no optics and no devices here; every length is in millimetres and every angle in
 //! radians; files are written atomically (`base::write_atomic`).
 
+pub mod board;
 pub mod camera;
 mod checks;
 mod error;
@@ -19,6 +20,7 @@ mod sampling;
 mod segments;
 pub mod targets;
 
+pub use board::{Board, BoardPose};
 pub use camera::{CameraHit, Distortion, Lens, Pinhole, camera_hits, surface_map};
 pub use checks::{Check, CheckConfig, MeshStats, PlacementReport, PlateReport, check_placement, visible_area_fraction};
 pub use error::{GeometryError, Result};

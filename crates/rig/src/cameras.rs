@@ -118,6 +118,23 @@ pub fn default_ir_camera(proxy: &Mesh, plate: &Plate) -> Result<Pinhole, Geometr
     looking(position, centre, 720, 540, hfov)
 }
 
+/// The default calibration camera of a proxy: the visible camera that watches the proxy side
+/// while the projector shows calibration patterns. 1280 x 1024 pixels, 150 mm to the right of
+/// the default projector ([`default_viewpoint`], seen from behind it) at its height, looking at
+/// the proxy's centre, its lens wide enough (at least 40 deg) to hold the proxy and the board
+/// held in front of it. A camera this close beside the projector sees what the projector
+/// lights, and 150 mm of baseline at 450 mm gives triangulation a useful angle (about 18 deg).
+pub fn default_camera(proxy: &Mesh) -> Result<Pinhole, GeometryError> {
+    let (projector, centre) = default_viewpoint(proxy)?;
+    let forward = (centre - projector).normalize_or_zero();
+    let right = forward.cross(DVec3::Z).normalize_or_zero();
+    let right = if right == DVec3::ZERO { DVec3::X } else { right };
+    let position = projector + 150.0 * right;
+    let radius = proxy.aabb().map_or(100.0, |b| 0.5 * b.size().length());
+    let hfov = (2.0 * (radius / (0.7 * (centre - position).length())).atan()).clamp(40f64.to_radians(), 1.4);
+    looking(position, centre, 1280, 1024, hfov)
+}
+
 /// A camera at `position` looking at `target`, its roll keeping +z (away from the plate) up in
 /// the image, or +y when it looks along z.
 fn looking(position: DVec3, target: DVec3, width: usize, height: usize, hfov: f64) -> Result<Pinhole, GeometryError> {

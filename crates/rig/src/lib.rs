@@ -39,7 +39,7 @@
 mod cameras;
 pub mod devices;
 
-pub use cameras::{default_ir_camera, default_viewpoint};
+pub use cameras::{default_camera, default_ir_camera, default_viewpoint};
 pub use devices::{CameraBackend, DevicesSpec, LedBackend, ProjectorBackend};
 
 use std::path::{Path, PathBuf};

@@ -16,6 +16,7 @@ pub mod experiments;
 mod hand;
 mod ir;
 mod metrics;
+pub mod procam;
 mod projector;
 mod scene;
 pub mod script;
@@ -43,6 +44,7 @@ pub use ir::{
     edge_sharpness,
 };
 pub use metrics::{Checker, ShadowRetention, ansi_contrast, checker_radiance, shadow_region};
+pub use procam::{PROXY_ALBEDO, ProcamSurface, ProcamView, board_poses};
 pub use projector::{Projector, ProjectorImage};
 pub use rig::default_viewpoint;
 pub use scene::{prepare_scene, scene_of};
