@@ -28,9 +28,9 @@ pub const BOARD_BLACK: f64 = 0.06;
 pub const BOARD_WHITE: f64 = 0.85;
 
 impl Default for Board {
-    /// A 9 x 6 board of 20 mm squares (a 200 x 140 mm grid, on A4 with its margin).
+    /// A 9 x 6 board of 20 mm squares with a square-wide white margin (240 x 180 mm: A4).
     fn default() -> Self {
-        Board { cols: 9, rows: 6, square_mm: 20.0, margin_mm: 15.0 }
+        Board { cols: 9, rows: 6, square_mm: 20.0, margin_mm: 20.0 }
     }
 }
 

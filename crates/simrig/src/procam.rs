@@ -52,7 +52,13 @@ pub struct ProcamView {
 impl ProcamView {
     /// The view of `surface` by `camera` (its pinhole, noise and exposure) under `projector`,
     /// with `samples x samples` samples per pixel and `ambient` light.
-    pub fn new(camera: &IrCamera, projector: &Projector, surface: ProcamSurface<'_>, samples: usize, ambient: f64) -> Result<ProcamView> {
+    pub fn new(
+        camera: &IrCamera,
+        projector: &Projector,
+        surface: ProcamSurface<'_>,
+        samples: usize,
+        ambient: f64,
+    ) -> Result<ProcamView> {
         camera.validate()?;
         projector.validate()?;
         let n = samples.clamp(1, 4);
@@ -204,10 +210,17 @@ impl IrRigExposure {
 /// `count` board poses a person would hold for a calibration (seeded): the board between the
 /// projector and the proxy, 55 to 80 % of the way from the projector to `aim`, its centre
 /// scattered across the middle of the projector's view, turned to face between the projector
-/// and the camera and tilted by 15 to 35 deg about a random axis in its plane. Only poses where
+/// and the camera and tilted by 10 to 30 deg about a random axis in its plane. Only poses where
 /// every inner corner (and a square's width around it) is inside both the camera's and the
 /// projector's images are kept.
-pub fn board_poses(camera: &Pinhole, projector: &Pinhole, board: &Board, aim: DVec3, count: usize, seed: u64) -> Vec<BoardPose> {
+pub fn board_poses(
+    camera: &Pinhole,
+    projector: &Pinhole,
+    board: &Board,
+    aim: DVec3,
+    count: usize,
+    seed: u64,
+) -> Vec<BoardPose> {
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
     let mut out = Vec::new();
     let span = (aim - projector.position).length();
@@ -228,19 +241,25 @@ pub fn board_poses(camera: &Pinhole, projector: &Pinhole, board: &Board, aim: DV
         let face = DMat3::from_cols(x, y, normal);
         let roll = rng.random_range(-0.35..0.35);
         let axis_angle = rng.random_range(0.0..std::f64::consts::TAU);
-        let tilt = rng.random_range(15f64..35.0).to_radians();
+        let tilt = rng.random_range(10f64..30.0).to_radians();
         let axis = DVec3::new(axis_angle.cos(), axis_angle.sin(), 0.0);
         let rotation = face * DMat3::from_axis_angle(axis, tilt) * DMat3::from_rotation_z(roll);
         let origin = centre - rotation * board.center();
         let pose = BoardPose { rotation, origin };
         let margin = board.square_mm;
         let ok = board.corners().iter().all(|c| {
-            [DVec3::ZERO, DVec3::new(margin, margin, 0.0), DVec3::new(-margin, -margin, 0.0), DVec3::new(margin, -margin, 0.0), DVec3::new(-margin, margin, 0.0)]
-                .iter()
-                .all(|d| {
-                    let p = pose.to_plate(*c + *d);
-                    [camera, projector].iter().all(|pin| pin.project(p).is_some_and(|q| pin.inside(q)))
-                })
+            [
+                DVec3::ZERO,
+                DVec3::new(margin, margin, 0.0),
+                DVec3::new(-margin, -margin, 0.0),
+                DVec3::new(margin, -margin, 0.0),
+                DVec3::new(-margin, margin, 0.0),
+            ]
+            .iter()
+            .all(|d| {
+                let p = pose.to_plate(*c + *d);
+                [camera, projector].iter().all(|pin| pin.project(p).is_some_and(|q| pin.inside(q)))
+            })
         });
         // Both see the board's front (the side facing them).
         let faces = [camera.position, projector.position].iter().all(|e| (origin - *e).dot(pose.normal()) > 0.0);
@@ -258,8 +277,9 @@ mod tests {
     #[test]
     fn a_lit_board_shows_its_squares_and_a_dark_projector_leaves_it_dim() {
         let proj = Projector::new(DVec3::new(0.0, -450.0, 150.0), DVec3::new(0.0, 0.0, 150.0)).unwrap();
-        let pin = Pinhole::looking_at(DVec3::new(150.0, -450.0, 150.0), DVec3::new(0.0, 0.0, 150.0), DVec3::Z, 320, 256, 0.8)
-            .unwrap();
+        let pin =
+            Pinhole::looking_at(DVec3::new(150.0, -450.0, 150.0), DVec3::new(0.0, 0.0, 150.0), DVec3::Z, 320, 256, 0.8)
+                .unwrap();
         let camera = IrCamera::with_pinhole(pin);
         let board = Board::default();
         let poses = board_poses(&pin, &proj.pinhole, &board, DVec3::new(0.0, 0.0, 150.0), 3, 7);
