@@ -129,6 +129,9 @@ pub struct Alignment {
     pub iterations: usize,
 }
 
+/// How much one border point's edge distance weighs against one surface point's.
+const EDGE_WEIGHT: f64 = 4.0;
+
 fn skew_exp(w: DVec3) -> DMat3 {
     let angle = w.length();
     if angle < 1e-15 { DMat3::IDENTITY } else { DMat3::from_axis_angle(w / angle, angle) }
@@ -171,6 +174,39 @@ pub fn align(
         }
         Some((x, n, (x - m).dot(n)))
     };
+    let edge_terms = |rc: DMat3, pc: DVec3, reach: f64| -> Vec<(DVec3, DVec3)> {
+        on_border
+            .par_iter()
+            .filter_map(|&i| {
+                let x = rc * cloud[i].point + pc;
+                let near = edges
+                    .iter()
+                    .map(|&(p, q)| {
+                        let e = q - p;
+                        let s = ((x - p).dot(e) / e.length_squared()).clamp(0.0, 1.0);
+                        p + s * e
+                    })
+                    .min_by(|a, b| (x - *a).length_squared().total_cmp(&(x - *b).length_squared()))?;
+                ((x - near).length() <= reach).then_some((x, x - near))
+            })
+            .collect()
+    };
+    // Truncated least squares: a pair beyond the cut (or a ray that misses) costs the cut's
+    // square, so dropping points never pays.
+    let cost = |rc: DMat3, pc: DVec3, cut: f64, reach: f64, use_edges: bool| -> f64 {
+        let surface: f64 = (0..cloud.len())
+            .into_par_iter()
+            .map(|i| pair(rc, pc, i).map_or(cut * cut, |p| (p.2 * p.2).min(cut * cut)))
+            .sum();
+        let edge: f64 = if use_edges {
+            let terms = edge_terms(rc, pc, reach);
+            let near: f64 = terms.iter().map(|(_, r)| r.length_squared()).sum();
+            near + (on_border.len() - terms.len()) as f64 * reach * reach
+        } else {
+            0.0
+        };
+        surface + EDGE_WEIGHT * edge
+    };
     let mut iterations = 0;
     let mut cut = f64::INFINITY;
     for it in 0..150 {
@@ -188,52 +224,63 @@ pub fn align(
         if it >= 5 {
             cut = cut.min(1.0f64.max(3.0 * sigma.min(0.33)));
         }
+        // Rotations about the kept points' centroid, so that rotation and translation do not
+        // trade off against each other across the 400 mm from the plate's origin.
+        let kept: Vec<DVec3> = pairs.iter().flatten().filter(|p| p.2.abs() <= cut).map(|p| p.0).collect();
+        let centre = kept.iter().copied().sum::<DVec3>() / kept.len().max(1) as f64;
         let (mut a, mut b) = (Matrix6::<f64>::zeros(), Vector6::<f64>::zeros());
         for (x, n, r) in pairs.iter().flatten() {
             if r.abs() > cut {
                 continue;
             }
+            let x = *x - centre;
             let j = Vector6::new(x.cross(*n).x, x.cross(*n).y, x.cross(*n).z, n.x, n.y, n.z);
             a += j * j.transpose();
             b -= j * *r;
         }
-        if it >= 3 && !edges.is_empty() {
-            // Border points onto the nearest feature edge, weighted as many surface points.
-            let terms: Vec<(DVec3, DVec3)> = on_border
-                .par_iter()
-                .filter_map(|&i| {
-                    let x = rc * cloud[i].point + pc;
-                    let near = edges
-                        .iter()
-                        .map(|&(p, q)| {
-                            let e = q - p;
-                            let s = ((x - p).dot(e) / e.length_squared()).clamp(0.0, 1.0);
-                            p + s * e
-                        })
-                        .min_by(|a, b| (x - *a).length_squared().total_cmp(&(x - *b).length_squared()))?;
-                    ((x - near).length() <= 3.0).then_some((x, x - near))
-                })
-                .collect();
-            let weight = 4.0;
-            for (x, r) in terms {
-                // Residual r = x - nearest point on the line; its derivative along the pose is
-                // that of x, projected off the line (the nearest point slides along it).
+        // Feature edges are matched within 3 mm at first, then within three standard
+        // deviations of the surface fit (at least 1 mm), so a border point does not hop
+        // between two edges of a thin part.
+        let reach = if it < 8 { 3.0 } else { (3.0 * sigma).clamp(1.0, 3.0) };
+        let use_edges = it >= 3 && !edges.is_empty();
+        if use_edges {
+            for (x, r) in edge_terms(rc, pc, reach) {
+                // Residual: the distance from x to the nearest point on an edge; its
+                // derivative along the pose is that of x across the edge (the nearest point
+                // slides along it).
                 let d = r.normalize_or_zero();
                 if d == DVec3::ZERO {
                     continue;
                 }
+                let x = x - centre;
                 let j = Vector6::new(x.cross(d).x, x.cross(d).y, x.cross(d).z, d.x, d.y, d.z);
-                a += weight * j * j.transpose();
-                b -= weight * j * r.length();
+                a += EDGE_WEIGHT * j * j.transpose();
+                b -= EDGE_WEIGHT * j * r.length();
             }
         }
         let Some(step) = a.lu().solve(&b) else { break };
         let w = DVec3::new(step[0], step[1], step[2]);
         let tau = DVec3::new(step[3], step[4], step[5]);
-        let e = skew_exp(w);
-        rc = e * rc;
-        pc = e * pc + tau;
-        if it > 8 && w.length() < 1e-7 && tau.length() < 1e-4 {
+        if std::env::var_os("SHADOWLESS_ICP_TRACE").is_some() {
+            eprintln!("icp {it}: |w| {:.2e} |tau| {:.2e} cut {cut:.3} sigma {sigma:.3}", w.length(), tau.length());
+        }
+        // Take the Gauss-Newton step where it lowers the (truncated) cost; halve it where it
+        // does not, and stop when even a small step does not help.
+        let before = cost(rc, pc, cut, reach, use_edges);
+        let mut accepted = false;
+        let mut scale = 1.0;
+        for _ in 0..6 {
+            let e = skew_exp(w * scale);
+            let (r2, p2) = (e * rc, e * (pc - centre) + centre + tau * scale);
+            if cost(r2, p2, cut, reach, use_edges) < before {
+                (rc, pc) = (r2, p2);
+                accepted = true;
+                break;
+            }
+            scale *= 0.5;
+        }
+        let small = w.length() * scale < 1e-7 && tau.length() * scale < 1e-4;
+        if it > 8 && (!accepted || small) {
             break;
         }
     }
