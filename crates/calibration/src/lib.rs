@@ -21,6 +21,7 @@
 //! assert_eq!(decoded.at(17, 9), Some([17.0, 9.0]));
 //! ```
 
+mod anchor;
 mod corners;
 mod error;
 mod graycode;
@@ -28,9 +29,10 @@ mod proxy;
 mod solve;
 mod storage;
 
+pub use anchor::{camera_from_anchor, proxy_offset};
 pub use corners::{ProjectorCorner, corners_in_projector, find_board};
 pub use error::{CalibrationError, Result};
-pub use geometry::{Board, Distortion};
+pub use geometry::{Board, BoardPose, Distortion};
 pub use graycode::{Decoded, GrayCode, Thresholds};
 pub use proxy::{Alignment, CloudPoint, align, lit_border, triangulate};
 pub use solve::{Intrinsics, MIN_POSES, PoseCorners, Stereo, calibrate};

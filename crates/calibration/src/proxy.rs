@@ -258,6 +258,13 @@ pub fn align(
                 b -= EDGE_WEIGHT * j * r.length();
             }
         }
+        // A little damping (Levenberg) keeps directions the data leave free (a plane sliding
+        // in itself, before the edges come in) where they are instead of making the system
+        // singular.
+        let trace = a.trace().max(1e-12);
+        for d in 0..6 {
+            a[(d, d)] += 1e-3 * a[(d, d)] + 1e-9 * trace;
+        }
         let Some(step) = a.lu().solve(&b) else { break };
         let w = DVec3::new(step[0], step[1], step[2]);
         let tau = DVec3::new(step[3], step[4], step[5]);

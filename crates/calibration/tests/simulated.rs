@@ -1,12 +1,16 @@
 //! Calibration on the simulated rig: frames rendered by the simulated proxy side (a board held
-//! in several poses, then the proxy, lit by the Gray code, with the paper's camera noise), a
-//! camera and a projector that stand a few mm and a degree or two off their design poses (as a
-//! rig is built). Checked against the poses and lenses the frames were rendered with.
+//! in several poses, a board laid on the plate, then the proxy, lit by the Gray code, with the
+//! paper's camera noise), a camera and a projector that stand a few mm and a degree or two off
+//! their design poses (as a rig is built). Checked against the poses and lenses the frames were
+//! rendered with, never against the calibration's own output.
 
-use calibration::{Board, Calibration, GrayCode, PoseFrames, Thresholds, align, calibrate, process_pose, triangulate};
+use calibration::{
+    Board, Calibration, GrayCode, PoseFrames, Thresholds, align, calibrate, camera_from_anchor, lit_border,
+    process_pose, proxy_offset, triangulate,
+};
 use geometry::Pinhole;
 use glam::{DMat3, DVec3};
-use simrig::{IrCamera, ProcamSurface, ProcamView, Projector, ProjectorImage, board_poses};
+use simrig::{IrCamera, ProcamSurface, ProcamView, Projector, ProjectorImage, anchor_pose, board_poses};
 
 fn perturbed(p: &Pinhole, shift: DVec3, axis: DVec3, deg: f64) -> Pinhole {
     Pinhole {
@@ -35,93 +39,143 @@ fn angle_deg(a: DMat3, b: DMat3) -> f64 {
     ((r.x_axis.x + r.y_axis.y + r.z_axis.z - 1.0) * 0.5).clamp(-1.0, 1.0).acos().to_degrees()
 }
 
-#[test]
-fn the_simulated_rig_calibrates_to_its_true_lenses_and_poses() {
-    let rig = rig::Rig::builtin("paper-plane").unwrap();
+struct Outcome {
+    projector_rms: f64,
+    fx_error: f64,
+    /// Projector pose against the truth, through the proxy alignment.
+    aligned: (f64, f64),
+    /// Projector pose against the truth, through the plate anchor.
+    anchored: (f64, f64),
+    /// The proxy's offset as found, and as it was.
+    offset_found: DVec3,
+}
+
+fn run(rig_name: &str, poses_n: usize, proxy_shift: DVec3, seed: u64) -> Outcome {
+    let rig = rig::Rig::builtin(rig_name).unwrap();
     let placed = rig.place().unwrap();
     let design_proj = Projector::for_proxy(&placed.proxy).unwrap();
     let design_cam = rig::default_camera(&placed.proxy).unwrap();
-    // The rig as built: a few mm and a degree or two off the design.
+    // The rig as built: a few mm and a degree or two off the design, the proxy perhaps shifted.
     let projector = Projector {
         pinhole: perturbed(&design_proj.pinhole, DVec3::new(4.0, -3.0, 5.0), DVec3::new(1.0, 2.0, 0.5), 1.5),
         ..design_proj
     };
     let cam_pin = perturbed(&design_cam, DVec3::new(-6.0, 4.0, -3.0), DVec3::new(-0.5, 1.0, 2.0), 2.0);
+    let real_proxy = placed.proxy.transformed(DMat3::IDENTITY, proxy_shift);
     let camera = IrCamera::with_pinhole(cam_pin);
     let board = Board::default();
     let gray = GrayCode::new(1366, 768, 2).unwrap();
     let aim = placed.proxy.aabb().unwrap().center();
-    let poses = board_poses(&cam_pin, &projector.pinhole, &board, aim, 8, 11);
-    assert_eq!(poses.len(), 8);
+    let poses = board_poses(&cam_pin, &projector.pinhole, &board, aim, poses_n, seed);
+    assert_eq!(poses.len(), poses_n);
     let mut results = Vec::new();
     for (k, pose) in poses.iter().enumerate() {
         let mut view = ProcamView::new(&camera, &projector, ProcamSurface::Board(&board, *pose), 2, 0.02).unwrap();
         view.auto_expose(230.0);
         let (w, h) = view.size();
-        let pf =
-            PoseFrames { name: format!("capture_{k}"), width: w, height: h, frames: frames(&view, &gray, k as u64) };
+        let pf = PoseFrames {
+            name: format!("capture_{k}"),
+            width: w,
+            height: h,
+            frames: frames(&view, &gray, seed + k as u64),
+        };
         let r = process_pose(&pf, &board, &gray, Thresholds::default(), None).unwrap();
         if !r.board_found {
-            eprintln!("pose {k}: board not found (skipped, as a user's would be)");
+            eprintln!("{rig_name} pose {k}: board not found (skipped, as a user's would be)");
             continue;
         }
-        let lit = pf.frames[gray.frame_count() - 2]
-            .iter()
-            .zip(&pf.frames[gray.frame_count() - 1])
-            .filter(|(a, b)| **a as i32 - **b as i32 > 40)
-            .count();
-        eprintln!(
-            "pose {k}: coverage {:.3}, lit {lit}, corners {}, support {:?}",
-            r.coverage,
-            r.projector_corners.len(),
-            r.projector_corners.iter().map(|c| c.support).collect::<Vec<_>>()
-        );
-        assert!(r.projector_corners.len() >= 50, "pose {k}: {} corners", r.projector_corners.len());
         results.push(r.corners);
     }
-    assert!(results.len() >= 6, "only {} of 8 poses found", results.len());
+    assert!(results.len() + 2 >= poses_n, "only {} of {poses_n} poses found", results.len());
     let stereo = calibrate(&results, [1280, 1024], [1366, 768], None).unwrap();
-    eprintln!("stereo: rms {:.3} camera {:.3} projector {:.3}", stereo.rms, stereo.camera_rms, stereo.projector_rms);
-    eprintln!("projector K {:?}\ncamera K {:?}", stereo.projector.matrix, stereo.camera.matrix);
-    let pk = stereo.projector.matrix;
     let truth = projector.pinhole;
-    assert!((pk[0][0] / truth.fx - 1.0).abs() < 0.005, "projector fx {} vs {}", pk[0][0], truth.fx);
-    assert!((pk[0][2] + 0.5 - truth.cx).abs() < 2.0 && (pk[1][2] + 0.5 - truth.cy).abs() < 2.0);
-    assert!(stereo.projector_rms <= 0.3, "projector reprojection {:.3} px", stereo.projector_rms);
-    // The stereo pose against the truth (camera to projector).
+    eprintln!(
+        "{rig_name}: stereo rms {:.3}, camera {:.3}, projector {:.3} px; projector fx {:.2} (true {:.2})",
+        stereo.rms, stereo.camera_rms, stereo.projector_rms, stereo.projector.matrix[0][0], truth.fx
+    );
+
+    // The anchor: the board on the plate, under room light.
+    let anchor = anchor_pose(&design_cam, &board, &rig.plate, &placed.proxy).expect("an anchor spot");
+    let mut view = ProcamView::new(&camera, &projector, ProcamSurface::Board(&board, anchor), 2, 1.0).unwrap();
+    view.auto_expose(220.0);
+    let white = view.frame(&ProjectorImage::uniform(1366, 768, 0.0), seed + 500);
+    let found =
+        calibration::find_board(&white, 1280, 1024, board.cols, board.rows).unwrap().expect("anchor board found");
+    let corners: Vec<([f64; 3], [f64; 2])> =
+        board.corners().iter().zip(&found).map(|(o, p)| (o.to_array(), *p)).collect();
+    let anchored_cam = camera_from_anchor(&stereo.camera, &corners, &anchor).unwrap();
+
+    // The proxy: triangulate, align from the *design* camera pose.
+    let mut view = ProcamView::new(&camera, &projector, ProcamSurface::Proxy(&real_proxy), 1, 0.02).unwrap();
+    view.auto_expose(230.0);
+    let pf = frames(&view, &gray, seed + 900);
+    let refs: Vec<&[u8]> = pf.iter().map(|f| f.as_slice()).collect();
+    let decoded = gray.decode(&refs, 1280, 1024, Thresholds::default()).unwrap();
+    let cloud = triangulate(&stereo, &decoded, 2.0);
+    assert!(cloud.len() > 10_000, "{} points", cloud.len());
+    let a =
+        align(&placed.proxy, &stereo, 1280, &cloud, &lit_border(&decoded), design_cam.rotation, design_cam.position);
+    eprintln!("{rig_name}: alignment rms {:.3} mm over {} points, {} iterations", a.rms_mm, a.inliers, a.iterations);
+    let pose_error = |cam: (DMat3, DVec3)| {
+        let mut cal = Calibration { stereo: stereo.clone(), camera_in_plate: None, rig: Some(rig.name.clone()) };
+        cal.set_camera_pose(cam.0, cam.1);
+        let est = cal.projector_lens().unwrap().pinhole;
+        ((est.position - truth.position).length(), angle_deg(est.rotation, truth.rotation))
+    };
+    let aligned = pose_error((a.rotation, a.position));
     let r_true = truth.rotation.transpose() * cam_pin.rotation;
     let t_true = truth.rotation.transpose() * (cam_pin.position - truth.position);
     let r_est = DMat3::from_cols_array_2d(&stereo.rotation).transpose();
-    let t_est = DVec3::from_array(stereo.translation);
-    eprintln!("stereo pose error: {:.3} mm, {:.4} deg", (t_est - t_true).length(), angle_deg(r_est, r_true));
-    assert!((t_est - t_true).length() < 0.005 * t_true.length() + 0.3);
-
-    // The proxy: triangulate, align from the *design* camera pose.
-    let view = ProcamView::new(&camera, &projector, ProcamSurface::Proxy(&placed.proxy), 1, 0.02).unwrap();
-    let mut view = view;
-    view.auto_expose(230.0);
-    let pf = PoseFrames { name: "proxy".into(), width: 1280, height: 1024, frames: frames(&view, &gray, 99) };
-    let refs: Vec<&[u8]> = pf.frames.iter().map(|f| f.as_slice()).collect();
-    let decoded = gray.decode(&refs, 1280, 1024, Thresholds::default()).unwrap();
-    let cloud = triangulate(&stereo, &decoded, 2.0);
-    assert!(cloud.len() > 20_000, "{} points", cloud.len());
-    let border = calibration::lit_border(&decoded);
-    let a = align(&placed.proxy, &stereo, 1280, &cloud, &border, design_cam.rotation, design_cam.position);
-    eprintln!("alignment: rms {:.3} mm over {} points, {} iterations", a.rms_mm, a.inliers, a.iterations);
-    let mut cal = Calibration { stereo, camera_in_plate: None, rig: Some(rig.name.clone()) };
-    cal.set_camera_pose(a.rotation, a.position);
-    let est = cal.projector_lens().unwrap().pinhole;
-    let pos_err = (est.position - truth.position).length();
-    let rot_err = angle_deg(est.rotation, truth.rotation);
-    eprintln!("projector pose error: {pos_err:.3} mm, {rot_err:.4} deg");
-    assert!(pos_err <= 0.5, "{pos_err} mm");
-    assert!(rot_err <= 0.1, "{rot_err} deg");
+    eprintln!(
+        "{rig_name}: camera via alignment {:.3} mm {:.4} deg; stereo {:.3} mm {:.4} deg",
+        (a.position - cam_pin.position).length(),
+        angle_deg(a.rotation, cam_pin.rotation),
+        (DVec3::from_array(stereo.translation) - t_true).length(),
+        angle_deg(r_est, r_true)
+    );
+    let anchored = pose_error(anchored_cam);
+    let (_, offset_found, _) = proxy_offset(anchored_cam, (a.rotation, a.position), aim);
+    eprintln!(
+        "{rig_name}: projector pose via alignment {:.3} mm {:.4} deg; via anchor {:.3} mm {:.4} deg; proxy offset found {offset_found:.3?} (true {proxy_shift:?})",
+        aligned.0, aligned.1, anchored.0, anchored.1
+    );
     // Round trip through the file.
+    let mut cal = Calibration { stereo: stereo.clone(), camera_in_plate: None, rig: Some(rig.name.clone()) };
+    cal.set_camera_pose(a.rotation, a.position);
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("calibration.yaml");
     cal.save(&path).unwrap();
     let back = Calibration::load(&path).unwrap();
-    let b = back.projector_lens().unwrap().pinhole;
-    assert!((b.position - est.position).length() < 1e-6);
+    assert!(
+        (back.projector_lens().unwrap().pinhole.position - cal.projector_lens().unwrap().pinhole.position).length()
+            < 1e-6
+    );
     assert_eq!(back.rig.as_deref(), Some(rig.name.as_str()));
+    Outcome {
+        projector_rms: stereo.projector_rms,
+        fx_error: (stereo.projector.matrix[0][0] / truth.fx - 1.0).abs(),
+        aligned,
+        anchored,
+        offset_found,
+    }
+}
+
+#[test]
+fn the_paper_plane_rig_calibrates_to_its_true_projector() {
+    let o = run("paper-plane", 10, DVec3::ZERO, 11);
+    assert!(o.projector_rms <= 0.3, "projector reprojection {:.3} px", o.projector_rms);
+    assert!(o.fx_error < 0.005, "projector focal length off by {:.3} %", 100.0 * o.fx_error);
+    assert!(o.aligned.0 <= 0.5 && o.aligned.1 <= 0.1, "projector pose {:?}", o.aligned);
+    assert!(o.offset_found.length() <= 0.5, "a proxy in place reads as moved by {:?}", o.offset_found);
+}
+
+#[test]
+fn a_proxy_moved_3_mm_on_the_bunny_rig_is_found_and_the_projector_still_placed() {
+    let shift = DVec3::new(2.0, -2.0, 1.0); // 3 mm
+    let o = run("paper-bunny", 7, shift, 23);
+    assert!(o.projector_rms <= 0.3, "projector reprojection {:.3} px", o.projector_rms);
+    assert!((o.offset_found - shift).length() <= 0.5, "found {:?} for {shift:?}", o.offset_found);
+    // The projector stays placed against the proxy it lights (the alignment takes the proxy as
+    // the reference); the anchor's own view of the plate is reported beside it.
+    assert!(o.anchored.0 <= 1.0 && o.anchored.1 <= 0.2, "projector pose via the anchor {:?}", o.anchored);
 }

@@ -119,20 +119,17 @@ pub fn default_ir_camera(proxy: &Mesh, plate: &Plate) -> Result<Pinhole, Geometr
 }
 
 /// The default calibration camera of a proxy: the visible camera that watches the proxy side
-/// while the projector shows calibration patterns. 1280 x 1024 pixels, 150 mm to the right of
-/// the default projector ([`default_viewpoint`], seen from behind it) at its height, looking at
-/// the proxy's centre, its lens wide enough (at least 40 deg) to hold the proxy and the board
-/// held in front of it. A camera this close beside the projector sees what the projector
-/// lights, and 150 mm of baseline at 450 mm gives triangulation a useful angle (about 18 deg).
+/// while the projector shows calibration patterns. 1280 x 1024 pixels with a 60 deg lens,
+/// standing 250 mm above the default projector ([`default_viewpoint`]) and looking down at the
+/// point 35 % of the way from the proxy's centre down to the plate, so that it sees the proxy,
+/// the board held in front of it, and a board laid on the plate under it (the anchor that ties
+/// the calibration to the plate; the proxy stands clear of the plate on its mount). 250 mm of baseline to the projector at about
+/// 450 mm gives triangulation a useful angle (about 30 deg).
 pub fn default_camera(proxy: &Mesh) -> Result<Pinhole, GeometryError> {
     let (projector, centre) = default_viewpoint(proxy)?;
-    let forward = (centre - projector).normalize_or_zero();
-    let right = forward.cross(DVec3::Z).normalize_or_zero();
-    let right = if right == DVec3::ZERO { DVec3::X } else { right };
-    let position = projector + 150.0 * right;
-    let radius = proxy.aabb().map_or(100.0, |b| 0.5 * b.size().length());
-    let hfov = (2.0 * (radius / (0.7 * (centre - position).length())).atan()).clamp(40f64.to_radians(), 1.4);
-    looking(position, centre, 1280, 1024, hfov)
+    let position = projector + DVec3::new(0.0, 0.0, 250.0);
+    let aim = DVec3::new(centre.x, centre.y, 0.65 * centre.z);
+    looking(position, aim, 1280, 1024, 60f64.to_radians())
 }
 
 /// A camera at `position` looking at `target`, its roll keeping +z (away from the plate) up in
