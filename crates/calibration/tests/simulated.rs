@@ -4,6 +4,9 @@
 //! their design poses (as a rig is built). Checked against the poses and lenses the frames were
 //! rendered with, never against the calibration's own output.
 
+// The shared `run` is test code outside a `#[test]` function.
+#![allow(clippy::unwrap_used)]
+
 use calibration::{
     Board, Calibration, GrayCode, PoseFrames, Thresholds, align, calibrate, camera_from_anchor, lit_border,
     process_pose, proxy_offset, triangulate,
