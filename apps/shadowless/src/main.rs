@@ -5,6 +5,7 @@ use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
 
+mod calibrate;
 mod devices_cmd;
 mod mask;
 mod proxy;
@@ -33,6 +34,8 @@ enum Command {
     Simulate(simulate::Args),
     /// The touch accuracy study (Sec. 4.4) on frames of the simulated rig.
     TouchEval(touch_eval::Args),
+    /// Calibrate the projector and camera and find the proxy's pose (the rig's devices; simulated by default).
+    Calibrate(calibrate::Args),
     /// List the cameras, displays and serial ports this machine has.
     Devices(devices_cmd::ListArgs),
     /// Hardware-in-the-loop checks of a rig's devices (its `[devices]`; simulated by default).
@@ -56,6 +59,7 @@ fn main() -> ExitCode {
         Command::Universal(args) => universal::run(&args),
         Command::Simulate(args) => simulate::run(&args),
         Command::TouchEval(args) => touch_eval::run(&args),
+        Command::Calibrate(args) => calibrate::run(&args),
         Command::Devices(args) => devices_cmd::list(&args),
         Command::Hil(args) => devices_cmd::hil(&args),
     };

@@ -1,4 +1,5 @@
-//! 8-bit PNG writing (camera frames, figures), atomically through [`crate::write_atomic`].
+//! 8-bit PNG writing (camera frames, figures), atomically through [`crate::write_atomic`], with
+//! fast compression.
 
 use std::path::Path;
 
@@ -29,6 +30,9 @@ fn write_8bit(
         let mut enc = ::png::Encoder::new(out, width as u32, height as u32);
         enc.set_color(color);
         enc.set_depth(::png::BitDepth::Eight);
+        // Camera frames are written by the hundred (a calibration's captures): fast DEFLATE,
+        // a few times quicker than the default for files about a tenth larger.
+        enc.set_compression(::png::Compression::Fast);
         let mut writer = enc.write_header().map_err(std::io::Error::other)?;
         writer.write_image_data(data).map_err(std::io::Error::other)?;
         writer.finish().map_err(std::io::Error::other)

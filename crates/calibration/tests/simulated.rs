@@ -13,7 +13,7 @@ use calibration::{
 };
 use geometry::Pinhole;
 use glam::{DMat3, DVec3};
-use simrig::{IrCamera, ProcamSurface, ProcamView, Projector, ProjectorImage, anchor_pose, board_poses};
+use simrig::{IrCamera, ProcamSurface, ProcamView, Projector, ProjectorImage, board_poses};
 
 fn perturbed(p: &Pinhole, shift: DVec3, axis: DVec3, deg: f64) -> Pinhole {
     Pinhole {
@@ -98,7 +98,7 @@ fn run(rig_name: &str, poses_n: usize, proxy_shift: DVec3, seed: u64) -> Outcome
     );
 
     // The anchor: the board on the plate, under room light.
-    let anchor = anchor_pose(&design_cam, &board, &rig.plate, &placed.proxy).expect("an anchor spot");
+    let anchor = geometry::board::anchor_spot(&design_cam, &board, &rig.plate, &placed.proxy).expect("an anchor spot");
     let mut view = ProcamView::new(&camera, &projector, ProcamSurface::Board(&board, anchor), 2, 1.0).unwrap();
     view.auto_expose(220.0);
     let white = view.frame(&ProjectorImage::uniform(1366, 768, 0.0), seed + 500);

@@ -37,6 +37,7 @@ pub mod images;
 mod open;
 #[cfg(feature = "opencv")]
 pub mod opencv_camera;
+pub mod operator;
 pub mod replay;
 #[cfg(feature = "serial")]
 pub mod serial;
@@ -48,6 +49,7 @@ pub mod window;
 pub use base::frame::{GrayFrame, RgbFrame};
 pub use error::{DeviceError, Result};
 pub use open::{Devices, SimWorld, open_camera, open_leds, open_projector};
+pub use operator::{Operator, Setup, TerminalOperator};
 
 use std::time::{Duration, Instant};
 

@@ -3,7 +3,7 @@
 
 use glam::{DMat3, DVec2, DVec3};
 
-use crate::{GeometryError, Result};
+use crate::{GeometryError, Mesh, Pinhole, Plate, RayCaster, Result};
 
 /// A checkerboard with `cols x rows` *inner* corners (OpenCV's pattern size), squares of
 /// `square_mm`, and a white margin of `margin_mm` around the squares. Its frame has the first
@@ -132,6 +132,65 @@ impl BoardPose {
             (t, DVec2::new(q.x, q.y))
         })
     }
+}
+
+/// Where a person lays the board flat on the plate to anchor the calibration to the plate
+/// frame: printed side up, its rows along the plate's `x`, on the proxy-side face, at the spot
+/// (10 mm grid, inside the plate) nearest the middle of `camera`'s image where the camera sees
+/// every corner (and a square around it) without the proxy in the way. `None` when no such
+/// spot exists for this camera.
+pub fn anchor_spot(camera: &Pinhole, board: &Board, plate: &Plate, proxy: &Mesh) -> Option<BoardPose> {
+    let caster = RayCaster::new(proxy);
+    let face = 0.5 * plate.thickness_mm;
+    // Board x along plate x, y along -y, z into the plate (away from the camera above it).
+    let rotation = DMat3::from_cols(DVec3::X, -DVec3::Y, -DVec3::Z);
+    let [hx, hy] = plate.half_size();
+    let (lo, hi) = board.extent();
+    let centre_px = DVec2::new(camera.width as f64, camera.height as f64) * 0.5;
+    let mut best: Option<(f64, BoardPose)> = None;
+    let steps = |h: f64| ((2.0 * h) / 10.0) as i64;
+    for i in 0..=steps(hx) {
+        for j in 0..=steps(hy) {
+            let origin = DVec3::new(-hx + 10.0 * i as f64, -hy + 10.0 * j as f64, face);
+            let pose = BoardPose { rotation, origin };
+            // The paper lies on the plate.
+            let inside =
+                [DVec2::new(lo.x, lo.y), DVec2::new(hi.x, hi.y), DVec2::new(lo.x, hi.y), DVec2::new(hi.x, lo.y)]
+                    .iter()
+                    .all(|c| {
+                        let p = pose.to_plate(DVec3::new(c.x, c.y, 0.0));
+                        plate.contains(p.x, p.y)
+                    });
+            if !inside {
+                continue;
+            }
+            let m = board.square_mm;
+            let seen = board.corners().iter().all(|c| {
+                [
+                    DVec3::ZERO,
+                    DVec3::new(m, m, 0.0),
+                    DVec3::new(-m, -m, 0.0),
+                    DVec3::new(m, -m, 0.0),
+                    DVec3::new(-m, m, 0.0),
+                ]
+                .iter()
+                .all(|d| {
+                    let p = pose.to_plate(*c + *d);
+                    let to = p - camera.position;
+                    camera.project(p).is_some_and(|q| camera.inside(q))
+                        && !caster.any_hit(camera.position, to, 0.0, 1.0 - 1e-6, None)
+                })
+            });
+            if !seen {
+                continue;
+            }
+            let d = camera.project(pose.to_plate(board.center())).map_or(f64::INFINITY, |q| (q - centre_px).length());
+            if best.is_none_or(|(b, _)| d < b) {
+                best = Some((d, pose));
+            }
+        }
+    }
+    best.map(|(_, p)| p)
 }
 
 #[cfg(test)]

@@ -15,10 +15,12 @@
 //! assert_eq!(back, e);
 //! ```
 
+mod calibration;
 mod experiments;
 mod hil;
 mod touch;
 
+pub use calibration::*;
 pub use experiments::*;
 pub use hil::*;
 pub use touch::*;

@@ -44,7 +44,7 @@ pub use ir::{
     edge_sharpness,
 };
 pub use metrics::{Checker, ShadowRetention, ansi_contrast, checker_radiance, shadow_region};
-pub use procam::{PROXY_ALBEDO, ProcamSurface, ProcamView, anchor_pose, board_poses};
+pub use procam::{PROXY_ALBEDO, ProcamSurface, ProcamView, board_poses};
 pub use projector::{Projector, ProjectorImage};
 pub use rig::default_viewpoint;
 pub use scene::{prepare_scene, scene_of};

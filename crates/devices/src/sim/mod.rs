@@ -42,6 +42,37 @@ pub enum Quality {
     Full,
 }
 
+/// How the simulated rig was built, against its design: its projector and calibration camera a
+/// little off their design poses, its proxy perhaps off its mount. The calibration twin renders
+/// with these; the calibration must find them. The IR and visible twins keep the design poses.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct AsBuilt {
+    /// The projector's shift from its design position (mm).
+    pub projector_shift_mm: glam::DVec3,
+    /// The axis and angle (degrees) the projector is turned by.
+    pub projector_turn: (glam::DVec3, f64),
+    /// The calibration camera's shift (mm).
+    pub camera_shift_mm: glam::DVec3,
+    /// The axis and angle (degrees) it is turned by.
+    pub camera_turn: (glam::DVec3, f64),
+    /// The proxy's shift off its designed place (mm).
+    pub proxy_shift_mm: glam::DVec3,
+}
+
+impl Default for AsBuilt {
+    /// A few mm and a degree or two, as a rig is set up by hand; the proxy in place.
+    fn default() -> Self {
+        use glam::DVec3;
+        AsBuilt {
+            projector_shift_mm: DVec3::new(4.0, -3.0, 5.0),
+            projector_turn: (DVec3::new(1.0, 2.0, 0.5), 1.5),
+            camera_shift_mm: DVec3::new(-6.0, 4.0, -3.0),
+            camera_turn: (DVec3::new(-0.5, 1.0, 2.0), 2.0),
+            proxy_shift_mm: DVec3::ZERO,
+        }
+    }
+}
+
 /// Settings of the simulated world.
 #[derive(Debug, Clone, PartialEq)]
 pub struct SimConfig {
@@ -55,6 +86,8 @@ pub struct SimConfig {
     pub seed: u64,
     /// The visible camera's size.
     pub viewer_size: (usize, usize),
+    /// How the rig was built (the calibration twin's truth).
+    pub as_built: AsBuilt,
 }
 
 impl Default for SimConfig {
@@ -65,6 +98,7 @@ impl Default for SimConfig {
             script: HandScript::default(),
             seed: 1,
             viewer_size: (640, 480),
+            as_built: AsBuilt::default(),
         }
     }
 }
@@ -76,6 +110,8 @@ struct Shared {
     /// The projector's last frame and how many it has shown.
     shown: Option<RgbFrame>,
     generation: u64,
+    /// What the calibration camera looks at, set by the operator twin.
+    setup: Option<crate::Setup>,
 }
 
 /// The simulated rig the twins share: its scene, its LED levels and what its projector shows.
@@ -160,6 +196,9 @@ impl World {
     }
 }
 
+mod procam;
+pub use procam::{SimOperator, Truth};
+
 /// The twins' default grab timeout: a frame at full quality takes tens of seconds on 2 cores.
 pub const SIM_DEFAULT_TIMEOUT: Duration = Duration::from_secs(300);
 
@@ -168,6 +207,7 @@ struct Request {
     seq: u64,
     levels: Vec<u8>,
     shown: Option<(u64, RgbFrame)>,
+    setup: Option<crate::Setup>,
 }
 
 type Reply = (u64, std::result::Result<Vec<u8>, String>);
@@ -235,7 +275,12 @@ impl Worker {
         })
     }
 
-    fn grab(&mut self, levels: Vec<u8>, shown: Option<(u64, RgbFrame)>) -> Result<GrayFrame> {
+    fn grab(
+        &mut self,
+        levels: Vec<u8>,
+        shown: Option<(u64, RgbFrame)>,
+        setup: Option<crate::Setup>,
+    ) -> Result<GrayFrame> {
         let seq = self.seq;
         self.seq += 1;
         let gone = |reason: &str| DeviceError::Gone {
@@ -244,7 +289,7 @@ impl Worker {
             fix: "reopen the simulated rig".into(),
         };
         let tx = self.requests.as_ref().ok_or_else(|| gone("closed"))?;
-        tx.send(Request { seq, levels, shown }).map_err(|_| gone("its simulation thread stopped"))?;
+        tx.send(Request { seq, levels, shown, setup }).map_err(|_| gone("its simulation thread stopped"))?;
         let deadline = Instant::now() + self.settings.timeout;
         loop {
             let left = deadline.saturating_duration_since(Instant::now());
@@ -315,7 +360,15 @@ pub struct SimCamera {
     worker: Worker,
     shared: Arc<Mutex<Shared>>,
     describe: String,
-    ir: bool,
+    kind: Kind,
+}
+
+/// Which twin a [`SimCamera`] is.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Kind {
+    Ir,
+    Viewer,
+    Calibration,
 }
 
 impl Camera for SimCamera {
@@ -329,11 +382,15 @@ impl Camera for SimCamera {
         self.worker.configure(settings)
     }
     fn grab(&mut self) -> Result<GrayFrame> {
-        let (levels, shown) = {
+        let (levels, shown, setup) = {
             let s = lock(&self.shared);
-            if self.ir { (s.levels.clone(), None) } else { (Vec::new(), s.shown.clone().map(|f| (s.generation, f))) }
+            match self.kind {
+                Kind::Ir => (s.levels.clone(), None, None),
+                Kind::Viewer => (Vec::new(), s.shown.clone().map(|f| (s.generation, f)), None),
+                Kind::Calibration => (Vec::new(), s.shown.clone().map(|f| (s.generation, f)), s.setup.clone()),
+            }
         };
-        self.worker.grab(levels, shown)
+        self.worker.grab(levels, shown, setup)
     }
     fn dropped(&self) -> u64 {
         self.worker.dropped
@@ -392,7 +449,7 @@ impl SimIrCamera {
         Ok(SimCamera {
             worker,
             shared: world.shared.clone(),
-            ir: true,
+            kind: Kind::Ir,
             describe: format!("sim (IR camera twin of rig {}, {w} x {h}, {:?})", world.rig.name, world.config.quality),
         })
     }
@@ -472,7 +529,7 @@ impl SimViewerCamera {
         Ok(SimCamera {
             worker,
             shared: world.shared.clone(),
-            ir: false,
+            kind: Kind::Viewer,
             describe: format!("sim (visible camera twin of rig {}, {vw} x {vh})", world.rig.name),
         })
     }

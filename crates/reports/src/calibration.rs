@@ -1,0 +1,66 @@
+//! What `shadowless calibrate` writes beside `calibration.yaml` (`report.json`).
+
+use serde::{Deserialize, Serialize};
+
+/// One board pose.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct CalibrationPose {
+    /// Its capture folder (`capture_NN`).
+    pub name: String,
+    /// Whether the board was found in the white frame.
+    pub board_found: bool,
+    /// Corners found in the camera.
+    pub camera_corners: usize,
+    /// Corners carried into the projector (local homographies).
+    pub projector_corners: usize,
+    /// Share of the camera's pixels decoded.
+    pub decoded_coverage: f64,
+    /// Camera and projector RMS reprojection error of this pose in the stereo fit (px), when
+    /// used.
+    pub rms_px: Option<[f64; 2]>,
+}
+
+/// How the calibration compares with the simulated rig's truth (simulated rigs only).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct CalibrationTruth {
+    /// Distance of the recovered projector position from the true one (mm).
+    pub pose_error_mm: f64,
+    /// Angle between the recovered projector orientation and the true one (deg).
+    pub pose_error_deg: f64,
+    /// The proxy's true shift off its design place (mm).
+    pub proxy_shift_mm: [f64; 3],
+    /// Distance of the shift found from the true one (mm), when a plate anchor was captured.
+    pub proxy_offset_error_mm: Option<f64>,
+}
+
+/// `report.json` of `shadowless calibrate`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct CalibrationReport {
+    /// The rig.
+    pub rig: String,
+    /// The camera's RMS reprojection error over its own calibration (px).
+    pub camera_reprojection_rms_px: f64,
+    /// The projector's RMS reprojection error after the stereo fit (px).
+    pub projector_reprojection_rms_px: f64,
+    /// The stereo fit's RMS (px).
+    pub stereo_rms_px: f64,
+    /// RMS point-to-plane distance of the triangulated proxy to its aligned mesh (mm).
+    pub proxy_alignment_rms_mm: f64,
+    /// Triangulated proxy points kept by the alignment.
+    pub proxy_points: usize,
+    /// Share of the camera's pixels decoded on the proxy.
+    pub proxy_decoded_coverage: f64,
+    /// How far the proxy stands off its design pose, measured against the plate anchor (mm, the
+    /// proxy's centre), when the anchor was captured.
+    pub proxy_offset_mm: Option<[f64; 3]>,
+    /// The angle of that offset (deg).
+    pub proxy_offset_deg: Option<f64>,
+    /// The projector's position in the plate frame (mm).
+    pub projector_position_mm: [f64; 3],
+    /// Per board pose.
+    pub poses: Vec<CalibrationPose>,
+    /// Against the simulated rig's truth.
+    pub truth: Option<CalibrationTruth>,
+    /// Seconds taken, capture and solve.
+    pub seconds: f64,
+}
