@@ -216,15 +216,7 @@ pub fn run(args: &Args) -> Result<ExitCode> {
         });
         results.push(p.corners);
     }
-    let stereo = calibration::calibrate(&results, [frames_size(&r).0, frames_size(&r).1], [pw, ph], None)?;
-    let mut used = stereo.per_pose_rms.iter();
-    for (pose, res) in poses.iter_mut().zip(&results) {
-        if res.both.len() >= 6 {
-            pose.rms_px = used.next().copied();
-        }
-    }
-
-    // The plate anchor.
+    // The plate anchor: the board on the plate, seen by the camera alone.
     let (cw, ch) = frames_size(&r);
     let anchor = match geometry::board::anchor_spot(&r.design_camera, &board, &rig.plate, &placed.proxy) {
         Some(pose) => {
@@ -242,7 +234,7 @@ pub fn run(args: &Args) -> Result<ExitCode> {
                 Some(found) => {
                     let corners: Vec<([f64; 3], [f64; 2])> =
                         board.corners().iter().zip(&found).map(|(o, p)| (o.to_array(), *p)).collect();
-                    Some(calibration::camera_from_anchor(&stereo.camera, &corners, &pose)?)
+                    Some((pose, corners))
                 }
                 None => {
                     bar.println("plate anchor: board not found; the proxy's offset is not measured");
@@ -252,7 +244,6 @@ pub fn run(args: &Args) -> Result<ExitCode> {
         }
         None => None,
     };
-
     // The proxy.
     bar.set_message("proxy");
     r.operator.prepare(&Setup::Proxy)?;
@@ -271,6 +262,19 @@ pub fn run(args: &Args) -> Result<ExitCode> {
         }
         .into());
     }
+    let camera_only: Vec<Vec<([f64; 3], [f64; 2])>> = anchor.iter().map(|(_, c)| c.clone()).collect();
+    let stereo = calibration::calibrate(&results, &camera_only, [cw, ch], [pw, ph], None)?;
+    let mut used = stereo.per_pose_rms.iter();
+    for (pose, res) in poses.iter_mut().zip(&results) {
+        if res.both.len() >= 6 {
+            pose.rms_px = used.next().copied();
+        }
+    }
+    let anchor = match &anchor {
+        Some((pose, corners)) => Some(calibration::camera_from_anchor(&stereo.camera_alone, corners, pose)?),
+        None => None,
+    };
+
     let cloud = calibration::triangulate(&stereo, &decoded, 2.0);
     let border = calibration::lit_border(&decoded);
     let a = calibration::align(

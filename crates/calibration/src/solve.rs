@@ -2,6 +2,7 @@
 //! from its corners), then their stereo pose, all by OpenCV's calib3d. Everything here is in
 //! OpenCV's conventions: pixel `i`'s centre at `i`; `rotation`, `translation` take camera
 //! coordinates to projector coordinates (`x_p = R x_c + t`), in the board's length unit (mm).
+//! The lens model is radial (`k1`, `k2`); `k3` and the tangential terms are held at zero.
 
 use opencv::core::{Mat, Point2f, Point3f, Size, TermCriteria, Vector};
 use opencv::prelude::*;
@@ -34,8 +35,12 @@ pub struct PoseCorners {
 /// A calibrated projector-camera pair.
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Stereo {
-    /// The camera.
+    /// The camera, as refined with the projector.
     pub camera: Intrinsics,
+    /// The camera from its own calibration (every board view it saw, the plate anchor's
+    /// included), before the stereo refinement: what views the camera alone saw are measured
+    /// with ([`crate::camera_from_anchor`]).
+    pub camera_alone: Intrinsics,
     /// The projector.
     pub projector: Intrinsics,
     /// Camera-to-projector rotation, row-major.
@@ -88,9 +93,12 @@ fn dist_mat(d: &[f64; 5]) -> Mat {
 }
 
 /// Calibrate the camera (unless `fixed_camera` gives its intrinsics), the projector of
-/// `projector_size`, and their stereo pose from the corners of several poses.
+/// `projector_size`, and their stereo pose from the corners of several poses. `camera_only`
+/// adds board views that only the camera saw (the plate anchor): they help the camera's
+/// intrinsics where those views lie in its image.
 pub fn calibrate(
     poses: &[PoseCorners],
+    camera_only: &[Vec<([f64; 3], [f64; 2])>],
     camera_size: [usize; 2],
     projector_size: [usize; 2],
     fixed_camera: Option<&Intrinsics>,
@@ -108,18 +116,23 @@ pub fn calibrate(
     }
     let criteria = TermCriteria::new(opencv::core::TermCriteria_COUNT + opencv::core::TermCriteria_EPS, 100, 1e-9)
         .map_err(cv("criteria"))?;
-    let flags = opencv::calib3d::CALIB_FIX_K3;
+    // Radial distortion k1, k2 only: k3 and the tangential terms trade off against the
+    // principal point with a few board poses (and are negligible in projector and machine
+    // vision lenses), so they are held at zero.
+    let flags = opencv::calib3d::CALIB_FIX_K3 | opencv::calib3d::CALIB_ZERO_TANGENT_DIST;
     let csize = Size::new(camera_size[0] as i32, camera_size[1] as i32);
     let psize = Size::new(projector_size[0] as i32, projector_size[1] as i32);
 
     // The camera, from every corner it found.
-    let (mut cam_k, mut cam_d, camera_rms) = match fixed_camera {
+    let (mut cam_k, mut cam_d, camera_rms): (Mat, Mat, f64) = match fixed_camera {
         Some(i) => (to_mat3(&i.matrix)?, dist_mat(&i.distortion), f64::NAN),
         None => {
+            let views: Vec<&Vec<([f64; 3], [f64; 2])>> =
+                usable.iter().map(|p| &p.camera).chain(camera_only.iter().filter(|v| v.len() >= 6)).collect();
             let o: Vector<Vector<Point3f>> =
-                usable.iter().map(|p| obj(&p.camera.iter().map(|c| c.0).collect::<Vec<_>>())).collect();
+                views.iter().map(|v| obj(&v.iter().map(|c| c.0).collect::<Vec<_>>())).collect();
             let i: Vector<Vector<Point2f>> =
-                usable.iter().map(|p| img(&p.camera.iter().map(|c| c.1).collect::<Vec<_>>())).collect();
+                views.iter().map(|v| img(&v.iter().map(|c| c.1).collect::<Vec<_>>())).collect();
             let (mut k, mut d) = (Mat::default(), Mat::default());
             let (mut r, mut t) = (Vector::<Mat>::new(), Vector::<Mat>::new());
             let rms = opencv::calib3d::calibrate_camera(&o, &i, csize, &mut k, &mut d, &mut r, &mut t, flags, criteria)
@@ -127,6 +140,7 @@ pub fn calibrate(
             (k, d, rms)
         }
     };
+    let camera_alone = Intrinsics { size: camera_size, matrix: from_mat3(&cam_k)?, distortion: from_vec(&cam_d)? };
     // The projector as an inverse camera.
     let o: Vector<Vector<Point3f>> =
         usable.iter().map(|p| obj(&p.both.iter().map(|c| c.0).collect::<Vec<_>>())).collect();
@@ -180,6 +194,7 @@ pub fn calibrate(
     };
     Ok(Stereo {
         camera: Intrinsics { size: camera_size, matrix: from_mat3(&cam_k)?, distortion: from_vec(&cam_d)? },
+        camera_alone,
         projector: Intrinsics { size: projector_size, matrix: from_mat3(&proj_k)?, distortion: from_vec(&proj_d)? },
         rotation: from_mat3(&rot)?,
         translation: from_vec(&tr)?,

@@ -176,12 +176,14 @@ impl Calibration {
         };
         let real = |name: &str| -> f64 { fs.get(name).and_then(|n| n.real()).unwrap_or(f64::NAN) };
         let t = flat("translation", 3)?;
+        let camera = Intrinsics {
+            size: size("image_size")?,
+            matrix: m3("camera_matrix")?,
+            distortion: dist("camera_distortion")?,
+        };
         let stereo = Stereo {
-            camera: Intrinsics {
-                size: size("image_size")?,
-                matrix: m3("camera_matrix")?,
-                distortion: dist("camera_distortion")?,
-            },
+            camera,
+            camera_alone: camera,
             projector: Intrinsics {
                 size: size("projector_size")?,
                 matrix: m3("projector_matrix")?,
