@@ -140,7 +140,7 @@ impl Lookup {
             hits.par_iter()
                 .map(|h| {
                     let n = proxy.cross(h.face as usize).normalize_or_zero();
-                    t.at(plate.mirror(h.point), DVec3::new(n.x, n.y, -n.z)) as f32
+                    t.at(plate.mirror(h.point), h.face, DVec3::new(n.x, n.y, -n.z)) as f32
                 })
                 .collect()
         });

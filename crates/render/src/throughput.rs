@@ -13,9 +13,12 @@
 //! a mask when one is given. Stray light is left out: it lands elsewhere and is no image of the
 //! point (compensating it is a different problem).
 //!
-//! Between elements `T` is read as the area-weighted tent average (radius one element size) of
-//! the elements near the point on the same side of the surface, as `optics` renders per-element
-//! values, so it varies smoothly rather than in element steps.
+//! Between elements `T` is read on the point's own face: the area-weighted tent average (radius
+//! one element size) of that face's elements near the point, so it varies smoothly over a large
+//! face rather than in element steps, and keeps the steps between faces. Those are real: a
+//! printed proxy is as faceted as its mesh, and a facet's throughput follows its orientation
+//! (on the bunny, elements of neighbouring faces differ by a factor of two and more; a tent
+//! across faces mixes them and leaves the target far from uniform).
 
 use geometry::Mesh;
 use glam::DVec3;
@@ -30,6 +33,7 @@ use crate::{RenderError, Result};
 pub struct Throughput {
     centers: Vec<DVec3>,
     normals: Vec<DVec3>,
+    triangles: Vec<u32>,
     areas: Vec<f64>,
     values: Vec<f32>,
     radius: f64,
@@ -68,9 +72,12 @@ impl Throughput {
             });
         }
         let centers: Vec<DVec3> = els.iter().map(|e| e.center).collect();
-        let grid = Grid::new(&centers, element_mm);
+        // Cells 1.5 elements wide: a point of an element lies within sqrt(2) element sizes of its
+        // centre, so the 3 x 3 x 3 cells around a point hold its own element.
+        let grid = Grid::new(&centers, 1.5 * element_mm);
         Ok(Throughput {
             normals: els.iter().map(|e| e.normal).collect(),
+            triangles: els.iter().map(|e| e.triangle).collect(),
             areas: els.iter().map(|e| e.area).collect(),
             values: converging.to_vec(),
             radius: element_mm,
@@ -81,25 +88,32 @@ impl Throughput {
         })
     }
 
-    /// The throughput at target point `p` on a surface of outward normal `normal`: the tent
-    /// average of the elements within one element size on the same side of the surface, the
-    /// nearest such element where the tent holds none, 0 where none is near.
-    pub fn at(&self, p: DVec3, normal: DVec3) -> f64 {
+    /// The throughput at target point `p` on target face `face`: the tent average of that
+    /// face's elements within one element size, its nearest element where the tent holds none;
+    /// where the face has no element near (a point off the face), the same over the elements
+    /// near `p` whose normal is on the side of `normal`; 0 where none is near.
+    pub fn at(&self, p: DVec3, face: u32, normal: DVec3) -> f64 {
+        let own = self.average(p, |k| self.triangles[k] == face);
+        own.or_else(|| self.average(p, |k| self.normals[k].dot(normal) > 0.0)).unwrap_or(0.0)
+    }
+
+    /// The tent average at `p` of the elements that `keep` admits, or their nearest.
+    fn average(&self, p: DVec3, keep: impl Fn(usize) -> bool) -> Option<f64> {
         let (mut acc, mut wsum) = (0.0, 0.0);
-        let mut nearest = (f64::INFINITY, 0.0);
+        let mut nearest: Option<(f64, f64)> = None;
         self.grid.around(p, |k| {
-            if self.normals[k].dot(normal) <= 0.0 {
+            if !keep(k) {
                 return;
             }
             let d = (self.centers[k] - p).length();
             let w = (1.0 - d / self.radius).max(0.0) * self.areas[k];
             acc += w * f64::from(self.values[k]);
             wsum += w;
-            if d < nearest.0 {
-                nearest = (d, f64::from(self.values[k]));
+            if nearest.is_none_or(|(dn, _)| d < dn) {
+                nearest = Some((d, f64::from(self.values[k])));
             }
         });
-        if wsum > 0.0 { acc / wsum } else { nearest.1 }
+        if wsum > 0.0 { Some(acc / wsum) } else { nearest.map(|(_, v)| v) }
     }
 
     /// The largest per-element throughput.

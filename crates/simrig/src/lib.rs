@@ -16,6 +16,7 @@ pub mod experiments;
 mod hand;
 mod ir;
 mod metrics;
+mod predict;
 mod projector;
 mod scene;
 pub mod script;
@@ -43,6 +44,7 @@ pub use ir::{
     edge_sharpness,
 };
 pub use metrics::{Checker, ShadowRetention, ansi_contrast, checker_radiance, shadow_region};
+pub use predict::{predict_appearance, predict_target};
 pub use projector::{Projector, ProjectorImage};
 pub use rig::default_viewpoint;
 pub use scene::{prepare_scene, scene_of};

@@ -35,6 +35,12 @@ impl ProjectorImage {
         }
         Self { width, height, values }
     }
+    /// The image an 8-bit RGB projector frame shows, as the simulated projector sees it: the
+    /// Rec. 709 luma of the code values (`base::frame::RgbFrame::luma`, as the projector twin
+    /// takes its frames).
+    pub fn from_frame(frame: &base::frame::RgbFrame) -> Self {
+        Self { width: frame.width, height: frame.height, values: frame.luma() }
+    }
     fn at(&self, p: DVec2, pinhole: &Pinhole) -> f32 {
         let x = ((p.x / pinhole.width as f64) * self.width as f64) as usize;
         let y = ((p.y / pinhole.height as f64) * self.height as f64) as usize;
@@ -75,6 +81,48 @@ impl Projector {
     pub fn for_proxy(proxy: &Mesh) -> Result<Projector> {
         let (position, c) = default_viewpoint(proxy)?;
         Projector::new(position, c)
+    }
+
+    /// The simulated projector of a calibrated model (`render::ProjectorModel`), emitting
+    /// `intensity` at white. The simulated projector is a pinhole: a model with lens distortion
+    /// is an error rather than silently straightened.
+    pub fn from_model(model: &render::ProjectorModel, intensity: f64) -> Result<Projector> {
+        model.validate().map_err(|e| SimError::InvalidValue {
+            field: "projector model".into(),
+            value: String::new(),
+            fix: e.to_string(),
+        })?;
+        if model.lens.distortion != geometry::Distortion::default() {
+            return Err(SimError::InvalidValue {
+                field: "projector model distortion".into(),
+                value: format!("{:?}", model.lens.distortion.to_array()),
+                fix: "the simulated projector is a pinhole; give a model without distortion".into(),
+            });
+        }
+        if !(intensity.is_finite() && intensity > 0.0) {
+            return Err(SimError::InvalidValue {
+                field: "projector intensity".into(),
+                value: intensity.to_string(),
+                fix: "must be a finite radiant intensity > 0 (1e5 by default)".into(),
+            });
+        }
+        let p = Projector {
+            pinhole: model.lens.pinhole,
+            black_level: model.response.black_level,
+            gamma: model.response.gamma,
+            intensity,
+        };
+        p.validate()?;
+        Ok(p)
+    }
+
+    /// The projector as rendering models it: its pinhole as an ideal lens, its gamma and black
+    /// level.
+    pub fn model(&self) -> render::ProjectorModel {
+        render::ProjectorModel {
+            lens: geometry::Lens::ideal(self.pinhole),
+            response: render::Response { gamma: self.gamma, black_level: self.black_level },
+        }
     }
 
     /// The light a pixel value makes, as a fraction of white.
