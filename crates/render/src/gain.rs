@@ -98,7 +98,7 @@ impl Lookup {
             (Compensation::ProjectorAndPlate, None) => {
                 return Err(RenderError::Throughput {
                     what: "compensation of the plate's throughput asked of a lookup built without one".into(),
-                    fix: "compute a render::Throughput from the rig's optics scene and give it to Lookup::build, or use Compensation::Projector".into(),
+                    fix: "compute one with render::Throughput::compute from the rig's optics scene and give it to Lookup::build, or use Compensation::Projector".into(),
                 });
             }
             (Compensation::ProjectorAndPlate, Some(t)) => Some(t.as_slice()),
