@@ -19,7 +19,9 @@ pub enum RenderError {
     },
     /// Something (a calibration, a lookup, a frame) was made for a projector of another
     /// resolution than the one it is used with.
-    #[error("{what} is for a {expected_width} x {expected_height} projector, but {got_width} x {got_height} was given: {fix}")]
+    #[error(
+        "{what} is for a {expected_width} x {expected_height} projector, but {got_width} x {got_height} was given: {fix}"
+    )]
     Resolution {
         /// What carries the size it was made for.
         what: String,

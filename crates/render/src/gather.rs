@@ -37,7 +37,7 @@ enum Source<'a> {
 }
 
 /// The texture size a plan was made for, and the texel index of each lit pixel.
-type Plan = (usize, usize, Arc<Vec<u32>>);
+pub(crate) type Plan = (usize, usize, Arc<Vec<u32>>);
 
 /// The most texture sizes whose plans a lookup keeps.
 const MAX_PLANS: usize = 8;

@@ -2,7 +2,7 @@
 //! and what that means on the target. Built once ([`Lookup::build`]); every frame is then a
 //! gather through it (`gather`).
 
-use std::sync::{Arc, Mutex};
+use std::sync::Mutex;
 
 use geometry::{Mesh, Plate, RayCaster, SegmentMap};
 use glam::{DVec2, DVec3};
@@ -10,6 +10,7 @@ use rayon::prelude::*;
 use rig::PlacedRig;
 
 use crate::gain::{Gain, Hot, inverse_table};
+use crate::gather::Plan;
 use crate::{ProjectorModel, RenderError, Response, Result, Throughput};
 
 /// What one projector pixel shows ([`Lookup::pixel`]).
@@ -64,7 +65,7 @@ pub struct Lookup {
     /// The 8-bit pixel value for light `i / 65535` of white (the response inverted).
     pub(crate) inverse: Box<[u8; 65536]>,
     /// Texel indices of the lit pixels, per texture size bound so far.
-    pub(crate) plans: Mutex<Vec<(usize, usize, Arc<Vec<u32>>)>>,
+    pub(crate) plans: Mutex<Vec<Plan>>,
 }
 
 impl Lookup {

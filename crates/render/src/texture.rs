@@ -44,11 +44,8 @@ impl Texture {
     /// Read a PNG or JPEG file (through the `image` crate), converted to 8-bit sRGB.
     #[cfg(feature = "image")]
     pub fn load(path: &std::path::Path) -> Result<Texture> {
-        let bad = |reason: String, fix: &str| RenderError::TextureFile {
-            path: path.to_path_buf(),
-            reason,
-            fix: fix.into(),
-        };
+        let bad =
+            |reason: String, fix: &str| RenderError::TextureFile { path: path.to_path_buf(), reason, fix: fix.into() };
         let mut reader = image::ImageReader::open(path)
             .and_then(|r| r.with_guessed_format())
             .map_err(|e| bad(e.to_string(), "check that the file exists and can be read"))?;
@@ -60,9 +57,7 @@ impl Texture {
         reader.limits(limits);
         let img = reader
             .decode()
-            .map_err(|e| {
-                bad(e.to_string(), &format!("give a PNG or JPEG image of at most {side} pixels a side"))
-            })?
+            .map_err(|e| bad(e.to_string(), &format!("give a PNG or JPEG image of at most {side} pixels a side")))?
             .to_rgb8();
         Texture::from_srgb8(img.width() as usize, img.height() as usize, img.as_raw())
     }

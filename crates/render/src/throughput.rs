@@ -152,9 +152,9 @@ struct Grid {
 
 impl Grid {
     fn new(points: &[DVec3], cell: f64) -> Grid {
-        let (lo, hi) = points.iter().fold((DVec3::splat(f64::INFINITY), DVec3::splat(f64::NEG_INFINITY)), |(l, h), p| {
-            (l.min(*p), h.max(*p))
-        });
+        let (lo, hi) = points
+            .iter()
+            .fold((DVec3::splat(f64::INFINITY), DVec3::splat(f64::NEG_INFINITY)), |(l, h), p| (l.min(*p), h.max(*p)));
         let (lo, hi) = if points.is_empty() { (DVec3::ZERO, DVec3::ZERO) } else { (lo, hi) };
         // At most ~4M cells: coarser cells for a huge scene (still correct, only slower).
         let mut cell = cell;

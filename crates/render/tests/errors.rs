@@ -35,7 +35,10 @@ fn an_impossible_model_is_refused_before_any_ray_is_cast() {
     assert!(matches!(&e, RenderError::InvalidModel { field, .. } if field == "cx"), "{e}");
     let mut model = small_model(&placed.proxy, 160, 90);
     model.lens.pinhole.position = DVec3::new(0.0, f64::INFINITY, 0.0);
-    assert!(matches!(Lookup::build(&model, &placed, &Plate::default(), None, None), Err(RenderError::InvalidModel { .. })));
+    assert!(matches!(
+        Lookup::build(&model, &placed, &Plate::default(), None, None),
+        Err(RenderError::InvalidModel { .. })
+    ));
     // A projector that looks away from the proxy lights nothing.
     let mut model = small_model(&placed.proxy, 160, 90);
     model.lens.pinhole.rotation = -model.lens.pinhole.rotation;

@@ -116,7 +116,7 @@ fn a_checker_lands_where_the_analytic_uv_mapping_puts_it() {
     // 8 x 8 squares of 32 texels; row 0 is v = 1.
     let (size, square) = (256usize, 32usize);
     let checker = Texture::from_fn(size, size, |x, y| {
-        if (x / square + y / square) % 2 == 0 { [255, 255, 255] } else { [0, 0, 0] }
+        if (x / square + y / square).is_multiple_of(2) { [255, 255, 255] } else { [0, 0, 0] }
     })
     .unwrap();
     let mut frame = lookup.frame();
@@ -143,7 +143,7 @@ fn a_checker_lands_where_the_analytic_uv_mapping_puts_it() {
             if near_edge(tx) || near_edge(ty) {
                 continue;
             }
-            let white = ((tx as usize / square) + (ty as usize / square)) % 2 == 0;
+            let white = ((tx as usize / square) + (ty as usize / square)).is_multiple_of(2);
             assert_eq!(px, if white { [255; 3] } else { [0; 3] }, "({x}, {y}) at uv {uv}");
             checked += 1;
         }

@@ -132,4 +132,3 @@ fn the_gain_makes_the_simulated_target_uniform_on_the_bunny() {
     assert!(s.reached < 0.03 && s.reached < 0.05 * s.white[2], "{} vs {:?}", s.reached, s.white);
     assert!(s.plate[0] < 0.5 * s.white[0] && s.plate[0] < s.projector[0], "{:?} vs {:?}", s.plate, s.white);
 }
-
