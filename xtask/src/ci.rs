@@ -52,6 +52,7 @@ const CORE_CRATES: &[&str] = &[
     "shadowless-rig",
     "shadowless-optics",
     "shadowless-mask",
+    "shadowless-render",
     "shadowless-simrig",
 ];
 
