@@ -63,13 +63,26 @@ pub(crate) struct Span {
 }
 
 /// What the gather reads: per hit the gain (0 where unlit); per lit pixel, in pixel order, its
-/// hit and its gain in 1/65535; the runs of lit pixels.
+/// hit, its gain in 1/65535 and its gain's level (see [`LEVELS`]); the runs of lit pixels.
 #[derive(Debug, Default)]
 pub(crate) struct Hot {
     pub gain: Vec<f32>,
     pub entry: Vec<u32>,
     pub gain16: Vec<u16>,
+    pub level: Vec<u16>,
+    /// Per lit pixel, its segment's label (`u32::MAX` without a segment map).
+    pub segment: Vec<u32>,
     pub spans: Vec<Span>,
+}
+
+/// How many gain levels the 8-bit gathers tell apart. Level `k` is the gain
+/// `(k / (LEVELS - 1))^gamma`: spaced evenly in pixel value, so that rounding a gain to its level
+/// moves content white's pixel value by at most 1/8 of a code value (less for darker content).
+pub(crate) const LEVELS: usize = 1024;
+
+/// The gain level (see [`LEVELS`]) nearest to gain `g` for a response of exponent `gamma`.
+fn level_of(g: f64, gamma: f64) -> u16 {
+    ((LEVELS - 1) as f64 * g.clamp(0.0, 1.0).powf(1.0 / gamma)).round() as u16
 }
 
 impl Hot {
@@ -139,12 +152,29 @@ impl Lookup {
             }
             hot.entry.push(i as u32);
             hot.gain16.push((g * 65535.0).round() as u16);
+            hot.level.push(level_of(g, self.response.gamma));
+            hot.segment.push(self.segment[i]);
         }
         self.hot = hot;
         self.gain = gain;
         self.plans.lock().unwrap_or_else(std::sync::PoisonError::into_inner).clear();
         Ok(())
     }
+}
+
+/// The 8-bit pixel value for 8-bit sRGB content code `c` at gain level `k` (see [`LEVELS`]), at
+/// `k * 256 + c`: the content decoded to linear light, times the level's gain, the response
+/// inverted. One load per channel in the gathers' loop.
+pub(crate) fn level_table(response: &Response) -> Box<[u8; LEVELS * 256]> {
+    let lin: Vec<f64> = (0..=255u8).map(crate::srgb_to_linear).collect();
+    let mut t = Box::new([0u8; LEVELS * 256]);
+    for (k, row) in t.chunks_exact_mut(256).enumerate() {
+        let g = (k as f64 / (LEVELS - 1) as f64).powf(response.gamma);
+        for (v, l) in row.iter_mut().zip(&lin) {
+            *v = (response.invert(g * l) * 255.0).round() as u8;
+        }
+    }
+    t
 }
 
 /// The 8-bit pixel value for each light level `i / 65535` of white: `response` inverted.

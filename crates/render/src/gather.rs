@@ -4,10 +4,13 @@
 //! black.
 //!
 //! The hot loop is written for one core: the texel each lit pixel reads is found once per
-//! texture size (nearest texel, the plan cached in the lookup), the content decoded from sRGB
-//! through a 256-entry table, the light scaled in 16-bit fixed point and inverted through a
-//! 65,536-entry table; the output is written run by run of consecutive lit pixels, the gaps
-//! zeroed, so every byte is written once.
+//! texture size (nearest texel; the plan, cached in the lookup, packs it with the pixel's gain
+//! level so the loop reads one 8-byte word a pixel), and one table of 1024 gain
+//! levels by 256 sRGB codes (256 KiB) holds, for each, the pixel value that shows that content
+//! at that gain: decoding, scaling and inverting the response are one load a channel. The output
+//! is written run by run of consecutive lit pixels, the gaps zeroed, so every byte is written
+//! once. [`Lookup::gather_fn`], whose content is linear light, scales in 16-bit fixed point and
+//! inverts through a 65,536-entry table.
 
 use std::sync::{Arc, PoisonError};
 
@@ -15,7 +18,7 @@ use base::frame::RgbFrame;
 use glam::DVec3;
 use rayon::prelude::*;
 
-use crate::texture::SRGB_TO_LINEAR16;
+use crate::gain::LEVELS;
 use crate::{Lookup, RenderError, Result, Texture};
 
 /// What one segment shows ([`Lookup::gather_segments`]).
@@ -29,15 +32,15 @@ pub enum SegmentContent<'a> {
     Texture(&'a Texture),
 }
 
-/// A segment's content as the loop reads it.
+/// A segment's content as the loop reads it (colours packed as texels).
 enum Source<'a> {
     Off,
-    Colour([u32; 3]),
-    Texture(&'a [u32], Arc<Vec<u32>>),
+    Colour(u32),
+    Texture(&'a [u32], Arc<Vec<u64>>),
 }
 
 /// The texture size a plan was made for, and the texel index of each lit pixel.
-pub(crate) type Plan = (usize, usize, Arc<Vec<u32>>);
+pub(crate) type Plan = (usize, usize, Arc<Vec<u64>>);
 
 /// The most texture sizes whose plans a lookup keeps.
 const MAX_PLANS: usize = 8;
@@ -55,18 +58,19 @@ impl Lookup {
         self.plan(width, height);
     }
 
-    fn plan(&self, width: usize, height: usize) -> Arc<Vec<u32>> {
+    fn plan(&self, width: usize, height: usize) -> Arc<Vec<u64>> {
         let mut plans = self.plans.lock().unwrap_or_else(PoisonError::into_inner);
         if let Some((_, _, p)) = plans.iter().find(|(w, h, _)| (*w, *h) == (width, height)) {
             return Arc::clone(p);
         }
-        let plan: Vec<u32> = self
+        let plan: Vec<u64> = self
             .hot
             .entry
             .par_iter()
-            .map(|&e| {
+            .zip(&self.hot.level)
+            .map(|(&e, &k)| {
                 let [u, v] = self.uv[e as usize];
-                Texture::index_of(width, height, u, v)
+                u64::from(Texture::index_of(width, height, u, v)) | u64::from(k) << 32
             })
             .collect();
         let plan = Arc::new(plan);
@@ -83,13 +87,11 @@ impl Lookup {
     pub fn gather_texture(&self, texture: &Texture, out: &mut RgbFrame) -> Result<()> {
         self.check_frame(out)?;
         let plan = self.plan(texture.width(), texture.height());
-        let texels = texture.packed();
-        let (lin, inv, gain) = (&*SRGB_TO_LINEAR16, self.inverse(), &self.hot.gain16[..]);
-        self.scatter(&mut out.rgb, |i| {
-            let t = texels[plan[i] as usize];
-            let g = u32::from(gain[i]);
-            let c = |s: u32| inv[((u32::from(lin[((t >> s) & 0xff) as usize]) * g) >> 16) as u16 as usize];
-            [c(0), c(8), c(16)]
+        let (texels, table) = (texture.packed(), &*self.table);
+        self.scatter(&mut out.rgb, |dst, lit| {
+            for (o, &p) in dst.chunks_exact_mut(3).zip(&plan[lit]) {
+                o.copy_from_slice(&shade(table, (p >> 32) as u16, texels[p as u32 as usize]));
+            }
         });
         Ok(())
     }
@@ -111,28 +113,27 @@ impl Lookup {
                 fix: "give one content per segment, in the segment map's order".into(),
             });
         }
-        let lin = &*SRGB_TO_LINEAR16;
         let sources: Vec<Source<'_>> = per_segment
             .iter()
             .map(|c| match c {
                 SegmentContent::Off => Source::Off,
-                SegmentContent::Colour(rgb) => Source::Colour(rgb.map(|v| u32::from(lin[v as usize]))),
+                SegmentContent::Colour([r, g, b]) => {
+                    Source::Colour(u32::from(*r) | u32::from(*g) << 8 | u32::from(*b) << 16)
+                }
                 SegmentContent::Texture(t) => Source::Texture(t.packed(), self.plan(t.width(), t.height())),
             })
             .collect();
-        let (inv, gain) = (self.inverse(), &self.hot.gain16[..]);
-        let (entry, segment) = (&self.hot.entry[..], &self.segment[..]);
-        self.scatter(&mut out.rgb, |i| {
-            let g = u32::from(gain[i]);
-            let scale = |l: u32| inv[((l * g) >> 16) as u16 as usize];
-            match &sources[segment[entry[i] as usize] as usize] {
-                Source::Off => [0, 0, 0],
-                Source::Colour(c) => c.map(scale),
-                Source::Texture(texels, plan) => {
-                    let t = texels[plan[i] as usize];
-                    [0, 8, 16].map(|s| scale(u32::from(lin[((t >> s) & 0xff) as usize])))
-                }
-            }
+        let (table, level) = (&*self.table, &self.hot.level[..]);
+        let segment = &self.hot.segment[..];
+        self.scatter(&mut out.rgb, |dst, lit| {
+            let first = lit.start;
+            let segment = &segment[lit.clone()];
+            // Off is content black (texel 0), which is black at any gain.
+            shade_run(table, dst, &level[lit], |j| match &sources[segment[j] as usize] {
+                Source::Off => 0,
+                Source::Colour(c) => *c,
+                Source::Texture(texels, plan) => texels[plan[first + j] as u32 as usize],
+            });
         });
         Ok(())
     }
@@ -157,7 +158,11 @@ impl Lookup {
                 })
             })
             .collect();
-        self.scatter(&mut out.rgb, |i| values[i]);
+        self.scatter(&mut out.rgb, |dst, lit| {
+            for (px, v) in dst.chunks_exact_mut(3).zip(&values[lit]) {
+                px.copy_from_slice(v);
+            }
+        });
         Ok(())
     }
 
@@ -173,20 +178,40 @@ impl Lookup {
         &self.inverse
     }
 
-    /// Write `value(i)` for the `i`th lit pixel, black elsewhere: run by run, each byte once.
+    /// Hand `fill` each run of consecutive lit pixels (its bytes in `rgb` and its range in the
+    /// lit arrays) and zero the gaps between runs: every byte written once.
     #[inline(always)]
-    fn scatter(&self, rgb: &mut [u8], mut value: impl FnMut(usize) -> [u8; 3]) {
+    fn scatter(&self, rgb: &mut [u8], mut fill: impl FnMut(&mut [u8], std::ops::Range<usize>)) {
         let mut cursor = 0;
         for s in &self.hot.spans {
             let start = 3 * s.pixel as usize;
             let end = start + 3 * s.len as usize;
             rgb[cursor..start].fill(0);
-            let first = s.first as usize;
-            for (k, px) in rgb[start..end].chunks_exact_mut(3).enumerate() {
-                px.copy_from_slice(&value(first + k));
-            }
+            fill(&mut rgb[start..end], s.first as usize..(s.first + s.len) as usize);
             cursor = end;
         }
         rgb[cursor..].fill(0);
     }
+}
+
+/// The 8-bit RGB pixels of a run: pixel `j` shows packed sRGB `texel(j)` at gain level
+/// `levels[j]`.
+#[inline(always)]
+fn shade_run(table: &[u8; LEVELS * 256], dst: &mut [u8], levels: &[u16], texel: impl Fn(usize) -> u32) {
+    for (j, (o, &k)) in dst.chunks_exact_mut(3).zip(levels).enumerate() {
+        o.copy_from_slice(&shade(table, k, texel(j)));
+    }
+}
+
+/// The 8-bit RGB pixel for packed sRGB texel `t` (`r | g << 8 | b << 16`) at gain level `k`:
+/// one table load a channel (`gain::level_table`; the index provably in range, so no bounds
+/// check is left in the loop).
+#[inline(always)]
+fn shade(table: &[u8; LEVELS * 256], k: u16, t: u32) -> [u8; 3] {
+    let row = (usize::from(k) & (LEVELS - 1)) << 8;
+    [
+        table[row | (t & 0xff) as usize],
+        table[row | ((t >> 8) & 0xff) as usize],
+        table[row | ((t >> 16) & 0xff) as usize],
+    ]
 }

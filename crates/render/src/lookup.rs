@@ -9,7 +9,7 @@ use glam::{DVec2, DVec3};
 use rayon::prelude::*;
 use rig::PlacedRig;
 
-use crate::gain::{Gain, Hot, inverse_table};
+use crate::gain::{Gain, Hot, LEVELS, inverse_table, level_table};
 use crate::gather::Plan;
 use crate::{ProjectorModel, RenderError, Response, Result, Throughput};
 
@@ -64,6 +64,8 @@ pub struct Lookup {
     pub(crate) hot: Hot,
     /// The 8-bit pixel value for light `i / 65535` of white (the response inverted).
     pub(crate) inverse: Box<[u8; 65536]>,
+    /// The 8-bit pixel value per gain level and content code (`gain::level_table`).
+    pub(crate) table: Box<[u8; LEVELS * 256]>,
     /// Texel indices of the lit pixels, per texture size bound so far.
     pub(crate) plans: Mutex<Vec<Plan>>,
 }
@@ -132,6 +134,7 @@ impl Lookup {
             gain: Gain::for_throughput(throughput.is_some()),
             hot: Hot::default(),
             inverse: inverse_table(&model.response),
+            table: level_table(&model.response),
             plans: Mutex::new(Vec::new()),
         };
         let uvs = content_coordinates(target, &hits);

@@ -1,7 +1,5 @@
 //! Content images: 8-bit sRGB texels, decoded to linear light through a table when gathered.
 
-use std::sync::LazyLock;
-
 use crate::{RenderError, Result};
 
 /// A content image: `width x height` texels of 8-bit sRGB, row-major, row 0 at the top (at
@@ -126,15 +124,6 @@ pub fn srgb_to_linear(code: u8) -> f64 {
     if c <= 0.04045 { c / 12.92 } else { ((c + 0.055) / 1.055).powf(2.4) }
 }
 
-/// Linear light of every 8-bit sRGB code, in 1/65535 units.
-pub(crate) static SRGB_TO_LINEAR16: LazyLock<[u16; 256]> = LazyLock::new(|| {
-    let mut t = [0u16; 256];
-    for (i, v) in t.iter_mut().enumerate() {
-        *v = (srgb_to_linear(i as u8) * 65535.0).round() as u16;
-    }
-    t
-});
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -154,6 +143,5 @@ mod tests {
         assert_eq!(srgb_to_linear(0), 0.0);
         assert!((srgb_to_linear(255) - 1.0).abs() < 1e-12);
         assert!((srgb_to_linear(128) - 0.215_861).abs() < 1e-5);
-        assert_eq!(SRGB_TO_LINEAR16[255], 65535);
     }
 }

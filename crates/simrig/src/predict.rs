@@ -42,3 +42,41 @@ pub fn predict_target(
     let total: Vec<f32> = app.total().map(|v| v as f32).collect();
     Ok(Appearance::render(scene, &total, view, flux.element_mm, None))
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn projector_models_convert_both_ways_and_distortion_is_refused() {
+        let proxy = geometry::proxy_of(
+            &geometry::Placement::new(300.0, [45.0, 0.0, 0.0]).place(&geometry::targets::board(200.0, 200.0, 3.0)).unwrap(),
+        );
+        let p = Projector::for_proxy(&proxy).unwrap();
+        let back = Projector::from_model(&p.model(), p.intensity).unwrap();
+        assert_eq!(back, p);
+        // The render crate's default projector is the simulated one.
+        assert_eq!(render::ProjectorModel::for_proxy(&proxy).unwrap(), p.model());
+        let mut m = p.model();
+        m.lens.distortion.k1 = -0.1;
+        assert!(Projector::from_model(&m, 1e5).is_err());
+        assert!(Projector::from_model(&p.model(), f64::NAN).is_err());
+    }
+
+    #[test]
+    fn a_black_frame_predicts_the_black_level_and_white_more() {
+        let flux = FluxConfig::preview();
+        let (rig, scene) = crate::prepare_scene("square-50", None, &flux).unwrap();
+        let placed = rig.place().unwrap();
+        let p = Projector::for_proxy(&placed.proxy).unwrap();
+        let (w, h) = (p.pinhole.width, p.pinhole.height);
+        let black = predict_appearance(&scene, &p, &ProjectorImage::uniform(w, h, 0.0), &flux, None).unwrap();
+        let white = predict_appearance(&scene, &p, &ProjectorImage::uniform(w, h, 1.0), &flux, None).unwrap();
+        // Linear in the proxy's radiance: black is the black level's share of white.
+        let ratio = black.converging_flux / white.converging_flux;
+        assert!((ratio - p.black_level).abs() < 1e-6 * p.black_level.max(1.0), "{ratio}");
+        let view = TargetView::of(scene.target(), 64);
+        let img = predict_target(&scene, &p, &ProjectorImage::uniform(w, h, 1.0), &view, &flux).unwrap();
+        assert!(img.covered.iter().any(|c| *c) && img.pixels.iter().any(|v| *v > 0.0));
+    }
+}
