@@ -31,9 +31,8 @@ fn case(name: &str, placed: rig::PlacedRig, plate: geometry::Plate, segments: Op
 fn builtin(name: &str) -> Case {
     let rig = rig::Rig::builtin(name).unwrap();
     let placed = rig.place().unwrap();
-    let segments = (name == "paper-bunny").then(|| {
-        SegmentMap::load(&fixtures::path("segments/bunny.json"), placed.target.triangles.len()).unwrap()
-    });
+    let segments = (name == "paper-bunny")
+        .then(|| SegmentMap::load(&fixtures::path("segments/bunny.json"), placed.target.triangles.len()).unwrap());
     case(name, placed, rig.plate, segments)
 }
 
@@ -69,7 +68,9 @@ fn bench(c: &mut Criterion) {
         if let Some(names) = lookup.segment_names() {
             let palette = [[230, 80, 40], [40, 160, 230], [250, 220, 60]];
             let per: Vec<SegmentContent<'_>> = (0..names.len())
-                .map(|i| if i == 0 { SegmentContent::Texture(&content) } else { SegmentContent::Colour(palette[i % 3]) })
+                .map(
+                    |i| if i == 0 { SegmentContent::Texture(&content) } else { SegmentContent::Colour(palette[i % 3]) },
+                )
                 .collect();
             g.bench_function(format!("gather_segments_{w}x{h}_one_core/{}", case.name), |b| {
                 one_core.install(|| b.iter(|| lookup.gather_segments(&per, &mut frame).unwrap()))
