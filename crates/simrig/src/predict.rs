@@ -50,7 +50,9 @@ mod tests {
     #[test]
     fn projector_models_convert_both_ways_and_distortion_is_refused() {
         let proxy = geometry::proxy_of(
-            &geometry::Placement::new(300.0, [45.0, 0.0, 0.0]).place(&geometry::targets::board(200.0, 200.0, 3.0)).unwrap(),
+            &geometry::Placement::new(300.0, [45.0, 0.0, 0.0])
+                .place(&geometry::targets::board(200.0, 200.0, 3.0))
+                .unwrap(),
         );
         let p = Projector::for_proxy(&proxy).unwrap();
         let back = Projector::from_model(&p.model(), p.intensity).unwrap();
