@@ -32,11 +32,12 @@ pub enum SegmentContent<'a> {
     Texture(&'a Texture),
 }
 
-/// A segment's content as the loop reads it (colours packed as texels).
-enum Source<'a> {
-    Off,
-    Colour(u32),
-    Texture(&'a [u32], Arc<Vec<u64>>),
+/// A segment's content as the loop reads it: a texture's texels and plan, or (an empty plan)
+/// a colour packed as a texel.
+struct Source<'a> {
+    colour: u32,
+    texels: &'a [u32],
+    plan: &'a [u64],
 }
 
 /// The texture size a plan was made for, and the texel index of each lit pixel.
@@ -113,14 +114,24 @@ impl Lookup {
                 fix: "give one content per segment, in the segment map's order".into(),
             });
         }
-        let sources: Vec<Source<'_>> = per_segment
+        // Each segment as a colour (a packed texel; Off is content black, black at any gain)
+        // or a texture's texels and plan. The plans are held here, their slices read below.
+        let plans: Vec<Option<Arc<Vec<u64>>>> = per_segment
             .iter()
             .map(|c| match c {
-                SegmentContent::Off => Source::Off,
-                SegmentContent::Colour([r, g, b]) => {
-                    Source::Colour(u32::from(*r) | u32::from(*g) << 8 | u32::from(*b) << 16)
+                SegmentContent::Texture(t) => Some(self.plan(t.width(), t.height())),
+                _ => None,
+            })
+            .collect();
+        let sources: Vec<Source<'_>> = per_segment
+            .iter()
+            .zip(&plans)
+            .map(|(c, plan)| match (c, plan) {
+                (SegmentContent::Texture(t), Some(plan)) => Source { colour: 0, texels: t.packed(), plan },
+                (SegmentContent::Colour([r, g, b]), _) => {
+                    Source { colour: u32::from(*r) | u32::from(*g) << 8 | u32::from(*b) << 16, texels: &[], plan: &[] }
                 }
-                SegmentContent::Texture(t) => Source::Texture(t.packed(), self.plan(t.width(), t.height())),
+                _ => Source { colour: 0, texels: &[], plan: &[] },
             })
             .collect();
         let (table, level) = (&*self.table, &self.hot.level[..]);
@@ -128,11 +139,9 @@ impl Lookup {
         self.scatter(&mut out.rgb, |dst, lit| {
             let first = lit.start;
             let segment = &segment[lit.clone()];
-            // Off is content black (texel 0), which is black at any gain.
-            shade_run(table, dst, &level[lit], |j| match &sources[segment[j] as usize] {
-                Source::Off => 0,
-                Source::Colour(c) => *c,
-                Source::Texture(texels, plan) => texels[plan[first + j] as u32 as usize],
+            shade_run(table, dst, &level[lit], |j| {
+                let s = &sources[segment[j] as usize];
+                if s.plan.is_empty() { s.colour } else { s.texels[s.plan[first + j] as u32 as usize] }
             });
         });
         Ok(())
