@@ -16,6 +16,7 @@ pub mod experiments;
 mod hand;
 mod ir;
 mod metrics;
+mod predict;
 pub mod procam;
 mod projector;
 mod scene;
@@ -44,6 +45,7 @@ pub use ir::{
     edge_sharpness,
 };
 pub use metrics::{Checker, ShadowRetention, ansi_contrast, checker_radiance, shadow_region};
+pub use predict::{predict_appearance, predict_target};
 pub use procam::{PROXY_ALBEDO, ProcamSurface, ProcamView, board_poses};
 pub use projector::{Projector, ProjectorImage};
 pub use rig::default_viewpoint;
