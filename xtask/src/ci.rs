@@ -74,6 +74,11 @@ const LIVE_RULES: &[(&str, &[&str])] = &[
     ),
     ("shadowless-touch-app", SIMULATION),
     ("shadowless-devices", DEVICES_CORE),
+    // Calibration takes frames and meshes: captures from any tool calibrate there.
+    (
+        "shadowless-calibration",
+        &["shadowless-devices", "shadowless-simrig", "shadowless-optics", "serialport", "winit", "x11rb"],
+    ),
 ];
 
 /// System packages, fmt, clippy, the firmware build, tests (every backend), xtask's selftest

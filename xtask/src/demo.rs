@@ -22,7 +22,44 @@ pub fn demo(dirs: &Dirs) -> Result<()> {
     mask_step(&exe, &out)?;
     hand_step(&exe, &out)?;
     ir_step(&exe, &out)?;
+    calibrate_step(&dirs.root, &exe, &out)?;
     ear_study(&dirs.root, &exe, &touch_app, &out)
+}
+
+/// Calibrate the simulated bunny rig (a simulated person holds the board), then render a
+/// texture onto the bunny with the calibration just made: the projector image and the predicted
+/// target beside the content.
+fn calibrate_step(root: &Path, exe: &Bin, out: &Path) -> Result<()> {
+    let cal = out.join("calibration");
+    run(exe.command()?.args(["calibrate", "--rig", "paper-bunny", "--poses", "8", "--out"]).arg(&cal))?;
+    let report: reports::CalibrationReport = serde_json::from_value(read_json(&cal.join("report.json"))?)?;
+    let content = root.join("fixtures").join("natural").join("astronaut.png");
+    let shown = out.join("render");
+    run(exe
+        .command()?
+        .args(["render", "--rig", "paper-bunny", "--calibration"])
+        .arg(cal.join("calibration.yaml"))
+        .arg("--content")
+        .arg(&content)
+        .arg("--out")
+        .arg(&shown))?;
+    println!(
+        "  calibration: {} (camera {:.3} px, projector {:.3} px RMS, proxy aligned to {:.3} mm)",
+        cal.join("calibration.yaml").display(),
+        report.camera_reprojection_rms_px,
+        report.projector_reprojection_rms_px,
+        report.proxy_alignment_rms_mm
+    );
+    if let Some(t) = &report.truth {
+        println!("    against the simulated truth: projector {:.3} mm, {:.4} deg", t.pose_error_mm, t.pose_error_deg);
+    }
+    println!(
+        "  rendered with it: {} (projector image), {} (predicted target), {} (content)",
+        shown.join("projector.png").display(),
+        shown.join("target.png").display(),
+        shown.join("content.png").display()
+    );
+    Ok(())
 }
 
 /// The bunny's proxy, to print, and its placement report.

@@ -9,6 +9,7 @@ mod calibrate;
 mod devices_cmd;
 mod mask;
 mod proxy;
+mod render_cmd;
 mod simulate;
 mod sink;
 mod touch_eval;
@@ -36,6 +37,8 @@ enum Command {
     TouchEval(touch_eval::Args),
     /// Calibrate the projector and camera and find the proxy's pose (the rig's devices; simulated by default).
     Calibrate(calibrate::Args),
+    /// The projector image that puts content on the target, from a calibration, and the predicted target.
+    Render(render_cmd::Args),
     /// List the cameras, displays and serial ports this machine has.
     Devices(devices_cmd::ListArgs),
     /// Hardware-in-the-loop checks of a rig's devices (its `[devices]`; simulated by default).
@@ -60,6 +63,7 @@ fn main() -> ExitCode {
         Command::Simulate(args) => simulate::run(&args),
         Command::TouchEval(args) => touch_eval::run(&args),
         Command::Calibrate(args) => calibrate::run(&args),
+        Command::Render(args) => render_cmd::run(&args),
         Command::Devices(args) => devices_cmd::list(&args),
         Command::Hil(args) => devices_cmd::hil(&args),
     };

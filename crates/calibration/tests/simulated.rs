@@ -51,6 +51,52 @@ struct Outcome {
     anchored: (f64, f64),
     /// The proxy's offset as found, and as it was.
     offset_found: DVec3,
+    /// Dots rendered with the recovered projector, shown by the true one: the largest distance
+    /// (mm) from where each lands on the target to where it belongs.
+    landing_mm: f64,
+}
+
+/// Render a grid of 4 mm dots on the target with the recovered projector (`estimated`), show
+/// the image with the true projector onto the real proxy (ray cast), carry each lit pixel's
+/// light through the plate (the converging image is the proxy point's mirror) and return the
+/// largest distance between a dot's landed centroid and the target point it belongs at.
+fn landing_error(placed: &rig::PlacedRig, plate: &geometry::Plate, estimated: &geometry::Lens, truth: &Pinhole, real_proxy: &geometry::Mesh) -> f64 {
+    let model = render::ProjectorModel { lens: *estimated, response: render::Response::default() };
+    let lookup = render::Lookup::build(&model, placed, plate, None, None).unwrap();
+    // Dots: target points seen by the recovered projector, spread over its image.
+    let mut dots: Vec<DVec3> = Vec::new();
+    for j in 1..6 {
+        for i in 1..8 {
+            let (x, y) = (i * estimated.pinhole.width / 8, j * estimated.pinhole.height / 6);
+            if let Some(p) = lookup.pixel(x, y).filter(|p| p.plate_sees && p.gain > 0.0) {
+                dots.push(p.target);
+            }
+        }
+    }
+    assert!(dots.len() >= 8, "{} dots on the target", dots.len());
+    let mut frame = lookup.frame();
+    lookup
+        .gather_fn(|t, _| if dots.iter().any(|d| (t - *d).length() < 4.0) { [1.0; 3] } else { [0.0; 3] }, &mut frame)
+        .unwrap();
+    let caster = geometry::RayCaster::new(real_proxy);
+    let mut sums = vec![(DVec3::ZERO, 0usize); dots.len()];
+    for y in 0..frame.height {
+        for x in 0..frame.width {
+            if frame.pixel(x, y).is_none_or(|p| p[0] == 0) {
+                continue;
+            }
+            let u = truth.ray(glam::DVec2::new(x as f64 + 0.5, y as f64 + 0.5));
+            let Some(hit) = caster.first_hit(truth.position, u, 0.0, f64::INFINITY, None) else { continue };
+            let q = truth.position + hit.t * u;
+            let landed = DVec3::new(q.x, q.y, -q.z);
+            let (k, d) = dots.iter().enumerate().map(|(k, d)| (k, (*d - landed).length())).min_by(|a, b| a.1.total_cmp(&b.1)).unwrap();
+            if d < 10.0 {
+                sums[k].0 += landed;
+                sums[k].1 += 1;
+            }
+        }
+    }
+    dots.iter().zip(&sums).filter(|(_, s)| s.1 > 0).map(|(d, s)| (s.0 / s.1 as f64 - *d).length()).fold(0.0, f64::max)
 }
 
 fn run(rig_name: &str, poses_n: usize, proxy_shift: DVec3, seed: u64) -> Outcome {
@@ -156,6 +202,12 @@ fn run(rig_name: &str, poses_n: usize, proxy_shift: DVec3, seed: u64) -> Outcome
         "{rig_name}: projector pose via alignment {:.3} mm {:.4} deg; via anchor {:.3} mm {:.4} deg; proxy offset found {offset_found:.3?} (true {proxy_shift:?})",
         aligned.0, aligned.1, anchored.0, anchored.1
     );
+    let landing_mm = {
+        let mut cal = Calibration { stereo: stereo.clone(), camera_in_plate: None, rig: None };
+        cal.set_camera_pose(a.rotation, a.position);
+        landing_error(&placed, &rig.plate, &cal.projector_lens().unwrap(), &truth, &real_proxy)
+    };
+    eprintln!("{rig_name}: dots land within {landing_mm:.3} mm of where they belong");
     // Round trip through the file.
     let mut cal = Calibration { stereo: stereo.clone(), camera_in_plate: None, rig: Some(rig.name.clone()) };
     cal.set_camera_pose(a.rotation, a.position);
@@ -174,6 +226,7 @@ fn run(rig_name: &str, poses_n: usize, proxy_shift: DVec3, seed: u64) -> Outcome
         aligned,
         anchored,
         offset_found,
+        landing_mm,
     }
 }
 
@@ -184,6 +237,7 @@ fn the_paper_plane_rig_calibrates_to_its_true_projector() {
     assert!(o.fx_error < 0.005, "projector focal length off by {:.3} %", 100.0 * o.fx_error);
     assert!(o.aligned.0 <= 0.5 && o.aligned.1 <= 0.1, "projector pose {:?}", o.aligned);
     assert!(o.offset_found.length() <= 0.5, "a proxy in place reads as moved by {:?}", o.offset_found);
+    assert!(o.landing_mm <= 1.0, "content lands {:.3} mm off", o.landing_mm);
 }
 
 #[test]
