@@ -70,7 +70,10 @@ pub fn run(args: &Args) -> Result<ExitCode> {
         None => None,
     };
     let mut lookup = Lookup::build(&model, &placed, &rig.plate, segments.as_ref(), Some(&throughput))?;
-    lookup.set_gain(Gain { compensation: Compensation::ProjectorAndPlate, reference_quantile: args.reference_quantile })?;
+    lookup.set_gain(Gain {
+        compensation: Compensation::ProjectorAndPlate,
+        reference_quantile: args.reference_quantile,
+    })?;
     let mut frame = lookup.frame();
     std::fs::create_dir_all(&args.out).with_context(|| format!("creating {}", args.out.display()))?;
     match (&args.content, &segments, &args.textures) {
@@ -81,14 +84,17 @@ pub fn run(args: &Args) -> Result<ExitCode> {
         (None, Some(map), Some(spec)) => {
             let mut textures: Vec<Option<Texture>> = vec![None; map.segments().len()];
             for item in spec.split(',').filter(|s| !s.trim().is_empty()) {
-                let (name, what) = item.split_once('=').with_context(|| format!("--textures: `{item}` is not NAME=IMAGE or NAME=#RRGGBB"))?;
+                let (name, what) = item
+                    .split_once('=')
+                    .with_context(|| format!("--textures: `{item}` is not NAME=IMAGE or NAME=#RRGGBB"))?;
                 let k = map.label_named(name.trim()).with_context(|| {
                     format!("--textures: no segment `{}` (the map has: {})", name.trim(), map.segments().join(", "))
                 })? as usize;
                 let what = what.trim();
                 textures[k] = Some(match what.strip_prefix('#') {
                     Some(hex) if hex.len() == 6 => {
-                        let v = u32::from_str_radix(hex, 16).with_context(|| format!("--textures: `{what}` is not #RRGGBB"))?;
+                        let v = u32::from_str_radix(hex, 16)
+                            .with_context(|| format!("--textures: `{what}` is not #RRGGBB"))?;
                         Texture::solid([(v >> 16) as u8, (v >> 8) as u8, v as u8])
                     }
                     _ => Texture::load(std::path::Path::new(what))?,
@@ -103,11 +109,17 @@ pub fn run(args: &Args) -> Result<ExitCode> {
     base::png::write_rgb8(&args.out.join("projector.png"), frame.width, frame.height, &frame.rgb)?;
     if let Some(path) = &args.content {
         let img = image::open(path).with_context(|| format!("reading {}", path.display()))?.to_rgb8();
-        base::png::write_rgb8(&args.out.join("content.png"), img.width() as usize, img.height() as usize, img.as_raw())?;
+        base::png::write_rgb8(
+            &args.out.join("content.png"),
+            img.width() as usize,
+            img.height() as usize,
+            img.as_raw(),
+        )?;
     }
     // The prediction: the calibrated projector (its distortion left out: the simulated
     // projector is a pinhole) lighting the proxy, through the plate.
-    let sim = simrig::Projector::from_model(&ProjectorModel { lens: geometry::Lens::ideal(lens.pinhole), ..model }, 1.0e5)?;
+    let sim =
+        simrig::Projector::from_model(&ProjectorModel { lens: geometry::Lens::ideal(lens.pinhole), ..model }, 1.0e5)?;
     let view = optics::TargetView::of(scene.target(), 512);
     let predicted = simrig::predict_target(&scene, &sim, &simrig::ProjectorImage::from_frame(&frame), &view, &flux)?;
     let peak = predicted.pixels.iter().copied().fold(0.0f32, f32::max).max(1e-30);

@@ -60,7 +60,13 @@ struct Outcome {
 /// the image with the true projector onto the real proxy (ray cast), carry each lit pixel's
 /// light through the plate (the converging image is the proxy point's mirror) and return the
 /// largest distance between a dot's landed centroid and the target point it belongs at.
-fn landing_error(placed: &rig::PlacedRig, plate: &geometry::Plate, estimated: &geometry::Lens, truth: &Pinhole, real_proxy: &geometry::Mesh) -> f64 {
+fn landing_error(
+    placed: &rig::PlacedRig,
+    plate: &geometry::Plate,
+    estimated: &geometry::Lens,
+    truth: &Pinhole,
+    real_proxy: &geometry::Mesh,
+) -> f64 {
     let model = render::ProjectorModel { lens: *estimated, response: render::Response::default() };
     let lookup = render::Lookup::build(&model, placed, plate, None, None).unwrap();
     // Dots: target points seen by the recovered projector, spread over its image.
@@ -89,7 +95,12 @@ fn landing_error(placed: &rig::PlacedRig, plate: &geometry::Plate, estimated: &g
             let Some(hit) = caster.first_hit(truth.position, u, 0.0, f64::INFINITY, None) else { continue };
             let q = truth.position + hit.t * u;
             let landed = DVec3::new(q.x, q.y, -q.z);
-            let (k, d) = dots.iter().enumerate().map(|(k, d)| (k, (*d - landed).length())).min_by(|a, b| a.1.total_cmp(&b.1)).unwrap();
+            let (k, d) = dots
+                .iter()
+                .enumerate()
+                .map(|(k, d)| (k, (*d - landed).length()))
+                .min_by(|a, b| a.1.total_cmp(&b.1))
+                .unwrap();
             if d < 10.0 {
                 sums[k].0 += landed;
                 sums[k].1 += 1;
