@@ -73,7 +73,13 @@ fn landing_error(
     let mut dots: Vec<DVec3> = Vec::new();
     for y in (20..estimated.pinhole.height).step_by(40) {
         for x in (20..estimated.pinhole.width).step_by(40) {
-            if let Some(p) = lookup.pixel(x, y).filter(|p| p.plate_sees && p.gain > 0.0)
+            // Away from the proxy's edges (a dot cut by an edge lands lopsided): the pixels
+            // 24 px around it light the same face's neighbourhood too.
+            let inner = [(-24i64, 0i64), (24, 0), (0, -24), (0, 24)].iter().all(|(dx, dy)| {
+                let (u, v) = (x as i64 + dx, y as i64 + dy);
+                u >= 0 && v >= 0 && lookup.pixel(u as usize, v as usize).is_some_and(|q| q.plate_sees && q.gain > 0.0)
+            });
+            if let Some(p) = lookup.pixel(x, y).filter(|p| inner && p.plate_sees && p.gain > 0.0)
                 && dots.iter().all(|d| (*d - p.target).length() >= 15.0)
             {
                 dots.push(p.target);
