@@ -128,14 +128,12 @@ impl ProcamView {
     }
 
     /// Set the exposure so that projector white on the brightest 0.5 % of the view reaches
-    /// `level_dn`.
+    /// `level_dn` ([`IrCamera::auto_exposure`]).
     pub fn auto_expose(&mut self, level_dn: f64) {
         let white = ProjectorImage::uniform(self.projector.pinhole.width, self.projector.pinhole.height, 1.0);
         self.camera.exposure = 1.0;
         let radiance = self.radiance(&white);
-        let mut ir = IrRigExposure { exposure: 1.0 };
-        ir.auto(&radiance, level_dn);
-        self.camera.exposure = ir.exposure;
+        self.camera.auto_exposure(&radiance, level_dn);
     }
 
     /// The radiance per camera pixel with the projector showing `image` (which must have the
@@ -172,38 +170,9 @@ impl ProcamView {
     }
 
     /// A frame of the projector showing `image`: 8-bit, with the camera's shot and read noise
-    /// (seeded by `seed`).
+    /// (seeded by `seed`; [`IrCamera::expose`]).
     pub fn frame(&self, image: &ProjectorImage, seed: u64) -> Vec<u8> {
-        let cam = &self.camera;
-        let radiance = self.radiance(image);
-        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
-        radiance
-            .iter()
-            .map(|&l| {
-                let s = cam.exposure * l as f64;
-                let sigma = (s.max(0.0) / cam.electrons_per_dn + cam.read_noise_dn * cam.read_noise_dn).sqrt();
-                let z: f64 = rng.sample(rand_distr::StandardNormal);
-                (s + sigma * z).round().clamp(0.0, 255.0) as u8
-            })
-            .collect()
-    }
-}
-
-/// The auto-exposure rule the IR camera uses ([`crate::IrRig::auto_exposure`]): the brightest
-/// 0.5 % of the radiance reaches the level.
-struct IrRigExposure {
-    exposure: f64,
-}
-
-impl IrRigExposure {
-    fn auto(&mut self, radiance: &[f32], level_dn: f64) {
-        let mut v: Vec<f32> = radiance.iter().copied().filter(|v| *v > 0.0).collect();
-        if v.is_empty() {
-            return;
-        }
-        let k = ((v.len() as f64 * 0.995) as usize).min(v.len() - 1);
-        let (_, q, _) = v.select_nth_unstable_by(k, f32::total_cmp);
-        self.exposure = level_dn / (*q as f64).max(1e-30);
+        self.camera.expose(&self.radiance(image), seed)
     }
 }
 

@@ -50,6 +50,32 @@ impl IrCamera {
         }
     }
 
+    /// Set the exposure so that the brightest 0.5 % of `radiance` reaches `level_dn`.
+    pub fn auto_exposure(&mut self, radiance: &[f32], level_dn: f64) {
+        let mut v: Vec<f32> = radiance.iter().copied().filter(|v| *v > 0.0).collect();
+        if v.is_empty() {
+            return;
+        }
+        let k = ((v.len() as f64 * 0.995) as usize).min(v.len() - 1);
+        let (_, q, _) = v.select_nth_unstable_by(k, f32::total_cmp);
+        self.exposure = level_dn / (*q as f64).max(1e-30);
+    }
+
+    /// The 8-bit frame this camera records of `radiance`, with shot and read noise (seeded).
+    pub fn expose(&self, radiance: &[f32], seed: u64) -> Vec<u8> {
+        use rand::{Rng, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+        radiance
+            .iter()
+            .map(|&l| {
+                let s = self.exposure * l as f64;
+                let sigma = (s.max(0.0) / self.electrons_per_dn + self.read_noise_dn * self.read_noise_dn).sqrt();
+                let z: f64 = rng.sample(rand_distr::StandardNormal);
+                (s + sigma * z).round().clamp(0.0, 255.0) as u8
+            })
+            .collect()
+    }
+
     /// Check the values.
     pub fn validate(&self) -> Result<()> {
         let bad = |field: &str, v: f64, fix: &str| {

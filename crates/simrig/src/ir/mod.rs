@@ -32,8 +32,6 @@ use std::f64::consts::PI;
 use geometry::{Mesh, Pinhole, RayCaster, SmoothNormals};
 use glam::{DVec2, DVec3};
 use optics::{GatherConfig, Progress, ProxyPoint, Scene, gather_on_proxy};
-use rand::{Rng, SeedableRng};
-use rand_distr::StandardNormal;
 
 use crate::{Hand, Result, SimError};
 use lit::LitTargetSide;
@@ -178,31 +176,15 @@ impl<'a> IrRig<'a> {
     }
 
     /// Set the exposure so that the brightest 0.5 % of `radiance` (a frame without a hand)
-    /// reaches `level_dn`.
+    /// reaches `level_dn` ([`IrCamera::auto_exposure`]).
     pub fn auto_exposure(&mut self, radiance: &[f32], level_dn: f64) {
-        let mut v: Vec<f32> = radiance.iter().copied().filter(|v| *v > 0.0).collect();
-        if v.is_empty() {
-            return;
-        }
-        let k = ((v.len() as f64 * 0.995) as usize).min(v.len() - 1);
-        let (_, q, _) = v.select_nth_unstable_by(k, f32::total_cmp);
-        self.camera.exposure = level_dn / (*q as f64).max(1e-30);
+        self.camera.auto_exposure(radiance, level_dn);
     }
 
-    /// The 8-bit frame the camera records of `radiance`, with shot and read noise (seeded).
+    /// The 8-bit frame the camera records of `radiance`, with shot and read noise (seeded;
+    /// [`IrCamera::expose`]).
     pub fn expose(&self, radiance: &[f32], seed: u64) -> Vec<u8> {
-        let cam = &self.camera;
-        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
-        radiance
-            .iter()
-            .map(|&l| {
-                let s = cam.exposure * l as f64;
-                let sigma = (s.max(0.0) / cam.electrons_per_dn + cam.read_noise_dn * cam.read_noise_dn).sqrt();
-                let z: f64 = rng.sample(StandardNormal);
-                let v = s + sigma * z;
-                v.round().clamp(0.0, 255.0) as u8
-            })
-            .collect()
+        self.camera.expose(radiance, seed)
     }
 
     /// The ground truth of `hand`: its contacts, their proxy mirrors and camera pixels.
