@@ -18,7 +18,10 @@ use glam::{DMat3, DVec3};
 
 /// Arguments of `shadowless calibrate`.
 #[derive(clap::Args)]
+#[command(args_conflicts_with_subcommands = true)]
 pub struct Args {
+    #[command(subcommand)]
+    command: Option<Sub>,
     /// A rig file or built-in name.
     #[arg(long, default_value = "paper-bunny")]
     rig: String,
@@ -53,6 +56,13 @@ pub struct Args {
     /// rig file is unchanged), to see the calibration find it.
     #[arg(long)]
     sim_proxy_shift_mm: Option<String>,
+}
+
+/// Other ways to calibrate.
+#[derive(clap::Subcommand)]
+enum Sub {
+    /// Calibrate captures saved on disk (`capture_*/graycode_*.png`, the common procam layout).
+    Procam(crate::procam::Args),
 }
 
 fn parse_board(args: &Args) -> Result<Board> {
@@ -163,6 +173,9 @@ fn angle_deg(a: DMat3, b: DMat3) -> f64 {
 }
 
 pub fn run(args: &Args) -> Result<ExitCode> {
+    if let Some(Sub::Procam(a)) = &args.command {
+        return crate::procam::run(a);
+    }
     let started = Instant::now();
     let rig = rig::Rig::load_or_builtin(&args.rig)?;
     let placed = rig.place()?;
@@ -263,7 +276,7 @@ pub fn run(args: &Args) -> Result<ExitCode> {
         .into());
     }
     let camera_only: Vec<Vec<([f64; 3], [f64; 2])>> = anchor.iter().map(|(_, c)| c.clone()).collect();
-    let stereo = calibration::calibrate(&results, &camera_only, [cw, ch], [pw, ph], None)?;
+    let stereo = calibration::calibrate(&results, &camera_only, [cw, ch], [pw, ph], None, calibration::LensModel::Radial)?;
     let mut used = stereo.per_pose_rms.iter();
     for (pose, res) in poses.iter_mut().zip(&results) {
         if res.both.len() >= 6 {

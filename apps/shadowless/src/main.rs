@@ -8,6 +8,7 @@ use clap::{Parser, Subcommand};
 mod calibrate;
 mod devices_cmd;
 mod mask;
+mod procam;
 mod proxy;
 mod render_cmd;
 mod simulate;

@@ -1,5 +1,5 @@
 //! The small base every shadowless crate may depend on without pulling in anything heavy: atomic
-//! file writes ([`write_atomic`]), 8-bit PNG writing ([`png`]) and the one home of seed
+//! file writes ([`write_atomic`]) and folders written as a whole ([`StagedDir`]), 8-bit PNG writing ([`png`]) and the one home of seed
 //! derivation ([`seed`]), and the frames devices deliver ([`frame`]). It depends on `png`, `tempfile` and `thiserror` only, so that a crate
 //! another rig reuses alone (the touch detector, say) does not drag meshes, ray casting or the
 //! embedded fixtures along.
@@ -24,8 +24,10 @@ pub mod frame;
 pub mod limits;
 pub mod png;
 pub mod seed;
+mod staged;
 
 pub use atomic::write_atomic;
+pub use staged::StagedDir;
 
 use std::path::PathBuf;
 

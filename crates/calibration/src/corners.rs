@@ -1,4 +1,5 @@
-//! The board's inner corners in a camera image (OpenCV's sector-based detector, sub-pixel),
+//! The board's inner corners in a camera image (OpenCV's sector-based detector, refined to
+//! sub-pixel),
 //! and each corner carried into the projector's image with a local homography over the decoded
 //! pixels around it (Moreno and Taubin, 2012): the board is flat, so over a small window the
 //! camera-to-projector map is a homography, and fitting one to a few hundred decoded pixels
@@ -23,34 +24,65 @@ pub fn find_board(
     let mat = Mat::new_rows_cols_with_data(height as i32, width as i32, image).map_err(cv("wrap image"))?;
     let mut corners: Vector<Point2f> = Vector::new();
     let size = Size::new(cols as i32, rows as i32);
-    let flags = opencv::calib3d::CALIB_CB_NORMALIZE_IMAGE
-        | opencv::calib3d::CALIB_CB_EXHAUSTIVE
-        | opencv::calib3d::CALIB_CB_ACCURACY;
-    let found = opencv::calib3d::find_chessboard_corners_sb(&mat, size, &mut corners, flags)
-        .map_err(cv("findChessboardCornersSB"))?;
-    let found = if found {
-        true
-    } else {
-        // The classic detector, refined to sub-pixel, for boards the sector detector misses.
-        let ok = opencv::calib3d::find_chessboard_corners(
+    let norm = opencv::calib3d::CALIB_CB_NORMALIZE_IMAGE;
+    let criteria = opencv::core::TermCriteria::new(opencv::core::TermCriteria_EPS + opencv::core::TermCriteria_COUNT, 40, 1e-3)
+        .map_err(cv("criteria"))?;
+    // The sector detector at half scale (a quarter of the work: 0.1 s rather than 1.2 s on a
+    // 1280 x 1024 frame), its corners refined at full scale by `cornerSubPix` (on real captures
+    // as accurate as the detector's own upsampling, docs/calibration.md). Where the half-scale
+    // pass misses (a board of small squares), the exhaustive, upsampled search at full scale,
+    // then the classic detector.
+    let mut found = false;
+    if width >= 640 && height >= 480 {
+        let mut small = Mat::default();
+        opencv::imgproc::resize(&mat, &mut small, Size::new(0, 0), 0.5, 0.5, opencv::imgproc::INTER_AREA)
+            .map_err(cv("resize"))?;
+        found = opencv::calib3d::find_chessboard_corners_sb(&small, size, &mut corners, norm)
+            .map_err(cv("findChessboardCornersSB"))?
+            || opencv::calib3d::find_chessboard_corners_sb(
+                &small,
+                size,
+                &mut corners,
+                norm | opencv::calib3d::CALIB_CB_EXHAUSTIVE,
+            )
+            .map_err(cv("findChessboardCornersSB"))?;
+        if found {
+            // Half-scale pixel i covers full-scale pixels 2i and 2i + 1: its centre is 2i + 0.5.
+            corners = corners.iter().map(|p| Point2f::new(2.0 * p.x + 0.5, 2.0 * p.y + 0.5)).collect();
+            let (mut x0, mut y0, mut x1, mut y1) = (f32::MAX, f32::MAX, f32::MIN, f32::MIN);
+            for p in corners.iter() {
+                (x0, y0, x1, y1) = (x0.min(p.x), y0.min(p.y), x1.max(p.x), y1.max(p.y));
+            }
+            // A window of 0.3 squares each side: well inside the squares that meet at a corner.
+            let square = (x1 - x0).hypot(y1 - y0) / ((cols - 1) as f32).hypot((rows - 1) as f32);
+            let win = ((square * 0.3) as i32).clamp(2, 11);
+            opencv::imgproc::corner_sub_pix(&mat, &mut corners, Size::new(win, win), Size::new(-1, -1), criteria)
+                .map_err(cv("cornerSubPix"))?;
+        }
+    }
+    if !found {
+        found = opencv::calib3d::find_chessboard_corners_sb(
             &mat,
             size,
             &mut corners,
-            opencv::calib3d::CALIB_CB_ADAPTIVE_THRESH | opencv::calib3d::CALIB_CB_NORMALIZE_IMAGE,
+            norm | opencv::calib3d::CALIB_CB_EXHAUSTIVE | opencv::calib3d::CALIB_CB_ACCURACY,
+        )
+        .map_err(cv("findChessboardCornersSB"))?;
+    }
+    if !found {
+        // The classic detector, refined to sub-pixel, for boards the sector detector misses.
+        found = opencv::calib3d::find_chessboard_corners(
+            &mat,
+            size,
+            &mut corners,
+            opencv::calib3d::CALIB_CB_ADAPTIVE_THRESH | norm,
         )
         .map_err(cv("findChessboardCorners"))?;
-        if ok {
-            let criteria = opencv::core::TermCriteria::new(
-                opencv::core::TermCriteria_EPS + opencv::core::TermCriteria_COUNT,
-                40,
-                1e-3,
-            )
-            .map_err(cv("criteria"))?;
+        if found {
             opencv::imgproc::corner_sub_pix(&mat, &mut corners, Size::new(11, 11), Size::new(-1, -1), criteria)
                 .map_err(cv("cornerSubPix"))?;
         }
-        ok
-    };
+    }
     Ok(found.then(|| corners.iter().map(|p| [p.x as f64, p.y as f64]).collect()))
 }
 

@@ -22,6 +22,7 @@
 //! ```
 
 mod anchor;
+mod captures;
 mod corners;
 mod error;
 mod graycode;
@@ -30,12 +31,16 @@ mod solve;
 mod storage;
 
 pub use anchor::{camera_from_anchor, proxy_offset};
+pub use captures::{
+    CaptureFolder, CapturedPose, MIN_CORNERS, ProcamCalibration, ProcamSettings, calibrate_captures, check_count,
+    find_captures, load_pose, pose_picture, read_intrinsics,
+};
 pub use corners::{ProjectorCorner, corners_in_projector, find_board};
 pub use error::{CalibrationError, Result};
 pub use geometry::{Board, BoardPose, Distortion};
 pub use graycode::{Decoded, GrayCode, Thresholds};
 pub use proxy::{Alignment, CloudPoint, align, lit_border, triangulate};
-pub use solve::{Intrinsics, MIN_POSES, PoseCorners, Stereo, calibrate};
+pub use solve::{Intrinsics, LensModel, MIN_POSES, PoseCorners, Stereo, calibrate};
 pub use storage::{Calibration, lens_of};
 
 /// The frames of one board pose (or of the proxy): the whole Gray code sequence.
@@ -62,6 +67,8 @@ pub struct PoseResult {
     pub coverage: f64,
     /// The corners in the projector, with their support.
     pub projector_corners: Vec<ProjectorCorner>,
+    /// The Gray code, decoded per camera pixel.
+    pub decoded: Decoded,
 }
 
 /// Decode one board pose: the board's corners in the white frame, the Gray code, and the
@@ -92,5 +99,5 @@ pub fn process_pose(
         projector_corners = corners_in_projector(&decoded, c, half)?;
         corners.both = projector_corners.iter().map(|p| (objects[p.index].to_array(), p.camera, p.projector)).collect();
     }
-    Ok(PoseResult { corners, board_found: found.is_some(), coverage: decoded.coverage(), projector_corners })
+    Ok(PoseResult { corners, board_found: found.is_some(), coverage: decoded.coverage(), projector_corners, decoded })
 }

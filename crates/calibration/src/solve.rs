@@ -2,7 +2,8 @@
 //! from its corners), then their stereo pose, all by OpenCV's calib3d. Everything here is in
 //! OpenCV's conventions: pixel `i`'s centre at `i`; `rotation`, `translation` take camera
 //! coordinates to projector coordinates (`x_p = R x_c + t`), in the board's length unit (mm).
-//! The lens model is radial (`k1`, `k2`); `k3` and the tangential terms are held at zero.
+//! The lens model is radial (`k1`, `k2`; `k3` and the tangential terms held at zero) by default,
+//! or OpenCV's full five coefficients ([`LensModel`]).
 
 use opencv::core::{Mat, Point2f, Point3f, Size, TermCriteria, Vector};
 use opencv::prelude::*;
@@ -57,6 +58,49 @@ pub struct Stereo {
     pub per_pose_rms: Vec<[f64; 2]>,
 }
 
+/// Which distortion coefficients the calibration fits.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum LensModel {
+    /// `k1`, `k2` only: `k3` and the tangential terms trade off against the principal point
+    /// with a few board poses (and are negligible in projector and machine-vision lenses), so
+    /// they are held at zero. The default.
+    #[default]
+    Radial,
+    /// OpenCV's default model, `k1, k2, p1, p2, k3` (what the common capture tools fit): for
+    /// lenses with strong distortion, and to compare with calibrations made that way.
+    Full,
+}
+
+impl LensModel {
+    fn flags(self) -> i32 {
+        match self {
+            LensModel::Radial => opencv::calib3d::CALIB_FIX_K3 | opencv::calib3d::CALIB_ZERO_TANGENT_DIST,
+            LensModel::Full => 0,
+        }
+    }
+}
+
+impl std::str::FromStr for LensModel {
+    type Err = String;
+    fn from_str(s: &str) -> std::result::Result<Self, String> {
+        match s {
+            "radial" => Ok(LensModel::Radial),
+            "full" => Ok(LensModel::Full),
+            _ => Err(format!("`{s}`: `radial` (k1, k2) or `full` (k1, k2, p1, p2, k3)")),
+        }
+    }
+}
+
+impl std::fmt::Display for LensModel {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            LensModel::Radial => "radial",
+            LensModel::Full => "full",
+        })
+    }
+}
+
 /// The fewest board poses calibration accepts (OpenCV needs three for a stable projector).
 pub const MIN_POSES: usize = 3;
 
@@ -95,13 +139,15 @@ fn dist_mat(d: &[f64; 5]) -> Mat {
 /// Calibrate the camera (unless `fixed_camera` gives its intrinsics), the projector of
 /// `projector_size`, and their stereo pose from the corners of several poses. `camera_only`
 /// adds board views that only the camera saw (the plate anchor): they help the camera's
-/// intrinsics where those views lie in its image.
+/// intrinsics where those views lie in its image. With `fixed_camera`, the projector's
+/// intrinsics come from its own calibration and the stereo fit refines the pose alone.
 pub fn calibrate(
     poses: &[PoseCorners],
     camera_only: &[Vec<([f64; 3], [f64; 2])>],
     camera_size: [usize; 2],
     projector_size: [usize; 2],
     fixed_camera: Option<&Intrinsics>,
+    lens: LensModel,
 ) -> Result<Stereo> {
     let usable: Vec<&PoseCorners> = poses.iter().filter(|p| p.both.len() >= 6).collect();
     if usable.len() < MIN_POSES {
@@ -116,10 +162,7 @@ pub fn calibrate(
     }
     let criteria = TermCriteria::new(opencv::core::TermCriteria_COUNT + opencv::core::TermCriteria_EPS, 100, 1e-9)
         .map_err(cv("criteria"))?;
-    // Radial distortion k1, k2 only: k3 and the tangential terms trade off against the
-    // principal point with a few board poses (and are negligible in projector and machine
-    // vision lenses), so they are held at zero.
-    let flags = opencv::calib3d::CALIB_FIX_K3 | opencv::calib3d::CALIB_ZERO_TANGENT_DIST;
+    let flags = lens.flags();
     let csize = Size::new(camera_size[0] as i32, camera_size[1] as i32);
     let psize = Size::new(projector_size[0] as i32, projector_size[1] as i32);
 

@@ -35,8 +35,24 @@ impl Default for Board {
 }
 
 impl Board {
-    /// Check the values.
+    /// Check the values, for a board whose orientation must be known (the plate anchor, which
+    /// measures where the camera stands): one corner count odd and one even.
     pub fn validate(&self) -> Result<()> {
+        self.validate_for_stereo()?;
+        if self.cols % 2 == self.rows % 2 {
+            return Err(GeometryError::InvalidValue {
+                field: "board.corners".into(),
+                value: format!("{}x{}", self.cols, self.rows),
+                fix: "one count odd and one even (e.g. 9x6), so the board's orientation is unambiguous".into(),
+            });
+        }
+        Ok(())
+    }
+
+    /// Check the values for a stereo calibration alone, where a board that looks the same
+    /// turned half round (both counts odd or both even) is fine: the camera and the projector
+    /// see its corners in the same order.
+    pub fn validate_for_stereo(&self) -> Result<()> {
         let bad = |field: &str, value: String, fix: &str| {
             Err(GeometryError::InvalidValue { field: format!("board.{field}"), value, fix: fix.into() })
         };
@@ -45,13 +61,6 @@ impl Board {
                 "corners",
                 format!("{}x{}", self.cols, self.rows),
                 "count the inner corners (where four squares meet): 3 to 100 each way, e.g. 9x6",
-            );
-        }
-        if self.cols % 2 == self.rows % 2 {
-            return bad(
-                "corners",
-                format!("{}x{}", self.cols, self.rows),
-                "one count odd and one even (e.g. 9x6), so the board's orientation is unambiguous",
             );
         }
         if !(self.square_mm.is_finite() && self.square_mm > 0.5 && self.square_mm < 1000.0) {

@@ -64,3 +64,75 @@ pub struct CalibrationReport {
     /// Seconds taken, capture and solve.
     pub seconds: f64,
 }
+
+/// One lens of a calibration from captures, in OpenCV's form.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ProcamLens {
+    /// Image width and height (pixels).
+    pub size: [usize; 2],
+    /// `fx`, `fy` (pixels).
+    pub focal_px: [f64; 2],
+    /// `cx`, `cy` (pixels, OpenCV's convention: pixel `i`'s centre at `i`).
+    pub principal_px: [f64; 2],
+    /// `k1, k2, p1, p2, k3`.
+    pub distortion: [f64; 5],
+}
+
+/// One capture folder of `shadowless calibrate procam`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ProcamPose {
+    /// The folder's name (`capture_3`).
+    pub name: String,
+    /// Whether the board was found in the white frame.
+    pub board_found: bool,
+    /// Corners found in the camera.
+    pub camera_corners: usize,
+    /// Corners carried into the projector, hence used in the fit.
+    pub projector_corners: usize,
+    /// Share of the camera's pixels decoded.
+    pub decoded_coverage: f64,
+    /// The camera's RMS reprojection error of this pose in the stereo fit (px), when used.
+    pub camera_rms_px: Option<f64>,
+    /// The projector's, likewise.
+    pub projector_rms_px: Option<f64>,
+    /// Why the pose was left out, when it was.
+    pub skipped: Option<String>,
+    /// The pose's picture, relative to the report.
+    pub picture: String,
+}
+
+/// `report.json` of `shadowless calibrate procam`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ProcamReport {
+    /// The captures folder.
+    pub captures: String,
+    /// The board: inner corners across and down, square side (its length unit is the
+    /// translation's).
+    pub board: ([usize; 2], f64),
+    /// The Gray code's cell size (projector pixels).
+    pub gray_step: usize,
+    /// The black and white thresholds of decoding.
+    pub thresholds: [u8; 2],
+    /// `radial` or `full`.
+    pub lens_model: String,
+    /// The file the camera's intrinsics were held at, when they were.
+    pub camera_fixed_from: Option<String>,
+    /// The stereo fit's RMS reprojection error (px, both images).
+    pub stereo_rms_px: f64,
+    /// The camera's RMS reprojection error (px).
+    pub camera_reprojection_rms_px: f64,
+    /// The projector's RMS reprojection error (px).
+    pub projector_reprojection_rms_px: f64,
+    /// The camera.
+    pub camera: ProcamLens,
+    /// The projector.
+    pub projector: ProcamLens,
+    /// Camera-to-projector rotation, row-major.
+    pub rotation: [[f64; 3]; 3],
+    /// Camera-to-projector translation (the board's length unit).
+    pub translation: [f64; 3],
+    /// Every capture folder, used or not.
+    pub poses: Vec<ProcamPose>,
+    /// Seconds reading and decoding, and solving.
+    pub seconds: [f64; 2],
+}

@@ -66,7 +66,7 @@ impl ProcamView {
         let caster = match surface {
             ProcamSurface::Proxy(mesh) => Some(RayCaster::new(mesh)),
             ProcamSurface::Board(b, _) => {
-                b.validate().map_err(|e| SimError::InvalidValue {
+                b.validate_for_stereo().map_err(|e| SimError::InvalidValue {
                     field: "board".into(),
                     value: format!("{b:?}"),
                     fix: e.to_string(),
