@@ -1,6 +1,7 @@
 //! Calibration's hot paths on frames of the simulated rig: decoding a whole Gray code sequence
 //! (44 frames of 1280 x 1024 for the 1366 x 768 projector, gray step 2) on one core and on all,
-//! and one board pose end to end (decode, board corners, local homographies).
+//! and one board pose end to end (decode, board corners, local homographies), from memory and
+//! read from PNG files in the common capture layout (`shadowless calibrate procam`).
 
 #![allow(clippy::unwrap_used)]
 
@@ -43,6 +44,18 @@ fn decode(c: &mut Criterion) {
     g.sample_size(10);
     g.bench_function("pose_decode_corners_homographies", |b| {
         b.iter(|| calibration::process_pose(&pose, &board, &gray, Thresholds::default(), None).unwrap())
+    });
+    let dir = tempfile::tempdir().unwrap();
+    let folder = dir.path().join("capture_0");
+    for (k, f) in pose.frames.iter().enumerate() {
+        base::png::write_gray8(&folder.join(format!("graycode_{k:02}.png")), 1280, 1024, f).unwrap();
+    }
+    g.bench_function("pose_from_disk", |b| {
+        b.iter(|| {
+            let folders = calibration::find_captures(dir.path()).unwrap();
+            let frames = calibration::load_pose(&folders[0], &gray).unwrap();
+            calibration::process_pose(&frames, &board, &gray, Thresholds::default(), None).unwrap()
+        })
     });
     g.finish();
 }

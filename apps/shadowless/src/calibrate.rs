@@ -276,7 +276,8 @@ pub fn run(args: &Args) -> Result<ExitCode> {
         .into());
     }
     let camera_only: Vec<Vec<([f64; 3], [f64; 2])>> = anchor.iter().map(|(_, c)| c.clone()).collect();
-    let stereo = calibration::calibrate(&results, &camera_only, [cw, ch], [pw, ph], None, calibration::LensModel::Radial)?;
+    let stereo =
+        calibration::calibrate(&results, &camera_only, [cw, ch], [pw, ph], None, calibration::LensModel::Radial)?;
     let mut used = stereo.per_pose_rms.iter();
     for (pose, res) in poses.iter_mut().zip(&results) {
         if res.both.len() >= 6 {

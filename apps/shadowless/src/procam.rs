@@ -108,12 +108,14 @@ pub fn run(args: &Args) -> Result<ExitCode> {
     bar.finish_and_clear();
     let cal = result?;
     let s = &cal.stereo;
-    Calibration { stereo: s.clone(), camera_in_plate: None, rig: None }.save(&staged.path().join("calibration.yaml"))?;
-    let lens = |i: &calibration::Intrinsics| reports::ProcamLens {
+    Calibration { stereo: s.clone(), camera_in_plate: None, rig: None }
+        .save(&staged.path().join("calibration.yaml"))?;
+    let lens = |i: &calibration::Intrinsics, std: [f64; 4]| reports::ProcamLens {
         size: i.size,
         focal_px: [i.matrix[0][0], i.matrix[1][1]],
         principal_px: [i.matrix[0][2], i.matrix[1][2]],
         distortion: i.distortion,
+        std_px: std.iter().all(|x| x.is_finite()).then_some(std),
     };
     let report = reports::ProcamReport {
         captures: args.captures.display().to_string(),
@@ -125,8 +127,8 @@ pub fn run(args: &Args) -> Result<ExitCode> {
         stereo_rms_px: s.rms,
         camera_reprojection_rms_px: s.camera_rms,
         projector_reprojection_rms_px: s.projector_rms,
-        camera: lens(&s.camera),
-        projector: lens(&s.projector),
+        camera: lens(&s.camera, s.camera_std),
+        projector: lens(&s.projector, s.projector_std),
         rotation: s.rotation,
         translation: s.translation,
         poses: cal
@@ -157,17 +159,21 @@ pub fn run(args: &Args) -> Result<ExitCode> {
         s.camera_rms,
         s.projector_rms
     );
-    println!(
-        "camera fx {:.1} fy {:.1} cx {:.1} cy {:.1}; projector fx {:.1} fy {:.1} cx {:.1} cy {:.1}",
-        s.camera.matrix[0][0],
-        s.camera.matrix[1][1],
-        s.camera.matrix[0][2],
-        s.camera.matrix[1][2],
-        s.projector.matrix[0][0],
-        s.projector.matrix[1][1],
-        s.projector.matrix[0][2],
-        s.projector.matrix[1][2]
-    );
+    for (name, k, sd) in [("camera", &s.camera, s.camera_std), ("projector", &s.projector, s.projector_std)] {
+        let m = k.matrix;
+        let pm = |i: usize| if sd[i].is_finite() { format!(" +- {:.1}", sd[i]) } else { String::new() };
+        println!(
+            "{name:>9}: fx {:.1}{}, fy {:.1}{}, cx {:.1}{}, cy {:.1}{} px",
+            m[0][0],
+            pm(0),
+            m[1][1],
+            pm(1),
+            m[0][2],
+            pm(2),
+            m[1][2],
+            pm(3)
+        );
+    }
     let t = s.translation;
     println!(
         "projector from camera: t = ({:.2}, {:.2}, {:.2}), |t| = {:.2} (board units); decoding {:.1} s, solving {:.1} s",

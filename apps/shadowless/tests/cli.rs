@@ -308,3 +308,117 @@ fn touch_eval_on_the_paper_plane_reports_accuracy_and_hovers() {
     assert!((ratio - 1.0).abs() < 0.1, "{noise}");
     assert!((fit["read_dn"].as_f64().unwrap() - truth["read_dn"].as_f64().unwrap()).abs() < 0.5, "{noise}");
 }
+
+/// Render board poses as a camera would record them into `dir` in the common capture layout
+/// (`capture_N/graycode_NN.png`): a 640 x 512 camera (half the default's resolution), the
+/// default 1366 x 768 projector, Gray step 4. Returns the camera's and projector's true fx.
+fn render_procam_captures(dir: &std::path::Path, poses: usize) -> (f64, f64) {
+    use simrig::{IrCamera, ProcamSurface, ProcamView, Projector, ProjectorImage};
+    let rig = rig::Rig::builtin("paper-plane").unwrap();
+    let placed = rig.place().unwrap();
+    let projector = Projector::for_proxy(&placed.proxy).unwrap();
+    let mut cam = rig::default_camera(&placed.proxy).unwrap();
+    (cam.width, cam.height, cam.fx, cam.fy, cam.cx, cam.cy) =
+        (640, 512, cam.fx / 2.0, cam.fy / 2.0, cam.cx / 2.0, cam.cy / 2.0);
+    let board = calibration::Board::default();
+    let gray = calibration::GrayCode::new(1366, 768, 4).unwrap();
+    let aim = placed.proxy.aabb().unwrap().center();
+    for (k, pose) in simrig::board_poses(&cam, &projector.pinhole, &board, aim, poses, 7).iter().enumerate() {
+        let mut view =
+            ProcamView::new(&IrCamera::with_pinhole(cam), &projector, ProcamSurface::Board(&board, *pose), 2, 0.02)
+                .unwrap();
+        view.auto_expose(230.0);
+        let folder = dir.join(format!("capture_{k}"));
+        for f in 0..gray.frame_count() {
+            let values = gray.frame(f).iter().map(|&v| v as f32 / 255.0).collect();
+            let frame = view.frame(&ProjectorImage { width: 1366, height: 768, values }, (k * 100 + f) as u64);
+            base::png::write_gray8(&folder.join(format!("graycode_{f:02}.png")), 640, 512, &frame).unwrap();
+        }
+    }
+    (cam.fx, projector.pinhole.fx)
+}
+
+#[test]
+fn calibrate_procam_from_saved_captures_and_a_failed_run_keeps_the_last_results() {
+    let dir = tempfile::tempdir().unwrap();
+    let captures = dir.path().join("captures");
+    let (camera_fx, projector_fx) = render_procam_captures(&captures, 4);
+    let out = dir.path().join("procam");
+    let procam = |extra: &[&str]| {
+        shadowless()
+            .args(["calibrate", "procam", "--captures"])
+            .arg(&captures)
+            .args(["--board-corners", "9x6", "--square-mm", "20", "--gray-step", "4", "--out"])
+            .arg(&out)
+            .args(extra)
+            .output()
+            .unwrap()
+    };
+    let o = procam(&["--projector-size", "1366x768"]);
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    assert!(o.status.success(), "{stdout}\n{}", String::from_utf8_lossy(&o.stderr));
+    assert!(stdout.contains("4 of 4 poses used"), "{stdout}");
+    let cal = calibration::Calibration::load(&out.join("calibration.yaml")).unwrap();
+    let (cfx, pfx) = (cal.stereo.camera.matrix[0][0], cal.stereo.projector.matrix[0][0]);
+    assert!((cfx / camera_fx - 1.0).abs() < 0.01, "camera fx {cfx} against {camera_fx}");
+    assert!((pfx / projector_fx - 1.0).abs() < 0.01, "projector fx {pfx} against {projector_fx}");
+    assert_eq!(cal.stereo.projector.size, [1366, 768]);
+    let report: reports::ProcamReport =
+        serde_json::from_slice(&std::fs::read(out.join("report.json")).unwrap()).unwrap();
+    assert_eq!(report.poses.len(), 4);
+    for p in &report.poses {
+        assert!(p.projector_corners >= 40 && p.projector_rms_px.is_some(), "{p:?}");
+        assert!(out.join(&p.picture).is_file());
+    }
+    eprintln!(
+        "stereo {:.3}, camera {:.3}, projector {:.3} px RMS; fx {cfx:.2} / {camera_fx:.2}, {pfx:.2} / {projector_fx:.2}",
+        report.stereo_rms_px, report.camera_reprojection_rms_px, report.projector_reprojection_rms_px
+    );
+    // A camera pixel spans about 3.4 projector pixels here: 1 px of both is a fifth of a
+    // camera pixel on the projector's side.
+    assert!(report.stereo_rms_px < 1.0, "{}", report.stereo_rms_px);
+    // The nodes other tools read, in OpenCV's FileStorage.
+    let yaml = std::fs::read_to_string(out.join("calibration.yaml")).unwrap();
+    for node in [
+        "camera_matrix",
+        "camera_distortion",
+        "projector_matrix",
+        "projector_distortion",
+        "rotation",
+        "translation",
+        "image_size",
+        "projector_size",
+        "rms",
+    ] {
+        assert!(yaml.contains(&format!("{node}:")), "{node} missing");
+    }
+
+    // A wrong projector size fails before any work, names the folder, and leaves the results.
+    let o = procam(&["--projector-size", "1024x768"]);
+    assert_eq!(o.status.code(), Some(1));
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert!(stderr.contains("capture_0") && stderr.contains("--projector-size"), "{stderr}");
+    assert_eq!(std::fs::read_to_string(out.join("calibration.yaml")).unwrap(), yaml);
+    assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 2, "no partial folder left behind");
+    // The camera held at intrinsics of another resolution: refused by name.
+    let k = dir.path().join("camera.json");
+    std::fs::write(&k, r#"{"camera": {"P": [700, 0, 320, 0, 700, 240, 0, 0, 1], "distortion": [0, 0, 0, 0, 0], "width": 1280, "height": 960}}"#).unwrap();
+    let o = procam(&["--projector-size", "1366x768", "--camera-intrinsics", k.to_str().unwrap()]);
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success() && stderr.contains("1280x960") && stderr.contains("640x512"), "{stderr}");
+    assert_eq!(std::fs::read_to_string(out.join("calibration.yaml")).unwrap(), yaml);
+    // --out naming a file is refused before any work.
+    let file = dir.path().join("camera.json");
+    let o = shadowless()
+        .args(["calibrate", "procam", "--captures"])
+        .arg(&captures)
+        .args(["--projector-size", "1366x768", "--board-corners", "9x6", "--square-mm", "20", "--out"])
+        .arg(&file)
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success() && stderr.contains("--out") && stderr.contains("not a folder"), "{stderr}");
+    // Options of the rig calibration do not mix with the captures'.
+    let o = shadowless().args(["calibrate", "--poses", "4", "procam", "--captures", "x"]).output().unwrap();
+    assert_eq!(o.status.code(), Some(2), "{}", String::from_utf8_lossy(&o.stderr));
+}

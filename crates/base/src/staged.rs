@@ -29,7 +29,9 @@ impl StagedDir {
     pub fn new(target: &Path) -> Result<StagedDir> {
         let io_err = |source| BaseError::Io { path: target.to_owned(), action: "preparing the output folder", source };
         if target.exists() && !target.is_dir() {
-            return Err(io_err(std::io::Error::other("it is a file, not a folder; give a folder to write the results in")));
+            return Err(io_err(std::io::Error::other(
+                "it is a file, not a folder; give a folder to write the results in",
+            )));
         }
         let (parent, name) = split(target);
         std::fs::create_dir_all(&parent).map_err(io_err)?;
@@ -51,11 +53,13 @@ impl StagedDir {
     /// Put the written folder in place of `target` (whose old contents are removed only after
     /// the new folder is in place).
     pub fn commit(self) -> Result<()> {
-        let io_err = |source| BaseError::Io { path: self.target.clone(), action: "replacing the output folder", source };
+        let io_err =
+            |source| BaseError::Io { path: self.target.clone(), action: "replacing the output folder", source };
         let (parent, name) = split(&self.target);
         let staged = self.staging.keep();
         let old = if self.target.exists() {
-            let old = tempfile::Builder::new().prefix(&format!(".{name}.old-")).tempdir_in(&parent).map_err(io_err)?.keep();
+            let old =
+                tempfile::Builder::new().prefix(&format!(".{name}.old-")).tempdir_in(&parent).map_err(io_err)?.keep();
             std::fs::remove_dir(&old).map_err(io_err)?;
             std::fs::rename(&self.target, &old).map_err(io_err)?;
             Some(old)

@@ -41,11 +41,21 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         icam.push(r.corners.camera.iter().map(|c| p2(&c.1)).collect());
         o.push(r.corners.both.iter().map(|c| p3(&c.0)).collect());
         ic.push(r.corners.both.iter().map(|c| p2(&c.1)).collect());
-        ip.push(r.corners.both.iter().map(|c| { let q = p2(&c.2); Point2f::new(q.x - shift, q.y - shift) }).collect());
+        ip.push(
+            r.corners
+                .both
+                .iter()
+                .map(|c| {
+                    let q = p2(&c.2);
+                    Point2f::new(q.x - shift, q.y - shift)
+                })
+                .collect(),
+        );
     }
     let crit = TermCriteria::new(opencv::core::TermCriteria_COUNT + opencv::core::TermCriteria_EPS, 30, f64::EPSILON)?;
     for (label, swap) in [("sizes swapped, as calibrate.py passes them", true), ("sizes as width x height", false)] {
-        let csize = if swap { Size::new(size.1 as i32, size.0 as i32) } else { Size::new(size.0 as i32, size.1 as i32) };
+        let csize =
+            if swap { Size::new(size.1 as i32, size.0 as i32) } else { Size::new(size.0 as i32, size.1 as i32) };
         let psize = if swap { Size::new(ph as i32, pw as i32) } else { Size::new(pw as i32, ph as i32) };
         let (mut ck, mut cd, mut pk, mut pd) = (Mat::default(), Mat::default(), Mat::default(), Mat::default());
         let (mut r, mut t) = (Vector::<Mat>::new(), Vector::<Mat>::new());
@@ -69,7 +79,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             opencv::calib3d::CALIB_FIX_INTRINSIC,
             crit2,
         )?;
-        let at = |m: &Mat, r: i32, c: i32| -> f64 { *opencv::prelude::MatTraitConst::at_2d::<f64>(m, r, c).unwrap_or(&f64::NAN) };
+        let at = |m: &Mat, r: i32, c: i32| -> f64 {
+            *opencv::prelude::MatTraitConst::at_2d::<f64>(m, r, c).unwrap_or(&f64::NAN)
+        };
         println!("\n{label}:");
         println!("  camera alone RMS {crms:.4}, projector alone RMS {prms:.4}, stereo RMS {rms:.4}");
         println!(

@@ -119,8 +119,9 @@ pub fn check_count(folder: &CaptureFolder, gray: &GrayCode) -> Result<()> {
             gray.height,
             gray.step
         ),
-        fix: "give the --projector-size and --gray-step the patterns were made with, or capture the whole sequence again"
-            .into(),
+        fix:
+            "give the --projector-size and --gray-step the patterns were made with, or capture the whole sequence again"
+                .into(),
     })
 }
 
@@ -135,9 +136,9 @@ fn read_gray(path: &Path) -> Result<(usize, usize, Vec<u8>)> {
     limits.max_image_height = Some(side);
     limits.max_alloc = Some(512 << 20);
     reader.limits(limits);
-    let img = reader.decode().map_err(|e| {
-        bad(format!("{e}; give 8-bit PNG or JPEG frames of at most {side} pixels a side"))
-    })?;
+    let img = reader
+        .decode()
+        .map_err(|e| bad(format!("{e}; give 8-bit PNG or JPEG frames of at most {side} pixels a side")))?;
     let g = img.to_luma8();
     let (w, h) = (g.width() as usize, g.height() as usize);
     if w * h > base::limits::MAX_CAMERA_PIXELS {
@@ -157,7 +158,13 @@ pub fn load_pose(folder: &CaptureFolder, gray: &GrayCode) -> Result<PoseFrames> 
     if let Some((k, f)) = frames.iter().enumerate().find(|(_, f)| (f.0, f.1) != (w, h)) {
         return Err(CalibrationError::Capture {
             pose: folder.path.display().to_string(),
-            reason: format!("{} is {}x{} where {} is {w}x{h}", folder.frames[k].display(), f.0, f.1, folder.frames[0].display()),
+            reason: format!(
+                "{} is {}x{} where {} is {w}x{h}",
+                folder.frames[k].display(),
+                f.0,
+                f.1,
+                folder.frames[0].display()
+            ),
             fix: "every frame must come from the same camera at the same resolution".into(),
         });
     }
@@ -252,7 +259,14 @@ pub fn calibrate_captures(
             Some((s, first)) if *s != size => {
                 return Err(CalibrationError::Capture {
                     pose: folder.path.display().to_string(),
-                    reason: format!("frames of {}x{} where {} has {}x{}", size[0], size[1], first.display(), s[0], s[1]),
+                    reason: format!(
+                        "frames of {}x{} where {} has {}x{}",
+                        size[0],
+                        size[1],
+                        first.display(),
+                        s[0],
+                        s[1]
+                    ),
                     fix: "every capture must come from the same camera at the same resolution".into(),
                 });
             }
@@ -287,7 +301,11 @@ pub fn calibrate_captures(
     }
     let decoding = started.elapsed().as_secs_f64();
     let Some((camera_size, _)) = camera_size else {
-        return Err(CalibrationError::Capture { pose: dir.display().to_string(), reason: "no frames".into(), fix: String::new() });
+        return Err(CalibrationError::Capture {
+            pose: dir.display().to_string(),
+            reason: "no frames".into(),
+            fix: String::new(),
+        });
     };
     if let Some(k) = &settings.fixed_camera
         && k.size != camera_size
@@ -335,7 +353,11 @@ pub fn calibrate_captures(
 /// `image_width`/`image_height`), or the JSON of the common procam tools
 /// (`{"camera": {"P": [9 values], "distortion": [...], "width": W, "height": H}}`).
 pub fn read_intrinsics(path: &Path) -> Result<Intrinsics> {
-    let bad = |message: String| CalibrationError::File { path: path.to_owned(), action: "reading camera intrinsics", message };
+    let bad = |message: String| CalibrationError::File {
+        path: path.to_owned(),
+        action: "reading camera intrinsics",
+        message,
+    };
     if !path.is_file() {
         return Err(bad("no such file".into()));
     }
@@ -345,16 +367,25 @@ pub fn read_intrinsics(path: &Path) -> Result<Intrinsics> {
         let v: serde_json::Value = serde_json::from_str(&text).map_err(|e| bad(format!("not JSON: {e}")))?;
         let cam = v.get("camera").unwrap_or(&v);
         let nums = |key: &str| -> Result<Vec<f64>> {
-            let a = cam.get(key).and_then(|a| a.as_array()).ok_or_else(|| bad(format!("`camera.{key}`: missing, or not an array of numbers")))?;
+            let a = cam
+                .get(key)
+                .and_then(|a| a.as_array())
+                .ok_or_else(|| bad(format!("`camera.{key}`: missing, or not an array of numbers")))?;
             a.iter().map(|x| x.as_f64().ok_or_else(|| bad(format!("`camera.{key}`: {x} is not a number")))).collect()
         };
         let p = nums("P")?;
         if p.len() != 9 {
-            return Err(bad(format!("`camera.P` has {} values; give the 3x3 camera matrix row by row (9 values)", p.len())));
+            return Err(bad(format!(
+                "`camera.P` has {} values; give the 3x3 camera matrix row by row (9 values)",
+                p.len()
+            )));
         }
         let d = nums("distortion")?;
         let dim = |key: &str| -> Result<usize> {
-            cam.get(key).and_then(|x| x.as_u64()).map(|x| x as usize).ok_or_else(|| bad(format!("`camera.{key}`: missing, or not a whole number of pixels")))
+            cam.get(key)
+                .and_then(|x| x.as_u64())
+                .map(|x| x as usize)
+                .ok_or_else(|| bad(format!("`camera.{key}`: missing, or not a whole number of pixels")))
         };
         Intrinsics {
             size: [dim("width")?, dim("height")?],
@@ -413,7 +444,9 @@ fn read_storage(path: &Path) -> std::result::Result<Intrinsics, String> {
     }
     let d = match node(&["camera_distortion", "distortion_coefficients", "cam_dist", "dist_coeffs", "D"]) {
         Some((name, d, _)) => distortion(&d).map_err(|m| format!("node `{name}`: {m}"))?,
-        None => return Err("no distortion (a node `camera_distortion`, `distortion_coefficients` or `cam_dist`)".into()),
+        None => {
+            return Err("no distortion (a node `camera_distortion`, `distortion_coefficients` or `cam_dist`)".into());
+        }
     };
     let size = if let Some((_, v, _)) = node(&["image_size"]).filter(|n| n.1.len() == 2) {
         [v[0] as usize, v[1] as usize]
@@ -423,7 +456,9 @@ fn read_storage(path: &Path) -> std::result::Result<Intrinsics, String> {
     } else if let (Some((_, w, _)), Some((_, h, _))) = (node(&["image_width"]), node(&["image_height"])) {
         [w[0] as usize, h[0] as usize]
     } else {
-        return Err("no image size (`image_size` [w, h], `img_shape` [h, w], or `image_width` and `image_height`)".into());
+        return Err(
+            "no image size (`image_size` [w, h], `img_shape` [h, w], or `image_width` and `image_height`)".into()
+        );
     };
     Ok(Intrinsics { size, matrix: [[k[0], k[1], k[2]], [k[3], k[4], k[5]], [k[6], k[7], k[8]]], distortion: d })
 }
@@ -434,7 +469,12 @@ fn read_storage(path: &Path) -> std::result::Result<Intrinsics, String> {
 /// image at the same height, the pixels the camera decoded in gray and the corners at their
 /// decoded projector coordinates, joined the same way, so each corner can be followed across.
 /// Returns width, height and RGB pixels.
-pub fn pose_picture(frames: &PoseFrames, result: &PoseResult, board: &Board, projector_size: [usize; 2]) -> (usize, usize, Vec<u8>) {
+pub fn pose_picture(
+    frames: &PoseFrames,
+    result: &PoseResult,
+    board: &Board,
+    projector_size: [usize; 2],
+) -> (usize, usize, Vec<u8>) {
     let (cw, ch) = (frames.width, frames.height);
     let [pw, ph] = projector_size;
     let scale = ch as f64 / ph as f64;

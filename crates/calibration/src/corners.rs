@@ -25,8 +25,9 @@ pub fn find_board(
     let mut corners: Vector<Point2f> = Vector::new();
     let size = Size::new(cols as i32, rows as i32);
     let norm = opencv::calib3d::CALIB_CB_NORMALIZE_IMAGE;
-    let criteria = opencv::core::TermCriteria::new(opencv::core::TermCriteria_EPS + opencv::core::TermCriteria_COUNT, 40, 1e-3)
-        .map_err(cv("criteria"))?;
+    let criteria =
+        opencv::core::TermCriteria::new(opencv::core::TermCriteria_EPS + opencv::core::TermCriteria_COUNT, 40, 1e-3)
+            .map_err(cv("criteria"))?;
     // The sector detector at half scale (a quarter of the work: 0.1 s rather than 1.2 s on a
     // 1280 x 1024 frame), its corners refined at full scale by `cornerSubPix` (on real captures
     // as accurate as the detector's own upsampling, docs/calibration.md). Where the half-scale

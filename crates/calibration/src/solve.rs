@@ -56,6 +56,17 @@ pub struct Stereo {
     pub projector_rms: f64,
     /// Per pose: the camera's and the projector's RMS reprojection error (px).
     pub per_pose_rms: Vec<[f64; 2]>,
+    /// Standard deviations of the camera's `fx, fy, cx, cy` (px) from its own calibration (how
+    /// well the poses determine them; NaN when the camera was held fixed).
+    #[serde(default = "nan4")]
+    pub camera_std: [f64; 4],
+    /// The same for the projector.
+    #[serde(default = "nan4")]
+    pub projector_std: [f64; 4],
+}
+
+fn nan4() -> [f64; 4] {
+    [f64::NAN; 4]
 }
 
 /// Which distortion coefficients the calibration fits.
@@ -167,8 +178,8 @@ pub fn calibrate(
     let psize = Size::new(projector_size[0] as i32, projector_size[1] as i32);
 
     // The camera, from every corner it found.
-    let (mut cam_k, mut cam_d, camera_rms): (Mat, Mat, f64) = match fixed_camera {
-        Some(i) => (to_mat3(&i.matrix)?, dist_mat(&i.distortion), f64::NAN),
+    let (mut cam_k, mut cam_d, camera_rms, camera_std): (Mat, Mat, f64, [f64; 4]) = match fixed_camera {
+        Some(i) => (to_mat3(&i.matrix)?, dist_mat(&i.distortion), f64::NAN, nan4()),
         None => {
             let views: Vec<&Vec<([f64; 3], [f64; 2])>> =
                 usable.iter().map(|p| &p.camera).chain(camera_only.iter().filter(|v| v.len() >= 6)).collect();
@@ -178,9 +189,13 @@ pub fn calibrate(
                 views.iter().map(|v| img(&v.iter().map(|c| c.1).collect::<Vec<_>>())).collect();
             let (mut k, mut d) = (Mat::default(), Mat::default());
             let (mut r, mut t) = (Vector::<Mat>::new(), Vector::<Mat>::new());
-            let rms = opencv::calib3d::calibrate_camera(&o, &i, csize, &mut k, &mut d, &mut r, &mut t, flags, criteria)
-                .map_err(cv("calibrateCamera (camera)"))?;
-            (k, d, rms)
+            let (mut si, mut se, mut pv) = (Mat::default(), Mat::default(), Mat::default());
+            let rms = opencv::calib3d::calibrate_camera_extended(
+                &o, &i, csize, &mut k, &mut d, &mut r, &mut t, &mut si, &mut se, &mut pv, flags, criteria,
+            )
+            .map_err(cv("calibrateCamera (camera)"))?;
+            let std = from_vec::<4>(&si)?;
+            (k, d, rms, std)
         }
     };
     let camera_alone = Intrinsics { size: camera_size, matrix: from_mat3(&cam_k)?, distortion: from_vec(&cam_d)? };
@@ -193,8 +208,23 @@ pub fn calibrate(
         usable.iter().map(|p| img(&p.both.iter().map(|c| c.2).collect::<Vec<_>>())).collect();
     let (mut proj_k, mut proj_d) = (Mat::default(), Mat::default());
     let (mut r, mut t) = (Vector::<Mat>::new(), Vector::<Mat>::new());
-    opencv::calib3d::calibrate_camera(&o, &ip, psize, &mut proj_k, &mut proj_d, &mut r, &mut t, flags, criteria)
-        .map_err(cv("calibrateCamera (projector)"))?;
+    let (mut si, mut se, mut pv) = (Mat::default(), Mat::default(), Mat::default());
+    opencv::calib3d::calibrate_camera_extended(
+        &o,
+        &ip,
+        psize,
+        &mut proj_k,
+        &mut proj_d,
+        &mut r,
+        &mut t,
+        &mut si,
+        &mut se,
+        &mut pv,
+        flags,
+        criteria,
+    )
+    .map_err(cv("calibrateCamera (projector)"))?;
+    let projector_std = from_vec::<4>(&si)?;
     // Both together.
     let (mut rot, mut tr, mut e, mut f, mut per_view) =
         (Mat::default(), Mat::default(), Mat::default(), Mat::default(), Mat::default());
@@ -245,5 +275,7 @@ pub fn calibrate(
         camera_rms,
         projector_rms: (sum / count.max(1) as f64).sqrt(),
         per_pose_rms,
+        camera_std,
+        projector_std,
     })
 }

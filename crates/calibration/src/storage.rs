@@ -195,6 +195,8 @@ impl Calibration {
             camera_rms: real("camera_rms"),
             projector_rms: real("projector_rms"),
             per_pose_rms: Vec::new(),
+            camera_std: [f64::NAN; 4],
+            projector_std: [f64::NAN; 4],
         };
         let camera_in_plate = match fs.get("camera_to_plate_rotation").map(|n| n.empty().unwrap_or(true)) {
             Ok(false) => {

@@ -104,7 +104,12 @@ fn check(label: &str, s: &calibration::Stereo, truth: &Truth) {
             m[1][2],
             p.cy - 0.5
         );
-        assert!(efx < 0.005 && efy < 0.005, "{label}: {name} focal lengths off by {:.3} %, {:.3} %", efx * 100.0, efy * 100.0);
+        assert!(
+            efx < 0.005 && efy < 0.005,
+            "{label}: {name} focal lengths off by {:.3} %, {:.3} %",
+            efx * 100.0,
+            efy * 100.0
+        );
         assert!(ecx < 2.0 && ecy < 2.0, "{label}: {name} principal point off by ({ecx:.2}, {ecy:.2}) px");
     }
     let found = DVec3::from_array(s.translation);
@@ -176,15 +181,21 @@ fn captures_on_disk_calibrate_to_the_lenses_and_pose_they_were_rendered_with() {
     let path = dir.path().join("camera.json");
     std::fs::write(&path, json).unwrap();
     let fixed = read_intrinsics(&path).unwrap();
-    let cal2 = calibrate_captures(dir.path(), &ProcamSettings { fixed_camera: Some(fixed), ..settings.clone() }, |_, _, _| Ok(()))
+    let cal2 =
+        calibrate_captures(dir.path(), &ProcamSettings { fixed_camera: Some(fixed), ..settings.clone() }, |_, _, _| {
+            Ok(())
+        })
         .unwrap();
     assert_eq!(cal2.stereo.camera.matrix, fixed.matrix, "the camera is held");
     check("camera held", &cal2.stereo, &truth);
 
     // The intrinsics of another camera are refused by name.
     let other = dir.path().join("other.json");
-    std::fs::write(&other, r#"{"camera": {"P": [700, 0, 320, 0, 700, 240, 0, 0, 1], "distortion": [], "width": 640, "height": 480}}"#)
-        .unwrap();
+    std::fs::write(
+        &other,
+        r#"{"camera": {"P": [700, 0, 320, 0, 700, 240, 0, 0, 1], "distortion": [], "width": 640, "height": 480}}"#,
+    )
+    .unwrap();
     let e = calibrate_captures(
         dir.path(),
         &ProcamSettings { fixed_camera: Some(read_intrinsics(&other).unwrap()), ..settings.clone() },
@@ -276,8 +287,11 @@ fn malformed_capture_folders_are_refused_with_the_folder_and_the_fix() {
     let bad = dir.path().join("k.json");
     std::fs::write(&bad, r#"{"camera": {"P": [1, 2, 3], "distortion": [], "width": 640, "height": 480}}"#).unwrap();
     assert!(read_intrinsics(&bad).unwrap_err().to_string().contains("9 values"));
-    std::fs::write(&bad, r#"{"camera": {"P": [0, 0, 320, 0, 700, 240, 0, 0, 1], "distortion": [], "width": 640, "height": 480}}"#)
-        .unwrap();
+    std::fs::write(
+        &bad,
+        r#"{"camera": {"P": [0, 0, 320, 0, 700, 240, 0, 0, 1], "distortion": [], "width": 640, "height": 480}}"#,
+    )
+    .unwrap();
     assert!(read_intrinsics(&bad).unwrap_err().to_string().contains("fx, fy > 0"));
     let yaml = dir.path().join("k.yaml");
     std::fs::write(&yaml, "%YAML:1.0\n---\nrms: 1.0\n").unwrap();

@@ -163,7 +163,15 @@ fn run(rig_name: &str, poses_n: usize, proxy_shift: DVec3, seed: u64) -> Outcome
         calibration::find_board(&white, 1280, 1024, board.cols, board.rows).unwrap().expect("anchor board found");
     let corners: Vec<([f64; 3], [f64; 2])> =
         board.corners().iter().zip(&found).map(|(o, p)| (o.to_array(), *p)).collect();
-    let stereo = calibrate(&results, std::slice::from_ref(&corners), [1280, 1024], [1366, 768], None, calibration::LensModel::Radial).unwrap();
+    let stereo = calibrate(
+        &results,
+        std::slice::from_ref(&corners),
+        [1280, 1024],
+        [1366, 768],
+        None,
+        calibration::LensModel::Radial,
+    )
+    .unwrap();
     let truth = projector.pinhole;
     eprintln!(
         "{rig_name}: stereo rms {:.3}, camera {:.3}, projector {:.3} px; projector fx {:.2} (true {:.2})",

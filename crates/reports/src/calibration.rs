@@ -76,6 +76,9 @@ pub struct ProcamLens {
     pub principal_px: [f64; 2],
     /// `k1, k2, p1, p2, k3`.
     pub distortion: [f64; 5],
+    /// Standard deviations of `fx, fy, cx, cy` from the device's own calibration (px; how well
+    /// the poses determine them), when estimated.
+    pub std_px: Option<[f64; 4]>,
 }
 
 /// One capture folder of `shadowless calibrate procam`.
