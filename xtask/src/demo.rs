@@ -28,7 +28,8 @@ pub fn demo(dirs: &Dirs) -> Result<()> {
 
 /// Calibrate the simulated bunny rig (a simulated person holds the board), then render a
 /// texture onto the bunny with the calibration just made: the projector image and the predicted
-/// target beside the content.
+/// target beside the content; and calibrate the captures it saved again from disk, as captures
+/// of another tool would be (`calibrate procam`).
 fn calibrate_step(root: &Path, exe: &Bin, out: &Path) -> Result<()> {
     let cal = out.join("calibration");
     run(exe.command()?.args(["calibrate", "--rig", "paper-bunny", "--poses", "8", "--out"]).arg(&cal))?;
@@ -53,6 +54,23 @@ fn calibrate_step(root: &Path, exe: &Bin, out: &Path) -> Result<()> {
     if let Some(t) = &report.truth {
         println!("    against the simulated truth: projector {:.3} mm, {:.4} deg", t.pose_error_mm, t.pose_error_deg);
     }
+    // The captures it saved, calibrated again from disk as another tool's would be.
+    let again = out.join("procam");
+    run(exe
+        .command()?
+        .args(["calibrate", "procam", "--captures"])
+        .arg(cal.join("captures"))
+        .args(["--projector-size", "1366x768", "--gray-step", "2", "--board-corners", "9x6", "--square-mm", "20"])
+        .arg("--out")
+        .arg(&again))?;
+    let procam: reports::ProcamReport = serde_json::from_value(read_json(&again.join("report.json"))?)?;
+    println!(
+        "  the saved captures calibrated again from disk: {} (stereo {:.3} px RMS, {} poses, pictures in {})",
+        again.join("calibration.yaml").display(),
+        procam.stereo_rms_px,
+        procam.poses.iter().filter(|p| p.skipped.is_none()).count(),
+        again.join("poses").display()
+    );
     println!(
         "  rendered with it: {} (projector image), {} (predicted target), {} (content)",
         shown.join("projector.png").display(),
