@@ -54,6 +54,12 @@ fn calibrate_step(root: &Path, exe: &Bin, out: &Path) -> Result<()> {
     if let Some(t) = &report.truth {
         println!("    against the simulated truth: projector {:.3} mm, {:.4} deg", t.pose_error_mm, t.pose_error_deg);
     }
+    println!(
+        "  rendered with it: {} (projector image), {} (predicted target), {} (content)",
+        shown.join("projector.png").display(),
+        shown.join("target.png").display(),
+        shown.join("content.png").display()
+    );
     // The captures it saved, calibrated again from disk as another tool's would be.
     let again = out.join("procam");
     run(exe
@@ -70,12 +76,6 @@ fn calibrate_step(root: &Path, exe: &Bin, out: &Path) -> Result<()> {
         procam.stereo_rms_px,
         procam.poses.iter().filter(|p| p.skipped.is_none()).count(),
         again.join("poses").display()
-    );
-    println!(
-        "  rendered with it: {} (projector image), {} (predicted target), {} (content)",
-        shown.join("projector.png").display(),
-        shown.join("target.png").display(),
-        shown.join("content.png").display()
     );
     Ok(())
 }

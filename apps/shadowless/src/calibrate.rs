@@ -35,7 +35,7 @@ pub struct Args {
     #[arg(long, default_value = "9x6")]
     board_corners: String,
     /// The board's square side (mm).
-    #[arg(long, default_value_t = 20.0)]
+    #[arg(long, default_value_t = 20.0, allow_hyphen_values = true)]
     square_mm: f64,
     /// Gray code cell size in projector pixels (raise it if the captures show moire).
     #[arg(long, default_value_t = 2)]
@@ -54,7 +54,7 @@ pub struct Args {
     seed: u64,
     /// Simulated rigs only: shift the simulated proxy off its design place (mm, "x,y,z"; the
     /// rig file is unchanged), to see the calibration find it.
-    #[arg(long)]
+    #[arg(long, allow_hyphen_values = true)]
     sim_proxy_shift_mm: Option<String>,
 }
 

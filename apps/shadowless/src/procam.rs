@@ -23,7 +23,7 @@ pub struct Args {
     #[arg(long)]
     board_corners: String,
     /// The board's square side; the translation comes out in its unit (mm by convention).
-    #[arg(long)]
+    #[arg(long, allow_hyphen_values = true)]
     square_mm: f64,
     /// Gray code cell size in projector pixels.
     #[arg(long, default_value_t = 1)]

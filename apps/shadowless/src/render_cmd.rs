@@ -44,6 +44,11 @@ pub struct Args {
     show: bool,
 }
 
+enum Content {
+    Image(Texture),
+    Segments(Vec<Option<Texture>>),
+}
+
 pub fn run(args: &Args) -> Result<ExitCode> {
     let rig = rig::Rig::load_or_builtin(&args.rig)?;
     let placed = rig.place()?;
@@ -61,6 +66,31 @@ pub fn run(args: &Args) -> Result<ExitCode> {
     let lens = cal.projector_lens().with_context(|| {
         format!("{}: the projector has no pose in the plate frame (the proxy was not aligned); rerun `shadowless calibrate`", args.calibration.display())
     })?;
+    // The rig's projector, opened first when the image is to be shown: one of another
+    // resolution than the calibration's is refused before any work.
+    let mut shown = match args.show {
+        true => {
+            let p = devices::open_projector(&rig.devices.projector, None)?;
+            let size = p.size();
+            if [size.0, size.1] != cal.stereo.projector.size {
+                return Err(calibration::CalibrationError::Mismatch {
+                    path: args.calibration.clone(),
+                    reason: format!(
+                        "it was made for a {}x{} projector, and {} is {}x{}",
+                        cal.stereo.projector.size[0],
+                        cal.stereo.projector.size[1],
+                        p.describe(),
+                        size.0,
+                        size.1
+                    ),
+                    fix: "calibrate with the projector at the resolution it will run at".into(),
+                }
+                .into());
+            }
+            Some(p)
+        }
+        false => None,
+    };
     let model = ProjectorModel { lens, response: Response { gamma: args.gamma, ..Response::default() } };
     let flux = optics::FluxConfig::preview();
     let scene = simrig::scene_of(&rig, None, &flux)?;
@@ -69,18 +99,9 @@ pub fn run(args: &Args) -> Result<ExitCode> {
         Some(p) => Some(geometry::SegmentMap::load(p, placed.target.triangles.len())?),
         None => None,
     };
-    let mut lookup = Lookup::build(&model, &placed, &rig.plate, segments.as_ref(), Some(&throughput))?;
-    lookup.set_gain(Gain {
-        compensation: Compensation::ProjectorAndPlate,
-        reference_quantile: args.reference_quantile,
-    })?;
-    let mut frame = lookup.frame();
-    std::fs::create_dir_all(&args.out).with_context(|| format!("creating {}", args.out.display()))?;
-    match (&args.content, &segments, &args.textures) {
-        (Some(path), None, _) => {
-            let t = Texture::load(path)?;
-            lookup.gather_texture(&t, &mut frame)?;
-        }
+    // The content, read before any work: a file that cannot be read fails here.
+    let content = match (&args.content, &segments, &args.textures) {
+        (Some(path), None, _) => Content::Image(Texture::load(path)?),
         (None, Some(map), Some(spec)) => {
             let mut textures: Vec<Option<Texture>> = vec![None; map.segments().len()];
             for item in spec.split(',').filter(|s| !s.trim().is_empty()) {
@@ -100,11 +121,24 @@ pub fn run(args: &Args) -> Result<ExitCode> {
                     _ => Texture::load(std::path::Path::new(what))?,
                 });
             }
+            Content::Segments(textures)
+        }
+        _ => bail!("give --content IMAGE, or --segments MAP with --textures NAME=IMAGE,..."),
+    };
+    let mut lookup = Lookup::build(&model, &placed, &rig.plate, segments.as_ref(), Some(&throughput))?;
+    lookup.set_gain(Gain {
+        compensation: Compensation::ProjectorAndPlate,
+        reference_quantile: args.reference_quantile,
+    })?;
+    let mut frame = lookup.frame();
+    std::fs::create_dir_all(&args.out).with_context(|| format!("creating {}", args.out.display()))?;
+    match &content {
+        Content::Image(t) => lookup.gather_texture(t, &mut frame)?,
+        Content::Segments(textures) => {
             let contents: Vec<SegmentContent<'_>> =
                 textures.iter().map(|t| t.as_ref().map_or(SegmentContent::Off, SegmentContent::Texture)).collect();
             lookup.gather_segments(&contents, &mut frame)?;
         }
-        _ => bail!("give --content IMAGE, or --segments MAP with --textures NAME=IMAGE,..."),
     }
     base::png::write_rgb8(&args.out.join("projector.png"), frame.width, frame.height, &frame.rgb)?;
     if let Some(path) = &args.content {
@@ -132,8 +166,7 @@ pub fn run(args: &Args) -> Result<ExitCode> {
         frame.width * frame.height,
         args.out.display()
     );
-    if args.show {
-        let mut p = devices::open_projector(&rig.devices.projector, None)?;
+    if let Some(p) = shown.as_mut() {
         p.show(&frame)?;
         eprintln!("shown on {}; press Enter to stop", p.describe());
         let mut line = String::new();

@@ -422,3 +422,110 @@ fn calibrate_procam_from_saved_captures_and_a_failed_run_keeps_the_last_results(
     let o = shadowless().args(["calibrate", "--poses", "4", "procam", "--captures", "x"]).output().unwrap();
     assert_eq!(o.status.code(), Some(2), "{}", String::from_utf8_lossy(&o.stderr));
 }
+
+/// A calibration of `rig_name` that holds its design camera and projector exactly.
+fn design_calibration(rig_name: &str) -> calibration::Calibration {
+    let rig = rig::Rig::builtin(rig_name).unwrap();
+    let placed = rig.place().unwrap();
+    let p = simrig::Projector::for_proxy(&placed.proxy).unwrap().pinhole;
+    let c = rig::default_camera(&placed.proxy).unwrap();
+    let k = |q: &geometry::Pinhole| calibration::Intrinsics {
+        size: [q.width, q.height],
+        matrix: [[q.fx, 0.0, q.cx - 0.5], [0.0, q.fy, q.cy - 0.5], [0.0, 0.0, 1.0]],
+        distortion: [0.0; 5],
+    };
+    let r = p.rotation.transpose() * c.rotation;
+    let t = p.rotation.transpose() * (c.position - p.position);
+    let stereo = calibration::Stereo {
+        camera: k(&c),
+        camera_alone: k(&c),
+        projector: k(&p),
+        rotation: r.transpose().to_cols_array_2d(),
+        translation: t.to_array(),
+        rms: 0.0,
+        camera_rms: 0.0,
+        projector_rms: 0.0,
+        per_pose_rms: Vec::new(),
+        camera_std: [f64::NAN; 4],
+        projector_std: [f64::NAN; 4],
+    };
+    let mut cal = calibration::Calibration { stereo, camera_in_plate: None, rig: Some(rig.name.clone()) };
+    cal.set_camera_pose(c.rotation, c.position);
+    cal
+}
+
+#[test]
+fn render_with_a_calibration_and_the_calibrations_that_do_not_fit() {
+    let dir = tempfile::tempdir().unwrap();
+    let cal_path = dir.path().join("calibration.yaml");
+    design_calibration("paper-plane").save(&cal_path).unwrap();
+    let content = fixtures::path("natural/astronaut.png");
+    let render = |cal: &std::path::Path, rig: &str, content: &std::path::Path, out: &std::path::Path| {
+        shadowless()
+            .args(["render", "--rig", rig, "--calibration"])
+            .arg(cal)
+            .arg("--content")
+            .arg(content)
+            .arg("--out")
+            .arg(out)
+            .output()
+            .unwrap()
+    };
+    let out = dir.path().join("render");
+    let o = render(&cal_path, "paper-plane", &content, &out);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    for f in ["projector.png", "target.png", "content.png"] {
+        assert!(out.join(f).is_file(), "{f}");
+    }
+    let img = image::open(out.join("projector.png")).unwrap().to_rgb8();
+    assert_eq!((img.width(), img.height()), (1366, 768));
+    let lit = img.pixels().filter(|p| p.0 != [0, 0, 0]).count();
+    assert!(lit > 1366 * 768 / 20, "{lit} projector pixels lit");
+
+    // Each misfit is refused with its file, the reason and the fix, before any output.
+    let fresh = dir.path().join("fresh");
+    let o = render(&cal_path, "paper-bunny", &content, &fresh);
+    let e = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success() && e.contains("made for rig `paper-plane`, not `paper-bunny`"), "{e}");
+    let o = render(&cal_path, "paper-plane", &dir.path().join("nope.png"), &fresh);
+    let e = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success() && e.contains("nope.png"), "{e}");
+    let o = render(&dir.path().join("none.yaml"), "paper-plane", &content, &fresh);
+    let e = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success() && e.contains("none.yaml") && e.contains("shadowless calibrate"), "{e}");
+    // A calibration from `calibrate procam` has no pose in the plate frame.
+    let mut loose = design_calibration("paper-plane");
+    loose.camera_in_plate = None;
+    let loose_path = dir.path().join("loose.yaml");
+    loose.save(&loose_path).unwrap();
+    let o = render(&loose_path, "paper-plane", &content, &fresh);
+    let e = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success() && e.contains("no pose in the plate frame"), "{e}");
+    std::fs::write(&loose_path, "%YAML:1.0\n---\ncamera_matrix: 3\n").unwrap();
+    let o = render(&loose_path, "paper-plane", &content, &fresh);
+    let e = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success() && e.contains("loose.yaml"), "{e}");
+    assert!(!fresh.join("projector.png").exists());
+}
+
+#[test]
+fn calibrate_refuses_impossible_settings_before_capturing() {
+    let out = tempfile::tempdir().unwrap();
+    for (args, says) in [
+        (&["--poses", "2"][..], "at least 3 board poses"),
+        (&["--board-corners", "9x7"][..], "one count odd and one even"),
+        (&["--board-corners", "nine"][..], "COLSxROWS"),
+        (&["--square-mm", "-3"][..], "square_mm"),
+        (&["--gray-step", "0"][..], "gray step"),
+        (&["--sim-proxy-shift-mm", "1,2"][..], "x,y,z"),
+        (&["--sim-proxy-shift-mm", "-1,0,90"][..], "within 50 mm"),
+        (&["--rig", "paper-plain"][..], "paper-plain"),
+    ] {
+        let o = shadowless().arg("calibrate").args(args).arg("--out").arg(out.path()).output().unwrap();
+        let e = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(1), "{args:?}: {e}");
+        assert!(e.contains(says), "{args:?}: {e}");
+        assert!(!e.contains("panicked"), "{e}");
+    }
+    assert_eq!(std::fs::read_dir(out.path()).unwrap().count(), 0, "nothing written");
+}
