@@ -8,7 +8,7 @@
 #![allow(clippy::unwrap_used)]
 
 use calibration::{
-    Board, Calibration, GrayCode, PoseFrames, Thresholds, align, calibrate, camera_from_anchor, lit_border,
+    Board, Calibration, GrayCode, PhaseShift, PoseFrames, Thresholds, align, calibrate, camera_from_anchor, lit_border,
     process_pose, proxy_offset, triangulate,
 };
 use geometry::Pinhole;
@@ -35,6 +35,11 @@ fn frames(view: &ProcamView, gray: &GrayCode, seed: u64) -> Vec<Vec<u8>> {
             view.frame(&img, base::seed::splitmix(seed, k as u64))
         })
         .collect()
+}
+
+/// The true projector's coordinate (OpenCV's convention) of a surface point.
+fn truth_projector(p: &Pinhole, x: DVec3) -> Option<[f64; 2]> {
+    p.project(x).filter(|q| p.inside(*q)).map(|q| [q.x - 0.5, q.y - 0.5])
 }
 
 fn angle_deg(a: DMat3, b: DMat3) -> f64 {
@@ -199,7 +204,47 @@ fn run(rig_name: &str, poses_n: usize, proxy_shift: DVec3, seed: u64) -> Outcome
     view.auto_expose(230.0);
     let pf = frames(&view, &gray, seed + 900);
     let refs: Vec<&[u8]> = pf.iter().map(|f| f.as_slice()).collect();
-    let decoded = gray.decode(&refs, 1280, 1024, Thresholds::default()).unwrap();
+    let coarse = gray.decode(&refs, 1280, 1024, Thresholds::default()).unwrap();
+    // The fringes, and how close each decoding is to the projector coordinate of the surface
+    // point the camera pixel sees (ray cast into the real proxy, projected by the true
+    // projector), over the pixels where the Gray code is within 3 px (away from depth edges).
+    let phase = PhaseShift::for_gray(1366, 768, 2).unwrap();
+    let fringes: Vec<Vec<u8>> = (0..phase.frame_count())
+        .map(|k| {
+            let values = phase.frame(k).iter().map(|&v| v as f32 / 255.0).collect();
+            view.frame(&ProjectorImage { width: 1366, height: 768, values }, base::seed::splitmix(seed + 950, k as u64))
+        })
+        .collect();
+    let frefs: Vec<&[u8]> = fringes.iter().map(|f| f.as_slice()).collect();
+    let (fine, refined) = phase.refine(&coarse, &frefs, 2, 5.0).unwrap();
+    {
+        let caster = geometry::RayCaster::new(&real_proxy);
+        let (mut sc, mut sf, mut n) = (0.0, 0.0, 0usize);
+        for y in (0..1024).step_by(3) {
+            for x in (0..1280).step_by(3) {
+                let (Some(c), Some(f)) = (coarse.at(x, y), fine.at(x, y)) else { continue };
+                let u = cam_pin.ray(glam::DVec2::new(x as f64 + 0.5, y as f64 + 0.5));
+                let Some(hit) = caster.first_hit(cam_pin.position, u, 0.0, f64::INFINITY, None) else { continue };
+                let Some(q) = truth_projector(&projector.pinhole, cam_pin.position + hit.t * u) else { continue };
+                let ec = (c[0] as f64 - q[0]).hypot(c[1] as f64 - q[1]);
+                if ec < 3.0 {
+                    sc += ec * ec;
+                    sf += (f[0] as f64 - q[0]).powi(2) + (f[1] as f64 - q[1]).powi(2);
+                    n += 1;
+                }
+            }
+        }
+        let (ec, ef) = ((sc / n as f64).sqrt(), (sf / n as f64).sqrt());
+        eprintln!(
+            "{rig_name}: proxy decoded against the truth over {n} pixels: Gray code {ec:.3} px RMS, with the fringes {ef:.3} px ({:.0} % refined)",
+            100.0 * refined
+        );
+        assert!(refined > 0.9 && ef < 0.6 * ec, "fringes {ef:.3} px against Gray {ec:.3} px, {refined:.2} refined");
+    }
+    // The alignment runs on the Gray code alone: fed the fringes' decoding, the bunny's
+    // alignment RMS falls from 0.20 to 0.05 mm but the flat proxy's ICP settles 17 mm off
+    // (docs/calibration.md), so `shadowless calibrate` does not use them yet.
+    let decoded = coarse;
     let cloud = triangulate(&stereo, &decoded, 2.0);
     assert!(cloud.len() > 10_000, "{} points", cloud.len());
     let a =
