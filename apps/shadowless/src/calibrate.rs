@@ -1,7 +1,8 @@
 //! `shadowless calibrate`: the first step on a new rig. The projector shows the Gray code on a
 //! board held in several poses, on the board laid on the plate, and on the proxy; the camera
 //! records it (the rig's `[devices]`: the simulated twins by default, where a simulated person
-//! moves the board); the calibration crate solves for the lenses, the stereo pose and the
+//! moves the board), and on the proxy phase-shift fringes after the Gray code (sub-pixel
+//! decoding for its point cloud); the calibration crate solves for the lenses, the stereo pose and the
 //! proxy's pose. Writes `calibration.yaml` (OpenCV FileStorage), `report.json`
 //! ([`reports::CalibrationReport`]), the captures in the common layout (`captures/capture_NN/
 //! graycode_NN.png`, so they can be calibrated again, here or by other tools) and a picture of
@@ -135,16 +136,29 @@ fn open(rig: &rig::Rig, args: &Args, proxy: &geometry::Mesh) -> Result<Rigged> {
     }
 }
 
-/// Show each frame of the sequence and take the camera's first frame after it settled.
+/// Show each frame of the Gray code and take the camera's first frame after it settled.
 fn capture(r: &mut Rigged, gray: &GrayCode, dir: &Path, bar: &indicatif::ProgressBar) -> Result<PoseFrames> {
     let (pw, ph) = r.projector.size();
     if (pw, ph) != (gray.width, gray.height) {
         bail!("the projector is {pw}x{ph}, the pattern {}x{}", gray.width, gray.height);
     }
+    capture_sequence(r, gray.frame_count(), |k| gray.frame(k), "graycode", dir, bar)
+}
+
+/// Show `count` patterns (`pattern(k)`, projector pixels) and record each as `{prefix}_NN.png`.
+fn capture_sequence(
+    r: &mut Rigged,
+    count: usize,
+    pattern: impl Fn(usize) -> Vec<u8>,
+    prefix: &str,
+    dir: &Path,
+    bar: &indicatif::ProgressBar,
+) -> Result<PoseFrames> {
+    let (pw, ph) = r.projector.size();
     let (w, h) = r.camera.size();
     let mut frames = Vec::new();
-    for k in 0..gray.frame_count() {
-        let pattern = gray.frame(k);
+    for k in 0..count {
+        let pattern = pattern(k);
         let shown = r.projector.show(&RgbFrame::from_fn(pw, ph, |x, y| [pattern[y * pw + x]; 3]))?;
         let frame = loop {
             let f = r.camera.grab()?;
@@ -155,7 +169,7 @@ fn capture(r: &mut Rigged, gray: &GrayCode, dir: &Path, bar: &indicatif::Progres
         if (frame.width, frame.height) != (w, h) {
             bail!("{}: a frame of {}x{} where the camera said {w}x{h}", r.camera.describe(), frame.width, frame.height);
         }
-        base::png::write_gray8(&dir.join(format!("graycode_{k:02}.png")), w, h, &frame.pixels)?;
+        base::png::write_gray8(&dir.join(format!("{prefix}_{k:02}.png")), w, h, &frame.pixels)?;
         frames.push(frame.pixels);
         bar.inc(1);
     }
@@ -198,7 +212,8 @@ pub fn run(args: &Args) -> Result<ExitCode> {
         r.projector.describe(),
         r.operator.describe()
     );
-    let bar = indicatif::ProgressBar::new(((args.poses + 1) * gray.frame_count()) as u64);
+    let phase = calibration::PhaseShift::for_gray(pw, ph, args.gray_step)?;
+    let bar = indicatif::ProgressBar::new(((args.poses + 1) * gray.frame_count() + phase.frame_count()) as u64);
     bar.set_style(
         indicatif::ProgressStyle::with_template("{msg:>12} [{bar:40}] {pos}/{len} frames, {eta} left")
             .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
@@ -263,9 +278,14 @@ pub fn run(args: &Args) -> Result<ExitCode> {
     let dir = args.out.join("captures").join("proxy");
     std::fs::create_dir_all(&dir)?;
     let frames = capture(&mut r, &gray, &dir, &bar)?;
+    // Then the fringes that make the proxy's decoding sub-pixel (`phase_NN.png` beside the
+    // Gray code).
+    let fringes = capture_sequence(&mut r, phase.frame_count(), |k| phase.frame(k), "phase", &dir, &bar)?;
     bar.finish_and_clear();
     let refs: Vec<&[u8]> = frames.frames.iter().map(|f| f.as_slice()).collect();
-    let decoded = gray.decode(&refs, cw, ch, t)?;
+    let coarse = gray.decode(&refs, cw, ch, t)?;
+    let refs: Vec<&[u8]> = fringes.frames.iter().map(|f| f.as_slice()).collect();
+    let (decoded, phase_refined) = phase.refine(&coarse, &refs, args.gray_step, f64::from(args.white_threshold))?;
     if decoded.coverage() < 0.01 {
         return Err(calibration::CalibrationError::Coverage {
             what: "the proxy".into(),
@@ -289,16 +309,27 @@ pub fn run(args: &Args) -> Result<ExitCode> {
         None => None,
     };
 
+    // Coarse to fine: aligned on the Gray code's cloud from the design pose (robust to a proxy
+    // centimetres off), then on the fringes' from there (the residuals halve).
+    let coarse_cloud = calibration::triangulate(&stereo, &coarse, 2.0);
+    let a0 = calibration::align(
+        &placed.proxy,
+        &stereo,
+        cw,
+        &coarse_cloud,
+        &calibration::lit_border(&coarse),
+        r.design_camera.rotation,
+        r.design_camera.position,
+    );
     let cloud = calibration::triangulate(&stereo, &decoded, 2.0);
-    let border = calibration::lit_border(&decoded);
     let a = calibration::align(
         &placed.proxy,
         &stereo,
         cw,
         &cloud,
-        &border,
-        r.design_camera.rotation,
-        r.design_camera.position,
+        &calibration::lit_border(&decoded),
+        a0.rotation,
+        a0.position,
     );
     write_residuals(&args.out.join("proxy_residuals.png"), cw, ch, &cloud, &a.residuals_mm)?;
     let centre = placed.proxy.aabb().map_or(DVec3::ZERO, |b| b.center());
@@ -322,6 +353,7 @@ pub fn run(args: &Args) -> Result<ExitCode> {
         proxy_alignment_rms_mm: a.rms_mm,
         proxy_points: a.inliers,
         proxy_decoded_coverage: decoded.coverage(),
+        proxy_phase_refined: phase_refined,
         proxy_offset_mm: offset.map(|o| o.1.to_array()),
         proxy_offset_deg: offset.map(|o| o.2.to_degrees()),
         projector_position_mm: projector.position.to_array(),

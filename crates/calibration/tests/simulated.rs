@@ -241,15 +241,24 @@ fn run(rig_name: &str, poses_n: usize, proxy_shift: DVec3, seed: u64) -> Outcome
         );
         assert!(refined > 0.9 && ef < 0.6 * ec, "fringes {ef:.3} px against Gray {ec:.3} px, {refined:.2} refined");
     }
-    // The alignment runs on the Gray code alone: fed the fringes' decoding, the bunny's
-    // alignment RMS falls from 0.20 to 0.05 mm but the flat proxy's ICP settles 17 mm off
-    // (docs/calibration.md), so `shadowless calibrate` does not use them yet.
-    let decoded = coarse;
-    let cloud = triangulate(&stereo, &decoded, 2.0);
+    // Coarse to fine: aligned on the Gray code's cloud from the design pose, then on the
+    // fringes' from there.
+    let cloud = triangulate(&stereo, &coarse, 2.0);
     assert!(cloud.len() > 10_000, "{} points", cloud.len());
-    let a =
-        align(&placed.proxy, &stereo, 1280, &cloud, &lit_border(&decoded), design_cam.rotation, design_cam.position);
-    eprintln!("{rig_name}: alignment rms {:.3} mm over {} points, {} iterations", a.rms_mm, a.inliers, a.iterations);
+    let a0 =
+        align(&placed.proxy, &stereo, 1280, &cloud, &lit_border(&coarse), design_cam.rotation, design_cam.position);
+    let decoded = fine;
+    let cloud = triangulate(&stereo, &decoded, 2.0);
+    let a = align(&placed.proxy, &stereo, 1280, &cloud, &lit_border(&decoded), a0.rotation, a0.position);
+    eprintln!(
+        "{rig_name}: alignment rms {:.3} mm over {} points, {} iterations (on the Gray code alone {:.3} mm, {} iterations, camera {:.3} mm from the fine one)",
+        a.rms_mm,
+        a.inliers,
+        a.iterations,
+        a0.rms_mm,
+        a0.iterations,
+        (a0.position - a.position).length()
+    );
     let pose_error = |cam: (DMat3, DVec3)| {
         let mut cal = Calibration { stereo: stereo.clone(), camera_in_plate: None, rig: Some(rig.name.clone()) };
         cal.set_camera_pose(cam.0, cam.1);

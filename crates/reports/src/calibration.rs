@@ -50,6 +50,9 @@ pub struct CalibrationReport {
     pub proxy_points: usize,
     /// Share of the camera's pixels decoded on the proxy.
     pub proxy_decoded_coverage: f64,
+    /// Share of those the phase-shift fringes refined to sub-pixel coordinates.
+    #[serde(default)]
+    pub proxy_phase_refined: f64,
     /// How far the proxy stands off its design pose, measured against the plate anchor (mm, the
     /// proxy's centre), when the anchor was captured.
     pub proxy_offset_mm: Option<[f64; 3]>,
