@@ -141,15 +141,16 @@ impl PhaseShift {
                         continue;
                     }
                     let i = y * w + x;
-                    // Pixels at the edge of the decoded region keep the Gray code: a camera
-                    // pixel that sees the proxy's edge and what lies behind mixes two phases.
-                    let edge = x == 0 || y == 0 || x + 1 == w || y + 1 == h || {
-                        let pr = &decoded.proj;
-                        !(pr[i - 1][0].is_finite()
-                            && pr[i + 1][0].is_finite()
-                            && pr[i - w][0].is_finite()
-                            && pr[i + w][0].is_finite())
-                    };
+                    // Pixels at the edge of the lit region keep the Gray code: a camera pixel
+                    // that sees the proxy's silhouette and what lies behind mixes two phases.
+                    // (Pixels beside a stripe edge the Gray code left undecided are lit and
+                    // are refined.)
+                    let lit = &decoded.lit;
+                    let edge = x == 0
+                        || y == 0
+                        || x + 1 == w
+                        || y + 1 == h
+                        || !(lit[i - 1] && lit[i + 1] && lit[i - w] && lit[i + w]);
                     if edge {
                         continue;
                     }
