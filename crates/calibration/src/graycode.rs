@@ -45,20 +45,22 @@ fn bits(n: usize) -> usize {
     (usize::BITS - (n.max(1) - 1).leading_zeros()) as usize
 }
 
+/// A projector resolution any pattern sequence accepts: 2 to 16384 pixels a side.
+pub(crate) fn check_projector_size(width: usize, height: usize) -> Result<()> {
+    if width < 2 || height < 2 || width > base::limits::MAX_IMAGE_SIDE_PX || height > base::limits::MAX_IMAGE_SIDE_PX {
+        return Err(CalibrationError::InvalidValue {
+            field: "projector size".into(),
+            value: format!("{width}x{height}"),
+            fix: "the projector's resolution, WxH, 2 to 16384 a side".into(),
+        });
+    }
+    Ok(())
+}
+
 impl GrayCode {
     /// A sequence; errors name the field.
     pub fn new(width: usize, height: usize, step: usize) -> Result<GrayCode> {
-        if width < 2
-            || height < 2
-            || width > base::limits::MAX_IMAGE_SIDE_PX
-            || height > base::limits::MAX_IMAGE_SIDE_PX
-        {
-            return Err(CalibrationError::InvalidValue {
-                field: "projector size".into(),
-                value: format!("{width}x{height}"),
-                fix: "the projector's resolution, WxH, 2 to 16384 a side".into(),
-            });
-        }
+        check_projector_size(width, height)?;
         if step == 0 || step > width.min(height) / 2 {
             return Err(CalibrationError::InvalidValue {
                 field: "gray step".into(),

@@ -38,17 +38,7 @@ impl PhaseShift {
 
     /// A sequence; errors name the field.
     pub fn new(width: usize, height: usize, period: usize, steps: usize) -> Result<PhaseShift> {
-        if width < 2
-            || height < 2
-            || width > base::limits::MAX_IMAGE_SIDE_PX
-            || height > base::limits::MAX_IMAGE_SIDE_PX
-        {
-            return Err(CalibrationError::InvalidValue {
-                field: "projector size".into(),
-                value: format!("{width}x{height}"),
-                fix: "the projector's resolution, WxH, 2 to 16384 a side".into(),
-            });
-        }
+        crate::graycode::check_projector_size(width, height)?;
         if period < 4 || period > width.min(height) {
             return Err(CalibrationError::InvalidValue {
                 field: "phase period".into(),
