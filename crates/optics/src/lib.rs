@@ -17,7 +17,7 @@ pub mod tracer;
 
 pub use appearance::{
     Appearance, AppearanceConfig, Capsule, GnomonicBox, Occluder, Psf, SurfaceImage, TargetImage, TargetView,
-    converging_offset, layer_offsets, stray_landings, target_appearance, traced_offsets,
+    converging_offset, layer_offsets, stray_landings, stray_transport, target_appearance, traced_offsets,
 };
 pub use content::{Content, LinearImage, element_radiance, surface_uv};
 pub use error::{OpticsError, Result};

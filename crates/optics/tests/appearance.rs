@@ -8,7 +8,7 @@ use geometry::{Placement, Plate, targets};
 use glam::{DVec2, DVec3};
 use optics::{
     Appearance, AppearanceConfig, Capsule, Content, FluxConfig, Occluder, PlateOptics, Psf, Scene, TargetView,
-    compute_fluxes, converging_offset, element_radiance, target_appearance, traced_offsets,
+    compute_fluxes, converging_offset, element_radiance, stray_transport, target_appearance, traced_offsets,
 };
 
 /// The target element nearest `p` among those facing +z (the front of a board facing the plate).
@@ -379,4 +379,34 @@ fn the_gnomonic_box_holds_every_ray_that_meets_the_occluder() {
     }
     assert!(hits > 200, "{hits} rays meet the occluder");
     assert!(outside > 10_000, "the box rejects many rays ({outside} of 40000)");
+}
+
+#[test]
+fn the_grouped_stray_transport_adds_up_to_the_stray_of_each_group_lit_alone() {
+    let (scene, config) = scene([45.0, 0.0, 0.0], 50.0, 4.0);
+    let ne = scene.target_elements().len();
+    let l = element_radiance(scene.target(), scene.target_elements(), Content::Uniform(1.0));
+    // Two groups: elements left and right of x = 0; the back faces left out.
+    let group: Vec<u32> = scene
+        .target_elements()
+        .iter()
+        .map(|e| if e.normal.z < 0.0 { u32::MAX } else { u32::from(e.center.x > 0.0) })
+        .collect();
+    let s = stray_transport(&scene, &l, &group, 2, None, &config, &()).unwrap();
+    assert_eq!(s.len(), 2 * ne);
+    for g in 0..2u32 {
+        // The same light, run alone through the forward simulation.
+        let alone: Vec<f32> = l.iter().zip(&group).map(|(v, k)| if *k == g { *v } else { 0.0 }).collect();
+        let app = target_appearance(&scene, &alone, None, None, &config, &()).unwrap();
+        let row = &s[g as usize * ne..(g as usize + 1) * ne];
+        let (mut num, mut den) = (0.0f64, 0.0f64);
+        for (a, b) in row.iter().zip(&app.stray) {
+            num += ((a - b) as f64).powi(2);
+            den += (*b as f64).powi(2);
+        }
+        assert!(den > 0.0 && (num / den).sqrt() < 1e-4, "group {g}: relative difference {}", (num / den).sqrt());
+    }
+    // Bad groups are refused.
+    assert!(stray_transport(&scene, &l, &group[1..], 2, None, &config, &()).is_err());
+    assert!(stray_transport(&scene, &l, &group, 1, None, &config, &()).is_err());
 }

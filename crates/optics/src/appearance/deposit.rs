@@ -106,6 +106,119 @@ pub fn target_appearance(
     })
 }
 
+/// Where a walk's deposits go: converging flux onto the element it images (the source's
+/// own), stray flux from source element `from` onto element `onto`.
+trait Deposit {
+    fn converging(&mut self, element: usize, flux: f64);
+    fn stray(&mut self, from: usize, onto: usize, flux: f64);
+}
+
+/// Flux per target element, converging and stray apart.
+struct Totals {
+    conv: Vec<f64>,
+    stray: Vec<f64>,
+}
+
+impl Deposit for Totals {
+    fn converging(&mut self, element: usize, flux: f64) {
+        self.conv[element] += flux;
+    }
+    fn stray(&mut self, _from: usize, onto: usize, flux: f64) {
+        self.stray[onto] += flux;
+    }
+}
+
+/// Stray flux per (source group, target element): `flux[group * elements + onto]`.
+struct GroupedStray<'a> {
+    group: &'a [u32],
+    elements: usize,
+    flux: Vec<f32>,
+}
+
+impl Deposit for GroupedStray<'_> {
+    fn converging(&mut self, _element: usize, _flux: f64) {}
+    fn stray(&mut self, from: usize, onto: usize, flux: f64) {
+        let g = self.group[from];
+        if g != u32::MAX {
+            self.flux[g as usize * self.elements + onto] += flux as f32;
+        }
+    }
+}
+
+/// The stray light's transport, grouped by source: for proxy radiance `radiance` (per element,
+/// as for [`target_appearance`]) and a group per element (`u32::MAX`: left out), the stray
+/// irradiance each group alone puts on each target element, row-major `[group][element]`
+/// (`groups x elements` values). The walk is [`target_appearance`]'s, so the rows add up to its
+/// `stray` for the elements in some group: a compensation that sees each group's light as one
+/// unknown (a block of projector pixels) reads how much of it lands where.
+///
+/// Memory: `groups x elements` values per thread. Errors: as [`target_appearance`], and a
+/// `group` slice of another length or with an entry `>= groups`.
+pub fn stray_transport(
+    scene: &Scene,
+    radiance: &[f32],
+    group: &[u32],
+    groups: usize,
+    open: Option<&[bool]>,
+    config: &AppearanceConfig,
+    progress: &dyn Progress,
+) -> Result<Vec<f32>> {
+    config.flux.validate()?;
+    let ne = scene.target_elements().len();
+    if radiance.len() != ne {
+        return Err(OpticsError::RadianceLength { set: 0, got: radiance.len(), expected: ne });
+    }
+    if group.len() != ne {
+        return Err(OpticsError::InvalidValue {
+            field: "stray_transport group".into(),
+            value: format!("{} entries", group.len()),
+            fix: format!("give one group per target element ({ne})"),
+        });
+    }
+    if let Some(g) = group.iter().find(|g| **g != u32::MAX && **g as usize >= groups) {
+        return Err(OpticsError::InvalidValue {
+            field: "stray_transport group".into(),
+            value: g.to_string(),
+            fix: format!("groups are numbered 0..{groups} (u32::MAX leaves an element out)"),
+        });
+    }
+    scene.check_mask(open)?;
+    let active = scene.active_elements();
+    let els = Elements::new(scene, std::slice::from_ref(&radiance.to_vec()));
+    let index = ElementIndex::new(scene, config.flux.element_mm);
+    let nodes = Nodes::new(scene.holes(), config.flux.node_stride);
+    let weights = node_weights(scene, &nodes, open);
+    let ctx = DepositContext { scene, els: &els, active: &active, occluder: None, config, index: &index };
+    // One accumulator per thread (not per rayon split): each is groups x elements.
+    let threads = rayon::current_num_threads().max(1);
+    let per = nodes.active.len().div_ceil(threads).max(1);
+    progress.start(nodes.active.len() as u64);
+    let parts: Vec<Vec<f32>> = nodes
+        .active
+        .par_chunks(per)
+        .enumerate()
+        .map(|(c, chunk)| {
+            let mut sink = GroupedStray { group, elements: ne, flux: vec![0f32; groups * ne] };
+            for (s, sub) in chunk.chunks(32).enumerate() {
+                ctx.deposit_chunk(&nodes, &weights, c * per + s * 32, sub, &mut sink);
+                progress.advance(sub.len() as u64);
+            }
+            sink.flux
+        })
+        .collect();
+    let mut flux = vec![0f32; groups * ne];
+    for part in parts {
+        flux.iter_mut().zip(part).for_each(|(a, b)| *a += b);
+    }
+    // Flux to irradiance: per unit area of the receiving element.
+    for row in flux.chunks_mut(ne.max(1)) {
+        for (v, e) in row.iter_mut().zip(scene.target_elements()) {
+            *v = (*v as f64 / e.area) as f32;
+        }
+    }
+    Ok(flux)
+}
+
 /// Two partial deposits `(converging, stray)` added up.
 fn add_deposits((mut a, mut b): (Vec<f64>, Vec<f64>), (c, d): (Vec<f64>, Vec<f64>)) -> (Vec<f64>, Vec<f64>) {
     a.iter_mut().zip(&c).for_each(|(x, y)| *x += y);
@@ -135,29 +248,35 @@ impl DepositContext<'_> {
             .par_chunks(32)
             .enumerate()
             .fold(
-                || (vec![0f64; ne], vec![0f64; ne]),
-                |(mut conv, mut stray), (c, chunk)| {
-                    let mut scratch = Vec::new();
-                    for (n, &(i, j)) in chunk.iter().enumerate() {
-                        let weight = weights[c * 32 + n];
-                        if weight <= 0.0 {
-                            continue;
-                        }
-                        let a = nodes.a0 + nodes.stride * i as i32;
-                        let b = nodes.b0 + nodes.stride * j as i32;
-                        let h = self.scene.holes().cell_center(a as f64, b as f64);
-                        self.deposit_node(h, weight, &mut scratch, &mut conv, &mut stray);
-                    }
+                || Totals { conv: vec![0f64; ne], stray: vec![0f64; ne] },
+                |mut totals, (c, chunk)| {
+                    self.deposit_chunk(nodes, weights, c * 32, chunk, &mut totals);
                     progress.advance(chunk.len() as u64);
-                    (conv, stray)
+                    totals
                 },
             )
+            .map(|t| (t.conv, t.stray))
             .reduce(|| (vec![0f64; ne], vec![0f64; ne]), add_deposits)
     }
 
+    /// The nodes `chunk` (entries `first..` of `nodes.active`) deposited into `sink`.
+    fn deposit_chunk(&self, nodes: &Nodes, weights: &[f64], first: usize, chunk: &[(u32, u32)], sink: &mut impl Deposit) {
+        let mut scratch = Vec::new();
+        for (n, &(i, j)) in chunk.iter().enumerate() {
+            let weight = weights[first + n];
+            if weight <= 0.0 {
+                continue;
+            }
+            let a = nodes.a0 + nodes.stride * i as i32;
+            let b = nodes.b0 + nodes.stride * j as i32;
+            let h = self.scene.holes().cell_center(a as f64, b as f64);
+            self.deposit_node(h, weight, &mut scratch, sink);
+        }
+    }
+
     /// One node's deposit: each active element's light through the plate point `h`, weighted by
-    /// `weight` (the open holes the node stands for), added to `conv` and `stray`.
-    fn deposit_node(&self, h: DVec2, weight: f64, scratch: &mut Vec<DVec3>, conv: &mut [f64], stray: &mut [f64]) {
+    /// `weight` (the open holes the node stands for), handed to `sink`.
+    fn deposit_node(&self, h: DVec2, weight: f64, scratch: &mut Vec<DVec3>, sink: &mut impl Deposit) {
         let scene = self.scene;
         let els = self.els;
         let raster =
@@ -185,7 +304,7 @@ impl DepositContext<'_> {
             if e_conv > 0.0 {
                 let land = scene.target_elements()[target_k].center;
                 if !blocked(land) {
-                    conv[target_k] += e_conv;
+                    sink.converging(target_k, e_conv);
                 }
             }
             if self.config.idealised {
@@ -204,7 +323,7 @@ impl DepositContext<'_> {
                     continue;
                 }
                 if let Some(t) = self.index.nearest(scene, land) {
-                    stray[t] += pair.geo * frac * l;
+                    sink.stray(target_k, t, pair.geo * frac * l);
                 }
             }
         }

@@ -26,7 +26,9 @@ mod occluder;
 mod psf;
 mod render;
 
-pub use deposit::{Appearance, AppearanceConfig, converging_offset, layer_offsets, stray_landings, target_appearance};
+pub use deposit::{
+    Appearance, AppearanceConfig, converging_offset, layer_offsets, stray_landings, stray_transport, target_appearance,
+};
 pub(crate) use deposit::{shifted_depth, stray_classes};
 pub use occluder::{Capsule, GnomonicBox, Occluder};
 pub use psf::{Psf, traced_offsets};
