@@ -53,6 +53,7 @@ const CORE_CRATES: &[&str] = &[
     "shadowless-optics",
     "shadowless-mask",
     "shadowless-render",
+    "shadowless-compensation",
     "shadowless-simrig",
 ];
 

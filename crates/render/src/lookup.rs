@@ -31,6 +31,12 @@ pub struct PixelInfo {
     /// The light, as a fraction of white, that content white asks of this pixel (0 where it
     /// is not lit; see [`Gain`]).
     pub gain: f64,
+    /// The projector's falloff on the proxy at the hit, `cos / d^2` (1/mm^2): the proxy's
+    /// irradiance per unit of the pixel's radiant intensity.
+    pub falloff: f64,
+    /// The plate's converging throughput at the target point, where the lookup was built with
+    /// one ([`Throughput`]).
+    pub throughput: Option<f64>,
 }
 
 /// The lookup of one projector over one rig, stored as a struct of arrays over the pixels whose
@@ -220,6 +226,8 @@ impl Lookup {
             segment: (self.segment[i] != u32::MAX).then_some(self.segment[i]),
             plate_sees: self.plate_sees[i],
             gain: self.hot.gain_of(i),
+            falloff: f64::from(self.falloff[i]),
+            throughput: self.throughput.as_ref().map(|t| f64::from(t[i])),
         }
     }
 

@@ -1,0 +1,365 @@
+//! The per-frame solve: the projector light that makes `A x` the desired target.
+//!
+//! **Desired target.** The content (linear luminance in `[0, 1]`, mapped by the lookup's content
+//! coordinates) times one global gain `g`: the level that the rig reaches everywhere, from `A`
+//! applied to full white (its 2 % quantile over the lit cells, less a headroom that leaves room
+//! to sharpen), so that the content is scaled into what the rig can show. The gain is chosen
+//! once per transport and reported.
+//!
+//! **Model-based compensation** ([`Compensator::frame`]): minimise
+//! `1/2 |A x - g c|^2 + mu/2 |grad x|^2` over the lit cells subject to `black <= x <= 1`, by
+//! FISTA (an accelerated projected gradient, step `1 / (|A|^2 + 8 mu)`, restarted when the
+//! momentum points uphill), warm-started from the previous frame's solution (a cold start begins
+//! at the photometric image `g c / D`). The full-resolution image is the photometric image at
+//! every pixel plus the cells' correction (solution minus the cells' photometric image),
+//! interpolated bilinearly, clamped into the projector's range.
+//!
+//! **Baseline** ([`Compensator::wiener`]): a spatially varying Wiener (Tikhonov) deconvolution
+//! of the desired target by the tiles' blur kernels, `(K^T K + nsr) z = K^T g c` by conjugate
+//! gradient, then divided by `D` and clipped; it knows neither the stray light nor the bounds.
+
+use optics::LinearImage;
+
+use crate::transport::{Scratch, Transport};
+use crate::{CompensationError, Result};
+
+/// Settings of the solve.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SolverConfig {
+    /// FISTA iterations per frame.
+    pub iterations: usize,
+    /// The smoothness weight `mu`, relative to `|A|^2`.
+    pub smoothness: f32,
+    /// Fraction of the reachable level kept free for sharpening (the gain is `1 - headroom`
+    /// of it).
+    pub headroom: f32,
+    /// The Wiener baseline's noise-to-signal ratio (relative to `|K|^2 = 1`).
+    pub wiener_nsr: f32,
+}
+
+impl Default for SolverConfig {
+    fn default() -> Self {
+        SolverConfig { iterations: 12, smoothness: 0.002, headroom: 0.1, wiener_nsr: 0.01 }
+    }
+}
+
+impl SolverConfig {
+    /// Check the values.
+    pub fn validate(&self) -> Result<()> {
+        let bad = |field: &str, value: String, fix: &str| {
+            Err(CompensationError::InvalidValue { field: format!("solver.{field}"), value, fix: fix.into() })
+        };
+        if !(1..=10_000).contains(&self.iterations) {
+            return bad("iterations", self.iterations.to_string(), "must lie in 1..=10000 (12 is the default)");
+        }
+        if !(self.smoothness.is_finite() && (0.0..=10.0).contains(&self.smoothness)) {
+            return bad("smoothness", self.smoothness.to_string(), "must lie in [0, 10] (0.002 is the default)");
+        }
+        if !(self.headroom.is_finite() && (0.0..0.9).contains(&self.headroom)) {
+            return bad("headroom", self.headroom.to_string(), "must lie in [0, 0.9) (0.1 is the default)");
+        }
+        if !(self.wiener_nsr.is_finite() && self.wiener_nsr > 0.0 && self.wiener_nsr <= 10.0) {
+            return bad("wiener_nsr", self.wiener_nsr.to_string(), "must lie in (0, 10] (0.01 is the default)");
+        }
+        Ok(())
+    }
+}
+
+/// What one frame's solve did.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FrameStats {
+    /// Iterations run.
+    pub iterations: usize,
+    /// The relative residual `|A x - g c| / |g c|` over the lit cells, at the end.
+    pub relative_residual: f64,
+    /// The same for the photometric image (the start of a cold solve).
+    pub photometric_residual: f64,
+    /// Fraction of lit pixels at the projector's black or white (clipped).
+    pub clipped_fraction: f64,
+}
+
+/// A projector image as the light each pixel emits, a fraction of white (black level
+/// included), row-major.
+#[derive(Debug, Clone, PartialEq)]
+pub struct LightImage {
+    /// Width in pixels.
+    pub width: usize,
+    /// Height in pixels.
+    pub height: usize,
+    /// `width * height` values in `[black, 1]` (black where a pixel lights nothing).
+    pub light: Vec<f32>,
+}
+
+impl LightImage {
+    /// The pixel values (before gamma: `v` in `[0, 1]`) of a projector with black level `black`
+    /// and response `black + (1 - black) v^gamma`.
+    pub fn values(&self, black: f32, gamma: f32) -> Vec<f32> {
+        self.light
+            .iter()
+            .map(|l| (((l - black) / (1.0 - black)).clamp(0.0, 1.0)).powf(1.0 / gamma))
+            .collect()
+    }
+}
+
+/// The per-frame compensation over one [`Transport`], holding the previous frame's solution
+/// for a warm start.
+#[derive(Debug, Clone)]
+pub struct Compensator<'a> {
+    t: &'a Transport,
+    config: SolverConfig,
+    gain: f32,
+    mu: f32,
+    step: f32,
+    warm: Option<Vec<f32>>,
+    s: Scratch,
+}
+
+impl<'a> Compensator<'a> {
+    /// A compensator over `transport`; the gain is chosen here (see the module docs).
+    pub fn new(transport: &'a Transport, config: SolverConfig) -> Result<Compensator<'a>> {
+        config.validate()?;
+        let t = transport;
+        let ones: Vec<f32> = t.lit.iter().map(|l| if *l { 1.0 } else { t.black }).collect();
+        let mut y = vec![0f32; ones.len()];
+        let mut s = Scratch::default();
+        t.apply(&ones, &mut y, &mut s);
+        let mut reach: Vec<f32> = y.iter().zip(&t.lit).filter(|(_, l)| **l).map(|(v, _)| *v).collect();
+        reach.sort_by(f32::total_cmp);
+        let level = reach.get(reach.len() / 50).copied().unwrap_or(0.0);
+        if !(level.is_finite() && level > 0.0) {
+            return Err(CompensationError::Unsuitable {
+                what: "the rig reaches no light level on the target (white projects to nothing)".into(),
+                fix: "check that the plate sees the proxy and the occluder leaves some of the plate in view".into(),
+            });
+        }
+        let gain = level * (1.0 - config.headroom);
+        let mu = config.smoothness * t.norm2;
+        let step = 1.0 / (t.norm2 + 8.0 * mu);
+        Ok(Compensator { t, config, gain, mu, step, warm: None, s })
+    }
+
+    /// The global gain: the target level that content white asks for (units of the median
+    /// lit cell's converging response to white).
+    pub fn gain(&self) -> f32 {
+        self.gain
+    }
+
+    /// Forget the previous frame (the next one starts cold).
+    pub fn reset(&mut self) {
+        self.warm = None;
+    }
+
+    /// Content per lit pixel and per cell (mean of its lit pixels), with the content checked.
+    fn sample(&self, content: &LinearImage) -> Result<(Vec<f32>, Vec<f32>)> {
+        if content.pixels.iter().any(|v| !v.is_finite()) {
+            return Err(CompensationError::InvalidValue {
+                field: "content".into(),
+                value: "a non-finite pixel".into(),
+                fix: "give a content image of finite linear luminances in [0, 1]".into(),
+            });
+        }
+        let t = self.t;
+        let mut px = vec![0f32; t.width * t.height];
+        let mut cells = vec![0f32; t.d.len()];
+        let mut n = vec![0u32; t.d.len()];
+        for (p, (d, uv)) in t.pixel_d.iter().zip(&t.pixel_uv).enumerate() {
+            if *d <= 0.0 {
+                continue;
+            }
+            let v = content.sample(f64::from(uv[0]), f64::from(uv[1])).clamp(0.0, 1.0);
+            px[p] = v;
+            let c = (p / t.width / t.cell) * t.cw + (p % t.width) / t.cell;
+            cells[c] += v;
+            n[c] += 1;
+        }
+        cells.iter_mut().zip(&n).for_each(|(c, k)| *c /= (*k).max(1) as f32);
+        Ok((px, cells))
+    }
+
+    /// The photometric image on the cells: `g c / D`, clamped into the projector's range.
+    fn photometric(&self, cells: &[f32]) -> Vec<f32> {
+        let t = self.t;
+        (0..t.d.len())
+            .map(|c| if t.lit[c] { (self.gain * cells[c] / t.d[c]).clamp(t.black, 1.0) } else { t.black })
+            .collect()
+    }
+
+    fn residual(&mut self, x: &[f32], desired: &[f32], y: &mut [f32]) -> f64 {
+        self.t.apply(x, y, &mut self.s);
+        let (mut num, mut den) = (0.0f64, 0.0f64);
+        for c in 0..x.len() {
+            if self.t.lit[c] {
+                num += f64::from(y[c] - desired[c]).powi(2);
+                den += f64::from(desired[c]).powi(2);
+            }
+        }
+        (num / den.max(f64::MIN_POSITIVE)).sqrt()
+    }
+
+    /// Compensate one frame of `content`: the projector light, and what the solve did.
+    /// Warm-started from the previous frame.
+    pub fn frame(&mut self, content: &LinearImage) -> Result<(LightImage, FrameStats)> {
+        let (px, cells) = self.sample(content)?;
+        let t = self.t;
+        let nc = t.d.len();
+        let desired: Vec<f32> = cells.iter().map(|c| self.gain * c).collect();
+        let x0 = self.photometric(&cells);
+        let mut y = vec![0f32; nc];
+        let photometric_residual = self.residual(&x0, &desired, &mut y);
+        let mut x = self.warm.take().filter(|w| w.len() == nc).unwrap_or_else(|| x0.clone());
+        let mut prev = x.clone();
+        let mut z = x.clone();
+        let mut g = vec![0f32; nc];
+        let mut tk = 1.0f32;
+        for _ in 0..self.config.iterations {
+            // Gradient at z: A^T (A z - d) + mu (-laplacian z), lit cells only.
+            t.apply(&z, &mut y, &mut self.s);
+            for c in 0..nc {
+                y[c] = if t.lit[c] { y[c] - desired[c] } else { 0.0 };
+            }
+            t.adjoint(&y, &mut g, &mut self.s);
+            if self.mu > 0.0 {
+                add_smoothness(t, &z, self.mu, &mut g);
+            }
+            std::mem::swap(&mut prev, &mut x);
+            for c in 0..nc {
+                x[c] = if t.lit[c] { (z[c] - self.step * g[c]).clamp(t.black, 1.0) } else { t.black };
+            }
+            // Restart when the step and the momentum disagree.
+            let uphill: f32 = (0..nc).map(|c| (z[c] - x[c]) * (x[c] - prev[c])).sum();
+            let t_next = if uphill > 0.0 { 1.0 } else { (1.0 + (1.0 + 4.0 * tk * tk).sqrt()) / 2.0 };
+            let beta = if uphill > 0.0 { 0.0 } else { (tk - 1.0) / t_next };
+            tk = t_next;
+            for c in 0..nc {
+                z[c] = if t.lit[c] { (x[c] + beta * (x[c] - prev[c])).clamp(t.black, 1.0) } else { t.black };
+            }
+        }
+        let relative_residual = self.residual(&x, &desired, &mut y);
+        let delta: Vec<f32> = x.iter().zip(&x0).map(|(a, b)| a - b).collect();
+        let (image, clipped_fraction) = self.full_resolution(&px, &delta);
+        self.warm = Some(x);
+        let stats = FrameStats { iterations: self.config.iterations, relative_residual, photometric_residual, clipped_fraction };
+        Ok((image, stats))
+    }
+
+    /// The plain photometric image at full resolution (`g c / D` per pixel): the rendering
+    /// crate's gain, in this transport's units; what the target shows uncompensated.
+    pub fn photometric_image(&self, content: &LinearImage) -> Result<LightImage> {
+        let (px, _) = self.sample(content)?;
+        Ok(self.full_resolution(&px, &vec![0.0; self.t.d.len()]).0)
+    }
+
+    /// The Wiener baseline at full resolution (see the module docs).
+    pub fn wiener(&mut self, content: &LinearImage) -> Result<LightImage> {
+        let (px, cells) = self.sample(content)?;
+        let t = self.t;
+        let nc = t.d.len();
+        let b: Vec<f32> = (0..nc).map(|c| if t.lit[c] { self.gain * cells[c] } else { 0.0 }).collect();
+        // Solve (K^T K + nsr I) z = K^T b by conjugate gradient, K the blur alone (D = 1).
+        let blur_only = Transport { d: vec![1.0; nc], stray: vec![0.0; t.stray.len()], visible: None, ..t.clone() };
+        let nsr = self.config.wiener_nsr;
+        let mut s = Scratch::default();
+        let mut tmp = vec![0f32; nc];
+        let normal = |v: &[f32], out: &mut [f32], tmp: &mut [f32], s: &mut Scratch| {
+            blur_only.apply(v, tmp, s);
+            for c in 0..nc {
+                if !t.lit[c] {
+                    tmp[c] = 0.0;
+                }
+            }
+            blur_only.adjoint(tmp, out, s);
+            for c in 0..nc {
+                out[c] += nsr * v[c];
+            }
+        };
+        let mut rhs = vec![0f32; nc];
+        blur_only.adjoint(&b, &mut rhs, &mut s);
+        let mut z = b.clone();
+        let mut ap = vec![0f32; nc];
+        normal(&z, &mut ap, &mut tmp, &mut s);
+        let mut r: Vec<f32> = rhs.iter().zip(&ap).map(|(a, b)| a - b).collect();
+        let mut p = r.clone();
+        let mut rr: f32 = r.iter().map(|v| v * v).sum();
+        for _ in 0..50 {
+            if rr <= 1e-12 {
+                break;
+            }
+            normal(&p, &mut ap, &mut tmp, &mut s);
+            let pap: f32 = p.iter().zip(&ap).map(|(a, b)| a * b).sum();
+            if pap <= 0.0 {
+                break;
+            }
+            let alpha = rr / pap;
+            z.iter_mut().zip(&p).for_each(|(a, b)| *a += alpha * b);
+            r.iter_mut().zip(&ap).for_each(|(a, b)| *a -= alpha * b);
+            let rr_next: f32 = r.iter().map(|v| v * v).sum();
+            let beta = rr_next / rr;
+            rr = rr_next;
+            p.iter_mut().zip(&r).for_each(|(a, b)| *a = b + beta * *a);
+        }
+        let x0 = self.photometric(&cells);
+        let delta: Vec<f32> = (0..nc)
+            .map(|c| if t.lit[c] { (z[c] / t.d[c]).clamp(t.black, 1.0) - x0[c] } else { 0.0 })
+            .collect();
+        Ok(self.full_resolution(&px, &delta).0)
+    }
+
+    /// Per pixel: `g c / D` plus the cells' `delta` interpolated bilinearly, clamped; and the
+    /// fraction of lit pixels clipped: asked for more than white, or pushed below black by the
+    /// correction (content black asks for no light, which black already is: not clipped).
+    fn full_resolution(&self, px: &[f32], delta: &[f32]) -> (LightImage, f64) {
+        let t = self.t;
+        let cell = t.cell as f32;
+        let mut light = vec![t.black; t.width * t.height];
+        let (mut lit, mut clipped) = (0usize, 0usize);
+        let eps = 2e-3;
+        for (p, l) in light.iter_mut().enumerate() {
+            let d = t.pixel_d[p];
+            if d <= 0.0 {
+                continue;
+            }
+            let (x, y) = ((p % t.width) as f32, (p / t.width) as f32);
+            let fx = ((x + 0.5) / cell - 0.5).clamp(0.0, (t.cw - 1) as f32);
+            let fy = ((y + 0.5) / cell - 0.5).clamp(0.0, (t.ch - 1) as f32);
+            let (x0, y0) = (fx.floor() as usize, fy.floor() as usize);
+            let (x1, y1) = ((x0 + 1).min(t.cw - 1), (y0 + 1).min(t.ch - 1));
+            let (ax, ay) = (fx - x0 as f32, fy - y0 as f32);
+            let at = |cx: usize, cy: usize| delta[cy * t.cw + cx];
+            let corr = (at(x0, y0) * (1.0 - ax) + at(x1, y0) * ax) * (1.0 - ay)
+                + (at(x0, y1) * (1.0 - ax) + at(x1, y1) * ax) * ay;
+            let plain = self.gain * px[p] / d;
+            let raw = plain + corr;
+            lit += 1;
+            if raw > 1.0 + eps || (raw < t.black - eps && plain > t.black) {
+                clipped += 1;
+            }
+            *l = raw.clamp(t.black, 1.0);
+        }
+        (LightImage { width: t.width, height: t.height, light }, clipped as f64 / lit.max(1) as f64)
+    }
+}
+
+/// `g += mu (-laplacian x)` over the lit cells (neighbours that are lit).
+fn add_smoothness(t: &Transport, x: &[f32], mu: f32, g: &mut [f32]) {
+    let (cw, ch) = (t.cw, t.ch);
+    for cy in 0..ch {
+        for cx in 0..cw {
+            let c = cy * cw + cx;
+            if !t.lit[c] {
+                continue;
+            }
+            let mut acc = 0.0;
+            for (dx, dy) in [(1i64, 0i64), (-1, 0), (0, 1), (0, -1)] {
+                let (nx, ny) = (cx as i64 + dx, cy as i64 + dy);
+                if nx < 0 || ny < 0 || nx >= cw as i64 || ny >= ch as i64 {
+                    continue;
+                }
+                let n = ny as usize * cw + nx as usize;
+                if t.lit[n] {
+                    acc += x[c] - x[n];
+                }
+            }
+            g[c] += mu * acc;
+        }
+    }
+}
