@@ -6,6 +6,7 @@ use std::process::ExitCode;
 use clap::{Parser, Subcommand};
 
 mod calibrate;
+mod compensate;
 mod devices_cmd;
 mod mask;
 mod procam;
@@ -40,6 +41,8 @@ enum Command {
     Calibrate(calibrate::Args),
     /// The projector image that puts content on the target, from a calibration, and the predicted target.
     Render(render_cmd::Args),
+    /// The projector image that makes the target show a content despite the plate's blur and stray light, judged in simulation.
+    Compensate(compensate::Args),
     /// List the cameras, displays and serial ports this machine has.
     Devices(devices_cmd::ListArgs),
     /// Hardware-in-the-loop checks of a rig's devices (its `[devices]`; simulated by default).
@@ -65,6 +68,7 @@ fn main() -> ExitCode {
         Command::TouchEval(args) => touch_eval::run(&args),
         Command::Calibrate(args) => calibrate::run(&args),
         Command::Render(args) => render_cmd::run(&args),
+        Command::Compensate(args) => compensate::run(&args),
         Command::Devices(args) => devices_cmd::list(&args),
         Command::Hil(args) => devices_cmd::hil(&args),
     };

@@ -19,6 +19,7 @@
 //! gradient, then divided by `D` and clipped; it knows neither the stray light nor the bounds.
 
 use optics::LinearImage;
+use rayon::prelude::*;
 
 use crate::transport::{Scratch, Transport};
 use crate::{CompensationError, Result};
@@ -35,11 +36,16 @@ pub struct SolverConfig {
     pub headroom: f32,
     /// The Wiener baseline's noise-to-signal ratio (relative to `|K|^2 = 1`).
     pub wiener_nsr: f32,
+    /// The stray floor: the desired target is lifted by the level below which this quantile of
+    /// the lit cells' predicted stray light (of the photometric image) lies beyond the content,
+    /// so that the darkest parts ask for light the rig can reach instead of clipping at
+    /// black; 0 turns the lift off.
+    pub floor_quantile: f32,
 }
 
 impl Default for SolverConfig {
     fn default() -> Self {
-        SolverConfig { iterations: 12, smoothness: 0.002, headroom: 0.1, wiener_nsr: 0.01 }
+        SolverConfig { iterations: 4, smoothness: 0.002, headroom: 0.1, wiener_nsr: 0.01, floor_quantile: 0.0 }
     }
 }
 
@@ -50,7 +56,7 @@ impl SolverConfig {
             Err(CompensationError::InvalidValue { field: format!("solver.{field}"), value, fix: fix.into() })
         };
         if !(1..=10_000).contains(&self.iterations) {
-            return bad("iterations", self.iterations.to_string(), "must lie in 1..=10000 (12 is the default)");
+            return bad("iterations", self.iterations.to_string(), "must lie in 1..=10000 (4 is the default)");
         }
         if !(self.smoothness.is_finite() && (0.0..=10.0).contains(&self.smoothness)) {
             return bad("smoothness", self.smoothness.to_string(), "must lie in [0, 10] (0.002 is the default)");
@@ -60,6 +66,13 @@ impl SolverConfig {
         }
         if !(self.wiener_nsr.is_finite() && self.wiener_nsr > 0.0 && self.wiener_nsr <= 10.0) {
             return bad("wiener_nsr", self.wiener_nsr.to_string(), "must lie in (0, 10] (0.01 is the default)");
+        }
+        if !(self.floor_quantile.is_finite() && (0.0..=1.0).contains(&self.floor_quantile)) {
+            return bad(
+                "floor_quantile",
+                self.floor_quantile.to_string(),
+                "must lie in [0, 1] (0, the default, turns the lift off; 0.99 lifts past 99 % of the cells)",
+            );
         }
         Ok(())
     }
@@ -74,8 +87,13 @@ pub struct FrameStats {
     pub relative_residual: f64,
     /// The same for the photometric image (the start of a cold solve).
     pub photometric_residual: f64,
-    /// Fraction of lit pixels at the projector's black or white (clipped).
+    /// Fraction of lit pixels clipped (asked for more than white, or pushed below black by
+    /// the correction).
     pub clipped_fraction: f64,
+    /// Of those, the fraction asked for more than white.
+    pub clipped_white: f64,
+    /// The stray floor the desired target was lifted by (units of the gain).
+    pub floor: f64,
 }
 
 /// A projector image as the light each pixel emits, a fraction of white (black level
@@ -94,10 +112,7 @@ impl LightImage {
     /// The pixel values (before gamma: `v` in `[0, 1]`) of a projector with black level `black`
     /// and response `black + (1 - black) v^gamma`.
     pub fn values(&self, black: f32, gamma: f32) -> Vec<f32> {
-        self.light
-            .iter()
-            .map(|l| (((l - black) / (1.0 - black)).clamp(0.0, 1.0)).powf(1.0 / gamma))
-            .collect()
+        self.light.iter().map(|l| (((l - black) / (1.0 - black)).clamp(0.0, 1.0)).powf(1.0 / gamma)).collect()
     }
 }
 
@@ -160,17 +175,23 @@ impl<'a> Compensator<'a> {
         }
         let t = self.t;
         let mut px = vec![0f32; t.width * t.height];
+        px.par_chunks_mut(t.width).enumerate().for_each(|(y, row)| {
+            for (x, v) in row.iter_mut().enumerate() {
+                let p = y * t.width + x;
+                if t.pixel_d[p] > 0.0 {
+                    let uv = t.pixel_uv[p];
+                    *v = content.sample(f64::from(uv[0]), f64::from(uv[1])).clamp(0.0, 1.0);
+                }
+            }
+        });
         let mut cells = vec![0f32; t.d.len()];
         let mut n = vec![0u32; t.d.len()];
-        for (p, (d, uv)) in t.pixel_d.iter().zip(&t.pixel_uv).enumerate() {
-            if *d <= 0.0 {
-                continue;
+        for (p, v) in px.iter().enumerate() {
+            if t.pixel_d[p] > 0.0 {
+                let c = (p / t.width / t.cell) * t.cw + (p % t.width) / t.cell;
+                cells[c] += v;
+                n[c] += 1;
             }
-            let v = content.sample(f64::from(uv[0]), f64::from(uv[1])).clamp(0.0, 1.0);
-            px[p] = v;
-            let c = (p / t.width / t.cell) * t.cw + (p % t.width) / t.cell;
-            cells[c] += v;
-            n[c] += 1;
         }
         cells.iter_mut().zip(&n).for_each(|(c, k)| *c /= (*k).max(1) as f32);
         Ok((px, cells))
@@ -196,15 +217,33 @@ impl<'a> Compensator<'a> {
         (num / den.max(f64::MIN_POSITIVE)).sqrt()
     }
 
+    /// The stray floor (see [`SolverConfig::floor_quantile`]) for the photometric image `x0`.
+    fn floor(&mut self, x0: &[f32], cells: &[f32], y: &mut [f32]) -> f32 {
+        if self.config.floor_quantile <= 0.0 {
+            return 0.0;
+        }
+        y.iter_mut().for_each(|v| *v = 0.0);
+        self.t.add_stray(x0, y, &mut self.s);
+        let mut excess: Vec<f32> =
+            (0..x0.len()).filter(|&c| self.t.lit[c]).map(|c| (y[c] - self.gain * cells[c]).max(0.0)).collect();
+        if excess.is_empty() {
+            return 0.0;
+        }
+        excess.sort_by(f32::total_cmp);
+        let k = ((excess.len() - 1) as f32 * self.config.floor_quantile).round() as usize;
+        excess[k.min(excess.len() - 1)]
+    }
+
     /// Compensate one frame of `content`: the projector light, and what the solve did.
     /// Warm-started from the previous frame.
     pub fn frame(&mut self, content: &LinearImage) -> Result<(LightImage, FrameStats)> {
         let (px, cells) = self.sample(content)?;
         let t = self.t;
         let nc = t.d.len();
-        let desired: Vec<f32> = cells.iter().map(|c| self.gain * c).collect();
         let x0 = self.photometric(&cells);
         let mut y = vec![0f32; nc];
+        let floor = self.floor(&x0, &cells, &mut y);
+        let desired: Vec<f32> = cells.iter().map(|c| self.gain * c + floor).collect();
         let photometric_residual = self.residual(&x0, &desired, &mut y);
         let mut x = self.warm.take().filter(|w| w.len() == nc).unwrap_or_else(|| x0.clone());
         let mut prev = x.clone();
@@ -214,31 +253,42 @@ impl<'a> Compensator<'a> {
         for _ in 0..self.config.iterations {
             // Gradient at z: A^T (A z - d) + mu (-laplacian z), lit cells only.
             t.apply(&z, &mut y, &mut self.s);
-            for c in 0..nc {
-                y[c] = if t.lit[c] { y[c] - desired[c] } else { 0.0 };
+            for &c in &t.lit_list {
+                let c = c as usize;
+                y[c] -= desired[c];
             }
             t.adjoint(&y, &mut g, &mut self.s);
             if self.mu > 0.0 {
                 add_smoothness(t, &z, self.mu, &mut g);
             }
             std::mem::swap(&mut prev, &mut x);
-            for c in 0..nc {
-                x[c] = if t.lit[c] { (z[c] - self.step * g[c]).clamp(t.black, 1.0) } else { t.black };
+            let mut uphill = 0.0f32;
+            for &c in &t.lit_list {
+                let c = c as usize;
+                x[c] = (z[c] - self.step * g[c]).clamp(t.black, 1.0);
+                // The step and the momentum disagree: restart.
+                uphill += (z[c] - x[c]) * (x[c] - prev[c]);
             }
-            // Restart when the step and the momentum disagree.
-            let uphill: f32 = (0..nc).map(|c| (z[c] - x[c]) * (x[c] - prev[c])).sum();
             let t_next = if uphill > 0.0 { 1.0 } else { (1.0 + (1.0 + 4.0 * tk * tk).sqrt()) / 2.0 };
             let beta = if uphill > 0.0 { 0.0 } else { (tk - 1.0) / t_next };
             tk = t_next;
-            for c in 0..nc {
-                z[c] = if t.lit[c] { (x[c] + beta * (x[c] - prev[c])).clamp(t.black, 1.0) } else { t.black };
+            for &c in &t.lit_list {
+                let c = c as usize;
+                z[c] = (x[c] + beta * (x[c] - prev[c])).clamp(t.black, 1.0);
             }
         }
         let relative_residual = self.residual(&x, &desired, &mut y);
         let delta: Vec<f32> = x.iter().zip(&x0).map(|(a, b)| a - b).collect();
-        let (image, clipped_fraction) = self.full_resolution(&px, &delta);
+        let (image, [clipped_fraction, clipped_white]) = self.full_resolution(&px, &delta);
         self.warm = Some(x);
-        let stats = FrameStats { iterations: self.config.iterations, relative_residual, photometric_residual, clipped_fraction };
+        let stats = FrameStats {
+            iterations: self.config.iterations,
+            relative_residual,
+            photometric_residual,
+            clipped_fraction,
+            clipped_white,
+            floor: f64::from(floor / self.gain),
+        };
         Ok((image, stats))
     }
 
@@ -298,56 +348,71 @@ impl<'a> Compensator<'a> {
             p.iter_mut().zip(&r).for_each(|(a, b)| *a = b + beta * *a);
         }
         let x0 = self.photometric(&cells);
-        let delta: Vec<f32> = (0..nc)
-            .map(|c| if t.lit[c] { (z[c] / t.d[c]).clamp(t.black, 1.0) - x0[c] } else { 0.0 })
-            .collect();
+        let delta: Vec<f32> =
+            (0..nc).map(|c| if t.lit[c] { (z[c] / t.d[c]).clamp(t.black, 1.0) - x0[c] } else { 0.0 }).collect();
         Ok(self.full_resolution(&px, &delta).0)
     }
 
     /// Per pixel: `g c / D` plus the cells' `delta` interpolated bilinearly, clamped; and the
     /// fraction of lit pixels clipped: asked for more than white, or pushed below black by the
     /// correction (content black asks for no light, which black already is: not clipped).
-    fn full_resolution(&self, px: &[f32], delta: &[f32]) -> (LightImage, f64) {
+    fn full_resolution(&self, px: &[f32], delta: &[f32]) -> (LightImage, [f64; 2]) {
         let t = self.t;
         let cell = t.cell as f32;
         let mut light = vec![t.black; t.width * t.height];
-        let (mut lit, mut clipped) = (0usize, 0usize);
         let eps = 2e-3;
-        for (p, l) in light.iter_mut().enumerate() {
-            let d = t.pixel_d[p];
-            if d <= 0.0 {
-                continue;
-            }
-            let (x, y) = ((p % t.width) as f32, (p / t.width) as f32);
-            let fx = ((x + 0.5) / cell - 0.5).clamp(0.0, (t.cw - 1) as f32);
-            let fy = ((y + 0.5) / cell - 0.5).clamp(0.0, (t.ch - 1) as f32);
-            let (x0, y0) = (fx.floor() as usize, fy.floor() as usize);
-            let (x1, y1) = ((x0 + 1).min(t.cw - 1), (y0 + 1).min(t.ch - 1));
-            let (ax, ay) = (fx - x0 as f32, fy - y0 as f32);
-            let at = |cx: usize, cy: usize| delta[cy * t.cw + cx];
-            let corr = (at(x0, y0) * (1.0 - ax) + at(x1, y0) * ax) * (1.0 - ay)
-                + (at(x0, y1) * (1.0 - ax) + at(x1, y1) * ax) * ay;
-            let plain = self.gain * px[p] / d;
-            let raw = plain + corr;
-            lit += 1;
-            if raw > 1.0 + eps || (raw < t.black - eps && plain > t.black) {
-                clipped += 1;
-            }
-            *l = raw.clamp(t.black, 1.0);
-        }
-        (LightImage { width: t.width, height: t.height, light }, clipped as f64 / lit.max(1) as f64)
+        let counts: Vec<[usize; 3]> = light
+            .par_chunks_mut(t.width)
+            .enumerate()
+            .map(|(y, row)| {
+                let mut k = [0usize; 3];
+                let fy = ((y as f32 + 0.5) / cell - 0.5).clamp(0.0, (t.ch - 1) as f32);
+                let y0 = fy.floor() as usize;
+                let y1 = (y0 + 1).min(t.ch - 1);
+                let ay = fy - y0 as f32;
+                for (x, l) in row.iter_mut().enumerate() {
+                    let p = y * t.width + x;
+                    let d = t.pixel_d[p];
+                    if d <= 0.0 {
+                        continue;
+                    }
+                    let fx = ((x as f32 + 0.5) / cell - 0.5).clamp(0.0, (t.cw - 1) as f32);
+                    let x0 = fx.floor() as usize;
+                    let x1 = (x0 + 1).min(t.cw - 1);
+                    let ax = fx - x0 as f32;
+                    let at = |cx: usize, cy: usize| delta[cy * t.cw + cx];
+                    let corr = (at(x0, y0) * (1.0 - ax) + at(x1, y0) * ax) * (1.0 - ay)
+                        + (at(x0, y1) * (1.0 - ax) + at(x1, y1) * ax) * ay;
+                    let plain = self.gain * px[p] / d;
+                    let raw = plain + corr;
+                    k[0] += 1;
+                    if raw > 1.0 + eps {
+                        k[1] += 1;
+                        k[2] += 1;
+                    } else if raw < t.black - eps && plain > t.black {
+                        k[1] += 1;
+                    }
+                    *l = raw.clamp(t.black, 1.0);
+                }
+                k
+            })
+            .collect();
+        let [lit, clipped, white] = counts.iter().fold([0usize; 3], |a, b| [a[0] + b[0], a[1] + b[1], a[2] + b[2]]);
+        let n = lit.max(1) as f64;
+        (
+            LightImage { width: t.width, height: t.height, light },
+            [clipped as f64 / n, white as f64 / clipped.max(1) as f64],
+        )
     }
 }
 
 /// `g += mu (-laplacian x)` over the lit cells (neighbours that are lit).
 fn add_smoothness(t: &Transport, x: &[f32], mu: f32, g: &mut [f32]) {
     let (cw, ch) = (t.cw, t.ch);
-    for cy in 0..ch {
-        for cx in 0..cw {
-            let c = cy * cw + cx;
-            if !t.lit[c] {
-                continue;
-            }
+    for &c in &t.lit_list {
+        let c = c as usize;
+        let (cx, cy) = (c % cw, c / cw);
+        {
             let mut acc = 0.0;
             for (dx, dy) in [(1i64, 0i64), (-1, 0), (0, 1), (0, -1)] {
                 let (nx, ny) = (cx as i64 + dx, cy as i64 + dy);

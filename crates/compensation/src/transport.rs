@@ -44,7 +44,8 @@ pub struct TransportConfig {
     pub tile_cells: usize,
     /// Cells per side of a stray block.
     pub block_cells: usize,
-    /// Every `psf_hole_step`-th hole enters a tile's kernel.
+    /// Every `psf_hole_step`-th hole enters a tile's kernel (397: about 2,400 holes on the
+    /// paper's plate; the kernel is the spread of a smooth offset over the plate).
     pub psf_hole_step: usize,
     /// Rays per direction for the tracer's residual blur.
     pub residual_rays: usize,
@@ -54,7 +55,7 @@ pub struct TransportConfig {
 
 impl Default for TransportConfig {
     fn default() -> Self {
-        TransportConfig { cell_px: 4, tile_cells: 32, block_cells: 12, psf_hole_step: 41, residual_rays: 4000, seed: 1 }
+        TransportConfig { cell_px: 8, tile_cells: 16, block_cells: 6, psf_hole_step: 397, residual_rays: 4000, seed: 1 }
     }
 }
 
@@ -69,16 +70,20 @@ impl TransportConfig {
             })
         };
         if !(1..=32).contains(&self.cell_px) {
-            return bad("cell_px", self.cell_px, "must lie in 1..=32 pixels (4 suits a 1366 x 768 projector)");
+            return bad(
+                "cell_px",
+                self.cell_px,
+                "must lie in 1..=32 pixels (8, the default, suits a 1366 x 768 projector on a 200 mm target)",
+            );
         }
         if !(4..=512).contains(&self.tile_cells) {
-            return bad("tile_cells", self.tile_cells, "must lie in 4..=512 cells (32 is the default)");
+            return bad("tile_cells", self.tile_cells, "must lie in 4..=512 cells (16 is the default)");
         }
         if !(2..=256).contains(&self.block_cells) {
-            return bad("block_cells", self.block_cells, "must lie in 2..=256 cells (12 is the default)");
+            return bad("block_cells", self.block_cells, "must lie in 2..=256 cells (6 is the default)");
         }
         if self.psf_hole_step == 0 {
-            return bad("psf_hole_step", 0, "must be at least 1 (41 is the default)");
+            return bad("psf_hole_step", 0, "must be at least 1 (397 is the default)");
         }
         if !(1..=1_000_000).contains(&self.residual_rays) {
             return bad("residual_rays", self.residual_rays, "must lie in 1..=1000000 (4000 is the default)");
@@ -139,6 +144,16 @@ pub struct Transport {
     pub(crate) psf_rms_mm: (f64, f64),
     /// An upper bound of `|A|^2` over the lit cells (the solver's step).
     pub(crate) norm2: f32,
+    /// The lit cells, in order.
+    pub(crate) lit_list: Vec<u32>,
+    /// Per cell: its block.
+    pub(crate) cell_block: Vec<u32>,
+    /// Per cell: its blur tile.
+    pub(crate) cell_tile: Vec<u32>,
+    /// Per lit cell (in `lit_list` order): its receiver blocks and bilinear weights.
+    pub(crate) recv: Vec<[(u32, f32); 4]>,
+    /// The kernels with each row reversed (the convolution's dot products).
+    pub(crate) flipped: Vec<Kernel>,
 }
 
 /// Cell-grid geometry shared by the terms.
@@ -166,8 +181,9 @@ impl Transport {
             return Err(CompensationError::InvalidValue {
                 field: "black level".into(),
                 value: black.to_string(),
-                fix: "the projector's light at pixel value 0, as a fraction of white, in [0, 1) (0.002 for the paper's)"
-                    .into(),
+                fix:
+                    "the projector's light at pixel value 0, as a fraction of white, in [0, 1) (0.002 for the paper's)"
+                        .into(),
             });
         }
         let (width, height, cell) = (lookup.width(), lookup.height(), config.cell_px);
@@ -241,6 +257,11 @@ impl Transport {
             black: black as f32,
             psf_rms_mm: (0.0, 0.0),
             norm2: 1.0,
+            lit_list: Vec::new(),
+            cell_block: Vec::new(),
+            cell_tile: Vec::new(),
+            recv: Vec::new(),
+            flipped: Vec::new(),
         };
         t.kernels = t.blur_kernels(scene, open, config);
         // Block weights: each lit cell's share of its block's proxy light (falloff x pixels).
@@ -256,6 +277,7 @@ impl Transport {
             }
         }
         t.stray = t.stray_matrix(scene, flux, open, &sum_f, &count, &normal, r_ref)?;
+        t.index_cells();
         t.norm2 = t.estimate_norm2();
         Ok(t)
     }
@@ -473,41 +495,52 @@ impl Transport {
     /// `y = A x` on the cell grid (every cell; only lit cells of `y` mean anything).
     pub fn apply(&self, x: &[f32], y: &mut [f32], s: &mut Scratch) {
         let nc = self.d.len();
+        s.z.clear();
         s.z.resize(nc, 0.0);
-        for c in 0..nc {
-            s.z[c] = if self.lit[c] { self.d[c] * x[c] } else { 0.0 };
+        for &c in &self.lit_list {
+            let c = c as usize;
+            s.z[c] = self.d[c] * x[c];
         }
         self.convolve(&s.z, y);
         if let Some(v) = &self.visible {
             y.iter_mut().zip(v).for_each(|(a, b)| *a *= b);
         }
-        // Stray: block means, the matrix, bilinear between block centres.
+        self.add_stray(x, y, s);
+    }
+
+    /// `y += A_stray x`: the stray term alone (block means, the matrix, bilinear between block
+    /// centres), at the lit cells.
+    pub fn add_stray(&self, x: &[f32], y: &mut [f32], s: &mut Scratch) {
         let nb = self.bw * self.bh;
         s.xb.clear();
         s.xb.resize(nb, 0.0);
-        for c in 0..nc {
-            if self.lit[c] {
-                s.xb[self.block_of(c)] += self.block_weight[c] * x[c];
-            }
+        for &c in &self.lit_list {
+            let c = c as usize;
+            s.xb[self.cell_block[c] as usize] += self.block_weight[c] * x[c];
         }
         s.sr.clear();
         s.sr.resize(nb, 0.0);
         for (r, row) in self.stray.chunks(nb).enumerate() {
-            s.sr[r] = row.iter().zip(&s.xb).map(|(a, b)| a * b).sum();
+            s.sr[r] = dot(row, &s.xb);
         }
-        for c in 0..nc {
-            let w = self.bilinear(c);
-            y[c] += w.iter().map(|(r, wt)| s.sr[*r] * wt).sum::<f32>();
+        for (i, &c) in self.lit_list.iter().enumerate() {
+            let w = &self.recv[i];
+            y[c as usize] += w.iter().map(|(r, wt)| s.sr[*r as usize] * wt).sum::<f32>();
         }
     }
 
-    /// `g = A^T r` (the exact adjoint of [`Self::apply`]).
+    /// `g = A^T r` (the exact adjoint of [`Self::apply`]; `r` is read at the lit cells only,
+    /// `g` is zero elsewhere).
     pub fn adjoint(&self, r: &[f32], g: &mut [f32], s: &mut Scratch) {
         let nc = self.d.len();
+        s.z.clear();
         s.z.resize(nc, 0.0);
-        match &self.visible {
-            Some(v) => s.z.iter_mut().zip(r.iter().zip(v)).for_each(|(z, (a, b))| *z = a * b),
-            None => s.z.copy_from_slice(r),
+        for &c in &self.lit_list {
+            let c = c as usize;
+            s.z[c] = match &self.visible {
+                Some(v) => r[c] * v[c],
+                None => r[c],
+            };
         }
         self.correlate(&s.z, g);
         for c in 0..nc {
@@ -516,9 +549,10 @@ impl Transport {
         let nb = self.bw * self.bh;
         s.sr.clear();
         s.sr.resize(nb, 0.0);
-        for c in 0..nc {
-            for (q, wt) in self.bilinear(c) {
-                s.sr[q] += wt * r[c];
+        for (i, &c) in self.lit_list.iter().enumerate() {
+            let v = r[c as usize];
+            for (q, wt) in &self.recv[i] {
+                s.sr[*q as usize] += wt * v;
             }
         }
         s.xb.clear();
@@ -529,103 +563,166 @@ impl Transport {
                 s.xb.iter_mut().zip(row).for_each(|(a, b)| *a += b * v);
             }
         }
-        for c in 0..nc {
-            if self.lit[c] {
-                g[c] += self.block_weight[c] * s.xb[self.block_of(c)];
-            }
+        for &c in &self.lit_list {
+            let c = c as usize;
+            g[c] += self.block_weight[c] * s.xb[self.cell_block[c] as usize];
         }
     }
 
     /// The receiver blocks around cell `c` and their bilinear weights.
-    fn bilinear(&self, c: usize) -> [(usize, f32); 4] {
+    fn bilinear(&self, c: usize) -> [(u32, f32); 4] {
         let b = self.block as f32;
         let fx = (((c % self.cw) as f32 + 0.5) / b - 0.5).clamp(0.0, (self.bw - 1) as f32);
         let fy = (((c / self.cw) as f32 + 0.5) / b - 0.5).clamp(0.0, (self.bh - 1) as f32);
         let (x0, y0) = (fx.floor() as usize, fy.floor() as usize);
         let (x1, y1) = ((x0 + 1).min(self.bw - 1), (y0 + 1).min(self.bh - 1));
         let (tx, ty) = (fx - x0 as f32, fy - y0 as f32);
+        let id = |x: usize, y: usize| (y * self.bw + x) as u32;
         [
-            (y0 * self.bw + x0, (1.0 - tx) * (1.0 - ty)),
-            (y0 * self.bw + x1, tx * (1.0 - ty)),
-            (y1 * self.bw + x0, (1.0 - tx) * ty),
-            (y1 * self.bw + x1, tx * ty),
+            (id(x0, y0), (1.0 - tx) * (1.0 - ty)),
+            (id(x1, y0), tx * (1.0 - ty)),
+            (id(x0, y1), (1.0 - tx) * ty),
+            (id(x1, y1), tx * ty),
         ]
+    }
+
+    /// The per-cell tables the operators read: lit cells, blocks, receivers, flipped kernels.
+    fn index_cells(&mut self) {
+        self.lit_list = (0..self.d.len()).filter(|&c| self.lit[c]).map(|c| c as u32).collect();
+        self.cell_block = (0..self.d.len()).map(|c| self.block_of(c) as u32).collect();
+        self.cell_tile = (0..self.d.len()).map(|c| self.tile_of(c % self.cw, c / self.cw) as u32).collect();
+        self.recv = self.lit_list.iter().map(|&c| self.bilinear(c as usize)).collect();
+        self.flipped = self
+            .kernels
+            .iter()
+            .map(|k| {
+                let side = 2 * k.radius + 1;
+                let mut w = k.weights.clone();
+                for row in w.chunks_mut(side) {
+                    row.reverse();
+                }
+                Kernel { radius: k.radius, weights: w }
+            })
+            .collect();
     }
 
     /// `y_c = sum_k K_tile(c)[k] z_(c - k)`, rows in parallel.
     fn convolve(&self, z: &[f32], y: &mut [f32]) {
-        let cw = self.cw as i64;
-        let ch = self.ch as i64;
-        y.par_chunks_mut(self.cw).enumerate().for_each(|(cy, row)| {
+        let (cw, ch) = (self.cw, self.ch);
+        y.par_chunks_mut(cw).enumerate().for_each(|(cy, row)| {
             for (cx, out) in row.iter_mut().enumerate() {
-                let k = &self.kernels[self.tile_of(cx, cy)];
-                let r = k.radius as i64;
-                let side = 2 * r + 1;
-                let mut acc = 0.0f32;
-                for ky in -r..=r {
-                    let sy = cy as i64 - ky;
-                    if sy < 0 || sy >= ch {
-                        continue;
+                let t = self.tile_of(cx, cy);
+                let r = self.kernels[t].radius;
+                if cx >= r && cx + r < cw && cy >= r && cy + r < ch {
+                    // Interior: each kernel row a dot product with the source row (kernel
+                    // flipped along x: tap j reads z at cx - r + j).
+                    let k = &self.flipped[t];
+                    let side = 2 * r + 1;
+                    let mut acc = 0.0f32;
+                    for (i, krow) in k.weights.chunks(side).enumerate() {
+                        // Kernel row i is ky = i - r; it reads source row cy - ky.
+                        let sy = cy + r - i;
+                        let start = sy * cw + cx - r;
+                        acc += dot(krow, &z[start..start + side]);
                     }
-                    let base = (sy * cw) as usize;
-                    let wrow = ((ky + r) * side) as usize;
-                    for kx in -r..=r {
-                        let sx = cx as i64 - kx;
-                        if sx < 0 || sx >= cw {
-                            continue;
-                        }
-                        acc += k.weights[wrow + (kx + r) as usize] * z[base + sx as usize];
-                    }
+                    *out = acc;
+                } else {
+                    *out = self.convolve_at(z, cx, cy);
                 }
-                *out = acc;
             }
         });
+    }
+
+    /// [`Self::convolve`] at one cell, with the grid's bounds checked.
+    fn convolve_at(&self, z: &[f32], cx: usize, cy: usize) -> f32 {
+        let k = &self.kernels[self.tile_of(cx, cy)];
+        let r = k.radius as i64;
+        let side = 2 * r + 1;
+        let mut acc = 0.0f32;
+        for ky in -r..=r {
+            let sy = cy as i64 - ky;
+            if sy < 0 || sy >= self.ch as i64 {
+                continue;
+            }
+            for kx in -r..=r {
+                let sx = cx as i64 - kx;
+                if sx < 0 || sx >= self.cw as i64 {
+                    continue;
+                }
+                acc += k.weights[((ky + r) * side + kx + r) as usize] * z[sy as usize * self.cw + sx as usize];
+            }
+        }
+        acc
     }
 
     /// The adjoint of [`Self::convolve`]: `g_c = sum_k K_tile(c + k)[k] r_(c + k)`.
     fn correlate(&self, r: &[f32], g: &mut [f32]) {
-        let cw = self.cw as i64;
-        let ch = self.ch as i64;
-        let tile = self.tile as i64;
-        g.par_chunks_mut(self.cw).enumerate().for_each(|(cy, row)| {
+        let (cw, ch) = (self.cw, self.ch);
+        let tile = self.tile;
+        let reach = self.max_radius();
+        g.par_chunks_mut(cw).enumerate().for_each(|(cy, row)| {
             for (cx, out) in row.iter_mut().enumerate() {
                 let own = self.tile_of(cx, cy);
-                let rad = self.kernels[own].radius as i64;
-                // Whether every cell this one reaches lies in its own tile.
-                let (tx0, ty0) = ((cx as i64 / tile) * tile, (cy as i64 / tile) * tile);
-                let inside = cx as i64 - rad >= tx0
-                    && cx as i64 + rad < tx0 + tile
-                    && cy as i64 - rad >= ty0
-                    && cy as i64 + rad < ty0 + tile;
-                let reach = if inside { rad } else { self.max_radius() as i64 };
-                let mut acc = 0.0f32;
-                for ky in -reach..=reach {
-                    let sy = cy as i64 + ky;
-                    if sy < 0 || sy >= ch {
-                        continue;
+                let rad = self.kernels[own].radius;
+                // Every cell that can reach it (within the largest kernel's radius) in its own
+                // tile and on the grid: one kernel, its own.
+                let (tx0, ty0) = ((cx / tile) * tile, (cy / tile) * tile);
+                let inside = cx >= tx0 + reach
+                    && cx + reach < (tx0 + tile).min(cw)
+                    && cy >= ty0 + reach
+                    && cy + reach < (ty0 + tile).min(ch);
+                if inside {
+                    let k = &self.kernels[own];
+                    let side = 2 * rad + 1;
+                    let mut acc = 0.0f32;
+                    for (i, krow) in k.weights.chunks(side).enumerate() {
+                        // Kernel row i is ky = i - rad; it reads row cy + ky.
+                        let start = (cy + i - rad) * cw + cx - rad;
+                        acc += dot(krow, &r[start..start + side]);
                     }
-                    for kx in -reach..=reach {
-                        let sx = cx as i64 + kx;
-                        if sx < 0 || sx >= cw {
-                            continue;
-                        }
-                        let k = if inside { &self.kernels[own] } else { &self.kernels[self.tile_of(sx as usize, sy as usize)] };
-                        let r2 = k.radius as i64;
-                        if kx.abs() > r2 || ky.abs() > r2 {
-                            continue;
-                        }
-                        let side = 2 * r2 + 1;
-                        acc += k.weights[((ky + r2) * side + kx + r2) as usize] * r[(sy * cw + sx) as usize];
-                    }
+                    *out = acc;
+                } else {
+                    *out = self.correlate_at(r, cx, cy, reach as i64);
                 }
-                *out = acc;
             }
         });
     }
 
-    fn max_radius(&self) -> usize {
+    /// [`Self::correlate`] at one cell near a tile's edge: each tap with its own cell's kernel.
+    fn correlate_at(&self, r: &[f32], cx: usize, cy: usize, reach: i64) -> f32 {
+        let mut acc = 0.0f32;
+        for ky in -reach..=reach {
+            let sy = cy as i64 + ky;
+            if sy < 0 || sy >= self.ch as i64 {
+                continue;
+            }
+            for kx in -reach..=reach {
+                let sx = cx as i64 + kx;
+                if sx < 0 || sx >= self.cw as i64 {
+                    continue;
+                }
+                let k = &self.kernels[self.cell_tile[sy as usize * self.cw + sx as usize] as usize];
+                let r2 = k.radius as i64;
+                if kx.abs() > r2 || ky.abs() > r2 {
+                    continue;
+                }
+                let side = 2 * r2 + 1;
+                acc += k.weights[((ky + r2) * side + kx + r2) as usize] * r[sy as usize * self.cw + sx as usize];
+            }
+        }
+        acc
+    }
+
+    /// The largest blur kernel's half-width (cells).
+    pub fn max_radius(&self) -> usize {
         self.kernels.iter().map(|k| k.radius).max().unwrap_or(0)
     }
+}
+
+/// `sum a_i b_i` over the shorter of the two.
+#[inline]
+fn dot(a: &[f32], b: &[f32]) -> f32 {
+    a.iter().zip(b).map(|(x, y)| x * y).sum()
 }
 
 /// Buffers [`Transport::apply`] and [`Transport::adjoint`] reuse between calls.
@@ -665,7 +762,9 @@ pub(crate) fn kernel_in_cells(psf: &Psf, jx: DVec2, jy: DVec2) -> Kernel {
         let (x, y) = (k.x + radius as f64, k.y + radius as f64);
         let (x0, y0) = (x.floor(), y.floor());
         let (fx, fy) = (x - x0, y - y0);
-        for (dx, dy, wt) in [(0, 0, (1.0 - fx) * (1.0 - fy)), (1, 0, fx * (1.0 - fy)), (0, 1, (1.0 - fx) * fy), (1, 1, fx * fy)] {
+        for (dx, dy, wt) in
+            [(0, 0, (1.0 - fx) * (1.0 - fy)), (1, 0, fx * (1.0 - fy)), (0, 1, (1.0 - fx) * fy), (1, 1, fx * fy)]
+        {
             let (xi, yi) = (x0 as i64 + dx, y0 as i64 + dy);
             if xi >= 0 && yi >= 0 && (xi as usize) < ks && (yi as usize) < ks {
                 weights[yi as usize * ks + xi as usize] += w * wt;
@@ -676,7 +775,29 @@ pub(crate) fn kernel_in_cells(psf: &Psf, jx: DVec2, jy: DVec2) -> Kernel {
     if total <= 0.0 {
         return Kernel::identity();
     }
-    Kernel { radius, weights: weights.iter().map(|w| (w / total) as f32).collect() }
+    // Trim the tails: the smallest square holding 99 % of the weight (the layer offsets'
+    // spread has long, faint tails from the plate's far holes; each cell of radius costs
+    // (2 r + 1)^2 taps a cell and frame).
+    let mut keep = radius;
+    for r in 0..=radius {
+        let inner: f64 = (radius - r..=radius + r)
+            .flat_map(|y| (radius - r..=radius + r).map(move |x| (x, y)))
+            .map(|(x, y)| weights[y * ks + x])
+            .sum();
+        if inner >= 0.99 * total {
+            keep = r;
+            break;
+        }
+    }
+    let side = 2 * keep + 1;
+    let mut trimmed = vec![0f64; side * side];
+    for y in 0..side {
+        for x in 0..side {
+            trimmed[y * side + x] = weights[(y + radius - keep) * ks + x + radius - keep];
+        }
+    }
+    let kept: f64 = trimmed.iter().sum();
+    Kernel { radius: keep, weights: trimmed.iter().map(|w| (w / kept) as f32).collect() }
 }
 
 /// A hash grid over the lit cells' target points.
@@ -725,37 +846,57 @@ impl<'a> PointIndex<'a> {
 }
 
 /// The fraction of the converging light that still reaches each target point in `points` past
-/// `occluder`: over the open holes (every `hole_step`-th), each weighted by its converging flux
-/// from the point's mirror on the proxy (Eq. 2's both-deflected fraction, the incidence cosine,
-/// `1 / d^2`), the share whose ray from the hole to the point the occluder does not cut. 1 where
-/// nothing is in the way; 0 where the point sees no open hole.
+/// `occluder`: over the open holes at the points of a `spacing_mm` grid on the plate, each
+/// weighted by its converging flux from the point's mirror on the proxy (Eq. 2's
+/// both-deflected fraction, the incidence cosine, `1 / d^2`), the share whose ray from the
+/// hole to the point the occluder does not cut. 1 where nothing is in the way; 0 where the
+/// point sees no open hole. The visibility varies over the shadow's penumbra, tens of mm, so a
+/// grid of 10 mm (about 2,400 holes on the paper's plate) is enough.
 pub fn plate_visibility(
     scene: &Scene,
     points: &[DVec3],
     open: Option<&[bool]>,
     occluder: &Occluder,
-    hole_step: usize,
+    spacing_mm: f64,
 ) -> Vec<f32> {
     let holes = scene.holes();
-    let ids: Vec<usize> =
-        (0..holes.len()).step_by(hole_step.max(1)).filter(|&i| open.is_none_or(|o| o.get(i).copied().unwrap_or(false))).collect();
+    let plate = scene.plate();
+    let spacing = if spacing_mm.is_finite() && spacing_mm > 0.0 { spacing_mm } else { 10.0 };
+    let (nx, ny) = ((plate.size_mm[0] / spacing).ceil() as usize, (plate.size_mm[1] / spacing).ceil() as usize);
+    let mut samples: Vec<(DVec3, Option<optics::GnomonicBox>)> = Vec::new();
+    for j in 0..ny {
+        for i in 0..nx {
+            let p = DVec2::new(
+                -plate.size_mm[0] / 2.0 + (i as f64 + 0.5) * spacing,
+                -plate.size_mm[1] / 2.0 + (j as f64 + 0.5) * spacing,
+            );
+            if let Some(id) = holes.id_at(p)
+                && open.is_none_or(|o| o.get(id).copied().unwrap_or(false))
+            {
+                let h = holes.position(id);
+                samples.push((DVec3::new(h.x, h.y, 0.0), occluder.gnomonic_box(h)));
+            }
+        }
+    }
     let optics = scene.optics();
     points
         .par_iter()
         .map(|x| {
             let p = DVec3::new(x.x, x.y, -x.z);
             let (mut all, mut seen) = (0.0f64, 0.0f64);
-            for &id in &ids {
-                let h = holes.position(id);
-                let h3 = DVec3::new(h.x, h.y, 0.0);
-                let d = h3 - p;
+            for (h3, gbox) in &samples {
+                let d = *h3 - p;
                 let u = d.normalize();
                 let w = optics.paths(u).both * (-u.z) / d.length_squared();
                 if !(w > 0.0) {
                     continue;
                 }
                 all += w;
-                if !occluder.blocks(h3, *x - h3) {
+                // The occluder's directions from this hole bound where it can cut (gnomonic
+                // coordinates of the ray toward the point); most rays pass far from it.
+                let g = DVec2::new(x.x - h3.x, x.y - h3.y) / -x.z;
+                let maybe = gbox.as_ref().is_none_or(|b| b.may_hit(g));
+                if !(maybe && occluder.blocks(*h3, *x - *h3)) {
                     seen += w;
                 }
             }

@@ -57,6 +57,30 @@ pub struct Table1Report {
     pub seconds: f64,
 }
 
+/// The hand's soft shadow compensated: each target point's light raised by the plate's
+/// visibility past the hand (`compensation::plate_visibility`), within the headroom of one
+/// global gain.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct CompensatedShadow {
+    /// Light kept in the shadow region from the visibility alone (open loop): with the hand
+    /// and compensation over without the hand at the same gain (universal mask).
+    #[serde(deserialize_with = "nan_if_null")]
+    pub open_loop_retention: f64,
+    /// The same after one closed-loop step (a camera seeing the target reports each point's
+    /// shortfall).
+    #[serde(deserialize_with = "nan_if_null")]
+    pub retention: f64,
+    /// Mean change of the light outside the region, lit by normal projection (0.01: 1 % brighter).
+    #[serde(deserialize_with = "nan_if_null")]
+    pub rest_change: f64,
+    /// The global gain: the level every point is turned down to so the shadow can be raised.
+    pub gain: f64,
+    /// Fraction of the lit elements that asked for more than white.
+    pub clipped_fraction: f64,
+    /// The visibility's mean over the shadow region (the light the plate still sends there).
+    pub region_visibility: f64,
+}
+
 /// Light kept in the hand's shadow, per condition.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Retention {
@@ -93,6 +117,9 @@ pub struct HandReport {
     pub shadow_region_mm2: f64,
     /// Light kept in that region.
     pub shadow_retention: Retention,
+    /// The soft shadow compensated (universal mask), where it was run.
+    #[serde(default)]
+    pub compensated: Option<CompensatedShadow>,
     /// The hand.
     pub capsules: Vec<CapsuleReport>,
     /// The flux settings.
@@ -538,4 +565,61 @@ pub struct MaskReport {
     pub print: MaskPrintReport,
     /// The rig and the run.
     pub meta: MaskMeta,
+}
+
+/// How close a predicted target image is to the content (see `CompensateReport`).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Quality {
+    /// PSNR (dB, linear values, data range 1).
+    #[serde(deserialize_with = "nan_if_null")]
+    pub psnr_db: f64,
+    /// Mean SSIM.
+    #[serde(deserialize_with = "nan_if_null")]
+    pub ssim: f64,
+}
+
+/// One content image compensated (`shadowless compensate`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct CompensatedImage {
+    /// The content's name.
+    pub content: String,
+    /// The renderer's photometric image alone (falloff and throughput divided out).
+    pub uncompensated: Quality,
+    /// The spatially varying Wiener deconvolution baseline.
+    pub wiener: Quality,
+    /// The model-based compensation.
+    pub compensated: Quality,
+    /// Fraction of lit projector pixels the compensation clips.
+    pub clipped_fraction: f64,
+    /// The model's relative residual, photometric image and compensated.
+    pub model_residual: [f64; 2],
+    /// Median time of one warm-started frame (ms).
+    pub ms_per_frame: f64,
+    /// Frames solved before the one measured (warm starts), and iterations per frame.
+    pub frames: usize,
+    /// FISTA iterations per frame.
+    pub iterations: usize,
+}
+
+/// `shadowless compensate`: the projector image that makes the target show the content, against
+/// the photometric image and a Wiener baseline, judged by the forward simulation.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct CompensateReport {
+    /// The rig's name.
+    pub rig: String,
+    /// How the images are judged, in words.
+    pub protocol: String,
+    /// The global gain: the target level content white asks for, as a fraction of the median
+    /// lit cell's response to white.
+    pub gain: f64,
+    /// The transport's grid: cells across and down, and lit cells.
+    pub cells: [usize; 3],
+    /// The blur kernels' rms radius over the tiles (mm): smallest, largest.
+    pub psf_rms_mm: [f64; 2],
+    /// Time to build the transport (s).
+    pub transport_seconds: f64,
+    /// Each content image.
+    pub images: Vec<CompensatedImage>,
+    /// Means over the images: PSNR (dB) and SSIM for uncompensated, Wiener and compensated.
+    pub mean: [Quality; 3],
 }

@@ -57,6 +57,12 @@ pub enum SimError {
     /// The optics failed.
     #[error(transparent)]
     Optics(#[from] optics::OpticsError),
+    /// The renderer (lookup, throughput) failed.
+    #[error(transparent)]
+    Render(#[from] render::RenderError),
+    /// The compensation failed.
+    #[error(transparent)]
+    Compensation(#[from] compensation::CompensationError),
 }
 
 /// Shorthand for results of this crate.

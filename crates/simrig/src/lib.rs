@@ -25,6 +25,7 @@ mod viewer;
 
 pub use error::{Result, SimError};
 pub use experiments::appearance::{appearance_experiment, psf_experiment};
+pub use experiments::compensate::{CompensateSettings, compensate_experiment};
 pub use experiments::figures::{
     Fig9Masks, RatioMap, fig6_experiment, fig8_experiment, fig9_experiment, hand_experiment, table1_experiment,
 };

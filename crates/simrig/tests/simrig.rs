@@ -83,6 +83,13 @@ fn table1_and_the_hand_reproduce_the_papers_findings() {
     assert!(rn.retention < 0.01, "normal projection: a hard, black shadow");
     assert!(rs.retention > 0.5, "shadowless: most of the light stays");
     assert!(rm.retention > 0.3);
+    // Compensated: the shadow's light raised within the headroom of one gain, the rest unchanged.
+    let without = sim.hand(&hand, &()).unwrap().1;
+    let (_, row) = sim.compensate_shadow(&hand, &without.mask, &region, &()).unwrap();
+    println!("compensated: {row:?}");
+    assert!(row.open_loop_retention > rm.retention + 0.1, "{row:?}");
+    assert!(row.retention > 0.9 && row.rest_change.abs() < 0.02, "{row:?}");
+    assert!(row.gain > 0.2 && row.gain < 1.0);
 }
 
 /// The paper rig's IR side with a half-resolution camera (360 x 270) and a coarse plate gather.

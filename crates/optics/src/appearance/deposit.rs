@@ -260,7 +260,14 @@ impl DepositContext<'_> {
     }
 
     /// The nodes `chunk` (entries `first..` of `nodes.active`) deposited into `sink`.
-    fn deposit_chunk(&self, nodes: &Nodes, weights: &[f64], first: usize, chunk: &[(u32, u32)], sink: &mut impl Deposit) {
+    fn deposit_chunk(
+        &self,
+        nodes: &Nodes,
+        weights: &[f64],
+        first: usize,
+        chunk: &[(u32, u32)],
+        sink: &mut impl Deposit,
+    ) {
         let mut scratch = Vec::new();
         for (n, &(i, j)) in chunk.iter().enumerate() {
             let weight = weights[first + n];

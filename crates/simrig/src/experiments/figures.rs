@@ -90,15 +90,20 @@ pub fn hand_experiment(
     }
     let region_f: Vec<f64> = region.iter().map(|r| f64::from(u8::from(*r))).collect();
     keep_luminance(sink, "hand-shadow-region.png", scene, &region_f, view, flux.element_mm)?;
+    let pb = sink.phase("compensate", "nodes");
+    let (comp, row) = sim.compensate_shadow(&hand, &without.mask, &region, &*pb)?;
+    drop(pb);
+    keep_luminance(sink, "hand-compensated.png", scene, &comp, view, flux.element_mm)?;
     sink.say(&format!(
-        "hand on rig {rig}: shadow region {:.0} mm^2; light kept in it: normal projection {:.3}, shadowless {:.3}, with the universal mask {:.3}",
-        rn.region_mm2, rn.retention, rs.retention, rm.retention
+        "hand on rig {rig}: shadow region {:.0} mm^2; light kept in it: normal projection {:.3}, shadowless {:.3}, with the universal mask {:.3}, compensated {:.3} from the plate's visibility, {:.3} after one closed-loop step (gain {:.3}, the rest {:+.1} %)",
+        rn.region_mm2, rn.retention, rs.retention, rm.retention, row.open_loop_retention, row.retention, row.gain, 100.0 * row.rest_change
     ));
     Ok(HandReport {
         rig: rig.into(),
         pose: "touching the target's centre, arm from -y".into(),
         shadow_region_mm2: rn.region_mm2,
         shadow_retention: Retention { normal: rn.retention, no_mask: rs.retention, mask: rm.retention },
+        compensated: Some(row),
         capsules: hand
             .capsules
             .iter()

@@ -6,6 +6,7 @@
 //! write as JSON.
 
 pub mod appearance;
+pub mod compensate;
 pub mod figures;
 mod images;
 pub mod ir;
@@ -203,5 +204,75 @@ impl<'a> SimRig<'a> {
             ShadowRetention::of(els, &region, &with.mask, &without.mask),
         ];
         Ok((with, without, region, r))
+    }
+
+    /// The hand's soft shadow compensated, through the universal mask: each element's light
+    /// divided by the plate's visibility past the hand (`compensation::plate_visibility`, its
+    /// own count over the holes, not the forward model's), under one global gain chosen so
+    /// that at most 1 % of the lit elements would need more than white (open loop); then one
+    /// closed-loop step that raises each element by the shortfall a camera seeing the target
+    /// reports (the simulated plate stands in for that camera, per element). Returns the luminance
+    /// with the hand and the report row, against `without` (the mask condition without the
+    /// hand at full white) over `region`.
+    pub fn compensate_shadow(
+        &self,
+        hand: &Hand,
+        without: &[f64],
+        region: &[bool],
+        progress: &dyn Progress,
+    ) -> Result<(Vec<f64>, reports::CompensatedShadow)> {
+        let els = self.scene.target_elements();
+        let centers: Vec<DVec3> = els.iter().map(|e| e.center).collect();
+        let occluder = hand.occluder();
+        let vis = compensation::plate_visibility(self.scene, &centers, Some(&self.open), &occluder, 10.0);
+        let lit = self.lit();
+        let mut seen: Vec<f32> = vis.iter().zip(&lit).filter(|(v, l)| **l && **v > 0.05).map(|(v, _)| *v).collect();
+        seen.sort_by(f32::total_cmp);
+        let gain = f64::from(seen.get(seen.len() / 100).copied().unwrap_or(1.0)).clamp(0.05, 1.0);
+        let white = self.projector.response(1.0);
+        let mut clipped = 0usize;
+        let factor: Vec<f64> = vis
+            .iter()
+            .zip(&lit)
+            .map(|(v, l)| {
+                let want = gain / f64::from(v.max(1e-3));
+                if *l && want > 1.0 {
+                    clipped += 1;
+                }
+                white * want.min(1.0)
+            })
+            .collect();
+        let open_loop = self.shadowless(&factor, true, Some(hand), progress)?;
+        let reference: Vec<f64> = without.iter().map(|v| v * gain).collect();
+        let open_retention = ShadowRetention::of(els, region, &open_loop, &reference).retention;
+        // One closed-loop step: a camera that sees the target (here the simulated plate's
+        // own prediction of it, per element) tells each element's shortfall, and its light is
+        // raised by it, within white.
+        let factor: Vec<f64> = factor
+            .iter()
+            .zip(open_loop.iter().zip(&reference))
+            .zip(&lit)
+            .map(|((f, (seen, want)), l)| if *l && *seen > 0.0 { (f * want / seen).min(white) } else { *f })
+            .collect();
+        let with = self.shadowless(&factor, true, Some(hand), progress)?;
+        let retention = ShadowRetention::of(els, region, &with, &reference).retention;
+        let rest: Vec<bool> = lit.iter().zip(region).map(|(l, r)| *l && !*r).collect();
+        let rest_change = ShadowRetention::of(els, &rest, &with, &reference).retention - 1.0;
+        let (mut vs, mut area) = (0.0, 0.0);
+        for (k, e) in els.iter().enumerate() {
+            if region[k] {
+                vs += f64::from(vis[k]) * e.area;
+                area += e.area;
+            }
+        }
+        let row = reports::CompensatedShadow {
+            open_loop_retention: open_retention,
+            retention,
+            rest_change,
+            gain,
+            clipped_fraction: clipped as f64 / lit.iter().filter(|l| **l).count().max(1) as f64,
+            region_visibility: if area > 0.0 { vs / area } else { f64::NAN },
+        };
+        Ok((with, row))
     }
 }

@@ -1,0 +1,103 @@
+//! `shadowless compensate`: the projector image that makes the target show a content despite
+//! the plate's blur and stray light (the compensation crate), judged by the simulated plate
+//! against the photometric image and a Wiener baseline (`simrig::compensate_experiment`).
+//! Writes, as one folder (staged, then renamed into place), `metrics.json`
+//! (`reports::CompensateReport`), per content `<name>-projector.png`, the predicted targets
+//! and the side-by-side `<name>-compare.png`.
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use anyhow::{Context, Result, bail};
+use optics::FluxConfig;
+use simrig::{CompensateSettings, SimRig};
+
+use crate::sink::{OutputSink, write_report};
+
+/// Arguments of `shadowless compensate`.
+#[derive(clap::Args)]
+pub struct Args {
+    /// Rig file (TOML), or the name of a built-in rig.
+    #[arg(long, default_value = "paper-plane")]
+    rig: String,
+    /// Content images (PNG or JPEG), comma-separated; each is compensated in turn.
+    #[arg(long, value_delimiter = ',', required = true)]
+    content: Vec<PathBuf>,
+    /// FISTA iterations per frame.
+    #[arg(long, default_value_t = 4)]
+    iterations: usize,
+    /// Projector pixels per cell side of the solve's grid.
+    #[arg(long, default_value_t = 8)]
+    cell_px: usize,
+    /// The stray floor's quantile (0: no lift; see `compensation::SolverConfig::floor_quantile`).
+    #[arg(long, default_value_t = 0.0)]
+    floor_quantile: f32,
+    /// Warm-started frames of each content before the one judged.
+    #[arg(long, default_value_t = 6)]
+    frames: usize,
+    /// Largest proxy surface element of the judging simulation (mm).
+    #[arg(long, default_value_t = 2.0)]
+    element_mm: f64,
+    /// Exact evaluation every this many holes (judging simulation and stray transport).
+    #[arg(long, default_value_t = 4)]
+    node_stride: usize,
+    /// Output folder.
+    #[arg(long)]
+    out: PathBuf,
+}
+
+pub fn run(args: &Args) -> Result<ExitCode> {
+    let flux = FluxConfig { element_mm: args.element_mm, node_stride: args.node_stride, ..FluxConfig::default() };
+    flux.validate().context("--element-mm / --node-stride")?;
+    if args.frames == 0 || args.frames > 1000 {
+        bail!("--frames {}: give 1..=1000 frames (6 is the default)", args.frames);
+    }
+    let settings = CompensateSettings {
+        solver: compensation::SolverConfig {
+            iterations: args.iterations,
+            floor_quantile: args.floor_quantile,
+            ..Default::default()
+        },
+        transport: compensation::TransportConfig { cell_px: args.cell_px, ..Default::default() },
+        frames: args.frames,
+        ..Default::default()
+    };
+    settings.solver.validate().context("--iterations / --floor-quantile")?;
+    settings.transport.validate().context("--cell-px")?;
+    // Every content read, and the output folder checked, before any work.
+    let mut contents = Vec::new();
+    for path in &args.content {
+        let img = mask::load_content_image_as(path, 512, mask::Encoding::Linear)
+            .with_context(|| format!("--content {}", path.display()))?;
+        let name = path.file_stem().map_or_else(|| "content".to_string(), |s| s.to_string_lossy().into_owned());
+        if contents.iter().any(|(n, _): &(String, optics::LinearImage)| *n == name) {
+            bail!("--content: two images named `{name}`; give each content once");
+        }
+        contents.push((name, img));
+    }
+    let staged = base::StagedDir::new(&args.out).context("--out")?;
+    let (rig, scene) = crate::prepare_scene(&args.rig, None, &flux)?;
+    let placed = rig.place()?;
+    let sink = OutputSink { out: staged.path().to_path_buf() };
+    let pb = crate::mask::bar_of("universal mask", "nodes");
+    let sim = SimRig::new(&scene, flux, &pb)?;
+    pb.0.finish_and_clear();
+    let report = simrig::compensate_experiment(&sim, &rig.name, &placed, &rig.plate, &contents, &settings, &sink)?;
+    write_report(&staged.path().join("metrics.json"), &report)?;
+    staged.commit()?;
+    let [u, w, c] = report.mean;
+    println!(
+        "{}: mean over {} images: PSNR {:.2} / {:.2} / {:.2} dB, SSIM {:.3} / {:.3} / {:.3} (uncompensated / Wiener / compensated); gain {:.3}; wrote {}",
+        rig.name,
+        report.images.len(),
+        u.psnr_db,
+        w.psnr_db,
+        c.psnr_db,
+        u.ssim,
+        w.ssim,
+        c.ssim,
+        report.gain,
+        args.out.display()
+    );
+    Ok(ExitCode::SUCCESS)
+}

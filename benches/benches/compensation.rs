@@ -1,0 +1,58 @@
+//! Compensation's per-frame solve on the built-in `paper-plane` rig with the default 1366 x 768
+//! projector through all holes: one warm-started frame (sampling the content, the FISTA
+//! iterations on the cell grid, the full-resolution image), and `A x` and `A^T r` alone. The
+//! transport is built once with `FluxConfig::preview` (its size and kernels do not depend on
+//! the flux settings; its build time is reported by `shadowless compensate`).
+
+#![allow(clippy::unwrap_used)]
+
+use compensation::{Compensator, Scratch, SolverConfig, Transport, TransportConfig};
+use criterion::{Criterion, criterion_group, criterion_main};
+use optics::{FluxConfig, LinearImage, PlateOptics, Scene};
+use render::{Lookup, ProjectorModel, Throughput};
+
+fn bench(c: &mut Criterion) {
+    let rig = rig::Rig::builtin("paper-plane").unwrap();
+    let placed = rig.place().unwrap();
+    let flux = FluxConfig::preview();
+    let scene = Scene::new(rig.plate, PlateOptics::paper(&rig.plate), placed.target.clone(), &flux).unwrap();
+    let throughput = Throughput::compute(&scene, &flux, None).unwrap();
+    let model = ProjectorModel::for_proxy(&placed.proxy).unwrap();
+    let lookup = Lookup::build(&model, &placed, &rig.plate, None, Some(&throughput)).unwrap();
+    let t = std::time::Instant::now();
+    let transport = Transport::build(&lookup, &scene, &flux, None, 0.002, &TransportConfig::default()).unwrap();
+    let (cw, ch) = transport.cells();
+    eprintln!(
+        "compensation/paper-plane: {cw} x {ch} cells, {} lit, kernels up to {} cells, built in {:.1} s",
+        transport.lit_cells(),
+        transport.max_radius(),
+        t.elapsed().as_secs_f64()
+    );
+    let img = image::open(fixtures::path("natural/astronaut.png")).unwrap().to_luma8();
+    let content = LinearImage::new(
+        img.width() as usize,
+        img.height() as usize,
+        img.as_raw().iter().map(|v| render::srgb_to_linear(*v) as f32).collect(),
+    )
+    .unwrap();
+    let mut g = c.benchmark_group("compensation");
+    for iterations in [4usize, 12] {
+        let mut comp = Compensator::new(&transport, SolverConfig { iterations, ..SolverConfig::default() }).unwrap();
+        comp.frame(&content).unwrap();
+        g.bench_function(format!("frame/{iterations}-iterations"), |b| b.iter(|| comp.frame(&content).unwrap()));
+    }
+    let n = cw * ch;
+    let x = vec![0.5f32; n];
+    let mut y = vec![0f32; n];
+    let mut s = Scratch::default();
+    g.bench_function("apply", |b| b.iter(|| transport.apply(&x, &mut y, &mut s)));
+    g.bench_function("adjoint", |b| b.iter(|| transport.adjoint(&x, &mut y, &mut s)));
+    g.finish();
+}
+
+criterion_group! {
+    name = benches;
+    config = Criterion::default().sample_size(10);
+    targets = bench
+}
+criterion_main!(benches);

@@ -1,0 +1,315 @@
+//! `compensate`: the projector image that makes the target show a content, built by the
+//! compensation crate from the optics, judged by the forward simulation.
+//!
+//! Protocol. The rig's default projector lights the proxy through the universal mask. For each
+//! content image, three projector images: the photometric image (the renderer's gain alone),
+//! the Wiener baseline and the model-based compensation (after `frames` warm-started frames of
+//! the same content, as a still content shows at 60 fps within 0.1 s). Each goes through the
+//! simulated plate, which the compensation never calls per frame: the projector twin lights
+//! the proxy (its image averaged over each surface element's footprint, as a surface element
+//! integrates it), `optics::target_appearance` carries the light through the plate (converging
+//! and stray), and the view along the plate normal is blurred by the plate's PSF at the
+//! target's centre (traced with 20,000 rays a direction, not the transport's kernels). The
+//! reference is the content on the same view as a perfect plate would show it. Each prediction
+//! is scaled by the least-squares gain onto the reference (so brightness is not judged, only
+//! fidelity: blur, stray light, unevenness) and compared over the lit view, 3 px in from its
+//! edge: PSNR and SSIM.
+
+use std::time::Instant;
+
+use compensation::{Compensator, LightImage, SolverConfig, Transport, TransportConfig, metrics};
+use glam::DVec3;
+use optics::{Appearance, Content, LinearImage, Psf, TargetImage, TargetView, element_radiance};
+use reports::{CompensateReport, CompensatedImage, Quality};
+
+use super::SimRig;
+use super::images::keep_target_image;
+use super::sink::{Image, Sink, keep};
+use crate::{ProjectorImage, Result};
+
+/// Settings of [`compensate_experiment`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CompensateSettings {
+    /// The transport's settings.
+    pub transport: TransportConfig,
+    /// The solver's.
+    pub solver: SolverConfig,
+    /// Warm-started frames before the one judged and timed.
+    pub frames: usize,
+    /// Side of the judged view (pixels).
+    pub view_pixels: usize,
+}
+
+impl Default for CompensateSettings {
+    fn default() -> Self {
+        CompensateSettings {
+            transport: TransportConfig::default(),
+            solver: SolverConfig::default(),
+            frames: 6,
+            view_pixels: 256,
+        }
+    }
+}
+
+/// Run the experiment on `sim` (its scene placed as `placed`), for each `(name, content)`.
+/// Images per content: `<name>-projector.png` (the compensated projector image),
+/// `<name>-target-{uncompensated,wiener,compensated}.png` and `<name>-compare.png` (content,
+/// uncompensated, Wiener, compensated side by side, as the paper's Fig. 11b).
+pub fn compensate_experiment(
+    sim: &SimRig<'_>,
+    rig: &str,
+    placed: &rig::PlacedRig,
+    plate: &geometry::Plate,
+    contents: &[(String, LinearImage)],
+    settings: &CompensateSettings,
+    sink: &dyn Sink,
+) -> Result<CompensateReport> {
+    let scene = sim.scene;
+    let flux = sim.flux;
+    let t0 = Instant::now();
+    let throughput = render::Throughput::compute(scene, &flux, Some(&sim.open))?;
+    let model = sim.projector.model();
+    let lookup = render::Lookup::build(&model, placed, plate, None, Some(&throughput))?;
+    let transport =
+        Transport::build(&lookup, scene, &flux, Some(&sim.open), sim.projector.black_level, &settings.transport)?;
+    let transport_seconds = t0.elapsed().as_secs_f64();
+    let (cw, ch) = transport.cells();
+    sink.say(&format!(
+        "compensate on rig {rig}: transport of {cw} x {ch} cells ({} lit) in {transport_seconds:.1} s; blur {:.2} to {:.2} mm rms",
+        transport.lit_cells(),
+        transport.psf_rms_mm().0,
+        transport.psf_rms_mm().1
+    ));
+    // The judge: the PSF at the target's centre, the view, the lit region.
+    let view = TargetView::of(scene.target(), settings.view_pixels);
+    let centre = scene.target().aabb().map_or(DVec3::ZERO, |b| b.center());
+    let residual = Psf::residual_from_tracer(&scene.optics(), &judge_directions(), 20_000, 0.05, 7);
+    let psf = Psf::at_point(scene, centre, Some(&sim.open), &residual, 23);
+    let footprint = footprint_px(&transport, flux.element_mm);
+    let gamma = sim.projector.gamma as f32;
+    let black = sim.projector.black_level as f32;
+    let predict = |light: &LightImage| -> Result<TargetImage> {
+        let values = box_filter(&light.values(black, gamma), light.width, light.height, footprint);
+        let image = ProjectorImage { width: light.width, height: light.height, values };
+        let app = crate::predict_appearance(scene, &sim.projector, &image, &flux, Some(&sim.open))?;
+        let total: Vec<f32> = app.total().map(|v| v as f32).collect();
+        Ok(Appearance::render(scene, &total, &view, flux.element_mm, Some(&psf)))
+    };
+    let mut comp = Compensator::new(&transport, settings.solver)?;
+    let white = LinearImage::new(1, 1, vec![1.0])?;
+    let lit_view = predict(&comp.photometric_image(&white)?)?;
+    let mask = judged_region(&lit_view);
+    let mut images = Vec::new();
+    for (name, content) in contents {
+        let l = element_radiance(scene.target(), scene.target_elements(), Content::Image(content));
+        let reference = Appearance::render(scene, &l, &view, flux.element_mm, None);
+        let unc = comp.photometric_image(content)?;
+        let wie = comp.wiener(content)?;
+        comp.reset();
+        let mut times = Vec::new();
+        let mut last = None;
+        for _ in 0..settings.frames.max(1) {
+            let t = Instant::now();
+            let out = comp.frame(content)?;
+            times.push(t.elapsed().as_secs_f64() * 1e3);
+            last = Some(out);
+        }
+        let Some((light, stats)) = last else { continue };
+        // The first frame starts cold: time the warm ones.
+        let mut warm: Vec<f64> = times.iter().skip(1).copied().collect();
+        if warm.is_empty() {
+            warm = times.clone();
+        }
+        warm.sort_by(f64::total_cmp);
+        let ms = warm[warm.len() / 2];
+        let mut judged = Vec::new();
+        for (label, img) in [("uncompensated", &unc), ("wiener", &wie), ("compensated", &light)] {
+            let seen = predict(img)?;
+            let q = quality(&seen, &reference, &mask);
+            keep_target_image(sink, &format!("{name}-target-{label}.png"), &seen, q.1)?;
+            judged.push((q.0, seen, q.1));
+        }
+        keep_projector(sink, &format!("{name}-projector.png"), &light, black, gamma)?;
+        keep_compare(sink, &format!("{name}-compare.png"), &reference, &judged)?;
+        let row = CompensatedImage {
+            content: name.clone(),
+            uncompensated: judged[0].0,
+            wiener: judged[1].0,
+            compensated: judged[2].0,
+            clipped_fraction: stats.clipped_fraction,
+            model_residual: [stats.photometric_residual, stats.relative_residual],
+            ms_per_frame: ms,
+            frames: settings.frames.max(1),
+            iterations: stats.iterations,
+        };
+        sink.say(&format!(
+            "  {name}: PSNR {:.2} / {:.2} / {:.2} dB, SSIM {:.3} / {:.3} / {:.3} (uncompensated / Wiener / compensated); clipped {:.2} % ({:.0} % of it at white); floor {:.3}; {:.1} ms a frame",
+            row.uncompensated.psnr_db,
+            row.wiener.psnr_db,
+            row.compensated.psnr_db,
+            row.uncompensated.ssim,
+            row.wiener.ssim,
+            row.compensated.ssim,
+            100.0 * row.clipped_fraction,
+            100.0 * stats.clipped_white,
+            stats.floor,
+            ms
+        ));
+        images.push(row);
+    }
+    let n = images.len().max(1) as f64;
+    let mean = |f: &dyn Fn(&CompensatedImage) -> Quality| Quality {
+        psnr_db: images.iter().map(|i| f(i).psnr_db).sum::<f64>() / n,
+        ssim: images.iter().map(|i| f(i).ssim).sum::<f64>() / n,
+    };
+    let mean = [mean(&|i| i.uncompensated), mean(&|i| i.wiener), mean(&|i| i.compensated)];
+    Ok(CompensateReport {
+        rig: rig.into(),
+        protocol: "forward simulation (projector twin averaged over each element, optics::target_appearance with stray light, the plate's PSF at the target's centre) through the universal mask; each prediction scaled by its least-squares gain onto the content as a perfect plate shows it; PSNR and SSIM over the lit view, 3 px in from its edge".into(),
+        gain: f64::from(comp.gain()),
+        cells: [cw, ch, transport.lit_cells()],
+        psf_rms_mm: [transport.psf_rms_mm().0, transport.psf_rms_mm().1],
+        transport_seconds,
+        images,
+        mean,
+    })
+}
+
+/// Directions for the judge's tracer residual (as the `psf` experiment's).
+fn judge_directions() -> Vec<DVec3> {
+    [(10.0f64, 20.0f64), (20.0, 80.0), (30.0, 160.0), (25.0, 250.0), (15.0, 320.0)]
+        .iter()
+        .map(|&(t, a)| {
+            let (t, a) = (t.to_radians(), a.to_radians());
+            DVec3::new(t.sin() * a.cos(), t.sin() * a.sin(), -t.cos())
+        })
+        .collect()
+}
+
+/// Half the side, in projector pixels, of a surface element's footprint on the proxy.
+fn footprint_px(t: &Transport, element_mm: f64) -> usize {
+    let (cw, ch) = t.cells();
+    let (targets, lit) = (t.cell_targets(), t.cell_lit());
+    let mut steps = Vec::new();
+    for cy in 0..ch {
+        for cx in 0..cw.saturating_sub(1) {
+            let c = cy * cw + cx;
+            if lit[c] && lit[c + 1] {
+                steps.push((targets[c + 1] - targets[c]).length());
+            }
+        }
+    }
+    steps.sort_by(f64::total_cmp);
+    let cell_mm = steps.get(steps.len() / 2).copied().unwrap_or(element_mm);
+    let px_mm = cell_mm / t.size().0.div_ceil(cw).max(1) as f64;
+    ((element_mm / px_mm.max(1e-9)) / 2.0).round().clamp(0.0, 64.0) as usize
+}
+
+/// A box filter of half-side `r` (separable, clamped at the border).
+fn box_filter(v: &[f32], w: usize, h: usize, r: usize) -> Vec<f32> {
+    if r == 0 {
+        return v.to_vec();
+    }
+    let pass = |src: &[f32], horizontal: bool| -> Vec<f32> {
+        let mut out = vec![0f32; src.len()];
+        let (n, m) = if horizontal { (h, w) } else { (w, h) };
+        for line in 0..n {
+            let at = |i: usize| if horizontal { line * w + i } else { i * w + line };
+            let mut prefix = vec![0f64; m + 1];
+            for i in 0..m {
+                prefix[i + 1] = prefix[i] + f64::from(src[at(i)]);
+            }
+            for i in 0..m {
+                let (a, b) = (i.saturating_sub(r), (i + r + 1).min(m));
+                out[at(i)] = ((prefix[b] - prefix[a]) / (b - a) as f64) as f32;
+            }
+        }
+        out
+    };
+    pass(&pass(v, true), false)
+}
+
+/// The view's pixels the projector's white lights (above a third of their median), 3 px in.
+fn judged_region(white: &TargetImage) -> Vec<bool> {
+    let mut lit: Vec<f32> = white.pixels.iter().zip(&white.covered).filter(|(_, c)| **c).map(|(p, _)| *p).collect();
+    lit.sort_by(f32::total_cmp);
+    let median = lit.get(lit.len() / 2).copied().unwrap_or(0.0);
+    let on: Vec<bool> = white.pixels.iter().zip(&white.covered).map(|(p, c)| *c && *p > median / 3.0).collect();
+    let (w, h) = (white.view.width, white.view.height);
+    let mut out = on.clone();
+    for y in 0..h {
+        for x in 0..w {
+            let mut keep = on[y * w + x];
+            for dy in -3i64..=3 {
+                for dx in -3i64..=3 {
+                    let (xx, yy) = (x as i64 + dx, y as i64 + dy);
+                    if xx < 0 || yy < 0 || xx >= w as i64 || yy >= h as i64 || !on[yy as usize * w + xx as usize] {
+                        keep = false;
+                    }
+                }
+            }
+            out[y * w + x] = keep;
+        }
+    }
+    out
+}
+
+/// PSNR and SSIM of `seen`, scaled by its least-squares gain onto `reference`, over `mask`;
+/// and the gain.
+fn quality(seen: &TargetImage, reference: &TargetImage, mask: &[bool]) -> (Quality, f64) {
+    let (mut sy, mut yy) = (0.0f64, 0.0f64);
+    for ((a, b), m) in seen.pixels.iter().zip(&reference.pixels).zip(mask) {
+        if *m {
+            sy += f64::from(*a) * f64::from(*b);
+            yy += f64::from(*a) * f64::from(*a);
+        }
+    }
+    let s = if yy > 0.0 { sy / yy } else { 0.0 };
+    let scaled: Vec<f32> = seen.pixels.iter().map(|v| (f64::from(*v) * s) as f32).collect();
+    let (w, h) = (seen.view.width, seen.view.height);
+    (
+        Quality {
+            psnr_db: metrics::psnr(&scaled, &reference.pixels, mask),
+            ssim: metrics::ssim(&scaled, &reference.pixels, mask, w, h),
+        },
+        s,
+    )
+}
+
+/// The projector image as 8-bit gray.
+fn keep_projector(sink: &dyn Sink, name: &str, light: &LightImage, black: f32, gamma: f32) -> Result<()> {
+    let v: Vec<u8> = light.values(black, gamma).iter().map(|v| (v * 255.0).round() as u8).collect();
+    let rgb: Vec<u8> = v.iter().flat_map(|g| [*g, *g, *g]).collect();
+    keep(sink, name, Image::Rgb { width: light.width, height: light.height, pixels: &rgb })
+}
+
+/// Content, uncompensated, Wiener, compensated side by side (each scaled by its own gain).
+fn keep_compare(
+    sink: &dyn Sink,
+    name: &str,
+    reference: &TargetImage,
+    judged: &[(Quality, TargetImage, f64)],
+) -> Result<()> {
+    let (w, h) = (reference.view.width, reference.view.height);
+    let panels: Vec<(&TargetImage, f64)> =
+        std::iter::once((reference, 1.0)).chain(judged.iter().map(|(_, img, s)| (img, *s))).collect();
+    let gap = 4;
+    let total_w = panels.len() * w + (panels.len() - 1) * gap;
+    let mut rgb = vec![255u8; total_w * h * 3];
+    for (i, (img, s)) in panels.iter().enumerate() {
+        for y in 0..h {
+            for x in 0..w {
+                let k = y * w + x;
+                let px = if img.covered[k] {
+                    let g = super::images::srgb8(f64::from(img.pixels[k]) * s);
+                    [g, g, g]
+                } else {
+                    [10, 20, 40]
+                };
+                let o = (y * total_w + i * (w + gap) + x) * 3;
+                rgb[o..o + 3].copy_from_slice(&px);
+            }
+        }
+    }
+    keep(sink, name, Image::Rgb { width: total_w, height: h, pixels: &rgb })
+}
