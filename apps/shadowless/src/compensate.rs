@@ -20,6 +20,11 @@ pub struct Args {
     /// Rig file (TOML), or the name of a built-in rig.
     #[arg(long, default_value = "paper-plane")]
     rig: String,
+    /// The rig's `calibration.yaml` (from `shadowless calibrate`): compensate for the calibrated
+    /// projector (its pinhole: the simulated projector has no distortion) instead of the rig's
+    /// default projector.
+    #[arg(long)]
+    calibration: Option<PathBuf>,
     /// Content images (PNG or JPEG), comma-separated; each is compensated in turn.
     #[arg(long, value_delimiter = ',', required = true)]
     content: Vec<PathBuf>,
@@ -78,10 +83,35 @@ pub fn run(args: &Args) -> Result<ExitCode> {
     let staged = base::StagedDir::new(&args.out).context("--out")?;
     let (rig, scene) = crate::prepare_scene(&args.rig, None, &flux)?;
     let placed = rig.place()?;
+    // A calibration must be of this rig and hold the projector's pose, checked before work.
+    let calibrated = match &args.calibration {
+        Some(path) => {
+            let cal = calibration::Calibration::load(path)?;
+            if let Some(name) = &cal.rig
+                && *name != rig.name
+            {
+                return Err(calibration::CalibrationError::Mismatch {
+                    path: path.clone(),
+                    reason: format!("it was made for rig `{name}`, not `{}`", rig.name),
+                    fix: "calibrate this rig (`shadowless calibrate --rig ...`) or pass its own calibration.yaml"
+                        .into(),
+                }
+                .into());
+            }
+            let lens = cal.projector_lens().with_context(|| {
+                format!("{}: the projector has no pose in the plate frame (the proxy was not aligned); rerun `shadowless calibrate`", path.display())
+            })?;
+            Some(lens.pinhole)
+        }
+        None => None,
+    };
     let sink = OutputSink { out: staged.path().to_path_buf() };
     let pb = crate::mask::bar_of("universal mask", "nodes");
-    let sim = SimRig::new(&scene, flux, &pb)?;
+    let mut sim = SimRig::new(&scene, flux, &pb)?;
     pb.0.finish_and_clear();
+    if let Some(pinhole) = calibrated {
+        sim.projector = simrig::Projector { pinhole, ..sim.projector };
+    }
     let report = simrig::compensate_experiment(&sim, &rig.name, &placed, &rig.plate, &contents, &settings, &sink)?;
     write_report(&staged.path().join("metrics.json"), &report)?;
     staged.commit()?;

@@ -529,3 +529,50 @@ fn calibrate_refuses_impossible_settings_before_capturing() {
     }
     assert_eq!(std::fs::read_dir(out.path()).unwrap().count(), 0, "nothing written");
 }
+
+#[test]
+fn compensate_writes_the_projector_image_and_its_metrics_and_refuses_misfits_before_work() {
+    let dir = tempfile::tempdir().unwrap();
+    let cal_path = dir.path().join("calibration.yaml");
+    design_calibration("paper-plane").save(&cal_path).unwrap();
+    let content = fixtures::path("natural/chelsea.png");
+    let compensate = |extra: &[&str], content: &std::path::Path, out: &std::path::Path| {
+        shadowless()
+            .args(["compensate", "--element-mm", "4", "--node-stride", "8", "--frames", "2"])
+            .args(extra)
+            .arg("--content")
+            .arg(content)
+            .arg("--out")
+            .arg(out)
+            .output()
+            .unwrap()
+    };
+    let out = dir.path().join("comp");
+    let cal = cal_path.to_str().unwrap();
+    let o = compensate(&["--rig", "paper-plane", "--calibration", cal], &content, &out);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let report: reports::CompensateReport =
+        serde_json::from_slice(&std::fs::read(out.join("metrics.json")).unwrap()).unwrap();
+    assert_eq!(report.images.len(), 1);
+    let row = &report.images[0];
+    assert!(row.compensated.psnr_db > row.uncompensated.psnr_db, "{row:?}");
+    assert!(report.gain > 0.0 && row.ms_per_frame > 0.0);
+    for f in ["chelsea-projector.png", "chelsea-compare.png", "chelsea-target-compensated.png"] {
+        assert!(out.join(f).is_file(), "{f}");
+    }
+    let img = image::open(out.join("chelsea-projector.png")).unwrap().to_rgb8();
+    assert_eq!((img.width(), img.height()), (1366, 768));
+
+    // Misfits are refused with the reason, and nothing is written.
+    let fresh = dir.path().join("fresh");
+    let o = compensate(&["--rig", "paper-bunny", "--calibration", cal], &content, &fresh);
+    let e = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success() && e.contains("made for rig `paper-plane`, not `paper-bunny`"), "{e}");
+    let o = compensate(&["--rig", "paper-plane"], &dir.path().join("nope.png"), &fresh);
+    let e = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success() && e.contains("nope.png"), "{e}");
+    let o = compensate(&["--rig", "paper-plane", "--iterations", "0"], &content, &fresh);
+    let e = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success() && e.contains("iterations"), "{e}");
+    assert!(!fresh.exists(), "a refused run writes nothing");
+}

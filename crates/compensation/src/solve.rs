@@ -134,6 +134,19 @@ impl<'a> Compensator<'a> {
     pub fn new(transport: &'a Transport, config: SolverConfig) -> Result<Compensator<'a>> {
         config.validate()?;
         let t = transport;
+        if let Some(v) = &t.visible {
+            let seen = t.lit_list.iter().filter(|&&c| v[c as usize] > 0.05).count();
+            if seen * 50 < t.lit_list.len() {
+                return Err(CompensationError::Unsuitable {
+                    what: format!(
+                        "the occluder hides the plate from {} of {} lit cells",
+                        t.lit_list.len() - seen,
+                        t.lit_list.len()
+                    ),
+                    fix: "nothing can light the target there; show the image without the occluder's compensation (`Transport::set_visibility(None)`)".into(),
+                });
+            }
+        }
         let ones: Vec<f32> = t.lit.iter().map(|l| if *l { 1.0 } else { t.black }).collect();
         let mut y = vec![0f32; ones.len()];
         let mut s = Scratch::default();
@@ -312,11 +325,7 @@ impl<'a> Compensator<'a> {
         let mut tmp = vec![0f32; nc];
         let normal = |v: &[f32], out: &mut [f32], tmp: &mut [f32], s: &mut Scratch| {
             blur_only.apply(v, tmp, s);
-            for c in 0..nc {
-                if !t.lit[c] {
-                    tmp[c] = 0.0;
-                }
-            }
+            tmp.iter_mut().zip(&t.lit).filter(|(_, l)| !**l).for_each(|(v, _)| *v = 0.0);
             blur_only.adjoint(tmp, out, s);
             for c in 0..nc {
                 out[c] += nsr * v[c];

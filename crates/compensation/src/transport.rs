@@ -396,6 +396,7 @@ impl Transport {
 
     /// The coarse stray matrix: one grouped walk of the forward model with every lit cell's
     /// proxy light (white), read at each block's lit cells.
+    #[allow(clippy::too_many_arguments)]
     fn stray_matrix(
         &self,
         scene: &Scene,
@@ -543,8 +544,8 @@ impl Transport {
             };
         }
         self.correlate(&s.z, g);
-        for c in 0..nc {
-            g[c] = if self.lit[c] { g[c] * self.d[c] } else { 0.0 };
+        for (v, (l, d)) in g.iter_mut().zip(self.lit.iter().zip(&self.d)) {
+            *v = if *l { *v * d } else { 0.0 };
         }
         let nb = self.bw * self.bh;
         s.sr.clear();
@@ -888,7 +889,7 @@ pub fn plate_visibility(
                 let d = *h3 - p;
                 let u = d.normalize();
                 let w = optics.paths(u).both * (-u.z) / d.length_squared();
-                if !(w > 0.0) {
+                if w.is_nan() || w <= 0.0 {
                     continue;
                 }
                 all += w;

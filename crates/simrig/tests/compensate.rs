@@ -110,6 +110,41 @@ fn the_transport_predicts_the_forward_simulations_light_and_its_stray_light() {
     assert!(t2.set_visibility(Some(vec![1.0; 3])).is_err());
     assert!(t2.set_visibility(Some(vec![f32::NAN; n])).is_err());
     assert!(Transport::build(&lookup, &scene, &flux, Some(&sim.open), 1.0, &config).is_err());
+    // A hand's soft shadow: the cells it darkens get more light, the model's target is met.
+    let hand = sim.hand_at_centre(simrig::HandPose::Touching);
+    let vis = compensation::plate_visibility(&scene, t.cell_targets(), Some(&sim.open), &hand.occluder(), 10.0);
+    let mut t3 = t.clone();
+    t3.set_visibility(Some(vis.clone())).unwrap();
+    let mut c3 = Compensator::new(&t3, SolverConfig::default()).unwrap();
+    let white = optics::LinearImage::new(1, 1, vec![1.0]).unwrap();
+    let mut last = None;
+    for _ in 0..4 {
+        last = Some(c3.frame(&white).unwrap());
+    }
+    let (light, stats) = last.unwrap();
+    assert!(stats.relative_residual < 0.5 * stats.photometric_residual, "{stats:?}");
+    let (mut shadow, mut clear) = ((0.0f64, 0usize), (0.0f64, 0usize));
+    for (p, l) in light.light.iter().enumerate() {
+        let c = (p / w / 8) * cw + (p % w) / 8;
+        if !t.cell_lit()[c] {
+            continue;
+        }
+        let acc = if vis[c] < 0.8 && vis[c] > 0.3 {
+            &mut shadow
+        } else if vis[c] > 0.99 {
+            &mut clear
+        } else {
+            continue;
+        };
+        acc.0 += f64::from(*l);
+        acc.1 += 1;
+    }
+    let (ms, mc) = (shadow.0 / shadow.1.max(1) as f64, clear.0 / clear.1.max(1) as f64);
+    println!("soft shadow: light {ms:.3} in the penumbra, {mc:.3} in the clear ({} and {} pixels)", shadow.1, clear.1);
+    assert!(shadow.1 > 100 && ms > 1.2 * mc, "{ms} against {mc}");
+    // An occluder that hides the whole plate: refused, not a projector image of NaN.
+    t2.set_visibility(Some(vec![0.0; n])).unwrap();
+    assert!(Compensator::new(&t2, SolverConfig::default()).is_err());
 }
 
 #[test]
