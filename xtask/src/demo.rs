@@ -147,6 +147,12 @@ fn hand_step(exe: &Bin, out: &Path) -> Result<()> {
         "  hand over the bunny: light kept in its shadow: normal projection {:.3}, shadowless {:.3}, with the mask {:.3}",
         r.normal, r.no_mask, r.mask
     );
+    if let Some(c) = h.compensated {
+        println!(
+            "    compensated: {:.3} (one closed-loop step; all points turned down to {:.2} of white to make room)",
+            c.retention, c.gain
+        );
+    }
 
     println!("    images: {}", hand_dir.join("hand-{normal,no_mask,mask}.png").display());
     Ok(())

@@ -34,6 +34,10 @@ pub struct Args {
     /// Projector pixels per cell side of the solve's grid.
     #[arg(long, default_value_t = 8)]
     cell_px: usize,
+    /// Which lit cell's reach sets the gain, as a quantile (0.02 for a plane; 0.1 for a curved
+    /// proxy, whose grazing cells reach almost nothing).
+    #[arg(long, default_value_t = 0.02)]
+    reach_quantile: f32,
     /// The stray floor's quantile (0: no lift; see `compensation::SolverConfig::floor_quantile`).
     #[arg(long, default_value_t = 0.0)]
     floor_quantile: f32,
@@ -61,13 +65,14 @@ pub fn run(args: &Args) -> Result<ExitCode> {
         solver: compensation::SolverConfig {
             iterations: args.iterations,
             floor_quantile: args.floor_quantile,
+            reach_quantile: args.reach_quantile,
             ..Default::default()
         },
         transport: compensation::TransportConfig { cell_px: args.cell_px, ..Default::default() },
         frames: args.frames,
         ..Default::default()
     };
-    settings.solver.validate().context("--iterations / --floor-quantile")?;
+    settings.solver.validate().context("--iterations / --floor-quantile / --reach-quantile")?;
     settings.transport.validate().context("--cell-px")?;
     // Every content read, and the output folder checked, before any work.
     let mut contents = Vec::new();

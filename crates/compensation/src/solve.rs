@@ -2,7 +2,8 @@
 //!
 //! **Desired target.** The content (linear luminance in `[0, 1]`, mapped by the lookup's content
 //! coordinates) times one global gain `g`: the level that the rig reaches everywhere, from `A`
-//! applied to full white (its 2 % quantile over the lit cells, less a headroom that leaves room
+//! applied to full white (its 2 % quantile over the lit cells by default,
+//! [`SolverConfig::reach_quantile`], less a headroom that leaves room
 //! to sharpen), so that the content is scaled into what the rig can show. The gain is chosen
 //! once per transport and reported.
 //!
@@ -11,8 +12,10 @@
 //! FISTA (an accelerated projected gradient, step `1 / (|A|^2 + 8 mu)`, restarted when the
 //! momentum points uphill), warm-started from the previous frame's solution (a cold start begins
 //! at the photometric image `g c / D`). The full-resolution image is the photometric image at
-//! every pixel plus the cells' correction (solution minus the cells' photometric image),
-//! interpolated bilinearly, clamped into the projector's range.
+//! every pixel plus the cells' correction as light on the target (`D (x - x0)` per cell: the
+//! solution minus the cells' photometric image), interpolated bilinearly and divided by each
+//! pixel's own response (a cell on a faceted proxy spans faces of different throughput),
+//! clamped into the projector's range.
 //!
 //! **Baseline** ([`Compensator::wiener`]): a spatially varying Wiener (Tikhonov) deconvolution
 //! of the desired target by the tiles' blur kernels, `(K^T K + nsr) z = K^T g c` by conjugate
@@ -36,6 +39,10 @@ pub struct SolverConfig {
     pub headroom: f32,
     /// The Wiener baseline's noise-to-signal ratio (relative to `|K|^2 = 1`).
     pub wiener_nsr: f32,
+    /// Which lit cell's reach (its light on the target for full white) sets the gain, as a
+    /// quantile: 0.02, the default, suits a plane; a curved, faceted proxy has grazing cells
+    /// that reach almost nothing, and wants more (0.1), leaving those below the content.
+    pub reach_quantile: f32,
     /// The stray floor: the desired target is lifted by the level below which this quantile of
     /// the lit cells' predicted stray light (of the photometric image) lies beyond the content,
     /// so that the darkest parts ask for light the rig can reach instead of clipping at
@@ -45,7 +52,14 @@ pub struct SolverConfig {
 
 impl Default for SolverConfig {
     fn default() -> Self {
-        SolverConfig { iterations: 4, smoothness: 0.002, headroom: 0.1, wiener_nsr: 0.01, floor_quantile: 0.0 }
+        SolverConfig {
+            iterations: 4,
+            smoothness: 0.002,
+            headroom: 0.1,
+            wiener_nsr: 0.01,
+            reach_quantile: 0.02,
+            floor_quantile: 0.0,
+        }
     }
 }
 
@@ -66,6 +80,13 @@ impl SolverConfig {
         }
         if !(self.wiener_nsr.is_finite() && self.wiener_nsr > 0.0 && self.wiener_nsr <= 10.0) {
             return bad("wiener_nsr", self.wiener_nsr.to_string(), "must lie in (0, 10] (0.01 is the default)");
+        }
+        if !(self.reach_quantile.is_finite() && (0.0..0.5).contains(&self.reach_quantile)) {
+            return bad(
+                "reach_quantile",
+                self.reach_quantile.to_string(),
+                "must lie in [0, 0.5) (0.02 is the default; 0.1 for curved proxies)",
+            );
         }
         if !(self.floor_quantile.is_finite() && (0.0..=1.0).contains(&self.floor_quantile)) {
             return bad(
@@ -153,7 +174,8 @@ impl<'a> Compensator<'a> {
         t.apply(&ones, &mut y, &mut s);
         let mut reach: Vec<f32> = y.iter().zip(&t.lit).filter(|(_, l)| **l).map(|(v, _)| *v).collect();
         reach.sort_by(f32::total_cmp);
-        let level = reach.get(reach.len() / 50).copied().unwrap_or(0.0);
+        let k = ((reach.len().saturating_sub(1)) as f32 * config.reach_quantile).round() as usize;
+        let level = reach.get(k).copied().unwrap_or(0.0);
         if !(level.is_finite() && level > 0.0) {
             return Err(CompensationError::Unsuitable {
                 what: "the rig reaches no light level on the target (white projects to nothing)".into(),
@@ -291,7 +313,7 @@ impl<'a> Compensator<'a> {
             }
         }
         let relative_residual = self.residual(&x, &desired, &mut y);
-        let delta: Vec<f32> = x.iter().zip(&x0).map(|(a, b)| a - b).collect();
+        let delta: Vec<f32> = (0..nc).map(|c| t.d[c] * (x[c] - x0[c])).collect();
         let (image, [clipped_fraction, clipped_white]) = self.full_resolution(&px, &delta);
         self.warm = Some(x);
         let stats = FrameStats {
@@ -359,10 +381,12 @@ impl<'a> Compensator<'a> {
         let x0 = self.photometric(&cells);
         let delta: Vec<f32> =
             (0..nc).map(|c| if t.lit[c] { (z[c] / t.d[c]).clamp(t.black, 1.0) - x0[c] } else { 0.0 }).collect();
+        let delta: Vec<f32> = delta.iter().zip(&t.d).map(|(v, d)| v * d).collect();
         Ok(self.full_resolution(&px, &delta).0)
     }
 
-    /// Per pixel: `g c / D` plus the cells' `delta` interpolated bilinearly, clamped; and the
+    /// Per pixel: `g c / D` plus the cells' `delta` (a change of the target's light,
+    /// `D_cell (x - x0)`) interpolated bilinearly and divided by the pixel's own `D`, clamped; and the
     /// fraction of lit pixels clipped: asked for more than white, or pushed below black by the
     /// correction (content black asks for no light, which black already is: not clipped).
     fn full_resolution(&self, px: &[f32], delta: &[f32]) -> (LightImage, [f64; 2]) {
@@ -393,7 +417,9 @@ impl<'a> Compensator<'a> {
                     let corr = (at(x0, y0) * (1.0 - ax) + at(x1, y0) * ax) * (1.0 - ay)
                         + (at(x0, y1) * (1.0 - ax) + at(x1, y1) * ax) * ay;
                     let plain = self.gain * px[p] / d;
-                    let raw = plain + corr;
+                    // The cells' correction is light on the target: each pixel gives its share
+                    // through its own response (faces within a cell differ on a faceted proxy).
+                    let raw = plain + corr / d;
                     k[0] += 1;
                     if raw > 1.0 + eps {
                         k[1] += 1;
