@@ -46,11 +46,18 @@
 //! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
 
+mod blur;
 mod error;
+mod index;
 pub mod metrics;
+mod operator;
+mod shadow;
 pub mod solve;
 pub mod transport;
 
+pub use blur::Kernel;
 pub use error::{CompensationError, Result};
+pub use operator::Scratch;
+pub use shadow::plate_visibility;
 pub use solve::{Compensator, FrameStats, LightImage, SolverConfig};
-pub use transport::{Kernel, Scratch, Transport, TransportConfig, plate_visibility};
+pub use transport::{Transport, TransportConfig};

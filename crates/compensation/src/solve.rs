@@ -24,7 +24,8 @@
 use optics::LinearImage;
 use rayon::prelude::*;
 
-use crate::transport::{Scratch, Transport};
+use crate::operator::Scratch;
+use crate::transport::Transport;
 use crate::{CompensationError, Result};
 
 /// Settings of the solve.

@@ -20,7 +20,7 @@
 //!   is a `blocks x blocks` matrix, applied to each block's falloff-weighted mean light and
 //!   interpolated bilinearly between block centres.
 //! - an optional **visibility** per cell (the fraction of the plate a target point still sees
-//!   past an occluder, [`plate_visibility`]) that multiplies the converging term: a hand's soft
+//!   past an occluder, [`crate::plate_visibility`]) that multiplies the converging term: a hand's soft
 //!   shadow.
 //!
 //! What it leaves out (stated, not hidden): stray light finer than a block (the ghosts' own
@@ -29,10 +29,13 @@
 //! through uncorrected at full resolution).
 
 use glam::{DVec2, DVec3};
-use optics::{AppearanceConfig, FluxConfig, Occluder, Psf, Scene, stray_transport};
+use optics::{AppearanceConfig, FluxConfig, Psf, Scene, stray_transport};
 use rayon::prelude::*;
 use render::Lookup;
 
+use crate::blur::{Kernel, kernel_in_cells};
+use crate::index::PointIndex;
+use crate::operator::Scratch;
 use crate::{CompensationError, Result};
 
 /// Settings of [`Transport::build`].
@@ -89,23 +92,6 @@ impl TransportConfig {
             return bad("residual_rays", self.residual_rays, "must lie in 1..=1000000 (4000 is the default)");
         }
         Ok(())
-    }
-}
-
-/// A blur kernel on the cell grid: `(2 r + 1)^2` weights, row-major, offset `(kx, ky)` (cells,
-/// x right, y down as the image's rows) at `(ky + r) * (2 r + 1) + kx + r`. Light leaving cell
-/// `c` lands, spread by the kernel, around `c + k`.
-#[derive(Debug, Clone, PartialEq)]
-pub struct Kernel {
-    /// Half-width in cells.
-    pub radius: usize,
-    /// The weights, summing to 1.
-    pub weights: Vec<f32>,
-}
-
-impl Kernel {
-    fn identity() -> Kernel {
-        Kernel { radius: 0, weights: vec![1.0] }
     }
 }
 
@@ -317,7 +303,7 @@ impl Transport {
         &self.lit
     }
 
-    /// The converging visibility per cell (see [`plate_visibility`]): the soft shadow of an
+    /// The converging visibility per cell (see [`crate::plate_visibility`]): the soft shadow of an
     /// occluder, or `None` to remove it. Values are clamped into `[0, 1]`.
     pub fn set_visibility(&mut self, visible: Option<Vec<f32>>) -> Result<()> {
         if let Some(v) = &visible {
@@ -340,25 +326,19 @@ impl Transport {
         Ok(())
     }
 
-    fn block_of(&self, c: usize) -> usize {
+    pub(crate) fn block_of(&self, c: usize) -> usize {
         let (cx, cy) = (c % self.cw, c / self.cw);
         (cy / self.block) * self.bw + cx / self.block
     }
 
-    fn tile_of(&self, cx: usize, cy: usize) -> usize {
+    pub(crate) fn tile_of(&self, cx: usize, cy: usize) -> usize {
         (cy / self.tile) * self.tx + cx / self.tile
     }
 
     /// One kernel per tile: the plate's PSF at the tile's lit centre, mapped to cells.
     fn blur_kernels(&mut self, scene: &Scene, open: Option<&[bool]>, config: &TransportConfig) -> Vec<Kernel> {
         let ty = self.ch.div_ceil(self.tile);
-        let dirs: Vec<DVec3> = [(10.0f64, 20.0f64), (20.0, 80.0), (30.0, 160.0), (25.0, 250.0), (15.0, 320.0)]
-            .iter()
-            .map(|&(t, a)| {
-                let (t, a) = (t.to_radians(), a.to_radians());
-                DVec3::new(t.sin() * a.cos(), t.sin() * a.sin(), -t.cos())
-            })
-            .collect();
+        let dirs: Vec<DVec3> = Psf::residual_directions();
         let residual = Psf::residual_from_tracer(&scene.optics(), &dirs, config.residual_rays, 0.05, config.seed);
         let tiles: Vec<(usize, usize)> = (0..ty).flat_map(|j| (0..self.tx).map(move |i| (i, j))).collect();
         let this = &*self;
@@ -492,416 +472,4 @@ impl Transport {
         }
         1.1 * lambda
     }
-
-    /// `y = A x` on the cell grid (every cell; only lit cells of `y` mean anything).
-    pub fn apply(&self, x: &[f32], y: &mut [f32], s: &mut Scratch) {
-        let nc = self.d.len();
-        s.z.clear();
-        s.z.resize(nc, 0.0);
-        for &c in &self.lit_list {
-            let c = c as usize;
-            s.z[c] = self.d[c] * x[c];
-        }
-        self.convolve(&s.z, y);
-        if let Some(v) = &self.visible {
-            y.iter_mut().zip(v).for_each(|(a, b)| *a *= b);
-        }
-        self.add_stray(x, y, s);
-    }
-
-    /// `y += A_stray x`: the stray term alone (block means, the matrix, bilinear between block
-    /// centres), at the lit cells.
-    pub fn add_stray(&self, x: &[f32], y: &mut [f32], s: &mut Scratch) {
-        let nb = self.bw * self.bh;
-        s.xb.clear();
-        s.xb.resize(nb, 0.0);
-        for &c in &self.lit_list {
-            let c = c as usize;
-            s.xb[self.cell_block[c] as usize] += self.block_weight[c] * x[c];
-        }
-        s.sr.clear();
-        s.sr.resize(nb, 0.0);
-        for (r, row) in self.stray.chunks(nb).enumerate() {
-            s.sr[r] = dot(row, &s.xb);
-        }
-        for (i, &c) in self.lit_list.iter().enumerate() {
-            let w = &self.recv[i];
-            y[c as usize] += w.iter().map(|(r, wt)| s.sr[*r as usize] * wt).sum::<f32>();
-        }
-    }
-
-    /// `g = A^T r` (the exact adjoint of [`Self::apply`]; `r` is read at the lit cells only,
-    /// `g` is zero elsewhere).
-    pub fn adjoint(&self, r: &[f32], g: &mut [f32], s: &mut Scratch) {
-        let nc = self.d.len();
-        s.z.clear();
-        s.z.resize(nc, 0.0);
-        for &c in &self.lit_list {
-            let c = c as usize;
-            s.z[c] = match &self.visible {
-                Some(v) => r[c] * v[c],
-                None => r[c],
-            };
-        }
-        self.correlate(&s.z, g);
-        for (v, (l, d)) in g.iter_mut().zip(self.lit.iter().zip(&self.d)) {
-            *v = if *l { *v * d } else { 0.0 };
-        }
-        let nb = self.bw * self.bh;
-        s.sr.clear();
-        s.sr.resize(nb, 0.0);
-        for (i, &c) in self.lit_list.iter().enumerate() {
-            let v = r[c as usize];
-            for (q, wt) in &self.recv[i] {
-                s.sr[*q as usize] += wt * v;
-            }
-        }
-        s.xb.clear();
-        s.xb.resize(nb, 0.0);
-        for (q, row) in self.stray.chunks(nb).enumerate() {
-            let v = s.sr[q];
-            if v != 0.0 {
-                s.xb.iter_mut().zip(row).for_each(|(a, b)| *a += b * v);
-            }
-        }
-        for &c in &self.lit_list {
-            let c = c as usize;
-            g[c] += self.block_weight[c] * s.xb[self.cell_block[c] as usize];
-        }
-    }
-
-    /// The receiver blocks around cell `c` and their bilinear weights.
-    fn bilinear(&self, c: usize) -> [(u32, f32); 4] {
-        let b = self.block as f32;
-        let fx = (((c % self.cw) as f32 + 0.5) / b - 0.5).clamp(0.0, (self.bw - 1) as f32);
-        let fy = (((c / self.cw) as f32 + 0.5) / b - 0.5).clamp(0.0, (self.bh - 1) as f32);
-        let (x0, y0) = (fx.floor() as usize, fy.floor() as usize);
-        let (x1, y1) = ((x0 + 1).min(self.bw - 1), (y0 + 1).min(self.bh - 1));
-        let (tx, ty) = (fx - x0 as f32, fy - y0 as f32);
-        let id = |x: usize, y: usize| (y * self.bw + x) as u32;
-        [
-            (id(x0, y0), (1.0 - tx) * (1.0 - ty)),
-            (id(x1, y0), tx * (1.0 - ty)),
-            (id(x0, y1), (1.0 - tx) * ty),
-            (id(x1, y1), tx * ty),
-        ]
-    }
-
-    /// The per-cell tables the operators read: lit cells, blocks, receivers, flipped kernels.
-    fn index_cells(&mut self) {
-        self.lit_list = (0..self.d.len()).filter(|&c| self.lit[c]).map(|c| c as u32).collect();
-        self.cell_block = (0..self.d.len()).map(|c| self.block_of(c) as u32).collect();
-        self.cell_tile = (0..self.d.len()).map(|c| self.tile_of(c % self.cw, c / self.cw) as u32).collect();
-        self.recv = self.lit_list.iter().map(|&c| self.bilinear(c as usize)).collect();
-        self.flipped = self
-            .kernels
-            .iter()
-            .map(|k| {
-                let side = 2 * k.radius + 1;
-                let mut w = k.weights.clone();
-                for row in w.chunks_mut(side) {
-                    row.reverse();
-                }
-                Kernel { radius: k.radius, weights: w }
-            })
-            .collect();
-    }
-
-    /// `y_c = sum_k K_tile(c)[k] z_(c - k)`, rows in parallel.
-    fn convolve(&self, z: &[f32], y: &mut [f32]) {
-        let (cw, ch) = (self.cw, self.ch);
-        y.par_chunks_mut(cw).enumerate().for_each(|(cy, row)| {
-            for (cx, out) in row.iter_mut().enumerate() {
-                let t = self.tile_of(cx, cy);
-                let r = self.kernels[t].radius;
-                if cx >= r && cx + r < cw && cy >= r && cy + r < ch {
-                    // Interior: each kernel row a dot product with the source row (kernel
-                    // flipped along x: tap j reads z at cx - r + j).
-                    let k = &self.flipped[t];
-                    let side = 2 * r + 1;
-                    let mut acc = 0.0f32;
-                    for (i, krow) in k.weights.chunks(side).enumerate() {
-                        // Kernel row i is ky = i - r; it reads source row cy - ky.
-                        let sy = cy + r - i;
-                        let start = sy * cw + cx - r;
-                        acc += dot(krow, &z[start..start + side]);
-                    }
-                    *out = acc;
-                } else {
-                    *out = self.convolve_at(z, cx, cy);
-                }
-            }
-        });
-    }
-
-    /// [`Self::convolve`] at one cell, with the grid's bounds checked.
-    fn convolve_at(&self, z: &[f32], cx: usize, cy: usize) -> f32 {
-        let k = &self.kernels[self.tile_of(cx, cy)];
-        let r = k.radius as i64;
-        let side = 2 * r + 1;
-        let mut acc = 0.0f32;
-        for ky in -r..=r {
-            let sy = cy as i64 - ky;
-            if sy < 0 || sy >= self.ch as i64 {
-                continue;
-            }
-            for kx in -r..=r {
-                let sx = cx as i64 - kx;
-                if sx < 0 || sx >= self.cw as i64 {
-                    continue;
-                }
-                acc += k.weights[((ky + r) * side + kx + r) as usize] * z[sy as usize * self.cw + sx as usize];
-            }
-        }
-        acc
-    }
-
-    /// The adjoint of [`Self::convolve`]: `g_c = sum_k K_tile(c + k)[k] r_(c + k)`.
-    fn correlate(&self, r: &[f32], g: &mut [f32]) {
-        let (cw, ch) = (self.cw, self.ch);
-        let tile = self.tile;
-        let reach = self.max_radius();
-        g.par_chunks_mut(cw).enumerate().for_each(|(cy, row)| {
-            for (cx, out) in row.iter_mut().enumerate() {
-                let own = self.tile_of(cx, cy);
-                let rad = self.kernels[own].radius;
-                // Every cell that can reach it (within the largest kernel's radius) in its own
-                // tile and on the grid: one kernel, its own.
-                let (tx0, ty0) = ((cx / tile) * tile, (cy / tile) * tile);
-                let inside = cx >= tx0 + reach
-                    && cx + reach < (tx0 + tile).min(cw)
-                    && cy >= ty0 + reach
-                    && cy + reach < (ty0 + tile).min(ch);
-                if inside {
-                    let k = &self.kernels[own];
-                    let side = 2 * rad + 1;
-                    let mut acc = 0.0f32;
-                    for (i, krow) in k.weights.chunks(side).enumerate() {
-                        // Kernel row i is ky = i - rad; it reads row cy + ky.
-                        let start = (cy + i - rad) * cw + cx - rad;
-                        acc += dot(krow, &r[start..start + side]);
-                    }
-                    *out = acc;
-                } else {
-                    *out = self.correlate_at(r, cx, cy, reach as i64);
-                }
-            }
-        });
-    }
-
-    /// [`Self::correlate`] at one cell near a tile's edge: each tap with its own cell's kernel.
-    fn correlate_at(&self, r: &[f32], cx: usize, cy: usize, reach: i64) -> f32 {
-        let mut acc = 0.0f32;
-        for ky in -reach..=reach {
-            let sy = cy as i64 + ky;
-            if sy < 0 || sy >= self.ch as i64 {
-                continue;
-            }
-            for kx in -reach..=reach {
-                let sx = cx as i64 + kx;
-                if sx < 0 || sx >= self.cw as i64 {
-                    continue;
-                }
-                let k = &self.kernels[self.cell_tile[sy as usize * self.cw + sx as usize] as usize];
-                let r2 = k.radius as i64;
-                if kx.abs() > r2 || ky.abs() > r2 {
-                    continue;
-                }
-                let side = 2 * r2 + 1;
-                acc += k.weights[((ky + r2) * side + kx + r2) as usize] * r[sy as usize * self.cw + sx as usize];
-            }
-        }
-        acc
-    }
-
-    /// The largest blur kernel's half-width (cells).
-    pub fn max_radius(&self) -> usize {
-        self.kernels.iter().map(|k| k.radius).max().unwrap_or(0)
-    }
-}
-
-/// `sum a_i b_i` over the shorter of the two.
-#[inline]
-fn dot(a: &[f32], b: &[f32]) -> f32 {
-    a.iter().zip(b).map(|(x, y)| x * y).sum()
-}
-
-/// Buffers [`Transport::apply`] and [`Transport::adjoint`] reuse between calls.
-#[derive(Debug, Default, Clone)]
-pub struct Scratch {
-    z: Vec<f32>,
-    xb: Vec<f32>,
-    sr: Vec<f32>,
-}
-
-/// The plate's PSF (mm on the plate's plane, row 0 at +y) as a kernel on the cell grid whose
-/// steps move the target point by `jx` (one cell right) and `jy` (one cell down) in x and y:
-/// each weight's displacement `delta` maps to the cell offset `J^-1 delta`, splatted bilinearly.
-pub(crate) fn kernel_in_cells(psf: &Psf, jx: DVec2, jy: DVec2) -> Kernel {
-    let det = jx.x * jy.y - jy.x * jx.y;
-    if !(det.is_finite() && det.abs() > 1e-12) {
-        return Kernel::identity();
-    }
-    let inv = |d: DVec2| DVec2::new((jy.y * d.x - jy.x * d.y) / det, (-jx.y * d.x + jx.x * d.y) / det);
-    let side = 2 * psf.radius + 1;
-    let mut samples = Vec::new();
-    let mut reach = 0.0f64;
-    for (i, w) in psf.weights.iter().enumerate() {
-        if *w <= 0.0 {
-            continue;
-        }
-        let kx = (i % side) as f64 - psf.radius as f64;
-        let ky = psf.radius as f64 - (i / side) as f64;
-        let k = inv(DVec2::new(kx, ky) * psf.cell_mm);
-        reach = reach.max(k.x.abs()).max(k.y.abs());
-        samples.push((k, *w));
-    }
-    let radius = (reach.ceil() as usize).min(12);
-    let ks = 2 * radius + 1;
-    let mut weights = vec![0f64; ks * ks];
-    for (k, w) in samples {
-        let (x, y) = (k.x + radius as f64, k.y + radius as f64);
-        let (x0, y0) = (x.floor(), y.floor());
-        let (fx, fy) = (x - x0, y - y0);
-        for (dx, dy, wt) in
-            [(0, 0, (1.0 - fx) * (1.0 - fy)), (1, 0, fx * (1.0 - fy)), (0, 1, (1.0 - fx) * fy), (1, 1, fx * fy)]
-        {
-            let (xi, yi) = (x0 as i64 + dx, y0 as i64 + dy);
-            if xi >= 0 && yi >= 0 && (xi as usize) < ks && (yi as usize) < ks {
-                weights[yi as usize * ks + xi as usize] += w * wt;
-            }
-        }
-    }
-    let total: f64 = weights.iter().sum();
-    if total <= 0.0 {
-        return Kernel::identity();
-    }
-    // Trim the tails: the smallest square holding 99 % of the weight (the layer offsets'
-    // spread has long, faint tails from the plate's far holes; each cell of radius costs
-    // (2 r + 1)^2 taps a cell and frame).
-    let mut keep = radius;
-    for r in 0..=radius {
-        let inner: f64 = (radius - r..=radius + r)
-            .flat_map(|y| (radius - r..=radius + r).map(move |x| (x, y)))
-            .map(|(x, y)| weights[y * ks + x])
-            .sum();
-        if inner >= 0.99 * total {
-            keep = r;
-            break;
-        }
-    }
-    let side = 2 * keep + 1;
-    let mut trimmed = vec![0f64; side * side];
-    for y in 0..side {
-        for x in 0..side {
-            trimmed[y * side + x] = weights[(y + radius - keep) * ks + x + radius - keep];
-        }
-    }
-    let kept: f64 = trimmed.iter().sum();
-    Kernel { radius: keep, weights: trimmed.iter().map(|w| (w / kept) as f32).collect() }
-}
-
-/// A hash grid over the lit cells' target points.
-struct PointIndex<'a> {
-    points: &'a [DVec3],
-    size: f64,
-    map: std::collections::HashMap<(i64, i64, i64), Vec<usize>>,
-}
-
-impl<'a> PointIndex<'a> {
-    fn new(points: &'a [DVec3], keep: &[bool], size: f64) -> Self {
-        let mut map: std::collections::HashMap<(i64, i64, i64), Vec<usize>> = std::collections::HashMap::new();
-        for (i, p) in points.iter().enumerate() {
-            if keep[i] {
-                map.entry(Self::key(*p, size)).or_default().push(i);
-            }
-        }
-        PointIndex { points, size, map }
-    }
-
-    fn key(p: DVec3, size: f64) -> (i64, i64, i64) {
-        ((p.x / size).floor() as i64, (p.y / size).floor() as i64, (p.z / size).floor() as i64)
-    }
-
-    /// The nearest kept point within `within` mm of `p`.
-    fn nearest(&self, p: DVec3, within: f64) -> Option<usize> {
-        let (kx, ky, kz) = Self::key(p, self.size);
-        let reach = (within / self.size).ceil() as i64;
-        let mut best: Option<(f64, usize)> = None;
-        for dz in -reach..=reach {
-            for dy in -reach..=reach {
-                for dx in -reach..=reach {
-                    if let Some(list) = self.map.get(&(kx + dx, ky + dy, kz + dz)) {
-                        for &i in list {
-                            let d = (self.points[i] - p).length();
-                            if d <= within && best.is_none_or(|b| d < b.0) {
-                                best = Some((d, i));
-                            }
-                        }
-                    }
-                }
-            }
-        }
-        best.map(|b| b.1)
-    }
-}
-
-/// The fraction of the converging light that still reaches each target point in `points` past
-/// `occluder`: over the open holes at the points of a `spacing_mm` grid on the plate, each
-/// weighted by its converging flux from the point's mirror on the proxy (Eq. 2's
-/// both-deflected fraction, the incidence cosine, `1 / d^2`), the share whose ray from the
-/// hole to the point the occluder does not cut. 1 where nothing is in the way; 0 where the
-/// point sees no open hole. The visibility varies over the shadow's penumbra, tens of mm, so a
-/// grid of 10 mm (about 2,400 holes on the paper's plate) is enough.
-pub fn plate_visibility(
-    scene: &Scene,
-    points: &[DVec3],
-    open: Option<&[bool]>,
-    occluder: &Occluder,
-    spacing_mm: f64,
-) -> Vec<f32> {
-    let holes = scene.holes();
-    let plate = scene.plate();
-    let spacing = if spacing_mm.is_finite() && spacing_mm > 0.0 { spacing_mm } else { 10.0 };
-    let (nx, ny) = ((plate.size_mm[0] / spacing).ceil() as usize, (plate.size_mm[1] / spacing).ceil() as usize);
-    let mut samples: Vec<(DVec3, Option<optics::GnomonicBox>)> = Vec::new();
-    for j in 0..ny {
-        for i in 0..nx {
-            let p = DVec2::new(
-                -plate.size_mm[0] / 2.0 + (i as f64 + 0.5) * spacing,
-                -plate.size_mm[1] / 2.0 + (j as f64 + 0.5) * spacing,
-            );
-            if let Some(id) = holes.id_at(p)
-                && open.is_none_or(|o| o.get(id).copied().unwrap_or(false))
-            {
-                let h = holes.position(id);
-                samples.push((DVec3::new(h.x, h.y, 0.0), occluder.gnomonic_box(h)));
-            }
-        }
-    }
-    let optics = scene.optics();
-    points
-        .par_iter()
-        .map(|x| {
-            let p = DVec3::new(x.x, x.y, -x.z);
-            let (mut all, mut seen) = (0.0f64, 0.0f64);
-            for (h3, gbox) in &samples {
-                let d = *h3 - p;
-                let u = d.normalize();
-                let w = optics.paths(u).both * (-u.z) / d.length_squared();
-                if w.is_nan() || w <= 0.0 {
-                    continue;
-                }
-                all += w;
-                // The occluder's directions from this hole bound where it can cut (gnomonic
-                // coordinates of the ray toward the point); most rays pass far from it.
-                let g = DVec2::new(x.x - h3.x, x.y - h3.y) / -x.z;
-                let maybe = gbox.as_ref().is_none_or(|b| b.may_hit(g));
-                if !(maybe && occluder.blocks(*h3, *x - *h3)) {
-                    seen += w;
-                }
-            }
-            if all > 0.0 { (seen / all) as f32 } else { 0.0 }
-        })
-        .collect()
 }

@@ -49,6 +49,19 @@ impl Psf {
         Psf { cell_mm, radius, weights, mean_mm: mean, rms_mm: rms }
     }
 
+    /// Five incoming directions (10 to 30 deg off the normal, spread in azimuth) spanning the
+    /// plate as a target point sees it: the directions [`Self::residual_from_tracer`] is traced
+    /// along for a rig's blur.
+    pub fn residual_directions() -> Vec<DVec3> {
+        [(10.0f64, 20.0f64), (20.0, 80.0), (30.0, 160.0), (25.0, 250.0), (15.0, 320.0)]
+            .iter()
+            .map(|&(t, a)| {
+                let (t, a) = (t.to_radians(), a.to_radians());
+                DVec3::new(t.sin() * a.cos(), t.sin() * a.sin(), -t.cos())
+            })
+            .collect()
+    }
+
     /// The part of the converging blur that [`converging_offset`] does not explain: trace
     /// `rays` both-deflected rays per direction in `directions` (unit, `z < 0`) through one
     /// hole with the explicit tracer and histogram where each really leaves the plate (followed

@@ -121,13 +121,7 @@ pub fn psf_experiment(scene: &Scene, rig: &str, open: &[bool], seed: u64, sink: 
     use glam::{DVec2, DVec3};
     use optics::Psf;
     // The tracer's residual over directions spanning the plate as seen from the target.
-    let dirs: Vec<DVec3> = [(10.0f64, 20.0f64), (20.0, 80.0), (30.0, 160.0), (25.0, 250.0), (15.0, 320.0)]
-        .iter()
-        .map(|&(t, a)| {
-            let (t, a) = (t.to_radians(), a.to_radians());
-            DVec3::new(t.sin() * a.cos(), t.sin() * a.sin(), -t.cos())
-        })
-        .collect();
+    let dirs: Vec<DVec3> = Psf::residual_directions();
     let cell = 0.05;
     let residual = Psf::residual_from_tracer(&scene.optics(), &dirs, 20_000, cell, seed);
     let uv = optics::surface_uv(scene.target(), scene.target_elements());

@@ -83,7 +83,7 @@ pub fn compensate_experiment(
     // The judge: the PSF at the target's centre, the view, the lit region.
     let view = TargetView::of(scene.target(), settings.view_pixels);
     let centre = scene.target().aabb().map_or(DVec3::ZERO, |b| b.center());
-    let residual = Psf::residual_from_tracer(&scene.optics(), &judge_directions(), 20_000, 0.05, 7);
+    let residual = Psf::residual_from_tracer(&scene.optics(), &Psf::residual_directions(), 20_000, 0.05, 7);
     let psf = Psf::at_point(scene, centre, Some(&sim.open), &residual, 23);
     let footprint = footprint_px(&transport, flux.element_mm);
     let gamma = sim.projector.gamma as f32;
@@ -173,17 +173,6 @@ pub fn compensate_experiment(
         images,
         mean,
     })
-}
-
-/// Directions for the judge's tracer residual (as the `psf` experiment's).
-fn judge_directions() -> Vec<DVec3> {
-    [(10.0f64, 20.0f64), (20.0, 80.0), (30.0, 160.0), (25.0, 250.0), (15.0, 320.0)]
-        .iter()
-        .map(|&(t, a)| {
-            let (t, a) = (t.to_radians(), a.to_radians());
-            DVec3::new(t.sin() * a.cos(), t.sin() * a.sin(), -t.cos())
-        })
-        .collect()
 }
 
 /// Half the side, in projector pixels, of a surface element's footprint on the proxy.
