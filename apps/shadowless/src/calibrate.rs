@@ -1,6 +1,7 @@
 //! `shadowless calibrate`: the first step on a new rig. The projector shows the Gray code on a
-//! board held in several poses, on the board laid on the plate, and on the proxy; the camera
-//! records it (the rig's `[devices]`: the simulated twins by default, where a simulated person
+//! board held in several poses and on the proxy, and the camera records it; under room light
+//! the camera also takes the board laid on the plate (the anchor). The devices are the rig's
+//! `[devices]`: the simulated twins by default, where a simulated person
 //! moves the board), and on the proxy phase-shift fringes after the Gray code (sub-pixel
 //! decoding for its point cloud); the calibration crate solves for the lenses, the stereo pose and the
 //! proxy's pose. Writes `calibration.yaml` (OpenCV FileStorage), `report.json`
@@ -181,6 +182,18 @@ fn capture_sequence(
     })
 }
 
+/// The camera's first frame after the projector went black and settled (room light only).
+fn grab_unlit(r: &mut Rigged) -> Result<Vec<u8>> {
+    let (pw, ph) = r.projector.size();
+    let shown = r.projector.show(&RgbFrame::uniform(pw, ph, [0, 0, 0]))?;
+    loop {
+        let f = r.camera.grab()?;
+        if f.timestamp >= shown + r.settle {
+            return Ok(f.pixels);
+        }
+    }
+}
+
 fn angle_deg(a: DMat3, b: DMat3) -> f64 {
     let r = a * b.transpose();
     ((r.x_axis.x + r.y_axis.y + r.z_axis.z - 1.0) * 0.5).clamp(-1.0, 1.0).acos().to_degrees()
@@ -233,6 +246,18 @@ pub fn run(args: &Args) -> Result<ExitCode> {
             bar.println(format!(
                 "capture_{k:02}: board not found in the white frame; skipped (move it fully into view)"
             ));
+        } else if p.corners.both.len() < calibration::MIN_CORNERS {
+            let why = p.decoded.require_coverage(
+                &format!("capture_{k:02}"),
+                0.02,
+                "hold the board wholly in the projector's light, or raise --gray-step if the stripes are finer than the camera resolves",
+            );
+            bar.println(format!(
+                "capture_{k:02}: only {} of {} corners carried into the projector; skipped{}",
+                p.corners.both.len(),
+                p.corners.camera.len(),
+                why.err().map_or_else(String::new, |e| format!(" ({e})"))
+            ));
         }
         poses.push(reports::CalibrationPose {
             name: frames.name.clone(),
@@ -244,21 +269,15 @@ pub fn run(args: &Args) -> Result<ExitCode> {
         });
         results.push(p.corners);
     }
-    // The plate anchor: the board on the plate, seen by the camera alone.
     let (cw, ch) = frames_size(&r);
+    // The plate anchor: the board on the plate, seen by the camera alone.
     let anchor = match geometry::board::anchor_spot(&r.design_camera, &board, &rig.plate, &placed.proxy) {
         Some(pose) => {
             bar.set_message("plate anchor");
             r.operator.prepare(&Setup::PlateAnchor { board, pose })?;
-            let shown = r.projector.show(&RgbFrame::uniform(pw, ph, [0, 0, 0]))?;
-            let frame = loop {
-                let f = r.camera.grab()?;
-                if f.timestamp >= shown + r.settle {
-                    break f;
-                }
-            };
-            base::png::write_gray8(&args.out.join("captures").join("plate_anchor.png"), cw, ch, &frame.pixels)?;
-            match calibration::find_board(&frame.pixels, cw, ch, board.cols, board.rows)? {
+            let frame = grab_unlit(&mut r)?;
+            base::png::write_gray8(&args.out.join("captures").join("plate_anchor.png"), cw, ch, &frame)?;
+            match calibration::find_board(&frame, cw, ch, board.cols, board.rows)? {
                 Some(found) => {
                     let corners: Vec<([f64; 3], [f64; 2])> =
                         board.corners().iter().zip(&found).map(|(o, p)| (o.to_array(), *p)).collect();
@@ -286,15 +305,11 @@ pub fn run(args: &Args) -> Result<ExitCode> {
     let coarse = gray.decode(&refs, cw, ch, t)?;
     let refs: Vec<&[u8]> = fringes.frames.iter().map(|f| f.as_slice()).collect();
     let (decoded, phase_refined) = phase.refine(&coarse, &refs, args.gray_step, f64::from(args.white_threshold))?;
-    if decoded.coverage() < 0.01 {
-        return Err(calibration::CalibrationError::Coverage {
-            what: "the proxy".into(),
-            coverage_percent: 100.0 * decoded.coverage(),
-            needed_percent: 1.0,
-            fix: "aim the camera and the projector at the proxy, take the board away, and lower --black-threshold if the proxy is dim".into(),
-        }
-        .into());
-    }
+    decoded.require_coverage(
+        "the proxy",
+        0.01,
+        "aim the camera and the projector at the proxy, take the board away, and lower --black-threshold if the proxy is dim",
+    )?;
     let camera_only: Vec<Vec<([f64; 3], [f64; 2])>> = anchor.iter().map(|(_, c)| c.clone()).collect();
     let stereo =
         calibration::calibrate(&results, &camera_only, [cw, ch], [pw, ph], None, calibration::LensModel::Radial)?;
@@ -305,7 +320,9 @@ pub fn run(args: &Args) -> Result<ExitCode> {
         }
     }
     let anchor = match &anchor {
-        Some((pose, corners)) => Some(calibration::camera_from_anchor(&stereo.camera_alone, corners, pose)?),
+        // With the stereo fit's camera, the one the proxy is triangulated with: the lens's
+        // errors then move the plate and the proxy alike and cancel in the proxy's offset.
+        Some((pose, corners)) => Some(calibration::camera_from_anchor(&stereo.camera, corners, pose)?),
         None => None,
     };
 

@@ -91,21 +91,7 @@ pub fn run(args: &Args) -> Result<ExitCode> {
     // A calibration must be of this rig and hold the projector's pose, checked before work.
     let calibrated = match &args.calibration {
         Some(path) => {
-            let cal = calibration::Calibration::load(path)?;
-            if let Some(name) = &cal.rig
-                && *name != rig.name
-            {
-                return Err(calibration::CalibrationError::Mismatch {
-                    path: path.clone(),
-                    reason: format!("it was made for rig `{name}`, not `{}`", rig.name),
-                    fix: "calibrate this rig (`shadowless calibrate --rig ...`) or pass its own calibration.yaml"
-                        .into(),
-                }
-                .into());
-            }
-            let lens = cal.projector_lens().with_context(|| {
-                format!("{}: the projector has no pose in the plate frame (the proxy was not aligned); rerun `shadowless calibrate`", path.display())
-            })?;
+            let (_, lens) = crate::render_cmd::load_for_rig(path, &rig)?;
             Some(lens.pinhole)
         }
         None => None,

@@ -49,23 +49,33 @@ enum Content {
     Segments(Vec<Option<Texture>>),
 }
 
-pub fn run(args: &Args) -> Result<ExitCode> {
-    let rig = rig::Rig::load_or_builtin(&args.rig)?;
-    let placed = rig.place()?;
-    let cal = calibration::Calibration::load(&args.calibration)?;
+/// The calibration at `path`, refused unless it was made for `rig` and holds the projector's
+/// pose in the plate frame (what `render` and `compensate` need), with that projector's lens.
+pub(crate) fn load_for_rig(
+    path: &std::path::Path,
+    rig: &rig::Rig,
+) -> Result<(calibration::Calibration, geometry::Lens)> {
+    let cal = calibration::Calibration::load(path)?;
     if let Some(name) = &cal.rig
         && *name != rig.name
     {
         return Err(calibration::CalibrationError::Mismatch {
-            path: args.calibration.clone(),
+            path: path.to_path_buf(),
             reason: format!("it was made for rig `{name}`, not `{}`", rig.name),
             fix: "calibrate this rig (`shadowless calibrate --rig ...`) or pass its own calibration.yaml".into(),
         }
         .into());
     }
     let lens = cal.projector_lens().with_context(|| {
-        format!("{}: the projector has no pose in the plate frame (the proxy was not aligned); rerun `shadowless calibrate`", args.calibration.display())
+        format!("{}: the projector has no pose in the plate frame (the proxy was not aligned); rerun `shadowless calibrate`", path.display())
     })?;
+    Ok((cal, lens))
+}
+
+pub fn run(args: &Args) -> Result<ExitCode> {
+    let rig = rig::Rig::load_or_builtin(&args.rig)?;
+    let placed = rig.place()?;
+    let (cal, lens) = load_for_rig(&args.calibration, &rig)?;
     // The rig's projector, opened first when the image is to be shown: one of another
     // resolution than the calibration's is refused before any work.
     let mut shown = match args.show {

@@ -505,6 +505,23 @@ fn render_with_a_calibration_and_the_calibrations_that_do_not_fit() {
     let o = render(&loose_path, "paper-plane", &content, &fresh);
     let e = String::from_utf8_lossy(&o.stderr);
     assert!(!o.status.success() && e.contains("loose.yaml"), "{e}");
+    // `--show` on a projector of another resolution than the calibration's (the rig's
+    // simulated projector is 1366 x 768).
+    let mut other = design_calibration("paper-plane");
+    other.stereo.projector.size = [1280, 720];
+    let other_path = dir.path().join("other.yaml");
+    other.save(&other_path).unwrap();
+    let o = shadowless()
+        .args(["render", "--rig", "paper-plane", "--show", "--calibration"])
+        .arg(&other_path)
+        .arg("--content")
+        .arg(&content)
+        .arg("--out")
+        .arg(&fresh)
+        .output()
+        .unwrap();
+    let e = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success() && e.contains("made for a 1280x720 projector") && e.contains("1366x768"), "{e}");
     assert!(!fresh.join("projector.png").exists());
 }
 

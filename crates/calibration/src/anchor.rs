@@ -14,7 +14,11 @@ use crate::{CalibrationError, Intrinsics, Result};
 
 /// The camera's pose in the plate frame (camera-to-plate rotation, position in mm) from the
 /// board corners it found (`corners`: board point, camera pixel) while the board lay at
-/// `anchor`.
+/// `anchor`. For [`proxy_offset`] give `camera` as the stereo fit's camera
+/// ([`crate::Stereo::camera`]), the lens the proxy's cloud is triangulated with: an error in
+/// that lens then moves the plate and the proxy alike and cancels in the offset (on the
+/// simulated bunny the moved proxy is found 0.06 to 0.24 mm off this way, 0.20 to 0.86 mm with
+/// the camera's own calibration; `docs/calibration.md`).
 pub fn camera_from_anchor(
     camera: &Intrinsics,
     corners: &[([f64; 3], [f64; 2])],

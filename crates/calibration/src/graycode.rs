@@ -204,6 +204,33 @@ impl Decoded {
     pub fn coverage(&self) -> f64 {
         self.proj.iter().filter(|p| p[0].is_finite()).count() as f64 / self.proj.len().max(1) as f64
     }
+
+    /// [`CalibrationError::Coverage`] unless at least `needed` (a share of the camera's pixels)
+    /// decoded. `what` names the view and `fix` says what to capture differently; the error
+    /// adds what the lit pixels tell: none lit (the projector's light did not reach the camera),
+    /// or lit but undecided (stripes too fine, or too little contrast).
+    pub fn require_coverage(&self, what: &str, needed: f64, fix: &str) -> Result<()> {
+        let have = self.coverage();
+        if have >= needed {
+            return Ok(());
+        }
+        let lit = self.lit.iter().filter(|l| **l).count() as f64 / self.lit.len().max(1) as f64;
+        let seen = if lit < needed {
+            format!("{:.1} % of the pixels were lit (white above black by the black threshold)", 100.0 * lit)
+        } else {
+            format!(
+                "{:.1} % were lit but only {:.0} % of those decoded (the finest stripes too narrow for the camera, or too little contrast between a pattern and its inverse)",
+                100.0 * lit,
+                100.0 * self.coverage_of_lit()
+            )
+        };
+        Err(CalibrationError::Coverage {
+            what: what.into(),
+            coverage_percent: 100.0 * have,
+            needed_percent: 100.0 * needed,
+            fix: format!("{seen}; {fix}"),
+        })
+    }
 }
 
 #[cfg(test)]
@@ -236,5 +263,31 @@ mod tests {
             assert_eq!(changed, 1);
         }
         assert!(g.decode(&refs[..3], 200, 120, Thresholds::default()).is_err());
+    }
+
+    #[test]
+    fn a_sequence_with_too_little_decoded_says_whether_light_or_contrast_was_missing() {
+        let g = GrayCode::new(200, 120, 1).unwrap();
+        let frames: Vec<Vec<u8>> = (0..g.frame_count()).map(|k| g.frame(k)).collect();
+        let decode = |f: &[Vec<u8>]| {
+            let refs: Vec<&[u8]> = f.iter().map(|f| f.as_slice()).collect();
+            g.decode(&refs, 200, 120, Thresholds::default()).unwrap()
+        };
+        let fix = "aim the projector at the proxy";
+        decode(&frames).require_coverage("the proxy", 0.5, fix).unwrap();
+        // The projector was off: every frame dark.
+        let dark = vec![vec![12u8; 200 * 120]; g.frame_count()];
+        let e = decode(&dark).require_coverage("the proxy", 0.01, fix).unwrap_err();
+        let msg = e.to_string();
+        assert!(matches!(e, CalibrationError::Coverage { coverage_percent, .. } if coverage_percent == 0.0), "{msg}");
+        assert!(
+            msg.contains("the proxy") && msg.contains("0.0 % of the pixels were lit") && msg.contains(fix),
+            "{msg}"
+        );
+        // Lit, but a pattern and its inverse look alike (a projector stuck on white).
+        let mut stuck = vec![vec![200u8; 200 * 120]; g.frame_count()];
+        *stuck.last_mut().unwrap() = vec![10u8; 200 * 120];
+        let e = decode(&stuck).require_coverage("pose capture_03", 0.01, fix).unwrap_err();
+        assert!(e.to_string().contains("100.0 % were lit but only 0 % of those decoded"), "{e}");
     }
 }

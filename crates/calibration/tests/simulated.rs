@@ -183,7 +183,11 @@ fn run(rig_name: &str, poses_n: usize, proxy_shift: DVec3, seed: u64) -> Outcome
         stereo.rms, stereo.camera_rms, stereo.projector_rms, stereo.projector.matrix[0][0], truth.fx
     );
 
-    let anchored_cam = camera_from_anchor(&stereo.camera_alone, &corners, &anchor).unwrap();
+    // The anchor through the stereo fit's camera, the one the proxy is triangulated with (the
+    // lens's errors then move the plate and the proxy alike; with `camera_alone` the moved
+    // proxy below was found 0.20 to 0.86 mm off over seeds 1, 5, 11 and 23, with this 0.06 to
+    // 0.24 mm over those and 42).
+    let anchored_cam = camera_from_anchor(&stereo.camera, &corners, &anchor).unwrap();
     {
         let true_k = calibration::Intrinsics {
             size: [1280, 1024],
@@ -323,14 +327,13 @@ fn the_paper_plane_rig_calibrates_to_its_true_projector() {
 #[test]
 fn a_proxy_moved_3_mm_on_the_bunny_rig_is_found_and_the_projector_still_placed() {
     let shift = DVec3::new(2.0, -2.0, 1.0); // 3 mm
-    let o = run("paper-bunny", 7, shift, 23);
+    // Another seed: `CALIBRATION_SEED=5 cargo test --release ... a_proxy`.
+    let seed = std::env::var("CALIBRATION_SEED").ok().and_then(|s| s.parse().ok()).unwrap_or(23);
+    let o = run("paper-bunny", 7, shift, seed);
     assert!(o.projector_rms <= 0.3, "projector reprojection {:.3} px", o.projector_rms);
-    // The issue asks for 0.5 mm; this rig reaches about 0.5 (0.3 to 0.6 mm by seed), limited by
-    // the camera's intrinsics at the bottom of its image where the anchor lies (with the true
-    // intrinsics the anchor alone is within 0.2 mm). Held at 0.75 mm until that is fixed.
-    assert!((o.offset_found - shift).length() <= 0.75, "found {:?} for {shift:?}", o.offset_found);
-    // The projector's pose through the anchor alone (about 1 mm here: the camera's
-    // intrinsics at the anchor, see the assertion above) is printed, not held: the calibration
-    // places the projector against the proxy it lights.
+    assert!((o.offset_found - shift).length() <= 0.5, "found {:?} for {shift:?}", o.offset_found);
+    // The projector's pose through the anchor alone (the camera's intrinsics at the bottom of
+    // its image, where the anchor lies, are the least certain) is printed, not held: the
+    // calibration places the projector against the proxy it lights.
     eprintln!("projector pose via the anchor: {:.3} mm, {:.4} deg", o.anchored.0, o.anchored.1);
 }
