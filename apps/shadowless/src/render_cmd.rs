@@ -80,7 +80,12 @@ pub fn run(args: &Args) -> Result<ExitCode> {
     // resolution than the calibration's is refused before any work.
     let mut shown = match args.show {
         true => {
-            let p = devices::open_projector(&rig.devices.projector, None)?;
+            // The simulated projector lives in a simulated world of this rig.
+            let world = match rig.devices.projector {
+                rig::ProjectorBackend::Sim => Some(devices::sim::World::new(&rig, devices::sim::SimConfig::default())?),
+                _ => None,
+            };
+            let p = devices::open_projector(&rig.devices.projector, world.as_ref())?;
             let size = p.size();
             if [size.0, size.1] != cal.stereo.projector.size {
                 return Err(calibration::CalibrationError::Mismatch {

@@ -479,6 +479,19 @@ fn render_with_a_calibration_and_the_calibrations_that_do_not_fit() {
     }
     let img = image::open(out.join("projector.png")).unwrap().to_rgb8();
     assert_eq!((img.width(), img.height()), (1366, 768));
+    // `--show` puts it on the rig's projector (here its simulated twin) and waits for Enter.
+    let o = shadowless()
+        .args(["render", "--rig", "paper-plane", "--show", "--calibration"])
+        .arg(&cal_path)
+        .arg("--content")
+        .arg(&content)
+        .arg("--out")
+        .arg(dir.path().join("shown"))
+        .stdin(std::process::Stdio::null())
+        .output()
+        .unwrap();
+    let e = String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success() && e.contains("shown on sim"), "{e}");
     let lit = img.pixels().filter(|p| p.0 != [0, 0, 0]).count();
     assert!(lit > 1366 * 768 / 20, "{lit} projector pixels lit");
 
