@@ -136,18 +136,18 @@ fn read_gray(path: &Path) -> Result<(usize, usize, Vec<u8>)> {
     limits.max_image_height = Some(side);
     limits.max_alloc = Some(512 << 20);
     reader.limits(limits);
-    let img = reader
-        .decode()
-        .map_err(|e| bad(format!("{e}; give 8-bit PNG or JPEG frames of at most {side} pixels a side")))?;
-    let g = img.to_luma8();
-    let (w, h) = (g.width() as usize, g.height() as usize);
-    if w * h > base::limits::MAX_CAMERA_PIXELS {
+    let fix = format!("give 8-bit PNG or JPEG frames of at most {side} pixels a side");
+    let decoder = reader.into_decoder().map_err(|e| bad(format!("{e}; {fix}")))?;
+    // The size from the header, before anything is allocated for the pixels.
+    let (w, h) = image::ImageDecoder::dimensions(&decoder);
+    if (w as usize).saturating_mul(h as usize) > base::limits::MAX_CAMERA_PIXELS {
         return Err(bad(format!(
             "{w}x{h} is more than the {} megapixels a camera frame may have",
             base::limits::MAX_CAMERA_PIXELS / 1_000_000
         )));
     }
-    Ok((w, h, g.into_raw()))
+    let g = image::DynamicImage::from_decoder(decoder).map_err(|e| bad(format!("{e}; {fix}")))?.into_luma8();
+    Ok((g.width() as usize, g.height() as usize, g.into_raw()))
 }
 
 /// Read the frames of one folder (in parallel), all of one size.

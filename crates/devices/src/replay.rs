@@ -43,6 +43,17 @@ impl ReplayCamera {
             reason: format!("{}: {e}", first.display()),
             fix: "frames must be PNG images".into(),
         })?;
+        if (w as usize).saturating_mul(h as usize) > base::limits::MAX_CAMERA_PIXELS {
+            return Err(DeviceError::Open {
+                device: device.clone(),
+                reason: format!(
+                    "{}: {w} x {h} is more than the {} megapixels a camera frame may have",
+                    first.display(),
+                    base::limits::MAX_CAMERA_PIXELS / 1_000_000
+                ),
+                fix: "record the frames at the camera's own resolution".into(),
+            });
+        }
         Ok(ReplayCamera {
             dir: dir.to_owned(),
             files,
@@ -102,6 +113,22 @@ impl Camera for ReplayCamera {
         if let (Some(fps), Some(last)) = (self.settings.fps, self.last) {
             let due = last + Duration::from_secs_f64(1.0 / fps);
             std::thread::sleep(due.saturating_duration_since(Instant::now()));
+        }
+        // The header first: a frame of another size is refused before it is decoded.
+        let (hw, hh) = image::image_dimensions(&path).map_err(|e| DeviceError::Protocol {
+            device: self.device(),
+            reason: format!("{}: not a readable PNG: {e}", path.display()),
+        })?;
+        if (hw as usize, hh as usize) != self.size {
+            return Err(DeviceError::Protocol {
+                device: self.device(),
+                reason: format!(
+                    "{} is {hw} x {hh}, the recording's first frame {} x {}",
+                    path.display(),
+                    self.size.0,
+                    self.size.1
+                ),
+            });
         }
         let img = image::open(&path).map_err(|e| DeviceError::Protocol {
             device: self.device(),

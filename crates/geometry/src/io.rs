@@ -19,24 +19,30 @@ where
 /// Load a mesh from an `.obj` or `.stl` file (by extension, case-insensitive). OBJ files are
 /// triangulated and all their objects merged. The mesh is validated (see [`Mesh::validate`]).
 pub fn load_mesh(path: &Path) -> Result<Mesh> {
-    let ext = path.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase);
     let bytes =
         std::fs::read(path).map_err(|source| GeometryError::Io { path: path.to_owned(), action: "reading", source })?;
-    let mesh = match ext.as_deref() {
+    let mesh = parse_mesh(&bytes, path)?;
+    mesh.validate(&path.display().to_string())?;
+    Ok(mesh)
+}
+
+/// Parse a mesh file's bytes, OBJ or STL by `path`'s extension (case-insensitive); `path` also
+/// names the source in errors. Not validated beyond parsing ([`load_mesh`] validates).
+pub fn parse_mesh(bytes: &[u8], path: &Path) -> Result<Mesh> {
+    let ext = path.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase);
+    match ext.as_deref() {
         Some("obj") => {
-            let text = String::from_utf8(bytes).map_err(|e| GeometryError::Parse {
+            let text = std::str::from_utf8(bytes).map_err(|e| GeometryError::Parse {
                 path: path.to_owned(),
                 format: "OBJ",
                 line: None,
                 message: format!("not UTF-8 text ({e})"),
             })?;
-            parse_obj(&text, path)?
+            parse_obj(text, path)
         }
-        Some("stl") => parse_stl(&bytes, path)?,
-        _ => return Err(GeometryError::UnknownFormat { path: path.to_owned() }),
-    };
-    mesh.validate(&path.display().to_string())?;
-    Ok(mesh)
+        Some("stl") => parse_stl(bytes, path),
+        _ => Err(GeometryError::UnknownFormat { path: path.to_owned() }),
+    }
 }
 
 /// Parse OBJ text. `path` only names the source in errors. Not validated beyond parsing.

@@ -28,12 +28,18 @@ impl SegmentMap {
             action: "reading",
             source: e,
         })?;
+        SegmentMap::parse(&text, path, mesh_faces)
+    }
+
+    /// Parse and check a segment file's text (`path` names it in errors) against a mesh of
+    /// `mesh_faces` faces.
+    pub fn parse(text: &str, path: &Path, mesh_faces: usize) -> Result<SegmentMap> {
         let bad = |reason: String, fix: &str| GeometryError::SegmentMap {
             path: PathBuf::from(path),
             reason,
             fix: fix.into(),
         };
-        let m: SegmentMap = serde_json::from_str(&text).map_err(|e| {
+        let m: SegmentMap = serde_json::from_str(text).map_err(|e| {
             bad(e.to_string(), "expected {\"faces\": N, \"segments\": [names], \"labels\": [one per face]}")
         })?;
         m.check(mesh_faces).map_err(|(reason, fix)| bad(reason, &fix))?;

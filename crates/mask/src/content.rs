@@ -34,9 +34,20 @@ pub fn load_content_image_as(path: &Path, max_side: u32, encoding: Encoding) -> 
     let mut limits = image::Limits::default();
     limits.max_image_width = Some(base::limits::MAX_IMAGE_SIDE_PX as u32);
     limits.max_image_height = Some(base::limits::MAX_IMAGE_SIDE_PX as u32);
-    limits.max_alloc = Some(1 << 30);
+    limits.max_alloc = Some(512 << 20);
     reader.limits(limits);
-    let mut img = reader.decode().map_err(err)?;
+    let decoder = reader.into_decoder().map_err(err)?;
+    // The size from the header, before anything is allocated for the pixels.
+    let (w, h) = image::ImageDecoder::dimensions(&decoder);
+    if (w as usize).saturating_mul(h as usize) > base::limits::MAX_CONTENT_PIXELS {
+        return Err(MaskError::ImageTooLarge {
+            path: path.to_owned(),
+            width: w,
+            height: h,
+            most_megapixels: base::limits::MAX_CONTENT_PIXELS / 1_000_000,
+        });
+    }
+    let mut img = image::DynamicImage::from_decoder(decoder).map_err(err)?;
     // Shrink large images in 16-bit first so the float copy below stays small (at most 4x the
     // final size in each direction: the sRGB decoding then sees nearly final pixels).
     let cap = 4 * max_side.max(1);

@@ -36,6 +36,20 @@ pub enum MaskError {
         #[source]
         source: image::ImageError,
     },
+    /// A content image larger than [`base::limits::MAX_CONTENT_PIXELS`] (read from its header).
+    #[error(
+        "{path}: the content image is {width} x {height}, more than the {most_megapixels} megapixels a content image may have; scale it down first (the mask needs a few hundred pixels a side)"
+    )]
+    ImageTooLarge {
+        /// The file.
+        path: PathBuf,
+        /// Its width (pixels).
+        width: u32,
+        /// Its height (pixels).
+        height: u32,
+        /// The limit (megapixels).
+        most_megapixels: usize,
+    },
     /// A content image decoded to no pixels.
     #[error("{path}: cannot read the content image: the image has no pixels; give a PNG or JPEG file")]
     EmptyImage {

@@ -357,6 +357,17 @@ fn bad_values_are_errors_not_panics() {
     assert!(matches!(&e, MaskError::Image { path, .. } if *path == not_image), "{e}");
     assert!(e.to_string().contains("x.png"), "{e}");
     assert!(std::error::Error::source(&e).is_some_and(|s| s.is::<image::ImageError>()));
+    // A small file of a huge image (8000 x 8000 gray, 64 megapixels): refused from its header,
+    // with the limit named (it used to be decoded whole, then reduced).
+    let huge = dir.path().join("huge.png");
+    image::GrayImage::new(8000, 8000).save(&huge).unwrap();
+    assert!(std::fs::metadata(&huge).unwrap().len() < 1 << 20);
+    let e = load_content_image(&huge, 256).unwrap_err();
+    assert!(
+        matches!(&e, MaskError::ImageTooLarge { width: 8000, height: 8000, most_megapixels: 50, .. }),
+        "{e}"
+    );
+    assert!(e.to_string().contains("huge.png") && e.to_string().contains("scale it down"), "{e}");
     // A missing file: the io error inside the image error.
     let missing = dir.path().join("missing.jpg");
     let e = load_content_image(&missing, 256).unwrap_err();

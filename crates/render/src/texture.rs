@@ -44,19 +44,51 @@ impl Texture {
     pub fn load(path: &std::path::Path) -> Result<Texture> {
         let bad =
             |reason: String, fix: &str| RenderError::TextureFile { path: path.to_path_buf(), reason, fix: fix.into() };
-        let mut reader = image::ImageReader::open(path)
+        let reader = image::ImageReader::open(path)
             .and_then(|r| r.with_guessed_format())
             .map_err(|e| bad(e.to_string(), "check that the file exists and can be read"))?;
+        Texture::decode_from(reader, path)
+    }
+
+    /// Decode a PNG or JPEG file's bytes (`path` names it in errors), under the same limits as
+    /// [`Texture::load`].
+    #[cfg(feature = "image")]
+    pub fn decode(bytes: &[u8], path: &std::path::Path) -> Result<Texture> {
+        let reader = image::ImageReader::new(std::io::Cursor::new(bytes)).with_guessed_format().map_err(|e| {
+            RenderError::TextureFile {
+                path: path.to_path_buf(),
+                reason: e.to_string(),
+                fix: "give a PNG or JPEG image".into(),
+            }
+        })?;
+        Texture::decode_from(reader, path)
+    }
+
+    #[cfg(feature = "image")]
+    fn decode_from<R: std::io::BufRead + std::io::Seek>(
+        mut reader: image::ImageReader<R>,
+        path: &std::path::Path,
+    ) -> Result<Texture> {
+        let bad =
+            |reason: String, fix: &str| RenderError::TextureFile { path: path.to_path_buf(), reason, fix: fix.into() };
         let side = base::limits::MAX_IMAGE_SIDE_PX as u32;
         let mut limits = image::Limits::default();
         limits.max_image_width = Some(side);
         limits.max_image_height = Some(side);
-        limits.max_alloc = Some(1 << 30);
+        limits.max_alloc = Some(512 << 20);
         reader.limits(limits);
-        let img = reader
-            .decode()
-            .map_err(|e| bad(e.to_string(), &format!("give a PNG or JPEG image of at most {side} pixels a side")))?
-            .to_rgb8();
+        let fix = format!("give a PNG or JPEG image of at most {side} pixels a side");
+        let decoder = reader.into_decoder().map_err(|e| bad(e.to_string(), &fix))?;
+        // The size from the header, before anything is allocated for the pixels.
+        let (w, h) = image::ImageDecoder::dimensions(&decoder);
+        let most = base::limits::MAX_CONTENT_PIXELS;
+        if (w as usize).saturating_mul(h as usize) > most {
+            return Err(bad(
+                format!("{w} x {h} is more than the {} megapixels a content image may have", most / 1_000_000),
+                "scale it down first (the projector shows about one megapixel)",
+            ));
+        }
+        let img = image::DynamicImage::from_decoder(decoder).map_err(|e| bad(e.to_string(), &fix))?.into_rgb8();
         Texture::from_srgb8(img.width() as usize, img.height() as usize, img.as_raw())
     }
 
