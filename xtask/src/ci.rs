@@ -84,7 +84,7 @@ const LIVE_RULES: &[(&str, &[&str])] = &[
 
 /// System packages, fmt, clippy, the firmware build, tests (every backend), xtask's selftest
 /// from another target directory, the hardware-in-the-loop checks on the simulated rig, bench
-/// build, layering.
+/// build, a short fuzzing run, layering.
 pub fn ci(dirs: &Dirs) -> Result<()> {
     ensure_system_packages(SYSTEM_PACKAGES)?;
     run(cargo().args(["fmt", "--all", "--check"]))?;
@@ -98,6 +98,8 @@ pub fn ci(dirs: &Dirs) -> Result<()> {
     selftest_elsewhere(dirs)?;
     crate::hil::hil(dirs, None)?;
     run(cargo().args(["bench", "--package", "shadowless-benches", "--no-run"]))?;
+    // A short seeded fuzzing run of every parser (`cargo xtask fuzz` runs 20 times as many).
+    crate::fuzz::fuzz(dirs, 50_000, 1)?;
     layering()?;
     eprintln!("xtask ci: all checks passed");
     Ok(())

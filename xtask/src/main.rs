@@ -1,6 +1,7 @@
 //! Workspace automation. `cargo xtask ci` runs everything CI checks; `cargo xtask demo` runs the
 //! main job on the built-in default rig; `cargo xtask bench` runs the benchmarks and prints the
-//! figures; `cargo xtask paper` regenerates the paper's experiments into a report. Binaries are
+//! figures; `cargo xtask paper` regenerates the paper's experiments into a report; `cargo xtask
+//! fuzz` fuzzes the parsers. Binaries are
 //! run from the target directory that cargo reports; results for the user go to
 //! `<workspace root>/target/{demo,bench,paper}/` (see `dirs`).
 
@@ -8,6 +9,7 @@ mod bench;
 mod ci;
 mod demo;
 mod dirs;
+mod fuzz;
 mod hil;
 mod paper;
 mod util;
@@ -47,6 +49,17 @@ enum Task {
         #[arg(long)]
         rig: Option<std::path::PathBuf>,
     },
+    /// Fuzz every parser and decoder that takes a user's bytes (OBJ, STL, rig and detector
+    /// TOML, segment JSON, images, the LED link and firmware), seeded; failing inputs go to
+    /// target/fuzz/.
+    Fuzz {
+        /// Inputs a target.
+        #[arg(long, default_value_t = 1_000_000)]
+        iterations: u64,
+        /// The mutator's seed.
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+    },
     /// Only the layering check.
     Layering,
     /// Check that xtask runs the binaries where cargo put them: build shadowless (as `cargo test
@@ -79,6 +92,7 @@ fn dispatch(cli: Cli) -> Result<()> {
         Task::Bench => bench::bench(&dirs),
         Task::Paper { quick } => paper::paper(&dirs, quick),
         Task::Hil { rig } => hil::hil(&dirs, rig.as_deref()),
+        Task::Fuzz { iterations, seed } => fuzz::fuzz(&dirs, iterations, seed),
         Task::Layering => ci::layering(),
         Task::Selftest => ci::selftest(&dirs),
     }

@@ -363,10 +363,7 @@ fn bad_values_are_errors_not_panics() {
     image::GrayImage::new(8000, 8000).save(&huge).unwrap();
     assert!(std::fs::metadata(&huge).unwrap().len() < 1 << 20);
     let e = load_content_image(&huge, 256).unwrap_err();
-    assert!(
-        matches!(&e, MaskError::ImageTooLarge { width: 8000, height: 8000, most_megapixels: 50, .. }),
-        "{e}"
-    );
+    assert!(matches!(&e, MaskError::ImageTooLarge { width: 8000, height: 8000, most_megapixels: 50, .. }), "{e}");
     assert!(e.to_string().contains("huge.png") && e.to_string().contains("scale it down"), "{e}");
     // A missing file: the io error inside the image error.
     let missing = dir.path().join("missing.jpg");
