@@ -51,8 +51,7 @@ pub fn paper(dirs: &Dirs, quick: bool) -> Result<()> {
 
 /// Every simulate run of [`RUNS`] and the touch study, into `out`; the seconds each took.
 fn run_experiments(exe: &Bin, out: &Path, quick: bool) -> Result<Vec<(String, f64)>> {
-    let coarse: &[&str] =
-        if quick { &["--element-mm", "4", "--node-stride", "8", "--plate-samples", "12"] } else { &[] };
+    let coarse: &[&str] = if quick { &["--element-mm", "4", "--node-stride", "8"] } else { &[] };
     let mut seconds = Vec::new();
     for (dir, rig, exp) in RUNS {
         let t = std::time::Instant::now();
@@ -60,6 +59,7 @@ fn run_experiments(exe: &Bin, out: &Path, quick: bool) -> Result<Vec<(String, f6
             .command()?
             .args(["simulate", "--rig", rig, "--experiment", exp])
             .args(coarse)
+            .args(if quick && *exp == "ir" { &["--plate-samples", "12"][..] } else { &[] })
             .arg("--out")
             .arg(out.join(dir)))?;
         seconds.push((dir.to_string(), t.elapsed().as_secs_f64()));

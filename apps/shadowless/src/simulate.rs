@@ -6,7 +6,7 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 use std::time::Instant;
 
-use anyhow::Result;
+use anyhow::{Result, bail};
 use optics::{FluxConfig, Scene, TargetView};
 use simrig::{SimRig, Sink};
 
@@ -28,21 +28,23 @@ pub struct Args {
     /// each natural image's optimal mask: energies and masks).
     #[arg(long)]
     experiment: Experiment,
-    /// Folder of content images for `fig9`.
-    #[arg(long, default_value = "fixtures/natural")]
-    images: PathBuf,
-    /// Content image for `fig8` and `appearance`.
-    #[arg(long, default_value = "fixtures/natural/astronaut.png")]
-    content: PathBuf,
+    /// Folder of content images for `fig9` (the nine natural images of the source tree's
+    /// `fixtures/natural` when left out).
+    #[arg(long)]
+    images: Option<PathBuf>,
+    /// Content image for `fig8` and `appearance` (the source tree's
+    /// `fixtures/natural/astronaut.png` when left out).
+    #[arg(long)]
+    content: Option<PathBuf>,
     /// Largest proxy surface element (mm).
     #[arg(long, default_value_t = 2.0)]
     element_mm: f64,
     /// Exact evaluation every this many holes.
     #[arg(long, default_value_t = 4)]
     node_stride: usize,
-    /// Plate samples per side of the IR gather (`ir`; 20 gives 400 samples).
-    #[arg(long, default_value_t = 20)]
-    plate_samples: usize,
+    /// Plate samples per side of the IR gather (`ir`; 20, the default, gives 400 samples).
+    #[arg(long)]
+    plate_samples: Option<usize>,
     /// With `ir`: a segment map (JSON) of the target mesh, and ...
     #[arg(long)]
     segments: Option<PathBuf>,
@@ -75,8 +77,73 @@ enum Experiment {
     Fig9,
 }
 
+impl Experiment {
+    fn name(self) -> &'static str {
+        match self {
+            Experiment::Table1 => "table1",
+            Experiment::Hand => "hand",
+            Experiment::Fig6 => "fig6",
+            Experiment::Fig8 => "fig8",
+            Experiment::Ir => "ir",
+            Experiment::Appearance => "appearance",
+            Experiment::Psf => "psf",
+            Experiment::Fig9 => "fig9",
+        }
+    }
+}
+
+/// The most pixels along an image's longer side (`--pixels`): 4096 makes 16-megapixel images.
+const MAX_PIXELS: usize = 4096;
+/// The range of `--element-mm`: finer than 0.1 mm is finer than the mirror pitch's tenth and
+/// costs hours; coarser than 50 mm leaves no element on a hand-sized target.
+const ELEMENT_MM: std::ops::RangeInclusive<f64> = 0.1..=50.0;
+
+/// Everything checked before any work: ranges, and options the experiment does not use.
+fn validate(args: &Args) -> Result<()> {
+    if !(16..=MAX_PIXELS).contains(&args.pixels) {
+        bail!(
+            "--pixels {}: images take 16 to {MAX_PIXELS} pixels along their longer side (512 is the default)",
+            args.pixels
+        );
+    }
+    if !ELEMENT_MM.contains(&args.element_mm) {
+        bail!(
+            "--element-mm {:?}: surface elements of {} to {} mm (2 is the default; 4 for a quick look)",
+            args.element_mm,
+            ELEMENT_MM.start(),
+            ELEMENT_MM.end()
+        );
+    }
+    let name = args.experiment.name();
+    let unused = |flag: &str, given: bool, users: &str| -> Result<()> {
+        if given {
+            bail!("{flag} is for {users}; `{name}` does not use it (leave it out)");
+        }
+        Ok(())
+    };
+    use Experiment::*;
+    unused(
+        "--content",
+        args.content.is_some() && !matches!(args.experiment, Fig8 | Appearance),
+        "fig8 and appearance",
+    )?;
+    unused("--images", args.images.is_some() && !matches!(args.experiment, Fig9), "fig9")?;
+    unused("--segments", args.segments.is_some() && !matches!(args.experiment, Ir), "ir")?;
+    unused("--plate-samples", args.plate_samples.is_some() && !matches!(args.experiment, Ir), "ir")?;
+    if let Some(p) = &args.content {
+        anyhow::ensure!(p.is_file(), "--content {}: no such file", p.display());
+    }
+    if let Some(p) = &args.images {
+        anyhow::ensure!(p.is_dir(), "--images {}: no such folder", p.display());
+    }
+    Ok(())
+}
+
 pub fn run(args: &Args) -> Result<ExitCode> {
+    validate(args)?;
     let t0 = Instant::now();
+    let content_path = args.content.clone().unwrap_or_else(|| fixtures::path("natural/astronaut.png"));
+    let images_dir = args.images.clone().unwrap_or_else(|| fixtures::path("natural"));
     let flux = FluxConfig { element_mm: args.element_mm, node_stride: args.node_stride, ..FluxConfig::default() };
     let (rig, scene) = crate::prepare_scene(&args.rig, None, &flux)?;
     let view = TargetView::of(scene.target(), args.pixels);
@@ -99,16 +166,16 @@ pub fn run(args: &Args) -> Result<ExitCode> {
             write_report(&report("fig6"), &r)?;
         }
         Experiment::Fig8 => {
-            let img = mask::load_content_image_as(&args.content, 512, mask::Encoding::Linear)?;
-            let content = args.content.display().to_string();
+            let img = mask::load_content_image_as(&content_path, 512, mask::Encoding::Linear)?;
+            let content = content_path.display().to_string();
             let (r, curve) = simrig::fig8_experiment(&scene, &rig.name, &img, &content, flux, &view, &sink)?;
             mask::files::write_energy_svg(&args.out.join("fig8-energy.svg"), &curve, r.lambda_star, "E(lambda)")?;
             write_report(&report("fig8"), &r)?;
             println!("  images in {}", args.out.display());
         }
         Experiment::Appearance => {
-            let img = mask::load_content_image_as(&args.content, 512, mask::Encoding::Linear)?;
-            let content = args.content.display().to_string();
+            let img = mask::load_content_image_as(&content_path, 512, mask::Encoding::Linear)?;
+            let content = content_path.display().to_string();
             let r = simrig::appearance_experiment(&scene, &args.rig, &img, &content, args.pixels, &view, flux, &sink)?;
             write_report(&report("appearance"), &r)?;
         }
@@ -122,7 +189,7 @@ pub fn run(args: &Args) -> Result<ExitCode> {
         }
         Experiment::Fig9 => {
             let mut images = Vec::new();
-            for p in crate::universal::image_paths(&args.images)? {
+            for p in crate::universal::image_paths(&images_dir)? {
                 let name = p.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
                 images.push((name, mask::load_content_image_as(&p, 512, mask::Encoding::Display)?));
             }
@@ -187,7 +254,8 @@ fn run_ir(scene: &Scene, rig: &rig::Rig, args: &Args) -> Result<reports::IrRepor
         }
         _ => None,
     };
-    let gather = optics::GatherConfig { plate_samples: args.plate_samples, seed: args.seed, ..Default::default() };
+    let gather =
+        optics::GatherConfig { plate_samples: args.plate_samples.unwrap_or(20), seed: args.seed, ..Default::default() };
     let config = simrig::IrExperiment { gather, seed: args.seed, segment };
     Ok(simrig::ir_experiment(scene, rig, &config, &crate::sink::OutputSink { out: args.out.clone() })?)
 }

@@ -6,7 +6,7 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 use std::time::Instant;
 
-use anyhow::Result;
+use anyhow::{Context, Result};
 use touch::DetectorConfig;
 
 /// Arguments of `shadowless touch-eval`.
@@ -47,6 +47,11 @@ pub fn run(args: &Args) -> Result<ExitCode> {
         seed: args.seed,
     };
     let files = studies::Files { dir: Some(args.out.clone()), all_frames: args.all_frames };
+    // Every rig read and placed first: a typo in the last one is found before the first one's
+    // study, not after it.
+    for spec in &args.rig {
+        rig::Rig::load_or_builtin(spec)?.place().with_context(|| format!("--rig {spec}"))?;
+    }
     let mut rigs = Vec::new();
     for spec in &args.rig {
         let t0 = Instant::now();

@@ -88,6 +88,36 @@ fn bad_input_is_a_clear_error_not_a_panic() {
     assert_eq!(std::fs::read_dir(out.path()).unwrap().count(), 1, "nothing written but the input");
 }
 
+#[test]
+fn meaningless_values_and_unused_options_are_refused_before_any_work() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("out");
+    let bunny = fixtures::path("bunny.obj");
+    let b = bunny.to_str().unwrap();
+    for (args, code, says) in [
+        (&["proxy", "--target", b, "--distance-mm", "1e300"][..], 1, "target.distance_mm = 1e300"),
+        (&["proxy", "--target", b, "--rotation-deg", "1e308,0,0"][..], 1, "within -360..=360"),
+        // 9 m under the paper's plate: a plate 3 deg wide seen from the target.
+        (&["proxy", "--target", b, "--distance-mm", "9000"][..], 2, "plate_aperture"),
+        (&["simulate", "--experiment", "table1", "--pixels", "20000"][..], 1, "--pixels 20000"),
+        (&["simulate", "--experiment", "table1", "--pixels", "0"][..], 1, "16 to 4096"),
+        (&["simulate", "--experiment", "table1", "--element-mm", "1e6"][..], 1, "--element-mm 1000000.0"),
+        (&["simulate", "--experiment", "table1", "--content", b][..], 1, "--content is for fig8 and appearance"),
+        (&["simulate", "--experiment", "hand", "--plate-samples", "8"][..], 1, "`hand` does not use it"),
+        (&["simulate", "--experiment", "fig8", "--content", "nope.png"][..], 1, "--content nope.png: no such file"),
+        (&["touch-eval", "--rig", "paper-plane", "no-such-rig"][..], 1, "no-such-rig"),
+    ] {
+        let t = std::time::Instant::now();
+        let o = shadowless().args(args).arg("--out").arg(&out).output().unwrap();
+        let text = format!("{}{}", String::from_utf8_lossy(&o.stdout), String::from_utf8_lossy(&o.stderr));
+        assert_eq!(o.status.code(), Some(code), "{args:?}: {text}");
+        assert!(text.contains(says) && !text.contains("panicked"), "{args:?}: {text}");
+        // Refused up front: nothing written, and no study run first (those take minutes).
+        assert!(!out.join("proxy.stl").exists() && !out.join("touch-eval.json").exists(), "{args:?}");
+        assert!(t.elapsed().as_secs() < 20, "{args:?} took {:?}", t.elapsed());
+    }
+}
+
 const SMALL_RIG: &str = "name = \"small\"\n[plate]\nsize_mm = [120.0, 120.0]\n[target]\nbuiltin = \"square-50\"\ndistance_mm = 75.0\nrotation_deg = [45.0, 0.0, 0.0]\n[checks]\nworking_volume_mm = [60.0, 60.0, 60.0]\n";
 
 #[test]

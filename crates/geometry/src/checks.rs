@@ -19,11 +19,16 @@ pub struct CheckConfig {
     pub visibility_element_mm: f64,
     /// Plate sample points per side for the visibility estimate.
     pub plate_samples: usize,
+    /// Least angle the plate must span, seen from the target's centre, along its narrower
+    /// direction (degrees; full angle). The light that forms each target point converges from
+    /// the whole plate: a narrow plate (far away, or small) gives a dim image that any hand
+    /// near the target blocks whole, the opposite of shadowless. The paper's rig spans 78 deg.
+    pub min_aperture_deg: f64,
 }
 
 impl Default for CheckConfig {
     /// 5 mm clearance, a 200 mm cube, 20 % of the surface seeing the plate, 5 mm elements tested
-    /// against a 9 x 9 grid of plate points.
+    /// against a 9 x 9 grid of plate points, a plate spanning at least 20 deg.
     fn default() -> Self {
         Self {
             clearance_mm: 5.0,
@@ -31,6 +36,7 @@ impl Default for CheckConfig {
             min_visible_fraction: 0.2,
             visibility_element_mm: 5.0,
             plate_samples: 9,
+            min_aperture_deg: 20.0,
         }
     }
 }
@@ -61,6 +67,13 @@ impl CheckConfig {
         }
         if !(2..=64).contains(&self.plate_samples) {
             return Err(bad("plate_samples", self.plate_samples.to_string(), "must lie in 2..=64"));
+        }
+        if !(self.min_aperture_deg.is_finite() && (0.0..180.0).contains(&self.min_aperture_deg)) {
+            return Err(bad(
+                "min_aperture_deg",
+                self.min_aperture_deg.to_string(),
+                "must be an angle in degrees from 0 to under 180 (20 is the default)",
+            ));
         }
         Ok(())
     }
@@ -159,7 +172,9 @@ impl PlacementReport {
                 gap_mm: c.figure + 0.5 * self.plate.plate.thickness_mm,
                 needed_mm: 0.5 * self.plate.plate.thickness_mm + config.clearance_mm,
             },
-            "plate_footprint" | "visible_fraction" => GeometryError::OutOfReach { why: c.detail.clone() },
+            "plate_footprint" | "visible_fraction" | "plate_aperture" => {
+                GeometryError::OutOfReach { why: c.detail.clone() }
+            }
             _ => GeometryError::InvalidValue {
                 field: format!("check {}", c.name),
                 value: format!("{} {}", c.figure, c.unit),
@@ -284,6 +299,28 @@ pub fn check_placement(
         detail: format!(
             "{:.0} % of the target's outline (seen along the plate normal) lies over the plate",
             100.0 * footprint
+        ),
+    });
+
+    // The plate's angular span from the target's centre, along x and along y (full angles).
+    let aperture = target
+        .aabb()
+        .map(|b| {
+            let c = b.center();
+            let d = (-c.z - half).max(1e-9);
+            let [hx, hy] = plate.half_size();
+            let span = |o: f64, h: f64| ((h - o) / d).atan() - ((-h - o) / d).atan();
+            span(c.x, hx).min(span(c.y, hy)).to_degrees()
+        })
+        .unwrap_or(0.0);
+    checks.push(Check {
+        name: "plate_aperture".into(),
+        passed: aperture >= config.min_aperture_deg,
+        figure: aperture,
+        unit: "deg".into(),
+        limit: format!(">= {}", config.min_aperture_deg),
+        detail: format!(
+            "the plate spans {aperture:.1} deg seen from the target's centre (the narrower way); the light of each target point converges from it, so a narrow plate is a dim image that a hand blocks whole: bring the target closer or use a larger plate"
         ),
     });
 

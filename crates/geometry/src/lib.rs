@@ -26,7 +26,7 @@ pub use checks::{Check, CheckConfig, MeshStats, PlacementReport, PlateReport, ch
 pub use error::{GeometryError, Result};
 pub use mesh::{Aabb, Mesh, Topology};
 pub use normals::SmoothNormals;
-pub use placement::{Placement, proxy_of};
+pub use placement::{MAX_DISTANCE_MM, Placement, proxy_of};
 pub use plate::{GLASS_REFRACTIVE_INDEX, MEASURED_MIRROR_REFLECTANCE, Plate};
 pub use raycast::{Hit, RayCaster};
 pub use sampling::{Element, sample_surface};

@@ -5,6 +5,11 @@ use serde::{Deserialize, Serialize};
 
 use crate::{GeometryError, Mesh, Result};
 
+/// The farthest a target may be placed from the plate, or offset along it (mm): 10 m, far past
+/// any plate's useful range (the `plate_aperture` check says where that ends), and near enough
+/// that every coordinate stays within a micrometre in the f32 of an STL file.
+pub const MAX_DISTANCE_MM: f64 = 10_000.0;
+
 /// A target's placement in the plate frame. Angles are radians inside; the rig file and the
 /// command line speak degrees.
 ///
@@ -35,27 +40,30 @@ impl Placement {
             * DMat3::from_rotation_x(self.rotation_rad.x)
     }
 
-    /// Check the values: finite, distance positive.
+    /// Check the values: finite, distance positive and within [`MAX_DISTANCE_MM`], offsets
+    /// within it too, angles within a turn either way.
     pub fn validate(&self) -> Result<()> {
-        if !(self.distance_mm.is_finite() && self.distance_mm > 0.0) {
+        if !(self.distance_mm.is_finite() && self.distance_mm > 0.0 && self.distance_mm <= MAX_DISTANCE_MM) {
             return Err(GeometryError::InvalidValue {
                 field: "target.distance_mm".into(),
-                value: self.distance_mm.to_string(),
-                fix: "must be a finite distance in mm greater than zero (the paper uses 300)".into(),
+                value: format!("{:?}", self.distance_mm),
+                fix: format!(
+                    "must be a distance in mm greater than zero and at most {MAX_DISTANCE_MM} (the paper uses 300)"
+                ),
             });
         }
-        if !self.rotation_rad.is_finite() {
+        if !self.rotation_rad.is_finite() || self.rotation_rad.abs().max_element() > std::f64::consts::TAU + 1e-9 {
             return Err(GeometryError::InvalidValue {
                 field: "target.rotation_deg".into(),
                 value: format!("{:?}", self.rotation_rad.to_array().map(f64::to_degrees)),
-                fix: "must be three finite angles in degrees".into(),
+                fix: "must be three angles in degrees, each within -360..=360".into(),
             });
         }
-        if !self.offset_mm.is_finite() {
+        if !self.offset_mm.is_finite() || self.offset_mm.abs().max_element() > MAX_DISTANCE_MM {
             return Err(GeometryError::InvalidValue {
                 field: "target.offset_mm".into(),
                 value: format!("{:?}", self.offset_mm.to_array()),
-                fix: "must be two finite lengths in mm".into(),
+                fix: format!("must be two lengths in mm, each within {MAX_DISTANCE_MM} of the plate's centre"),
             });
         }
         Ok(())

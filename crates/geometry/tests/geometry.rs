@@ -200,6 +200,42 @@ fn crossing_the_plate_and_out_of_reach_are_errors() {
     // Impossible placement values.
     assert!(Placement::new(f64::NAN, [0.0; 3]).place(&t).is_err());
     assert!(Placement::new(-5.0, [0.0; 3]).place(&t).is_err());
+    for (pl, field) in [
+        (Placement::new(1e300, [0.0; 3]), "target.distance_mm"),
+        (Placement::new(geometry::MAX_DISTANCE_MM * 1.01, [0.0; 3]), "target.distance_mm"),
+        (Placement::new(300.0, [1e308, 0.0, 0.0]), "target.rotation_deg"),
+        (Placement::new(300.0, [0.0, 361.0, 0.0]), "target.rotation_deg"),
+        (Placement { offset_mm: glam::DVec2::new(0.0, 1e12), ..Placement::new(300.0, [0.0; 3]) }, "target.offset_mm"),
+    ] {
+        let e = pl.place(&t).unwrap_err();
+        assert!(matches!(&e, GeometryError::InvalidValue { field: f, .. } if f == field), "{e}");
+    }
+    assert!(Placement::new(300.0, [-360.0, 90.0, 360.0]).place(&t).is_ok());
+}
+
+#[test]
+fn a_plate_too_narrow_seen_from_the_target_fails_its_aperture() {
+    let cfg = CheckConfig::default();
+    let bunny = targets::builtin("bunny").unwrap();
+    let aperture = |plate: &Plate, distance: f64| {
+        let pl = Placement::new(distance, [0.0; 3]);
+        let t = pl.place(&bunny).unwrap();
+        let r = check_placement(&t, &proxy_of(&t), plate, &pl, &cfg);
+        let c = r.checks.iter().find(|c| c.name == "plate_aperture").unwrap().clone();
+        (c, r)
+    };
+    // The paper's plate at 300 mm: 2 atan(244 / (300 - 2.65)) = 78.8 deg.
+    let (c, r) = aperture(&Plate::default(), 300.0);
+    let analytic = 2.0 * (244.0f64 / (300.0 - 2.65)).atan().to_degrees();
+    assert!(c.passed && (c.figure - analytic).abs() < 0.05, "{c:?} against {analytic}");
+    assert!(r.passed, "{:?}", r.failures().collect::<Vec<_>>());
+    // A 2 x 2 mm plate (the footprint check alone let it pass), and the paper's at 1 km.
+    let tiny = Plate { size_mm: [2.0, 2.0], ..Plate::default() };
+    for (plate, d) in [(&tiny, 300.0), (&Plate::default(), 9000.0)] {
+        let (c, r) = aperture(plate, d);
+        assert!(!c.passed && c.figure < 5.0, "{c:?}");
+        assert!(matches!(r.as_result(&cfg), Err(GeometryError::OutOfReach { why }) if why.contains("spans")));
+    }
 }
 
 #[test]
