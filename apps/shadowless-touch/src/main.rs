@@ -68,7 +68,7 @@ fn main() -> ExitCode {
     match run(&Args::parse()) {
         Ok(code) => code,
         Err(e) => {
-            eprintln!("error: {e:#}");
+            eprintln!("error: {}", base::message::one_line(e.chain().map(|c| c.to_string())));
             ExitCode::from(1)
         }
     }

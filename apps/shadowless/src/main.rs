@@ -75,7 +75,7 @@ fn main() -> ExitCode {
     match result {
         Ok(code) => code,
         Err(e) => {
-            eprintln!("error: {e:#}");
+            eprintln!("error: {}", base::message::one_line(e.chain().map(|c| c.to_string())));
             ExitCode::FAILURE
         }
     }

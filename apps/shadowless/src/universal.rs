@@ -14,9 +14,10 @@ pub struct Args {
     /// Rig file (TOML), or the name of a built-in rig.
     #[arg(long, default_value = "paper-plane")]
     rig: String,
-    /// Folder of content images (PNG, JPEG); every image in it is used.
-    #[arg(long, default_value = "fixtures/natural")]
-    images: PathBuf,
+    /// Folder of content images (PNG, JPEG); every image in it is used (the nine natural images
+    /// of the source tree's `fixtures/natural` when left out).
+    #[arg(long)]
+    images: Option<PathBuf>,
     /// How pixels become radiance: `display` (the pixel values, as the paper took them) or `linear`.
     #[arg(long, default_value = "display")]
     encoding: String,
@@ -91,7 +92,7 @@ pub fn run(args: &Args) -> Result<ExitCode> {
     };
     let config = FluxConfig { element_mm: args.element_mm, node_stride: args.node_stride, ..FluxConfig::default() };
     let (rig, scene) = crate::prepare_scene(&args.rig, None, &config)?;
-    let paths = image_paths(&args.images)?;
+    let paths = image_paths(&args.images.clone().unwrap_or_else(|| fixtures::path("natural")))?;
     let Outcome { universal, images } = experiment(&scene, &paths, encoding, &config)?;
     let mut rows = Vec::new();
     let (mut su, mut so) = (0.0, 0.0);

@@ -106,6 +106,8 @@ fn meaningless_values_and_unused_options_are_refused_before_any_work() {
         (&["simulate", "--experiment", "hand", "--plate-samples", "8"][..], 1, "`hand` does not use it"),
         (&["simulate", "--experiment", "fig8", "--content", "nope.png"][..], 1, "--content nope.png: no such file"),
         (&["touch-eval", "--rig", "paper-plane", "no-such-rig"][..], 1, "no-such-rig"),
+        (&["touch-eval", "--scatter-mm", "nan"][..], 1, "scatter_mm = NaN"),
+        (&["touch-eval", "--touches", "0"][..], 1, "at least 1 touch"),
     ] {
         let t = std::time::Instant::now();
         let o = shadowless().args(args).arg("--out").arg(&out).output().unwrap();
@@ -116,6 +118,17 @@ fn meaningless_values_and_unused_options_are_refused_before_any_work() {
         assert!(!out.join("proxy.stl").exists() && !out.join("touch-eval.json").exists(), "{args:?}");
         assert!(t.elapsed().as_secs() < 20, "{args:?} took {:?}", t.elapsed());
     }
+    // One line, its cause said once (it was said twice, the source's text after the message
+    // that already quoted it).
+    let o = shadowless()
+        .args(["simulate", "--experiment", "ir", "--segments", "nope.json", "--touch-segment", "ears", "--out"])
+        .arg(&out)
+        .output()
+        .unwrap();
+    let e = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(1), "{e}");
+    assert_eq!(e.matches("os error 2").count(), 1, "{e}");
+    assert!(e.trim().starts_with("error: nope.json") && e.trim().lines().count() == 1, "{e}");
 }
 
 const SMALL_RIG: &str = "name = \"small\"\n[plate]\nsize_mm = [120.0, 120.0]\n[target]\nbuiltin = \"square-50\"\ndistance_mm = 75.0\nrotation_deg = [45.0, 0.0, 0.0]\n[checks]\nworking_volume_mm = [60.0, 60.0, 60.0]\n";

@@ -22,6 +22,7 @@ mod atomic;
 pub mod camera;
 pub mod frame;
 pub mod limits;
+pub mod message;
 pub mod png;
 pub mod seed;
 mod staged;
