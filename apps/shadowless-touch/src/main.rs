@@ -5,9 +5,14 @@
 //! With `--rig`, camera pixels map to the target's surface through the rig's geometry (the rig
 //! file's IR camera, or the default placement, `rig::default_ir_camera`), ray cast against the
 //! proxy (`geometry::surface_map`); no simulation is involved. And the detector's edge threshold holds per millimetre of
-//! surface ([`touch::Detector::scale_to_surface`]). Without it, events are in pixels only. A
-//! frame that fails is
-//! reported and the stream goes on.
+//! surface ([`touch::Detector::scale_to_surface`]). Without it, events are in pixels only.
+//!
+//! A frame that cannot be read or detected in is reported and the stream goes on (exit 3 at
+//! the end). A frame of another size than the background ends the run with one error (every
+//! later one would fail the same way), and so does a run that detected in no frame at all
+//! (exit 1): a summary of nothing is not success. Frames past 16 megapixels are refused from
+//! their header; frames with more than 1 % of their pixels saturated are warned of once and
+//! counted.
 
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -64,6 +69,11 @@ struct Args {
     json: bool,
 }
 
+/// A frame with more than this fraction of its pixels at 255 is reported as saturated. A
+/// well exposed IR frame of the proxy has none: the simulated paper-plane rig's brightest are
+/// 214 DN without a hand and 226 with one (`simulate --experiment ir`).
+const SATURATED_FRACTION: f64 = 0.01;
+
 fn main() -> ExitCode {
     match run(&Args::parse()) {
         Ok(code) => code,
@@ -75,7 +85,11 @@ fn main() -> ExitCode {
 }
 
 fn run(args: &Args) -> Result<ExitCode> {
-    anyhow::ensure!(args.fps.is_finite() && args.fps > 0.0, "--fps {}: must be a positive frame rate", args.fps);
+    anyhow::ensure!(
+        args.fps.is_finite() && args.fps > 0.0 && args.fps <= 100_000.0,
+        "--fps {:?}: must be a frame rate from above 0 to 100000 frames a second (120 is the default)",
+        args.fps
+    );
     anyhow::ensure!(
         args.segments.is_none() || args.rig.is_some(),
         "--segments needs --rig: the segment map labels the rig's target mesh"
@@ -149,7 +163,7 @@ fn run(args: &Args) -> Result<ExitCode> {
     };
     let mut tuio = args.tuio.as_deref().map(touch::TuioSender::new).transpose()?;
     let mut tracker = Tracker::new(touch::TrackerConfig::default());
-    let (mut frames, mut failed) = (0usize, 0usize);
+    let (mut frames, mut failed, mut saturated) = (0usize, 0usize, 0usize);
     let mut latency = Vec::new();
     for (k, item) in source.enumerate() {
         let frame = match item {
@@ -160,6 +174,27 @@ fn run(args: &Args) -> Result<ExitCode> {
                 continue;
             }
         };
+        // A frame of another size than the background is another camera or setting: every
+        // later frame would fail the same way, so it ends the run with one message.
+        anyhow::ensure!(
+            (frame.width, frame.height) == (w, h),
+            "{}: the frame is {} x {} but the background is {w} x {h}; record the background with the same camera and settings as the frames",
+            frame.name,
+            frame.width,
+            frame.height
+        );
+        // Saturated pixels hide the edges the detector looks for: said once, counted.
+        let clipped = frame.pixels.iter().filter(|&&p| p == u8::MAX).count() as f64 / frame.pixels.len().max(1) as f64;
+        if clipped > SATURATED_FRACTION {
+            if saturated == 0 {
+                eprintln!(
+                    "warning: {}: {:.1} % of the pixels are saturated (255), where edges are lost; lower the IR LEDs' power or the camera's exposure or gain",
+                    frame.name,
+                    100.0 * clipped
+                );
+            }
+            saturated += 1;
+        }
         let t0 = Instant::now();
         let detected = match &args.debug {
             Some(dir) => {
@@ -234,6 +269,23 @@ fn run(args: &Args) -> Result<ExitCode> {
                 frame.name, e.phase, e.id, e.position.x, e.position.y
             );
         }
+    }
+    // A run that detected in no frame did nothing: an error, not a summary of nothing.
+    anyhow::ensure!(
+        frames > 0,
+        "{}: no frame to detect touches in ({failed} failed{}); give the frames after the background (a folder of 8-bit PNGs or a video)",
+        args.frames.display(),
+        if args.background.is_none() {
+            format!(", the first {} taken for the background (--background-frames)", args.background_frames)
+        } else {
+            String::new()
+        }
+    );
+    if saturated > 0 {
+        eprintln!(
+            "warning: {saturated} of {frames} frames had more than {:.0} % of their pixels saturated",
+            100.0 * SATURATED_FRACTION
+        );
     }
     latency.sort_by(f64::total_cmp);
     let median = latency.get(latency.len() / 2).copied().unwrap_or(f64::NAN);

@@ -199,3 +199,63 @@ fn with_json_each_event_and_the_summary_is_a_typed_line() {
     let Some(reports::TouchLine::Summary(s)) = lines.last() else { panic!("no summary last: {stdout}") };
     assert_eq!((s.frames, s.failed), (4, 0), "the first frame is the background");
 }
+
+#[test]
+fn a_run_that_detects_nothing_fails_and_a_frame_of_another_size_ends_it_once() {
+    let dir = tempfile::tempdir().unwrap();
+    let run = |frames: &std::path::Path| {
+        Command::new(env!("CARGO_BIN_EXE_shadowless-touch")).arg("--frames").arg(frames).output().unwrap()
+    };
+    let (w, h) = (160u32, 120u32);
+    let bg = vec![200u8; (w * h) as usize];
+    // One frame: it is the background, and no frame is left to detect in.
+    let one = dir.path().join("one");
+    std::fs::create_dir(&one).unwrap();
+    write_gray(&one.join("000.png"), w, h, &bg, png::BitDepth::Eight);
+    let o = run(&one);
+    let e = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(1), "{e}");
+    assert!(e.contains("no frame to detect touches in") && e.contains("--background-frames"), "{e}");
+    // Frames of another size than the background: one message, not one a frame.
+    let other = dir.path().join("other");
+    std::fs::create_dir(&other).unwrap();
+    write_gray(&other.join("000.png"), w, h, &bg, png::BitDepth::Eight);
+    for k in 1..=5 {
+        write_gray(&other.join(format!("00{k}.png")), 80, 60, &[200u8; 80 * 60], png::BitDepth::Eight);
+    }
+    let o = run(&other);
+    let e = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(1), "{e}");
+    assert!(e.contains("001.png: the frame is 80 x 60 but the background is 160 x 120"), "{e}");
+    assert_eq!(e.trim().lines().count(), 1, "{e}");
+    // Saturated frames are detected in, with one warning and a count at the end.
+    let bright = dir.path().join("bright");
+    std::fs::create_dir(&bright).unwrap();
+    write_gray(&bright.join("000.png"), w, h, &bg, png::BitDepth::Eight);
+    let mut clipped = bg.clone();
+    clipped[..(w * h / 20) as usize].fill(255);
+    for k in 1..=4 {
+        write_gray(&bright.join(format!("00{k}.png")), w, h, &clipped, png::BitDepth::Eight);
+    }
+    let o = run(&bright);
+    let e = String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success(), "{e}");
+    assert_eq!(e.matches("saturated (255)").count(), 1, "{e}");
+    assert!(e.contains("4 of 4 frames had more than 1 % of their pixels saturated"), "{e}");
+    // A frame whose header claims 16000 x 16000 is refused from the header (it used to be
+    // decoded: 2.7 GiB).
+    let huge = dir.path().join("huge");
+    std::fs::create_dir(&huge).unwrap();
+    {
+        let file = std::fs::File::create(huge.join("000.png")).unwrap();
+        let mut enc = png::Encoder::new(file, 16_000, 16_000);
+        enc.set_color(png::ColorType::Grayscale);
+        enc.set_depth(png::BitDepth::Eight);
+        let mut writer = enc.write_header().unwrap();
+        writer.write_chunk(png::chunk::IDAT, &[0x78, 0x9c, 0x03, 0x00]).unwrap();
+    }
+    let o = run(&huge);
+    let e = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(1), "{e}");
+    assert!(e.contains("16000 x 16000, more than the 16 megapixels"), "{e}");
+}

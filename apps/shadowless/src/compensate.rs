@@ -9,7 +9,6 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 use anyhow::{Context, Result, bail};
-use optics::FluxConfig;
 use simrig::{CompensateSettings, SimRig};
 
 use crate::sink::{OutputSink, write_report};
@@ -56,8 +55,7 @@ pub struct Args {
 }
 
 pub fn run(args: &Args) -> Result<ExitCode> {
-    let flux = FluxConfig { element_mm: args.element_mm, node_stride: args.node_stride, ..FluxConfig::default() };
-    flux.validate().context("--element-mm / --node-stride")?;
+    let flux = crate::flux_config(args.element_mm, args.node_stride)?;
     if args.frames == 0 || args.frames > 1000 {
         bail!("--frames {}: give 1..=1000 frames (6 is the default)", args.frames);
     }

@@ -7,6 +7,7 @@ use clap::{Parser, Subcommand};
 
 mod calibrate;
 mod compensate;
+mod content;
 mod devices_cmd;
 mod mask;
 mod procam;
@@ -50,6 +51,13 @@ enum Command {
 }
 
 pub use simrig::prepare_scene;
+
+/// The flux settings of `--element-mm` and `--node-stride`, checked before any work.
+pub fn flux_config(element_mm: f64, node_stride: usize) -> anyhow::Result<optics::FluxConfig> {
+    let config = optics::FluxConfig { element_mm, node_stride, ..optics::FluxConfig::default() };
+    anyhow::Context::context(config.validate(), "--element-mm / --node-stride")?;
+    Ok(config)
+}
 
 /// Peak resident memory of this process (Linux), for the summaries.
 pub fn peak_memory() -> Option<String> {

@@ -4,10 +4,10 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 use std::time::Instant;
 
-use anyhow::Result;
+use anyhow::{Context, Result};
 use indicatif::{ProgressBar, ProgressStyle};
 use mask::files::{PrintConfig, Sheet};
-use optics::{Content, FluxConfig, PlateOptics, compute_fluxes, element_radiance};
+use optics::{Content, PlateOptics, compute_fluxes, element_radiance};
 
 /// Arguments of `shadowless mask`.
 #[derive(clap::Args)]
@@ -103,6 +103,7 @@ pub fn bar_of(message: &str, unit: &str) -> Bar {
 
 pub fn run(args: &Args) -> Result<ExitCode> {
     let t0 = Instant::now();
+    let staged = base::StagedDir::new(&args.out).context("--out")?;
     if let Some(l) = args.lambda {
         anyhow::ensure!((0.0..=1.0).contains(&l), "--lambda {l}: must lie in [0, 1] (1 = no mask)");
     }
@@ -113,20 +114,24 @@ pub fn run(args: &Args) -> Result<ExitCode> {
         Some(Preset::Physical) => Some(physical),
         None => None,
     };
-    let config = FluxConfig { element_mm: args.element_mm, node_stride: args.node_stride, ..FluxConfig::default() };
-    let (rig, scene) = crate::prepare_scene(&args.rig, optics, &config)?;
-    let optics = scene.optics();
-    let (content_name, radiance) = match &args.content {
+    let config = crate::flux_config(args.element_mm, args.node_stride)?;
+    let content = match &args.content {
         Some(path) => {
             let encoding = match args.encoding {
                 EncodingArg::Linear => mask::Encoding::Linear,
                 EncodingArg::Display => mask::Encoding::Display,
             };
-            let img = mask::load_content_image_as(path, 512, encoding)?;
-            (
-                path.display().to_string(),
-                element_radiance(scene.target(), scene.target_elements(), Content::Image(&img)),
-            )
+            let img = mask::load_content_image_as(path, 512, encoding).context("--content")?;
+            mask::require_light(path, &img).context("--content")?;
+            Some((path, img))
+        }
+        None => None,
+    };
+    let (rig, scene) = crate::prepare_scene(&args.rig, optics, &config)?;
+    let optics = scene.optics();
+    let (content_name, radiance) = match &content {
+        Some((path, img)) => {
+            (path.display().to_string(), element_radiance(scene.target(), scene.target_elements(), Content::Image(img)))
         }
         None => (
             "uniform gray (universal mask)".to_owned(),
@@ -167,7 +172,8 @@ pub fn run(args: &Args) -> Result<ExitCode> {
     };
     let title = format!("shadowless mask, rig {}, lambda {:.2}", rig.name, sol.lambda);
     let t1 = Instant::now();
-    let files = mask::files::write_mask_dir(&args.out, scene.holes(), &flux, &sol, meta, &print, &title)?;
+    let files = mask::files::write_mask_dir(staged.path(), scene.holes(), &flux, &sol, meta, &print, &title)?;
+    staged.commit().context("--out")?;
     let t_files = t1.elapsed();
     println!("mask for rig {} ({})", rig.name, content_name);
     println!(

@@ -17,7 +17,7 @@ pub struct Args {
     #[arg(long)]
     target: Option<PathBuf>,
     /// With --target: distance of the target's bounding-box centre under the plate (mm).
-    #[arg(long, default_value_t = 300.0)]
+    #[arg(long, default_value_t = 300.0, allow_hyphen_values = true)]
     distance_mm: f64,
     /// With --target: rotation about x, y, z in degrees, e.g. `45,0,0`.
     #[arg(long, value_delimiter = ',', default_values_t = [0.0, 0.0, 0.0], allow_hyphen_values = true)]
@@ -25,7 +25,8 @@ pub struct Args {
     /// With --target: in-plane offset from the plate's centre (mm), e.g. `10,0`.
     #[arg(long, value_delimiter = ',', default_values_t = [0.0, 0.0], allow_hyphen_values = true)]
     offset_mm: Vec<f64>,
-    /// Output folder.
+    /// Output folder, written as a whole when the placement passes: placement.json, proxy.stl,
+    /// proxy.obj, target.stl. A failed check writes nothing (exit 2).
     #[arg(long)]
     out: PathBuf,
     /// Write the proxy even when a placement check fails (and exit 0).
@@ -34,6 +35,7 @@ pub struct Args {
 }
 
 pub fn run(args: &Args) -> Result<ExitCode> {
+    let staged = base::StagedDir::new(&args.out).context("--out")?;
     let rig = match (&args.rig, &args.target) {
         (Some(spec), _) => Rig::load_or_builtin(spec)?,
         (None, Some(mesh)) => {
@@ -60,25 +62,17 @@ pub fn run(args: &Args) -> Result<ExitCode> {
     let placed = rig.place()?;
     let report = check_placement(&placed.target, &placed.proxy, &rig.plate, &rig.placement, &rig.checks);
 
-    let json = serde_json::to_vec_pretty(&report)?;
-    let report_path = args.out.join("placement.json");
-    base::write_atomic(&report_path, |w| w.write_all(&json))?;
-    let write_meshes = report.passed || args.force;
-    if write_meshes {
-        io::write_stl(&placed.proxy, &args.out.join("proxy.stl"))?;
-        io::write_obj(&placed.proxy, &args.out.join("proxy.obj"))?;
-        io::write_stl(&placed.target, &args.out.join("target.stl"))?;
-    } else {
-        // Meshes from an earlier run would no longer match this report: nobody should print them.
-        for f in ["proxy.stl", "proxy.obj", "target.stl"] {
-            let p = args.out.join(f);
-            if p.is_file() {
-                std::fs::remove_file(&p).with_context(|| format!("removing the stale {}", p.display()))?;
-                println!("  removed {} from an earlier run (it does not match this placement)", p.display());
-            }
-        }
+    // The folder is written as a whole, and only when the placement passed (or --force): a
+    // failed check leaves an earlier run's report and meshes as they were, still matching.
+    let write = report.passed || args.force;
+    if write {
+        let json = serde_json::to_vec_pretty(&report)?;
+        base::write_atomic(&staged.path().join("placement.json"), |w| w.write_all(&json))?;
+        io::write_stl(&placed.proxy, &staged.path().join("proxy.stl"))?;
+        io::write_obj(&placed.proxy, &staged.path().join("proxy.obj"))?;
+        io::write_stl(&placed.target, &staged.path().join("target.stl"))?;
+        staged.commit().context("--out")?;
     }
-
     println!("rig {} ({})", rig.name, rig.origin);
     println!(
         "  target: {} triangles, area {:.0} mm^2, volume {:.0} mm^3, reference point {:.1} mm under the plate",
@@ -95,8 +89,8 @@ pub fn run(args: &Args) -> Result<ExitCode> {
             c.detail
         );
     }
-    println!("  report: {}", report_path.display());
-    if write_meshes {
+    if write {
+        println!("  report: {}", args.out.join("placement.json").display());
         println!("  proxy:  {} and proxy.obj; target as placed: target.stl", args.out.join("proxy.stl").display());
     }
     if report.passed {
@@ -107,7 +101,10 @@ pub fn run(args: &Args) -> Result<ExitCode> {
     } else {
         let err = report.as_result(&rig.checks).expect_err("a failed check");
         eprintln!("error: {err}");
-        eprintln!("no proxy written; fix the placement or pass --force");
+        eprintln!(
+            "nothing written to {} (what an earlier run wrote there is as it was); fix the placement or pass --force",
+            args.out.display()
+        );
         Ok(ExitCode::from(2))
     }
 }

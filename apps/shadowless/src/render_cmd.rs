@@ -73,6 +73,7 @@ pub(crate) fn load_for_rig(
 }
 
 pub fn run(args: &Args) -> Result<ExitCode> {
+    let staged = base::StagedDir::new(&args.out).context("--out")?;
     let rig = rig::Rig::load_or_builtin(&args.rig)?;
     let placed = rig.place()?;
     let (cal, lens) = load_for_rig(&args.calibration, &rig)?;
@@ -146,7 +147,6 @@ pub fn run(args: &Args) -> Result<ExitCode> {
         reference_quantile: args.reference_quantile,
     })?;
     let mut frame = lookup.frame();
-    std::fs::create_dir_all(&args.out).with_context(|| format!("creating {}", args.out.display()))?;
     match &content {
         Content::Image(t) => lookup.gather_texture(t, &mut frame)?,
         Content::Segments(textures) => {
@@ -155,11 +155,11 @@ pub fn run(args: &Args) -> Result<ExitCode> {
             lookup.gather_segments(&contents, &mut frame)?;
         }
     }
-    base::png::write_rgb8(&args.out.join("projector.png"), frame.width, frame.height, &frame.rgb)?;
+    base::png::write_rgb8(&staged.path().join("projector.png"), frame.width, frame.height, &frame.rgb)?;
     if let Some(path) = &args.content {
         let img = image::open(path).with_context(|| format!("reading {}", path.display()))?.to_rgb8();
         base::png::write_rgb8(
-            &args.out.join("content.png"),
+            &staged.path().join("content.png"),
             img.width() as usize,
             img.height() as usize,
             img.as_raw(),
@@ -173,7 +173,8 @@ pub fn run(args: &Args) -> Result<ExitCode> {
     let predicted = simrig::predict_target(&scene, &sim, &simrig::ProjectorImage::from_frame(&frame), &view, &flux)?;
     let peak = predicted.pixels.iter().copied().fold(0.0f32, f32::max).max(1e-30);
     let gray: Vec<u8> = predicted.pixels.iter().map(|v| (255.0 * (v / peak).powf(1.0 / 2.2)).round() as u8).collect();
-    base::png::write_gray8(&args.out.join("target.png"), view.width, view.height, &gray)?;
+    base::png::write_gray8(&staged.path().join("target.png"), view.width, view.height, &gray)?;
+    staged.commit().context("--out")?;
     println!(
         "{}: {} of {} projector pixels light the proxy; wrote {}/projector.png and target.png",
         rig.name,

@@ -6,10 +6,11 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 use std::time::Instant;
 
-use anyhow::{Result, bail};
-use optics::{FluxConfig, Scene, TargetView};
+use anyhow::{Context, Result, bail};
+use optics::{Scene, TargetView};
 use simrig::{SimRig, Sink};
 
+use crate::content::ContentImage;
 use crate::sink::{OutputSink, write_report};
 
 /// Arguments of `shadowless simulate`.
@@ -28,12 +29,11 @@ pub struct Args {
     /// each natural image's optimal mask: energies and masks).
     #[arg(long)]
     experiment: Experiment,
-    /// Folder of content images for `fig9` (the nine natural images of the source tree's
-    /// `fixtures/natural` when left out).
+    /// Folder of content images for `fig9` (the nine built-in natural images, those of
+    /// `fixtures/natural`, when left out).
     #[arg(long)]
     images: Option<PathBuf>,
-    /// Content image for `fig8` and `appearance` (the source tree's
-    /// `fixtures/natural/astronaut.png` when left out).
+    /// Content image for `fig8` and `appearance` (the built-in `astronaut.png` when left out).
     #[arg(long)]
     content: Option<PathBuf>,
     /// Largest proxy surface element (mm).
@@ -94,9 +94,6 @@ impl Experiment {
 
 /// The most pixels along an image's longer side (`--pixels`): 4096 makes 16-megapixel images.
 const MAX_PIXELS: usize = 4096;
-/// The range of `--element-mm`: finer than 0.1 mm is finer than the mirror pitch's tenth and
-/// costs hours; coarser than 50 mm leaves no element on a hand-sized target.
-const ELEMENT_MM: std::ops::RangeInclusive<f64> = 0.1..=50.0;
 
 /// Everything checked before any work: ranges, and options the experiment does not use.
 fn validate(args: &Args) -> Result<()> {
@@ -106,14 +103,7 @@ fn validate(args: &Args) -> Result<()> {
             args.pixels
         );
     }
-    if !ELEMENT_MM.contains(&args.element_mm) {
-        bail!(
-            "--element-mm {:?}: surface elements of {} to {} mm (2 is the default; 4 for a quick look)",
-            args.element_mm,
-            ELEMENT_MM.start(),
-            ELEMENT_MM.end()
-        );
-    }
+    crate::flux_config(args.element_mm, args.node_stride)?;
     let name = args.experiment.name();
     let unused = |flag: &str, given: bool, users: &str| -> Result<()> {
         if given {
@@ -130,25 +120,26 @@ fn validate(args: &Args) -> Result<()> {
     unused("--images", args.images.is_some() && !matches!(args.experiment, Fig9), "fig9")?;
     unused("--segments", args.segments.is_some() && !matches!(args.experiment, Ir), "ir")?;
     unused("--plate-samples", args.plate_samples.is_some() && !matches!(args.experiment, Ir), "ir")?;
-    if let Some(p) = &args.content {
-        anyhow::ensure!(p.is_file(), "--content {}: no such file", p.display());
-    }
     if let Some(p) = &args.images {
         anyhow::ensure!(p.is_dir(), "--images {}: no such folder", p.display());
+    }
+    if let Some(p) = &args.segments {
+        anyhow::ensure!(p.is_file(), "--segments {}: no such file", p.display());
     }
     Ok(())
 }
 
 pub fn run(args: &Args) -> Result<ExitCode> {
     validate(args)?;
+    let content = ContentImage::file_or_builtin(args.content.as_deref(), "astronaut.png", "--content")?;
+    let staged = base::StagedDir::new(&args.out).context("--out")?;
+    let out = staged.path();
     let t0 = Instant::now();
-    let content_path = args.content.clone().unwrap_or_else(|| fixtures::path("natural/astronaut.png"));
-    let images_dir = args.images.clone().unwrap_or_else(|| fixtures::path("natural"));
-    let flux = FluxConfig { element_mm: args.element_mm, node_stride: args.node_stride, ..FluxConfig::default() };
+    let flux = crate::flux_config(args.element_mm, args.node_stride)?;
     let (rig, scene) = crate::prepare_scene(&args.rig, None, &flux)?;
     let view = TargetView::of(scene.target(), args.pixels);
-    let sink = OutputSink { out: args.out.clone() };
-    let report = |name: &str| args.out.join(format!("{name}.json"));
+    let sink = OutputSink { out: out.to_owned() };
+    let report = |name: &str| out.join(format!("{name}.json"));
     match args.experiment {
         Experiment::Table1 => {
             let r = simrig::table1_experiment(&scene, &rig.name, flux, &view, &sink)?;
@@ -162,21 +153,28 @@ pub fn run(args: &Args) -> Result<ExitCode> {
             // The second mask: the same dot on the 50 mm square (the same plate, so the same holes).
             let (_, small) = crate::prepare_scene("square-50", Some(&|_| scene.optics()), &flux)?;
             let (r, rho) = simrig::fig6_experiment(&scene, &small, &rig.name, flux, &view, &sink)?;
-            mask::files::write_ratio_png(&args.out.join("fig6-rho.png"), scene.holes(), &rho.ratio, &rho.lit, 2.0)?;
+            mask::files::write_ratio_png(&out.join("fig6-rho.png"), scene.holes(), &rho.ratio, &rho.lit, 2.0)?;
             write_report(&report("fig6"), &r)?;
         }
         Experiment::Fig8 => {
-            let img = mask::load_content_image_as(&content_path, 512, mask::Encoding::Linear)?;
-            let content = content_path.display().to_string();
-            let (r, curve) = simrig::fig8_experiment(&scene, &rig.name, &img, &content, flux, &view, &sink)?;
-            mask::files::write_energy_svg(&args.out.join("fig8-energy.svg"), &curve, r.lambda_star, "E(lambda)")?;
+            let img = content.load(512, mask::Encoding::Linear).context("--content")?;
+            let (r, curve) = simrig::fig8_experiment(&scene, &rig.name, &img, &content.describe(), flux, &view, &sink)?;
+            mask::files::write_energy_svg(&out.join("fig8-energy.svg"), &curve, r.lambda_star, "E(lambda)")?;
             write_report(&report("fig8"), &r)?;
             println!("  images in {}", args.out.display());
         }
         Experiment::Appearance => {
-            let img = mask::load_content_image_as(&content_path, 512, mask::Encoding::Linear)?;
-            let content = content_path.display().to_string();
-            let r = simrig::appearance_experiment(&scene, &args.rig, &img, &content, args.pixels, &view, flux, &sink)?;
+            let img = content.load(512, mask::Encoding::Linear).context("--content")?;
+            let r = simrig::appearance_experiment(
+                &scene,
+                &args.rig,
+                &img,
+                &content.describe(),
+                args.pixels,
+                &view,
+                flux,
+                &sink,
+            )?;
             write_report(&report("appearance"), &r)?;
         }
         Experiment::Psf => {
@@ -189,13 +187,12 @@ pub fn run(args: &Args) -> Result<ExitCode> {
         }
         Experiment::Fig9 => {
             let mut images = Vec::new();
-            for p in crate::universal::image_paths(&images_dir)? {
-                let name = p.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
-                images.push((name, mask::load_content_image_as(&p, 512, mask::Encoding::Display)?));
+            for image in crate::content::images_in(args.images.as_deref()).context("--images")? {
+                images.push((image.file_name(), image.load(512, mask::Encoding::Display).context("--images")?));
             }
             let (r, masks) = simrig::fig9_experiment(&scene, &rig.name, &images, &flux, &sink)?;
             let preview = |file: &str, m: &mask::Mask| {
-                mask::files::write_mask_preview_png(&args.out.join(file), scene.holes(), m, 0.5)
+                mask::files::write_mask_preview_png(&out.join(file), scene.holes(), m, 0.5)
             };
             preview(&r.universal_mask, &masks.universal)?;
             for (row, m) in r.images.iter().zip(&masks.optimal) {
@@ -209,7 +206,7 @@ pub fn run(args: &Args) -> Result<ExitCode> {
             let eu: Vec<f64> = r.images.iter().map(|i| i.universal_energy).collect();
             let eo: Vec<f64> = r.images.iter().map(|i| i.optimal_energy).collect();
             mask::files::write_pair_bars_svg(
-                &args.out.join(&r.chart),
+                &out.join(&r.chart),
                 "E per image: universal mask against the image's optimal mask (lower is better)",
                 &names,
                 [("universal", &eu), ("optimal", &eo)],
@@ -217,28 +214,21 @@ pub fn run(args: &Args) -> Result<ExitCode> {
             write_report(&report("fig9"), &r)?;
         }
         Experiment::Ir => {
-            let r = run_ir(&scene, &rig, args)?;
+            let r = run_ir(&scene, &rig, args, &sink)?;
             write_report(&report("ir"), &r)?;
         }
     }
+    staged.commit().context("--out")?;
     println!("  {:.1} s; wrote {}", t0.elapsed().as_secs_f64(), args.out.display());
     Ok(ExitCode::SUCCESS)
 }
 
-/// The `ir` experiment ([`simrig::ir_experiment`]), with the segment study when asked for: a
-/// rerun that poses fewer touches must not leave the last run's frames behind, so their folder
-/// is cleared first.
-fn run_ir(scene: &Scene, rig: &rig::Rig, args: &Args) -> Result<reports::IrReport> {
+/// The `ir` experiment ([`simrig::ir_experiment`]), with the segment study when asked for (its
+/// frames go to a fresh folder: the output folder is written as a whole).
+fn run_ir(scene: &Scene, rig: &rig::Rig, args: &Args, sink: &OutputSink) -> Result<reports::IrReport> {
     let segment = match (&args.segments, &args.touch_segment) {
         (Some(path), Some(name)) => {
             let segments = geometry::SegmentMap::load(path, scene.target().triangles.len())?;
-            let dir = args.out.join(simrig::experiments::ir::SEGMENT_FOLDER);
-            match std::fs::remove_dir_all(&dir) {
-                Err(e) if e.kind() != std::io::ErrorKind::NotFound => {
-                    anyhow::bail!("clearing {}: {e}", dir.display());
-                }
-                _ => {}
-            }
             // The study's frames are for the default detector and tracker.
             let (detector, tracker) = (touch::DetectorConfig::default(), touch::TrackerConfig::default());
             Some(simrig::SegmentStudy {
@@ -257,5 +247,5 @@ fn run_ir(scene: &Scene, rig: &rig::Rig, args: &Args) -> Result<reports::IrRepor
     let gather =
         optics::GatherConfig { plate_samples: args.plate_samples.unwrap_or(20), seed: args.seed, ..Default::default() };
     let config = simrig::IrExperiment { gather, seed: args.seed, segment };
-    Ok(simrig::ir_experiment(scene, rig, &config, &crate::sink::OutputSink { out: args.out.clone() })?)
+    Ok(simrig::ir_experiment(scene, rig, &config, sink)?)
 }

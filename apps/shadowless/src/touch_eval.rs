@@ -33,12 +33,14 @@ pub struct Args {
     /// Also write every frame, as `RIG/frames/point-K-touch-T.png` and `point-K-hover.png`.
     #[arg(long)]
     all_frames: bool,
-    /// Output folder (touch-eval.json, example frames and each stage of one detection).
+    /// Output folder, written as a whole (touch-eval.json, example frames and each stage of one
+    /// detection).
     #[arg(long)]
     out: PathBuf,
 }
 
 pub fn run(args: &Args) -> Result<ExitCode> {
+    let staged = base::StagedDir::new(&args.out).context("--out")?;
     let config = args.detector.as_deref().map(DetectorConfig::load).transpose()?.unwrap_or_default();
     let settings = studies::TouchEval {
         touches: args.touches,
@@ -46,7 +48,7 @@ pub fn run(args: &Args) -> Result<ExitCode> {
         plate_samples: args.plate_samples,
         seed: args.seed,
     };
-    let files = studies::Files { dir: Some(args.out.clone()), all_frames: args.all_frames };
+    let files = studies::Files { dir: Some(staged.path().to_owned()), all_frames: args.all_frames };
     // Every rig read and placed first: a typo in the last one is found before the first one's
     // study, not after it.
     for spec in &args.rig {
@@ -84,7 +86,8 @@ pub fn run(args: &Args) -> Result<ExitCode> {
         plate_samples: args.plate_samples,
         seed: args.seed,
     };
-    crate::sink::write_report(&args.out.join("touch-eval.json"), &report)?;
+    crate::sink::write_report(&staged.path().join("touch-eval.json"), &report)?;
+    staged.commit().context("--out")?;
     println!("  wrote {}", args.out.join("touch-eval.json").display());
     Ok(ExitCode::SUCCESS)
 }

@@ -14,8 +14,8 @@ pub struct Args {
     /// Rig file (TOML), or the name of a built-in rig.
     #[arg(long, default_value = "paper-plane")]
     rig: String,
-    /// Folder of content images (PNG, JPEG); every image in it is used (the nine natural images
-    /// of the source tree's `fixtures/natural` when left out).
+    /// Folder of content images (PNG, JPEG); every image in it is used (the nine built-in
+    /// natural images, those of `fixtures/natural`, when left out).
     #[arg(long)]
     images: Option<PathBuf>,
     /// How pixels become radiance: `display` (the pixel values, as the paper took them) or `linear`.
@@ -40,60 +40,45 @@ pub struct Outcome {
     pub images: Vec<(String, mask::MaskSolution, f64)>,
 }
 
-/// The content images (PNG, JPEG) of a folder, sorted by name.
-pub fn image_paths(dir: &std::path::Path) -> Result<Vec<PathBuf>> {
-    let mut paths: Vec<PathBuf> = std::fs::read_dir(dir)
-        .with_context(|| format!("{}: cannot list the image folder", dir.display()))?
-        .filter_map(|e| e.ok().map(|e| e.path()))
-        .filter(|p| {
-            p.extension()
-                .and_then(|e| e.to_str())
-                .is_some_and(|e| matches!(e.to_ascii_lowercase().as_str(), "png" | "jpg" | "jpeg"))
-        })
-        .collect();
-    paths.sort();
-    anyhow::ensure!(!paths.is_empty(), "{}: no PNG or JPEG images in the folder", dir.display());
-    Ok(paths)
-}
-
 /// Fluxes of uniform gray and of each image in one pass, then the universal mask against each
 /// image's optimal mask.
 pub fn experiment(
     scene: &optics::Scene,
-    paths: &[PathBuf],
-    encoding: mask::Encoding,
+    images: &[(String, optics::LinearImage)],
     config: &FluxConfig,
 ) -> Result<Outcome> {
     let mut sets = vec![element_radiance(scene.target(), scene.target_elements(), Content::Uniform(0.5))];
-    for p in paths {
-        let img = mask::load_content_image_as(p, 512, encoding)?;
-        sets.push(element_radiance(scene.target(), scene.target_elements(), Content::Image(&img)));
+    for (_, img) in images {
+        sets.push(element_radiance(scene.target(), scene.target_elements(), Content::Image(img)));
     }
     let pb = crate::mask::bar("flux");
     let fluxes = compute_fluxes(scene, &sets, config, &pb)?;
     pb.0.finish();
     let universal = mask::solve(&fluxes[0], mask::Normalisation::Max, 0.01, None)?;
-    let mut images = Vec::new();
-    for (p, flux) in paths.iter().zip(&fluxes[1..]) {
+    let mut rows = Vec::new();
+    for ((name, _), flux) in images.iter().zip(&fluxes[1..]) {
         let optimal = mask::solve(flux, mask::Normalisation::Max, 0.01, None)?;
         let eu = mask::energy_of(flux, &universal.mask);
-        let name = p.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
-        images.push((name, optimal, eu));
+        rows.push((name.clone(), optimal, eu));
     }
-    Ok(Outcome { universal, images })
+    Ok(Outcome { universal, images: rows })
 }
 
 pub fn run(args: &Args) -> Result<ExitCode> {
     let t0 = Instant::now();
+    let staged = base::StagedDir::new(&args.out).context("--out")?;
     let encoding = match args.encoding.as_str() {
         "display" => mask::Encoding::Display,
         "linear" => mask::Encoding::Linear,
         other => anyhow::bail!("--encoding {other:?}: use `display` or `linear`"),
     };
-    let config = FluxConfig { element_mm: args.element_mm, node_stride: args.node_stride, ..FluxConfig::default() };
+    let config = crate::flux_config(args.element_mm, args.node_stride)?;
+    let mut loaded = Vec::new();
+    for image in crate::content::images_in(args.images.as_deref()).context("--images")? {
+        loaded.push((image.file_name(), image.load(512, encoding).context("--images")?));
+    }
     let (rig, scene) = crate::prepare_scene(&args.rig, None, &config)?;
-    let paths = image_paths(&args.images.clone().unwrap_or_else(|| fixtures::path("natural")))?;
-    let Outcome { universal, images } = experiment(&scene, &paths, encoding, &config)?;
+    let Outcome { universal, images } = experiment(&scene, &loaded, &config)?;
     let mut rows = Vec::new();
     let (mut su, mut so) = (0.0, 0.0);
     println!(
@@ -129,7 +114,8 @@ pub fn run(args: &Args) -> Result<ExitCode> {
         mean_optimal_energy: so / n,
         seconds: t0.elapsed().as_secs_f64(),
     };
-    crate::sink::write_report(&args.out.join("universal.json"), &report)?;
+    crate::sink::write_report(&staged.path().join("universal.json"), &report)?;
+    staged.commit().context("--out")?;
     println!("  wrote {}", args.out.join("universal.json").display());
     Ok(ExitCode::SUCCESS)
 }

@@ -38,54 +38,89 @@ fn proxy_of_the_bunny_rig_end_to_end() {
 fn quick_run_with_a_mesh_and_a_failing_placement() {
     let out = tempfile::tempdir().unwrap();
     let bunny = fixtures::path("bunny.obj");
-    // 20 mm under the plate, the 110 mm bunny crosses it: exit code 2, report but no proxy.
-    let o = shadowless()
-        .args(["proxy", "--target"])
-        .arg(&bunny)
-        .args(["--distance-mm", "20", "--rotation-deg", "90,0,0", "--out"])
-        .arg(out.path())
-        .output()
-        .unwrap();
+    let proxy = |force: bool| {
+        let mut c = shadowless();
+        c.args(["proxy", "--target"]).arg(&bunny).args(["--distance-mm", "20", "--rotation-deg", "90,0,0"]);
+        if force {
+            c.arg("--force");
+        }
+        c.arg("--out").arg(out.path()).output().unwrap()
+    };
+    // 20 mm under the plate, the 110 mm bunny crosses it: exit code 2, the checks printed,
+    // nothing written.
+    let o = proxy(false);
     assert_eq!(o.status.code(), Some(2), "{}", String::from_utf8_lossy(&o.stdout));
     let stderr = String::from_utf8_lossy(&o.stderr);
-    assert!(stderr.contains("distance_mm"), "{stderr}");
-    assert!(out.path().join("placement.json").is_file());
-    assert!(!out.path().join("proxy.stl").exists());
-    // --force writes it anyway.
-    let o = shadowless()
-        .args(["proxy", "--target"])
-        .arg(&bunny)
-        .args(["--distance-mm", "20", "--rotation-deg", "90,0,0", "--force", "--out"])
-        .arg(out.path())
-        .output()
-        .unwrap();
-    assert!(o.status.success());
+    assert!(stderr.contains("distance_mm") && stderr.contains("nothing written"), "{stderr}");
+    assert!(String::from_utf8_lossy(&o.stdout).contains("[FAIL]"));
+    assert_eq!(std::fs::read_dir(out.path()).unwrap().count(), 0);
+    // --force writes it anyway, the report saying it failed.
+    assert!(proxy(true).status.success());
+    let forced = std::fs::read(out.path().join("placement.json")).unwrap();
     assert!(out.path().join("proxy.stl").is_file());
-    // Failing again without --force: the earlier proxy no longer matches and is removed.
-    let o = shadowless()
-        .args(["proxy", "--target"])
-        .arg(&bunny)
-        .args(["--distance-mm", "20", "--rotation-deg", "90,0,0", "--out"])
-        .arg(out.path())
-        .output()
-        .unwrap();
-    assert_eq!(o.status.code(), Some(2));
-    assert!(!out.path().join("proxy.stl").exists() && !out.path().join("target.stl").exists());
+    // Failing again without --force leaves what the forced run wrote, whole and matching.
+    assert_eq!(proxy(false).status.code(), Some(2));
+    assert_eq!(std::fs::read(out.path().join("placement.json")).unwrap(), forced);
+    assert!(out.path().join("proxy.stl").is_file() && out.path().join("target.stl").is_file());
 }
 
 #[test]
-fn bad_input_is_a_clear_error_not_a_panic() {
-    let out = tempfile::tempdir().unwrap();
-    let bad = out.path().join("bad.obj");
-    std::fs::write(&bad, "v 0 0 0\nv 1 0 0\nf 1 2 3\n").unwrap();
-    let o = shadowless().args(["proxy", "--target"]).arg(&bad).arg("--out").arg(out.path()).output().unwrap();
-    assert_eq!(o.status.code(), Some(1));
-    let stderr = String::from_utf8_lossy(&o.stderr);
-    assert!(stderr.contains("bad.obj:3") && !stderr.contains("panicked"), "{stderr}");
-    let o = shadowless().args(["proxy", "--rig", "no-such-rig", "--out"]).arg(out.path()).output().unwrap();
-    assert_eq!(o.status.code(), Some(1));
-    assert!(String::from_utf8_lossy(&o.stderr).contains("no-such-rig"));
-    assert_eq!(std::fs::read_dir(out.path()).unwrap().count(), 1, "nothing written but the input");
+fn a_results_folder_is_replaced_whole_and_a_folder_of_other_files_never() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("out");
+    let bunny = fixtures::path("bunny.obj");
+    let proxy = |distance: &str, out: &std::path::Path| {
+        shadowless()
+            .args(["proxy", "--target"])
+            .arg(&bunny)
+            .args(["--distance-mm", distance, "--out"])
+            .arg(out)
+            .output()
+            .unwrap()
+    };
+    assert!(proxy("300", &out).status.success());
+    std::fs::write(out.join("notes-from-an-earlier-run.txt"), "x").unwrap();
+    // The next run replaces the folder: no file of the earlier one is left beside the new.
+    assert!(proxy("250", &out).status.success());
+    assert!(!out.join("notes-from-an-earlier-run.txt").exists() && out.join("proxy.stl").is_file());
+    let report: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(out.join("placement.json")).unwrap()).unwrap();
+    assert_eq!(report["distance_mm"], 250.0, "{report}");
+    // A folder that no run wrote (`--out ~/Documents` by mistake) is refused before any work,
+    // and nothing in it changes.
+    let mine = dir.path().join("documents");
+    std::fs::create_dir(&mine).unwrap();
+    std::fs::write(mine.join("thesis.tex"), "years of work").unwrap();
+    let o = proxy("300", &mine);
+    let e = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(1), "{e}");
+    assert!(e.contains("--out") && e.contains("thesis.tex") && e.contains("new or empty folder"), "{e}");
+    assert_eq!(std::fs::read_dir(&mine).unwrap().count(), 1);
+    // A folder named like a built-in rig in the working directory does not hide it, and a
+    // mistyped name lists the built-in ones.
+    std::fs::create_dir(dir.path().join("paper-plane")).unwrap();
+    let o = shadowless()
+        .current_dir(dir.path())
+        .args(["proxy", "--rig", "paper-plane", "--out", "plane"])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let o = shadowless()
+        .current_dir(dir.path())
+        .args(["proxy", "--rig", "paper-plain", "--out", "plain"])
+        .output()
+        .unwrap();
+    let e = String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.code() == Some(1) && e.contains("paper-plane, paper-bunny"), "{e}");
+    std::fs::remove_dir(dir.path().join("paper-plane")).unwrap();
+    std::fs::remove_dir_all(dir.path().join("plane")).unwrap();
+    // `--out` naming a file.
+    let o = proxy("300", &mine.join("thesis.tex"));
+    let e = String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.code() == Some(1) && e.contains("not a folder"), "{e}");
+    // No staging folder is left behind by any of it.
+    let left: Vec<_> = std::fs::read_dir(dir.path()).unwrap().map(|e| e.unwrap().file_name()).collect();
+    assert_eq!(left.len(), 2, "{left:?}");
 }
 
 #[test]
@@ -97,11 +132,14 @@ fn meaningless_values_and_unused_options_are_refused_before_any_work() {
     for (args, code, says) in [
         (&["proxy", "--target", b, "--distance-mm", "1e300"][..], 1, "target.distance_mm = 1e300"),
         (&["proxy", "--target", b, "--rotation-deg", "1e308,0,0"][..], 1, "within -360..=360"),
+        // A negative distance reaches the check (the argument parser used to take it for a flag).
+        (&["proxy", "--target", b, "--distance-mm", "-300"][..], 1, "target.distance_mm = -300"),
+        (&["mask", "--rig", "paper-plane", "--element-mm", "1e6"][..], 1, "flux.element_mm = 1000000.0"),
         // 9 m under the paper's plate: a plate 3 deg wide seen from the target.
         (&["proxy", "--target", b, "--distance-mm", "9000"][..], 2, "plate_aperture"),
         (&["simulate", "--experiment", "table1", "--pixels", "20000"][..], 1, "--pixels 20000"),
         (&["simulate", "--experiment", "table1", "--pixels", "0"][..], 1, "16 to 4096"),
-        (&["simulate", "--experiment", "table1", "--element-mm", "1e6"][..], 1, "--element-mm 1000000.0"),
+        (&["simulate", "--experiment", "table1", "--element-mm", "1e6"][..], 1, "flux.element_mm = 1000000.0"),
         (&["simulate", "--experiment", "table1", "--content", b][..], 1, "--content is for fig8 and appearance"),
         (&["simulate", "--experiment", "hand", "--plate-samples", "8"][..], 1, "`hand` does not use it"),
         (&["simulate", "--experiment", "fig8", "--content", "nope.png"][..], 1, "--content nope.png: no such file"),
@@ -109,17 +147,26 @@ fn meaningless_values_and_unused_options_are_refused_before_any_work() {
         (&["touch-eval", "--scatter-mm", "nan"][..], 1, "scatter_mm = NaN"),
         (&["touch-eval", "--touches", "0"][..], 1, "at least 1 touch"),
     ] {
-        let t = std::time::Instant::now();
         let o = shadowless().args(args).arg("--out").arg(&out).output().unwrap();
         let text = format!("{}{}", String::from_utf8_lossy(&o.stdout), String::from_utf8_lossy(&o.stderr));
         assert_eq!(o.status.code(), Some(code), "{args:?}: {text}");
         assert!(text.contains(says) && !text.contains("panicked"), "{args:?}: {text}");
-        // Refused up front: nothing written, and no study run first (those take minutes).
-        assert!(!out.join("proxy.stl").exists() && !out.join("touch-eval.json").exists(), "{args:?}");
-        assert!(t.elapsed().as_secs() < 20, "{args:?} took {:?}", t.elapsed());
+        // Refused up front: nothing written, and no study or experiment begun (each prints a
+        // line when it ends: `touch-eval on rig ...`, `... s; wrote ...`, `  wrote ...`).
+        assert!(!out.exists(), "{args:?}: {text}");
+        assert!(
+            !text.contains("touch-eval on rig") && !text.contains("; wrote ") && !text.contains("  wrote "),
+            "{args:?}: {text}"
+        );
     }
-    // One line, its cause said once (it was said twice, the source's text after the message
-    // that already quoted it).
+    // One line, its cause said once (it was said two or three times, the source's text after
+    // the message that already quoted it).
+    let o = shadowless().args(["proxy", "--target", "nope.obj", "--out"]).arg(&out).output().unwrap();
+    let e = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(1), "{e}");
+    assert_eq!(e.matches("os error 2").count(), 1, "{e}");
+    assert!(e.trim().starts_with("error: ") && e.contains("nope.obj") && e.trim().lines().count() == 1, "{e}");
+    // A missing --segments file is found before the experiment (it used to be found after it).
     let o = shadowless()
         .args(["simulate", "--experiment", "ir", "--segments", "nope.json", "--touch-segment", "ears", "--out"])
         .arg(&out)
@@ -127,8 +174,7 @@ fn meaningless_values_and_unused_options_are_refused_before_any_work() {
         .unwrap();
     let e = String::from_utf8_lossy(&o.stderr);
     assert_eq!(o.status.code(), Some(1), "{e}");
-    assert_eq!(e.matches("os error 2").count(), 1, "{e}");
-    assert!(e.trim().starts_with("error: nope.json") && e.trim().lines().count() == 1, "{e}");
+    assert_eq!(e.trim(), "error: --segments nope.json: no such file");
 }
 
 const SMALL_RIG: &str = "name = \"small\"\n[plate]\nsize_mm = [120.0, 120.0]\n[target]\nbuiltin = \"square-50\"\ndistance_mm = 75.0\nrotation_deg = [45.0, 0.0, 0.0]\n[checks]\nworking_volume_mm = [60.0, 60.0, 60.0]\n";
@@ -186,6 +232,22 @@ fn mask_bad_input_is_named_and_writes_nothing() {
         .unwrap();
     assert_eq!(o.status.code(), Some(1));
     assert!(String::from_utf8_lossy(&o.stderr).contains("no-such-image.png"));
+    // A black content image is the image's fault, not the rig's ("does the target face the
+    // plate?" was said).
+    let black = dir.path().join("black.png");
+    base::png::write_gray8(&black, 32, 32, &[0; 32 * 32]).unwrap();
+    let o = shadowless()
+        .args(["mask", "--rig"])
+        .arg(&rig)
+        .arg("--content")
+        .arg(&black)
+        .arg("--out")
+        .arg(&out)
+        .output()
+        .unwrap();
+    let e = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(1), "{e}");
+    assert!(e.contains("black.png") && e.contains("black everywhere") && !e.contains("face the plate"), "{e}");
     let bad = dir.path().join("bad.toml");
     std::fs::write(&bad, SMALL_RIG.replace("size_mm = [120.0, 120.0]", "size_mm = [120.0, 120.0]\npitch_mm = 0.0"))
         .unwrap();

@@ -46,6 +46,18 @@ pub enum BaseError {
         #[source]
         source: std::io::Error,
     },
+    /// `--out` names a folder that holds files a shadowless run did not write: replacing it as
+    /// a whole would delete them.
+    #[error(
+        "{}: the folder holds files shadowless did not write ({first} among them), and the results replace the folder as a whole; give a new or empty folder",
+        path.display()
+    )]
+    ForeignFolder {
+        /// The folder.
+        path: PathBuf,
+        /// One of the files in it.
+        first: String,
+    },
     /// An image's pixels do not match its stated size.
     #[error("{}: {len} bytes for a {width} x {height} image of {channels} channel(s): the caller's buffer is wrong", path.display())]
     ImageSize {

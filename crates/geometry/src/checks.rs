@@ -12,6 +12,7 @@ pub struct CheckConfig {
     /// Least distance between the plate's surface and both target and proxy (mm).
     pub clearance_mm: f64,
     /// The working volume the target must fit (edge lengths of its bounding box, mm).
+    #[serde(deserialize_with = "crate::exact::array")]
     pub working_volume_mm: [f64; 3],
     /// Least fraction of the target's surface area that must see the plate.
     pub min_visible_fraction: f64,

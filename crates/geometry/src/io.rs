@@ -66,9 +66,16 @@ pub fn parse_obj(text: &str, path: &Path) -> Result<Mesh> {
                 }
                 for c in &coords[..3] {
                     match c.parse::<f64>() {
-                        Ok(v) if v.is_finite() => {}
+                        // Coordinates are read as f32 (tobj): past its range they would turn
+                        // infinite, and be reported later without their line.
+                        Ok(v) if v.is_finite() && v.abs() <= f64::from(f32::MAX) => {}
                         Ok(_) => {
-                            return Err(perr(Some(no + 1), format!("non-finite coordinate {c:?}; repair the mesh")));
+                            return Err(perr(
+                                Some(no + 1),
+                                format!(
+                                    "coordinate {c:?} is not a finite number a mesh can hold (at most 3.4e38 mm); repair the mesh"
+                                ),
+                            ));
                         }
                         Err(_) => return Err(perr(Some(no + 1), format!("bad coordinate {c:?}"))),
                     }
@@ -124,13 +131,28 @@ pub fn parse_obj(text: &str, path: &Path) -> Result<Mesh> {
 
 /// Parse an STL file, ASCII or binary. `path` only names the source in errors.
 pub fn parse_stl(bytes: &[u8], path: &Path) -> Result<Mesh> {
+    let perr = |message: String| GeometryError::Parse { path: path.to_owned(), format: "STL", line: None, message };
+    let ascii = bytes.trim_ascii_start().starts_with(b"solid");
+    // A binary STL is an 80-byte header, a triangle count and 50 bytes a triangle; stl_io says
+    // only "failed to fill whole buffer" when the file is shorter than that.
+    if !ascii {
+        if bytes.len() < 84 {
+            return Err(perr(format!(
+                "{} bytes: too short for a binary STL (an 80-byte header and a 4-byte triangle count at least), and not ASCII STL (`solid ...`); the file is empty or cut off, export it again",
+                bytes.len()
+            )));
+        }
+        let count = u32::from_le_bytes([bytes[80], bytes[81], bytes[82], bytes[83]]) as u64;
+        let needed = 84 + 50 * count;
+        if (bytes.len() as u64) < needed {
+            return Err(perr(format!(
+                "cut off: its header promises {count} triangles ({needed} bytes), the file has {} bytes; export it again",
+                bytes.len()
+            )));
+        }
+    }
     let mut cursor = std::io::Cursor::new(bytes);
-    let stl = stl_io::read_stl(&mut cursor).map_err(|e| GeometryError::Parse {
-        path: path.to_owned(),
-        format: "STL",
-        line: None,
-        message: e.to_string(),
-    })?;
+    let stl = stl_io::read_stl(&mut cursor).map_err(|e| perr(e.to_string()))?;
     let positions = stl.vertices.iter().map(|v| DVec3::new(v[0] as f64, v[1] as f64, v[2] as f64)).collect();
     let triangles = stl.faces.iter().map(|f| f.vertices.map(|i| i as u32)).collect();
     Ok(Mesh::new(positions, triangles))

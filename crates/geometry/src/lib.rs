@@ -10,6 +10,7 @@ pub mod board;
 pub mod camera;
 mod checks;
 mod error;
+pub mod exact;
 pub mod io;
 mod mesh;
 mod normals;

@@ -29,6 +29,7 @@ pub const MEASURED_MIRROR_REFLECTANCE: f64 = 0.87;
 #[serde(deny_unknown_fields, default)]
 pub struct Plate {
     /// Edge lengths along `x` and `y`.
+    #[serde(deserialize_with = "crate::exact::array")]
     pub size_mm: [f64; 2],
     /// Thickness of the whole plate (both mirror layers and the glass).
     pub thickness_mm: f64,

@@ -152,6 +152,15 @@ fn bad_meshes_get_typed_errors_naming_the_file_and_line() {
     trunc.extend_from_slice(&[0u8; 30]);
     let e = io::load_mesh(&write(d, "trunc.stl", &trunc)).unwrap_err();
     assert!(matches!(e, GeometryError::Parse { format: "STL", .. }), "{e}");
+    // The cause said, not stl_io's "failed to fill whole buffer".
+    assert!(e.to_string().contains("promises 5 triangles (334 bytes)") && e.to_string().contains("has 114"), "{e}");
+    for empty in [&b""[..], &[0u8; 40][..]] {
+        let e = io::load_mesh(&write(d, "empty.stl", empty)).unwrap_err();
+        assert!(e.to_string().contains("too short for a binary STL") && !e.to_string().contains("fill"), "{e}");
+    }
+    // A coordinate past f32 (which the OBJ reader keeps) on its own line, not a later vertex.
+    let e = io::load_mesh(&write(d, "huge.obj", b"v 0 0 0\nv 1 0 0\nv 1e308 1 0\nf 1 2 3\n")).unwrap_err();
+    assert!(matches!(e, GeometryError::Parse { line: Some(3), .. }) && e.to_string().contains("1e308"), "{e}");
     let e =
         io::load_mesh(&write(d, "bad.stl", b"solid x\nfacet normal 0 0 1\n outer loop\n vertex 0 0\n")).unwrap_err();
     assert!(matches!(e, GeometryError::Parse { format: "STL", .. }), "{e}");

@@ -30,7 +30,26 @@ pub fn load_content_image(path: &Path, max_side: u32) -> Result<LinearImage> {
 /// [`load_content_image`] with a choice of [`Encoding`].
 pub fn load_content_image_as(path: &Path, max_side: u32, encoding: Encoding) -> Result<LinearImage> {
     let err = |source: image::ImageError| MaskError::Image { path: path.to_owned(), source };
-    let mut reader = image::ImageReader::open(path).and_then(|r| r.with_guessed_format()).map_err(|e| err(e.into()))?;
+    let reader = image::ImageReader::open(path).and_then(|r| r.with_guessed_format()).map_err(|e| err(e.into()))?;
+    decode(reader, path, max_side, encoding)
+}
+
+/// [`load_content_image_as`] on the bytes of a PNG or JPEG file (an embedded image, say);
+/// `name` names it in errors.
+pub fn decode_content_image(bytes: &[u8], name: &Path, max_side: u32, encoding: Encoding) -> Result<LinearImage> {
+    let reader = image::ImageReader::new(std::io::Cursor::new(bytes))
+        .with_guessed_format()
+        .map_err(|e| MaskError::Image { path: name.to_owned(), source: e.into() })?;
+    decode(reader, name, max_side, encoding)
+}
+
+fn decode<R: std::io::BufRead + std::io::Seek>(
+    mut reader: image::ImageReader<R>,
+    path: &Path,
+    max_side: u32,
+    encoding: Encoding,
+) -> Result<LinearImage> {
+    let err = |source: image::ImageError| MaskError::Image { path: path.to_owned(), source };
     let mut limits = image::Limits::default();
     limits.max_image_width = Some(base::limits::MAX_IMAGE_SIDE_PX as u32);
     limits.max_image_height = Some(base::limits::MAX_IMAGE_SIDE_PX as u32);
@@ -74,4 +93,14 @@ pub fn load_content_image_as(path: &Path, max_side: u32, encoding: Encoding) -> 
     let (sw, sh) = small.dimensions();
     LinearImage::new(sw as usize, sh as usize, small.into_raw())
         .map_err(|source| MaskError::ImagePixels { path: path.to_owned(), source })
+}
+
+/// Refuse a content image with no light in it ([`MaskError::BlackContent`]): its fluxes are all
+/// zero, and the mask search would otherwise report that no light reaches the plate, which
+/// blames the rig for what is the image's fault.
+pub fn require_light(path: &Path, img: &LinearImage) -> Result<()> {
+    if img.pixels.iter().all(|&p| p <= 0.0) {
+        return Err(MaskError::BlackContent { path: path.to_owned() });
+    }
+    Ok(())
 }

@@ -50,6 +50,14 @@ pub enum MaskError {
         /// The limit (megapixels).
         most_megapixels: usize,
     },
+    /// A content image with no light in it: a mask for it is meaningless (every flux is zero).
+    #[error(
+        "{path}: the content image is black everywhere, so it sends no light through the plate and no mask can be made for it; give an image with light in it (or leave --content out for the universal mask)"
+    )]
+    BlackContent {
+        /// The file.
+        path: PathBuf,
+    },
     /// A content image decoded to no pixels.
     #[error("{path}: cannot read the content image: the image has no pixels; give a PNG or JPEG file")]
     EmptyImage {

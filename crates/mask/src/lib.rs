@@ -13,7 +13,7 @@ mod error;
 pub mod files;
 mod solve;
 
-pub use content::{Encoding, load_content_image, load_content_image_as};
+pub use content::{Encoding, decode_content_image, load_content_image, load_content_image_as, require_light};
 pub use error::{MaskError, Result};
 pub use solve::{
     LambdaSearch, Mask, MaskSolution, Normalisation, Thresholded, energy_of, normalised_ratio, solve, solve_at,

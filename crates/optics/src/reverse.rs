@@ -68,14 +68,17 @@ impl GatherConfig {
             return Err(OpticsError::InvalidValue {
                 field: "gather.plate_samples".into(),
                 value: self.plate_samples.to_string(),
-                fix: "use 2 to 512 samples per side (24 is the default)".into(),
+                fix: format!(
+                    "use 2 to 512 samples per side ({} is the default; `touch-eval` takes 12)",
+                    GatherConfig::default().plate_samples
+                ),
             });
         }
         if !(8..=2048).contains(&self.direction_raster) {
             return Err(OpticsError::InvalidValue {
                 field: "gather.direction_raster".into(),
                 value: self.direction_raster.to_string(),
-                fix: "use 8 to 2048 pixels (128 is the default)".into(),
+                fix: format!("use 8 to 2048 pixels ({} is the default)", GatherConfig::default().direction_raster),
             });
         }
         if !(self.occlusion_tolerance_mm.is_finite() && self.occlusion_tolerance_mm >= 0.0) {

@@ -144,13 +144,15 @@ pub struct Rig {
 #[serde(deny_unknown_fields)]
 pub struct IrCameraSpec {
     /// The camera's centre of projection (mm).
+    #[serde(deserialize_with = "geometry::exact::array")]
     pub position_mm: [f64; 3],
     /// The point at the image's centre (mm).
+    #[serde(deserialize_with = "geometry::exact::array")]
     pub look_at_mm: [f64; 3],
     /// Horizontal field of view (degrees).
     pub hfov_deg: f64,
     /// Width and height in pixels.
-    #[serde(default = "IrCameraSpec::default_resolution")]
+    #[serde(default = "IrCameraSpec::default_resolution", deserialize_with = "geometry::exact::array")]
     pub resolution: [usize; 2],
 }
 
@@ -301,9 +303,9 @@ struct TargetFile {
     builtin: Option<String>,
     mesh: Option<PathBuf>,
     distance_mm: f64,
-    #[serde(default)]
+    #[serde(default, deserialize_with = "geometry::exact::array")]
     rotation_deg: [f64; 3],
-    #[serde(default)]
+    #[serde(default, deserialize_with = "geometry::exact::array")]
     offset_mm: [f64; 2],
 }
 
@@ -320,11 +322,19 @@ impl Rig {
         Self::parse(text, &format!("<built-in {name}>"), None)
     }
 
-    /// A rig from a file path, or a built-in rig when `spec` names one and is not a file.
+    /// A rig from a file path, or a built-in rig when `spec` names one and is not a file (a
+    /// folder of that name in the working directory does not hide the built-in rig). A name
+    /// that is neither a file nor a built-in rig, and does not look like a path, is reported
+    /// with the built-in names ([`RigError::UnknownRig`]), so that `paper-plain` says what
+    /// was meant.
     pub fn load_or_builtin(spec: &str) -> Result<Rig, RigError> {
         let path = Path::new(spec);
-        if !path.exists() && fixtures::rig_text(spec).is_some() {
+        if !path.is_file() && fixtures::rig_text(spec).is_some() {
             return Self::builtin(spec);
+        }
+        let looks_like_a_path = spec.contains(['/', '\\']) || path.extension().is_some();
+        if !path.exists() && !looks_like_a_path {
+            return Err(RigError::UnknownRig { name: spec.into(), known: Self::builtin_names().join(", ") });
         }
         Self::load(path)
     }
@@ -489,6 +499,9 @@ mod tests {
             ("this is not toml", "test.toml"),
             ("[plate]\npitch_mm = 0.001\n[target]\nbuiltin = \"bunny\"\ndistance_mm = 300\n", "plate.pitch_mm"),
             ("[plate]\nsize_mm = [1e9, 488]\n[target]\nbuiltin = \"bunny\"\ndistance_mm = 300\n", "plate.size_mm"),
+            // Arrays of the wrong length are refused, not cut to length.
+            ("[plate]\nsize_mm = [488, 488, 5]\n[target]\nbuiltin = \"bunny\"\ndistance_mm = 300\n", "size_mm"),
+            ("[target]\nbuiltin = \"bunny\"\ndistance_mm = 300\nrotation_deg = [45, 0, 0, 9]\n", "rotation_deg"),
             (
                 "[checks]\nplate_samples = 100000\n[target]\nbuiltin = \"bunny\"\ndistance_mm = 300\n",
                 "checks.plate_samples",
@@ -532,6 +545,18 @@ mod tests {
             let e = parse(text).unwrap_err().to_string();
             assert!(e.contains(needle), "expected {needle:?} in {e:?}");
         }
+    }
+
+    #[test]
+    fn a_mistyped_builtin_name_lists_the_builtin_rigs() {
+        let e = Rig::load_or_builtin("paper-plain").unwrap_err();
+        assert!(matches!(&e, RigError::UnknownRig { name, .. } if name == "paper-plain"), "{e}");
+        for name in Rig::builtin_names() {
+            assert!(e.to_string().contains(name), "{e}");
+        }
+        // A path is read as a file, and its absence said as such.
+        let e = Rig::load_or_builtin("rigs/mine.toml").unwrap_err();
+        assert!(matches!(e, RigError::Io { .. }), "{e}");
     }
 
     #[test]

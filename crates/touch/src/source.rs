@@ -75,6 +75,8 @@ impl OwnedFrame {
             return Err(bad(format!("{:?} at {:?} bits", info.color_type, info.bit_depth)));
         }
         let (w, h) = (info.width as usize, info.height as usize);
+        // From the header, before the pixels are allocated.
+        too_large(w, h).map_err(bad)?;
         let mut buf = vec![0u8; reader.output_buffer_size().ok_or_else(|| bad("too large".into()))?];
         let out = reader.next_frame(&mut buf).map_err(undecodable)?;
         buf.truncate(out.buffer_size());
@@ -83,6 +85,18 @@ impl OwnedFrame {
         }
         Ok(OwnedFrame { name, width: w, height: h, pixels: buf })
     }
+}
+
+/// `Err(reason)` for a frame of more than [`base::limits::MAX_CAMERA_PIXELS`]: an IR camera's
+/// frame is a megapixel or two, and the detector holds several copies of one.
+fn too_large(width: usize, height: usize) -> std::result::Result<(), String> {
+    if width.saturating_mul(height) > base::limits::MAX_CAMERA_PIXELS {
+        return Err(format!(
+            "{width} x {height}, more than the {} megapixels a camera frame may have",
+            base::limits::MAX_CAMERA_PIXELS / 1_000_000
+        ));
+    }
+    Ok(())
 }
 
 /// A stream of frames.
@@ -125,6 +139,17 @@ impl FrameSource {
                 fix: "give a folder of PNG frames or a video OpenCV can read".into(),
             });
         }
+        // The frame size the container states, refused before a frame is decoded.
+        let side = |prop| capture.get(prop).map(|v| if v.is_finite() && v > 0.0 { v as usize } else { 0 });
+        let (w, h) = (
+            side(videoio::CAP_PROP_FRAME_WIDTH).cv("frame width")?,
+            side(videoio::CAP_PROP_FRAME_HEIGHT).cv("frame height")?,
+        );
+        too_large(w, h).map_err(|reason| TouchError::BadFrame {
+            frame: path.display().to_string(),
+            reason,
+            fix: "record the IR camera at its own resolution (a megapixel or two)".into(),
+        })?;
         Ok(FrameSource::Video { capture, index: 0 })
     }
 }
@@ -153,8 +178,14 @@ impl Iterator for FrameSource {
                     } else {
                         imgproc::cvt_color_def(&m, &mut gray, imgproc::COLOR_BGR2GRAY).cv("to gray")?;
                     }
+                    let (w, h) = (gray.cols() as usize, gray.rows() as usize);
+                    too_large(w, h).map_err(|reason| TouchError::BadFrame {
+                        frame: name.clone(),
+                        reason,
+                        fix: "record the IR camera at its own resolution".into(),
+                    })?;
                     let pixels = gray.data_bytes().cv("frame data")?.to_vec();
-                    Ok(OwnedFrame { name, width: gray.cols() as usize, height: gray.rows() as usize, pixels })
+                    Ok(OwnedFrame { name, width: w, height: h, pixels })
                 })())
             }
         }

@@ -51,8 +51,14 @@ impl FluxConfig {
             value,
             fix: fix.into(),
         };
-        if !(self.element_mm.is_finite() && self.element_mm > 0.0) {
-            return Err(bad("element_mm", self.element_mm.to_string(), "must be a length > 0 mm (2 in the paper)"));
+        // Finer than 0.1 mm is a fifth of the mirror pitch and costs hours; coarser than 50 mm
+        // leaves no element on a hand-sized target.
+        if !(self.element_mm.is_finite() && (0.1..=50.0).contains(&self.element_mm)) {
+            return Err(bad(
+                "element_mm",
+                format!("{:?}", self.element_mm),
+                "must be a length of 0.1 to 50 mm (2 in the paper; 4 for a quick look)",
+            ));
         }
         if self.node_stride == 0 || self.node_stride > 64 {
             return Err(bad("node_stride", self.node_stride.to_string(), "must lie in 1..=64 (1 = every hole)"));
