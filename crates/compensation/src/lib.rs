@@ -51,6 +51,7 @@ mod error;
 mod index;
 pub mod metrics;
 mod operator;
+mod pixels;
 mod shadow;
 pub mod solve;
 pub mod transport;

@@ -22,9 +22,9 @@
 //! gradient, then divided by `D` and clipped; it knows neither the stray light nor the bounds.
 
 use optics::LinearImage;
-use rayon::prelude::*;
 
 use crate::operator::Scratch;
+use crate::pixels::{PixelTable, SamplePlan, full_resolution};
 use crate::transport::Transport;
 use crate::{CompensationError, Result};
 
@@ -149,6 +149,8 @@ pub struct Compensator<'a> {
     step: f32,
     warm: Option<Vec<f32>>,
     s: Scratch,
+    pixels: PixelTable,
+    plan: Option<SamplePlan>,
 }
 
 impl<'a> Compensator<'a> {
@@ -186,7 +188,8 @@ impl<'a> Compensator<'a> {
         let gain = level * (1.0 - config.headroom);
         let mu = config.smoothness * t.norm2;
         let step = 1.0 / (t.norm2 + 8.0 * mu);
-        Ok(Compensator { t, config, gain, mu, step, warm: None, s })
+        let pixels = PixelTable::new(t);
+        Ok(Compensator { t, config, gain, mu, step, warm: None, s, pixels, plan: None })
     }
 
     /// The global gain: the target level that content white asks for (units of the median
@@ -200,37 +203,19 @@ impl<'a> Compensator<'a> {
         self.warm = None;
     }
 
-    /// Content per lit pixel and per cell (mean of its lit pixels), with the content checked.
-    fn sample(&self, content: &LinearImage) -> Result<(Vec<f32>, Vec<f32>)> {
-        if content.pixels.iter().any(|v| !v.is_finite()) {
-            return Err(CompensationError::InvalidValue {
-                field: "content".into(),
-                value: "a non-finite pixel".into(),
-                fix: "give a content image of finite linear luminances in [0, 1]".into(),
-            });
-        }
-        let t = self.t;
-        let mut px = vec![0f32; t.width * t.height];
-        px.par_chunks_mut(t.width).enumerate().for_each(|(y, row)| {
-            for (x, v) in row.iter_mut().enumerate() {
-                let p = y * t.width + x;
-                if t.pixel_d[p] > 0.0 {
-                    let uv = t.pixel_uv[p];
-                    *v = content.sample(f64::from(uv[0]), f64::from(uv[1])).clamp(0.0, 1.0);
-                }
-            }
-        });
-        let mut cells = vec![0f32; t.d.len()];
-        let mut n = vec![0u32; t.d.len()];
-        for (p, v) in px.iter().enumerate() {
-            if t.pixel_d[p] > 0.0 {
-                let c = (p / t.width / t.cell) * t.cw + (p % t.width) / t.cell;
-                cells[c] += v;
-                n[c] += 1;
-            }
-        }
-        cells.iter_mut().zip(&n).for_each(|(c, k)| *c /= (*k).max(1) as f32);
-        Ok((px, cells))
+    /// Content per lit pixel (in the pixel table's order) and per cell (mean of its lit
+    /// pixels), with the content checked; the sampling plan is kept for the next frame of
+    /// the same size.
+    fn sample(&mut self, content: &LinearImage) -> Result<(Vec<f32>, Vec<f32>)> {
+        check_content(content)?;
+        let size = (content.width, content.height);
+        let plan = match self.plan.take() {
+            Some(p) if p.size == size => p,
+            _ => SamplePlan::new(self.t, &self.pixels, size.0, size.1),
+        };
+        let sampled = plan.sample(self.t, &self.pixels, content);
+        self.plan = Some(plan);
+        Ok(sampled)
     }
 
     /// The photometric image on the cells: `g c / D`, clamped into the projector's range.
@@ -330,7 +315,7 @@ impl<'a> Compensator<'a> {
 
     /// The plain photometric image at full resolution (`g c / D` per pixel): the rendering
     /// crate's gain, in this transport's units; what the target shows uncompensated.
-    pub fn photometric_image(&self, content: &LinearImage) -> Result<LightImage> {
+    pub fn photometric_image(&mut self, content: &LinearImage) -> Result<LightImage> {
         let (px, _) = self.sample(content)?;
         Ok(self.full_resolution(&px, &vec![0.0; self.t.d.len()]).0)
     }
@@ -392,54 +377,25 @@ impl<'a> Compensator<'a> {
     /// correction (content black asks for no light, which black already is: not clipped).
     fn full_resolution(&self, px: &[f32], delta: &[f32]) -> (LightImage, [f64; 2]) {
         let t = self.t;
-        let cell = t.cell as f32;
-        let mut light = vec![t.black; t.width * t.height];
-        let eps = 2e-3;
-        let counts: Vec<[usize; 3]> = light
-            .par_chunks_mut(t.width)
-            .enumerate()
-            .map(|(y, row)| {
-                let mut k = [0usize; 3];
-                let fy = ((y as f32 + 0.5) / cell - 0.5).clamp(0.0, (t.ch - 1) as f32);
-                let y0 = fy.floor() as usize;
-                let y1 = (y0 + 1).min(t.ch - 1);
-                let ay = fy - y0 as f32;
-                for (x, l) in row.iter_mut().enumerate() {
-                    let p = y * t.width + x;
-                    let d = t.pixel_d[p];
-                    if d <= 0.0 {
-                        continue;
-                    }
-                    let fx = ((x as f32 + 0.5) / cell - 0.5).clamp(0.0, (t.cw - 1) as f32);
-                    let x0 = fx.floor() as usize;
-                    let x1 = (x0 + 1).min(t.cw - 1);
-                    let ax = fx - x0 as f32;
-                    let at = |cx: usize, cy: usize| delta[cy * t.cw + cx];
-                    let corr = (at(x0, y0) * (1.0 - ax) + at(x1, y0) * ax) * (1.0 - ay)
-                        + (at(x0, y1) * (1.0 - ax) + at(x1, y1) * ax) * ay;
-                    let plain = self.gain * px[p] / d;
-                    // The cells' correction is light on the target: each pixel gives its share
-                    // through its own response (faces within a cell differ on a faceted proxy).
-                    let raw = plain + corr / d;
-                    k[0] += 1;
-                    if raw > 1.0 + eps {
-                        k[1] += 1;
-                        k[2] += 1;
-                    } else if raw < t.black - eps && plain > t.black {
-                        k[1] += 1;
-                    }
-                    *l = raw.clamp(t.black, 1.0);
-                }
-                k
-            })
-            .collect();
-        let [lit, clipped, white] = counts.iter().fold([0usize; 3], |a, b| [a[0] + b[0], a[1] + b[1], a[2] + b[2]]);
+        let (light, [lit, clipped, white]) = full_resolution(t, &self.pixels, self.gain, px, delta);
         let n = lit.max(1) as f64;
         (
             LightImage { width: t.width, height: t.height, light },
             [clipped as f64 / n, white as f64 / clipped.max(1) as f64],
         )
     }
+}
+
+/// Refuse content with a non-finite pixel.
+fn check_content(content: &LinearImage) -> Result<()> {
+    if content.pixels.iter().any(|v| !v.is_finite()) {
+        return Err(CompensationError::InvalidValue {
+            field: "content".into(),
+            value: "a non-finite pixel".into(),
+            fix: "give a content image of finite linear luminances in [0, 1]".into(),
+        });
+    }
+    Ok(())
 }
 
 /// `g += mu (-laplacian x)` over the lit cells (neighbours that are lit).

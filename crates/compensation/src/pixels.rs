@@ -1,0 +1,286 @@
+//! The full-resolution side of a frame, the part that scales with the projector's pixels rather
+//! than with the cells: sampling the content at every lit pixel, each cell's mean of it, and
+//! the image that adds the cells' correction back at every pixel.
+//!
+//! What makes it fast (`cargo bench -p shadowless-benches --bench compensation`, numbers in
+//! `docs/compensation.md`): only the lit pixels are visited, listed once per transport
+//! ([`PixelTable`]); the content's bilinear taps are planned once per content size
+//! ([`SamplePlan`]: one texel index and two weights a pixel, where
+//! [`optics::LinearImage::sample`] clamps and floors in `f64` at every call); and the cells'
+//! means are summed in parallel over rows of cells. The arithmetic of each value is that of the
+//! straightforward version, term for term, so the results are the same to the bit.
+
+use optics::LinearImage;
+use rayon::prelude::*;
+
+use crate::transport::Transport;
+
+/// The lit pixels of a transport (those whose light reaches a target point the plate sees),
+/// built once.
+#[derive(Debug, Clone)]
+pub(crate) struct PixelTable {
+    /// Lit pixel indices, row-major.
+    pub(crate) index: Vec<u32>,
+    /// Per row of cells: where its lit pixels start in `index` (`ch + 1` entries).
+    pub(crate) cell_row_start: Vec<usize>,
+    /// Per pixel column: the cells left and right of it (bilinear between cell centres) and
+    /// the right one's weight.
+    pub(crate) column: Vec<(u32, u32, f32)>,
+}
+
+impl PixelTable {
+    pub(crate) fn new(t: &Transport) -> PixelTable {
+        let mut index = Vec::new();
+        let mut cell_row_start = Vec::with_capacity(t.ch + 1);
+        for y in 0..t.height {
+            if y % t.cell == 0 {
+                cell_row_start.push(index.len());
+            }
+            for x in 0..t.width {
+                let p = y * t.width + x;
+                if t.pixel_d[p] > 0.0 {
+                    index.push(p as u32);
+                }
+            }
+        }
+        while cell_row_start.len() <= t.ch {
+            cell_row_start.push(index.len());
+        }
+        let cell = t.cell as f32;
+        let column = (0..t.width)
+            .map(|x| {
+                let fx = ((x as f32 + 0.5) / cell - 0.5).clamp(0.0, (t.cw - 1) as f32);
+                let x0 = fx.floor() as usize;
+                let x1 = (x0 + 1).min(t.cw - 1);
+                (x0 as u32, x1 as u32, fx - x0 as f32)
+            })
+            .collect();
+        PixelTable { index, cell_row_start, column }
+    }
+
+    /// The lit pixels of the cell row `cy`: the range in `index`.
+    fn cell_row(&self, cy: usize) -> std::ops::Range<usize> {
+        self.cell_row_start[cy]..self.cell_row_start[cy + 1]
+    }
+}
+
+/// The bilinear taps of one content size at every lit pixel ([`LinearImage::sample`]'s, planned).
+#[derive(Debug, Clone)]
+pub(crate) struct SamplePlan {
+    /// The content size it is for.
+    pub(crate) size: (usize, usize),
+    /// Per lit pixel (in [`PixelTable::index`] order): the top-left texel.
+    texel: Vec<u32>,
+    /// Per lit pixel: the weights of the right and the lower texels.
+    weight: Vec<[f32; 2]>,
+    /// The step to the right texel (0 for a one-pixel-wide content) and to the lower one.
+    step: (usize, usize),
+}
+
+impl SamplePlan {
+    pub(crate) fn new(t: &Transport, table: &PixelTable, width: usize, height: usize) -> SamplePlan {
+        // As `LinearImage::sample`: the texel position clamped into the image; a tap on its last
+        // column (row), whose right (lower) neighbour is itself, is taken as the one before it
+        // with full weight on the last, which is the same value and keeps every read inside.
+        let axis = |s: f64, n: usize| -> (usize, f32) {
+            let f = (s * n as f64 - 0.5).clamp(0.0, (n - 1) as f64);
+            let i = f.floor() as usize;
+            let w = (f - i as f64) as f32;
+            if n > 1 && i == n - 1 { (n - 2, 1.0) } else { (i, w) }
+        };
+        let (texel, weight): (Vec<u32>, Vec<[f32; 2]>) = table
+            .index
+            .par_iter()
+            .map(|&p| {
+                let uv = t.pixel_uv[p as usize];
+                let (x0, fx) = axis(f64::from(uv[0]).clamp(0.0, 1.0), width);
+                let (y0, fy) = axis(1.0 - f64::from(uv[1]).clamp(0.0, 1.0), height);
+                ((y0 * width + x0) as u32, [fx, fy])
+            })
+            .unzip();
+        let step = (usize::from(width > 1), if height > 1 { width } else { 0 });
+        SamplePlan { size: (width, height), texel, weight, step }
+    }
+
+    /// The content at every lit pixel (clamped into `[0, 1]`), and each cell's mean over its
+    /// lit pixels.
+    pub(crate) fn sample(&self, t: &Transport, table: &PixelTable, content: &LinearImage) -> (Vec<f32>, Vec<f32>) {
+        let px: Vec<f32> = self
+            .texel
+            .par_iter()
+            .zip(&self.weight)
+            .map(|(&k, &[fx, fy])| {
+                let k = k as usize;
+                let p = &content.pixels;
+                let (dx, dy) = self.step;
+                let top = p[k] * (1.0 - fx) + p[k + dx] * fx;
+                let bottom = p[k + dy] * (1.0 - fx) + p[k + dy + dx] * fx;
+                (top * (1.0 - fy) + bottom * fy).clamp(0.0, 1.0)
+            })
+            .collect();
+        let mut cells = vec![0f32; t.d.len()];
+        cells.par_chunks_mut(t.cw).enumerate().for_each(|(cy, row)| {
+            let mut n = vec![0u32; t.cw];
+            for i in table.cell_row(cy) {
+                let cx = (table.index[i] as usize % t.width) / t.cell;
+                row[cx] += px[i];
+                n[cx] += 1;
+            }
+            row.iter_mut().zip(&n).for_each(|(c, k)| *c /= (*k).max(1) as f32);
+        });
+        (px, cells)
+    }
+}
+
+/// Per lit pixel `gain c / D` plus the cells' `delta` interpolated bilinearly and divided by the
+/// pixel's `D`, clamped into `[black, 1]`, black elsewhere; and the counts of lit, clipped and
+/// clipped-at-white pixels (see [`crate::Compensator`]'s `full_resolution`).
+pub(crate) fn full_resolution(
+    t: &Transport,
+    table: &PixelTable,
+    gain: f32,
+    px: &[f32],
+    delta: &[f32],
+) -> (Vec<f32>, [usize; 3]) {
+    let cell = t.cell as f32;
+    let eps = 2e-3;
+    let mut light = vec![t.black; t.width * t.height];
+    // Rows of cells own disjoint bands of pixel rows: write each band in parallel.
+    let band = t.width * t.cell;
+    let counts: Vec<[usize; 3]> = light
+        .par_chunks_mut(band)
+        .enumerate()
+        .map(|(cy, out)| {
+            let mut k = [0usize; 3];
+            let base = cy * band;
+            let mut row_of = usize::MAX;
+            let (mut y0, mut y1, mut ay) = (0usize, 0usize, 0f32);
+            for i in table.cell_row(cy) {
+                let p = table.index[i] as usize;
+                let (y, x) = (p / t.width, p % t.width);
+                if y != row_of {
+                    row_of = y;
+                    let fy = ((y as f32 + 0.5) / cell - 0.5).clamp(0.0, (t.ch - 1) as f32);
+                    y0 = fy.floor() as usize;
+                    y1 = (y0 + 1).min(t.ch - 1);
+                    ay = fy - y0 as f32;
+                }
+                let d = t.pixel_d[p];
+                let (x0, x1, ax) = table.column[x];
+                let (x0, x1) = (x0 as usize, x1 as usize);
+                let at = |cx: usize, cy: usize| delta[cy * t.cw + cx];
+                let corr = (at(x0, y0) * (1.0 - ax) + at(x1, y0) * ax) * (1.0 - ay)
+                    + (at(x0, y1) * (1.0 - ax) + at(x1, y1) * ax) * ay;
+                let plain = gain * px[i] / d;
+                // The cells' correction is light on the target: each pixel gives its share
+                // through its own response (faces within a cell differ on a faceted proxy).
+                let raw = plain + corr / d;
+                k[0] += 1;
+                if raw > 1.0 + eps {
+                    k[1] += 1;
+                    k[2] += 1;
+                } else if raw < t.black - eps && plain > t.black {
+                    k[1] += 1;
+                }
+                out[p - base] = raw.clamp(t.black, 1.0);
+            }
+            k
+        })
+        .collect();
+    let total = counts.iter().fold([0usize; 3], |a, b| [a[0] + b[0], a[1] + b[1], a[2] + b[2]]);
+    (light, total)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::TransportConfig;
+    use geometry::{Lens, Pinhole, Placement, Plate, proxy_of, targets};
+    use glam::DVec3;
+    use optics::{FluxConfig, PlateOptics, Scene};
+    use render::{Lookup, ProjectorModel, Response, Throughput};
+
+    /// A 100 mm board under a 200 mm plate and a 160 x 90 projector on its proxy (the crate
+    /// example's rig), with 6-pixel cells so that the last row and column of cells are partial.
+    fn transport() -> Transport {
+        let plate = Plate { size_mm: [200.0, 200.0], ..Plate::default() };
+        let target = Placement::new(200.0, [30.0, 0.0, 0.0]).place(&targets::board(100.0, 100.0, 3.0)).unwrap();
+        let flux = FluxConfig::preview();
+        let scene = Scene::new(plate, PlateOptics::paper(&plate), target.clone(), &flux).unwrap();
+        let placed = rig::PlacedRig { proxy: proxy_of(&target), target };
+        let at = DVec3::new(0.0, -350.0, 150.0);
+        let pinhole = Pinhole::looking_at(at, DVec3::new(0.0, 0.0, 200.0), DVec3::Z, 160, 90, 0.6).unwrap();
+        let model = ProjectorModel { lens: Lens::ideal(pinhole), response: Response::default() };
+        let throughput = Throughput::compute(&scene, &flux, None).unwrap();
+        let lookup = Lookup::build(&model, &placed, &plate, None, Some(&throughput)).unwrap();
+        let config = TransportConfig { cell_px: 6, ..TransportConfig::default() };
+        Transport::build(&lookup, &scene, &flux, None, 0.002, &config).unwrap()
+    }
+
+    #[test]
+    fn the_planned_pixels_are_the_straightforward_ones_to_the_bit() {
+        let t = transport();
+        let table = PixelTable::new(&t);
+        assert!(table.index.len() > 1000, "the board lights {} pixels", table.index.len());
+        for (w, h) in [(7usize, 5usize), (1, 4), (6, 1), (1, 1), (512, 300)] {
+            let content =
+                LinearImage::new(w, h, (0..w * h).map(|i| ((i * 37 % 101) as f32 / 100.0).powi(2)).collect()).unwrap();
+            let plan = SamplePlan::new(&t, &table, w, h);
+            let (px, cells) = plan.sample(&t, &table, &content);
+            // The straightforward version: every pixel through `LinearImage::sample`, the
+            // cells summed serially in pixel order.
+            let mut sums = vec![0f32; t.d.len()];
+            let mut n = vec![0u32; t.d.len()];
+            for (i, &p) in table.index.iter().enumerate() {
+                let p = p as usize;
+                let uv = t.pixel_uv[p];
+                let v = content.sample(f64::from(uv[0]), f64::from(uv[1])).clamp(0.0, 1.0);
+                assert_eq!(px[i].to_bits(), v.to_bits(), "{w} x {h}: pixel {p}");
+                let c = (p / t.width / t.cell) * t.cw + (p % t.width) / t.cell;
+                sums[c] += v;
+                n[c] += 1;
+            }
+            for c in 0..t.d.len() {
+                assert_eq!(cells[c].to_bits(), (sums[c] / n[c].max(1) as f32).to_bits(), "{w} x {h}: cell {c}");
+            }
+            // The full-resolution image, against the per-pixel loop over the whole projector.
+            let delta: Vec<f32> = (0..t.d.len()).map(|c| ((c * 13 % 29) as f32 - 14.0) / 4.0).collect();
+            let gain = 0.7;
+            let (light, counts) = full_resolution(&t, &table, gain, &px, &delta);
+            let cell = t.cell as f32;
+            let mut k = [0usize; 3];
+            let mut lit_i = 0;
+            for p in 0..t.width * t.height {
+                let d = t.pixel_d[p];
+                if d <= 0.0 {
+                    assert_eq!(light[p], t.black);
+                    continue;
+                }
+                let (y, x) = (p / t.width, p % t.width);
+                let bil = |f: f32, n: usize| {
+                    let f = (f / cell - 0.5).clamp(0.0, (n - 1) as f32);
+                    let i = f.floor() as usize;
+                    (i, (i + 1).min(n - 1), f - i as f32)
+                };
+                let (x0, x1, ax) = bil(x as f32 + 0.5, t.cw);
+                let (y0, y1, ay) = bil(y as f32 + 0.5, t.ch);
+                let at = |cx: usize, cy: usize| delta[cy * t.cw + cx];
+                let corr = (at(x0, y0) * (1.0 - ax) + at(x1, y0) * ax) * (1.0 - ay)
+                    + (at(x0, y1) * (1.0 - ax) + at(x1, y1) * ax) * ay;
+                let plain = gain * px[lit_i] / d;
+                let raw = plain + corr / d;
+                lit_i += 1;
+                k[0] += 1;
+                if raw > 1.0 + 2e-3 {
+                    k[1] += 1;
+                    k[2] += 1;
+                } else if raw < t.black - 2e-3 && plain > t.black {
+                    k[1] += 1;
+                }
+                assert_eq!(light[p].to_bits(), raw.clamp(t.black, 1.0).to_bits(), "pixel {p}");
+            }
+            assert_eq!(counts, k);
+            assert!(k[1] > 0 && k[1] < k[0], "the deltas clip some pixels, not all: {k:?}");
+        }
+    }
+}
