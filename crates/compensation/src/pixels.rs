@@ -250,10 +250,9 @@ mod tests {
             let cell = t.cell as f32;
             let mut k = [0usize; 3];
             let mut lit_i = 0;
-            for p in 0..t.width * t.height {
-                let d = t.pixel_d[p];
+            for (p, (&l, &d)) in light.iter().zip(&t.pixel_d).enumerate() {
                 if d <= 0.0 {
-                    assert_eq!(light[p], t.black);
+                    assert_eq!(l, t.black);
                     continue;
                 }
                 let (y, x) = (p / t.width, p % t.width);
@@ -277,7 +276,7 @@ mod tests {
                 } else if raw < t.black - 2e-3 && plain > t.black {
                     k[1] += 1;
                 }
-                assert_eq!(light[p].to_bits(), raw.clamp(t.black, 1.0).to_bits(), "pixel {p}");
+                assert_eq!(l.to_bits(), raw.clamp(t.black, 1.0).to_bits(), "pixel {p}");
             }
             assert_eq!(counts, k);
             assert!(k[1] > 0 && k[1] < k[0], "the deltas clip some pixels, not all: {k:?}");
