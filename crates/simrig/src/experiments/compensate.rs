@@ -19,7 +19,7 @@ use std::time::Instant;
 
 use compensation::{Compensator, LightImage, SolverConfig, Transport, TransportConfig, metrics};
 use glam::DVec3;
-use optics::{Appearance, Content, LinearImage, Psf, TargetImage, TargetView, element_radiance};
+use optics::{Appearance, Content, FluxConfig, LinearImage, Psf, TargetImage, TargetView, element_radiance};
 use reports::{CompensateReport, CompensatedImage, Quality};
 
 use super::SimRig;
@@ -51,6 +51,9 @@ impl Default for CompensateSettings {
     }
 }
 
+/// The node stride of the transport's converging throughput (see [`compensate_experiment`]).
+pub const THROUGHPUT_NODE_STRIDE: usize = 16;
+
 /// Run the experiment on `sim` (its scene placed as `placed`), for each `(name, content)`.
 /// Images per content: `<name>-projector.png` (the compensated projector image),
 /// `<name>-target-{uncompensated,wiener,compensated}.png` and `<name>-compare.png` (content,
@@ -67,7 +70,13 @@ pub fn compensate_experiment(
     let scene = sim.scene;
     let flux = sim.flux;
     let t0 = Instant::now();
-    let throughput = render::Throughput::compute(scene, &flux, Some(&sim.open))?;
+    // The converging throughput is a sum over the plate's holes, smooth in the hole: exact
+    // every 16th hole (interpolated between) it is within 0.23 % (plane) and 1.8 % (bunny) of
+    // every 4th at the 99th percentile of the lit pixels, in 2 s instead of 34 (2-core EPYC;
+    // docs/compensation.md). The stray walk is not: on the bunny it moves by 8 % (median), so
+    // the transport keeps the simulation's own stride.
+    let throughput_flux = FluxConfig { node_stride: flux.node_stride.max(THROUGHPUT_NODE_STRIDE), ..flux };
+    let throughput = render::Throughput::compute(scene, &throughput_flux, Some(&sim.open))?;
     let model = sim.projector.model();
     let lookup = render::Lookup::build(&model, placed, plate, None, Some(&throughput))?;
     let transport =
