@@ -30,6 +30,12 @@
 //! look_at_mm = [-27.0, 16.0, 260.0]
 //! hfov_deg = 16.0
 //! resolution = [720, 540]   # optional, the paper's Basler acA720-520um
+//! [[ir_leds.bar]]    # optional: the IR LEDs, bars and rings (see `leds`); otherwise four
+//!                    # bars beside the plate. This is the paper rig's first bar.
+//! from_mm = [-244.0, -264.0, -12.65]
+//! to_mm = [244.0, -264.0, -12.65]
+//! count = 30
+//! channel = 0
 //! [devices]          # optional: what drives each device, see `devices`; missing means "sim"
 //! ir_camera = "sim"  # or "opencv:0", "file:frames/", "gst:PIPELINE"
 //! projector = "sim"  # or "window:1", "images:out/"
@@ -38,9 +44,11 @@
 
 mod cameras;
 pub mod devices;
+pub mod leds;
 
 pub use cameras::{default_camera, default_ir_camera, default_viewpoint};
 pub use devices::{CameraBackend, DevicesSpec, LedBackend, ProjectorBackend};
+pub use leds::{IrLedsSpec, LedBar, LedRing, PlacedLed};
 
 use std::path::{Path, PathBuf};
 
@@ -131,6 +139,8 @@ pub struct Rig {
     pub optics: OpticsSpec,
     /// The IR camera's pose and lens, when the rig gives them.
     pub ir_camera: Option<IrCameraSpec>,
+    /// The IR LEDs (`[ir_leds]`, [`leds`]), when the rig gives them.
+    pub ir_leds: Option<IrLedsSpec>,
     /// Which backend drives each device (`[devices]`; all simulated when absent).
     pub devices: DevicesSpec,
 }
@@ -293,6 +303,7 @@ struct RigFile {
     #[serde(default)]
     optics: OpticsSpec,
     ir_camera: Option<IrCameraSpec>,
+    ir_leds: Option<IrLedsSpec>,
     #[serde(default)]
     devices: devices::DevicesFile,
 }
@@ -368,6 +379,9 @@ impl Rig {
                 }));
             }
         }
+        if let Some(l) = &file.ir_leds {
+            l.validate(&file.plate).map_err(value_err)?;
+        }
         let t = file.target;
         let target = match (t.builtin, t.mesh) {
             (Some(name), None) => {
@@ -402,6 +416,7 @@ impl Rig {
             checks: file.checks,
             optics: file.optics,
             ir_camera: file.ir_camera,
+            ir_leds: file.ir_leds,
             devices: file.devices.parse(base).map_err(value_err)?,
         })
     }

@@ -176,7 +176,7 @@ pub fn touch_eval(
     let flux = FluxConfig { element_mm: 8.0, ..FluxConfig::default() };
     let (rig, scene) = simrig::prepare_scene(spec, None, &flux)?;
     let gather = GatherConfig { plate_samples: args.plate_samples, seed: args.seed, ..Default::default() };
-    let mut ir = IrRig::with_camera(&scene, rig.ir_camera.as_ref(), gather)?;
+    let mut ir = IrRig::for_rig(&scene, &rig, gather)?;
     let background = ir.radiance(None, &())?;
     ir.auto_exposure(&background, 200.0);
     let (w, h) = (ir.camera.pinhole.width, ir.camera.pinhole.height);

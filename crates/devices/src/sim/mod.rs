@@ -403,12 +403,12 @@ struct SimIrCamera;
 impl SimIrCamera {
     fn spawn(world: &World) -> Result<SimCamera> {
         let scene = world.scene.clone();
-        let spec = world.rig.ir_camera;
+        let rig = world.rig.clone();
         let gather = world.gather();
         let script = world.config.script.clone();
         let (fps, seed) = (world.config.fps, world.config.seed);
         let worker = Worker::spawn("sim IR camera", move |init, requests, replies| {
-            let mut ir = match IrRig::with_camera(&scene, spec.as_ref(), gather) {
+            let mut ir = match IrRig::for_rig(&scene, &rig, gather) {
                 Ok(ir) => ir,
                 Err(e) => return init(Err(e.to_string())),
             };

@@ -110,7 +110,7 @@ fn truth_report(t: &TouchTruth) -> TruthReport {
 /// `ir-{touch,hover}.png` and their `-sobel.png`, and the segment study's frames under
 /// [`SEGMENT_FOLDER`]), the report comes back.
 pub fn ir_experiment(scene: &Scene, rig: &rig::Rig, config: &IrExperiment, sink: &dyn Sink) -> Result<IrReport> {
-    let mut ir = IrRig::with_camera(scene, rig.ir_camera.as_ref(), config.gather)?;
+    let mut ir = IrRig::for_rig(scene, rig, config.gather)?;
     let bb = scene.target().aabb().ok_or_else(|| SimError::Unsuitable {
         what: "the target has no triangles".into(),
         fix: "give a target mesh with faces".into(),

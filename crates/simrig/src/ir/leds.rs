@@ -25,6 +25,10 @@ pub const LEDS_PER_ARRAY: usize = 30;
 /// -x, 3 along +x. Each is one channel of the LED board.
 pub const LED_BARS: usize = 4;
 
+/// The radiant intensity of one bar of [`IrLeds::beside_plate`], all its LEDs together
+/// (relative units; the camera's auto-exposure takes it to grey levels).
+pub const BAR_INTENSITY: f64 = 8.0e4;
+
 /// The LED arrays.
 #[derive(Debug, Clone, PartialEq, serde::Serialize)]
 pub struct IrLeds {
@@ -63,12 +67,30 @@ impl IrLeds {
                     position: p,
                     axis: (aim - p).normalize_or(-DVec3::Z),
                     // 8e4 in all per array, whatever the count.
-                    intensity: 8.0e4 / n as f64,
-                    exponent: 1.5,
+                    intensity: BAR_INTENSITY / n as f64,
+                    exponent: rig::leds::DEFAULT_BEAM_EXPONENT,
                     bar,
                 });
             }
         }
+        IrLeds { leds }
+    }
+
+    /// The LEDs a rig file's `[ir_leds]` states ([`rig::IrLedsSpec`]): each group's power is
+    /// in units of one of [`Self::beside_plate`]'s bars (8e4 per bar, whatever its count);
+    /// LEDs without an aim of their own point at `aim` (the target's centre).
+    pub fn from_spec(spec: &rig::IrLedsSpec, aim: DVec3) -> IrLeds {
+        let leds = spec
+            .leds()
+            .into_iter()
+            .map(|l| IrLed {
+                position: l.position,
+                axis: (l.aim.unwrap_or(aim) - l.position).normalize_or(-DVec3::Z),
+                intensity: BAR_INTENSITY * l.power,
+                exponent: l.exponent,
+                bar: l.channel,
+            })
+            .collect();
         IrLeds { leds }
     }
 
@@ -119,5 +141,44 @@ pub struct IrMaterials {
 impl Default for IrMaterials {
     fn default() -> Self {
         Self { target: 0.85, skin: 0.55, proxy: 0.85 }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_builtin_rigs_state_the_default_leds_and_a_rig_file_changes_them() {
+        let aim = DVec3::new(0.0, 0.0, -300.0);
+        for name in rig::Rig::builtin_names() {
+            let r = rig::Rig::builtin(name).unwrap();
+            let stated = IrLeds::from_spec(r.ir_leds.as_ref().expect("the built-in rigs state their LEDs"), aim);
+            let default = IrLeds::beside_plate(&r.plate, aim);
+            assert_eq!(stated.leds.len(), default.leds.len(), "{name}");
+            // The same LEDs, in another order (bar by bar).
+            for d in &default.leds {
+                let s = stated
+                    .leds
+                    .iter()
+                    .find(|s| (s.position - d.position).length() < 1e-9)
+                    .unwrap_or_else(|| panic!("{name}: no stated LED at {:?}", d.position));
+                assert!((s.axis - d.axis).length() < 1e-12 && s.bar == d.bar, "{name}: {s:?} against {d:?}");
+                assert!((s.intensity / d.intensity - 1.0).abs() < 1e-12 && s.exponent == d.exponent);
+            }
+        }
+        // A ring of 12 LEDs of twice a bar's power, aimed at a point of its own.
+        let spec: rig::IrLedsSpec = toml::from_str(
+            "[[ring]]\ncentre_mm = [0, 0, -30]\nradius_mm = 320\ncount = 12\nchannel = 5\npower = 2\naim_mm = [0, 50, -300]\n",
+        )
+        .unwrap();
+        let ring = IrLeds::from_spec(&spec, aim);
+        assert_eq!(ring.leds.len(), 12);
+        let total: f64 = ring.leds.iter().map(|l| l.intensity).sum();
+        assert!((total / (2.0 * BAR_INTENSITY) - 1.0).abs() < 1e-12);
+        for l in &ring.leds {
+            let to_aim = (DVec3::new(0.0, 50.0, -300.0) - l.position).normalize();
+            assert!((l.axis - to_aim).length() < 1e-12 && l.bar == 5);
+        }
     }
 }

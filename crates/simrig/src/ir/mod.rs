@@ -119,6 +119,17 @@ impl<'a> IrRig<'a> {
         Ok(ir)
     }
 
+    /// The IR side of `scene` as `rig` describes it: its `[ir_camera]` and its `[ir_leds]`,
+    /// the defaults ([`IrCamera::for_rig`], [`IrLeds::beside_plate`]) where it gives none.
+    pub fn for_rig(scene: &'a Scene, rig: &rig::Rig, gather: GatherConfig) -> Result<IrRig<'a>> {
+        let mut ir = IrRig::with_camera(scene, rig.ir_camera.as_ref(), gather)?;
+        if let Some(spec) = &rig.ir_leds {
+            let aim = scene.target().aabb().map_or(DVec3::new(0.0, 0.0, -200.0), |b| b.center());
+            ir.leds = IrLeds::from_spec(spec, aim);
+        }
+        Ok(ir)
+    }
+
     /// The IR side with a given camera, LEDs and materials.
     pub fn with(
         scene: &'a Scene,
