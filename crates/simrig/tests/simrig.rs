@@ -258,4 +258,24 @@ fn a_rig_files_ir_camera_stands_where_it_says_and_sees_what_it_aims_at() {
     let away = rig::IrCameraSpec { look_at_mm: [spec.position_mm[0], spec.position_mm[1] - 100.0, 30.0], ..spec };
     let e = simrig::IrRig::with_camera(&scene, Some(&away), gather).err().unwrap().to_string();
     assert!(e.contains("sees none of the proxy"), "{e}");
+    // The rig's LEDs light the frame: the radiance is linear in their power (the same bars at
+    // twice the power give twice the radiance at every pixel), and one bar alone lights less.
+    let gather = optics::GatherConfig { plate_samples: 2, ..Default::default() };
+    let base = simrig::IrRig::for_rig(&scene, &rig, gather).unwrap().radiance(None, &()).unwrap();
+    let mut brighter = rig.clone();
+    let mut spec = brighter.ir_leds.clone().expect("the built-in rig states its LEDs");
+    spec.bar.iter_mut().for_each(|b| b.power = 2.0);
+    brighter.ir_leds = Some(spec.clone());
+    let twice = simrig::IrRig::for_rig(&scene, &brighter, gather).unwrap().radiance(None, &()).unwrap();
+    let lit: Vec<usize> = (0..base.len()).filter(|&i| base[i] > 0.0).collect();
+    assert!(lit.len() > 720 * 540 / 10);
+    assert!(lit.iter().all(|&i| (twice[i] / base[i] - 2.0).abs() < 1e-4), "radiance is linear in the LEDs' power");
+    spec.bar.truncate(1);
+    brighter.ir_leds = Some(spec);
+    let one = simrig::IrRig::for_rig(&scene, &brighter, gather).unwrap().radiance(None, &()).unwrap();
+    let (sum_one, sum_base) = (one.iter().sum::<f32>(), base.iter().sum::<f32>());
+    assert!(
+        sum_one > 0.0 && sum_one < sum_base,
+        "one bar at twice the power, half the light of the four, lights less: {sum_one} against {sum_base}"
+    );
 }
