@@ -74,6 +74,10 @@ fn optional_array<'de, D: serde::Deserializer<'de>>(d: D) -> Result<Option<[f64;
     geometry::exact::array(d).map(Some)
 }
 
+// `LedBar` and `LedRing` repeat the shared keys rather than flatten a `LedBeam` into both:
+// with `#[serde(flatten)]` the file's errors lose their key (`invalid length 2` at the
+// `[[ir_leds.bar]]` header instead of at `aim_mm`), and `deny_unknown_fields` stops working.
+
 /// A straight bar: `count` LEDs at the centres of `count` equal parts of `from_mm .. to_mm`.
 #[derive(Debug, Clone, Copy, PartialEq, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
