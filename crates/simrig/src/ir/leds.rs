@@ -12,7 +12,7 @@ pub struct IrLed {
     pub axis: DVec3,
     /// On-axis radiant intensity (relative units).
     pub intensity: f64,
-    /// Beam exponent (1 = Lambertian; 1.5 gives a half-power half-angle of about 52 deg).
+    /// Beam exponent (1 = Lambertian; 1.5 gives a half-power half-angle of 51 deg).
     pub exponent: f64,
     /// The bar it belongs to (one driver channel, one PWM pin of the LED board).
     pub bar: usize,
