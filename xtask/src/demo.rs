@@ -14,16 +14,60 @@ use crate::util::{cargo, read_json, read_report, run, run_captured};
 /// `<workspace root>/target/demo/`.
 pub fn demo(dirs: &Dirs) -> Result<()> {
     ensure_system_packages(SYSTEM_PACKAGES)?;
-    run(cargo().args(["build", "--release", "--package", "shadowless", "--package", "shadowless-touch-app"]))?;
+    run(cargo().args([
+        "build",
+        "--release",
+        "--package",
+        "shadowless",
+        "--package",
+        "shadowless-touch-app",
+        "--package",
+        "shadowless-interactive",
+    ]))?;
     let exe = dirs.release_bin("shadowless", "shadowless");
     let touch_app = dirs.release_bin("shadowless-touch-app", "shadowless-touch");
+    let interactive = dirs.release_bin("shadowless-interactive", "shadowless-interactive");
     let out = dirs.results("demo");
     proxy_step(&exe, &out)?;
     mask_step(&exe, &out)?;
     hand_step(&exe, &out)?;
     ir_step(&exe, &out)?;
     calibrate_step(&dirs.root, &exe, &out)?;
+    interactive_step(&dirs.root, &interactive, &out)?;
     ear_study(&dirs.root, &exe, &touch_app, &out)
+}
+
+/// The interactive rig of the paper's Fig. 1c on the simulated bunny, with the calibration just
+/// made: a scripted hand touches body, head and ears twice each and hovers over each; each
+/// touch that is found steps its segment's look. Prints the event log, the score against the
+/// script, the latency and where the animation is.
+fn interactive_step(root: &Path, app: &Bin, out: &Path) -> Result<()> {
+    let session = out.join("session");
+    println!("  the interactive rig (Fig. 1c), a scripted session on the simulated bunny:");
+    run(app
+        .command()?
+        .args(["--rig", "paper-bunny", "--calibration"])
+        .arg(out.join("calibration").join("calibration.yaml"))
+        .arg("--segments")
+        .arg(root.join("fixtures/segments/bunny.json"))
+        .arg("--scene")
+        .arg(root.join("fixtures/scenes/bunny.toml"))
+        .arg("--out")
+        .arg(&session))?;
+    let report: reports::SessionReport = read_report(&session.join("session.json"))?;
+    println!(
+        "  session: {} of {} scripted touches changed their segment, {} false changes, {} on hovers; latency p50 {:.2} ms, p99 {:.2} ms",
+        report.segment_changes_correct,
+        report.touches_scripted,
+        report.false_changes,
+        report.hover_changes,
+        report.latency_ms.p50,
+        report.latency_ms.p99
+    );
+    if let Some(a) = &report.animation {
+        println!("  the target as a viewer sees it, beside the IR frames: {}", session.join(a).display());
+    }
+    Ok(())
 }
 
 /// Calibrate the simulated bunny rig (a simulated person holds the board), then render a

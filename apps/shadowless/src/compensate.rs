@@ -89,7 +89,7 @@ pub fn run(args: &Args) -> Result<ExitCode> {
     // A calibration must be of this rig and hold the projector's pose, checked before work.
     let calibrated = match &args.calibration {
         Some(path) => {
-            let (_, lens) = crate::render_cmd::load_for_rig(path, &rig)?;
+            let (_, lens) = calibration::Calibration::load_for_rig(path, &rig.name)?;
             Some(lens.pinhole)
         }
         None => None,

@@ -49,34 +49,11 @@ enum Content {
     Segments(Vec<Option<Texture>>),
 }
 
-/// The calibration at `path`, refused unless it was made for `rig` and holds the projector's
-/// pose in the plate frame (what `render` and `compensate` need), with that projector's lens.
-pub(crate) fn load_for_rig(
-    path: &std::path::Path,
-    rig: &rig::Rig,
-) -> Result<(calibration::Calibration, geometry::Lens)> {
-    let cal = calibration::Calibration::load(path)?;
-    if let Some(name) = &cal.rig
-        && *name != rig.name
-    {
-        return Err(calibration::CalibrationError::Mismatch {
-            path: path.to_path_buf(),
-            reason: format!("it was made for rig `{name}`, not `{}`", rig.name),
-            fix: "calibrate this rig (`shadowless calibrate --rig ...`) or pass its own calibration.yaml".into(),
-        }
-        .into());
-    }
-    let lens = cal.projector_lens().with_context(|| {
-        format!("{}: the projector has no pose in the plate frame (the proxy was not aligned); rerun `shadowless calibrate`", path.display())
-    })?;
-    Ok((cal, lens))
-}
-
 pub fn run(args: &Args) -> Result<ExitCode> {
     let staged = base::StagedDir::new(&args.out).context("--out")?;
     let rig = rig::Rig::load_or_builtin(&args.rig)?;
     let placed = rig.place()?;
-    let (cal, lens) = load_for_rig(&args.calibration, &rig)?;
+    let (cal, lens) = calibration::Calibration::load_for_rig(&args.calibration, &rig.name)?;
     // The rig's projector, opened first when the image is to be shown: one of another
     // resolution than the calibration's is refused before any work.
     let mut shown = match args.show {

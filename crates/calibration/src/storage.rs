@@ -54,6 +54,28 @@ pub fn lens_of(i: &Intrinsics, r: DMat3, t: DVec3) -> Lens {
 }
 
 impl Calibration {
+    /// The calibration at `path`, refused unless it was made for the rig named `rig` (a file
+    /// that names no rig is taken) and holds the projector's pose in the plate frame (what
+    /// rendering and compensation need); with that projector's lens.
+    pub fn load_for_rig(path: &Path, rig: &str) -> Result<(Calibration, Lens)> {
+        let cal = Calibration::load(path)?;
+        if let Some(name) = &cal.rig
+            && name != rig
+        {
+            return Err(CalibrationError::Mismatch {
+                path: path.to_path_buf(),
+                reason: format!("it was made for rig `{name}`, not `{rig}`"),
+                fix: "calibrate this rig (`shadowless calibrate --rig ...`) or pass its own calibration.yaml".into(),
+            });
+        }
+        let lens = cal.projector_lens().ok_or_else(|| CalibrationError::Mismatch {
+            path: path.to_path_buf(),
+            reason: "the projector has no pose in the plate frame (the proxy was not aligned)".into(),
+            fix: "rerun `shadowless calibrate` on the rig, so that the proxy is aligned".into(),
+        })?;
+        Ok((cal, lens))
+    }
+
     /// The camera in the plate frame, when the proxy was aligned.
     pub fn camera_lens(&self) -> Option<Lens> {
         let (r, p) = self.camera_in_plate?;

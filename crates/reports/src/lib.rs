@@ -18,11 +18,13 @@
 mod calibration;
 mod experiments;
 mod hil;
+mod session;
 mod touch;
 
 pub use calibration::*;
 pub use experiments::*;
 pub use hil::*;
+pub use session::*;
 pub use touch::*;
 
 use serde::{Deserialize, Deserializer, Serialize};

@@ -1,0 +1,702 @@
+//! `shadowless-interactive`: the paper's interactive rig (Fig. 1c). Touch a segment of the target
+//! and its look changes: IR frame -> touch detector -> tracker -> segment -> scene state ->
+//! render (the calibration's lookup gather) -> projector.
+//!
+//! The loop runs on three threads joined by bounded queues that drop their oldest item when
+//! full ([`queue::Latest`], depth 2 for IR frames, 1 for frames to show): capture (the IR
+//! camera's `grab`, never held up), detection and tracking (which also keeps the scene's state),
+//! and render and present (here, the main thread). Every IR frame's timestamp travels with it to
+//! the projector's `show`: the latency histogram is that difference. A device that times out is
+//! reported and waited out; one that is gone ends the session, as does Ctrl-C; either way the
+//! projector is left black and the LEDs off.
+//!
+//! On the simulated rig (the default `[devices]`), the IR camera twin renders a scripted hand
+//! (`--script`, or [`script::default_script`]: two touches and a hover per segment), paced at
+//! its frame rate; at the end the session is scored against the script and an animated GIF is
+//! written of the target as the visible camera twin sees it, beside the IR frames with the
+//! touches found. Not done yet (named, so that nobody relies on them): compensation in the
+//! loop, drags (a script's events hold one pose each), and the hand in the visible camera's view
+//! (the twin renders the target's light, not the skin).
+
+mod queue;
+mod scene;
+mod script;
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::{Duration, Instant};
+
+use anyhow::{Context, Result, ensure};
+use clap::Parser;
+use devices::{Camera, GrayFrame, IrLeds, Projector};
+use geometry::SegmentMap;
+use glam::{DVec2, DVec3};
+use queue::Latest;
+use render::{Compensation, Gain, Lookup, ProjectorModel, Response, Throughput};
+use reports::{LatencyMs, SegmentChange, SessionReport};
+use scene::Scene;
+use touch::{Detector, DetectorConfig, Locator, Mapping, OwnedFrame, SurfacePoint, Tracker};
+
+/// Run the interactive rig: touch a segment and its look changes.
+#[derive(Parser)]
+#[command(version, about, long_about = None)]
+struct Args {
+    /// A rig file or built-in name; its `[devices]` say which devices (simulated by default).
+    #[arg(long, default_value = "paper-bunny")]
+    rig: String,
+    /// The rig's `calibration.yaml` (`shadowless calibrate`).
+    #[arg(long)]
+    calibration: PathBuf,
+    /// The target's segment map (JSON); without one the whole target is one segment, `target`.
+    #[arg(long)]
+    segments: Option<PathBuf>,
+    /// The scene (TOML): per segment, the looks a touch steps through (see the `scene` module);
+    /// without one every segment steps through a few colours.
+    #[arg(long)]
+    scene: Option<PathBuf>,
+    /// The hand's script (TOML, `simrig::HandScript`) for the simulated IR camera; by default
+    /// two touches and a hover per segment. With a real camera, the script a person followed,
+    /// for the score.
+    #[arg(long)]
+    script: Option<PathBuf>,
+    /// Detector settings (TOML with keys of touch::DetectorConfig).
+    #[arg(long)]
+    detector: Option<PathBuf>,
+    /// IR frames averaged into the background at the start (the hand out of view).
+    #[arg(long, default_value_t = 8, value_parser = clap::value_parser!(u32).range(1..=1000))]
+    background_frames: u32,
+    /// The IR camera's frame rate (the simulated one's, and the tracker's clock).
+    #[arg(long, default_value_t = 30.0)]
+    fps: f64,
+    /// Stop after this many seconds (by default: the script's end and a second more; without a
+    /// script, at Ctrl-C).
+    #[arg(long)]
+    seconds: Option<f64>,
+    /// A white spot of this radius (mm) around each touch, over the segment's look (Fig. 14).
+    #[arg(long)]
+    spot_mm: Option<f64>,
+    /// Send TUIO 1.1 to this address (default 127.0.0.1:3333 when given without a value).
+    #[arg(long, num_args = 0..=1, default_missing_value = "127.0.0.1:3333")]
+    tuio: Option<String>,
+    /// Seed of the simulated rig's noise.
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// Output folder: `session.json`, `session.gif` (simulated rig).
+    #[arg(long, default_value = "session")]
+    out: PathBuf,
+}
+
+/// The colours a segment steps through without `--scene`.
+const DEFAULT_COLOURS: [[u8; 3]; 4] = [[200, 200, 200], [255, 128, 48], [48, 160, 255], [120, 220, 80]];
+/// After a touch on a segment ends, how long (s) before a new touch there steps it again: a
+/// touch that the tracker loses for a few frames and finds again is one touch to its user. An
+/// assumption (0.4 s: well under a deliberate second tap, which takes about half a second).
+const REARM_S: f64 = 0.4;
+/// The animation's frame rate (frames a second of the session's time).
+const GIF_FPS: f64 = 5.0;
+
+fn main() -> ExitCode {
+    match run(&Args::parse()) {
+        Ok(code) => code,
+        Err(e) => {
+            eprintln!("error: {}", base::message::one_line(e.chain().map(|c| c.to_string())));
+            ExitCode::from(1)
+        }
+    }
+}
+
+/// What the detection thread hands the presenter for one IR frame.
+struct Job {
+    seq: u64,
+    captured: Instant,
+    state: Vec<usize>,
+    spots: Vec<DVec3>,
+}
+
+/// What the detection thread keeps of a frame for the animation.
+struct Kept {
+    ir: Vec<u8>,
+    touches: Vec<DVec2>,
+    state: Vec<usize>,
+}
+
+/// What the detection thread found over the session.
+#[derive(Default)]
+struct Detected {
+    frames: usize,
+    changes: Vec<SegmentChange>,
+    downs_s: Vec<f64>,
+    detect_ms: Vec<f64>,
+    kept: Vec<Kept>,
+    errors: Vec<String>,
+}
+
+fn run(args: &Args) -> Result<ExitCode> {
+    ensure!(
+        args.fps.is_finite() && args.fps > 0.0 && args.fps <= 1000.0,
+        "--fps {}: a frame rate above 0 and at most 1000",
+        args.fps
+    );
+    if let Some(s) = args.seconds {
+        ensure!(s.is_finite() && s > 0.0 && s <= 86_400.0, "--seconds {s}: from above 0 to 86400 (a day)");
+    }
+    if let Some(r) = args.spot_mm {
+        ensure!(r.is_finite() && r > 0.0 && r <= 200.0, "--spot-mm {r}: a radius above 0 and at most 200 mm");
+    }
+    // Everything read and checked before any device opens or anything is written.
+    let staged = base::StagedDir::new(&args.out).context("--out")?;
+    let rig = rig::Rig::load_or_builtin(&args.rig)?;
+    let placed = rig.place()?;
+    let faces = placed.target.triangles.len();
+    let (cal, lens) = calibration::Calibration::load_for_rig(&args.calibration, &rig.name)?;
+    let segments = match &args.segments {
+        Some(p) => SegmentMap::load(p, faces)?,
+        None => SegmentMap::new(vec!["target".into()], vec![0; faces])?,
+    };
+    let scene = match &args.scene {
+        Some(p) => Scene::load(p, segments.segments())?,
+        None => Scene::colours(segments.segments(), &DEFAULT_COLOURS),
+    };
+    let mut config = args.detector.as_deref().map(DetectorConfig::load).transpose()?.unwrap_or_default();
+    let sim_ir = rig.devices.ir_camera == rig::CameraBackend::Sim;
+    let background_s = f64::from(args.background_frames) / args.fps;
+    let script = match &args.script {
+        Some(p) => {
+            let text = std::fs::read_to_string(p).with_context(|| format!("--script: reading {}", p.display()))?;
+            Some(simrig::HandScript::parse(&text, &p.display().to_string())?)
+        }
+        None if sim_ir => {
+            let (s, missing) = script::default_script(&placed.target, &segments, background_s + 0.5);
+            if !missing.is_empty() {
+                eprintln!("note: no point to touch inside segment(s) {} of the default script", missing.join(", "));
+            }
+            Some(s)
+        }
+        None => None,
+    };
+    if let Some(s) = &script
+        && let Some(first) = s.events.first()
+    {
+        ensure!(
+            first.start_s >= background_s,
+            "the script's first event starts at {} s, inside the {} background frames ({background_s:.2} s at --fps {}); start it later or take fewer --background-frames",
+            first.start_s,
+            args.background_frames,
+            args.fps
+        );
+    }
+    let seconds = match (args.seconds, &script) {
+        (Some(s), _) => Some(s),
+        (None, Some(s)) => Some(s.duration_s().max(background_s) + 1.0),
+        (None, None) => None,
+    };
+    // The render: the calibrated projector's lookup, the plate's throughput divided out.
+    let model = ProjectorModel { lens, response: Response::default() };
+    let flux = optics::FluxConfig::preview();
+    let optics_scene = simrig::scene_of(&rig, None, &flux)?;
+    let throughput = Throughput::compute(&optics_scene, &flux, None)?;
+    let mut lookup = Lookup::build(&model, &placed, &rig.plate, Some(&segments), Some(&throughput))?;
+    lookup.set_gain(Gain { compensation: Compensation::ProjectorAndPlate, reference_quantile: 0.05 })?;
+    // The devices.
+    let sim = devices::sim::SimConfig {
+        fps: args.fps,
+        script: script.clone().unwrap_or_default(),
+        seed: args.seed,
+        ..Default::default()
+    };
+    let devices::Devices { ir_camera: mut ir, camera: mut viewer, mut projector, ir_leds: mut leds } =
+        devices::Devices::open(&rig, sim)?;
+    let described = vec![ir.describe(), viewer.describe(), projector.describe(), leds.describe()];
+    let (pw, ph) = projector.size();
+    ensure!(
+        [pw, ph] == cal.stereo.projector.size,
+        "{}: made for a {}x{} projector, and {} is {pw}x{ph}; calibrate at the resolution it runs at",
+        args.calibration.display(),
+        cal.stereo.projector.size[0],
+        cal.stereo.projector.size[1],
+        projector.describe()
+    );
+    let stop = Arc::new(AtomicBool::new(false));
+    {
+        let stop = stop.clone();
+        ctrlc::set_handler(move || stop.store(true, Ordering::SeqCst)).context("installing the Ctrl-C handler")?;
+    }
+    let result = session(
+        args,
+        &rig,
+        &placed,
+        &segments,
+        &scene,
+        &mut config,
+        &lookup,
+        Devs { ir: &mut ir, viewer: &mut viewer, projector: &mut projector, leds: &mut leds },
+        script.as_ref(),
+        seconds,
+        &stop,
+        &staged,
+    );
+    // Whatever happened: the projector black, the LEDs off.
+    let _ = projector.black();
+    let _ = leds.all(0);
+    let mut report = result?;
+    report.devices = described;
+    let json = serde_json::to_string_pretty(&report)?;
+    std::fs::write(staged.path().join("session.json"), json).context("writing session.json")?;
+    staged.commit().context("--out")?;
+    print_summary(&report, &args.out);
+    Ok(ExitCode::SUCCESS)
+}
+
+struct Devs<'a> {
+    ir: &'a mut Box<dyn Camera>,
+    viewer: &'a mut Box<dyn Camera>,
+    projector: &'a mut Box<dyn Projector>,
+    leds: &'a mut Box<dyn IrLeds>,
+}
+
+#[allow(clippy::too_many_arguments, reason = "one call, from run")]
+fn session(
+    args: &Args,
+    rig: &rig::Rig,
+    placed: &rig::PlacedRig,
+    segments: &SegmentMap,
+    scene: &Scene,
+    config: &mut DetectorConfig,
+    lookup: &Lookup,
+    devs: Devs<'_>,
+    script: Option<&simrig::HandScript>,
+    seconds: Option<f64>,
+    stop: &AtomicBool,
+    staged: &base::StagedDir,
+) -> Result<SessionReport> {
+    let Devs { ir, viewer, projector, leds } = devs;
+    leds.all(u8::MAX)?;
+    // The background: the first frames, the hand out of view.
+    let mut first = Vec::new();
+    for _ in 0..args.background_frames {
+        first.push(ir.grab().context("the IR camera, grabbing the background")?);
+    }
+    let (w, h) = (first[0].width, first[0].height);
+    let views: Vec<touch::Frame<'_>> =
+        first.iter().map(|f| touch::Frame { width: f.width, height: f.height, pixels: &f.pixels }).collect();
+    let background = OwnedFrame::mean("background", &views)?;
+    drop(views);
+    // Pixel -> surface from the rig's geometry, as the touch app maps it.
+    let camera = rig.ir_camera(&placed.proxy)?;
+    ensure!(
+        (camera.width, camera.height) == (w, h),
+        "the IR camera gives {w} x {h} frames but rig {}'s IR camera is {} x {}",
+        rig.name,
+        camera.width,
+        camera.height
+    );
+    let map: Vec<Option<SurfacePoint>> = geometry::surface_map(&camera, &placed.proxy)
+        .into_iter()
+        .map(|s| s.map(|(p, face)| SurfacePoint { position: p, face: Some(face) }))
+        .collect();
+    let mapping = Mapping::lookup(w, h, map)?;
+    let mut detector = Detector::new(config.clone(), w, h, Some(background.frame()))?;
+    detector.scale_to_surface(&mapping.footprint_mm(w, h))?;
+    let locator = Locator::new(mapping);
+    let mut tuio = args.tuio.as_deref().map(touch::TuioSender::new).transpose()?;
+
+    let frames_q: Arc<Latest<GrayFrame>> = Arc::new(Latest::new(2));
+    let jobs_q: Arc<Latest<Job>> = Arc::new(Latest::new(1));
+    let fps = args.fps;
+    let pace = rig.devices.ir_camera == rig::CameraBackend::Sim;
+    let gif_every = ((fps / GIF_FPS).round() as u64).max(1);
+    let status = indicatif::ProgressBar::new_spinner();
+    status.set_style(indicatif::ProgressStyle::with_template("{spinner} {msg}").unwrap_or_else(|_| {
+        indicatif::ProgressStyle::default_spinner()
+    }));
+    let touches_now = std::sync::atomic::AtomicUsize::new(0);
+    let camera_errors = std::sync::Mutex::new(Vec::<String>::new());
+
+    let (detected, shown) = std::thread::scope(|s| -> Result<(Detected, Shown)> {
+        // Capture: grab, hand on, never wait for the detector.
+        let capture = {
+            let frames_q = frames_q.clone();
+            let camera_errors = &camera_errors;
+            s.spawn(move || {
+                let t0 = Instant::now();
+                let mut n = 0u64;
+                let mut timeouts = 0;
+                while !stop.load(Ordering::SeqCst) {
+                    if pace {
+                        // The simulated camera renders as fast as it can: hold it to its rate.
+                        let due = t0 + Duration::from_secs_f64(n as f64 / fps);
+                        if let Some(wait) = due.checked_duration_since(Instant::now()) {
+                            std::thread::sleep(wait);
+                        }
+                    }
+                    match ir.grab() {
+                        Ok(f) => {
+                            timeouts = 0;
+                            let t = f.seq as f64 / fps;
+                            frames_q.push(f);
+                            n += 1;
+                            if seconds.is_some_and(|end| t >= end) {
+                                break;
+                            }
+                        }
+                        Err(devices::DeviceError::Timeout { .. }) if timeouts < 10 => {
+                            // A slow camera is waited out, and said.
+                            timeouts += 1;
+                            let mut e = camera_errors.lock().unwrap_or_else(|e| e.into_inner());
+                            e.push(format!("IR camera: no frame in time (try {timeouts} of 10)"));
+                        }
+                        Err(e) => {
+                            let mut errs = camera_errors.lock().unwrap_or_else(|e| e.into_inner());
+                            errs.push(format!("IR camera: {e}"));
+                            break;
+                        }
+                    }
+                }
+                frames_q.close();
+                (ir.dropped(), n)
+            })
+        };
+        // Detection, tracking and the scene's state.
+        let detection = {
+            let frames_q = frames_q.clone();
+            let jobs_q = jobs_q.clone();
+            let touches_now = &touches_now;
+            let locator = &locator;
+            s.spawn(move || {
+                let mut out = Detected::default();
+                let mut tracker = Tracker::new(touch::TrackerConfig::default());
+                let mut state = vec![0usize; scene.names().len()];
+                let mut on_segment: Vec<(u32, Option<u32>)> = Vec::new();
+                let mut last_up: Vec<Option<f64>> = vec![None; scene.names().len()];
+                while let Some(item) = frames_q.pop(Duration::from_millis(100)) {
+                    let Some(frame) = item else { continue };
+                    let t_s = frame.seq as f64 / fps;
+                    let t0 = Instant::now();
+                    let view = touch::Frame { width: frame.width, height: frame.height, pixels: &frame.pixels };
+                    let blobs = match detector.detect(view, &frame.seq.to_string()) {
+                        Ok(b) => b,
+                        Err(e) => {
+                            out.errors.push(format!("frame {}: {e}", frame.seq));
+                            Vec::new()
+                        }
+                    };
+                    let events = tracker.update(t_s, &blobs.iter().map(|b| b.centroid).collect::<Vec<_>>());
+                    for e in &events {
+                        match e.phase {
+                            touch::TouchPhase::Down => {
+                                out.downs_s.push(t_s);
+                                let sp = locator.locate(e.position);
+                                let label = sp.and_then(|p| p.face).and_then(|f| segments.label_of(f));
+                                // A segment steps when it goes from untouched to touched: two
+                                // fingers on it step it once.
+                                // And not again within REARM_S of its last touch's end: a
+                                // touch that the tracker loses and finds again is one touch.
+                                if let (Some(l), Some(p)) = (label, sp)
+                                    && !on_segment.iter().any(|&(_, m)| m == Some(l))
+                                    && scene.looks_of(l as usize) > 0
+                                    && last_up[l as usize].is_none_or(|u| t_s - u >= REARM_S)
+                                {
+                                    let look = scene.next(l as usize, state[l as usize]);
+                                    state[l as usize] = look;
+                                    out.changes.push(SegmentChange {
+                                        frame: frame.seq,
+                                        t_s,
+                                        segment: scene.names()[l as usize].clone(),
+                                        look,
+                                        surface_mm: p.position.to_array(),
+                                        verdict: None,
+                                    });
+                                }
+                                on_segment.push((e.id, label));
+                            }
+                            touch::TouchPhase::Up => {
+                                for &(_, l) in on_segment.iter().filter(|&&(id, _)| id == e.id) {
+                                    if let Some(l) = l {
+                                        last_up[l as usize] = Some(t_s);
+                                    }
+                                }
+                                on_segment.retain(|&(id, _)| id != e.id);
+                            }
+                            touch::TouchPhase::Move => {}
+                        }
+                    }
+                    let active: Vec<touch::ActiveTouch> = tracker.active().collect();
+                    touches_now.store(active.len(), Ordering::Relaxed);
+                    let spots: Vec<DVec3> = match args.spot_mm {
+                        Some(_) => active.iter().filter_map(|a| locator.locate(a.position)).map(|p| p.position).collect(),
+                        None => Vec::new(),
+                    };
+                    if let Some(t) = &mut tuio {
+                        let touches: Vec<touch::TuioTouch<'_>> = active
+                            .iter()
+                            .map(|a| {
+                                let sp = locator.locate(a.position);
+                                touch::TuioTouch {
+                                    id: a.id,
+                                    position: DVec2::new(a.position.x / w as f64, a.position.y / h as f64),
+                                    velocity: DVec2::new(a.velocity.x / w as f64, a.velocity.y / h as f64),
+                                    surface_mm: sp.map(|p| p.position),
+                                    segment: sp.and_then(|p| p.face).and_then(|f| segments.name_of(f)),
+                                }
+                            })
+                            .collect();
+                        if let Err(e) = t.send(&touches) {
+                            out.errors.push(format!("TUIO: {e}"));
+                        }
+                    }
+                    out.detect_ms.push(t0.elapsed().as_secs_f64() * 1e3);
+                    out.frames += 1;
+                    if pace && frame.seq % gif_every == 0 {
+                        out.kept.push(Kept {
+                            ir: frame.pixels.clone(),
+                            touches: active.iter().map(|a| a.position).collect(),
+                            state: state.clone(),
+                        });
+                    }
+                    jobs_q.push(Job { seq: frame.seq, captured: frame.timestamp, state: state.clone(), spots });
+                }
+                jobs_q.close();
+                out
+            })
+        };
+        // Render and present, here.
+        let shown = present(args, scene, lookup, projector, &jobs_q, &status, &touches_now, fps);
+        let detected = detection.join().map_err(|_| anyhow::anyhow!("the detection thread panicked"))?;
+        let (camera_dropped, _) = capture.join().map_err(|_| anyhow::anyhow!("the capture thread panicked"))?;
+        let mut shown = shown?;
+        shown.dropped += camera_dropped + frames_q.dropped();
+        Ok((detected, shown))
+    })?;
+    status.finish_and_clear();
+    let errors = camera_errors.into_inner().unwrap_or_else(|e| e.into_inner());
+    for e in errors.iter().chain(&detected.errors).take(20) {
+        eprintln!("warning: {e}");
+    }
+    let mut changes = detected.changes;
+    let scored = script.map(|s| script::score(s, &placed.target, segments, &mut changes, &detected.downs_s));
+    // The animation (simulated rig): the target as the visible camera twin sees each state.
+    let animation = if pace && !detected.kept.is_empty() {
+        let path = staged.path().join("session.gif");
+        write_animation(&path, scene, lookup, projector, viewer, &detected.kept, (w, h))?;
+        Some("session.gif".to_string())
+    } else {
+        None
+    };
+    let duration_s = shown.last_seq as f64 / fps;
+    let names = segments.segments();
+    Ok(SessionReport {
+        rig: rig.name.clone(),
+        devices: Vec::new(),
+        frames: detected.frames,
+        frames_dropped: shown.dropped,
+        duration_s,
+        touches_scripted: scored.as_ref().map_or(0, |s| s.touches_scripted),
+        touches_detected: scored.as_ref().map_or(0, |s| s.touches_detected),
+        segment_changes_correct: scored.as_ref().map_or(0, |s| s.segment_changes_correct),
+        false_changes: scored.as_ref().map_or(0, |s| s.false_changes),
+        hover_changes: scored.as_ref().map_or(0, |s| s.hover_changes),
+        touch_downs: detected.downs_s.len(),
+        segments: scored.as_ref().map_or_else(
+            || {
+                names
+                    .iter()
+                    .map(|n| reports::SessionSegment {
+                        segment: n.clone(),
+                        touches_scripted: 0,
+                        changes_correct: 0,
+                        hovers: 0,
+                    })
+                    .collect()
+            },
+            |s| s.segments.clone(),
+        ),
+        script: scored.map(|s| s.script).unwrap_or_default(),
+        changes,
+        latency_ms: LatencyMs::of(&shown.latency_ms),
+        detect_ms: LatencyMs::of(&detected.detect_ms),
+        render_ms: LatencyMs::of(&shown.render_ms),
+        animation,
+    })
+}
+
+/// What the presenter measured.
+#[derive(Default)]
+struct Shown {
+    latency_ms: Vec<f64>,
+    render_ms: Vec<f64>,
+    dropped: u64,
+    last_seq: u64,
+}
+
+/// Render each job through the lookup and show it.
+#[allow(clippy::too_many_arguments, reason = "the loop's pieces")]
+fn present(
+    args: &Args,
+    scene: &Scene,
+    lookup: &Lookup,
+    projector: &mut Box<dyn Projector>,
+    jobs: &Latest<Job>,
+    status: &indicatif::ProgressBar,
+    touches_now: &std::sync::atomic::AtomicUsize,
+    fps: f64,
+) -> Result<Shown> {
+    let mut out = Shown::default();
+    let mut frame = lookup.frame();
+    let white = spot_white(lookup)?;
+    let mut last_status = Instant::now();
+    let started = Instant::now();
+    let mut shown_frames = 0usize;
+    while let Some(item) = jobs.pop(Duration::from_millis(100)) {
+        // Nothing new (a stop closes the queues from the capture thread down).
+        let Some(job) = item else { continue };
+        let t0 = Instant::now();
+        // Every frame is rendered, as content that moves would need: the figure is the loop's.
+        lookup.gather_segments(&scene.contents(&job.state), &mut frame)?;
+        if let Some(r) = args.spot_mm {
+            overlay_spots(lookup, &white, &job.spots, r, &mut frame);
+        }
+        out.render_ms.push(t0.elapsed().as_secs_f64() * 1e3);
+        let presented = match projector.show(&frame) {
+            Ok(t) => t,
+            Err(devices::DeviceError::Timeout { .. }) => continue,
+            Err(e) => return Err(e.into()),
+        };
+        out.last_seq = job.seq;
+        out.latency_ms.push(presented.saturating_duration_since(job.captured).as_secs_f64() * 1e3);
+        shown_frames += 1;
+        if last_status.elapsed() > Duration::from_millis(250) {
+            last_status = Instant::now();
+            let mut recent: Vec<f64> = out.latency_ms.iter().rev().take(60).copied().collect();
+            recent.sort_by(f64::total_cmp);
+            status.set_message(format!(
+                "{:.1} fps, latency {:.1} ms, {} touch(es), frame {} ({:.1} s)",
+                shown_frames as f64 / started.elapsed().as_secs_f64().max(1e-9),
+                recent.get(recent.len() / 2).copied().unwrap_or(f64::NAN),
+                touches_now.load(Ordering::Relaxed),
+                job.seq,
+                job.seq as f64 / fps
+            ));
+            status.tick();
+        }
+    }
+    Ok(out)
+}
+
+/// The frame that shows white on every lit pixel, for the spots.
+fn spot_white(lookup: &Lookup) -> Result<base::frame::RgbFrame> {
+    let mut white = lookup.frame();
+    let n = lookup.segment_names().map_or(1, <[String]>::len);
+    let contents = vec![render::SegmentContent::Colour([255, 255, 255]); n];
+    lookup.gather_segments(&contents, &mut white)?;
+    Ok(white)
+}
+
+/// White within `radius` mm of each spot.
+fn overlay_spots(lookup: &Lookup, white: &base::frame::RgbFrame, spots: &[DVec3], radius: f64, frame: &mut base::frame::RgbFrame) {
+    if spots.is_empty() {
+        return;
+    }
+    let r2 = radius * radius;
+    for (k, info) in lookup.iter() {
+        if spots.iter().any(|s| s.distance_squared(info.target) <= r2) {
+            frame.rgb[3 * k..3 * k + 3].copy_from_slice(&white.rgb[3 * k..3 * k + 3]);
+        }
+    }
+}
+
+/// The session as an animated GIF: per kept frame, the target as the visible camera sees the
+/// state shown then, beside the IR frame with the touches found marked.
+#[allow(clippy::too_many_arguments, reason = "the session's pieces")]
+fn write_animation(
+    path: &std::path::Path,
+    scene: &Scene,
+    lookup: &Lookup,
+    projector: &mut Box<dyn Projector>,
+    viewer: &mut Box<dyn Camera>,
+    kept: &[Kept],
+    (w, h): (usize, usize),
+) -> Result<()> {
+    use image::codecs::gif::{GifEncoder, Repeat};
+    // One view of the target per distinct state (each is a render of the simulated plate).
+    let mut views: Vec<(Vec<usize>, GrayFrame)> = Vec::new();
+    let bar = indicatif::ProgressBar::new(kept.len() as u64);
+    bar.set_message("the target as the visible camera sees it");
+    let mut frame = lookup.frame();
+    for k in kept {
+        if !views.iter().any(|(s, _)| *s == k.state) {
+            lookup.gather_segments(&scene.contents(&k.state), &mut frame)?;
+            projector.show(&frame)?;
+            let seen = viewer.grab().context("the visible camera")?;
+            views.push((k.state.clone(), seen));
+        }
+        bar.inc(1);
+    }
+    bar.finish_and_clear();
+    let file = std::fs::File::create(path).with_context(|| format!("creating {}", path.display()))?;
+    let mut gif = GifEncoder::new_with_speed(std::io::BufWriter::new(file), 20);
+    gif.set_repeat(Repeat::Infinite)?;
+    for k in kept {
+        let Some((_, seen)) = views.iter().find(|(s, _)| *s == k.state) else { continue };
+        let (vw, vh) = (seen.width, seen.height);
+        // The IR frame scaled to the view's height, beside it.
+        let iw = (w * vh).div_ceil(h);
+        let mut rgba = image::RgbaImage::new((vw + iw) as u32, vh as u32);
+        for y in 0..vh {
+            for x in 0..vw {
+                let v = seen.pixels[y * vw + x];
+                rgba.put_pixel(x as u32, y as u32, image::Rgba([v, v, v, 255]));
+            }
+            for x in 0..iw {
+                let (sx, sy) = ((x * w / iw).min(w - 1), (y * h / vh).min(h - 1));
+                let v = k.ir[sy * w + sx];
+                rgba.put_pixel((vw + x) as u32, y as u32, image::Rgba([v, v, v, 255]));
+            }
+        }
+        for t in &k.touches {
+            let (cx, cy) = (vw as f64 + t.x * iw as f64 / w as f64, t.y * vh as f64 / h as f64);
+            for a in 0..64 {
+                let phi = a as f64 / 64.0 * std::f64::consts::TAU;
+                let (x, y) = (cx + 8.0 * phi.cos(), cy + 8.0 * phi.sin());
+                if x >= 0.0 && y >= 0.0 && (x as u32) < rgba.width() && (y as u32) < rgba.height() {
+                    rgba.put_pixel(x as u32, y as u32, image::Rgba([255, 40, 40, 255]));
+                }
+            }
+        }
+        let delay = image::Delay::from_numer_denom_ms((1000.0 / GIF_FPS) as u32, 1);
+        gif.encode_frame(image::Frame::from_parts(rgba, 0, 0, delay))?;
+    }
+    Ok(())
+}
+
+fn print_summary(r: &SessionReport, out: &std::path::Path) {
+    for c in &r.changes {
+        println!(
+            "  {:6.2} s  frame {:5}  {} -> look {}{}",
+            c.t_s,
+            c.frame,
+            c.segment,
+            c.look,
+            c.verdict.as_ref().map_or(String::new(), |v| format!("  ({v})"))
+        );
+    }
+    if r.touches_scripted > 0 {
+        println!(
+            "scripted touches {}: {} detected, {} changed their segment; {} false changes, {} on hovers",
+            r.touches_scripted, r.touches_detected, r.segment_changes_correct, r.false_changes, r.hover_changes
+        );
+        for s in &r.segments {
+            println!("  {}: {} of {} touches changed it", s.segment, s.changes_correct, s.touches_scripted);
+        }
+    }
+    println!(
+        "{} frames ({} dropped); latency IR frame -> projector p50 {:.2} ms, p99 {:.2} ms (detection p50 {:.2} ms, render p50 {:.2} ms)",
+        r.frames, r.frames_dropped, r.latency_ms.p50, r.latency_ms.p99, r.detect_ms.p50, r.render_ms.p50
+    );
+    println!(
+        "wrote {}{}",
+        out.join("session.json").display(),
+        r.animation.as_ref().map_or(String::new(), |a| format!(" and {}", out.join(a).display()))
+    );
+}

@@ -1,0 +1,290 @@
+//! Scripted sessions: a default script for a rig and its segments, and the score of a session
+//! against its script.
+//!
+//! The default script ([`default_script`]) touches every segment twice and hovers over it once,
+//! at plate points found from the rig's geometry alone: a grid of points over the target, each
+//! kept where the first surface under it faces the plate (within 60 deg of the plate's normal)
+//! and the surface 8 mm around it in x and y lies on the same segment without a step in depth
+//! (so the fingertip lands inside the segment); a segment with no such point (a thin one, as
+//! the bunny's ears) takes the points of a looser rule (70 deg and 4 mm, then 80 deg and 2 mm).
+//! The two touches of a segment are kept points far apart, pulled a quarter of the way toward
+//! the segment's middle. It does not ask whether the IR camera sees the point well: that is
+//! the touchability question of the touch issue, and the session's score shows the answer.
+
+use geometry::{Mesh, RayCaster, SegmentMap};
+use glam::DVec3;
+use reports::{ScriptedEvent, SegmentChange, SessionSegment};
+use simrig::{HandEvent, HandScript, ScriptPose};
+
+/// How long each scripted event lasts, and the gap after it (s).
+pub const EVENT_S: f64 = 1.2;
+/// The margins tried around a point (mm), largest first.
+const MARGINS_MM: [f64; 3] = [8.0, 4.0, 2.0];
+/// The rules a default script's point must meet, strictest first: the surface's tilt from the
+/// plate (deg) at most, and the margin inside the segment (mm) at least.
+const RULES: [(f64, f64); 3] = [(60.0, 8.0), (70.0, 4.0), (80.0, 2.0)];
+/// The gap between events (s): the hand out of view.
+pub const GAP_S: f64 = 0.8;
+/// How long after its end a scripted touch may still be credited with a change (s): the
+/// tracker's debounce and the loop's latency.
+pub const CREDIT_S: f64 = 0.5;
+
+/// The first surface under plate point `(x, y)` and its face.
+pub fn surface_under(caster: &RayCaster, target: &Mesh, x: f64, y: f64) -> Option<(DVec3, DVec3, u32)> {
+    let bb = target.aabb()?;
+    let hit = caster.first_hit(DVec3::new(x, y, bb.max.z + 1.0), DVec3::NEG_Z, 0.0, f64::INFINITY, None)?;
+    let p = DVec3::new(x, y, bb.max.z + 1.0 - hit.t);
+    let n = target.cross(hit.triangle as usize).normalize_or(DVec3::Z);
+    Some((p, if n.z < 0.0 { -n } else { n }, hit.triangle))
+}
+
+/// The default session for `target` (placed) and its segments, starting at `start_s`: per
+/// segment, two touches and a hover. Segments with no point to touch are left out and named in
+/// the second value.
+pub fn default_script(target: &Mesh, segments: &SegmentMap, start_s: f64) -> (HandScript, Vec<String>) {
+    let caster = RayCaster::new(target);
+    let Some(bb) = target.aabb() else { return (HandScript::default(), segments.segments().to_vec()) };
+    const STEP: f64 = 2.0;
+    let label = |x: f64, y: f64| {
+        surface_under(&caster, target, x, y).and_then(|(p, _, f)| segments.label_of(f).map(|l| (p, l)))
+    };
+    // The grid's points, each with its segment, normal and how far inside the segment it lies
+    // (the largest of the margins tried whose four neighbours are on it without a depth step).
+    let (nx, ny) = (((bb.max.x - bb.min.x) / STEP) as usize, ((bb.max.y - bb.min.y) / STEP) as usize);
+    let mut grid: Vec<(DVec3, DVec3, u32, f64)> = Vec::new();
+    for j in 0..=ny {
+        for i in 0..=nx {
+            let (x, y) = (bb.min.x + i as f64 * STEP, bb.min.y + j as f64 * STEP);
+            let Some((p, n, f)) = surface_under(&caster, target, x, y) else { continue };
+            let Some(l) = segments.label_of(f) else { continue };
+            let margin = MARGINS_MM.iter().copied().find(|&d| {
+                [(d, 0.0), (-d, 0.0), (0.0, d), (0.0, -d)].iter().all(|(dx, dy)| {
+                    label(x + dx, y + dy).is_some_and(|(q, m)| m == l && (q.z - p.z).abs() < d.max(4.0))
+                })
+            });
+            if let Some(m) = margin {
+                grid.push((p, n, l, m));
+            }
+        }
+    }
+    // Per segment, the points of the strictest rule that leaves any: facing the plate within
+    // 60 deg and 8 mm inside; else within 70 deg and 4 mm; else within 80 deg and 2 mm (thin
+    // parts such as the bunny's ears).
+    let per_segment: Vec<Vec<DVec3>> = (0..segments.segments().len() as u32)
+        .map(|l| {
+            RULES
+                .iter()
+                .map(|&(deg, margin)| {
+                    let min_cos = f64::to_radians(deg).cos();
+                    grid.iter()
+                        .filter(|g| g.2 == l && g.1.z >= min_cos && g.3 >= margin)
+                        .map(|g| g.0)
+                        .collect::<Vec<_>>()
+                })
+                .find(|v| !v.is_empty())
+                .unwrap_or_default()
+        })
+        .collect();
+    let mut events = Vec::new();
+    let mut missing = Vec::new();
+    let mut t = start_s;
+    let mut push = |at: DVec3, pose: ScriptPose, t: &mut f64| {
+        events.push(HandEvent {
+            start_s: *t,
+            end_s: *t + EVENT_S,
+            at_mm: [at.x, at.y],
+            pose,
+            hover_mm: 10.0,
+            fingers: 1,
+        });
+        *t += EVENT_S + GAP_S;
+    };
+    for (l, points) in per_segment.iter().enumerate() {
+        let Some(centre) = points.first() else {
+            missing.push(segments.segments()[l].clone());
+            continue;
+        };
+        // The two points farthest apart (one far from the first, then one far from it).
+        let far = |from: DVec3| points.iter().copied().max_by(|a, b| a.distance(from).total_cmp(&b.distance(from)));
+        let a = far(*centre).unwrap_or(*centre);
+        let b = far(a).unwrap_or(a);
+        // Pulled a quarter of the way toward the segment's middle, away from its border.
+        let mid = points.iter().copied().sum::<DVec3>() / points.len() as f64;
+        let nearest = |q: DVec3| {
+            points.iter().copied().min_by(|u, v| u.distance(q).total_cmp(&v.distance(q))).unwrap_or(q)
+        };
+        let (a, b, m) = (nearest(a.lerp(mid, 0.25)), nearest(b.lerp(mid, 0.25)), nearest(mid));
+        push(a, ScriptPose::Touch, &mut t);
+        push(b, ScriptPose::Touch, &mut t);
+        push(m, ScriptPose::Hover, &mut t);
+    }
+    (HandScript { events }, missing)
+}
+
+/// What a session made of its script.
+pub struct Score {
+    /// The events, each with its truth and fate.
+    pub script: Vec<ScriptedEvent>,
+    /// Per segment.
+    pub segments: Vec<SessionSegment>,
+    /// The figures of `session.json`.
+    pub touches_scripted: usize,
+    /// Scripted touches with a touch-down during them.
+    pub touches_detected: usize,
+    /// Scripted touches that changed their own segment.
+    pub segment_changes_correct: usize,
+    /// Changes nothing asked for.
+    pub false_changes: usize,
+    /// Changes during hovers.
+    pub hover_changes: usize,
+}
+
+/// Score `changes` and the touch-downs' times `downs_s` against `script` on `target`.
+/// Each change gets its verdict written into it.
+pub fn score(
+    script: &HandScript,
+    target: &Mesh,
+    segments: &SegmentMap,
+    changes: &mut [SegmentChange],
+    downs_s: &[f64],
+) -> Score {
+    let caster = RayCaster::new(target);
+    let names = segments.segments();
+    let truth: Vec<Option<String>> = script
+        .events
+        .iter()
+        .map(|e| {
+            surface_under(&caster, target, e.at_mm[0], e.at_mm[1])
+                .and_then(|(_, _, f)| segments.name_of(f))
+                .map(str::to_owned)
+        })
+        .collect();
+    let window = |e: &HandEvent, t: f64| e.start_s <= t && t <= e.end_s + CREDIT_S;
+    let mut credited = vec![false; script.events.len()];
+    let (mut false_changes, mut hover_changes) = (0, 0);
+    for c in changes.iter_mut() {
+        let during = script.events.iter().position(|e| window(e, c.t_s));
+        let verdict = match during {
+            None => {
+                false_changes += 1;
+                "unscripted"
+            }
+            Some(k) if script.events[k].pose == ScriptPose::Hover => {
+                hover_changes += 1;
+                "hover"
+            }
+            Some(k) if truth[k].as_deref() != Some(c.segment.as_str()) => {
+                false_changes += 1;
+                "wrong_segment"
+            }
+            Some(k) if credited[k] => {
+                false_changes += 1;
+                "extra"
+            }
+            Some(k) => {
+                credited[k] = true;
+                "correct"
+            }
+        };
+        c.verdict = Some(verdict.into());
+    }
+    let scripted: Vec<ScriptedEvent> = script
+        .events
+        .iter()
+        .zip(&truth)
+        .enumerate()
+        .map(|(k, (e, seg))| ScriptedEvent {
+            start_s: e.start_s,
+            end_s: e.end_s,
+            pose: match e.pose {
+                ScriptPose::Touch => "touch".into(),
+                ScriptPose::Hover => "hover".into(),
+            },
+            fingers: e.fingers,
+            at_mm: e.at_mm,
+            segment: seg.clone(),
+            detected: downs_s.iter().any(|&t| window(e, t)),
+            changed: credited[k] || changes.iter().any(|c| window(e, c.t_s) && seg.as_deref() == Some(&c.segment)),
+        })
+        .collect();
+    let touches: Vec<&ScriptedEvent> = scripted.iter().filter(|e| e.pose == "touch").collect();
+    let per_segment = names
+        .iter()
+        .map(|name| SessionSegment {
+            segment: name.clone(),
+            touches_scripted: touches.iter().filter(|e| e.segment.as_deref() == Some(name)).count(),
+            changes_correct: touches.iter().filter(|e| e.segment.as_deref() == Some(name) && e.changed).count(),
+            hovers: scripted.iter().filter(|e| e.pose == "hover" && e.segment.as_deref() == Some(name)).count(),
+        })
+        .collect();
+    Score {
+        touches_scripted: touches.len(),
+        touches_detected: touches.iter().filter(|e| e.detected).count(),
+        segment_changes_correct: credited.iter().filter(|&&c| c).count(),
+        false_changes,
+        hover_changes,
+        script: scripted,
+        segments: per_segment,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn bunny() -> (Mesh, SegmentMap) {
+        let rig = rig::Rig::builtin("paper-bunny").unwrap();
+        let placed = rig.place().unwrap();
+        let map = SegmentMap::load(&fixtures::path("segments/bunny.json"), placed.target.triangles.len()).unwrap();
+        (placed.target, map)
+    }
+
+    #[test]
+    fn the_default_script_touches_each_segment_inside_it() {
+        let (target, map) = bunny();
+        let (script, missing) = default_script(&target, &map, 1.0);
+        script.validate("default script").unwrap();
+        assert!(missing.is_empty(), "{missing:?}");
+        assert_eq!(script.events.len(), 9);
+        let caster = RayCaster::new(&target);
+        for (k, e) in script.events.iter().enumerate() {
+            let (_, n, f) = surface_under(&caster, &target, e.at_mm[0], e.at_mm[1]).unwrap();
+            // Events come per segment in label order: touch, touch, hover.
+            assert_eq!(map.label_of(f), Some((k / 3) as u32), "event {k}");
+            assert!(n.z >= 80f64.to_radians().cos(), "event {k}: the surface faces away from the plate");
+        }
+        assert_eq!(script.events.iter().filter(|e| e.pose == ScriptPose::Hover).count(), 3);
+    }
+
+    #[test]
+    fn changes_are_scored_against_the_script() {
+        let (target, map) = bunny();
+        let (script, _) = default_script(&target, &map, 1.0);
+        let at = |k: usize| script.events[k].start_s + 0.3;
+        let change = |t_s: f64, segment: &str| SegmentChange {
+            frame: 0,
+            t_s,
+            segment: segment.into(),
+            look: 1,
+            surface_mm: [0.0; 3],
+            verdict: None,
+        };
+        let mut changes = vec![
+            change(at(0), "body"),  // correct
+            change(at(0), "body"),  // a second change on the same touch
+            change(at(1), "head"),  // the wrong segment
+            change(at(2), "body"),  // during the hover
+            change(0.1, "ears"),    // before any event
+            change(at(3), "head"),  // correct
+        ];
+        let s = score(&script, &target, &map, &mut changes, &[at(0), at(3), at(4)]);
+        let verdicts: Vec<_> = changes.iter().map(|c| c.verdict.clone().unwrap()).collect();
+        assert_eq!(verdicts, ["correct", "extra", "wrong_segment", "hover", "unscripted", "correct"]);
+        assert_eq!((s.touches_scripted, s.touches_detected, s.segment_changes_correct), (6, 3, 2));
+        assert_eq!((s.false_changes, s.hover_changes), (3, 1));
+        assert_eq!(s.segments[0].touches_scripted, 2);
+        assert_eq!(s.segments[0].changes_correct, 1);
+        assert_eq!(s.segments[1].changes_correct, 1);
+        assert_eq!(s.segments[2].changes_correct, 0);
+    }
+}

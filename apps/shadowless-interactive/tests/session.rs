@@ -1,0 +1,121 @@
+//! The interactive app end to end on the simulated rig: a scripted hand through the devices'
+//! twins, the real detector and renderer, the session scored against the script.
+
+use std::process::Command;
+
+fn app() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_shadowless-interactive"))
+}
+
+/// A calibration of `rig_name` that holds its design camera and projector exactly (the
+/// simulated rig's projector twin stands at the design pose).
+fn design_calibration(rig_name: &str) -> calibration::Calibration {
+    let rig = rig::Rig::builtin(rig_name).unwrap();
+    let placed = rig.place().unwrap();
+    let p = simrig::Projector::for_proxy(&placed.proxy).unwrap().pinhole;
+    let c = rig::default_camera(&placed.proxy).unwrap();
+    let k = |q: &geometry::Pinhole| calibration::Intrinsics {
+        size: [q.width, q.height],
+        matrix: [[q.fx, 0.0, q.cx - 0.5], [0.0, q.fy, q.cy - 0.5], [0.0, 0.0, 1.0]],
+        distortion: [0.0; 5],
+    };
+    let r = p.rotation.transpose() * c.rotation;
+    let t = p.rotation.transpose() * (c.position - p.position);
+    let stereo = calibration::Stereo {
+        camera: k(&c),
+        camera_alone: k(&c),
+        projector: k(&p),
+        rotation: r.transpose().to_cols_array_2d(),
+        translation: t.to_array(),
+        rms: 0.0,
+        camera_rms: 0.0,
+        projector_rms: 0.0,
+        per_pose_rms: Vec::new(),
+        camera_std: [f64::NAN; 4],
+        projector_std: [f64::NAN; 4],
+    };
+    let mut cal = calibration::Calibration { stereo, camera_in_plate: None, rig: Some(rig.name.clone()) };
+    cal.set_camera_pose(c.rotation, c.position);
+    cal
+}
+
+#[test]
+fn a_touch_on_the_plane_changes_its_look_and_a_hover_does_not() {
+    let dir = tempfile::tempdir().unwrap();
+    let cal = dir.path().join("calibration.yaml");
+    design_calibration("paper-plane").save(&cal).unwrap();
+    // The plane's centre, touched twice, hovered over once (the tilted plane: the touch study's
+    // best case, 0.84 mm).
+    let script = dir.path().join("hand.toml");
+    std::fs::write(
+        &script,
+        "[[event]]\nstart_s = 0.6\nend_s = 1.4\nat_mm = [0, 0]\npose = \"touch\"\n\
+         [[event]]\nstart_s = 2.0\nend_s = 2.8\nat_mm = [0, 0]\npose = \"hover\"\n\
+         [[event]]\nstart_s = 3.4\nend_s = 4.2\nat_mm = [20, 20]\npose = \"touch\"\n",
+    )
+    .unwrap();
+    let out = dir.path().join("session");
+    let o = app()
+        .args(["--rig", "paper-plane", "--calibration"])
+        .arg(&cal)
+        .arg("--script")
+        .arg(&script)
+        .args(["--spot-mm", "15", "--out"])
+        .arg(&out)
+        .output()
+        .unwrap();
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    assert!(o.status.success(), "{stdout}\n{}", String::from_utf8_lossy(&o.stderr));
+    let r: reports::SessionReport = reports::read(&out.join("session.json")).unwrap();
+    assert_eq!(r.touches_scripted, 2);
+    assert_eq!(r.touches_detected, 2, "{stdout}");
+    assert_eq!(r.segment_changes_correct, 2, "{stdout}");
+    assert_eq!((r.false_changes, r.hover_changes), (0, 0), "{stdout}");
+    // The look it stepped to: the default scene's colours, 0 -> 1 -> 2.
+    let looks: Vec<usize> = r.changes.iter().map(|c| c.look).collect();
+    assert_eq!(looks, [1, 2]);
+    // Every frame shown was measured, from its IR frame to the projector.
+    assert!(r.latency_ms.frames > 100 && r.latency_ms.p50 > 0.0 && r.latency_ms.p99 >= r.latency_ms.p50, "{r:?}");
+    assert_eq!(r.latency_ms.histogram.iter().sum::<usize>(), r.latency_ms.frames);
+    // The animation: one frame per 0.2 s of the session.
+    let gif = std::fs::read(out.join("session.gif")).unwrap();
+    assert_eq!(&gif[..6], b"GIF89a");
+    let frames = image::AnimationDecoder::into_frames(
+        image::codecs::gif::GifDecoder::new(std::io::Cursor::new(gif)).unwrap(),
+    )
+    .count();
+    assert!(frames >= 20, "{frames} frames");
+}
+
+#[test]
+fn bad_input_is_refused_before_any_device_opens() {
+    let dir = tempfile::tempdir().unwrap();
+    let cal = dir.path().join("calibration.yaml");
+    design_calibration("paper-plane").save(&cal).unwrap();
+    let run = |extra: &[&str]| {
+        let o = app().args(["--rig", "paper-plane", "--calibration"]).arg(&cal).args(extra).output().unwrap();
+        assert_eq!(o.status.code(), Some(1), "{extra:?}");
+        String::from_utf8_lossy(&o.stderr).into_owned()
+    };
+    let out = dir.path().join("o").display().to_string();
+    let e = run(&["--fps", "0", "--out", &out]);
+    assert!(e.contains("--fps"), "{e}");
+    let e = run(&["--spot-mm", "nan", "--out", &out]);
+    assert!(e.contains("--spot-mm"), "{e}");
+    let e = run(&["--script", "nope.toml", "--out", &out]);
+    assert!(e.contains("nope.toml"), "{e}");
+    let scene = dir.path().join("scene.toml");
+    std::fs::write(&scene, "[[segment]]\nname = \"body\"\nlooks = [\"#ffffff\"]\n").unwrap();
+    let e = run(&["--scene", scene.to_str().unwrap(), "--out", &out]);
+    assert!(e.contains("segment[0].name") && e.contains("target"), "{e}");
+    // A script whose first touch falls inside the background frames.
+    let script = dir.path().join("early.toml");
+    std::fs::write(&script, "[[event]]\nstart_s = 0.1\nend_s = 0.5\nat_mm = [0, 0]\npose = \"touch\"\n").unwrap();
+    let e = run(&["--script", script.to_str().unwrap(), "--out", &out]);
+    assert!(e.contains("background"), "{e}");
+    // Another rig's calibration.
+    let o = app().args(["--rig", "paper-bunny", "--calibration"]).arg(&cal).arg("--out").arg(&out).output().unwrap();
+    let e = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success() && e.contains("made for rig `paper-plane`"), "{e}");
+    assert!(!dir.path().join("o").exists(), "a refused run wrote its folder");
+}
