@@ -80,12 +80,27 @@ struct Args {
     /// Send TUIO 1.1 to this address (default 127.0.0.1:3333 when given without a value).
     #[arg(long, num_args = 0..=1, default_missing_value = "127.0.0.1:3333")]
     tuio: Option<String>,
+    /// How finely the simulated rig renders: `touch` (IR frames as the touch study renders
+    /// them: 12 x 12 plate samples and stray light; the visible camera at preview), `full` (the
+    /// experiments' settings throughout: minutes a session) or `preview` (8 x 8 samples, no
+    /// stray light: fastest, but a hand's soft shadow breaks into the 64 sharp shadows of its
+    /// samples, which the detector may take for a touch's edge).
+    #[arg(long, value_enum, default_value = "touch")]
+    sim_quality: SimQuality,
     /// Seed of the simulated rig's noise.
     #[arg(long, default_value_t = 1)]
     seed: u64,
     /// Output folder: `session.json`, `session.gif` (simulated rig).
     #[arg(long, default_value = "session")]
     out: PathBuf,
+}
+
+/// `--sim-quality`.
+#[derive(Clone, Copy, clap::ValueEnum)]
+enum SimQuality {
+    Touch,
+    Full,
+    Preview,
 }
 
 /// The colours a segment steps through without `--scene`.
@@ -159,7 +174,7 @@ fn run(args: &Args) -> Result<ExitCode> {
         Some(p) => Scene::load(p, segments.segments())?,
         None => Scene::colours(segments.segments(), &DEFAULT_COLOURS),
     };
-    let mut config = args.detector.as_deref().map(DetectorConfig::load).transpose()?.unwrap_or_default();
+    let config = args.detector.as_deref().map(DetectorConfig::load).transpose()?.unwrap_or_default();
     let sim_ir = rig.devices.ir_camera == rig::CameraBackend::Sim;
     let background_s = f64::from(args.background_frames) / args.fps;
     let script = match &args.script {
@@ -204,6 +219,11 @@ fn run(args: &Args) -> Result<ExitCode> {
         fps: args.fps,
         script: script.clone().unwrap_or_default(),
         seed: args.seed,
+        quality: match args.sim_quality {
+            SimQuality::Touch => devices::sim::Quality::Touch,
+            SimQuality::Full => devices::sim::Quality::Full,
+            SimQuality::Preview => devices::sim::Quality::Preview,
+        },
         ..Default::default()
     };
     let devices::Devices { ir_camera: mut ir, camera: mut viewer, mut projector, ir_leds: mut leds } =
@@ -229,7 +249,7 @@ fn run(args: &Args) -> Result<ExitCode> {
         &placed,
         &segments,
         &scene,
-        &mut config,
+        config,
         &lookup,
         Devs { ir: &mut ir, viewer: &mut viewer, projector: &mut projector, leds: &mut leds },
         script.as_ref(),
@@ -263,7 +283,7 @@ fn session(
     placed: &rig::PlacedRig,
     segments: &SegmentMap,
     scene: &Scene,
-    config: &mut DetectorConfig,
+    config: DetectorConfig,
     lookup: &Lookup,
     devs: Devs<'_>,
     script: Option<&simrig::HandScript>,
@@ -297,7 +317,7 @@ fn session(
         .map(|s| s.map(|(p, face)| SurfacePoint { position: p, face: Some(face) }))
         .collect();
     let mapping = Mapping::lookup(w, h, map)?;
-    let mut detector = Detector::new(config.clone(), w, h, Some(background.frame()))?;
+    let mut detector = Detector::new(config, w, h, Some(background.frame()))?;
     detector.scale_to_surface(&mapping.footprint_mm(w, h))?;
     let locator = Locator::new(mapping);
     let mut tuio = args.tuio.as_deref().map(touch::TuioSender::new).transpose()?;
@@ -308,9 +328,10 @@ fn session(
     let pace = rig.devices.ir_camera == rig::CameraBackend::Sim;
     let gif_every = ((fps / GIF_FPS).round() as u64).max(1);
     let status = indicatif::ProgressBar::new_spinner();
-    status.set_style(indicatif::ProgressStyle::with_template("{spinner} {msg}").unwrap_or_else(|_| {
-        indicatif::ProgressStyle::default_spinner()
-    }));
+    status.set_style(
+        indicatif::ProgressStyle::with_template("{spinner} {msg}")
+            .unwrap_or_else(|_| indicatif::ProgressStyle::default_spinner()),
+    );
     let touches_now = std::sync::atomic::AtomicUsize::new(0);
     let camera_errors = std::sync::Mutex::new(Vec::<String>::new());
 
@@ -425,7 +446,9 @@ fn session(
                     let active: Vec<touch::ActiveTouch> = tracker.active().collect();
                     touches_now.store(active.len(), Ordering::Relaxed);
                     let spots: Vec<DVec3> = match args.spot_mm {
-                        Some(_) => active.iter().filter_map(|a| locator.locate(a.position)).map(|p| p.position).collect(),
+                        Some(_) => {
+                            active.iter().filter_map(|a| locator.locate(a.position)).map(|p| p.position).collect()
+                        }
                         None => Vec::new(),
                     };
                     if let Some(t) = &mut tuio {
@@ -594,7 +617,13 @@ fn spot_white(lookup: &Lookup) -> Result<base::frame::RgbFrame> {
 }
 
 /// White within `radius` mm of each spot.
-fn overlay_spots(lookup: &Lookup, white: &base::frame::RgbFrame, spots: &[DVec3], radius: f64, frame: &mut base::frame::RgbFrame) {
+fn overlay_spots(
+    lookup: &Lookup,
+    white: &base::frame::RgbFrame,
+    spots: &[DVec3],
+    radius: f64,
+    frame: &mut base::frame::RgbFrame,
+) {
     if spots.is_empty() {
         return;
     }

@@ -77,9 +77,7 @@ impl Scene {
     /// A scene that steps every segment through `colours` (the default without `--scene`).
     pub fn colours(segments: &[String], colours: &[[u8; 3]]) -> Scene {
         let looks = (0..segments.len())
-            .map(|k| {
-                (0..colours.len()).map(|j| Texture::solid(colours[(j + k) % colours.len()])).collect::<Vec<_>>()
-            })
+            .map(|k| (0..colours.len()).map(|j| Texture::solid(colours[(j + k) % colours.len()])).collect::<Vec<_>>())
             .collect();
         Scene { looks, names: segments.to_vec() }
     }
@@ -116,10 +114,7 @@ impl Scene {
 fn parse_look(look: &str, dir: &Path) -> Result<Texture> {
     let look = look.trim();
     if let Some(hex) = look.strip_prefix('#') {
-        ensure!(
-            hex.len() == 6 && hex.chars().all(|c| c.is_ascii_hexdigit()),
-            "`{look}` is not a colour #RRGGBB"
-        );
+        ensure!(hex.len() == 6 && hex.chars().all(|c| c.is_ascii_hexdigit()), "`{look}` is not a colour #RRGGBB");
         let v = u32::from_str_radix(hex, 16).with_context(|| format!("`{look}` is not #RRGGBB"))?;
         return Ok(Texture::solid([(v >> 16) as u8, (v >> 8) as u8, v as u8]));
     }

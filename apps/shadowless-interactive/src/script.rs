@@ -110,9 +110,8 @@ pub fn default_script(target: &Mesh, segments: &SegmentMap, start_s: f64) -> (Ha
         let b = far(a).unwrap_or(a);
         // Pulled a quarter of the way toward the segment's middle, away from its border.
         let mid = points.iter().copied().sum::<DVec3>() / points.len() as f64;
-        let nearest = |q: DVec3| {
-            points.iter().copied().min_by(|u, v| u.distance(q).total_cmp(&v.distance(q))).unwrap_or(q)
-        };
+        let nearest =
+            |q: DVec3| points.iter().copied().min_by(|u, v| u.distance(q).total_cmp(&v.distance(q))).unwrap_or(q);
         let (a, b, m) = (nearest(a.lerp(mid, 0.25)), nearest(b.lerp(mid, 0.25)), nearest(mid));
         push(a, ScriptPose::Touch, &mut t);
         push(b, ScriptPose::Touch, &mut t);
@@ -270,12 +269,12 @@ mod tests {
             verdict: None,
         };
         let mut changes = vec![
-            change(at(0), "body"),  // correct
-            change(at(0), "body"),  // a second change on the same touch
-            change(at(1), "head"),  // the wrong segment
-            change(at(2), "body"),  // during the hover
-            change(0.1, "ears"),    // before any event
-            change(at(3), "head"),  // correct
+            change(at(0), "body"), // correct
+            change(at(0), "body"), // a second change on the same touch
+            change(at(1), "head"), // the wrong segment
+            change(at(2), "body"), // during the hover
+            change(0.1, "ears"),   // before any event
+            change(at(3), "head"), // correct
         ];
         let s = score(&script, &target, &map, &mut changes, &[at(0), at(3), at(4)]);
         let verdicts: Vec<_> = changes.iter().map(|c| c.verdict.clone().unwrap()).collect();

@@ -1,6 +1,8 @@
 //! The interactive app end to end on the simulated rig: a scripted hand through the devices'
 //! twins, the real detector and renderer, the session scored against the script.
 
+#![allow(clippy::unwrap_used, reason = "a test helper")]
+
 use std::process::Command;
 
 fn app() -> Command {
@@ -80,10 +82,9 @@ fn a_touch_on_the_plane_changes_its_look_and_a_hover_does_not() {
     // The animation: one frame per 0.2 s of the session.
     let gif = std::fs::read(out.join("session.gif")).unwrap();
     assert_eq!(&gif[..6], b"GIF89a");
-    let frames = image::AnimationDecoder::into_frames(
-        image::codecs::gif::GifDecoder::new(std::io::Cursor::new(gif)).unwrap(),
-    )
-    .count();
+    let frames =
+        image::AnimationDecoder::into_frames(image::codecs::gif::GifDecoder::new(std::io::Cursor::new(gif)).unwrap())
+            .count();
     assert!(frames >= 20, "{frames} frames");
 }
 

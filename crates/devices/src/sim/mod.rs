@@ -38,6 +38,10 @@ pub enum Quality {
     /// Coarse elements ([`FluxConfig::preview`]), 8 x 8 plate samples, no stray light in the IR
     /// gather: fast enough for a live loop on a laptop.
     Preview,
+    /// For touch in a live loop: the IR frames as the touch study renders them (12 x 12 plate
+    /// samples, stray light), the rest at [`Quality::Preview`]. Preview's 8 x 8 samples break a
+    /// hovering hand's soft shadow into 64 sharp ones, which a detector may take for a touch.
+    Touch,
     /// The experiments' settings ([`FluxConfig::default`], 20 x 20 plate samples, stray light).
     Full,
 }
@@ -149,7 +153,7 @@ impl World {
         }
         config.script.validate("hand script")?;
         let flux = match config.quality {
-            Quality::Preview => FluxConfig::preview(),
+            Quality::Preview | Quality::Touch => FluxConfig::preview(),
             Quality::Full => FluxConfig::default(),
         };
         let scene = simrig::scene_of(rig, None, &flux)?;
@@ -171,6 +175,7 @@ impl World {
                 seed: self.config.seed,
                 ..Default::default()
             },
+            Quality::Touch => GatherConfig { plate_samples: 12, seed: self.config.seed, ..Default::default() },
             Quality::Full => GatherConfig { seed: self.config.seed, ..Default::default() },
         }
     }
