@@ -663,6 +663,13 @@ fn write_animation(
         bar.inc(1);
     }
     bar.finish_and_clear();
+    // One gain for every view, so that the target's brightest 0.5 % reads 240 and the changes
+    // between states stay as they are (the camera is exposed for projector white, which the
+    // plate's throughput correction leaves to few pixels).
+    let mut lit: Vec<u8> = views.iter().flat_map(|(_, v)| v.pixels.iter().copied().filter(|&p| p > 0)).collect();
+    lit.sort_unstable();
+    let top = lit.get(lit.len() * 995 / 1000).copied().unwrap_or(u8::MAX).max(1);
+    let stretch = |v: u8| (f64::from(v) * 240.0 / f64::from(top)).round().min(255.0) as u8;
     let file = std::fs::File::create(path).with_context(|| format!("creating {}", path.display()))?;
     let mut gif = GifEncoder::new_with_speed(std::io::BufWriter::new(file), 20);
     gif.set_repeat(Repeat::Infinite)?;
@@ -674,7 +681,7 @@ fn write_animation(
         let mut rgba = image::RgbaImage::new((vw + iw) as u32, vh as u32);
         for y in 0..vh {
             for x in 0..vw {
-                let v = seen.pixels[y * vw + x];
+                let v = stretch(seen.pixels[y * vw + x]);
                 rgba.put_pixel(x as u32, y as u32, image::Rgba([v, v, v, 255]));
             }
             for x in 0..iw {
