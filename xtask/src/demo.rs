@@ -1,5 +1,6 @@
 //! `cargo xtask demo`: the main job on the built-in bunny rig, step by step (the proxy, the mask,
-//! a hand over the bunny, the IR camera's frames, the touch study on its ears), written to
+//! a hand over the bunny, the IR camera's frames, the calibration and a texture rendered with it,
+//! a scripted session of the interactive rig, the touch study on its ears), written to
 //! `<workspace root>/target/demo/` with a summary of each step.
 
 use std::path::Path;

@@ -335,6 +335,12 @@ fn session(
     let touches_now = std::sync::atomic::AtomicUsize::new(0);
     let camera_errors = std::sync::Mutex::new(Vec::<String>::new());
 
+    eprintln!(
+        "running on {}: {} segment(s){}; Ctrl-C to stop",
+        rig.name,
+        scene.names().len(),
+        seconds.map_or(String::new(), |s| format!(", {s:.1} s"))
+    );
     let (detected, shown) = std::thread::scope(|s| -> Result<(Detected, Shown)> {
         // Capture: grab, hand on, never wait for the detector.
         let capture = {
@@ -500,7 +506,9 @@ fn session(
     let mut changes = detected.changes;
     let scored = script.map(|s| script::score(s, &placed.target, segments, &mut changes, &detected.downs_s));
     // The animation (simulated rig): the target as the visible camera twin sees each state.
-    let animation = if pace && !detected.kept.is_empty() {
+    let twins =
+        pace && rig.devices.projector == rig::ProjectorBackend::Sim && rig.devices.camera == rig::CameraBackend::Sim;
+    let animation = if twins && !detected.kept.is_empty() {
         let path = staged.path().join("session.gif");
         write_animation(&path, scene, lookup, projector, viewer, &detected.kept, (w, h))?;
         Some("session.gif".to_string())
@@ -568,6 +576,10 @@ fn present(
     let mut out = Shown::default();
     let mut frame = lookup.frame();
     let white = spot_white(lookup)?;
+    let points: Vec<(usize, glam::Vec3)> = match args.spot_mm {
+        Some(_) => lookup.iter().filter(|(_, p)| p.gain > 0.0).map(|(k, p)| (k, p.target.as_vec3())).collect(),
+        None => Vec::new(),
+    };
     let mut last_status = Instant::now();
     let started = Instant::now();
     let mut shown_frames = 0usize;
@@ -578,7 +590,7 @@ fn present(
         // Every frame is rendered, as content that moves would need: the figure is the loop's.
         lookup.gather_segments(&scene.contents(&job.state), &mut frame)?;
         if let Some(r) = args.spot_mm {
-            overlay_spots(lookup, &white, &job.spots, r, &mut frame);
+            overlay_spots(&points, &white, &job.spots, r, &mut frame);
         }
         out.render_ms.push(t0.elapsed().as_secs_f64() * 1e3);
         let presented = match projector.show(&frame) {
@@ -616,9 +628,10 @@ fn spot_white(lookup: &Lookup) -> Result<base::frame::RgbFrame> {
     Ok(white)
 }
 
-/// White within `radius` mm of each spot.
+/// White within `radius` mm of each spot; `points` are the lit pixels' target points (index,
+/// point), read from the lookup once.
 fn overlay_spots(
-    lookup: &Lookup,
+    points: &[(usize, glam::Vec3)],
     white: &base::frame::RgbFrame,
     spots: &[DVec3],
     radius: f64,
@@ -627,9 +640,10 @@ fn overlay_spots(
     if spots.is_empty() {
         return;
     }
-    let r2 = radius * radius;
-    for (k, info) in lookup.iter() {
-        if spots.iter().any(|s| s.distance_squared(info.target) <= r2) {
+    let r2 = (radius * radius) as f32;
+    let spots: Vec<glam::Vec3> = spots.iter().map(|s| s.as_vec3()).collect();
+    for &(k, p) in points {
+        if spots.iter().any(|s| s.distance_squared(p) <= r2) {
             frame.rgb[3 * k..3 * k + 3].copy_from_slice(&white.rgb[3 * k..3 * k + 3]);
         }
     }
@@ -707,6 +721,22 @@ fn write_animation(
 }
 
 fn print_summary(r: &SessionReport, out: &std::path::Path) {
+    for e in &r.script {
+        println!(
+            "  {:6.2} s  scripted {} on {}: {}",
+            e.start_s,
+            e.pose,
+            e.segment.as_deref().unwrap_or("no segment"),
+            match (e.pose.as_str(), e.detected, e.changed) {
+                ("touch", _, true) => "its segment changed",
+                ("touch", true, false) => "a touch was found, its segment did not change",
+                ("touch", false, _) => "not found",
+                (_, _, true) => "its segment changed (a fault: a hover is no touch)",
+                (_, true, false) => "a touch was reported, nothing changed",
+                _ => "nothing happened, as it should",
+            }
+        );
+    }
     for c in &r.changes {
         println!(
             "  {:6.2} s  frame {:5}  {} -> look {}{}",

@@ -86,6 +86,7 @@ fn a_touch_on_the_plane_changes_its_look_and_a_hover_does_not() {
         image::AnimationDecoder::into_frames(image::codecs::gif::GifDecoder::new(std::io::Cursor::new(gif)).unwrap())
             .count();
     assert!(frames >= 20, "{frames} frames");
+    println!("{stdout}"); // the session's log, for `--nocapture`
 }
 
 #[test]
@@ -119,4 +120,59 @@ fn bad_input_is_refused_before_any_device_opens() {
     let e = String::from_utf8_lossy(&o.stderr);
     assert!(!o.status.success() && e.contains("made for rig `paper-plane`"), "{e}");
     assert!(!dir.path().join("o").exists(), "a refused run wrote its folder");
+}
+
+#[test]
+fn ctrl_c_ends_a_session_with_the_projector_black_and_the_report_written() {
+    use std::io::{BufRead, BufReader};
+    let dir = tempfile::tempdir().unwrap();
+    let cal = dir.path().join("calibration.yaml");
+    design_calibration("paper-plane").save(&cal).unwrap();
+    // The plane's rig with its projector writing every frame it shows as a PNG (the image-sink
+    // backend), so that what it was left showing can be read.
+    let shown = dir.path().join("shown");
+    let rig = dir.path().join("rig.toml");
+    let text = std::fs::read_to_string(fixtures::path("rigs/paper-plane.toml")).unwrap();
+    std::fs::write(&rig, format!("{text}\n[devices]\nprojector = \"images:{}\"\n", shown.display())).unwrap();
+    let out = dir.path().join("session");
+    let mut child = app()
+        .arg("--rig")
+        .arg(&rig)
+        .arg("--calibration")
+        .arg(&cal)
+        .args(["--sim-quality", "preview", "--out"])
+        .arg(&out)
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    // The default script would run 7 s; the loop is interrupted 2 s after it starts.
+    let stderr = child.stderr.take().unwrap();
+    let mut lines = BufReader::new(stderr).lines();
+    let mut said = Vec::new();
+    for line in lines.by_ref() {
+        let line = line.unwrap();
+        let running = line.starts_with("running on");
+        said.push(line);
+        if running {
+            break;
+        }
+    }
+    assert!(said.last().is_some_and(|l| l.starts_with("running on")), "{said:?}");
+    std::thread::sleep(std::time::Duration::from_secs(2));
+    let pid = child.id().to_string();
+    assert!(Command::new("kill").args(["-INT", &pid]).status().unwrap().success());
+    let rest: Vec<String> = lines.map_while(Result::ok).collect();
+    let status = child.wait().unwrap();
+    assert!(status.success(), "{said:?} {rest:?}");
+    let r: reports::SessionReport = reports::read(&out.join("session.json")).unwrap();
+    assert!(r.frames > 0 && r.duration_s < 8.0, "{r:?}");
+    assert!(r.animation.is_none(), "the animation needs the projector twin");
+    // The last frame the projector showed is black; the ones before it were not.
+    let mut frames: Vec<_> = std::fs::read_dir(&shown).unwrap().map(|e| e.unwrap().path()).collect();
+    frames.sort();
+    assert!(frames.len() >= 3, "{} frames shown", frames.len());
+    let lit = |p: &std::path::Path| image::open(p).unwrap().to_rgb8().pixels().filter(|q| q.0 != [0, 0, 0]).count();
+    assert_eq!(lit(frames.last().unwrap()), 0);
+    assert!(lit(&frames[frames.len() / 2]) > 100_000);
 }
