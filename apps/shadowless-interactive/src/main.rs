@@ -37,7 +37,7 @@ use queue::Latest;
 use render::{Compensation, Gain, Lookup, ProjectorModel, Response, Throughput};
 use reports::{LatencyMs, SegmentChange, SessionReport};
 use scene::Scene;
-use touch::{Detector, DetectorConfig, Locator, Mapping, OwnedFrame, SurfacePoint, Tracker};
+use touch::{Detector, DetectorConfig, Locator, Mapping, OwnedFrame, Tracker};
 
 /// Run the interactive rig: touch a segment and its look changes.
 #[derive(Parser)]
@@ -312,11 +312,7 @@ fn session(
         camera.width,
         camera.height
     );
-    let map: Vec<Option<SurfacePoint>> = geometry::surface_map(&camera, &placed.proxy)
-        .into_iter()
-        .map(|s| s.map(|(p, face)| SurfacePoint { position: p, face: Some(face) }))
-        .collect();
-    let mapping = Mapping::lookup(w, h, map)?;
+    let mapping = Mapping::lookup_faces(w, h, geometry::surface_map(&camera, &placed.proxy))?;
     let mut detector = Detector::new(config, w, h, Some(background.frame()))?;
     detector.scale_to_surface(&mapping.footprint_mm(w, h))?;
     let locator = Locator::new(mapping);

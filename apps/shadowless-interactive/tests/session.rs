@@ -16,29 +16,7 @@ fn design_calibration(rig_name: &str) -> calibration::Calibration {
     let placed = rig.place().unwrap();
     let p = simrig::Projector::for_proxy(&placed.proxy).unwrap().pinhole;
     let c = rig::default_camera(&placed.proxy).unwrap();
-    let k = |q: &geometry::Pinhole| calibration::Intrinsics {
-        size: [q.width, q.height],
-        matrix: [[q.fx, 0.0, q.cx - 0.5], [0.0, q.fy, q.cy - 0.5], [0.0, 0.0, 1.0]],
-        distortion: [0.0; 5],
-    };
-    let r = p.rotation.transpose() * c.rotation;
-    let t = p.rotation.transpose() * (c.position - p.position);
-    let stereo = calibration::Stereo {
-        camera: k(&c),
-        camera_alone: k(&c),
-        projector: k(&p),
-        rotation: r.transpose().to_cols_array_2d(),
-        translation: t.to_array(),
-        rms: 0.0,
-        camera_rms: 0.0,
-        projector_rms: 0.0,
-        per_pose_rms: Vec::new(),
-        camera_std: [f64::NAN; 4],
-        projector_std: [f64::NAN; 4],
-    };
-    let mut cal = calibration::Calibration { stereo, camera_in_plate: None, rig: Some(rig.name.clone()) };
-    cal.set_camera_pose(c.rotation, c.position);
-    cal
+    calibration::Calibration::of_poses(&p, &c, Some(&rig.name))
 }
 
 #[test]

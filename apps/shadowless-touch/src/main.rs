@@ -144,17 +144,14 @@ fn run(args: &Args) -> Result<ExitCode> {
                 camera.width,
                 camera.height
             );
-            let map: Vec<Option<SurfacePoint>> = geometry::surface_map(&camera, &placed.proxy)
-                .into_iter()
-                .map(|s| s.map(|(p, face)| SurfacePoint { position: p, face: Some(face) }))
-                .collect();
+            let map = geometry::surface_map(&camera, &placed.proxy);
             anyhow::ensure!(
                 map.iter().any(Option::is_some),
                 "rig {}: its IR camera sees none of the proxy; aim `ir_camera.look_at_mm` at the proxy (z > 0)",
                 rig.name
             );
             let segments = args.segments.as_ref().map(|p| SegmentMap::load(p, faces)).transpose()?;
-            let mapping = Mapping::lookup(w, h, map)?;
+            let mapping = Mapping::lookup_faces(w, h, map)?;
             // Thresholds per millimetre of surface: grazing views and depth edges need more.
             detector.scale_to_surface(&mapping.footprint_mm(w, h))?;
             (Some(Locator::new(mapping)), segments)

@@ -54,6 +54,37 @@ pub fn lens_of(i: &Intrinsics, r: DMat3, t: DVec3) -> Lens {
 }
 
 impl Calibration {
+    /// A calibration from poses known otherwise (measured, or a design's): `projector` and
+    /// `camera` as pinholes in the plate frame, no distortion, every fit's figure 0 and each
+    /// standard deviation unknown (NaN). For a rig built to a CAD model, and for tests that need
+    /// the exact design.
+    pub fn of_poses(projector: &Pinhole, camera: &Pinhole, rig: Option<&str>) -> Calibration {
+        let k = |q: &Pinhole| Intrinsics {
+            size: [q.width, q.height],
+            matrix: [[q.fx, 0.0, q.cx - 0.5], [0.0, q.fy, q.cy - 0.5], [0.0, 0.0, 1.0]],
+            distortion: [0.0; 5],
+        };
+        // Camera to projector: x_p = R x_c + t.
+        let r = projector.rotation.transpose() * camera.rotation;
+        let t = projector.rotation.transpose() * (camera.position - projector.position);
+        let stereo = Stereo {
+            camera: k(camera),
+            camera_alone: k(camera),
+            projector: k(projector),
+            rotation: rows(r),
+            translation: t.to_array(),
+            rms: 0.0,
+            camera_rms: 0.0,
+            projector_rms: 0.0,
+            per_pose_rms: Vec::new(),
+            camera_std: [f64::NAN; 4],
+            projector_std: [f64::NAN; 4],
+        };
+        let mut cal = Calibration { stereo, camera_in_plate: None, rig: rig.map(str::to_owned) };
+        cal.set_camera_pose(camera.rotation, camera.position);
+        cal
+    }
+
     /// The calibration at `path`, refused unless it was made for the rig named `rig` (a file
     /// that names no rig is taken) and holds the projector's pose in the plate frame (what
     /// rendering and compensation need); with that projector's lens.
@@ -229,5 +260,39 @@ impl Calibration {
         };
         let rig = fs.get("rig").ok().filter(|n| !n.empty().unwrap_or(true)).and_then(|n| n.to_string().ok());
         Ok(Calibration { stereo, camera_in_plate, rig })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_calibration_of_known_poses_gives_those_poses_back_through_a_file() {
+        let projector =
+            Pinhole::looking_at(DVec3::new(30.0, -400.0, 350.0), DVec3::new(0.0, 0.0, 150.0), DVec3::Z, 1366, 768, 0.9)
+                .unwrap();
+        let camera = Pinhole::looking_at(
+            DVec3::new(-60.0, -380.0, 300.0),
+            DVec3::new(10.0, 0.0, 140.0),
+            DVec3::Z,
+            1280,
+            1024,
+            1.0,
+        )
+        .unwrap();
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("calibration.yaml");
+        Calibration::of_poses(&projector, &camera, Some("r")).save(&path).unwrap();
+        let (cal, lens) = Calibration::load_for_rig(&path, "r").unwrap();
+        let back = cal.camera_lens().unwrap().pinhole;
+        for (a, b) in [(&lens.pinhole, &projector), (&back, &camera)] {
+            assert!(a.position.distance(b.position) < 1e-6, "{:?} {:?}", a.position, b.position);
+            assert!(a.rotation.abs_diff_eq(b.rotation, 1e-9));
+            assert_eq!((a.width, a.height), (b.width, b.height));
+            assert!((a.fx - b.fx).abs() < 1e-9 && (a.cx - b.cx).abs() < 1e-9 && (a.cy - b.cy).abs() < 1e-9);
+        }
+        let e = Calibration::load_for_rig(&path, "other").unwrap_err().to_string();
+        assert!(e.contains("made for rig `r`, not `other`"), "{e}");
     }
 }

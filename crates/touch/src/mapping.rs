@@ -129,6 +129,14 @@ impl Mapping {
         Ok(Mapping::Lookup { width, height, points })
     }
 
+    /// A lookup map from a per-pixel surface map of `(point, face)` entries (the form
+    /// `geometry::surface_map` gives, built from a rig's geometry).
+    pub fn lookup_faces(width: usize, height: usize, map: Vec<Option<(DVec3, u32)>>) -> Result<Mapping> {
+        let points =
+            map.into_iter().map(|s| s.map(|(position, face)| SurfacePoint { position, face: Some(face) })).collect();
+        Mapping::lookup(width, height, points)
+    }
+
     /// A lookup map from a calibration grid of touched points `(pixel, surface point)`: each
     /// pixel takes the inverse-distance-squared blend of its four nearest grid points (exact at
     /// the grid points). Pixels farther than `reach_px` from every grid point map to nothing.
