@@ -65,10 +65,16 @@ thread_local! {
     static PANIC: std::cell::RefCell<Option<String>> = const { std::cell::RefCell::new(None) };
 }
 
+/// One run at a time: the allocator's cap and the panic hook are the process's, so two runs on
+/// two threads (two tests of one test binary) would set each other's cap, and an allocation of
+/// the one would fail against the other's bound (an abort, not a panic).
+static ONE_RUN: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
 /// Run `target` on `iterations` inputs made from seed `seed`. With `trace`, each input is
 /// written there before it runs (to find the one that stopped the process). `progress` sees
 /// the count so far every 1,000 inputs.
 pub fn run(target: &Target, iterations: u64, seed: u64, trace: Option<&Path>, mut progress: impl FnMut(u64)) -> Report {
+    let _one = ONE_RUN.lock().unwrap_or_else(|e| e.into_inner());
     let corpus = (target.corpus)();
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
     let mut report = Report { name: target.name.into(), ..Report::default() };
