@@ -18,6 +18,8 @@
 //! loop, drags (a script's events hold one pose each), and the hand in the visible camera's view
 //! (the twin renders the target's light, not the skin).
 
+mod animation;
+mod present;
 mod queue;
 mod scene;
 mod script;
@@ -33,6 +35,7 @@ use clap::Parser;
 use devices::{Camera, GrayFrame, IrLeds, Projector};
 use geometry::SegmentMap;
 use glam::{DVec2, DVec3};
+use present::Shown;
 use queue::Latest;
 use render::{Compensation, Gain, Lookup, ProjectorModel, Response, Throughput};
 use reports::{LatencyMs, SegmentChange, SessionReport};
@@ -487,7 +490,7 @@ fn session(
             })
         };
         // Render and present, here.
-        let shown = present(args, scene, lookup, projector, &jobs_q, &status, &touches_now, fps);
+        let shown = present::present(args, scene, lookup, projector, &jobs_q, &status, &touches_now, fps);
         let detected = detection.join().map_err(|_| anyhow::anyhow!("the detection thread panicked"))?;
         let (camera_dropped, _) = capture.join().map_err(|_| anyhow::anyhow!("the capture thread panicked"))?;
         let mut shown = shown?;
@@ -506,7 +509,7 @@ fn session(
         pace && rig.devices.projector == rig::ProjectorBackend::Sim && rig.devices.camera == rig::CameraBackend::Sim;
     let animation = if twins && !detected.kept.is_empty() {
         let path = staged.path().join("session.gif");
-        write_animation(&path, scene, lookup, projector, viewer, &detected.kept, (w, h))?;
+        animation::write_animation(&path, scene, lookup, projector, viewer, &detected.kept, (w, h))?;
         Some("session.gif".to_string())
     } else {
         None
@@ -546,174 +549,6 @@ fn session(
         render_ms: LatencyMs::of(&shown.render_ms),
         animation,
     })
-}
-
-/// What the presenter measured.
-#[derive(Default)]
-struct Shown {
-    latency_ms: Vec<f64>,
-    render_ms: Vec<f64>,
-    dropped: u64,
-    last_seq: u64,
-}
-
-/// Render each job through the lookup and show it.
-#[allow(clippy::too_many_arguments, reason = "the loop's pieces")]
-fn present(
-    args: &Args,
-    scene: &Scene,
-    lookup: &Lookup,
-    projector: &mut Box<dyn Projector>,
-    jobs: &Latest<Job>,
-    status: &indicatif::ProgressBar,
-    touches_now: &std::sync::atomic::AtomicUsize,
-    fps: f64,
-) -> Result<Shown> {
-    let mut out = Shown::default();
-    let mut frame = lookup.frame();
-    let white = spot_white(lookup)?;
-    let points: Vec<(usize, glam::Vec3)> = match args.spot_mm {
-        Some(_) => lookup.iter().filter(|(_, p)| p.gain > 0.0).map(|(k, p)| (k, p.target.as_vec3())).collect(),
-        None => Vec::new(),
-    };
-    let mut last_status = Instant::now();
-    let started = Instant::now();
-    let mut shown_frames = 0usize;
-    while let Some(item) = jobs.pop(Duration::from_millis(100)) {
-        // Nothing new (a stop closes the queues from the capture thread down).
-        let Some(job) = item else { continue };
-        let t0 = Instant::now();
-        // Every frame is rendered, as content that moves would need: the figure is the loop's.
-        lookup.gather_segments(&scene.contents(&job.state), &mut frame)?;
-        if let Some(r) = args.spot_mm {
-            overlay_spots(&points, &white, &job.spots, r, &mut frame);
-        }
-        out.render_ms.push(t0.elapsed().as_secs_f64() * 1e3);
-        let presented = match projector.show(&frame) {
-            Ok(t) => t,
-            Err(devices::DeviceError::Timeout { .. }) => continue,
-            Err(e) => return Err(e.into()),
-        };
-        out.last_seq = job.seq;
-        out.latency_ms.push(presented.saturating_duration_since(job.captured).as_secs_f64() * 1e3);
-        shown_frames += 1;
-        if last_status.elapsed() > Duration::from_millis(250) {
-            last_status = Instant::now();
-            let mut recent: Vec<f64> = out.latency_ms.iter().rev().take(60).copied().collect();
-            recent.sort_by(f64::total_cmp);
-            status.set_message(format!(
-                "{:.1} fps, latency {:.1} ms, {} touch(es), frame {} ({:.1} s)",
-                shown_frames as f64 / started.elapsed().as_secs_f64().max(1e-9),
-                recent.get(recent.len() / 2).copied().unwrap_or(f64::NAN),
-                touches_now.load(Ordering::Relaxed),
-                job.seq,
-                job.seq as f64 / fps
-            ));
-            status.tick();
-        }
-    }
-    Ok(out)
-}
-
-/// The frame that shows white on every lit pixel, for the spots.
-fn spot_white(lookup: &Lookup) -> Result<base::frame::RgbFrame> {
-    let mut white = lookup.frame();
-    let n = lookup.segment_names().map_or(1, <[String]>::len);
-    let contents = vec![render::SegmentContent::Colour([255, 255, 255]); n];
-    lookup.gather_segments(&contents, &mut white)?;
-    Ok(white)
-}
-
-/// White within `radius` mm of each spot; `points` are the lit pixels' target points (index,
-/// point), read from the lookup once.
-fn overlay_spots(
-    points: &[(usize, glam::Vec3)],
-    white: &base::frame::RgbFrame,
-    spots: &[DVec3],
-    radius: f64,
-    frame: &mut base::frame::RgbFrame,
-) {
-    if spots.is_empty() {
-        return;
-    }
-    let r2 = (radius * radius) as f32;
-    let spots: Vec<glam::Vec3> = spots.iter().map(|s| s.as_vec3()).collect();
-    for &(k, p) in points {
-        if spots.iter().any(|s| s.distance_squared(p) <= r2) {
-            frame.rgb[3 * k..3 * k + 3].copy_from_slice(&white.rgb[3 * k..3 * k + 3]);
-        }
-    }
-}
-
-/// The session as an animated GIF: per kept frame, the target as the visible camera sees the
-/// state shown then, beside the IR frame with the touches found marked.
-#[allow(clippy::too_many_arguments, reason = "the session's pieces")]
-fn write_animation(
-    path: &std::path::Path,
-    scene: &Scene,
-    lookup: &Lookup,
-    projector: &mut Box<dyn Projector>,
-    viewer: &mut Box<dyn Camera>,
-    kept: &[Kept],
-    (w, h): (usize, usize),
-) -> Result<()> {
-    use image::codecs::gif::{GifEncoder, Repeat};
-    // One view of the target per distinct state (each is a render of the simulated plate).
-    let mut views: Vec<(Vec<usize>, GrayFrame)> = Vec::new();
-    let bar = indicatif::ProgressBar::new(kept.len() as u64);
-    bar.set_message("the target as the visible camera sees it");
-    let mut frame = lookup.frame();
-    for k in kept {
-        if !views.iter().any(|(s, _)| *s == k.state) {
-            lookup.gather_segments(&scene.contents(&k.state), &mut frame)?;
-            projector.show(&frame)?;
-            let seen = viewer.grab().context("the visible camera")?;
-            views.push((k.state.clone(), seen));
-        }
-        bar.inc(1);
-    }
-    bar.finish_and_clear();
-    // One gain for every view, so that the target's brightest 0.5 % reads 240 and the changes
-    // between states stay as they are (the camera is exposed for projector white, which the
-    // plate's throughput correction leaves to few pixels).
-    let mut lit: Vec<u8> = views.iter().flat_map(|(_, v)| v.pixels.iter().copied().filter(|&p| p > 0)).collect();
-    lit.sort_unstable();
-    let top = lit.get(lit.len() * 995 / 1000).copied().unwrap_or(u8::MAX).max(1);
-    let stretch = |v: u8| (f64::from(v) * 240.0 / f64::from(top)).round().min(255.0) as u8;
-    let file = std::fs::File::create(path).with_context(|| format!("creating {}", path.display()))?;
-    let mut gif = GifEncoder::new_with_speed(std::io::BufWriter::new(file), 20);
-    gif.set_repeat(Repeat::Infinite)?;
-    for k in kept {
-        let Some((_, seen)) = views.iter().find(|(s, _)| *s == k.state) else { continue };
-        let (vw, vh) = (seen.width, seen.height);
-        // The IR frame scaled to the view's height, beside it.
-        let iw = (w * vh).div_ceil(h);
-        let mut rgba = image::RgbaImage::new((vw + iw) as u32, vh as u32);
-        for y in 0..vh {
-            for x in 0..vw {
-                let v = stretch(seen.pixels[y * vw + x]);
-                rgba.put_pixel(x as u32, y as u32, image::Rgba([v, v, v, 255]));
-            }
-            for x in 0..iw {
-                let (sx, sy) = ((x * w / iw).min(w - 1), (y * h / vh).min(h - 1));
-                let v = k.ir[sy * w + sx];
-                rgba.put_pixel((vw + x) as u32, y as u32, image::Rgba([v, v, v, 255]));
-            }
-        }
-        for t in &k.touches {
-            let (cx, cy) = (vw as f64 + t.x * iw as f64 / w as f64, t.y * vh as f64 / h as f64);
-            for a in 0..64 {
-                let phi = a as f64 / 64.0 * std::f64::consts::TAU;
-                let (x, y) = (cx + 8.0 * phi.cos(), cy + 8.0 * phi.sin());
-                if x >= 0.0 && y >= 0.0 && (x as u32) < rgba.width() && (y as u32) < rgba.height() {
-                    rgba.put_pixel(x as u32, y as u32, image::Rgba([255, 40, 40, 255]));
-                }
-            }
-        }
-        let delay = image::Delay::from_numer_denom_ms((1000.0 / GIF_FPS) as u32, 1);
-        gif.encode_frame(image::Frame::from_parts(rgba, 0, 0, delay))?;
-    }
-    Ok(())
 }
 
 fn print_summary(r: &SessionReport, out: &std::path::Path) {

@@ -1,0 +1,80 @@
+//! The session as an animated GIF (simulated rig): the visible camera twin's view of each state
+//! beside the IR frames, the tracker's touches circled.
+
+use anyhow::{Context, Result};
+use devices::{Camera, GrayFrame, Projector};
+use render::Lookup;
+
+use crate::scene::Scene;
+use crate::{GIF_FPS, Kept};
+
+/// The session as an animated GIF: per kept frame, the target as the visible camera sees the
+/// state shown then, beside the IR frame with the touches found marked.
+#[allow(clippy::too_many_arguments, reason = "the session's pieces")]
+pub(crate) fn write_animation(
+    path: &std::path::Path,
+    scene: &Scene,
+    lookup: &Lookup,
+    projector: &mut Box<dyn Projector>,
+    viewer: &mut Box<dyn Camera>,
+    kept: &[Kept],
+    (w, h): (usize, usize),
+) -> Result<()> {
+    use image::codecs::gif::{GifEncoder, Repeat};
+    // One view of the target per distinct state (each is a render of the simulated plate).
+    let mut views: Vec<(Vec<usize>, GrayFrame)> = Vec::new();
+    let bar = indicatif::ProgressBar::new(kept.len() as u64);
+    bar.set_message("the target as the visible camera sees it");
+    let mut frame = lookup.frame();
+    for k in kept {
+        if !views.iter().any(|(s, _)| *s == k.state) {
+            lookup.gather_segments(&scene.contents(&k.state), &mut frame)?;
+            projector.show(&frame)?;
+            let seen = viewer.grab().context("the visible camera")?;
+            views.push((k.state.clone(), seen));
+        }
+        bar.inc(1);
+    }
+    bar.finish_and_clear();
+    // One gain for every view, so that the target's brightest 0.5 % reads 240 and the changes
+    // between states stay as they are (the camera is exposed for projector white, which the
+    // plate's throughput correction leaves to few pixels).
+    let mut lit: Vec<u8> = views.iter().flat_map(|(_, v)| v.pixels.iter().copied().filter(|&p| p > 0)).collect();
+    lit.sort_unstable();
+    let top = lit.get(lit.len() * 995 / 1000).copied().unwrap_or(u8::MAX).max(1);
+    let stretch = |v: u8| (f64::from(v) * 240.0 / f64::from(top)).round().min(255.0) as u8;
+    let file = std::fs::File::create(path).with_context(|| format!("creating {}", path.display()))?;
+    let mut gif = GifEncoder::new_with_speed(std::io::BufWriter::new(file), 20);
+    gif.set_repeat(Repeat::Infinite)?;
+    for k in kept {
+        let Some((_, seen)) = views.iter().find(|(s, _)| *s == k.state) else { continue };
+        let (vw, vh) = (seen.width, seen.height);
+        // The IR frame scaled to the view's height, beside it.
+        let iw = (w * vh).div_ceil(h);
+        let mut rgba = image::RgbaImage::new((vw + iw) as u32, vh as u32);
+        for y in 0..vh {
+            for x in 0..vw {
+                let v = stretch(seen.pixels[y * vw + x]);
+                rgba.put_pixel(x as u32, y as u32, image::Rgba([v, v, v, 255]));
+            }
+            for x in 0..iw {
+                let (sx, sy) = ((x * w / iw).min(w - 1), (y * h / vh).min(h - 1));
+                let v = k.ir[sy * w + sx];
+                rgba.put_pixel((vw + x) as u32, y as u32, image::Rgba([v, v, v, 255]));
+            }
+        }
+        for t in &k.touches {
+            let (cx, cy) = (vw as f64 + t.x * iw as f64 / w as f64, t.y * vh as f64 / h as f64);
+            for a in 0..64 {
+                let phi = a as f64 / 64.0 * std::f64::consts::TAU;
+                let (x, y) = (cx + 8.0 * phi.cos(), cy + 8.0 * phi.sin());
+                if x >= 0.0 && y >= 0.0 && (x as u32) < rgba.width() && (y as u32) < rgba.height() {
+                    rgba.put_pixel(x as u32, y as u32, image::Rgba([255, 40, 40, 255]));
+                }
+            }
+        }
+        let delay = image::Delay::from_numer_denom_ms((1000.0 / GIF_FPS) as u32, 1);
+        gif.encode_frame(image::Frame::from_parts(rgba, 0, 0, delay))?;
+    }
+    Ok(())
+}
