@@ -27,9 +27,18 @@ pub struct Args {
     /// Detector settings (TOML, keys of touch::DetectorConfig); the defaults otherwise.
     #[arg(long)]
     detector: Option<PathBuf>,
-    /// Seed of the finger scatter and the camera noise.
-    #[arg(long, default_value_t = 1)]
-    seed: u64,
+    /// Seeds of the finger scatter, the camera noise and the IR gather: the study runs once per
+    /// seed (`--seed 1 2 3`).
+    #[arg(long, num_args = 1.., default_values_t = [1u64])]
+    seed: Vec<u64>,
+    /// A segment map of the target (JSON, e.g. fixtures/segments/bunny.json): test points spread
+    /// over each segment, hands posed clear of the rest of the target, figures per segment
+    /// (pooled over the seeds).
+    #[arg(long)]
+    segments: Option<PathBuf>,
+    /// Test points a segment, with --segments.
+    #[arg(long, default_value_t = 12)]
+    points_per_segment: usize,
     /// Also write every frame, as `RIG/frames/point-K-touch-T.png` and `point-K-hover.png`.
     #[arg(long)]
     all_frames: bool,
@@ -46,8 +55,11 @@ pub fn run(args: &Args) -> Result<ExitCode> {
         touches: args.touches,
         scatter_mm: args.scatter_mm,
         plate_samples: args.plate_samples,
-        seed: args.seed,
+        seed: args.seed.first().copied().unwrap_or(1),
+        segments: args.segments.clone(),
+        points_per_segment: args.points_per_segment,
     };
+    settings.validate()?;
     let files = studies::Files { dir: Some(staged.path().to_owned()), all_frames: args.all_frames };
     // Every rig read and placed first: a typo in the last one is found before the first one's
     // study, not after it.
@@ -55,26 +67,62 @@ pub fn run(args: &Args) -> Result<ExitCode> {
         rig::Rig::load_or_builtin(spec)?.place().with_context(|| format!("--rig {spec}"))?;
     }
     let mut rigs = Vec::new();
+    let mut per_segment = Vec::new();
     for spec in &args.rig {
-        let t0 = Instant::now();
-        let bar = crate::mask::bar_of(&format!("touch-eval {spec}"), "frames");
-        let r = studies::touch_eval(spec, &settings, &config, &files, &bar)?;
-        bar.0.finish_and_clear();
-        println!(
-            "touch-eval on rig {}: error {:.1} +- {:.1} mm ({:.1} +- {:.1} px), {:.1} +- {:.1} mm from the indicated point; recall {:.2}; false touches {:.2} a frame; hovers reported as touches {:.2} ({:.0} s)",
-            r.rig,
-            r.mean_error_mm,
-            r.sd_error_mm,
-            r.mean_error_px,
-            r.sd_error_px,
-            r.mean_error_to_indicated_mm,
-            r.sd_error_to_indicated_mm,
-            r.recall,
-            r.false_touches_per_frame,
-            r.hover_false_positive_rate,
-            t0.elapsed().as_secs_f64()
-        );
-        rigs.push(r);
+        let first = rigs.len();
+        for &seed in &args.seed {
+            let t0 = Instant::now();
+            let bar = crate::mask::bar_of(&format!("touch-eval {spec} seed {seed}"), "frames");
+            // Example frames and stages from the first seed's study only.
+            let files = if seed == settings.seed { files.clone() } else { studies::Files::none() };
+            let r = studies::touch_eval(spec, &studies::TouchEval { seed, ..settings.clone() }, &config, &files, &bar)?;
+            bar.0.finish_and_clear();
+            println!(
+                "touch-eval on rig {} (seed {seed}): error {:.1} +- {:.1} mm ({:.1} +- {:.1} px), {:.1} +- {:.1} mm from the indicated point; recall {:.2}; false touches {:.2} a frame; hovers reported as touches {:.2} ({:.0} s)",
+                r.rig,
+                r.mean_error_mm,
+                r.sd_error_mm,
+                r.mean_error_px,
+                r.sd_error_px,
+                r.mean_error_to_indicated_mm,
+                r.sd_error_to_indicated_mm,
+                r.recall,
+                r.false_touches_per_frame,
+                r.hover_false_positive_rate,
+                t0.elapsed().as_secs_f64()
+            );
+            if let Some(why) = &r.calibration_rejected {
+                println!("  calibrated shift not used: {why}");
+            }
+            rigs.push(r);
+        }
+        // Per segment, pooled over the seeds.
+        let studied = &rigs[first..];
+        if let Some(r) = studied.first().filter(|r| !r.segments.is_empty()) {
+            let samples: Vec<&reports::StudySample> = studied.iter().flat_map(|r| &r.samples).collect();
+            let segments: Vec<reports::SegmentTouchEval> = r
+                .segments
+                .iter()
+                .map(|s| reports::SegmentTouchEval::of(&s.segment, samples.iter().copied(), s.points))
+                .collect();
+            println!("  per segment, {} seed(s):", args.seed.len());
+            for s in &segments {
+                println!(
+                    "    {:<10} {:>3} touches ({} seen by the camera): found {} (recall {:.2}), {} located on the segment, {} within 4 mm, median error {:.1} mm; hovers taken {:.2}; false touches {:.2} a frame",
+                    s.segment,
+                    s.touches,
+                    s.seen_by_camera,
+                    s.detected,
+                    s.recall,
+                    s.located_in_segment,
+                    s.within_4mm,
+                    s.median_error_mm,
+                    s.hover_false_positive_rate,
+                    s.false_touches_per_frame
+                );
+            }
+            per_segment.push(reports::RigSegments { rig: r.rig.clone(), seeds: args.seed.clone(), segments });
+        }
     }
     let report = reports::TouchEvalReport {
         rigs,
@@ -84,7 +132,9 @@ pub fn run(args: &Args) -> Result<ExitCode> {
         touches_per_point: args.touches,
         scatter_mm: args.scatter_mm,
         plate_samples: args.plate_samples,
-        seed: args.seed,
+        seed: settings.seed,
+        seeds: args.seed.clone(),
+        per_segment,
     };
     crate::sink::write_report(&staged.path().join("touch-eval.json"), &report)?;
     staged.commit().context("--out")?;

@@ -91,6 +91,94 @@ pub struct StudySample {
     /// The same in camera pixels.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub error_px: Option<f64>,
+    /// The segment the indicated point lies on (with a segment map).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub segment: Option<String>,
+    /// The segment of the face the located touch maps to, when found (with a segment map).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub located_segment: Option<String>,
+    /// Blobs in a touch frame other than the touch's (false touches).
+    #[serde(default)]
+    pub false_blobs: usize,
+}
+
+/// The touch study's figures on one segment of the target (`touch-eval --segments`), over the
+/// samples of one or several seeds.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SegmentTouchEval {
+    /// The segment's name.
+    pub segment: String,
+    /// Target points on it (per seed).
+    pub points: usize,
+    /// Touch frames.
+    pub touches: usize,
+    /// Touch frames whose contact the IR camera sees (the rest cannot be found by it).
+    pub seen_by_camera: usize,
+    /// Touches found (a blob within the finger's reach of the contact, located on the surface).
+    pub detected: usize,
+    /// Found touches whose located point maps to this segment (what the interactive app steps).
+    pub located_in_segment: usize,
+    /// Found touches located within 4 mm of the contact.
+    pub within_4mm: usize,
+    /// `detected / touches`.
+    pub recall: f64,
+    /// Median error of the found touches against the contact (mm); 0 with none.
+    pub median_error_mm: f64,
+    /// Mean error (mm); 0 with none.
+    pub mean_error_mm: f64,
+    /// Hover frames (10 mm over each point).
+    pub hovers: usize,
+    /// Hover frames with any blob, over hover frames.
+    pub hover_false_positive_rate: f64,
+    /// Blobs other than the touch's, per touch frame.
+    pub false_touches_per_frame: f64,
+}
+
+/// The per-segment figures of one rig over every seed studied.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct RigSegments {
+    /// The rig's name.
+    pub rig: String,
+    /// The seeds pooled.
+    pub seeds: Vec<u64>,
+    /// One entry a segment, in the segment map's order.
+    pub segments: Vec<SegmentTouchEval>,
+}
+
+impl SegmentTouchEval {
+    /// The figures of segment `name` over `samples` (of any number of seeds).
+    pub fn of<'a>(name: &str, samples: impl IntoIterator<Item = &'a StudySample>, points: usize) -> Self {
+        let on: Vec<&StudySample> = samples.into_iter().filter(|s| s.segment.as_deref() == Some(name)).collect();
+        let touches: Vec<&&StudySample> = on.iter().filter(|s| !s.hover).collect();
+        let hovers: Vec<&&StudySample> = on.iter().filter(|s| s.hover).collect();
+        let mut errors: Vec<f64> = touches.iter().filter_map(|s| s.error_mm).collect();
+        errors.sort_by(f64::total_cmp);
+        let median = match errors.len() {
+            0 => 0.0,
+            n if n % 2 == 1 => errors[n / 2],
+            n => 0.5 * (errors[n / 2 - 1] + errors[n / 2]),
+        };
+        let n = touches.len().max(1) as f64;
+        SegmentTouchEval {
+            segment: name.into(),
+            points,
+            touches: touches.len(),
+            seen_by_camera: touches.iter().filter(|s| s.truth_px.is_some()).count(),
+            detected: errors.len(),
+            located_in_segment: touches
+                .iter()
+                .filter(|s| s.error_mm.is_some() && s.located_segment.as_deref() == Some(name))
+                .count(),
+            within_4mm: errors.iter().filter(|e| **e <= 4.0).count(),
+            recall: errors.len() as f64 / n,
+            median_error_mm: median,
+            mean_error_mm: if errors.is_empty() { 0.0 } else { errors.iter().sum::<f64>() / errors.len() as f64 },
+            hovers: hovers.len(),
+            hover_false_positive_rate: hovers.iter().filter(|s| !s.blobs.is_empty()).count() as f64
+                / hovers.len().max(1) as f64,
+            false_touches_per_frame: touches.iter().map(|s| s.false_blobs).sum::<usize>() as f64 / n,
+        }
+    }
 }
 
 /// The touch study's files of one rig (relative to the report).
@@ -167,6 +255,16 @@ pub struct RigTouchEval {
     pub false_touches_per_frame: f64,
     /// Hover frames with any blob, over hover frames.
     pub hover_false_positive_rate: f64,
+    /// The seed of this study (finger scatter, camera noise, the IR gather).
+    #[serde(default)]
+    pub seed: u64,
+    /// With a segment map: the figures per segment.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub segments: Vec<SegmentTouchEval>,
+    /// Why the calibrated shift was not used (too large for a finger's edge blob, or no
+    /// calibration touch found): the located points are then the mapped blobs, unshifted.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub calibration_rejected: Option<String>,
     /// The example frames.
     pub frames: StudyFrames,
     /// Every frame's outcome.
@@ -188,6 +286,12 @@ pub struct TouchEvalReport {
     pub scatter_mm: f64,
     /// Plate samples per side of the IR gather.
     pub plate_samples: usize,
-    /// The seed.
+    /// The seed (the first of `seeds`).
     pub seed: u64,
+    /// Every seed studied (each rig's study ran once per seed: `rigs` holds one entry each).
+    #[serde(default)]
+    pub seeds: Vec<u64>,
+    /// With a segment map: each rig's figures per segment, pooled over the seeds.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub per_segment: Vec<RigSegments>,
 }

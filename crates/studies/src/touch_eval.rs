@@ -6,6 +6,7 @@ use glam::{DVec2, DVec3};
 use optics::{FluxConfig, GatherConfig, Scene};
 use rand::SeedableRng;
 use rand_distr::{Distribution, Normal};
+use reports::SegmentTouchEval;
 use reports::{RigTouchEval, SimulatedNoise, StudyBlob, StudyFrames, StudyNoise, StudySample};
 use simrig::{DetectorReach, Hand, HandPose, IrRig, surface_under, touchable_points};
 use touch::{Detector, DetectorConfig, Frame, Mapping, SurfacePoint};
@@ -23,6 +24,12 @@ pub struct TouchEval {
     pub plate_samples: usize,
     /// Seed of the finger scatter and the camera noise.
     pub seed: u64,
+    /// A segment map of the target (JSON, `geometry::SegmentMap`): the test points are then
+    /// spread over each segment, `points_per_segment` a segment, and the report gives the
+    /// figures per segment.
+    pub segments: Option<PathBuf>,
+    /// Test points a segment with `segments`.
+    pub points_per_segment: usize,
 }
 
 impl TouchEval {
@@ -49,14 +56,77 @@ impl TouchEval {
                 fix: "at least 1 plate sample a side (12 is the study's default)".into(),
             });
         }
+        if self.points_per_segment == 0 || self.points_per_segment > 1000 {
+            return Err(StudyError::InvalidValue {
+                field: "points_per_segment".into(),
+                value: self.points_per_segment.to_string(),
+                fix: "1 to 1000 test points a segment (12 is the study's default)".into(),
+            });
+        }
         Ok(())
     }
 }
 
 impl Default for TouchEval {
     fn default() -> Self {
-        Self { touches: 3, scatter_mm: 2.0, plate_samples: 12, seed: 1 }
+        Self { touches: 3, scatter_mm: 2.0, plate_samples: 12, seed: 1, segments: None, points_per_segment: 12 }
     }
+}
+
+/// A test point of the study.
+#[derive(Debug, Clone)]
+struct StudyPoint {
+    /// On the target (mm).
+    at: DVec3,
+    /// The target's normal there, toward the plate.
+    normal: DVec3,
+    /// Its segment, with a segment map.
+    segment: Option<u32>,
+    /// A touching and a hovering hand that keep clear of the rest of the target
+    /// (`simrig::clear_pose`), with a segment map.
+    poses: Option<(Hand, Hand)>,
+}
+
+/// Per segment of `map`, up to `count` points spread (farthest-point sampling) over what of the
+/// segment the plate sees (a 2 mm grid of the surface seen along the plate normal), each with a
+/// hand pose that reaches into the target nowhere and keeps clear of its other parts. Every
+/// point a user could touch is a candidate, whether the IR camera sees it or not: the study
+/// reports which it sees. Points without a clear pose are skipped.
+fn segment_points(scene: &Scene, map: &geometry::SegmentMap, count: usize) -> Vec<StudyPoint> {
+    const STEP_MM: f64 = 2.0;
+    let target = scene.target();
+    let Some(bb) = target.aabb() else { return Vec::new() };
+    let caster = geometry::RayCaster::new(target);
+    let top = bb.max.z + 1.0;
+    let (nx, ny) = ((bb.size().x / STEP_MM) as usize, (bb.size().y / STEP_MM) as usize);
+    let mut grid: Vec<Vec<(DVec3, DVec3)>> = vec![Vec::new(); map.segments().len()];
+    for j in 0..=ny {
+        for i in 0..=nx {
+            let (x, y) = (bb.min.x + i as f64 * STEP_MM, bb.min.y + j as f64 * STEP_MM);
+            let Some(hit) = caster.first_hit(DVec3::new(x, y, top), DVec3::NEG_Z, 0.0, f64::INFINITY, None) else {
+                continue;
+            };
+            let Some(l) = map.label_of(hit.triangle) else { continue };
+            let n = target.cross(hit.triangle as usize).normalize_or(DVec3::Z);
+            grid[l as usize].push((DVec3::new(x, y, top - hit.t), if n.z < 0.0 { -n } else { n }));
+        }
+    }
+    let mut out = Vec::new();
+    for (l, pts) in grid.iter().enumerate() {
+        let order = simrig::spread(&pts.iter().map(|p| p.0).collect::<Vec<_>>(), pts.len().min(8 * count));
+        let mut kept = 0;
+        for k in order {
+            if kept == count {
+                break;
+            }
+            let (at, normal) = pts[k];
+            if let Some(poses) = simrig::clear_pose(scene, at, normal) {
+                out.push(StudyPoint { at, normal, segment: Some(l as u32), poses: Some(poses) });
+                kept += 1;
+            }
+        }
+    }
+    out
 }
 
 /// Where the study writes its example frames and detector stages (under `dir/RIG/`), and
@@ -206,6 +276,14 @@ pub fn touch_eval(
     let curved_points =
         if plane.is_none() { well_seen_points(&scene, &ir, &bg, config, &rig.name)? } else { Vec::new() };
     let (targets, calib) = study_points(&scene, plane, &curved_points);
+    let segment_map = match &args.segments {
+        Some(path) => Some(geometry::SegmentMap::load(path, scene.target().triangles.len())?),
+        None => None,
+    };
+    let targets: Vec<StudyPoint> = match &segment_map {
+        Some(map) => segment_points(&scene, map, args.points_per_segment),
+        None => targets.into_iter().map(|(at, normal)| StudyPoint { at, normal, segment: None, poses: None }).collect(),
+    };
     if targets.is_empty() {
         return Err(StudyError::Unsuitable {
             rig: rig.name,
@@ -234,10 +312,10 @@ pub fn touch_eval(
             px_shift.push(truth - centroids[b]);
         }
     }
-    let locator = touch::Locator::calibrate(mapping, &pairs).map_err(|e| StudyError::Unsuitable {
-        rig: rig.name.clone(),
-        reason: format!("no calibration touch was detected ({e})"),
-    })?;
+    let (locator, calibration_rejected) = guarded_locator(mapping, &pairs);
+    if calibration_rejected.is_some() {
+        px_shift.clear();
+    }
     // The same shift in pixels, for the error in camera pixels.
     let offset_px = px_shift.iter().sum::<DVec2>() / px_shift.len().max(1) as f64;
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(args.seed);
@@ -253,7 +331,9 @@ pub fn touch_eval(
     // Every frame's outcome, for the JSON.
     let mut samples = Vec::new();
     progress.start((targets.len() * (args.touches + 1)) as u64);
-    for (k, &(indicated, n)) in targets.iter().enumerate() {
+    let seg_name = |l: Option<u32>| l.and_then(|l| segment_map.as_ref().map(|m| m.segments()[l as usize].clone()));
+    for (k, point) in targets.iter().enumerate() {
+        let (indicated, n) = (point.at, point.normal);
         for t in 0..=args.touches {
             let hover = t == args.touches;
             let contact = if hover {
@@ -266,7 +346,16 @@ pub fn touch_eval(
             };
             let normal = surface_under(&scene, contact.x, contact.y).map_or(n, |s| s.1);
             let pose = if hover { HandPose::Hovering(10.0) } else { HandPose::Touching };
-            let hand = Hand::pointing(contact, normal, -DVec3::Y, pose);
+            // With a segment map, hands posed clear of the rest of the target: at the scattered
+            // contact where such a pose exists, else the point's own.
+            let (contact, hand) = match &point.poses {
+                None => (contact, Hand::pointing(contact, normal, -DVec3::Y, pose)),
+                Some((_, hovering)) if hover => (contact, hovering.clone()),
+                Some((touching, _)) => match simrig::clear_pose(&scene, contact, normal) {
+                    Some((h, _)) => (contact, h),
+                    None => (indicated, touching.clone()),
+                },
+            };
             frame_index += 1;
             let (frame, _) = ir.frame(Some(&hand), base::seed::study_touch(args.seed, frame_index), &())?;
             let fr = Frame { width: w, height: h, pixels: &frame.pixels };
@@ -304,6 +393,9 @@ pub fn touch_eval(
                     .collect(),
                 error_mm: None,
                 error_px: None,
+                segment: seg_name(point.segment),
+                located_segment: None,
+                false_blobs: 0,
             };
             if hover {
                 hovers += 1;
@@ -316,6 +408,7 @@ pub fn touch_eval(
             let extra = blobs.len();
             let Some(truth_px) = truth_px else {
                 false_touches += extra;
+                sample.false_blobs = extra;
                 samples.push(sample);
                 continue;
             };
@@ -327,10 +420,12 @@ pub fn touch_eval(
             let centroids: Vec<DVec2> = blobs.iter().map(|b| b.centroid).collect();
             let Some(b) = match_blob(&centroids, truth_px, offset_px).map(|i| &blobs[i]) else {
                 false_touches += extra;
+                sample.false_blobs = extra;
                 samples.push(sample);
                 continue;
             };
             false_touches += extra - 1;
+            sample.false_blobs = extra - 1;
             let Some(est) = locator.locate(b.centroid) else {
                 samples.push(sample);
                 continue;
@@ -341,6 +436,8 @@ pub fn touch_eval(
             err_ind.push((est.position - to_metric(indicated)).length());
             sample.error_mm = err_mm.last().copied();
             sample.error_px = err_px.last().copied();
+            sample.located_segment =
+                est.face.and_then(|f| segment_map.as_ref().and_then(|m| m.name_of(f).map(str::to_owned)));
             samples.push(sample);
         }
     }
@@ -374,6 +471,21 @@ pub fn touch_eval(
         recall: found as f64 / touches.max(1) as f64,
         false_touches_per_frame: false_touches as f64 / touches.max(1) as f64,
         hover_false_positive_rate: false_pos as f64 / hovers.max(1) as f64,
+        seed: args.seed,
+        segments: segment_map
+            .as_ref()
+            .map(|m| {
+                m.segments()
+                    .iter()
+                    .enumerate()
+                    .map(|(l, name)| {
+                        let points = targets.iter().filter(|p| p.segment == Some(l as u32)).count();
+                        SegmentTouchEval::of(name, &samples, points)
+                    })
+                    .collect()
+            })
+            .unwrap_or_default(),
+        calibration_rejected,
         frames: StudyFrames {
             background: format!("{name}/background.png"),
             touch: format!("{name}/touch.png"),
@@ -382,6 +494,16 @@ pub fn touch_eval(
         },
         samples,
     })
+}
+
+/// The locator of the calibration `pairs` (edge blob centroid, contact), or, where none was
+/// found or their shift is longer than a finger's ([`touch::MAX_LOCATOR_SHIFT_MM`]), the
+/// locator without a shift and why.
+fn guarded_locator(mapping: Mapping, pairs: &[(DVec2, DVec3)]) -> (touch::Locator, Option<String>) {
+    match touch::Locator::calibrate(mapping.clone(), pairs) {
+        Ok(locator) => (locator, None),
+        Err(e) => (touch::Locator::new(mapping), Some(format!("{} calibration touches found: {e}", pairs.len()))),
+    }
 }
 
 /// How far (camera pixels) a blob's located point may lie from the contact's pixel and still be

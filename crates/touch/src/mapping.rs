@@ -259,6 +259,11 @@ impl Mapping {
 /// touch, `D - n (n . D)`. That holds when users' arms come in from one side of the rig, as
 /// they do at a rig with a front, so the finger and its blob keep their direction as seen from
 /// above. `D` is fitted to the calibration touches by least squares.
+///
+/// The calibration cannot fail silently: a mean shift longer than [`MAX_LOCATOR_SHIFT_MM`] (the
+/// touches disagree, or were matched to other blobs) is an error, and a fitted `D` longer than
+/// that (too few touches, or normals too alike to fix it: its component along them is free) is
+/// dropped for the mean shift.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Locator {
     /// Pixel to surface.
@@ -269,6 +274,11 @@ pub struct Locator {
     /// is the shift.
     pub tangent_offset_mm: Option<DVec3>,
 }
+
+/// The longest shift from a touch's edge blob to its contact that [`Locator::calibrate`]
+/// accepts (mm): the edge lies on the fingertip's outline, about a finger's radius (8 mm) from
+/// the contact, 6 to 9 mm off on the simulated bunny.
+pub const MAX_LOCATOR_SHIFT_MM: f64 = 20.0;
 
 impl Locator {
     /// A locator without a shift.
@@ -305,7 +315,16 @@ impl Locator {
             a += glam::DMat3::IDENTITY * (1e-6 * with_normal.len() as f64);
             a.inverse() * b
         });
-        let tangent_offset_mm = tangent_offset_mm.filter(|d| d.is_finite());
+        if !(offset_mm.length() <= MAX_LOCATOR_SHIFT_MM) {
+            return Err(TouchError::Mapping {
+                reason: format!(
+                    "the calibration touches' mean shift from blob to contact is {:.1} mm, more than a finger's {MAX_LOCATOR_SHIFT_MM} mm",
+                    offset_mm.length()
+                ),
+                fix: "touch the known points again, exactly, one finger at a time; check that the calibration's points are those touched".into(),
+            });
+        }
+        let tangent_offset_mm = tangent_offset_mm.filter(|d| d.is_finite() && d.length() <= MAX_LOCATOR_SHIFT_MM);
         Ok(Locator { mapping, offset_mm, tangent_offset_mm })
     }
 

@@ -715,7 +715,12 @@ fn on_a_curved_target_the_calibrated_shift_follows_the_surface() {
     let calib: Vec<(DVec2, DVec3)> = [(200.0, 200.0), (280.0, 200.0), (200.0, 280.0), (130.0, 150.0)]
         .map(|(x, y)| (DVec2::new(x, y), truth(DVec2::new(x, y))))
         .to_vec();
-    let locator = touch::Locator::calibrate(map, &calib).unwrap();
+    let locator = touch::Locator::calibrate(map.clone(), &calib).unwrap();
+    // The calibration cannot fail silently: touches matched to blobs far from their contact
+    // (a mean shift longer than a finger's) are refused, naming the shift.
+    let far: Vec<(DVec2, DVec3)> = calib.iter().map(|(c, t)| (*c, *t + DVec3::new(30.0, 0.0, 0.0))).collect();
+    let err = touch::Locator::calibrate(map.clone(), &far).unwrap_err().to_string();
+    assert!(err.contains("mean shift") && err.contains("30."), "{err}");
     let fixed = touch::Locator { tangent_offset_mm: None, ..locator.clone() };
     let (mut worst, mut worst_fixed) = (0f64, 0f64);
     for (x, y) in [(240.0, 240.0), (150.0, 200.0), (200.0, 110.0), (300.0, 150.0), (120.0, 300.0)] {
