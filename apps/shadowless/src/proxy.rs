@@ -53,6 +53,7 @@ pub fn run(args: &Args) -> Result<ExitCode> {
                 checks: Default::default(),
                 optics: Default::default(),
                 ir_camera: None,
+                extra_ir_cameras: Vec::new(),
                 ir_leds: None,
                 devices: Default::default(),
             }

@@ -64,7 +64,11 @@ pub fn run(args: &Args) -> Result<ExitCode> {
     // Every rig read and placed first: a typo in the last one is found before the first one's
     // study, not after it.
     for spec in &args.rig {
-        rig::Rig::load_or_builtin(spec)?.place().with_context(|| format!("--rig {spec}"))?;
+        let placed = rig::Rig::load_or_builtin(spec)?.place().with_context(|| format!("--rig {spec}"))?;
+        if let Some(path) = &args.segments {
+            geometry::SegmentMap::load(path, placed.target.triangles.len())
+                .with_context(|| format!("--segments {} on --rig {spec}", path.display()))?;
+        }
     }
     let mut rigs = Vec::new();
     let mut per_segment = Vec::new();
@@ -94,6 +98,23 @@ pub fn run(args: &Args) -> Result<ExitCode> {
             if let Some(why) = &r.calibration_rejected {
                 println!("  calibrated shift not used: {why}");
             }
+            if !r.per_camera.is_empty() {
+                println!("  fused over {} IR cameras; each alone, on the same frames:", r.per_camera.len());
+            }
+            for (k, c) in r.per_camera.iter().enumerate() {
+                println!(
+                    "    camera {k} at {:?} mm: recall {:.2}, error {:.1} mm, false touches {:.2} a frame, hovers reported as touches {:.2}{}",
+                    c.camera_position_mm.map(|v| v.round()),
+                    c.recall,
+                    c.mean_error_mm,
+                    c.false_touches_per_frame,
+                    c.hover_false_positive_rate,
+                    c.calibration_rejected
+                        .as_deref()
+                        .map(|w| format!(" (calibrated shift not used: {w})"))
+                        .unwrap_or_default()
+                );
+            }
             rigs.push(r);
         }
         // Per segment, pooled over the seeds.
@@ -108,7 +129,7 @@ pub fn run(args: &Args) -> Result<ExitCode> {
             println!("  per segment, {} seed(s):", args.seed.len());
             for s in &segments {
                 println!(
-                    "    {:<10} {:>3} touches ({} seen by the camera): found {} (recall {:.2}), {} located on the segment, {} within 4 mm, median error {:.1} mm; hovers taken {:.2}; false touches {:.2} a frame",
+                    "    {:<10} {:>3} touches ({} seen by a camera): found {} (recall {:.2}), {} located on the segment, {} within 4 mm, median error {:.1} mm; hovers taken {:.2}; false touches {:.2} a frame",
                     s.segment,
                     s.touches,
                     s.seen_by_camera,
@@ -120,6 +141,22 @@ pub fn run(args: &Args) -> Result<ExitCode> {
                     s.hover_false_positive_rate,
                     s.false_touches_per_frame
                 );
+            }
+            // Each camera alone, pooled over the seeds (rigs with several).
+            for k in 0..r.per_camera.len() {
+                let line: Vec<String> = r
+                    .segments
+                    .iter()
+                    .enumerate()
+                    .map(|(l, s)| {
+                        let (found, of) = studied
+                            .iter()
+                            .filter_map(|r| r.per_camera.get(k)?.segments.get(l))
+                            .fold((0, 0), |(f, n), c| (f + c.detected, n + c.touches));
+                        format!("{} {found}/{of}", s.segment)
+                    })
+                    .collect();
+                println!("    camera {k} alone: {}", line.join(", "));
             }
             per_segment.push(reports::RigSegments { rig: r.rig.clone(), seeds: args.seed.clone(), segments });
         }

@@ -146,6 +146,8 @@ fn meaningless_values_and_unused_options_are_refused_before_any_work() {
         (&["touch-eval", "--rig", "paper-plane", "no-such-rig"][..], 1, "no-such-rig"),
         (&["touch-eval", "--scatter-mm", "nan"][..], 1, "scatter_mm = NaN"),
         (&["touch-eval", "--touches", "0"][..], 1, "at least 1 touch"),
+        (&["touch-eval", "--points-per-segment", "0"][..], 1, "points_per_segment = 0"),
+        (&["touch-eval", "--rig", "paper-bunny", "--segments", "nope.json"][..], 1, "--segments nope.json"),
     ] {
         let o = shadowless().args(args).arg("--out").arg(&out).output().unwrap();
         let text = format!("{}{}", String::from_utf8_lossy(&o.stdout), String::from_utf8_lossy(&o.stderr));

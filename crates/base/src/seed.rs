@@ -31,6 +31,12 @@ pub fn calibration_touch(seed: u64, k: u64) -> u64 {
     seed.wrapping_mul(7919).wrapping_add(k)
 }
 
+/// The seed of camera `k`'s frame drawn from `seed`, in a study with several cameras: camera 0
+/// keeps `seed` (a one-camera study draws as before), the others a stream apart (the top bits).
+pub fn camera(seed: u64, k: u64) -> u64 {
+    if k == 0 { seed } else { seed ^ (0xCA00_0000_0000_0000 | (k << 48)) }
+}
+
 /// The seed of the `n`-th (from 1) study frame of the touch study run with `seed`.
 pub fn study_touch(seed: u64, n: u64) -> u64 {
     seed.wrapping_mul(1000).wrapping_add(n)

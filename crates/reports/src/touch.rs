@@ -97,9 +97,50 @@ pub struct StudySample {
     /// The segment of the face the located touch maps to, when found (with a segment map).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub located_segment: Option<String>,
-    /// Blobs in a touch frame other than the touch's (false touches).
+    /// Blobs in a touch frame other than the touch's (false touches); with several cameras,
+    /// fused touches other than the touch's.
     #[serde(default)]
     pub false_blobs: usize,
+    /// The located touch (mm, the study's metric frame), when found.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub located_mm: Option<[f64; 3]>,
+    /// With several cameras: the touches reported after fusing the cameras' located blobs
+    /// (mm). `blobs` then holds every camera's blobs, each in its own camera's pixels.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub fused_mm: Option<Vec<[f64; 3]>>,
+}
+
+impl StudySample {
+    /// How many touches the frame reported: its blobs, or with several cameras its fused
+    /// touches.
+    pub fn reported(&self) -> usize {
+        self.fused_mm.as_ref().map_or(self.blobs.len(), Vec::len)
+    }
+}
+
+/// One camera's figures alone, in a study of a rig with several (the same frames).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct CameraTouchEval {
+    /// The camera's position (mm).
+    pub camera_position_mm: [f64; 3],
+    /// Its calibration touches that were found.
+    pub calibration_touches: usize,
+    /// Why its calibrated shift was not used, if not.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub calibration_rejected: Option<String>,
+    /// Touches it found.
+    pub detected: usize,
+    /// Touches found over touches.
+    pub recall: f64,
+    /// Mean error against the contact (mm).
+    pub mean_error_mm: f64,
+    /// Its blobs other than the touch's, per touch frame.
+    pub false_touches_per_frame: f64,
+    /// Its hover frames with any blob, over hover frames.
+    pub hover_false_positive_rate: f64,
+    /// Per segment, with a segment map.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub segments: Vec<SegmentTouchEval>,
 }
 
 /// The touch study's figures on one segment of the target (`touch-eval --segments`), over the
@@ -174,7 +215,7 @@ impl SegmentTouchEval {
             median_error_mm: median,
             mean_error_mm: if errors.is_empty() { 0.0 } else { errors.iter().sum::<f64>() / errors.len() as f64 },
             hovers: hovers.len(),
-            hover_false_positive_rate: hovers.iter().filter(|s| !s.blobs.is_empty()).count() as f64
+            hover_false_positive_rate: hovers.iter().filter(|s| s.reported() > 0).count() as f64
                 / hovers.len().max(1) as f64,
             false_touches_per_frame: touches.iter().map(|s| s.false_blobs).sum::<usize>() as f64 / n,
         }
@@ -265,6 +306,10 @@ pub struct RigTouchEval {
     /// calibration touch found): the located points are then the mapped blobs, unshifted.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub calibration_rejected: Option<String>,
+    /// With several IR cameras: each camera's figures alone (the top-level figures are the
+    /// fused ones).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub per_camera: Vec<CameraTouchEval>,
     /// The example frames.
     pub frames: StudyFrames,
     /// Every frame's outcome.

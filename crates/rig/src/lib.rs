@@ -25,7 +25,9 @@
 //! # reflectance = 0.87
 //! [ir_camera]        # optional: where the touch sensor's IR camera stands (plate frame, mm,
 //!                    # on the proxy's side, z > 0); otherwise `default_ir_camera` places one.
-//!                    # These are the bunny-ears rig's, aimed at the bunny's ears.
+//!                    # These are the bunny-ears rig's, aimed at the bunny's ears. Several
+//!                    # cameras (up to 4) as [[ir_camera]] tables: touch-eval fuses their
+//!                    # views; the live sensor uses the first.
 //! position_mm = [147.0, -284.0, 60.0]
 //! look_at_mm = [-27.0, 16.0, 260.0]
 //! hfov_deg = 16.0
@@ -137,8 +139,11 @@ pub struct Rig {
     pub checks: CheckConfig,
     /// The plate's optical model.
     pub optics: OpticsSpec,
-    /// The IR camera's pose and lens, when the rig gives them.
+    /// The IR camera's pose and lens, when the rig gives them (the first of `[[ir_camera]]`).
     pub ir_camera: Option<IrCameraSpec>,
+    /// The rig's other IR cameras (`[[ir_camera]]` after the first), for touch studies that
+    /// fuse several views. The live touch sensor and the device twins use the first.
+    pub extra_ir_cameras: Vec<IrCameraSpec>,
     /// The IR LEDs (`[ir_leds]`, [`leds`]), when the rig gives them.
     pub ir_leds: Option<IrLedsSpec>,
     /// Which backend drives each device (`[devices]`; all simulated when absent).
@@ -302,10 +307,75 @@ struct RigFile {
     checks: CheckConfig,
     #[serde(default)]
     optics: OpticsSpec,
-    ir_camera: Option<IrCameraSpec>,
+    /// `[ir_camera]` (one table) or `[[ir_camera]]` (an array of them): read by
+    /// [`ir_cameras_of`], so that errors name the camera.
+    ir_camera: Option<toml::Value>,
     ir_leds: Option<IrLedsSpec>,
     #[serde(default)]
     devices: devices::DevicesFile,
+}
+
+/// The most IR cameras a rig may give.
+pub const MAX_IR_CAMERAS: usize = 4;
+
+/// The cameras of a rig file's `ir_camera`: one table (`[ir_camera]`) or an array of tables
+/// (`[[ir_camera]]`, at most [`MAX_IR_CAMERAS`]), each checked, errors naming `ir_camera.KEY`
+/// or `ir_camera[K].KEY`.
+fn ir_cameras_of(value: Option<toml::Value>, origin: &str, plate: &Plate) -> Result<Vec<IrCameraSpec>, RigError> {
+    let syntax = |message: String| RigError::Syntax { origin: origin.into(), message };
+    let (tables, array) = match value {
+        None => return Ok(Vec::new()),
+        Some(toml::Value::Array(a)) => (a, true),
+        Some(v @ toml::Value::Table(_)) => (vec![v], false),
+        Some(other) => {
+            return Err(syntax(format!(
+                "ir_camera: expected a table ([ir_camera]) or an array of tables ([[ir_camera]]), found {}",
+                other.type_str()
+            )));
+        }
+    };
+    if array && (tables.is_empty() || tables.len() > MAX_IR_CAMERAS) {
+        return Err(RigError::Value {
+            origin: origin.into(),
+            source: GeometryError::InvalidValue {
+                field: "ir_camera".into(),
+                value: format!("{} cameras", tables.len()),
+                fix: format!("give 1 to {MAX_IR_CAMERAS} [[ir_camera]] tables"),
+            },
+        });
+    }
+    let face = 0.5 * plate.thickness_mm;
+    tables
+        .into_iter()
+        .enumerate()
+        .map(|(k, v)| {
+            let name = if array { format!("ir_camera[{k}]") } else { "ir_camera".to_owned() };
+            let c: IrCameraSpec =
+                v.try_into().map_err(|e: toml::de::Error| syntax(format!("{name}: {}", e.message())))?;
+            let rename = |e: GeometryError| match e {
+                GeometryError::InvalidValue { field, value, fix } => {
+                    GeometryError::InvalidValue { field: field.replacen("ir_camera", &name, 1), value, fix }
+                }
+                other => other,
+            };
+            c.validate().map_err(|e| RigError::Value { origin: origin.into(), source: rename(e) })?;
+            // Not inside the plate, nor touching it.
+            if c.position_mm[2] <= face + 1.0 {
+                return Err(RigError::Value {
+                    origin: origin.into(),
+                    source: GeometryError::InvalidValue {
+                        field: format!("{name}.position_mm"),
+                        value: format!("{:?}", c.position_mm),
+                        fix: format!(
+                            "z must clear the plate's proxy-side face (z = {face} mm) by more than 1 mm; \
+                             a camera stands beside the proxy, outside the plate's footprint"
+                        ),
+                    },
+                });
+            }
+            Ok(c)
+        })
+        .collect()
 }
 
 #[derive(Deserialize)]
@@ -364,21 +434,7 @@ impl Rig {
         file.plate.validate().map_err(value_err)?;
         file.checks.validate().map_err(value_err)?;
         file.optics.validate().map_err(value_err)?;
-        if let Some(c) = &file.ir_camera {
-            c.validate().map_err(value_err)?;
-            // Not inside the plate, nor touching it.
-            let face = 0.5 * file.plate.thickness_mm;
-            if c.position_mm[2] <= face + 1.0 {
-                return Err(value_err(GeometryError::InvalidValue {
-                    field: "ir_camera.position_mm".into(),
-                    value: format!("{:?}", c.position_mm),
-                    fix: format!(
-                        "z must clear the plate's proxy-side face (z = {face} mm) by more than 1 mm; \
-                         a camera stands beside the proxy, outside the plate's footprint"
-                    ),
-                }));
-            }
-        }
+        let mut ir_cameras = ir_cameras_of(file.ir_camera, origin, &file.plate)?.into_iter();
         if let Some(l) = &file.ir_leds {
             l.validate(&file.plate).map_err(value_err)?;
         }
@@ -415,7 +471,8 @@ impl Rig {
             placement,
             checks: file.checks,
             optics: file.optics,
-            ir_camera: file.ir_camera,
+            ir_camera: ir_cameras.next(),
+            extra_ir_cameras: ir_cameras.collect(),
             ir_leds: file.ir_leds,
             devices: file.devices.parse(base).map_err(value_err)?,
         })
@@ -485,6 +542,31 @@ mod tests {
 
     fn parse(text: &str) -> Result<Rig, RigError> {
         Rig::parse(text, "test.toml", None)
+    }
+
+    #[test]
+    fn several_ir_cameras_are_read_in_order_and_each_is_checked_by_name() {
+        let cam = |x: f64, fov: f64| {
+            format!("[[ir_camera]]\nposition_mm = [{x}, -300, 60]\nlook_at_mm = [0, 0, 300]\nhfov_deg = {fov}\n")
+        };
+        let target = "[target]\nbuiltin = \"bunny\"\ndistance_mm = 300\n";
+        let rig = parse(&format!("{}{}{target}", cam(100.0, 20.0), cam(-100.0, 25.0))).unwrap();
+        assert_eq!(rig.ir_camera.unwrap().position_mm, [100.0, -300.0, 60.0]);
+        assert_eq!(rig.extra_ir_cameras.len(), 1);
+        assert_eq!(rig.extra_ir_cameras[0].hfov_deg, 25.0);
+        // The second camera's bad lens is named as the second's.
+        let e = parse(&format!("{}{}{target}", cam(100.0, 20.0), cam(-100.0, 190.0))).unwrap_err().to_string();
+        assert!(e.contains("ir_camera[1].hfov_deg"), "{e}");
+        // Its unknown key too.
+        let e = parse(&format!("{}{}hfv = 3\n{target}", cam(100.0, 20.0), cam(-100.0, 20.0))).unwrap_err().to_string();
+        assert!(e.contains("ir_camera[1]") && e.contains("hfv"), "{e}");
+        // At most four.
+        let five: String = (0..5).map(|k| cam(100.0 + k as f64, 20.0)).collect();
+        let e = parse(&format!("{five}{target}")).unwrap_err().to_string();
+        assert!(e.contains("ir_camera") && e.contains("5 cameras"), "{e}");
+        // Neither a table nor an array of tables.
+        let e = parse(&format!("ir_camera = 3\n{target}")).unwrap_err().to_string();
+        assert!(e.contains("ir_camera") && e.contains("integer"), "{e}");
     }
 
     #[test]

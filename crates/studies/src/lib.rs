@@ -14,6 +14,14 @@
 //! background's frames ([`touch::NoiseModel::fit`]), as a user would with
 //! `shadowless-touch --fit-noise`, not taken from the simulated camera.
 //!
+//! With a segment map ([`TouchEval::segments`], `touch-eval --segments`) the test points are
+//! spread over each segment instead (12 a segment by default, every point the plate sees, seen
+//! by the camera or not), each touched with a hand posed clear of the rest of the target
+//! (`simrig::clear_pose`), and the report gives recall, error, hovers taken and false touches
+//! per segment. A rig with several IR cameras (`[[ir_camera]]`) is studied through each, their
+//! located touches fused ([`fuse`]). A calibration whose shift is longer than a finger's is not
+//! used, and the report says why (`calibration_rejected`).
+//!
 //! ```
 //! use glam::DVec2;
 //! // The study on the paper's tilted plane, 1 touch a point, a coarse gather (minutes):
@@ -30,7 +38,9 @@
 
 mod touch_eval;
 
-pub use touch_eval::{Files, MATCH_REACH_PX, TouchEval, match_blob, mean_sd, touch_eval};
+pub use touch_eval::{
+    FUSE_MM, Files, MATCH_REACH_MM, MATCH_REACH_PX, TouchEval, fuse, match_blob, mean_sd, touch_eval,
+};
 
 /// Everything that can go wrong in a study.
 #[derive(Debug, thiserror::Error)]

@@ -212,10 +212,11 @@ fn well_seen_points(
     background: &[u8],
     config: &DetectorConfig,
     rig: &str,
+    projector_too: bool,
 ) -> Result<Vec<(DVec3, DVec3)>> {
     let pts: Vec<(DVec3, DVec3)> = touchable_points(scene, ir, background, 4.0, reach(config, 4), 50.0)?
         .into_iter()
-        .filter(|t| t.projector_sees)
+        .filter(|t| t.projector_sees || !projector_too)
         .map(|t| (t.point, t.normal))
         .collect();
     if pts.len() < 12 {
@@ -230,10 +231,69 @@ fn well_seen_points(
     Ok(chosen.into_iter().map(|k| pts[k]).collect())
 }
 
+/// One IR camera of the study, set up as a user would: its background and noise measured, its
+/// detector, its pixel -> surface map and its calibrated locator.
+struct View<'a> {
+    ir: IrRig<'a>,
+    detector: Detector,
+    locator: touch::Locator,
+    /// The calibration's mean shift in pixels from edge blob to contact (zero when rejected).
+    offset_px: DVec2,
+    noise: touch::NoiseModel,
+    calibration_touches: usize,
+    calibration_rejected: Option<String>,
+    /// Where its files go under the rig's folder: "" for the first camera, "camera-K/" else.
+    prefix: String,
+    /// Its index, for the seeds of its frames.
+    index: u64,
+}
+
+impl View<'_> {
+    fn size(&self) -> (usize, usize) {
+        (self.ir.camera.pinhole.width, self.ir.camera.pinhole.height)
+    }
+
+    /// The frame of `hand` through this camera, its seed drawn from `seed` apart per camera.
+    fn frame(&self, hand: &Hand, seed: u64) -> Result<simrig::IrFrame> {
+        Ok(self.ir.frame(Some(hand), base::seed::camera(seed, self.index), &())?.0)
+    }
+}
+
+/// How near (mm) two cameras' located touches must lie to be one touch ([`fuse`]): the hand
+/// posing of the study keeps other fingers and knuckles 15 mm off (`simrig::SEGMENT_APART_MM`).
+pub const FUSE_MM: f64 = 15.0;
+
+/// How far (mm) a fused touch may lie from the contact and still be that touch (several
+/// cameras): the longest shift the locator accepts, [`touch::MAX_LOCATOR_SHIFT_MM`].
+pub const MATCH_REACH_MM: f64 = touch::MAX_LOCATOR_SHIFT_MM;
+
+/// Touches located by several cameras (mm), fused into one per finger: greedily, each point
+/// joins the first cluster whose mean lies within [`FUSE_MM`], else starts one. The clusters'
+/// means, with how many points each holds.
+pub fn fuse(points: &[DVec3]) -> Vec<(DVec3, usize)> {
+    let mut clusters: Vec<(DVec3, usize)> = Vec::new();
+    for &p in points {
+        match clusters.iter_mut().find(|(c, n)| (*c / *n as f64 - p).length() < FUSE_MM) {
+            Some((sum, n)) => {
+                *sum += p;
+                *n += 1;
+            }
+            None => clusters.push((p, 1)),
+        }
+    }
+    clusters.into_iter().map(|(sum, n)| (sum / n as f64, n)).collect()
+}
+
 /// The touch accuracy study of rig `spec` (a file or a built-in name) with `settings` and the
 /// detector `config` (its noise model then measured from the background's frames). Offsets
 /// below are in percent of the plane's half-size (the axes of the plane frame are scaled so):
 /// for the paper's 200 mm square, millimetres.
+///
+/// A rig with several IR cameras (`[[ir_camera]]`) is studied through all of them: each has
+/// its own background, noise model, detector and calibration; each frame's blobs of every
+/// camera are located on the surface and fused ([`fuse`]); the fused touch nearest the contact,
+/// within [`MATCH_REACH_MM`], is the touch, the others are false touches. The report's
+/// `per_camera` then gives each camera's figures alone, from the same frames.
 pub fn touch_eval(
     spec: &str,
     settings: &TouchEval,
@@ -246,24 +306,8 @@ pub fn touch_eval(
     let flux = FluxConfig { element_mm: 8.0, ..FluxConfig::default() };
     let (rig, scene) = simrig::prepare_scene(spec, None, &flux)?;
     let gather = GatherConfig { plate_samples: args.plate_samples, seed: args.seed, ..Default::default() };
-    let mut ir = IrRig::for_rig(&scene, &rig, gather)?;
-    let background = ir.radiance(None, &())?;
-    ir.auto_exposure(&background, 200.0);
-    let (w, h) = (ir.camera.pinhole.width, ir.camera.pinhole.height);
-    // The background, and the camera's noise measured from its frames, as at setup (the
-    // detector's noise model then holds its false-alarm rate: touch::DetectorConfig).
-    let exposures = simrig::background_exposures(&ir, &background, args.seed);
-    let views: Vec<Frame<'_>> = exposures.iter().map(|p| Frame { width: w, height: h, pixels: p }).collect();
-    let noise = touch::NoiseModel::fit("background frames", &views)?;
-    let bg = touch::OwnedFrame::mean("background", &views)?.pixels;
-    let config = &noise.apply(*config);
-    let name = rig.name.clone();
-    files.gray(&format!("{name}/background.png"), w, h, &bg)?;
-    let mut detector = Detector::new(*config, w, h, Some(Frame { width: w, height: h, pixels: &bg }))?;
-    // Pixel -> surface.
     let plane = plane_frame(&scene);
-    let mapping = mapping_of(&ir, plane)?;
-    detector.scale_to_surface(&mapping.footprint_mm(w, h))?;
+    let name = rig.name.clone();
     // Where the error is measured: in the plane's 2-D coordinates or in 3-D.
     let to_metric = |p: DVec3| -> DVec3 {
         match plane {
@@ -271,18 +315,91 @@ pub fn touch_eval(
             None => p,
         }
     };
-    // The indicated points: on a curved target, 8 test points then 4 calibration points spread
-    // over what the camera and the projector both see well.
-    let curved_points =
-        if plane.is_none() { well_seen_points(&scene, &ir, &bg, config, &rig.name)? } else { Vec::new() };
-    let (targets, calib) = study_points(&scene, plane, &curved_points);
+    let specs: Vec<Option<&rig::IrCameraSpec>> =
+        std::iter::once(rig.ir_camera.as_ref()).chain(rig.extra_ir_cameras.iter().map(Some)).collect();
+    let mut views = Vec::new();
+    let mut first_points = Vec::new();
+    for (index, spec) in specs.iter().enumerate() {
+        let mut ir = IrRig::for_rig_camera(&scene, &rig, *spec, gather)?;
+        let background = ir.radiance(None, &())?;
+        ir.auto_exposure(&background, 200.0);
+        let (w, h) = (ir.camera.pinhole.width, ir.camera.pinhole.height);
+        // The background, and the camera's noise measured from its frames, as at setup (the
+        // detector's noise model then holds its false-alarm rate: touch::DetectorConfig).
+        let exposures = simrig::background_exposures(&ir, &background, base::seed::camera(args.seed, index as u64));
+        let frames: Vec<Frame<'_>> = exposures.iter().map(|p| Frame { width: w, height: h, pixels: p }).collect();
+        let noise = touch::NoiseModel::fit("background frames", &frames)?;
+        let bg = touch::OwnedFrame::mean("background", &frames)?.pixels;
+        let config = noise.apply(*config);
+        let prefix = if index == 0 { String::new() } else { format!("camera-{index}/") };
+        files.gray(&format!("{name}/{prefix}background.png"), w, h, &bg)?;
+        let mut detector = Detector::new(config, w, h, Some(Frame { width: w, height: h, pixels: &bg }))?;
+        // Pixel -> surface.
+        let mapping = mapping_of(&ir, plane)?;
+        detector.scale_to_surface(&mapping.footprint_mm(w, h))?;
+        // The indicated points: on a curved target, 8 test points then 4 calibration points
+        // spread over what the camera and the projector both see well.
+        // A further camera's calibration points need not be lit by the projector (it may see a
+        // side the projector does not); where it sees too few, it goes without the shift.
+        let curved_points = match (plane, index) {
+            (Some(_), _) => Vec::new(),
+            (None, 0) => well_seen_points(&scene, &ir, &bg, &config, &rig.name, true)?,
+            (None, _) => well_seen_points(&scene, &ir, &bg, &config, &rig.name, false).unwrap_or_default(),
+        };
+        let (targets, calib) = study_points(&scene, plane, &curved_points);
+        if index == 0 {
+            first_points = targets;
+        }
+        // Calibration: four touches, exactly on known points away from the test points, measure
+        // the shift from the edge blob to the contact.
+        let (mut pairs, mut px_shift) = (Vec::new(), Vec::new());
+        for (k, &(p, n)) in calib.iter().enumerate() {
+            let hand = Hand::pointing(p, n, -DVec3::Y, HandPose::Touching);
+            let seed = base::seed::camera(base::seed::calibration_touch(args.seed, k as u64), index as u64);
+            let (frame, _) = ir.frame(Some(&hand), seed, &())?;
+            let fr = Frame { width: w, height: h, pixels: &frame.pixels };
+            let blobs = if k == 0 {
+                let stages = files.stages(&format!("{name}/{prefix}stages-calibration"))?;
+                files.gray(&format!("{name}/{prefix}calibration.png"), w, h, &frame.pixels)?;
+                detect(&mut detector, fr, "calibration 0", stages.as_deref())?
+            } else {
+                detector.detect(fr, &format!("calibration {k}"))?
+            };
+            let centroids: Vec<DVec2> = blobs.iter().map(|b| b.centroid).collect();
+            if let Some(truth) = frame.truth.first().and_then(|t| t.pixel)
+                && let Some(b) = match_blob(&centroids, truth, DVec2::ZERO)
+            {
+                pairs.push((centroids[b], to_metric(p)));
+                px_shift.push(truth - centroids[b]);
+            }
+        }
+        let (locator, calibration_rejected) = guarded_locator(mapping, &pairs);
+        if calibration_rejected.is_some() {
+            px_shift.clear();
+        }
+        // The same shift in pixels, for the error in camera pixels.
+        let offset_px = px_shift.iter().sum::<DVec2>() / px_shift.len().max(1) as f64;
+        views.push(View {
+            ir,
+            detector,
+            locator,
+            offset_px,
+            noise,
+            calibration_touches: pairs.len(),
+            calibration_rejected,
+            prefix,
+            index: index as u64,
+        });
+    }
     let segment_map = match &args.segments {
         Some(path) => Some(geometry::SegmentMap::load(path, scene.target().triangles.len())?),
         None => None,
     };
     let targets: Vec<StudyPoint> = match &segment_map {
         Some(map) => segment_points(&scene, map, args.points_per_segment),
-        None => targets.into_iter().map(|(at, normal)| StudyPoint { at, normal, segment: None, poses: None }).collect(),
+        None => {
+            first_points.into_iter().map(|(at, normal)| StudyPoint { at, normal, segment: None, poses: None }).collect()
+        }
     };
     if targets.is_empty() {
         return Err(StudyError::Unsuitable {
@@ -290,48 +407,19 @@ pub fn touch_eval(
             reason: "no target point lies under the plate's view".into(),
         });
     }
-    // Calibration: four touches, exactly on known points away from the test points, measure the
-    // shift from the edge blob to the contact.
-    let (mut pairs, mut px_shift) = (Vec::new(), Vec::new());
-    for (k, &(p, n)) in calib.iter().enumerate() {
-        let hand = Hand::pointing(p, n, -DVec3::Y, HandPose::Touching);
-        let (frame, _) = ir.frame(Some(&hand), base::seed::calibration_touch(args.seed, k as u64), &())?;
-        let fr = Frame { width: w, height: h, pixels: &frame.pixels };
-        let blobs = if k == 0 {
-            let stages = files.stages(&format!("{name}/stages-calibration"))?;
-            files.gray(&format!("{name}/calibration.png"), w, h, &frame.pixels)?;
-            detect(&mut detector, fr, "calibration 0", stages.as_deref())?
-        } else {
-            detector.detect(fr, &format!("calibration {k}"))?
-        };
-        let centroids: Vec<DVec2> = blobs.iter().map(|b| b.centroid).collect();
-        if let Some(truth) = frame.truth.first().and_then(|t| t.pixel)
-            && let Some(b) = match_blob(&centroids, truth, DVec2::ZERO)
-        {
-            pairs.push((centroids[b], to_metric(p)));
-            px_shift.push(truth - centroids[b]);
-        }
-    }
-    let (locator, calibration_rejected) = guarded_locator(mapping, &pairs);
-    if calibration_rejected.is_some() {
-        px_shift.clear();
-    }
-    // The same shift in pixels, for the error in camera pixels.
-    let offset_px = px_shift.iter().sum::<DVec2>() / px_shift.len().max(1) as f64;
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(args.seed);
     let scatter = Normal::new(0.0, args.scatter_mm).map_err(|e| StudyError::InvalidValue {
         field: "scatter_mm".into(),
         value: args.scatter_mm.to_string(),
         fix: e.to_string(),
     })?;
-    let (mut err_mm, mut err_px, mut err_ind) = (Vec::new(), Vec::new(), Vec::new());
-    let (mut touches, mut found, mut hovers, mut false_pos) = (0usize, 0usize, 0usize, 0usize);
-    let mut false_touches = 0usize;
     let mut frame_index = 0;
-    // Every frame's outcome, for the JSON.
-    let mut samples = Vec::new();
-    progress.start((targets.len() * (args.touches + 1)) as u64);
+    // Every frame's outcome, fused and per camera, for the JSON.
+    let (mut samples, mut camera_samples) = (Vec::new(), vec![Vec::new(); views.len()]);
     let seg_name = |l: Option<u32>| l.and_then(|l| segment_map.as_ref().map(|m| m.segments()[l as usize].clone()));
+    let located_segment =
+        |face: Option<u32>| face.and_then(|f| segment_map.as_ref().and_then(|m| m.name_of(f).map(str::to_owned)));
+    progress.start((targets.len() * (args.touches + 1)) as u64);
     for (k, point) in targets.iter().enumerate() {
         let (indicated, n) = (point.at, point.normal);
         for t in 0..=args.touches {
@@ -357,122 +445,121 @@ pub fn touch_eval(
                 },
             };
             frame_index += 1;
-            let (frame, _) = ir.frame(Some(&hand), base::seed::study_touch(args.seed, frame_index), &())?;
-            let fr = Frame { width: w, height: h, pixels: &frame.pixels };
-            let blobs = if k == 0 && t == 0 {
-                let stages = files.stages(&format!("{name}/stages"))?;
-                files.gray(&format!("{name}/touch.png"), w, h, &frame.pixels)?;
-                detect(&mut detector, fr, "touch", stages.as_deref())?
-            } else {
-                if k == 0 && hover {
-                    files.gray(&format!("{name}/hover.png"), w, h, &frame.pixels)?;
+            let mut located_all = Vec::new();
+            for (c, view) in views.iter_mut().enumerate() {
+                let (w, h) = view.size();
+                let frame = view.frame(&hand, base::seed::study_touch(args.seed, frame_index))?;
+                let fr = Frame { width: w, height: h, pixels: &frame.pixels };
+                let p = &view.prefix;
+                let blobs = if k == 0 && t == 0 {
+                    let stages = files.stages(&format!("{name}/{p}stages"))?;
+                    files.gray(&format!("{name}/{p}touch.png"), w, h, &frame.pixels)?;
+                    detect(&mut view.detector, fr, "touch", stages.as_deref())?
+                } else {
+                    if k == 0 && hover {
+                        files.gray(&format!("{name}/{p}hover.png"), w, h, &frame.pixels)?;
+                    }
+                    view.detector.detect(fr, &format!("point {k} touch {t}"))?
+                };
+                if files.all_frames {
+                    let file = if hover { format!("point-{k}-hover.png") } else { format!("point-{k}-touch-{t}.png") };
+                    files.gray(&format!("{name}/{p}frames/{file}"), w, h, &frame.pixels)?;
                 }
-                detector.detect(fr, &format!("point {k} touch {t}"))?
-            };
-            if files.all_frames {
-                let file = if hover { format!("point-{k}-hover.png") } else { format!("point-{k}-touch-{t}.png") };
-                files.gray(&format!("{name}/frames/{file}"), w, h, &frame.pixels)?;
+                let truth_px = frame.truth.first().and_then(|t| t.pixel);
+                let mut sample = StudySample {
+                    point: k,
+                    hover,
+                    indicated_mm: indicated.to_array(),
+                    contact_mm: contact.to_array(),
+                    truth_px: truth_px.map(|p| p.to_array()),
+                    blobs: blobs
+                        .iter()
+                        .map(|b| StudyBlob {
+                            centroid_px: b.centroid.to_array(),
+                            area_px: i64::from(b.area),
+                            peak_edge: f64::from(b.peak_edge),
+                            elongation: f64::from(b.elongation),
+                            traced_elongation: f64::from(b.traced_elongation),
+                        })
+                        .collect(),
+                    error_mm: None,
+                    error_px: None,
+                    segment: seg_name(point.segment),
+                    located_segment: None,
+                    false_blobs: 0,
+                    located_mm: None,
+                    fused_mm: None,
+                };
+                located_all.extend(blobs.iter().filter_map(|b| view.locator.locate(b.centroid)));
+                if !hover {
+                    // The touch is the blob whose located point (shifted by the calibrated
+                    // offset) lies nearest the truth, within a finger's reach: the edge blob
+                    // sits some 20 px from the contact, so the blob nearest the contact can be
+                    // a piece of the finger's side. The others count as false touches.
+                    let centroids: Vec<DVec2> = blobs.iter().map(|b| b.centroid).collect();
+                    sample.false_blobs = blobs.len();
+                    if let Some(truth_px) = truth_px
+                        && let Some(b) = match_blob(&centroids, truth_px, view.offset_px).map(|i| &blobs[i])
+                    {
+                        sample.false_blobs -= 1;
+                        if let Some(est) = view.locator.locate(b.centroid) {
+                            sample.error_px = Some((b.centroid + view.offset_px - truth_px).length());
+                            sample.error_mm = Some((est.position - to_metric(contact)).length());
+                            sample.located_mm = Some(est.position.to_array());
+                            sample.located_segment = located_segment(est.face);
+                        }
+                    }
+                }
+                camera_samples[c].push(sample);
             }
             progress.advance(1);
-            let truth_px = frame.truth.first().and_then(|t| t.pixel);
-            let mut sample = StudySample {
-                point: k,
-                hover,
-                indicated_mm: indicated.to_array(),
-                contact_mm: contact.to_array(),
-                truth_px: truth_px.map(|p| p.to_array()),
-                blobs: blobs
-                    .iter()
-                    .map(|b| StudyBlob {
-                        centroid_px: b.centroid.to_array(),
-                        area_px: i64::from(b.area),
-                        peak_edge: f64::from(b.peak_edge),
-                        elongation: f64::from(b.elongation),
-                        traced_elongation: f64::from(b.traced_elongation),
-                    })
-                    .collect(),
-                error_mm: None,
-                error_px: None,
-                segment: seg_name(point.segment),
-                located_segment: None,
-                false_blobs: 0,
-            };
-            if hover {
-                hovers += 1;
-                false_pos += usize::from(!blobs.is_empty());
-                samples.push(sample);
+            if views.len() == 1 {
+                samples.push(
+                    camera_samples[0]
+                        .last()
+                        .cloned()
+                        .ok_or_else(|| StudyError::Unsuitable { rig: name.clone(), reason: "no camera".into() })?,
+                );
                 continue;
             }
-            touches += 1;
-            // Every blob but the one matched to the touch (below) is a false touch.
-            let extra = blobs.len();
-            let Some(truth_px) = truth_px else {
-                false_touches += extra;
-                sample.false_blobs = extra;
-                samples.push(sample);
-                continue;
-            };
-            // The touch is the blob whose located point (shifted by the calibrated offset)
-            // lies nearest the truth, within a finger's reach: the edge blob sits some 20 px
-            // from the contact, so the blob nearest the contact can be a piece of the finger's
-            // side. The others count as false touches. (With several blobs, the error is so
-            // the best one's.)
-            let centroids: Vec<DVec2> = blobs.iter().map(|b| b.centroid).collect();
-            let Some(b) = match_blob(&centroids, truth_px, offset_px).map(|i| &blobs[i]) else {
-                false_touches += extra;
-                sample.false_blobs = extra;
-                samples.push(sample);
-                continue;
-            };
-            false_touches += extra - 1;
-            sample.false_blobs = extra - 1;
-            let Some(est) = locator.locate(b.centroid) else {
-                samples.push(sample);
-                continue;
-            };
-            found += 1;
-            err_px.push((b.centroid + offset_px - truth_px).length());
-            err_mm.push((est.position - to_metric(contact)).length());
-            err_ind.push((est.position - to_metric(indicated)).length());
-            sample.error_mm = err_mm.last().copied();
-            sample.error_px = err_px.last().copied();
-            sample.located_segment =
-                est.face.and_then(|f| segment_map.as_ref().and_then(|m| m.name_of(f).map(str::to_owned)));
+            // Several cameras: the located touches of all, fused; the one nearest the contact
+            // within reach is the touch.
+            let fused = fuse(&located_all.iter().map(|s| s.position).collect::<Vec<_>>());
+            let truth_mm = to_metric(contact);
+            let nearest = (0..fused.len())
+                .filter(|&i| (fused[i].0 - truth_mm).length() <= MATCH_REACH_MM)
+                .min_by(|&a, &b| (fused[a].0 - truth_mm).length().total_cmp(&(fused[b].0 - truth_mm).length()));
+            let mut sample = camera_samples[0]
+                .last()
+                .cloned()
+                .ok_or_else(|| StudyError::Unsuitable { rig: name.clone(), reason: "no camera".into() })?;
+            // The fused sample: every camera's blobs (each in its own camera's pixels) and the
+            // fused touches on the surface.
+            sample.blobs =
+                camera_samples.iter().flat_map(|s| s.last().map(|s| s.blobs.clone()).unwrap_or_default()).collect();
+            sample.fused_mm = Some(fused.iter().map(|f| f.0.to_array()).collect());
+            sample.located_mm = None;
+            sample.truth_px = camera_samples.iter().find_map(|s| s.last().and_then(|s| s.truth_px));
+            sample.error_px = None;
+            sample.error_mm = None;
+            sample.located_segment = None;
+            sample.false_blobs = if hover { 0 } else { fused.len() - usize::from(nearest.is_some()) };
+            if !hover && let Some(i) = nearest {
+                sample.error_mm = Some((fused[i].0 - truth_mm).length());
+                sample.located_mm = Some(fused[i].0.to_array());
+                // The segment of the camera-located point nearest the fused one.
+                sample.located_segment = located_all
+                    .iter()
+                    .min_by(|a, b| (a.position - fused[i].0).length().total_cmp(&(b.position - fused[i].0).length()))
+                    .and_then(|s| located_segment(s.face));
+            }
             samples.push(sample);
         }
     }
-    let (mm, sm) = mean_sd(&err_mm);
-    let (mp, sp) = mean_sd(&err_px);
-    let (mi, si) = mean_sd(&err_ind);
-    Ok(RigTouchEval {
-        rig: rig.name.clone(),
-        camera_position_mm: ir.camera.pinhole.position.to_array(),
-        mapping: if plane.is_some() { "homography" } else { "lookup map" }.into(),
-        camera_noise: StudyNoise {
-            fitted: serde_json::to_value(noise).unwrap_or_default(),
-            simulated: SimulatedNoise {
-                electrons_per_dn: ir.camera.electrons_per_dn,
-                read_dn: ir.camera.read_noise_dn,
-            },
-        },
-        calibration_touches: pairs.len(),
-        calibrated_offset_mm: locator.offset_mm.to_array(),
-        calibrated_tangent_offset_mm: locator.tangent_offset_mm.map(|d| d.to_array()),
-        points: targets.len(),
-        touches,
-        detected: found,
-        hovers,
-        mean_error_mm: mm,
-        sd_error_mm: sm,
-        mean_error_px: mp,
-        sd_error_px: sp,
-        mean_error_to_indicated_mm: mi,
-        sd_error_to_indicated_mm: si,
-        recall: found as f64 / touches.max(1) as f64,
-        false_touches_per_frame: false_touches as f64 / touches.max(1) as f64,
-        hover_false_positive_rate: false_pos as f64 / hovers.max(1) as f64,
-        seed: args.seed,
-        segments: segment_map
+    let figures = |samples: &[StudySample]| Figures::of(samples, &to_metric);
+    let all = figures(&samples);
+    let segments_of = |samples: &[StudySample]| -> Vec<SegmentTouchEval> {
+        segment_map
             .as_ref()
             .map(|m| {
                 m.segments()
@@ -480,12 +567,66 @@ pub fn touch_eval(
                     .enumerate()
                     .map(|(l, name)| {
                         let points = targets.iter().filter(|p| p.segment == Some(l as u32)).count();
-                        SegmentTouchEval::of(name, &samples, points)
+                        SegmentTouchEval::of(name, samples, points)
                     })
                     .collect()
             })
-            .unwrap_or_default(),
-        calibration_rejected,
+            .unwrap_or_default()
+    };
+    let per_camera = if views.len() > 1 {
+        views
+            .iter()
+            .zip(&camera_samples)
+            .map(|(v, s)| {
+                let f = figures(s);
+                reports::CameraTouchEval {
+                    camera_position_mm: v.ir.camera.pinhole.position.to_array(),
+                    calibration_touches: v.calibration_touches,
+                    calibration_rejected: v.calibration_rejected.clone(),
+                    detected: f.detected,
+                    recall: f.recall,
+                    mean_error_mm: f.mean_mm,
+                    false_touches_per_frame: f.false_per_frame,
+                    hover_false_positive_rate: f.hover_rate,
+                    segments: segments_of(s),
+                }
+            })
+            .collect()
+    } else {
+        Vec::new()
+    };
+    let first = &views[0];
+    Ok(RigTouchEval {
+        rig: rig.name.clone(),
+        camera_position_mm: first.ir.camera.pinhole.position.to_array(),
+        mapping: if plane.is_some() { "homography" } else { "lookup map" }.into(),
+        camera_noise: StudyNoise {
+            fitted: serde_json::to_value(first.noise).unwrap_or_default(),
+            simulated: SimulatedNoise {
+                electrons_per_dn: first.ir.camera.electrons_per_dn,
+                read_dn: first.ir.camera.read_noise_dn,
+            },
+        },
+        calibration_touches: first.calibration_touches,
+        calibrated_offset_mm: first.locator.offset_mm.to_array(),
+        calibrated_tangent_offset_mm: first.locator.tangent_offset_mm.map(|d| d.to_array()),
+        points: targets.len(),
+        touches: all.touches,
+        detected: all.detected,
+        hovers: all.hovers,
+        mean_error_mm: all.mean_mm,
+        sd_error_mm: all.sd_mm,
+        mean_error_px: all.mean_px,
+        sd_error_px: all.sd_px,
+        mean_error_to_indicated_mm: all.mean_ind,
+        sd_error_to_indicated_mm: all.sd_ind,
+        recall: all.recall,
+        false_touches_per_frame: all.false_per_frame,
+        hover_false_positive_rate: all.hover_rate,
+        seed: args.seed,
+        segments: segments_of(&samples),
+        calibration_rejected: first.calibration_rejected.clone(),
+        per_camera,
         frames: StudyFrames {
             background: format!("{name}/background.png"),
             touch: format!("{name}/touch.png"),
@@ -494,6 +635,55 @@ pub fn touch_eval(
         },
         samples,
     })
+}
+
+/// The study's figures over some of its samples.
+struct Figures {
+    touches: usize,
+    detected: usize,
+    hovers: usize,
+    mean_mm: f64,
+    sd_mm: f64,
+    mean_px: f64,
+    sd_px: f64,
+    mean_ind: f64,
+    sd_ind: f64,
+    recall: f64,
+    false_per_frame: f64,
+    hover_rate: f64,
+}
+
+impl Figures {
+    fn of(samples: &[StudySample], to_metric: &dyn Fn(DVec3) -> DVec3) -> Figures {
+        let touches: Vec<&StudySample> = samples.iter().filter(|s| !s.hover).collect();
+        let hovers: Vec<&StudySample> = samples.iter().filter(|s| s.hover).collect();
+        let err_mm: Vec<f64> = touches.iter().filter_map(|s| s.error_mm).collect();
+        let err_px: Vec<f64> = touches.iter().filter_map(|s| s.error_px).collect();
+        let err_ind: Vec<f64> = touches
+            .iter()
+            .filter_map(|s| {
+                Some((DVec3::from_array(s.located_mm?) - to_metric(DVec3::from_array(s.indicated_mm))).length())
+            })
+            .collect();
+        let (mean_mm, sd_mm) = mean_sd(&err_mm);
+        let (mean_px, sd_px) = mean_sd(&err_px);
+        let (mean_ind, sd_ind) = mean_sd(&err_ind);
+        let n = touches.len().max(1) as f64;
+        Figures {
+            touches: touches.len(),
+            detected: err_mm.len(),
+            hovers: hovers.len(),
+            mean_mm,
+            sd_mm,
+            mean_px,
+            sd_px,
+            mean_ind,
+            sd_ind,
+            recall: err_mm.len() as f64 / n,
+            false_per_frame: touches.iter().map(|s| s.false_blobs).sum::<usize>() as f64 / n,
+            hover_rate: hovers.iter().filter(|s| s.reported() > 0).count() as f64 / hovers.len().max(1) as f64,
+        }
+    }
 }
 
 /// The locator of the calibration `pairs` (edge blob centroid, contact), or, where none was
@@ -604,6 +794,19 @@ mod tests {
         assert_eq!(match_blob(&[DVec2::new(100.0, 160.5)], truth, DVec2::ZERO), None);
         assert_eq!(match_blob(&[DVec2::new(100.0, 159.5)], truth, DVec2::ZERO), Some(0));
         assert_eq!(match_blob(&[], truth, DVec2::ZERO), None);
+    }
+
+    #[test]
+    fn two_cameras_views_of_one_finger_fuse_and_two_fingers_stay_apart() {
+        // Camera 0 and camera 1 locate the same finger 4 mm apart, and a second finger 40 mm off.
+        let a = DVec3::new(0.0, 0.0, -300.0);
+        let fused = fuse(&[a, a + DVec3::new(4.0, 0.0, 0.0), a + DVec3::new(40.0, 0.0, 0.0)]);
+        assert_eq!(fused.len(), 2);
+        assert!((fused[0].0 - (a + DVec3::new(2.0, 0.0, 0.0))).length() < 1e-12 && fused[0].1 == 2);
+        assert_eq!(fused[1], (a + DVec3::new(40.0, 0.0, 0.0), 1));
+        // Just beyond the fusing distance, two touches.
+        assert_eq!(fuse(&[a, a + DVec3::new(FUSE_MM + 0.1, 0.0, 0.0)]).len(), 2);
+        assert!(fuse(&[]).is_empty());
     }
 
     #[test]

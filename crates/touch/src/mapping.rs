@@ -315,7 +315,7 @@ impl Locator {
             a += glam::DMat3::IDENTITY * (1e-6 * with_normal.len() as f64);
             a.inverse() * b
         });
-        if !(offset_mm.length() <= MAX_LOCATOR_SHIFT_MM) {
+        if offset_mm.length().is_nan() || offset_mm.length() > MAX_LOCATOR_SHIFT_MM {
             return Err(TouchError::Mapping {
                 reason: format!(
                     "the calibration touches' mean shift from blob to contact is {:.1} mm, more than a finger's {MAX_LOCATOR_SHIFT_MM} mm",

@@ -122,7 +122,18 @@ impl<'a> IrRig<'a> {
     /// The IR side of `scene` as `rig` describes it: its `[ir_camera]` and its `[ir_leds]`,
     /// the defaults ([`IrCamera::for_rig`], [`IrLeds::beside_plate`]) where it gives none.
     pub fn for_rig(scene: &'a Scene, rig: &rig::Rig, gather: GatherConfig) -> Result<IrRig<'a>> {
-        let mut ir = IrRig::with_camera(scene, rig.ir_camera.as_ref(), gather)?;
+        IrRig::for_rig_camera(scene, rig, rig.ir_camera.as_ref(), gather)
+    }
+
+    /// [`IrRig::for_rig`] through camera `spec` (one of the rig's `[[ir_camera]]`; the default
+    /// camera with none).
+    pub fn for_rig_camera(
+        scene: &'a Scene,
+        rig: &rig::Rig,
+        spec: Option<&rig::IrCameraSpec>,
+        gather: GatherConfig,
+    ) -> Result<IrRig<'a>> {
+        let mut ir = IrRig::with_camera(scene, spec, gather)?;
         if let Some(spec) = &rig.ir_leds {
             let aim = scene.target().aabb().map_or(DVec3::new(0.0, 0.0, -200.0), |b| b.center());
             ir.leds = IrLeds::from_spec(spec, aim);
