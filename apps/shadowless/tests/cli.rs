@@ -419,6 +419,70 @@ fn touch_eval_on_the_paper_plane_reports_accuracy_and_hovers() {
 /// Render board poses as a camera would record them into `dir` in the common capture layout
 /// (`capture_N/graycode_NN.png`): a 640 x 512 camera (half the default's resolution), the
 /// default 1366 x 768 projector, Gray step 4. Returns the camera's and projector's true fx.
+/// The paper-bunny rig with two IR cameras: the default one and one turned 180 deg about the
+/// vertical through the proxy's centre.
+const TWO_CAMERA_BUNNY: &str = "name = \"two-cameras\"\n[target]\nbuiltin = \"bunny\"\ndistance_mm = 300.0\nrotation_deg = [90.0, 0.0, 0.0]\n\
+[[ir_camera]]\nposition_mm = [267.38, -364.64, 38.94]\nlook_at_mm = [0.06, -0.08, 299.94]\nhfov_deg = 22.86\n\
+[[ir_camera]]\nposition_mm = [-267.38, 364.64, 38.94]\nlook_at_mm = [-0.06, 0.08, 299.94]\nhfov_deg = 22.86\n";
+
+#[test]
+fn touch_eval_per_segment_through_two_cameras() {
+    // Coarse (2 points a segment, one touch and one hover each, 6 x 6 plate samples): the
+    // report's bookkeeping per segment and per camera, on frames of both cameras.
+    let dir = tempfile::tempdir().unwrap();
+    let rig = dir.path().join("two.toml");
+    std::fs::write(&rig, TWO_CAMERA_BUNNY).unwrap();
+    let out = dir.path().join("eval");
+    let o = shadowless()
+        .args(["touch-eval", "--touches", "1", "--plate-samples", "6", "--points-per-segment", "2", "--rig"])
+        .arg(&rig)
+        .arg("--segments")
+        .arg(fixtures::path("segments/bunny.json"))
+        .arg("--out")
+        .arg(&out)
+        .output()
+        .unwrap();
+    let text = String::from_utf8_lossy(&o.stdout);
+    assert!(o.status.success(), "{text}{}", String::from_utf8_lossy(&o.stderr));
+    assert!(text.contains("fused over 2 IR cameras") && text.contains("camera 1 alone"), "{text}");
+    let v: serde_json::Value = serde_json::from_slice(&std::fs::read(out.join("touch-eval.json")).unwrap()).unwrap();
+    let r = &v["rigs"][0];
+    let names: Vec<&str> = r["segments"].as_array().unwrap().iter().map(|s| s["segment"].as_str().unwrap()).collect();
+    assert_eq!(names, ["body", "head", "ears"], "{r}");
+    for s in r["segments"].as_array().unwrap() {
+        assert_eq!(
+            (s["points"].as_u64(), s["touches"].as_u64(), s["hovers"].as_u64()),
+            (Some(2), Some(2), Some(2)),
+            "{s}"
+        );
+        // Found touches are at most those of the two cameras alone together.
+        let alone: u64 = (0..2)
+            .map(|k| {
+                r["per_camera"][k]["segments"]
+                    .as_array()
+                    .unwrap()
+                    .iter()
+                    .find(|c| c["segment"] == s["segment"])
+                    .unwrap()["detected"]
+                    .as_u64()
+                    .unwrap()
+            })
+            .sum();
+        assert!(s["detected"].as_u64().unwrap() <= alone, "{s} against {alone}");
+    }
+    assert_eq!(r["per_camera"].as_array().unwrap().len(), 2);
+    assert_eq!(r["points"], 6);
+    // Every frame gives the fused touches and the segment it was on; the first camera's
+    // example frames are written under the rig's folder, the second's under camera-1/.
+    for sample in r["samples"].as_array().unwrap() {
+        assert!(sample["fused_mm"].is_array() && sample["segment"].is_string(), "{sample}");
+    }
+    assert!(
+        out.join("two-cameras/background.png").is_file() && out.join("two-cameras/camera-1/background.png").is_file()
+    );
+    assert_eq!(v["per_segment"][0]["segments"].as_array().unwrap().len(), 3);
+}
+
 fn render_procam_captures(dir: &std::path::Path, poses: usize) -> (f64, f64) {
     use simrig::{IrCamera, ProcamSurface, ProcamView, Projector, ProjectorImage};
     let rig = rig::Rig::builtin("paper-plane").unwrap();
