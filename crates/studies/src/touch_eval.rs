@@ -354,7 +354,10 @@ pub fn touch_eval(
         // the shift from the edge blob to the contact.
         let (mut pairs, mut px_shift) = (Vec::new(), Vec::new());
         for (k, &(p, n)) in calib.iter().enumerate() {
-            let hand = Hand::pointing(p, n, -DVec3::Y, HandPose::Touching);
+            // With a segment map (where the test hands are posed clear of the rest of the
+            // target) the calibration's hands are posed so too.
+            let clear = args.segments.as_ref().and_then(|_| simrig::clear_pose(&scene, p, n)).map(|(h, _)| h);
+            let hand = clear.unwrap_or_else(|| Hand::pointing(p, n, -DVec3::Y, HandPose::Touching));
             let seed = base::seed::camera(base::seed::calibration_touch(args.seed, k as u64), index as u64);
             let (frame, _) = ir.frame(Some(&hand), seed, &())?;
             let fr = Frame { width: w, height: h, pixels: &frame.pixels };

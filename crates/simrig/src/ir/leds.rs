@@ -153,7 +153,10 @@ mod tests {
         let aim = DVec3::new(0.0, 0.0, -300.0);
         for name in rig::Rig::builtin_names() {
             let r = rig::Rig::builtin(name).unwrap();
-            let stated = IrLeds::from_spec(r.ir_leds.as_ref().expect("the built-in rigs state their LEDs"), aim);
+            // Rigs that add rings (bunny-two-cameras) state the default bars, and the rings.
+            let mut spec = r.ir_leds.clone().expect("the built-in rigs state their LEDs");
+            spec.ring.clear();
+            let stated = IrLeds::from_spec(&spec, aim);
             let default = IrLeds::beside_plate(&r.plate, aim);
             assert_eq!(stated.leds.len(), default.leds.len(), "{name}");
             // The same LEDs, in another order (bar by bar).
