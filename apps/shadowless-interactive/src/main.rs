@@ -559,9 +559,9 @@ fn print_summary(r: &SessionReport, out: &std::path::Path) {
             e.pose,
             e.segment.as_deref().unwrap_or("no segment"),
             match (e.pose.as_str(), e.detected, e.changed) {
-                ("touch", _, true) => "its segment changed",
-                ("touch", true, false) => "a touch was found, its segment did not change",
-                ("touch", false, _) => "not found",
+                ("touch" | "drag", _, true) => "its segment changed",
+                ("touch" | "drag", true, false) => "a touch was found, its segment did not change",
+                ("touch" | "drag", false, _) => "not found",
                 (_, _, true) => "its segment changed (a fault: a hover is no touch)",
                 (_, true, false) => "a touch was reported, nothing changed",
                 _ => "nothing happened, as it should",

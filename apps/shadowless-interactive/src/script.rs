@@ -10,6 +10,12 @@
 //! The two touches of a segment are kept points far apart, pulled a quarter of the way toward
 //! the segment's middle. It does not ask whether the IR camera sees the point well: that is
 //! the touchability question of the touch issue, and the session's score shows the answer.
+//!
+//! After them, one drag ([`DRAG_S`] long): on the segment with the most such points, from one
+//! of its touches to the other where the straight path between them stays on the segment
+//! without a step in depth (else from a touch to the middle point). A segment steps on a touch
+//! coming down, so a drag steps the segment it starts on once, and nothing it moves over: a
+//! tracker that loses the moving finger and finds it again shows as an extra or wrong change.
 
 use geometry::{Mesh, RayCaster, SegmentMap};
 use glam::DVec3;
@@ -25,6 +31,8 @@ const MARGINS_MM: [f64; 3] = [8.0, 4.0, 2.0];
 const RULES: [(f64, f64); 3] = [(60.0, 8.0), (70.0, 4.0), (80.0, 2.0)];
 /// The gap between events (s): the hand out of view.
 pub const GAP_S: f64 = 0.8;
+/// How long the default script's drag lasts (s).
+pub const DRAG_S: f64 = 2.0;
 /// How long after its end a scripted touch may still be credited with a change (s): the
 /// tracker's debounce and the loop's latency.
 pub const CREDIT_S: f64 = 0.5;
@@ -88,17 +96,34 @@ pub fn default_script(target: &Mesh, segments: &SegmentMap, start_s: f64) -> (Ha
     let mut events = Vec::new();
     let mut missing = Vec::new();
     let mut t = start_s;
-    let mut push = |at: DVec3, pose: ScriptPose, t: &mut f64| {
+    let mut push = |at: DVec3, to: Option<DVec3>, pose: ScriptPose, t: &mut f64| {
+        let length = if to.is_some() { DRAG_S } else { EVENT_S };
         events.push(HandEvent {
             start_s: *t,
-            end_s: *t + EVENT_S,
+            end_s: *t + length,
             at_mm: [at.x, at.y],
             pose,
             hover_mm: 10.0,
             fingers: 1,
+            to_mm: to.map(|p| [p.x, p.y]),
         });
-        *t += EVENT_S + GAP_S;
+        *t += length + GAP_S;
     };
+    // Whether the straight path from `a` to `b` (plate x, y) stays on segment `l` without a
+    // step in depth, sampled every millimetre.
+    let stays_on = |a: DVec3, b: DVec3, l: u32| {
+        let n = (a.truncate().distance(b.truncate()).ceil() as usize).max(1);
+        let mut last_z = a.z;
+        (0..=n).all(|i| {
+            let q = a.lerp(b, i as f64 / n as f64);
+            label(q.x, q.y).is_some_and(|(p, m)| {
+                let ok = m == l && (p.z - last_z).abs() < 4.0;
+                last_z = p.z;
+                ok
+            })
+        })
+    };
+    let mut drag: Option<(usize, DVec3, DVec3)> = None;
     for (l, points) in per_segment.iter().enumerate() {
         let Some(centre) = points.first() else {
             missing.push(segments.segments()[l].clone());
@@ -113,9 +138,19 @@ pub fn default_script(target: &Mesh, segments: &SegmentMap, start_s: f64) -> (Ha
         let nearest =
             |q: DVec3| points.iter().copied().min_by(|u, v| u.distance(q).total_cmp(&v.distance(q))).unwrap_or(q);
         let (a, b, m) = (nearest(a.lerp(mid, 0.25)), nearest(b.lerp(mid, 0.25)), nearest(mid));
-        push(a, ScriptPose::Touch, &mut t);
-        push(b, ScriptPose::Touch, &mut t);
-        push(m, ScriptPose::Hover, &mut t);
+        push(a, None, ScriptPose::Touch, &mut t);
+        push(b, None, ScriptPose::Touch, &mut t);
+        push(m, None, ScriptPose::Hover, &mut t);
+        let l32 = l as u32;
+        let path = [(a, b), (a, m), (b, m)].into_iter().find(|&(p, q)| p.distance(q) > 4.0 && stays_on(p, q, l32));
+        if let Some((p, q)) = path
+            && drag.is_none_or(|(k, _, _)| per_segment[k].len() < points.len())
+        {
+            drag = Some((l, p, q));
+        }
+    }
+    if let Some((_, p, q)) = drag {
+        push(p, Some(q), ScriptPose::Touch, &mut t);
     }
     (HandScript { events }, missing)
 }
@@ -195,10 +230,12 @@ pub fn score(
         .map(|(k, (e, seg))| ScriptedEvent {
             start_s: e.start_s,
             end_s: e.end_s,
-            pose: match e.pose {
-                ScriptPose::Touch => "touch".into(),
-                ScriptPose::Hover => "hover".into(),
+            pose: match (e.pose, e.to_mm) {
+                (ScriptPose::Touch, None) => "touch".into(),
+                (ScriptPose::Touch, Some(_)) => "drag".into(),
+                (ScriptPose::Hover, _) => "hover".into(),
             },
+            to_mm: e.to_mm,
             fingers: e.fingers,
             at_mm: e.at_mm,
             segment: seg.clone(),
@@ -206,7 +243,8 @@ pub fn score(
             changed: credited[k] || changes.iter().any(|c| window(e, c.t_s) && seg.as_deref() == Some(&c.segment)),
         })
         .collect();
-    let touches: Vec<&ScriptedEvent> = scripted.iter().filter(|e| e.pose == "touch").collect();
+    // Drags are touches too (each should step the segment it starts on).
+    let touches: Vec<&ScriptedEvent> = scripted.iter().filter(|e| e.pose != "hover").collect();
     let per_segment = names
         .iter()
         .map(|name| SessionSegment {
@@ -244,9 +282,18 @@ mod tests {
         let (script, missing) = default_script(&target, &map, 1.0);
         script.validate("default script").unwrap();
         assert!(missing.is_empty(), "{missing:?}");
-        assert_eq!(script.events.len(), 9);
+        assert_eq!(script.events.len(), 10);
         let caster = RayCaster::new(&target);
-        for (k, e) in script.events.iter().enumerate() {
+        // Last, one drag, whose path stays on the segment it starts on.
+        let drag = script.events.last().unwrap();
+        let (to, from) = (drag.to_mm.expect("the last event is a drag"), drag.at_mm);
+        let start = map.label_of(surface_under(&caster, &target, from[0], from[1]).unwrap().2);
+        for i in 0..=20 {
+            let f = i as f64 / 20.0;
+            let (x, y) = (from[0] + f * (to[0] - from[0]), from[1] + f * (to[1] - from[1]));
+            assert_eq!(map.label_of(surface_under(&caster, &target, x, y).unwrap().2), start, "the drag leaves its segment");
+        }
+        for (k, e) in script.events[..9].iter().enumerate() {
             let (_, n, f) = surface_under(&caster, &target, e.at_mm[0], e.at_mm[1]).unwrap();
             // Events come per segment in label order: touch, touch, hover.
             assert_eq!(map.label_of(f), Some((k / 3) as u32), "event {k}");
@@ -279,9 +326,12 @@ mod tests {
         let s = score(&script, &target, &map, &mut changes, &[at(0), at(3), at(4)]);
         let verdicts: Vec<_> = changes.iter().map(|c| c.verdict.clone().unwrap()).collect();
         assert_eq!(verdicts, ["correct", "extra", "wrong_segment", "hover", "unscripted", "correct"]);
-        assert_eq!((s.touches_scripted, s.touches_detected, s.segment_changes_correct), (6, 3, 2));
+        // Six touches and the drag (a touch too), which found no touch-down.
+        assert_eq!((s.touches_scripted, s.touches_detected, s.segment_changes_correct), (7, 3, 2));
         assert_eq!((s.false_changes, s.hover_changes), (3, 1));
-        assert_eq!(s.segments[0].touches_scripted, 2);
+        assert_eq!(s.script.last().map(|e| e.pose.as_str()), Some("drag"));
+        assert!(!s.script.last().unwrap().detected);
+        assert_eq!(s.segments.iter().map(|x| x.touches_scripted).sum::<usize>(), 7);
         assert_eq!(s.segments[0].changes_correct, 1);
         assert_eq!(s.segments[1].changes_correct, 1);
         assert_eq!(s.segments[2].changes_correct, 0);

@@ -24,15 +24,17 @@ fn a_touch_on_the_plane_changes_its_look_and_a_hover_does_not() {
     let dir = tempfile::tempdir().unwrap();
     let cal = dir.path().join("calibration.yaml");
     design_calibration("paper-plane").save(&cal).unwrap();
-    // The plane's centre touched and hovered over, another point touched, then two fingers at
-    // once (the tilted plane: the touch study's best case, 0.84 mm).
+    // The plane's centre touched and hovered over, another point touched, two fingers at once,
+    // then a 60 mm drag across the plane (the tilted plane: the touch study's best case,
+    // 0.84 mm).
     let script = dir.path().join("hand.toml");
     std::fs::write(
         &script,
         "[[event]]\nstart_s = 0.6\nend_s = 1.4\nat_mm = [0, 0]\npose = \"touch\"\n\
          [[event]]\nstart_s = 2.0\nend_s = 2.8\nat_mm = [0, 0]\npose = \"hover\"\n\
          [[event]]\nstart_s = 3.4\nend_s = 4.2\nat_mm = [20, 20]\npose = \"touch\"\n\
-         [[event]]\nstart_s = 4.8\nend_s = 5.6\nat_mm = [0, -20]\npose = \"touch\"\nfingers = 2\n",
+         [[event]]\nstart_s = 4.8\nend_s = 5.6\nat_mm = [0, -20]\npose = \"touch\"\nfingers = 2\n\
+         [[event]]\nstart_s = 6.2\nend_s = 8.2\nat_mm = [-30, 10]\nto_mm = [30, 10]\npose = \"touch\"\n",
     )
     .unwrap();
     let out = dir.path().join("session");
@@ -48,14 +50,16 @@ fn a_touch_on_the_plane_changes_its_look_and_a_hover_does_not() {
     let stdout = String::from_utf8_lossy(&o.stdout);
     assert!(o.status.success(), "{stdout}\n{}", String::from_utf8_lossy(&o.stderr));
     let r: reports::SessionReport = reports::read(&out.join("session.json")).unwrap();
-    assert_eq!(r.touches_scripted, 3);
-    assert_eq!(r.touches_detected, 3, "{stdout}");
-    assert_eq!(r.segment_changes_correct, 3, "{stdout}");
+    assert_eq!(r.touches_scripted, 4);
+    assert_eq!(r.touches_detected, 4, "{stdout}");
+    assert_eq!(r.segment_changes_correct, 4, "{stdout}");
     assert_eq!((r.false_changes, r.hover_changes), (0, 0), "{stdout}");
-    // The look it stepped to: the default scene's colours, 0 -> 1 -> 2 -> 3; the two fingers
-    // on one segment stepped it once (an `extra` change would be a false one).
+    // The look it stepped to: the default scene's four colours, 0 -> 1 -> 2 -> 3 -> 0; the two
+    // fingers on one segment stepped it once, and so did the drag, the tracker following the
+    // finger over 60 mm (an `extra` change would be a false one).
     let looks: Vec<usize> = r.changes.iter().map(|c| c.look).collect();
-    assert_eq!(looks, [1, 2, 3]);
+    assert_eq!(looks, [1, 2, 3, 0]);
+    assert_eq!(r.script.iter().filter(|e| e.pose == "drag").count(), 1);
     // Every frame shown was measured, from its IR frame to the projector.
     assert!(r.latency_ms.frames > 100 && r.latency_ms.p50 > 0.0 && r.latency_ms.p99 >= r.latency_ms.p50, "{r:?}");
     assert_eq!(r.latency_ms.histogram.iter().sum::<usize>(), r.latency_ms.frames);

@@ -47,12 +47,15 @@ pub struct ScriptedEvent {
     pub start_s: f64,
     /// Until (s).
     pub end_s: f64,
-    /// `touch` or `hover`.
+    /// `touch`, `drag` or `hover`.
     pub pose: String,
     /// Fingers.
     pub fingers: usize,
-    /// The plate point it aimed at (mm).
+    /// The plate point it aimed at (mm); a drag's start.
     pub at_mm: [f64; 2],
+    /// A drag's end (mm).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub to_mm: Option<[f64; 2]>,
     /// The segment under that point (the truth), if any.
     pub segment: Option<String>,
     /// Whether a touch came down during it.

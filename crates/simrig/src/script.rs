@@ -8,6 +8,8 @@
 //! at_mm = [0.0, 20.0]    # the plate point (x, y) over the target the fingertip goes to
 //! pose = "touch"         # or "hover", `hover_mm` above the surface (default 10)
 //! fingers = 1            # 1: the index finger; 2: index and middle, 22 mm apart
+//! to_mm = [30.0, 20.0]   # optional: a drag, the fingertip moving on the surface from at_mm
+//!                        # to to_mm at an even speed over the event (touch only)
 //! ```
 //! Between events no hand is in view. Events may not overlap (one hand). The arm comes from
 //! -y, turned about the plate's normal where the fingers would otherwise reach into the target
@@ -46,6 +48,34 @@ pub struct HandEvent {
     /// Extended fingers, 1 or 2.
     #[serde(default = "one")]
     pub fingers: usize,
+    /// A drag's end (plate point, mm): the fingertip moves from `at_mm` to here.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub to_mm: Option<[f64; 2]>,
+}
+
+/// How far a dragged fingertip moves between the simulated hand's poses (mm): the hand is
+/// posed anew every [`DRAG_STEP_MM`] along the drag, not every frame, so that a simulated
+/// camera recomputes its frame at most once a step.
+pub const DRAG_STEP_MM: f64 = 2.0;
+
+impl HandEvent {
+    /// The drag's step at time `t_s` (0 for an event that is not a drag, or before it starts).
+    pub fn step_at(&self, t_s: f64) -> usize {
+        let Some(to) = self.to_mm else { return 0 };
+        let length = (glam::DVec2::from_array(to) - glam::DVec2::from_array(self.at_mm)).length();
+        let steps = (length / DRAG_STEP_MM).ceil().max(1.0);
+        let f = ((t_s - self.start_s) / (self.end_s - self.start_s)).clamp(0.0, 1.0);
+        (f * steps).round() as usize
+    }
+
+    /// The plate point under the fingertip at time `t_s`: `at_mm`, or along a drag in steps of
+    /// [`DRAG_STEP_MM`].
+    pub fn position_at(&self, t_s: f64) -> [f64; 2] {
+        let Some(to) = self.to_mm else { return self.at_mm };
+        let (a, b) = (glam::DVec2::from_array(self.at_mm), glam::DVec2::from_array(to));
+        let steps = ((b - a).length() / DRAG_STEP_MM).ceil().max(1.0);
+        a.lerp(b, self.step_at(t_s) as f64 / steps).to_array()
+    }
 }
 
 fn default_hover() -> f64 {
@@ -110,6 +140,14 @@ impl HandScript {
             if !(1..=2).contains(&e.fingers) {
                 return Err(bad("fingers", e.fingers.to_string(), "1 (index) or 2 (index and middle)"));
             }
+            if let Some(to) = e.to_mm {
+                if !to.iter().all(|v| v.is_finite() && v.abs() < 10_000.0) {
+                    return Err(bad("to_mm", format!("{to:?}"), "a plate point in mm, within 10 m"));
+                }
+                if e.pose != ScriptPose::Touch {
+                    return Err(bad("to_mm", format!("{to:?}"), "a drag is a touch that moves: pose = \"touch\""));
+                }
+            }
         }
         Ok(())
     }
@@ -123,7 +161,7 @@ impl HandScript {
     /// under its fingertips.
     pub fn hand_at(&self, scene: &optics::Scene, t_s: f64) -> Option<Hand> {
         let e = self.event_at(t_s)?;
-        hand_of(scene, e)
+        hand_of_at(scene, e, t_s)
     }
 
     /// The script's length (the last event's end, s).
@@ -132,15 +170,22 @@ impl HandScript {
     }
 }
 
-/// The hand of event `e` on `scene`'s target.
+/// The hand of event `e` on `scene`'s target, at its start.
 pub fn hand_of(scene: &optics::Scene, e: &HandEvent) -> Option<Hand> {
+    hand_of_at(scene, e, e.start_s)
+}
+
+/// The hand of event `e` on `scene`'s target at time `t_s` (along a drag, [`HandEvent::position_at`];
+/// the arm keeps the direction it came in from at the drag's start).
+pub fn hand_of_at(scene: &optics::Scene, e: &HandEvent, t_s: f64) -> Option<Hand> {
     let pose = match e.pose {
         ScriptPose::Touch => HandPose::Touching,
         ScriptPose::Hover => HandPose::Hovering(e.hover_mm),
     };
-    let [x, y] = e.at_mm;
-    let c = surface_under(scene, x, y)?.0;
-    let from = crate::experiments::ir::arm_direction(scene, DVec3::new(x, y, c.z));
+    let [x0, y0] = e.at_mm;
+    let c = surface_under(scene, x0, y0)?.0;
+    let from = crate::experiments::ir::arm_direction(scene, DVec3::new(x0, y0, c.z));
+    let [x, y] = e.position_at(t_s);
     if e.fingers == 2 {
         two_fingers_from(scene, x, y, from, pose)
     } else {
@@ -169,6 +214,22 @@ mod tests {
                        [[event]]\nstart_s = 0.5\nend_s = 2\nat_mm = [0, 0]\npose = \"touch\"\n";
         let e = HandScript::parse(overlap, "s.toml").unwrap_err().to_string();
         assert!(e.contains("event[1].start_s"), "{e}");
+        // A drag moves its fingertip in even steps of DRAG_STEP_MM and is a touch.
+        let drag = HandScript::parse(
+            "[[event]]\nstart_s = 1\nend_s = 2\nat_mm = [0, 0]\nto_mm = [10, 0]\npose = \"touch\"\n",
+            "s.toml",
+        )
+        .unwrap();
+        let d = &drag.events[0];
+        assert_eq!((d.position_at(1.0), d.position_at(1.5), d.position_at(2.0)), ([0.0, 0.0], [6.0, 0.0], [10.0, 0.0]));
+        assert_eq!((d.step_at(0.0), d.step_at(1.24), d.step_at(1.35), d.step_at(9.0)), (0, 1, 2, 5));
+        let e = HandScript::parse(
+            "[[event]]\nstart_s = 0\nend_s = 1\nat_mm = [0, 0]\nto_mm = [5, 0]\npose = \"hover\"\n",
+            "s.toml",
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(e.contains("event[0].to_mm") && e.contains("touch"), "{e}");
         let e = HandScript::parse("[[event]]\nstart_s = 0\nend_s = 1\nat_mm = [0, 0]\npose = \"poke\"\n", "s.toml")
             .unwrap_err()
             .to_string();

@@ -356,8 +356,9 @@ fn expose(signal: impl Iterator<Item = f64>, seed: u64) -> Vec<u8> {
         .collect()
 }
 
-/// What an IR frame's radiance depends on: the LED levels and the script's event under way.
-type IrKey = (Vec<u8>, Option<usize>);
+/// What an IR frame's radiance depends on: the LED levels, the script's event under way and a
+/// drag's step.
+type IrKey = (Vec<u8>, Option<usize>, usize);
 
 /// A camera twin: the IR camera (it sees the LED twin's light and the scripted hand) or the
 /// visible one (it sees what the projector twin shows, through the plate).
@@ -428,12 +429,14 @@ impl SimIrCamera {
             while let Ok(req) = requests.recv() {
                 let t = req.seq as f64 / fps;
                 let event = script.events.iter().position(|e| e.start_s <= t && t < e.end_s);
-                let key = (req.levels.clone(), event);
+                // A drag's hand moves in steps: each step is a new frame.
+                let step = event.map_or(0, |k| script.events[k].step_at(t));
+                let key = (req.levels.clone(), event, step);
                 let radiance = match cache.take() {
                     Some((k, r)) if k == key => Ok(r),
                     _ => {
                         ir.leds = full.dimmed(&req.levels);
-                        let hand = event.and_then(|k| simrig::script::hand_of(&scene, &script.events[k]));
+                        let hand = event.and_then(|k| simrig::script::hand_of_at(&scene, &script.events[k], t));
                         ir.radiance(hand.as_ref(), &())
                     }
                 };
