@@ -1,5 +1,12 @@
 //! The session as an animated GIF (simulated rig): the visible camera twin's view of each state
 //! beside the IR frames, the tracker's touches circled.
+//!
+//! The scripted hand is drawn into the view: its capsules ray-cast from the visible camera's
+//! pose (the twin's, `simrig::Viewer::for_target`), where they lie in front of the target,
+//! skin-coloured and shaded by their normal. It is a picture of where the hand is, not a
+//! simulation of the light on it, and the hand's soft shadow on the target is not rendered
+//! there (each state is one render of the simulated plate); the IR frames beside show the hand
+//! as the touch camera sees it.
 
 use anyhow::{Context, Result};
 use devices::{Camera, GrayFrame, Projector};
@@ -7,6 +14,48 @@ use render::Lookup;
 
 use crate::scene::Scene;
 use crate::{GIF_FPS, Kept};
+
+/// The skin's colour in the view (sRGB), at full light.
+const SKIN: [f64; 3] = [235.0, 185.0, 150.0];
+
+/// The scripted hand as the visible camera sees it: per view pixel, the shade (0 to 1) of the
+/// hand where it lies in front of the target, `None` elsewhere.
+struct HandView {
+    viewer: simrig::Viewer,
+    /// The distance to the target along each pixel's ray (infinite where it misses).
+    depth: Vec<f64>,
+}
+
+impl HandView {
+    fn new(scene: &optics::Scene, width: usize, height: usize) -> Result<HandView> {
+        use rayon::prelude::*;
+        let viewer = simrig::Viewer::for_target(scene.target(), width, height)?;
+        let caster = geometry::RayCaster::new(scene.target());
+        let pin = viewer.pinhole;
+        let depth = (0..width * height)
+            .into_par_iter()
+            .map(|i| {
+                let u = pin.ray(glam::DVec2::new((i % width) as f64 + 0.5, (i / width) as f64 + 0.5));
+                caster.first_hit(pin.position, u, 0.0, f64::INFINITY, None).map_or(f64::INFINITY, |h| h.t)
+            })
+            .collect();
+        Ok(HandView { viewer, depth })
+    }
+
+    fn shade(&self, hand: &simrig::Hand) -> Vec<Option<f64>> {
+        use rayon::prelude::*;
+        let occluder = hand.occluder();
+        let pin = self.viewer.pinhole;
+        (0..self.depth.len())
+            .into_par_iter()
+            .map(|i| {
+                let u = pin.ray(glam::DVec2::new((i % pin.width) as f64 + 0.5, (i / pin.width) as f64 + 0.5));
+                let t_max = if self.depth[i].is_finite() { self.depth[i] } else { 1e6 };
+                occluder.first_hit(pin.position, u, t_max).map(|(_, _, n)| 0.3 + 0.7 * n.dot(-u).max(0.0))
+            })
+            .collect()
+    }
+}
 
 /// The session as an animated GIF: per kept frame, the target as the visible camera sees the
 /// state shown then, beside the IR frame with the touches found marked.
@@ -17,6 +66,7 @@ pub(crate) fn write_animation(
     lookup: &Lookup,
     projector: &mut Box<dyn Projector>,
     viewer: &mut Box<dyn Camera>,
+    hand: Option<(&simrig::HandScript, &optics::Scene)>,
     kept: &[Kept],
     (w, h): (usize, usize),
 ) -> Result<()> {
@@ -43,6 +93,10 @@ pub(crate) fn write_animation(
     lit.sort_unstable();
     let top = lit.get(lit.len() * 995 / 1000).copied().unwrap_or(u8::MAX).max(1);
     let stretch = |v: u8| (f64::from(v) * 240.0 / f64::from(top)).round().min(255.0) as u8;
+    let hand_view = match (hand, views.first()) {
+        (Some((_, scene)), Some((_, v))) => Some(HandView::new(scene, v.width, v.height)?),
+        _ => None,
+    };
     let file = std::fs::File::create(path).with_context(|| format!("creating {}", path.display()))?;
     let mut gif = GifEncoder::new_with_speed(std::io::BufWriter::new(file), 20);
     gif.set_repeat(Repeat::Infinite)?;
@@ -52,10 +106,18 @@ pub(crate) fn write_animation(
         // The IR frame scaled to the view's height, beside it.
         let iw = (w * vh).div_ceil(h);
         let mut rgba = image::RgbaImage::new((vw + iw) as u32, vh as u32);
+        let skin = match (&hand_view, hand) {
+            (Some(hv), Some((script, scene))) => script.hand_at(scene, k.t_s).map(|hand| hv.shade(&hand)),
+            _ => None,
+        };
         for y in 0..vh {
             for x in 0..vw {
                 let v = stretch(seen.pixels[y * vw + x]);
-                rgba.put_pixel(x as u32, y as u32, image::Rgba([v, v, v, 255]));
+                let px = match skin.as_ref().and_then(|s| s[y * vw + x]) {
+                    Some(shade) => SKIN.map(|c| (c * shade).round() as u8),
+                    None => [v, v, v],
+                };
+                rgba.put_pixel(x as u32, y as u32, image::Rgba([px[0], px[1], px[2], 255]));
             }
             for x in 0..iw {
                 let (sx, sy) = ((x * w / iw).min(w - 1), (y * h / vh).min(h - 1));

@@ -135,6 +135,8 @@ struct Job {
 
 /// What the detection thread keeps of a frame for the animation.
 struct Kept {
+    /// The frame's time in the session (s).
+    t_s: f64,
     ir: Vec<u8>,
     touches: Vec<DVec2>,
     state: Vec<usize>,
@@ -256,6 +258,7 @@ fn run(args: &Args) -> Result<ExitCode> {
         &lookup,
         Devs { ir: &mut ir, viewer: &mut viewer, projector: &mut projector, leds: &mut leds },
         script.as_ref(),
+        &optics_scene,
         seconds,
         &stop,
         &staged,
@@ -290,6 +293,7 @@ fn session(
     lookup: &Lookup,
     devs: Devs<'_>,
     script: Option<&simrig::HandScript>,
+    optics_scene: &optics::Scene,
     seconds: Option<f64>,
     stop: &AtomicBool,
     staged: &base::StagedDir,
@@ -478,6 +482,7 @@ fn session(
                     out.frames += 1;
                     if pace && frame.seq % gif_every == 0 {
                         out.kept.push(Kept {
+                            t_s,
                             ir: frame.pixels.clone(),
                             touches: active.iter().map(|a| a.position).collect(),
                             state: state.clone(),
@@ -509,7 +514,8 @@ fn session(
         pace && rig.devices.projector == rig::ProjectorBackend::Sim && rig.devices.camera == rig::CameraBackend::Sim;
     let animation = if twins && !detected.kept.is_empty() {
         let path = staged.path().join("session.gif");
-        animation::write_animation(&path, scene, lookup, projector, viewer, &detected.kept, (w, h))?;
+        let hand = script.map(|s| (s, optics_scene));
+        animation::write_animation(&path, scene, lookup, projector, viewer, hand, &detected.kept, (w, h))?;
         Some("session.gif".to_string())
     } else {
         None

@@ -291,7 +291,11 @@ mod tests {
         for i in 0..=20 {
             let f = i as f64 / 20.0;
             let (x, y) = (from[0] + f * (to[0] - from[0]), from[1] + f * (to[1] - from[1]));
-            assert_eq!(map.label_of(surface_under(&caster, &target, x, y).unwrap().2), start, "the drag leaves its segment");
+            assert_eq!(
+                map.label_of(surface_under(&caster, &target, x, y).unwrap().2),
+                start,
+                "the drag leaves its segment"
+            );
         }
         for (k, e) in script.events[..9].iter().enumerate() {
             let (_, n, f) = surface_under(&caster, &target, e.at_mm[0], e.at_mm[1]).unwrap();
