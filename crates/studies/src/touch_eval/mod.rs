@@ -3,15 +3,22 @@
 use std::path::{Path, PathBuf};
 
 use glam::{DVec2, DVec3};
-use optics::{FluxConfig, GatherConfig, Scene};
+use optics::{FluxConfig, GatherConfig};
 use rand::SeedableRng;
 use rand_distr::{Distribution, Normal};
 use reports::SegmentTouchEval;
 use reports::{RigTouchEval, SimulatedNoise, StudyBlob, StudyFrames, StudyNoise, StudySample};
-use simrig::{DetectorReach, Hand, HandPose, IrRig, surface_under, touchable_points};
-use touch::{Detector, DetectorConfig, Frame, Mapping, SurfacePoint};
+use simrig::{Hand, HandPose, IrRig, surface_under};
+use touch::{Detector, DetectorConfig, Frame};
 
 use crate::{Result, StudyError};
+
+mod matching;
+mod points;
+
+pub use matching::{FUSE_MM, MATCH_REACH_MM, MATCH_REACH_PX, fuse, match_blob, mean_sd};
+use matching::{Figures, guarded_locator};
+use points::{StudyPoint, mapping_of, plane_frame, segment_points, study_points, to_metric_plane, well_seen_points};
 
 /// The study's settings.
 #[derive(Debug, Clone, PartialEq)]
@@ -73,62 +80,6 @@ impl Default for TouchEval {
     }
 }
 
-/// A test point of the study.
-#[derive(Debug, Clone)]
-struct StudyPoint {
-    /// On the target (mm).
-    at: DVec3,
-    /// The target's normal there, toward the plate.
-    normal: DVec3,
-    /// Its segment, with a segment map.
-    segment: Option<u32>,
-    /// A touching and a hovering hand that keep clear of the rest of the target
-    /// (`simrig::clear_pose`), with a segment map.
-    poses: Option<(Hand, Hand)>,
-}
-
-/// Per segment of `map`, up to `count` points spread (farthest-point sampling) over what of the
-/// segment the plate sees (a 2 mm grid of the surface seen along the plate normal), each with a
-/// hand pose that reaches into the target nowhere and keeps clear of its other parts. Every
-/// point a user could touch is a candidate, whether the IR camera sees it or not: the study
-/// reports which it sees. Points without a clear pose are skipped.
-fn segment_points(scene: &Scene, map: &geometry::SegmentMap, count: usize) -> Vec<StudyPoint> {
-    const STEP_MM: f64 = 2.0;
-    let target = scene.target();
-    let Some(bb) = target.aabb() else { return Vec::new() };
-    let caster = geometry::RayCaster::new(target);
-    let top = bb.max.z + 1.0;
-    let (nx, ny) = ((bb.size().x / STEP_MM) as usize, (bb.size().y / STEP_MM) as usize);
-    let mut grid: Vec<Vec<(DVec3, DVec3)>> = vec![Vec::new(); map.segments().len()];
-    for j in 0..=ny {
-        for i in 0..=nx {
-            let (x, y) = (bb.min.x + i as f64 * STEP_MM, bb.min.y + j as f64 * STEP_MM);
-            let Some(hit) = caster.first_hit(DVec3::new(x, y, top), DVec3::NEG_Z, 0.0, f64::INFINITY, None) else {
-                continue;
-            };
-            let Some(l) = map.label_of(hit.triangle) else { continue };
-            let n = target.cross(hit.triangle as usize).normalize_or(DVec3::Z);
-            grid[l as usize].push((DVec3::new(x, y, top - hit.t), if n.z < 0.0 { -n } else { n }));
-        }
-    }
-    let mut out = Vec::new();
-    for (l, pts) in grid.iter().enumerate() {
-        let order = simrig::spread(&pts.iter().map(|p| p.0).collect::<Vec<_>>(), pts.len().min(8 * count));
-        let mut kept = 0;
-        for k in order {
-            if kept == count {
-                break;
-            }
-            let (at, normal) = pts[k];
-            if let Some(poses) = simrig::clear_pose(scene, at, normal) {
-                out.push(StudyPoint { at, normal, segment: Some(l as u32), poses: Some(poses) });
-                kept += 1;
-            }
-        }
-    }
-    out
-}
-
 /// Where the study writes its example frames and detector stages (under `dir/RIG/`), and
 /// whether every frame (`all_frames`); nowhere with [`Files::none`].
 #[derive(Debug, Clone, PartialEq)]
@@ -171,66 +122,6 @@ fn detect(detector: &mut Detector, frame: Frame<'_>, name: &str, stages: Option<
     })
 }
 
-/// A planar target: its front face's centre and in-plane axes scaled to its half-size, when all
-/// of the target's faces toward the plate share one normal.
-fn plane_frame(scene: &Scene) -> Option<(DVec3, DVec3, DVec3)> {
-    // Planar: one normal holds at least 90 % of the area facing the plate (a board's thin
-    // sides are the rest).
-    let facing: Vec<_> = scene.target_elements().iter().filter(|e| e.normal.z > 0.2).collect();
-    let total: f64 = facing.iter().map(|e| e.area).sum();
-    let (n, _) = facing
-        .iter()
-        .map(|e| (e.normal, facing.iter().filter(|f| f.normal.dot(e.normal) > 0.9999).map(|f| f.area).sum::<f64>()))
-        .max_by(|a, b| a.1.total_cmp(&b.1))
-        .filter(|(_, a)| *a >= 0.9 * total)?;
-    let front: Vec<_> = facing.into_iter().filter(|e| e.normal.dot(n) > 0.9999).collect();
-    let area: f64 = front.iter().map(|e| e.area).sum();
-    let c = front.iter().map(|e| e.center * e.area).sum::<DVec3>() / area;
-    let e1 = n.cross(DVec3::Y).normalize_or(n.any_orthonormal_vector());
-    let e2 = n.cross(e1);
-    // Half the face's extent along each axis.
-    let half = |e: DVec3| front.iter().map(|el| (el.center - c).dot(e).abs()).fold(0.0, f64::max);
-    Some((c, e1 * half(e1) / 100.0, e2 * half(e2) / 100.0))
-}
-
-/// Plane coordinates (mm) of `p` in the frame of [`plane_frame`].
-fn to_metric_plane(p: DVec3, c: DVec3, e1: DVec3, e2: DVec3) -> DVec3 {
-    DVec3::new((p - c).dot(e1.normalize()), (p - c).dot(e2.normalize()), 0.0)
-}
-
-/// What the detector of `config` ignores, with `extra` pixels more around each point.
-fn reach(config: &DetectorConfig, extra: usize) -> DetectorReach {
-    DetectorReach { clear_px: config.border_px.max(0) as usize + extra, min_background: config.min_background }
-}
-
-/// Points of a curved target (with their normals) for the study, spread out by farthest-point
-/// sampling from the middle point of the [`touchable_points`] of a 4 mm grid that the
-/// projector sees too.
-fn well_seen_points(
-    scene: &Scene,
-    ir: &IrRig,
-    background: &[u8],
-    config: &DetectorConfig,
-    rig: &str,
-    projector_too: bool,
-) -> Result<Vec<(DVec3, DVec3)>> {
-    let pts: Vec<(DVec3, DVec3)> = touchable_points(scene, ir, background, 4.0, reach(config, 4), 50.0)?
-        .into_iter()
-        .filter(|t| t.projector_sees || !projector_too)
-        .map(|t| (t.point, t.normal))
-        .collect();
-    if pts.len() < 12 {
-        return Err(StudyError::Unsuitable {
-            rig: rig.into(),
-            reason: format!("the camera and the projector see too little of the target ({} points)", pts.len()),
-        });
-    }
-    let chosen = simrig::spread(&pts.iter().map(|p| p.0).collect::<Vec<_>>(), 12);
-    // The test points are the first 8 (the middle one and seven spread out), calibration the
-    // 4 after, in the gaps.
-    Ok(chosen.into_iter().map(|k| pts[k]).collect())
-}
-
 /// One IR camera of the study, set up as a user would: its background and noise measured, its
 /// detector, its pixel -> surface map and its calibrated locator.
 struct View<'a> {
@@ -257,31 +148,6 @@ impl View<'_> {
     fn frame(&self, hand: &Hand, seed: u64) -> Result<simrig::IrFrame> {
         Ok(self.ir.frame(Some(hand), base::seed::camera(seed, self.index), &())?.0)
     }
-}
-
-/// How near (mm) two cameras' located touches must lie to be one touch ([`fuse`]): the hand
-/// posing of the study keeps other fingers and knuckles 15 mm off (`simrig::SEGMENT_APART_MM`).
-pub const FUSE_MM: f64 = 15.0;
-
-/// How far (mm) a fused touch may lie from the contact and still be that touch (several
-/// cameras): the longest shift the locator accepts, [`touch::MAX_LOCATOR_SHIFT_MM`].
-pub const MATCH_REACH_MM: f64 = touch::MAX_LOCATOR_SHIFT_MM;
-
-/// Touches located by several cameras (mm), fused into one per finger: greedily, each point
-/// joins the first cluster whose mean lies within [`FUSE_MM`], else starts one. The clusters'
-/// means, with how many points each holds.
-pub fn fuse(points: &[DVec3]) -> Vec<(DVec3, usize)> {
-    let mut clusters: Vec<(DVec3, usize)> = Vec::new();
-    for &p in points {
-        match clusters.iter_mut().find(|(c, n)| (*c / *n as f64 - p).length() < FUSE_MM) {
-            Some((sum, n)) => {
-                *sum += p;
-                *n += 1;
-            }
-            None => clusters.push((p, 1)),
-        }
-    }
-    clusters.into_iter().map(|(sum, n)| (sum / n as f64, n)).collect()
 }
 
 /// The touch accuracy study of rig `spec` (a file or a built-in name) with `settings` and the
@@ -516,13 +382,8 @@ pub fn touch_eval(
                 camera_samples[c].push(sample);
             }
             progress.advance(1);
+            // One camera: its samples are the study's (taken after the loop).
             if views.len() == 1 {
-                samples.push(
-                    camera_samples[0]
-                        .last()
-                        .cloned()
-                        .ok_or_else(|| StudyError::Unsuitable { rig: name.clone(), reason: "no camera".into() })?,
-                );
                 continue;
             }
             // Several cameras: the located touches of all, fused; the one nearest the contact
@@ -532,10 +393,8 @@ pub fn touch_eval(
             let nearest = (0..fused.len())
                 .filter(|&i| (fused[i].0 - truth_mm).length() <= MATCH_REACH_MM)
                 .min_by(|&a, &b| (fused[a].0 - truth_mm).length().total_cmp(&(fused[b].0 - truth_mm).length()));
-            let mut sample = camera_samples[0]
-                .last()
-                .cloned()
-                .ok_or_else(|| StudyError::Unsuitable { rig: name.clone(), reason: "no camera".into() })?;
+            // The frame's own fields (points, contact, segment) as the first camera recorded them.
+            let Some(mut sample) = camera_samples[0].last().cloned() else { continue };
             // The fused sample: every camera's blobs (each in its own camera's pixels) and the
             // fused touches on the surface.
             sample.blobs =
@@ -558,6 +417,9 @@ pub fn touch_eval(
             }
             samples.push(sample);
         }
+    }
+    if views.len() == 1 {
+        samples = std::mem::take(&mut camera_samples[0]);
     }
     let figures = |samples: &[StudySample]| Figures::of(samples, &to_metric);
     let all = figures(&samples);
@@ -638,147 +500,6 @@ pub fn touch_eval(
         },
         samples,
     })
-}
-
-/// The study's figures over some of its samples.
-struct Figures {
-    touches: usize,
-    detected: usize,
-    hovers: usize,
-    mean_mm: f64,
-    sd_mm: f64,
-    mean_px: f64,
-    sd_px: f64,
-    mean_ind: f64,
-    sd_ind: f64,
-    recall: f64,
-    false_per_frame: f64,
-    hover_rate: f64,
-}
-
-impl Figures {
-    fn of(samples: &[StudySample], to_metric: &dyn Fn(DVec3) -> DVec3) -> Figures {
-        let touches: Vec<&StudySample> = samples.iter().filter(|s| !s.hover).collect();
-        let hovers: Vec<&StudySample> = samples.iter().filter(|s| s.hover).collect();
-        let err_mm: Vec<f64> = touches.iter().filter_map(|s| s.error_mm).collect();
-        let err_px: Vec<f64> = touches.iter().filter_map(|s| s.error_px).collect();
-        let err_ind: Vec<f64> = touches
-            .iter()
-            .filter_map(|s| {
-                Some((DVec3::from_array(s.located_mm?) - to_metric(DVec3::from_array(s.indicated_mm))).length())
-            })
-            .collect();
-        let (mean_mm, sd_mm) = mean_sd(&err_mm);
-        let (mean_px, sd_px) = mean_sd(&err_px);
-        let (mean_ind, sd_ind) = mean_sd(&err_ind);
-        let n = touches.len().max(1) as f64;
-        Figures {
-            touches: touches.len(),
-            detected: err_mm.len(),
-            hovers: hovers.len(),
-            mean_mm,
-            sd_mm,
-            mean_px,
-            sd_px,
-            mean_ind,
-            sd_ind,
-            recall: err_mm.len() as f64 / n,
-            false_per_frame: touches.iter().map(|s| s.false_blobs).sum::<usize>() as f64 / n,
-            hover_rate: hovers.iter().filter(|s| s.reported() > 0).count() as f64 / hovers.len().max(1) as f64,
-        }
-    }
-}
-
-/// The locator of the calibration `pairs` (edge blob centroid, contact), or, where none was
-/// found or their shift is longer than a finger's ([`touch::MAX_LOCATOR_SHIFT_MM`]), the
-/// locator without a shift and why.
-fn guarded_locator(mapping: Mapping, pairs: &[(DVec2, DVec3)]) -> (touch::Locator, Option<String>) {
-    match touch::Locator::calibrate(mapping.clone(), pairs) {
-        Ok(locator) => (locator, None),
-        Err(e) => (touch::Locator::new(mapping), Some(format!("{} calibration touches found: {e}", pairs.len()))),
-    }
-}
-
-/// How far (camera pixels) a blob's located point may lie from the contact's pixel and still be
-/// that touch: a finger's reach. The edge blob sits some 20 px from the contact.
-pub const MATCH_REACH_PX: f64 = 60.0;
-
-/// The blob that is the touch at `truth_px`: of the blob `centroids` shifted by `offset_px` (the
-/// calibrated shift from edge blob to contact), the one whose shifted point lies nearest the
-/// truth, within [`MATCH_REACH_PX`]. The nearest raw blob can be a piece of the finger's side,
-/// hence the shift. `None` when no blob is within reach.
-pub fn match_blob(centroids: &[DVec2], truth_px: DVec2, offset_px: DVec2) -> Option<usize> {
-    let located = |c: DVec2| (c + offset_px - truth_px).length();
-    (0..centroids.len())
-        .filter(|&i| located(centroids[i]) < MATCH_REACH_PX)
-        .min_by(|&a, &b| located(centroids[a]).total_cmp(&located(centroids[b])))
-}
-
-/// Mean and sample standard deviation (0 and 0 for no values, sd 0 for one).
-pub fn mean_sd(v: &[f64]) -> (f64, f64) {
-    let n = v.len().max(1) as f64;
-    let m = v.iter().sum::<f64>() / n;
-    (m, (v.iter().map(|x| (x - m).powi(2)).sum::<f64>() / (n - 1.0).max(1.0)).sqrt())
-}
-
-/// The pixel -> surface map of the study: on a planar target a homography fitted to a 5 x 5
-/// grid of the plane's points as the camera sees them (in the plane's 2-D coordinates), on a
-/// curved one the rig's lookup map.
-fn mapping_of(ir: &IrRig<'_>, plane: Option<(DVec3, DVec3, DVec3)>) -> Result<Mapping> {
-    let (w, h) = (ir.camera.pinhole.width, ir.camera.pinhole.height);
-    Ok(match plane {
-        Some((c, e1, e2)) => {
-            let mut pairs = Vec::new();
-            for j in 0..5 {
-                for i in 0..5 {
-                    let p = c + e1 * (-80.0 + 40.0 * i as f64) + e2 * (-80.0 + 40.0 * j as f64);
-                    let q = DVec3::new(p.x, p.y, -p.z);
-                    if let Some(px) = ir.camera.pinhole.project(q).filter(|px| ir.camera.pinhole.inside(*px)) {
-                        let m = to_metric_plane(p, c, e1, e2);
-                        pairs.push((px, DVec2::new(m.x, m.y)));
-                    }
-                }
-            }
-            Mapping::homography(&pairs)?
-        }
-        None => Mapping::lookup(
-            w,
-            h,
-            ir.surface_map()
-                .into_iter()
-                .map(|s| s.map(|(p, face)| SurfacePoint { position: p, face: Some(face) }))
-                .collect(),
-        )?,
-    })
-}
-
-/// A point on the target (mm) and the target's normal there.
-type PointNormal = (DVec3, DVec3);
-
-/// The study's points with their normals: the test points (on a plane a 3 x 3 grid at 50 % of
-/// its half-size, on a curved target the first 8 of `curved`) and the calibration points (on a
-/// plane the 4 diagonals at 25 %, else the 4 after).
-fn study_points(
-    scene: &Scene,
-    plane: Option<(DVec3, DVec3, DVec3)>,
-    curved: &[(DVec3, DVec3)],
-) -> (Vec<PointNormal>, Vec<PointNormal>) {
-    match plane {
-        Some((pc, e1, e2)) => {
-            let at = |i: f64, j: f64, r: f64| {
-                let p = pc + e1 * (r * i) + e2 * (r * j);
-                surface_under(scene, p.x, p.y)
-            };
-            let grid = [-1.0, 0.0, 1.0];
-            let targets = grid.iter().flat_map(|&j| grid.iter().filter_map(move |&i| at(i, j, 50.0))).collect();
-            let calib = [(-1.0, -1.0), (1.0, -1.0), (-1.0, 1.0), (1.0, 1.0)]
-                .iter()
-                .filter_map(|&(i, j)| at(i, j, 25.0))
-                .collect();
-            (targets, calib)
-        }
-        None => (curved.iter().copied().take(8).collect(), curved.iter().copied().skip(8).take(4).collect()),
-    }
 }
 
 #[cfg(test)]
