@@ -16,6 +16,7 @@ mod render_cmd;
 mod simulate;
 mod sink;
 mod touch_eval;
+mod touchability;
 mod universal;
 
 /// Design, predict and build shadowless projection-mapping rigs with a micro-mirror array plate.
@@ -38,6 +39,8 @@ enum Command {
     Simulate(simulate::Args),
     /// The touch accuracy study (Sec. 4.4) on frames of the simulated rig.
     TouchEval(touch_eval::Args),
+    /// The touch map of a rig: where on the target a touch can be told from a hover, per segment.
+    Touchability(touchability::Args),
     /// Calibrate the projector and camera and find the proxy's pose (the rig's devices; simulated by default).
     Calibrate(calibrate::Args),
     /// The projector image that puts content on the target, from a calibration, and the predicted target.
@@ -74,6 +77,7 @@ fn main() -> ExitCode {
         Command::Universal(args) => universal::run(&args),
         Command::Simulate(args) => simulate::run(&args),
         Command::TouchEval(args) => touch_eval::run(&args),
+        Command::Touchability(args) => touchability::run(&args),
         Command::Calibrate(args) => calibrate::run(&args),
         Command::Render(args) => render_cmd::run(&args),
         Command::Compensate(args) => compensate::run(&args),

@@ -193,3 +193,57 @@ pub fn write_obj(mesh: &Mesh, path: &Path) -> Result<()> {
         Ok(())
     })
 }
+
+/// Write `mesh` as a Wavefront OBJ file with a colour per face (8-bit RGB, one per triangle),
+/// atomically: each face gets its own three vertices, written `v x y z r g b` with the colour in
+/// [0, 1] (the vertex-colour extension that MeshLab, Blender and `tobj` read), so that a face's
+/// colour does not bleed into its neighbours. Errors when `colours` has not one entry a face.
+pub fn write_obj_face_colours(mesh: &Mesh, colours: &[[u8; 3]], path: &Path) -> Result<()> {
+    if colours.len() != mesh.triangles.len() {
+        return Err(GeometryError::InvalidValue {
+            field: format!("face colours of {}", path.display()),
+            value: format!("{} for {} faces", colours.len(), mesh.triangles.len()),
+            fix: "give one colour a face".into(),
+        });
+    }
+    write_atomic(path, |w| {
+        writeln!(w, "# written by shadowless; units: mm; a colour per face (vertex colours)")?;
+        for (t, c) in colours.iter().enumerate() {
+            let [r, g, b] = c.map(|v| f64::from(v) / 255.0);
+            for p in mesh.corners(t) {
+                writeln!(w, "v {} {} {} {r:.4} {g:.4} {b:.4}", p.x, p.y, p.z)?;
+            }
+        }
+        for t in 0..mesh.triangles.len() {
+            let k = 3 * t + 1;
+            writeln!(w, "f {} {} {}", k, k + 1, k + 2)?;
+        }
+        Ok(())
+    })
+}
+
+#[cfg(test)]
+mod colour_tests {
+    use super::*;
+
+    #[test]
+    fn face_colours_read_back_through_tobj() {
+        let mesh =
+            Mesh::new(vec![DVec3::ZERO, DVec3::X, DVec3::Y, DVec3::new(1.0, 1.0, 0.0)], vec![[0, 1, 2], [1, 3, 2]]);
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("c.obj");
+        write_obj_face_colours(&mesh, &[[255, 0, 0], [0, 128, 255]], &path).unwrap();
+        let (models, _) =
+            tobj::load_obj(&path, &tobj::LoadOptions { single_index: true, ..Default::default() }).unwrap();
+        let m = &models[0].mesh;
+        assert_eq!(m.indices.len(), 6);
+        // The second face's corners carry its colour, the first's theirs.
+        let colour = |v: usize| [m.vertex_color[3 * v], m.vertex_color[3 * v + 1], m.vertex_color[3 * v + 2]];
+        assert_eq!(colour(m.indices[0] as usize), [1.0, 0.0, 0.0]);
+        assert!((colour(m.indices[4] as usize)[1] - 128.0 / 255.0).abs() < 1e-3);
+        // And the positions are the mesh's.
+        let back = load_mesh(&path).unwrap();
+        assert_eq!(back.triangles.len(), 2);
+        assert!(write_obj_face_colours(&mesh, &[[0, 0, 0]], &path).is_err());
+    }
+}

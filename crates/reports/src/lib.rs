@@ -20,12 +20,14 @@ mod experiments;
 mod hil;
 mod session;
 mod touch;
+mod touchability;
 
 pub use calibration::*;
 pub use experiments::*;
 pub use hil::*;
 pub use session::*;
 pub use touch::*;
+pub use touchability::*;
 
 use serde::{Deserialize, Deserializer, Serialize};
 

@@ -42,8 +42,8 @@ pub use hand::{
     two_fingers_from,
 };
 pub use ir::{
-    IrCamera, IrFrame, IrLed, IrLeds, IrMaterials, IrRig, LED_BARS, LEDS_PER_ARRAY, SHADING_CREASE_DEG, TouchTruth,
-    edge_sharpness,
+    IrCamera, IrFrame, IrLed, IrLeds, IrMaterials, IrRig, LED_BARS, LEDS_PER_ARRAY, LitBase, SHADING_CREASE_DEG,
+    TouchTruth, edge_sharpness,
 };
 pub use metrics::{Checker, ShadowRetention, ansi_contrast, checker_radiance, shadow_region};
 pub use predict::{predict_appearance, predict_target};

@@ -279,3 +279,49 @@ fn a_rig_files_ir_camera_stands_where_it_says_and_sees_what_it_aims_at() {
         "one bar at twice the power, half the light of the four, lights less: {sum_one} against {sum_base}"
     );
 }
+
+/// The bunny's IR side through a 240 x 180 default camera with a coarse gather.
+fn small_bunny_ir(scene: &Scene) -> simrig::IrRig<'_> {
+    let gather = optics::GatherConfig { plate_samples: 6, ..Default::default() };
+    let ir = simrig::IrRig::new(scene, gather).unwrap();
+    let p = ir.camera.pinhole;
+    let s = 3.0;
+    let pinhole = Pinhole { width: 240, height: 180, fx: p.fx / s, fy: p.fy / s, cx: p.cx / s, cy: p.cy / s, ..p };
+    simrig::IrRig::with(scene, simrig::IrCamera { pinhole, ..ir.camera }, ir.leds.clone(), ir.materials, gather)
+        .unwrap()
+}
+
+#[test]
+fn a_frame_near_a_contact_is_the_whole_frame_there() {
+    // The touch map's shortcut (`radiance_near`: the LEDs the hand blocks subtracted from the
+    // lit target without a hand, only near the contact) against the frame computed whole, on
+    // the bunny, whose self-shadowing takes the target's own shadow test.
+    let flux = FluxConfig { element_mm: 8.0, ..FluxConfig::default() };
+    let (_, scene) = simrig::prepare_scene("paper-bunny", None, &flux).unwrap();
+    let ir = small_bunny_ir(&scene);
+    let base = ir.lit_base();
+    // A contact the camera sees: the proxy point at the middle pixel of what it sees.
+    let map = ir.surface_map();
+    let seen: Vec<usize> = (0..map.len()).filter(|&i| map[i].is_some()).collect();
+    let (p, _) = map[seen[seen.len() / 2]].unwrap();
+    let (at, n) = simrig::surface_under(&scene, p.x, p.y).unwrap();
+    let (touching, _) = simrig::clear_pose(&scene, at, n).expect("a clear pose there");
+    let full = ir.radiance(Some(&touching), &()).unwrap();
+    let near = ir.pixels_near(at, 25.0);
+    assert!(near.len() > 200, "{} pixels", near.len());
+    let peak = near.iter().map(|&i| full[i]).fold(0f32, f32::max);
+    // With the whole target in reach, the same values.
+    let whole = ir.radiance_near(&base, &touching, at, 1e4, &near).unwrap();
+    let worst = near.iter().zip(&whole).map(|(&i, v)| (full[i] - v).abs()).fold(0f32, f32::max);
+    assert!(worst < 1e-4 * peak, "whole: worst {worst} of {peak}");
+    // With the shadow taken within 45 mm only: within 2 % of the brightest pixel near the
+    // contact (the farther shadow reaches these pixels only as stray light).
+    let local = ir.radiance_near(&base, &touching, at, 45.0, &near).unwrap();
+    let worst = near.iter().zip(&local).map(|(&i, v)| (full[i] - v).abs()).fold(0f32, f32::max);
+    println!("local: worst {worst:.3e} of {peak:.3e} ({:.2} %)", 100.0 * worst / peak);
+    assert!(worst < 0.02 * peak, "local: worst {worst} of {peak}");
+    // The hand changes these pixels (the test is not of a frame without it).
+    let background = ir.radiance(None, &()).unwrap();
+    let change = near.iter().map(|&i| (full[i] - background[i]).abs()).fold(0f32, f32::max);
+    assert!(change > 0.2 * peak, "the hand changes the frame near the contact: {change} of {peak}");
+}

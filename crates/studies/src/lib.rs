@@ -37,10 +37,12 @@
 //! ```
 
 mod touch_eval;
+mod touchability;
 
 pub use touch_eval::{
     FUSE_MM, Files, MATCH_REACH_MM, MATCH_REACH_PX, TouchEval, fuse, match_blob, mean_sd, touch_eval,
 };
+pub use touchability::{LOOK_MM, SEAM_MM, SHADOW_MM, TouchMap, Touchability, agreement_of, touchability};
 
 /// Everything that can go wrong in a study.
 #[derive(Debug, thiserror::Error)]

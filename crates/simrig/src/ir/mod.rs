@@ -62,6 +62,9 @@ pub struct IrFrame {
     pub truth: Vec<TouchTruth>,
 }
 
+/// The target side lit by the rig's LEDs without a hand ([`IrRig::lit_base`]).
+pub struct LitBase(LitTargetSide);
+
 /// The IR side of a rig: LEDs, the camera, materials, and the camera pixels that see the proxy.
 pub struct IrRig<'a> {
     /// The optics scene.
@@ -195,6 +198,42 @@ impl<'a> IrRig<'a> {
             out[*i] = (self.materials.proxy / PI) as f32 * e;
         }
         Ok(out)
+    }
+
+    /// The target side lit without a hand, kept for [`IrRig::radiance_near`].
+    pub fn lit_base(&self) -> LitBase {
+        LitBase(LitTargetSide::new(self.scene, &self.target_normals, &self.leds, &self.materials, None))
+    }
+
+    /// The camera pixels (frame indices, ascending) whose proxy point mirrors to within
+    /// `radius_mm` of target point `p`.
+    pub fn pixels_near(&self, p: DVec3, radius_mm: f64) -> Vec<usize> {
+        let q = DVec3::new(p.x, p.y, -p.z);
+        self.seen.iter().filter(|s| (s.1.position - q).length() <= radius_mm).map(|s| s.0).collect()
+    }
+
+    /// The noise-free proxy radiance at camera `pixels` (frame indices; 0 for one that sees no
+    /// proxy) with `hand` on the target, where the hand's shadow on the target is taken within
+    /// `radius_mm` of `centre` and left out farther off (the radiance there is `base`'s).
+    /// Equal to [`IrRig::radiance`] at those pixels when the radius holds the whole shadow; near a
+    /// contact, where the camera sees the converging light from the contact's neighbourhood, a
+    /// radius of some tens of mm gives it at a small part of a frame's cost (a touch map's
+    /// hundreds of hands).
+    pub fn radiance_near(
+        &self,
+        base: &LitBase,
+        hand: &Hand,
+        centre: DVec3,
+        radius_mm: f64,
+        pixels: &[usize],
+    ) -> Result<Vec<f32>> {
+        let side = base.0.near(self.scene, &self.target_normals, &self.leds, &self.materials, hand, centre, radius_mm);
+        let at: Vec<Option<usize>> = pixels.iter().map(|px| self.seen.binary_search_by_key(px, |s| s.0).ok()).collect();
+        let points: Vec<ProxyPoint> = at.iter().flatten().map(|&k| self.seen[k].1).collect();
+        let e = gather_on_proxy(self.scene, &points, &side, self.open.as_deref(), &self.gather, &())?;
+        let mut e = e.into_iter();
+        let scale = (self.materials.proxy / PI) as f32;
+        Ok(at.iter().map(|k| k.and_then(|_| e.next()).map_or(0.0, |v| scale * v)).collect())
     }
 
     /// Set the exposure so that the brightest 0.5 % of `radiance` (a frame without a hand)

@@ -14,7 +14,7 @@ use touch::{Detector, DetectorConfig, Frame};
 use crate::{Result, StudyError};
 
 mod matching;
-mod points;
+pub(crate) mod points;
 
 pub use matching::{FUSE_MM, MATCH_REACH_MM, MATCH_REACH_PX, fuse, match_blob, mean_sd};
 use matching::{Figures, guarded_locator};
@@ -150,6 +150,54 @@ impl View<'_> {
     }
 }
 
+/// One IR camera set up as a user would set it up: its exposure, its background (the mean of
+/// its noisy background frames), its noise model fitted to those frames, the detector with
+/// that noise model, flat-fielded by the background and held to the surface's scale, and its
+/// pixel -> surface map.
+pub(crate) struct CameraSetup<'a> {
+    pub(crate) ir: IrRig<'a>,
+    pub(crate) detector: Detector,
+    pub(crate) noise: touch::NoiseModel,
+    /// The background frame.
+    pub(crate) background: Vec<u8>,
+    /// Its noise-free radiance.
+    pub(crate) background_radiance: Vec<f32>,
+    pub(crate) mapping: touch::Mapping,
+    /// The detector's settings with the noise model applied.
+    pub(crate) config: DetectorConfig,
+}
+
+/// Camera `index` of `rig` (`spec`, the default camera with none), set up ([`CameraSetup`]) for
+/// detector settings `config`; its noise drawn from `seed`.
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn camera_setup<'a>(
+    scene: &'a optics::Scene,
+    rig: &rig::Rig,
+    spec: Option<&rig::IrCameraSpec>,
+    index: usize,
+    gather: GatherConfig,
+    seed: u64,
+    config: &DetectorConfig,
+    plane: Option<(DVec3, DVec3, DVec3)>,
+) -> Result<CameraSetup<'a>> {
+    let mut ir = IrRig::for_rig_camera(scene, rig, spec, gather)?;
+    let background_radiance = ir.radiance(None, &())?;
+    ir.auto_exposure(&background_radiance, 200.0);
+    let (w, h) = (ir.camera.pinhole.width, ir.camera.pinhole.height);
+    // The background, and the camera's noise measured from its frames, as at setup (the
+    // detector's noise model then holds its false-alarm rate: touch::DetectorConfig).
+    let exposures = simrig::background_exposures(&ir, &background_radiance, base::seed::camera(seed, index as u64));
+    let frames: Vec<Frame<'_>> = exposures.iter().map(|p| Frame { width: w, height: h, pixels: p }).collect();
+    let noise = touch::NoiseModel::fit("background frames", &frames)?;
+    let background = touch::OwnedFrame::mean("background", &frames)?.pixels;
+    let config = noise.apply(*config);
+    let mut detector = Detector::new(config, w, h, Some(Frame { width: w, height: h, pixels: &background }))?;
+    // Pixel -> surface.
+    let mapping = mapping_of(&ir, plane)?;
+    detector.scale_to_surface(&mapping.footprint_mm(w, h))?;
+    Ok(CameraSetup { ir, detector, noise, background, background_radiance, mapping, config })
+}
+
 /// The touch accuracy study of rig `spec` (a file or a built-in name) with `settings` and the
 /// detector `config` (its noise model then measured from the background's frames). Offsets
 /// below are in percent of the plane's half-size (the axes of the plane frame are scaled so):
@@ -186,23 +234,11 @@ pub fn touch_eval(
     let mut views = Vec::new();
     let mut first_points = Vec::new();
     for (index, spec) in specs.iter().enumerate() {
-        let mut ir = IrRig::for_rig_camera(&scene, &rig, *spec, gather)?;
-        let background = ir.radiance(None, &())?;
-        ir.auto_exposure(&background, 200.0);
+        let CameraSetup { ir, mut detector, noise, background: bg, mapping, config, .. } =
+            camera_setup(&scene, &rig, *spec, index, gather, args.seed, config, plane)?;
         let (w, h) = (ir.camera.pinhole.width, ir.camera.pinhole.height);
-        // The background, and the camera's noise measured from its frames, as at setup (the
-        // detector's noise model then holds its false-alarm rate: touch::DetectorConfig).
-        let exposures = simrig::background_exposures(&ir, &background, base::seed::camera(args.seed, index as u64));
-        let frames: Vec<Frame<'_>> = exposures.iter().map(|p| Frame { width: w, height: h, pixels: p }).collect();
-        let noise = touch::NoiseModel::fit("background frames", &frames)?;
-        let bg = touch::OwnedFrame::mean("background", &frames)?.pixels;
-        let config = noise.apply(*config);
         let prefix = if index == 0 { String::new() } else { format!("camera-{index}/") };
         files.gray(&format!("{name}/{prefix}background.png"), w, h, &bg)?;
-        let mut detector = Detector::new(config, w, h, Some(Frame { width: w, height: h, pixels: &bg }))?;
-        // Pixel -> surface.
-        let mapping = mapping_of(&ir, plane)?;
-        detector.scale_to_surface(&mapping.footprint_mm(w, h))?;
         // The indicated points: on a curved target, 8 test points then 4 calibration points
         // spread over what the camera and the projector both see well.
         // A further camera's calibration points need not be lit by the projector (it may see a

@@ -235,6 +235,41 @@ impl Detector {
         self.run(frame, name, Stages::new(Some(dir)))
     }
 
+    /// The strongest edge of `frame` at `pixels` (frame indices, row-major; those outside
+    /// the region processed count as no edge), in units of the threshold each pixel must pass:
+    /// the edge stage alone (flat field, smoothing, the edge filter with the per-pixel gain
+    /// that holds the noise model's false-alarm rate, the background's own edges and the
+    /// surface scale), without morphology or the shape tests. Above 1 the threshold stage
+    /// marks a pixel there. A touch map reads this on noise-free frames: how far a touch's edge
+    /// clears the threshold near the contact, and whether a hover's does. Saturates at
+    /// `255 / (4 edge_threshold)` (the edge image's 8 bits).
+    pub fn edge_peak(&mut self, frame: Frame<'_>, pixels: &[usize], name: &str) -> Result<f64> {
+        frame.check(name)?;
+        if (frame.width, frame.height) != self.size {
+            return Err(TouchError::BadFrame {
+                frame: name.into(),
+                reason: format!("{} x {}", frame.width, frame.height),
+                fix: format!("this detector takes {} x {} frames", self.size.0, self.size.1),
+            });
+        }
+        self.copy_region(frame)?;
+        self.smooth()?;
+        self.edges()?;
+        let Region { x: x0, y: y0, width, height } = self.roi;
+        let mag = self.mag.data_bytes().cv("magnitude")?;
+        let w = self.size.0;
+        let peak = pixels
+            .iter()
+            .filter_map(|&i| {
+                let (x, y) = ((i % w).checked_sub(x0)?, (i / w).checked_sub(y0)?);
+                (x < width && y < height).then(|| mag[y * width + x])
+            })
+            .max()
+            .unwrap_or(0);
+        let threshold = (self.config.edge_threshold * EDGE_STEPS_PER_DN).round().clamp(1.0, 255.0);
+        Ok(f64::from(peak) / threshold)
+    }
+
     /// The pipeline, stage by stage.
     fn run(&mut self, frame: Frame<'_>, name: &str, stages: Stages<'_>) -> Result<Vec<Blob>> {
         frame.check(name)?;

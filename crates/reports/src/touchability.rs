@@ -1,0 +1,176 @@
+//! What `shadowless touchability` writes: the touch map of a rig (`touchability.json`).
+
+use serde::{Deserialize, Serialize};
+
+/// What a touch at a point of the target comes to, as the map predicts it: the worst first.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum TouchClass {
+    /// The plate does not see the surface (it faces away, or another part of the target is
+    /// in the way): no image of a touch there reaches the proxy.
+    HiddenFromPlate,
+    /// No hand pose reaches the point without entering the target or touching its other parts.
+    NoHandPose,
+    /// No IR camera sees the point's mirror on the proxy.
+    NotSeen,
+    /// No camera's detector finds the touch, and every camera that sees the contact sees it
+    /// darker than the detector works on.
+    TooDim,
+    /// A camera's detector finds a blob on a 10 mm hover over the point (it would take the
+    /// hover for a touch).
+    HoverTaken,
+    /// Seen, but no camera's detector finds the touch.
+    NoEdge,
+    /// Some camera's detector finds the touch and none finds the hover.
+    Touchable,
+}
+
+impl TouchClass {
+    /// Every class, in order.
+    pub const ALL: [TouchClass; 7] = [
+        TouchClass::HiddenFromPlate,
+        TouchClass::NoHandPose,
+        TouchClass::NotSeen,
+        TouchClass::TooDim,
+        TouchClass::HoverTaken,
+        TouchClass::NoEdge,
+        TouchClass::Touchable,
+    ];
+
+    /// Its name as written in the JSON.
+    pub fn name(self) -> &'static str {
+        match self {
+            TouchClass::HiddenFromPlate => "hidden_from_plate",
+            TouchClass::NoHandPose => "no_hand_pose",
+            TouchClass::NotSeen => "not_seen",
+            TouchClass::TooDim => "too_dim",
+            TouchClass::HoverTaken => "hover_taken",
+            TouchClass::NoEdge => "no_edge",
+            TouchClass::Touchable => "touchable",
+        }
+    }
+}
+
+/// One camera's prediction at a point.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct CameraMargin {
+    /// The camera (index in the rig's `[[ir_camera]]`, 0 the first or the default).
+    pub camera: usize,
+    /// The touch's strongest edge near the contact, in units of the detector's threshold
+    /// there (noise-free frame; above 1 the detector marks it).
+    pub touch: f64,
+    /// The same for a 10 mm hover over the point.
+    pub hover: f64,
+    /// Blobs the whole detector (morphology, shape tests) finds on the touch's noise-free frame.
+    pub touch_blobs: usize,
+    /// Blobs it finds on the hover's.
+    pub hover_blobs: usize,
+    /// The background at the contact is darker than the detector's floor (`min_background`).
+    pub dim: bool,
+}
+
+/// A point of the map: a node of the grid over the surface the plate sees.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct TouchPoint {
+    /// On the target (mm).
+    pub at_mm: [f64; 3],
+    /// The target's face there.
+    pub face: u32,
+    /// Its segment, with a segment map.
+    pub segment: Option<String>,
+    /// What a touch there comes to.
+    pub class: TouchClass,
+    /// Per camera that sees it, lit: its margins.
+    pub cameras: Vec<CameraMargin>,
+}
+
+/// One segment's area by class (mm^2 of its faces; a face takes its nearest map point's class).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SegmentTouchability {
+    /// The segment's name (`target` without a segment map).
+    pub segment: String,
+    /// Its whole area (mm^2).
+    pub area_mm2: f64,
+    /// The part the plate sees (mm^2).
+    pub seen_by_plate_mm2: f64,
+    /// The touchable part (mm^2).
+    pub touchable_mm2: f64,
+    /// `touchable_mm2 / seen_by_plate_mm2` (NaN, written null, where the plate sees none).
+    #[serde(deserialize_with = "crate::nan_if_null")]
+    pub touchable_fraction: f64,
+    /// Area by class (mm^2), every class listed.
+    pub by_class: Vec<(TouchClass, f64)>,
+    /// Map points on it.
+    pub points: usize,
+}
+
+/// One touch-eval frame set against the map's prediction at the same point and hand.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct TouchabilityCheck {
+    /// The contact (mm).
+    pub at_mm: [f64; 3],
+    /// Its segment, with a segment map.
+    pub segment: Option<String>,
+    /// The map's prediction there: some camera's detector finds the touch.
+    pub predicted_edge: bool,
+    /// The map's prediction there: some camera's detector finds a blob on the hover.
+    pub predicted_hover: bool,
+    /// The touch's best margin over the cameras.
+    pub touch_margin: f64,
+    /// The hover's worst margin over the cameras.
+    pub hover_margin: f64,
+    /// The detector found the touch on the simulated frame (camera noise on).
+    pub found: bool,
+    /// The detector reported anything on the hover's frame.
+    pub hover_reported: bool,
+}
+
+/// How well the map's predictions agree with touch-eval's frames.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct TouchabilityAgreement {
+    /// Touches predicted with an edge and found.
+    pub edge_found: usize,
+    /// Touches predicted with an edge and not found.
+    pub edge_missed: usize,
+    /// Touches predicted without an edge and found.
+    pub no_edge_found: usize,
+    /// Touches predicted without an edge and not found.
+    pub no_edge_missed: usize,
+    /// Hovers predicted taken and reported.
+    pub hover_predicted_reported: usize,
+    /// Hovers predicted taken and not reported.
+    pub hover_predicted_clean: usize,
+    /// Hovers predicted clean and reported (by a blob anywhere in the frame, the map looks
+    /// only near the point).
+    pub hover_clean_reported: usize,
+    /// Hovers predicted clean and not reported.
+    pub hover_clean_clean: usize,
+    /// Touch and hover predictions that agree, over all of them.
+    pub agreement: f64,
+}
+
+/// `touchability.json`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct TouchabilityReport {
+    /// The rig's name.
+    pub rig: String,
+    /// The map's grid step over the surface (mm).
+    pub step_mm: f64,
+    /// The IR cameras (positions, mm).
+    pub cameras: Vec<[f64; 3]>,
+    /// IR LEDs.
+    pub leds: usize,
+    /// Per segment.
+    pub segments: Vec<SegmentTouchability>,
+    /// Every map point.
+    pub points: Vec<TouchPoint>,
+    /// The prediction against touch-eval's simulated frames at its own points (empty when not
+    /// asked for).
+    pub check: Vec<TouchabilityCheck>,
+    /// The agreement over `check` (none without it).
+    pub agreement: Option<TouchabilityAgreement>,
+    /// The seed of the check's camera noise and of the plate integration.
+    pub seed: u64,
+    /// Seconds the map took (the check excluded).
+    pub map_seconds: f64,
+}

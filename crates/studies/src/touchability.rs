@@ -1,0 +1,467 @@
+//! The touch map of a rig: where on its target a touch can be told from a hover and from the
+//! surface's own edges, for its IR LEDs and cameras, and per segment the touchable share of the
+//! area the plate sees.
+//!
+//! How a point is judged: on a grid over the surface the plate sees (`step_mm` apart across
+//! the plate), a hand is posed touching the point and hovering 10 mm over it, clear of the rest
+//! of the target (`simrig::clear_pose`, as `touch-eval --segments` poses its hands). For each
+//! IR camera that sees the point's mirror on the proxy, the camera's frame of each hand is
+//! simulated near the point alone ([`simrig::IrRig::radiance_near`]: the plate's converging and
+//! stray light at the pixels whose surface lies within [`LOOK_MM`] + [`SEAM_MM`] of the contact, the
+//! hand's shadow on the target within [`SHADOW_MM`]), without camera noise, and added to the
+//! camera's background frame as the change the hand makes. The camera's own detector, set up as
+//! `touch-eval` sets it up (background, noise model fitted to background frames, scale to the
+//! surface), runs on that frame: whether it finds a blob centred within [`LOOK_MM`] of the
+//! contact, and the strongest edge within
+//! [`LOOK_MM`] of the contact in units of its threshold there ([`touch::Detector::edge_peak`]),
+//! the touch's margin and the hover's. The threshold holds the noise model's false-alarm rate
+//! and the allowance for the background's own edges, so a margin above 1 is an edge the
+//! detector marks despite both.
+//!
+//! A point is [`TouchClass::Touchable`] where some camera's detector finds the touch and no
+//! camera's finds the hover; the other classes say what fails. Faces take the class of their
+//! nearest grid point; faces the plate does not see are [`TouchClass::HiddenFromPlate`].
+//!
+//! What the map does not see, and the check does: camera noise (an edge just over the
+//! threshold may still be missed, one just under found), and a hover's shadow edges farther
+//! than [`LOOK_MM`] from the point. So the map is checked against `touch-eval` on full
+//! simulated frames with noise, at touch-eval's own points and hands
+//! ([`Touchability::check_per_segment`]), and both are reported.
+
+use std::path::PathBuf;
+use std::time::Instant;
+
+use glam::DVec3;
+use optics::{FluxConfig, GatherConfig, Progress};
+use reports::{
+    CameraMargin, SegmentTouchability, TouchClass, TouchPoint, TouchabilityAgreement, TouchabilityCheck,
+    TouchabilityReport,
+};
+use simrig::{Hand, HandPose, LitBase, surface_under};
+use touch::{DetectorConfig, Frame};
+
+use crate::touch_eval::points::surface_grid;
+use crate::touch_eval::{CameraSetup, MATCH_REACH_MM, camera_setup};
+use crate::{Result, StudyError, TouchEval, touch_eval};
+
+/// How far from the contact (mm on the target) the map looks for the touch's edge: a finger's
+/// reach, as far as touch-eval takes a blob to be the touch ([`MATCH_REACH_MM`]).
+pub const LOOK_MM: f64 = MATCH_REACH_MM;
+
+/// How far beyond [`LOOK_MM`] the map's frames are simulated (mm): the seam where the hand's
+/// simulated change ends stays this far from the blobs and edges that count.
+pub const SEAM_MM: f64 = 8.0;
+
+/// How far around the contact (mm across the plate) the hand's shadow on the target is
+/// recomputed for the map's frames: the look radius, a finger's width and the plate's blur
+/// around it. Farther shadows reach the pixels near the contact only as stray light.
+pub const SHADOW_MM: f64 = 45.0;
+
+/// The map's settings.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Touchability {
+    /// Grid step across the plate (mm).
+    pub step_mm: f64,
+    /// Plate samples per side of the IR gather (as touch-eval's).
+    pub plate_samples: usize,
+    /// Seed of the plate integration, the cameras' background noise and the check's frames.
+    pub seed: u64,
+    /// A segment map of the target (JSON, `geometry::SegmentMap`); the whole target is one
+    /// segment, `target`, without one.
+    pub segments: Option<PathBuf>,
+    /// Points a segment that the check studies on full frames with touch-eval (0: no check;
+    /// without a segment map, touch-eval's own points).
+    pub check_per_segment: usize,
+}
+
+impl Default for Touchability {
+    fn default() -> Self {
+        Touchability { step_mm: 5.0, plate_samples: 12, seed: 1, segments: None, check_per_segment: 4 }
+    }
+}
+
+impl Touchability {
+    /// Check the settings, naming the one out of range.
+    pub fn validate(&self) -> Result<()> {
+        if !(self.step_mm.is_finite() && (0.5..=100.0).contains(&self.step_mm)) {
+            return Err(StudyError::InvalidValue {
+                field: "step_mm".into(),
+                value: self.step_mm.to_string(),
+                fix: "the map's grid step: 0.5 to 100 mm (5 is the default)".into(),
+            });
+        }
+        if self.plate_samples == 0 {
+            return Err(StudyError::InvalidValue {
+                field: "plate_samples".into(),
+                value: "0".into(),
+                fix: "at least 1 plate sample a side (12 is the default)".into(),
+            });
+        }
+        if self.check_per_segment > 1000 {
+            return Err(StudyError::InvalidValue {
+                field: "check_per_segment".into(),
+                value: self.check_per_segment.to_string(),
+                fix: "0 (no check) to 1000 points a segment (4 is the default)".into(),
+            });
+        }
+        Ok(())
+    }
+}
+
+/// The map: the report, and per face of the target its class and best touch margin (0 where
+/// no camera sees it), for the coloured mesh and the picture.
+pub struct TouchMap {
+    /// `touchability.json`.
+    pub report: TouchabilityReport,
+    /// Per face of the target.
+    pub face_class: Vec<TouchClass>,
+    /// Per face: the best touch margin over the cameras at its map point.
+    pub face_margin: Vec<f64>,
+    /// The target mesh (plate frame, mm), as the rig places it.
+    pub target: geometry::Mesh,
+}
+
+/// One camera of the map.
+struct MapCamera<'a> {
+    setup: CameraSetup<'a>,
+    base: LitBase,
+}
+
+impl MapCamera<'_> {
+    /// This camera's margins and blobs for the touching and the hovering hand at `at`, or
+    /// `Err(NotSeen)` where it does not see the point.
+    fn margins(
+        &mut self,
+        index: usize,
+        at: DVec3,
+        touching: &Hand,
+        hovering: &Hand,
+    ) -> Result<std::result::Result<CameraMargin, TouchClass>> {
+        let ir = &self.setup.ir;
+        let (w, h) = (ir.camera.pinhole.width, ir.camera.pinhole.height);
+        let Some(px) = ir.truth(touching).first().and_then(|t| t.pixel) else {
+            return Ok(Err(TouchClass::NotSeen));
+        };
+        let near = ir.pixels_near(at, LOOK_MM + SEAM_MM);
+        let look: Vec<usize> = ir.pixels_near(at, LOOK_MM);
+        let exposure = ir.camera.exposure as f32;
+        let (mut margin, mut blobs) = ([0.0; 2], [0usize; 2]);
+        for (k, hand) in [touching, hovering].into_iter().enumerate() {
+            let radiance = ir.radiance_near(&self.base, hand, at, SHADOW_MM, &near)?;
+            // The hand's change, noise-free, on the camera's background frame.
+            let mut frame = self.setup.background.clone();
+            for (&i, &r) in near.iter().zip(&radiance) {
+                let change = (r - self.setup.background_radiance[i]) * exposure;
+                frame[i] = (f32::from(frame[i]) + change).round().clamp(0.0, 255.0) as u8;
+            }
+            let fr = Frame { width: w, height: h, pixels: &frame };
+            margin[k] = self.setup.detector.edge_peak(fr, &look, "touch map frame")?;
+            // The whole pipeline (morphology, shape tests) on the same frame: outside the
+            // pixels near the point the frame is the background, so any blob is the hand's.
+            // Only blobs centred near the point count: the hand's change ends where the
+            // simulated pixels do, and that seam is an edge of its own.
+            blobs[k] = self
+                .setup
+                .detector
+                .detect(fr, "touch map frame")?
+                .iter()
+                .filter(|b| {
+                    let (x, y) = (b.centroid.x.floor(), b.centroid.y.floor());
+                    x >= 0.0 && y >= 0.0 && look.binary_search(&(y as usize * w + x as usize)).is_ok()
+                })
+                .count();
+        }
+        Ok(Ok(CameraMargin {
+            camera: index,
+            touch: margin[0],
+            hover: margin[1],
+            touch_blobs: blobs[0],
+            hover_blobs: blobs[1],
+            dim: simrig::mean_5x5(&self.setup.background, w, px) < self.setup.config.min_background,
+        }))
+    }
+}
+
+/// The class of a point from its cameras' predictions (`margins`, one a camera that sees it):
+/// a hover is taken where the detector finds a blob on some camera's hover frame; a touch
+/// passes where it finds one on some camera's touch frame; where neither, the contact is too
+/// dim where every camera that sees it sees it under the detector's floor, else it has no edge.
+fn class_of(margins: &[CameraMargin]) -> TouchClass {
+    if margins.is_empty() {
+        TouchClass::NotSeen
+    } else if margins.iter().any(|m| m.hover_blobs > 0) {
+        TouchClass::HoverTaken
+    } else if margins.iter().any(|m| m.touch_blobs > 0) {
+        TouchClass::Touchable
+    } else if margins.iter().all(|m| m.dim) {
+        TouchClass::TooDim
+    } else {
+        TouchClass::NoEdge
+    }
+}
+
+/// The touch map of rig `spec` (a file or a built-in name) with `settings` and detector
+/// `config` (each camera's noise model then fitted to its background frames).
+pub fn touchability(
+    spec: &str,
+    settings: &Touchability,
+    config: &DetectorConfig,
+    progress: &dyn Progress,
+) -> Result<TouchMap> {
+    settings.validate()?;
+    let started = Instant::now();
+    let flux = FluxConfig { element_mm: 8.0, ..FluxConfig::default() };
+    let (rig, scene) = simrig::prepare_scene(spec, None, &flux)?;
+    let gather = GatherConfig { plate_samples: settings.plate_samples, seed: settings.seed, ..Default::default() };
+    let target = scene.target().clone();
+    let segment_map = match &settings.segments {
+        Some(path) => Some(geometry::SegmentMap::load(path, target.triangles.len())?),
+        None => None,
+    };
+    let segment_of = |face: u32| -> Option<String> {
+        segment_map.as_ref().map(|m| m.name_of(face).unwrap_or("unlabelled").to_owned())
+    };
+    let specs: Vec<Option<&rig::IrCameraSpec>> =
+        std::iter::once(rig.ir_camera.as_ref()).chain(rig.extra_ir_cameras.iter().map(Some)).collect();
+    let mut cameras = Vec::new();
+    for (index, spec) in specs.iter().enumerate() {
+        let setup = camera_setup(&scene, &rig, *spec, index, gather, settings.seed, config, None)?;
+        let base = setup.ir.lit_base();
+        cameras.push(MapCamera { setup, base });
+    }
+    let grid = surface_grid(&scene, settings.step_mm);
+    if grid.is_empty() {
+        return Err(StudyError::Unsuitable { rig: rig.name, reason: "no target surface lies under the plate".into() });
+    }
+    progress.start(grid.len() as u64);
+    let mut points = Vec::with_capacity(grid.len());
+    for &(at, normal, face) in &grid {
+        let (class, margins) = match simrig::clear_pose(&scene, at, normal) {
+            None => (TouchClass::NoHandPose, Vec::new()),
+            Some((touching, hovering)) => predict(&mut cameras, at, &touching, &hovering)?,
+        };
+        points.push(TouchPoint { at_mm: at.to_array(), face, segment: segment_of(face), class, cameras: margins });
+        progress.advance(1);
+    }
+    // Faces: the class of the nearest map point where the plate sees the face's centre.
+    let caster = geometry::RayCaster::new(&target);
+    let top = target.aabb().map_or(0.0, |b| b.max.z + 1.0);
+    let (mut face_class, mut face_margin) = (Vec::new(), Vec::new());
+    for f in 0..target.triangles.len() {
+        let c = target.corners(f).iter().sum::<DVec3>() / 3.0;
+        let seen = caster
+            .first_hit(DVec3::new(c.x, c.y, top), DVec3::NEG_Z, 0.0, f64::INFINITY, None)
+            .is_some_and(|h| h.triangle as usize == f || (top - h.t - c.z).abs() < 0.5);
+        let nearest = points
+            .iter()
+            .map(|p| (p, (DVec3::from_array(p.at_mm) - c).length()))
+            .filter(|(_, d)| *d <= 2.0 * settings.step_mm)
+            .min_by(|a, b| a.1.total_cmp(&b.1));
+        let (class, margin) = match (seen, nearest) {
+            (true, Some((p, _))) => (p.class, p.cameras.iter().map(|m| m.touch).fold(0.0, f64::max)),
+            _ => (TouchClass::HiddenFromPlate, 0.0),
+        };
+        face_class.push(class);
+        face_margin.push(margin);
+    }
+    let segments = segment_areas(&target, segment_map.as_ref(), &face_class, &points);
+    let map_seconds = started.elapsed().as_secs_f64();
+    let (check, agreement) = if settings.check_per_segment > 0 {
+        let (check, agreement) = check_against_frames(spec, settings, config, &scene, &mut cameras, progress)?;
+        (check, Some(agreement))
+    } else {
+        (Vec::new(), None)
+    };
+    let report = TouchabilityReport {
+        rig: rig.name.clone(),
+        step_mm: settings.step_mm,
+        cameras: cameras.iter().map(|c| c.setup.ir.camera.pinhole.position.to_array()).collect(),
+        leds: cameras.first().map_or(0, |c| c.setup.ir.leds.leds.len()),
+        segments,
+        points,
+        check,
+        agreement,
+        seed: settings.seed,
+        map_seconds,
+    };
+    Ok(TouchMap { report, face_class, face_margin, target })
+}
+
+/// The class and the cameras' margins at `at` for these hands.
+fn predict(
+    cameras: &mut [MapCamera<'_>],
+    at: DVec3,
+    touching: &Hand,
+    hovering: &Hand,
+) -> Result<(TouchClass, Vec<CameraMargin>)> {
+    let mut margins = Vec::new();
+    for (index, cam) in cameras.iter_mut().enumerate() {
+        if let Ok(m) = cam.margins(index, at, touching, hovering)? {
+            margins.push(m);
+        }
+    }
+    Ok((class_of(&margins), margins))
+}
+
+/// Per segment (one, `target`, without a map): area by class.
+fn segment_areas(
+    target: &geometry::Mesh,
+    map: Option<&geometry::SegmentMap>,
+    face_class: &[TouchClass],
+    points: &[TouchPoint],
+) -> Vec<SegmentTouchability> {
+    let names: Vec<String> = map.map_or_else(|| vec!["target".to_owned()], |m| m.segments().to_vec());
+    let label = |f: usize| -> Option<usize> { map.map_or(Some(0), |m| m.label_of(f as u32).map(|l| l as usize)) };
+    names
+        .iter()
+        .enumerate()
+        .map(|(l, name)| {
+            let mut by_class: Vec<(TouchClass, f64)> = TouchClass::ALL.iter().map(|c| (*c, 0.0)).collect();
+            let mut area = 0.0;
+            for (f, class) in face_class.iter().enumerate() {
+                if label(f) != Some(l) {
+                    continue;
+                }
+                let a = 0.5 * target.cross(f).length();
+                area += a;
+                if let Some(e) = by_class.iter_mut().find(|e| e.0 == *class) {
+                    e.1 += a;
+                }
+            }
+            let hidden = by_class.iter().find(|e| e.0 == TouchClass::HiddenFromPlate).map_or(0.0, |e| e.1);
+            let touchable = by_class.iter().find(|e| e.0 == TouchClass::Touchable).map_or(0.0, |e| e.1);
+            let seen = area - hidden;
+            SegmentTouchability {
+                segment: name.clone(),
+                area_mm2: area,
+                seen_by_plate_mm2: seen,
+                touchable_mm2: touchable,
+                touchable_fraction: if seen > 0.0 { touchable / seen } else { f64::NAN },
+                by_class,
+                points: points.iter().filter(|p| map.is_none() || p.segment.as_deref() == Some(name)).count(),
+            }
+        })
+        .collect()
+}
+
+/// touch-eval on full frames (camera noise on, one touch a point without scatter, a hover),
+/// its points' predictions by the map, and how they agree.
+fn check_against_frames(
+    spec: &str,
+    settings: &Touchability,
+    config: &DetectorConfig,
+    scene: &optics::Scene,
+    cameras: &mut [MapCamera<'_>],
+    progress: &dyn Progress,
+) -> Result<(Vec<TouchabilityCheck>, TouchabilityAgreement)> {
+    let study = TouchEval {
+        touches: 1,
+        scatter_mm: 0.0,
+        plate_samples: settings.plate_samples,
+        seed: settings.seed,
+        segments: settings.segments.clone(),
+        points_per_segment: settings.check_per_segment.max(1),
+    };
+    let eval = touch_eval(spec, &study, config, &crate::Files::none(), progress)?;
+    let mut check = Vec::new();
+    for touch in eval.samples.iter().filter(|s| !s.hover) {
+        let Some(hover) = eval.samples.iter().find(|s| s.hover && s.point == touch.point) else { continue };
+        let at = DVec3::from_array(touch.contact_mm);
+        let normal = surface_under(scene, at.x, at.y).map_or(DVec3::Z, |s| s.1);
+        // touch-eval's hands: posed clear of the target with a segment map, else pointing.
+        let hands = if settings.segments.is_some() {
+            simrig::clear_pose(scene, at, normal)
+        } else {
+            Some((
+                Hand::pointing(at, normal, -DVec3::Y, HandPose::Touching),
+                Hand::pointing(at, normal, -DVec3::Y, HandPose::Hovering(10.0)),
+            ))
+        };
+        let margins = match &hands {
+            Some((t, h)) => predict(cameras, at, t, h)?.1,
+            None => Vec::new(),
+        };
+        let touch_margin = margins.iter().map(|m| m.touch).fold(0.0, f64::max);
+        let hover_margin = margins.iter().map(|m| m.hover).fold(0.0, f64::max);
+        check.push(TouchabilityCheck {
+            at_mm: touch.contact_mm,
+            segment: touch.segment.clone(),
+            predicted_edge: margins.iter().any(|m| m.touch_blobs > 0),
+            predicted_hover: margins.iter().any(|m| m.hover_blobs > 0),
+            touch_margin,
+            hover_margin,
+            found: touch.error_mm.is_some(),
+            hover_reported: hover.reported() > 0,
+        });
+    }
+    Ok((check.clone(), agreement_of(&check)))
+}
+
+/// The confusion counts of `check` and the share of predictions that agree.
+pub fn agreement_of(check: &[TouchabilityCheck]) -> TouchabilityAgreement {
+    let count = |f: &dyn Fn(&TouchabilityCheck) -> bool| check.iter().filter(|c| f(c)).count();
+    let a = TouchabilityAgreement {
+        edge_found: count(&|c| c.predicted_edge && c.found),
+        edge_missed: count(&|c| c.predicted_edge && !c.found),
+        no_edge_found: count(&|c| !c.predicted_edge && c.found),
+        no_edge_missed: count(&|c| !c.predicted_edge && !c.found),
+        hover_predicted_reported: count(&|c| c.predicted_hover && c.hover_reported),
+        hover_predicted_clean: count(&|c| c.predicted_hover && !c.hover_reported),
+        hover_clean_reported: count(&|c| !c.predicted_hover && c.hover_reported),
+        hover_clean_clean: count(&|c| !c.predicted_hover && !c.hover_reported),
+        agreement: f64::NAN,
+    };
+    let agree = a.edge_found + a.no_edge_missed + a.hover_predicted_reported + a.hover_clean_clean;
+    let all = 2 * check.len();
+    TouchabilityAgreement { agreement: if all > 0 { agree as f64 / all as f64 } else { f64::NAN }, ..a }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn m(touch_blobs: usize, hover_blobs: usize, dim: bool) -> CameraMargin {
+        CameraMargin { camera: 0, touch: 0.0, hover: 0.0, touch_blobs, hover_blobs, dim }
+    }
+
+    #[test]
+    fn a_point_is_touchable_only_where_a_touch_gives_a_blob_and_no_hover_does() {
+        assert_eq!(class_of(&[m(1, 0, false)]), TouchClass::Touchable);
+        // One camera's hover blob spoils it: fused, that camera reports the hover.
+        assert_eq!(class_of(&[m(1, 0, false), m(0, 1, false)]), TouchClass::HoverTaken);
+        assert_eq!(class_of(&[m(0, 0, false), m(0, 0, true)]), TouchClass::NoEdge);
+        assert_eq!(class_of(&[m(0, 0, true), m(0, 0, true)]), TouchClass::TooDim);
+        // A dim contact whose edge is found anyway (the blob lies beside it) is touchable.
+        assert_eq!(class_of(&[m(2, 0, true)]), TouchClass::Touchable);
+        assert_eq!(class_of(&[]), TouchClass::NotSeen);
+    }
+
+    #[test]
+    fn agreement_counts_touches_and_hovers() {
+        let c = |predicted_edge, found, predicted_hover, hover_reported| TouchabilityCheck {
+            at_mm: [0.0; 3],
+            segment: None,
+            predicted_edge,
+            predicted_hover,
+            touch_margin: 0.0,
+            hover_margin: 0.0,
+            found,
+            hover_reported,
+        };
+        let a = agreement_of(&[c(true, true, false, false), c(true, false, false, true), c(false, false, true, true)]);
+        assert_eq!((a.edge_found, a.edge_missed, a.no_edge_missed), (1, 1, 1));
+        assert_eq!((a.hover_clean_clean, a.hover_clean_reported, a.hover_predicted_reported), (1, 1, 1));
+        // Agreeing: 2 touches of 3 and 2 hovers of 3.
+        assert!((a.agreement - 4.0 / 6.0).abs() < 1e-12);
+        assert!(agreement_of(&[]).agreement.is_nan());
+    }
+
+    #[test]
+    fn settings_out_of_range_are_named() {
+        let bad = Touchability { step_mm: 0.0, ..Default::default() };
+        assert!(bad.validate().unwrap_err().to_string().contains("step_mm"));
+        let bad = Touchability { plate_samples: 0, ..Default::default() };
+        assert!(bad.validate().unwrap_err().to_string().contains("plate_samples"));
+        Touchability::default().validate().unwrap();
+    }
+}
