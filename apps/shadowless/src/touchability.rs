@@ -8,7 +8,7 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 use anyhow::{Context, Result};
-use geometry::{Mesh, Pinhole, RayCaster};
+use geometry::{Pinhole, RayCaster};
 use glam::{DVec2, DVec3};
 use rayon::prelude::*;
 use reports::TouchClass;
@@ -40,6 +40,14 @@ pub struct Args {
     /// Seed of the plate integration and the cameras' noise.
     #[arg(long, default_value_t = 1)]
     seed: u64,
+    /// Search the IR cameras and LEDs (studies::optimise: the candidates and mounting limits
+    /// are stated there) for the most touchable area per segment, write the rig found
+    /// (`rig.toml`) and what was tried (`placement.json`), then map the rig found.
+    #[arg(long)]
+    optimise: bool,
+    /// At most this many IR cameras, with --optimise.
+    #[arg(long, default_value_t = 2)]
+    max_cameras: usize,
     /// Output folder, written as a whole.
     #[arg(long)]
     out: PathBuf,
@@ -86,8 +94,24 @@ pub fn run(args: &Args) -> Result<ExitCode> {
         geometry::SegmentMap::load(path, placed.target.triangles.len())
             .with_context(|| format!("--segments {} on --rig {}", path.display(), args.rig))?;
     }
-    let bar = crate::mask::bar_of(&format!("touchability {}", args.rig), "points");
-    let map = studies::touchability(&args.rig, &settings, &config, &bar)?;
+    if !(1..=rig::MAX_IR_CAMERAS).contains(&args.max_cameras) {
+        anyhow::bail!("--max-cameras {}: give 1 to {} IR cameras", args.max_cameras, rig::MAX_IR_CAMERAS);
+    }
+    // With --optimise: the search, its rig file, and then the map of that file.
+    let spec = if args.optimise {
+        let bar = crate::mask::bar_of(&format!("placement search on {}", args.rig), "point maps");
+        let placed = studies::optimise(&args.rig, &settings, &config, args.max_cameras, &bar)?;
+        bar.0.finish_and_clear();
+        print_search(&placed.report);
+        let path = staged.path().join("rig.toml");
+        base::write_atomic(&path, |w| w.write_all(placed.rig_toml.as_bytes()))?;
+        crate::sink::write_report(&staged.path().join("placement.json"), &placed.report)?;
+        path.display().to_string()
+    } else {
+        args.rig.clone()
+    };
+    let bar = crate::mask::bar_of(&format!("touchability {spec}"), "points");
+    let map = studies::touchability(&spec, &settings, &config, &bar)?;
     bar.0.finish_and_clear();
     let r = &map.report;
     println!(
@@ -102,14 +126,14 @@ pub fn run(args: &Args) -> Result<ExitCode> {
     for s in &r.segments {
         let share = |c: TouchClass| {
             let a = s.by_class.iter().find(|e| e.0 == c).map_or(0.0, |e| e.1);
-            if s.seen_by_plate_mm2 > 0.0 { 100.0 * a / s.seen_by_plate_mm2 } else { 0.0 }
+            if s.seen_by_plate_mm2 > 0.0 { 100.0 * a / s.seen_by_plate_mm2 + 0.0 } else { 0.0 }
         };
         println!(
             "  {:<10} {:>6.0} mm^2, {:>5.0} seen by the plate: touchable {:>5.1} %; no edge {:.0} %, hover taken {:.0} %, too dim {:.0} %, not seen by a camera {:.0} %, no hand pose {:.0} %",
             s.segment,
             s.area_mm2,
             s.seen_by_plate_mm2,
-            100.0 * s.touchable_fraction,
+            100.0 * s.touchable_fraction + 0.0,
             share(TouchClass::NoEdge),
             share(TouchClass::HoverTaken),
             share(TouchClass::TooDim),
@@ -137,7 +161,7 @@ pub fn run(args: &Args) -> Result<ExitCode> {
     }
     let colours: Vec<[u8; 3]> = map.face_class.iter().zip(&map.face_margin).map(|(c, m)| face_colour(*c, *m)).collect();
     geometry::io::write_obj_face_colours(&map.target, &colours, &staged.path().join("touchability.obj"))?;
-    let (w, h, rgb) = picture(&map.target, &colours)?;
+    let (w, h, rgb) = picture(&map)?;
     base::png::write_rgb8(&staged.path().join("touchability.png"), w, h, &rgb)?;
     crate::sink::write_report(&staged.path().join("touchability.json"), r)?;
     staged.commit().context("--out")?;
@@ -145,14 +169,66 @@ pub fn run(args: &Args) -> Result<ExitCode> {
         "  colours: green touchable (darker: more margin), orange no edge, red hover taken, purple too dim, blue not seen by a camera, brown no hand pose, dark grey hidden from the plate"
     );
     println!("  wrote {}", args.out.join("touchability.{json,obj,png}").display());
+    if args.optimise {
+        println!("  wrote {} (the rig found) and placement.json", args.out.join("rig.toml").display());
+    }
     Ok(ExitCode::SUCCESS)
 }
 
+/// What the search tried, per LED option its best camera set, what it chose, and what no
+/// candidate reaches.
+fn print_search(p: &reports::PlacementReport) {
+    println!(
+        "placement search on rig {}: {} camera candidates (at most {} at once), {} LED options, {} placements scored ({:.0} s)",
+        p.rig,
+        p.cameras.len(),
+        p.max_cameras,
+        p.led_options.len(),
+        p.tried.len(),
+        p.seconds
+    );
+    for d in &p.cameras_dropped {
+        println!("  dropped {d}");
+    }
+    let shares = |f: &[f64]| -> String {
+        p.segments.iter().zip(f).map(|(s, f)| format!("{s} {:.0} %", 100.0 * f)).collect::<Vec<_>>().join(", ")
+    };
+    for (l, (name, count)) in p.led_options.iter().enumerate() {
+        let best = p
+            .tried
+            .iter()
+            .filter(|t| t.leds == l)
+            .max_by(|a, b| a.least.total_cmp(&b.least).then(a.mean.total_cmp(&b.mean)));
+        if let Some(t) = best {
+            println!("  LEDs {name} ({count}): best cameras {:?}: {}", t.cameras, shares(&t.touchable_fraction));
+        }
+    }
+    if let Some(t) = p.tried.get(p.chosen) {
+        println!(
+            "  chosen: cameras {:?} with LEDs {}: {}",
+            t.cameras,
+            p.led_options.get(t.leds).map_or("?", |l| l.0.as_str()),
+            shares(&t.touchable_fraction)
+        );
+    }
+    for (segment, share) in &p.touchable_by_some_candidate {
+        if *share < 1.0 {
+            println!(
+                "  {segment}: {:.0} % of what the plate sees is touchable by no candidate camera under any LED option tried{}",
+                100.0 * (1.0 - share),
+                if *share <= 0.0 { " (none of it: no placement tried makes it touchable)" } else { "" }
+            );
+        }
+    }
+}
+
 /// Width, height and RGB pixels of the picture: the target as the default viewer sees it
-/// (left) and as the plate sees it, along its normal (right), 480 x 480 each, faces coloured
-/// and shaded by the angle to the eye.
-fn picture(target: &Mesh, colours: &[[u8; 3]]) -> Result<(usize, usize, Vec<u8>)> {
+/// (left) and as the plate sees it, along its normal (right), 480 x 480 each, each pixel
+/// coloured by the map point nearest the surface it sees (dark grey where the plate does not
+/// see that surface) and shaded by the angle to the eye.
+fn picture(map: &studies::TouchMap) -> Result<(usize, usize, Vec<u8>)> {
     const SIDE: usize = 480;
+    let target = &map.target;
     let bb = target.aabb().context("the target has no triangles")?;
     // The default viewer's position, its lens framing the target's bounding sphere.
     let eye = simrig::Viewer::for_target(target, SIDE, SIDE)?.pinhole.position;
@@ -161,24 +237,32 @@ fn picture(target: &Mesh, colours: &[[u8; 3]]) -> Result<(usize, usize, Vec<u8>)
     let up = if (centre - eye).normalize_or_zero().z.abs() > 0.9 { DVec3::Y } else { DVec3::Z };
     let viewer = Pinhole::looking_at(eye, centre, up, SIDE, SIDE, fov)?;
     let caster = RayCaster::new(target);
-    let shade = |face: u32, ray: DVec3| -> [u8; 3] {
+    let top = bb.max.z + 1.0;
+    let shade = |p: DVec3, face: u32, ray: DVec3| -> [u8; 3] {
+        let from_plate = caster.first_hit(DVec3::new(p.x, p.y, top), DVec3::NEG_Z, 0.0, f64::INFINITY, None);
+        let seen = from_plate.is_some_and(|h| (top - h.t - p.z).abs() < 0.5);
+        let colour = match map.at(p).filter(|_| seen) {
+            Some(point) => face_colour(point.class, studies::best_touch(point)),
+            None => class_colour(TouchClass::HiddenFromPlate),
+        };
         let n = target.cross(face as usize).normalize_or(DVec3::Z);
         let lambert = 0.35 + 0.65 * n.dot(-ray).abs();
-        colours[face as usize].map(|c| (f64::from(c) * lambert).round().clamp(0.0, 255.0) as u8)
+        colour.map(|c| (f64::from(c) * lambert).round().clamp(0.0, 255.0) as u8)
     };
     let persp = |pin: &Pinhole, x: usize, y: usize| -> [u8; 3] {
         let u = pin.ray(DVec2::new(x as f64 + 0.5, y as f64 + 0.5));
-        caster.first_hit(pin.position, u, 0.0, f64::INFINITY, None).map_or([255; 3], |h| shade(h.triangle, u))
+        caster
+            .first_hit(pin.position, u, 0.0, f64::INFINITY, None)
+            .map_or([255; 3], |h| shade(pin.position + u * h.t, h.triangle, u))
     };
     // From the plate: orthographic along -z over the target's extent (x right, y up).
     let span = bb.size().x.max(bb.size().y) * 1.05;
-    let c = bb.center();
     let ortho = |x: usize, y: usize| -> [u8; 3] {
-        let px = c.x + (x as f64 + 0.5 - SIDE as f64 / 2.0) / SIDE as f64 * span;
-        let py = c.y - (y as f64 + 0.5 - SIDE as f64 / 2.0) / SIDE as f64 * span;
+        let px = centre.x + (x as f64 + 0.5 - SIDE as f64 / 2.0) / SIDE as f64 * span;
+        let py = centre.y - (y as f64 + 0.5 - SIDE as f64 / 2.0) / SIDE as f64 * span;
         caster
-            .first_hit(DVec3::new(px, py, bb.max.z + 1.0), DVec3::NEG_Z, 0.0, f64::INFINITY, None)
-            .map_or([255; 3], |h| shade(h.triangle, DVec3::NEG_Z))
+            .first_hit(DVec3::new(px, py, top), DVec3::NEG_Z, 0.0, f64::INFINITY, None)
+            .map_or([255; 3], |h| shade(DVec3::new(px, py, top - h.t), h.triangle, DVec3::NEG_Z))
     };
     let (w, h) = (2 * SIDE, SIDE);
     let rgb: Vec<u8> = (0..w * h)

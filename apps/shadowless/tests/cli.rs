@@ -148,6 +148,10 @@ fn meaningless_values_and_unused_options_are_refused_before_any_work() {
         (&["touch-eval", "--touches", "0"][..], 1, "at least 1 touch"),
         (&["touch-eval", "--points-per-segment", "0"][..], 1, "points_per_segment = 0"),
         (&["touch-eval", "--rig", "paper-bunny", "--segments", "nope.json"][..], 1, "--segments nope.json"),
+        (&["touchability", "--step-mm", "0"][..], 1, "step_mm = 0"),
+        (&["touchability", "--plate-samples", "0"][..], 1, "plate_samples = 0"),
+        (&["touchability", "--rig", "no-such-rig"][..], 1, "no-such-rig"),
+        (&["touchability", "--rig", "paper-bunny", "--segments", "nope.json"][..], 1, "--segments nope.json"),
     ] {
         let o = shadowless().args(args).arg("--out").arg(&out).output().unwrap();
         let text = format!("{}{}", String::from_utf8_lossy(&o.stdout), String::from_utf8_lossy(&o.stderr));
@@ -754,4 +758,74 @@ fn compensate_writes_the_projector_image_and_its_metrics_and_refuses_misfits_bef
     let e = String::from_utf8_lossy(&o.stderr);
     assert!(!o.status.success() && e.contains("iterations"), "{e}");
     assert!(!fresh.exists(), "a refused run writes nothing");
+}
+
+#[test]
+fn touchability_maps_the_paper_plane_and_agrees_with_touch_eval() {
+    // The paper's plane, touched everywhere at the default settings (touch-eval: recall 1.00,
+    // no hover taken), on a coarse map (20 mm) and a coarse gather; the check runs touch-eval's
+    // 9 plane points on full frames with camera noise.
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("map");
+    let o = shadowless()
+        .args(["touchability", "--rig", "paper-plane", "--step-mm", "20", "--plate-samples", "8", "--out"])
+        .arg(&out)
+        .output()
+        .unwrap();
+    let text = String::from_utf8_lossy(&o.stdout);
+    assert!(o.status.success(), "{text}{}", String::from_utf8_lossy(&o.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&std::fs::read(out.join("touchability.json")).unwrap()).unwrap();
+    let s = &v["segments"][0];
+    assert_eq!(s["segment"], "target", "{s}");
+    // The plate sees the whole upper face of the square (200 x 200 mm, its sides aside).
+    assert!(s["seen_by_plate_mm2"].as_f64().unwrap() > 35_000.0, "{s}");
+    let share = s["touchable_fraction"].as_f64().unwrap();
+    assert!(share > 0.6, "the plane is touchable over most of it: {s}");
+    // The prediction against the detector on full noisy frames.
+    let check = v["check"].as_array().unwrap();
+    assert_eq!(check.len(), 9, "{v}");
+    let agreement = v["agreement"]["agreement"].as_f64().unwrap();
+    assert!(agreement >= 0.75, "{}", v["agreement"]);
+    // The coloured mesh reads back with the target's faces, and the picture is written.
+    let mesh = geometry::io::load_mesh(&out.join("touchability.obj")).unwrap();
+    assert_eq!(mesh.triangles.len() * 3, mesh.positions.len(), "a face's own three vertices");
+    assert!(out.join("touchability.png").is_file());
+}
+
+#[test]
+fn touchability_optimise_writes_the_rig_it_found_and_that_rig_maps_as_scored() {
+    // The paper's plane, very coarse (a 50 mm grid, 4 x 4 plate samples, one camera at most,
+    // no check): the bookkeeping of the search, and that the rig file it writes is the rig it
+    // scored (mapped again from the file, with that file's own camera noise).
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("search");
+    let o = shadowless()
+        .args(["touchability", "--rig", "paper-plane", "--optimise", "--max-cameras", "1", "--step-mm", "50"])
+        .args(["--plate-samples", "4", "--check-per-segment", "0", "--out"])
+        .arg(&out)
+        .output()
+        .unwrap();
+    let text = String::from_utf8_lossy(&o.stdout);
+    assert!(o.status.success(), "{text}{}", String::from_utf8_lossy(&o.stderr));
+    assert!(text.contains("placement search on rig paper-plane") && text.contains("chosen: cameras"), "{text}");
+    let rig = rig::Rig::load(&out.join("rig.toml")).unwrap();
+    assert_eq!(rig.name, "paper-plane-optimised");
+    assert!(rig.ir_camera.is_some() && rig.extra_ir_cameras.is_empty(), "one camera at most");
+    let p: serde_json::Value = serde_json::from_slice(&std::fs::read(out.join("placement.json")).unwrap()).unwrap();
+    let tried = p["tried"].as_array().unwrap();
+    let (cameras, options) = (p["cameras"].as_array().unwrap().len(), p["led_options"].as_array().unwrap().len());
+    assert_eq!(tried.len(), cameras * options, "every single camera under every LED option: {p}");
+    // Every candidate keeps the mounting limits: outside the plate's footprint by 40 mm.
+    for c in p["cameras"].as_array().unwrap() {
+        let (x, y) = (c["position_mm"][0].as_f64().unwrap(), c["position_mm"][1].as_f64().unwrap());
+        assert!(x.abs() >= 284.0 || y.abs() >= 284.0, "{c}");
+    }
+    let chosen = &tried[p["chosen"].as_u64().unwrap() as usize];
+    let least = chosen["least"].as_f64().unwrap();
+    assert!(tried.iter().all(|t| t["least"].as_f64().unwrap() <= least + 1e-12), "the best is chosen");
+    // The file's map: the share the search scored for it.
+    let v: serde_json::Value = serde_json::from_slice(&std::fs::read(out.join("touchability.json")).unwrap()).unwrap();
+    let share = v["segments"][0]["touchable_fraction"].as_f64().unwrap();
+    assert!((share - least).abs() <= 0.15, "mapped {share} against scored {least}");
+    assert_eq!(v["rig"], "paper-plane-optimised");
 }

@@ -80,25 +80,29 @@ pub struct TouchPoint {
     pub segment: Option<String>,
     /// What a touch there comes to.
     pub class: TouchClass,
-    /// Per camera that sees it, lit: its margins.
+    /// Per camera that sees it: its margins and blobs.
     pub cameras: Vec<CameraMargin>,
+    /// The surface it stands for (mm^2): its grid cell across the plate over the cosine of the
+    /// surface's tilt to the plate (at most 5 cells).
+    pub area_mm2: f64,
 }
 
-/// One segment's area by class (mm^2 of its faces; a face takes its nearest map point's class).
+/// One segment's area by class: each map point stands for the surface of its grid cell.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct SegmentTouchability {
     /// The segment's name (`target` without a segment map).
     pub segment: String,
     /// Its whole area (mm^2).
     pub area_mm2: f64,
-    /// The part the plate sees (mm^2).
+    /// The part the plate sees (mm^2): the map points' areas.
     pub seen_by_plate_mm2: f64,
     /// The touchable part (mm^2).
     pub touchable_mm2: f64,
     /// `touchable_mm2 / seen_by_plate_mm2` (NaN, written null, where the plate sees none).
     #[serde(deserialize_with = "crate::nan_if_null")]
     pub touchable_fraction: f64,
-    /// Area by class (mm^2), every class listed.
+    /// Area by class (mm^2), every class listed (`hidden_from_plate` 0: the map's points are
+    /// what the plate sees; `area_mm2 - seen_by_plate_mm2` is, roughly, the hidden part).
     pub by_class: Vec<(TouchClass, f64)>,
     /// Map points on it.
     pub points: usize,
@@ -173,4 +177,56 @@ pub struct TouchabilityReport {
     pub seed: u64,
     /// Seconds the map took (the check excluded).
     pub map_seconds: f64,
+}
+
+/// A camera candidate of the placement search.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct PlacementCandidate {
+    /// Where it stands (mm).
+    pub position_mm: [f64; 3],
+    /// What it looks at (mm).
+    pub look_at_mm: [f64; 3],
+}
+
+/// One placement the search scored.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct PlacementTried {
+    /// The camera candidates it uses (indices into `cameras`).
+    pub cameras: Vec<usize>,
+    /// The LED option (index into `led_options`).
+    pub leds: usize,
+    /// Per segment, the touchable share of what the plate sees.
+    pub touchable_fraction: Vec<f64>,
+    /// The least of them (the score, first).
+    pub least: f64,
+    /// Their mean (the score, second).
+    pub mean: f64,
+}
+
+/// `placement.json`: what `shadowless touchability --optimise` tried and found.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct PlacementReport {
+    /// The rig searched from.
+    pub rig: String,
+    /// The name of the rig found (its file: `rig.toml`).
+    pub found: String,
+    /// At most this many IR cameras.
+    pub max_cameras: usize,
+    /// The camera candidates.
+    pub cameras: Vec<PlacementCandidate>,
+    /// Candidates dropped by the mounting limits, and why.
+    pub cameras_dropped: Vec<String>,
+    /// The LED options: name and number of LEDs.
+    pub led_options: Vec<(String, usize)>,
+    /// Every placement scored.
+    pub tried: Vec<PlacementTried>,
+    /// The one chosen (index into `tried`).
+    pub chosen: usize,
+    /// The segments, in the order of the fractions.
+    pub segments: Vec<String>,
+    /// Per segment: the share of what the plate sees that some candidate camera, under some
+    /// LED option, makes touchable. What lies outside it no placement tried reaches.
+    pub touchable_by_some_candidate: Vec<(String, f64)>,
+    /// Seconds the search took.
+    pub seconds: f64,
 }

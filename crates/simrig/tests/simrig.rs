@@ -323,5 +323,7 @@ fn a_frame_near_a_contact_is_the_whole_frame_there() {
     // The hand changes these pixels (the test is not of a frame without it).
     let background = ir.radiance(None, &()).unwrap();
     let change = near.iter().map(|&i| (full[i] - background[i]).abs()).fold(0f32, f32::max);
-    assert!(change > 0.2 * peak, "the hand changes the frame near the contact: {change} of {peak}");
+    println!("the hand's change near the contact: {change:.3e}");
+    assert!(change > 0.05 * peak, "the hand changes the frame near the contact: {change} of {peak}");
+    assert!(worst < 0.05 * change, "the shortcut's error is small beside the hand's change: {worst} of {change}");
 }

@@ -732,3 +732,32 @@ fn on_a_curved_target_the_calibrated_shift_follows_the_surface() {
     // One shift in 3-D, the mean of the calibration's, misses by millimetres on the flanks.
     assert!(worst_fixed > 1.0, "the fixed shift misses by {worst_fixed:.3} mm");
 }
+
+fn frame(px: &[u8]) -> Frame<'_> {
+    Frame { width: W, height: H, pixels: px }
+}
+
+#[test]
+fn the_edge_peak_is_the_edge_stage_in_units_of_the_threshold() {
+    let mut d = detector();
+    let c = DVec2::new(100.3, 70.7);
+    let all: Vec<usize> = (0..W * H).collect();
+    // The sharp disc (found above) clears the threshold; the blurred one (not found) does not.
+    let sharp = disc(c, 0.0, 0.0, 1);
+    let blurred = disc(c, 10.0, 0.0, 2);
+    let p_sharp = d.edge_peak(frame(&sharp), &all, "sharp").unwrap();
+    let p_blurred = d.edge_peak(frame(&blurred), &all, "blurred").unwrap();
+    assert!(p_sharp > 1.0 && p_blurred < 1.0, "{p_sharp} {p_blurred}");
+    assert!(!d.detect(frame(&sharp), "sharp").unwrap().is_empty());
+    // Only the pixels asked for count: far from the disc's rim there is no edge.
+    let far: Vec<usize> =
+        (0..W * H).filter(|&i| (DVec2::new((i % W) as f64 + 0.5, (i / W) as f64 + 0.5) - c).length() > 40.0).collect();
+    assert_eq!(d.edge_peak(frame(&sharp), &far, "far").unwrap(), 0.0);
+    // Linear in the contrast: a disc half as dark (50 DN under 200 instead of 100) reads half,
+    // to the edge image's quarter-DN steps.
+    let half: Vec<u8> = sharp.iter().map(|&v| (200.0 - 0.5 * (200.0 - f64::from(v))).round() as u8).collect();
+    let p_half = d.edge_peak(frame(&half), &all, "half").unwrap();
+    assert!((p_half - 0.5 * p_sharp).abs() <= 0.06 * p_sharp, "{p_half} against {p_sharp} / 2");
+    // A frame of the wrong size is a typed error.
+    assert!(d.edge_peak(Frame { width: 10, height: 10, pixels: &[0; 100] }, &all, "small").is_err());
+}

@@ -31,7 +31,7 @@
 use std::path::PathBuf;
 use std::time::Instant;
 
-use glam::DVec3;
+use glam::{DVec2, DVec3};
 use optics::{FluxConfig, GatherConfig, Progress};
 use reports::{
     CameraMargin, SegmentTouchability, TouchClass, TouchPoint, TouchabilityAgreement, TouchabilityCheck,
@@ -39,6 +39,10 @@ use reports::{
 };
 use simrig::{Hand, HandPose, LitBase, surface_under};
 use touch::{DetectorConfig, Frame};
+
+mod optimise;
+
+pub use optimise::{FOOTPRINT_MARGIN_MM, PROJECTOR_CLEAR_DEG, Placed, optimise};
 
 use crate::touch_eval::points::surface_grid;
 use crate::touch_eval::{CameraSetup, MATCH_REACH_MM, camera_setup};
@@ -119,15 +123,102 @@ pub struct TouchMap {
     pub face_margin: Vec<f64>,
     /// The target mesh (plate frame, mm), as the rig places it.
     pub target: geometry::Mesh,
+    index: GridIndex,
+}
+
+impl TouchMap {
+    /// The map point nearest target point `p` (within 1.5 grid steps across the plate and
+    /// 2 steps in all), if any: what a touch at `p` comes to.
+    pub fn at(&self, p: DVec3) -> Option<&TouchPoint> {
+        self.index.nearest(&self.report.points, p).map(|k| &self.report.points[k])
+    }
+}
+
+/// The best touch margin over a point's cameras (0 with none).
+pub fn best_touch(p: &TouchPoint) -> f64 {
+    p.cameras.iter().map(|m| m.touch).fold(0.0, f64::max)
+}
+
+/// The map's points by their grid node across the plate.
+struct GridIndex {
+    origin: DVec2,
+    step: f64,
+    nodes: std::collections::HashMap<(i64, i64), Vec<usize>>,
+}
+
+impl GridIndex {
+    fn new(points: &[TouchPoint], origin: DVec2, step: f64) -> GridIndex {
+        let mut nodes: std::collections::HashMap<(i64, i64), Vec<usize>> = std::collections::HashMap::new();
+        for (k, p) in points.iter().enumerate() {
+            let key =
+                (((p.at_mm[0] - origin.x) / step).round() as i64, ((p.at_mm[1] - origin.y) / step).round() as i64);
+            nodes.entry(key).or_default().push(k);
+        }
+        GridIndex { origin, step, nodes }
+    }
+
+    fn nearest(&self, points: &[TouchPoint], p: DVec3) -> Option<usize> {
+        let (i, j) =
+            (((p.x - self.origin.x) / self.step).round() as i64, ((p.y - self.origin.y) / self.step).round() as i64);
+        let mut best: Option<(usize, f64)> = None;
+        for dj in -2..=2 {
+            for di in -2..=2 {
+                for &k in self.nodes.get(&(i + di, j + dj)).map_or(&[][..], Vec::as_slice) {
+                    let q = DVec3::from_array(points[k].at_mm);
+                    let across = DVec2::new(q.x - p.x, q.y - p.y).length();
+                    let d = (q - p).length();
+                    if across <= 1.5 * self.step && d <= 2.0 * self.step && best.is_none_or(|b| d < b.1) {
+                        best = Some((k, d));
+                    }
+                }
+            }
+        }
+        best.map(|b| b.0)
+    }
 }
 
 /// One camera of the map.
-struct MapCamera<'a> {
+pub(crate) struct MapCamera<'a> {
     setup: CameraSetup<'a>,
     base: LitBase,
 }
 
-impl MapCamera<'_> {
+impl<'a> MapCamera<'a> {
+    /// Camera `index` of `rig` (`spec`; the default camera with none), set up as touch-eval
+    /// sets it up.
+    pub(crate) fn new(
+        scene: &'a optics::Scene,
+        rig: &rig::Rig,
+        spec: Option<&rig::IrCameraSpec>,
+        index: usize,
+        settings: &Touchability,
+        config: &DetectorConfig,
+    ) -> Result<MapCamera<'a>> {
+        let gather = GatherConfig { plate_samples: settings.plate_samples, seed: settings.seed, ..Default::default() };
+        let setup = camera_setup(scene, rig, spec, index, gather, settings.seed, config, None)?;
+        let base = setup.ir.lit_base();
+        Ok(MapCamera { setup, base })
+    }
+
+    /// This camera's margins at every point of `grid` (`None` where it does not see the point
+    /// or no hand reaches it), numbered `index`.
+    pub(crate) fn map(
+        &mut self,
+        index: usize,
+        grid: &Grid,
+        progress: &dyn Progress,
+    ) -> Result<Vec<Option<CameraMargin>>> {
+        let mut out = Vec::with_capacity(grid.points.len());
+        for (&(at, _, _), hands) in grid.points.iter().zip(&grid.hands) {
+            out.push(match hands {
+                Some((touching, hovering)) => self.margins(index, at, touching, hovering)?.ok(),
+                None => None,
+            });
+            progress.advance(1);
+        }
+        Ok(out)
+    }
+
     /// This camera's margins and blobs for the touching and the hovering hand at `at`, or
     /// `Err(NotSeen)` where it does not see the point.
     fn margins(
@@ -186,7 +277,7 @@ impl MapCamera<'_> {
 /// a hover is taken where the detector finds a blob on some camera's hover frame; a touch
 /// passes where it finds one on some camera's touch frame; where neither, the contact is too
 /// dim where every camera that sees it sees it under the detector's floor, else it has no edge.
-fn class_of(margins: &[CameraMargin]) -> TouchClass {
+pub(crate) fn class_of(margins: &[CameraMargin]) -> TouchClass {
     if margins.is_empty() {
         TouchClass::NotSeen
     } else if margins.iter().any(|m| m.hover_blobs > 0) {
@@ -212,79 +303,134 @@ pub fn touchability(
     let started = Instant::now();
     let flux = FluxConfig { element_mm: 8.0, ..FluxConfig::default() };
     let (rig, scene) = simrig::prepare_scene(spec, None, &flux)?;
-    let gather = GatherConfig { plate_samples: settings.plate_samples, seed: settings.seed, ..Default::default() };
-    let target = scene.target().clone();
-    let segment_map = match &settings.segments {
-        Some(path) => Some(geometry::SegmentMap::load(path, target.triangles.len())?),
-        None => None,
-    };
-    let segment_of = |face: u32| -> Option<String> {
-        segment_map.as_ref().map(|m| m.name_of(face).unwrap_or("unlabelled").to_owned())
-    };
+    let segment_map = load_segments(settings, &scene)?;
+    let grid = Grid::of(&scene, settings.step_mm, &rig.name)?;
     let specs: Vec<Option<&rig::IrCameraSpec>> =
         std::iter::once(rig.ir_camera.as_ref()).chain(rig.extra_ir_cameras.iter().map(Some)).collect();
+    progress.start((grid.points.len() * specs.len()) as u64);
     let mut cameras = Vec::new();
+    let mut per_camera = Vec::new();
     for (index, spec) in specs.iter().enumerate() {
-        let setup = camera_setup(&scene, &rig, *spec, index, gather, settings.seed, config, None)?;
-        let base = setup.ir.lit_base();
-        cameras.push(MapCamera { setup, base });
+        let mut camera = MapCamera::new(&scene, &rig, *spec, index, settings, config)?;
+        per_camera.push(camera.map(index, &grid, progress)?);
+        cameras.push(camera);
     }
-    let grid = surface_grid(&scene, settings.step_mm);
-    if grid.is_empty() {
-        return Err(StudyError::Unsuitable { rig: rig.name, reason: "no target surface lies under the plate".into() });
-    }
-    progress.start(grid.len() as u64);
-    let mut points = Vec::with_capacity(grid.len());
-    for &(at, normal, face) in &grid {
-        let (class, margins) = match simrig::clear_pose(&scene, at, normal) {
-            None => (TouchClass::NoHandPose, Vec::new()),
-            Some((touching, hovering)) => predict(&mut cameras, at, &touching, &hovering)?,
-        };
-        points.push(TouchPoint { at_mm: at.to_array(), face, segment: segment_of(face), class, cameras: margins });
-        progress.advance(1);
-    }
-    // Faces: the class of the nearest map point where the plate sees the face's centre.
-    let caster = geometry::RayCaster::new(&target);
-    let top = target.aabb().map_or(0.0, |b| b.max.z + 1.0);
-    let (mut face_class, mut face_margin) = (Vec::new(), Vec::new());
-    for f in 0..target.triangles.len() {
-        let c = target.corners(f).iter().sum::<DVec3>() / 3.0;
-        let seen = caster
-            .first_hit(DVec3::new(c.x, c.y, top), DVec3::NEG_Z, 0.0, f64::INFINITY, None)
-            .is_some_and(|h| h.triangle as usize == f || (top - h.t - c.z).abs() < 0.5);
-        let nearest = points
-            .iter()
-            .map(|p| (p, (DVec3::from_array(p.at_mm) - c).length()))
-            .filter(|(_, d)| *d <= 2.0 * settings.step_mm)
-            .min_by(|a, b| a.1.total_cmp(&b.1));
-        let (class, margin) = match (seen, nearest) {
-            (true, Some((p, _))) => (p.class, p.cameras.iter().map(|m| m.touch).fold(0.0, f64::max)),
-            _ => (TouchClass::HiddenFromPlate, 0.0),
-        };
-        face_class.push(class);
-        face_margin.push(margin);
-    }
-    let segments = segment_areas(&target, segment_map.as_ref(), &face_class, &points);
-    let map_seconds = started.elapsed().as_secs_f64();
-    let (check, agreement) = if settings.check_per_segment > 0 {
+    let points = grid.assemble(&per_camera, segment_map.as_ref());
+    let positions = cameras.iter().map(|c| c.setup.ir.camera.pinhole.position.to_array()).collect();
+    let leds = cameras.first().map_or(0, |c| c.setup.ir.leds.leds.len());
+    let mut map = TouchMap::new(&scene, &rig.name, settings, segment_map.as_ref(), points, positions, leds);
+    map.report.map_seconds = started.elapsed().as_secs_f64();
+    if settings.check_per_segment > 0 {
         let (check, agreement) = check_against_frames(spec, settings, config, &scene, &mut cameras, progress)?;
-        (check, Some(agreement))
-    } else {
-        (Vec::new(), None)
-    };
-    let report = TouchabilityReport {
-        rig: rig.name.clone(),
-        step_mm: settings.step_mm,
-        cameras: cameras.iter().map(|c| c.setup.ir.camera.pinhole.position.to_array()).collect(),
-        leds: cameras.first().map_or(0, |c| c.setup.ir.leds.leds.len()),
-        segments,
-        points,
-        check,
-        agreement,
-        seed: settings.seed,
-        map_seconds,
-    };
-    Ok(TouchMap { report, face_class, face_margin, target })
+        map.report.check = check;
+        map.report.agreement = Some(agreement);
+    }
+    Ok(map)
+}
+
+/// The segment map of `settings`, checked against the scene's target.
+pub(crate) fn load_segments(settings: &Touchability, scene: &optics::Scene) -> Result<Option<geometry::SegmentMap>> {
+    Ok(match &settings.segments {
+        Some(path) => Some(geometry::SegmentMap::load(path, scene.target().triangles.len())?),
+        None => None,
+    })
+}
+
+/// The map's grid over the surface the plate sees, with each point's hands.
+pub(crate) struct Grid {
+    /// Point, normal (toward the plate), face.
+    pub(crate) points: Vec<(DVec3, DVec3, u32)>,
+    /// A touching and a 10 mm hovering hand clear of the rest of the target, where there is one.
+    pub(crate) hands: Vec<Option<(Hand, Hand)>>,
+    step_mm: f64,
+}
+
+impl Grid {
+    pub(crate) fn of(scene: &optics::Scene, step_mm: f64, rig: &str) -> Result<Grid> {
+        let points = surface_grid(scene, step_mm);
+        if points.is_empty() {
+            return Err(StudyError::Unsuitable {
+                rig: rig.into(),
+                reason: "no target surface lies under the plate".into(),
+            });
+        }
+        let hands = points.iter().map(|&(at, n, _)| simrig::clear_pose(scene, at, n)).collect();
+        Ok(Grid { points, hands, step_mm })
+    }
+
+    /// The map's points from each camera's margins at every grid point (`per_camera[c][k]`;
+    /// the cameras renumbered in that order).
+    pub(crate) fn assemble(
+        &self,
+        per_camera: &[Vec<Option<CameraMargin>>],
+        segments: Option<&geometry::SegmentMap>,
+    ) -> Vec<TouchPoint> {
+        self.points
+            .iter()
+            .enumerate()
+            .map(|(k, &(at, normal, face))| {
+                let margins: Vec<CameraMargin> = per_camera
+                    .iter()
+                    .enumerate()
+                    .filter_map(|(c, m)| m[k].map(|m| CameraMargin { camera: c, ..m }))
+                    .collect();
+                let class = if self.hands[k].is_none() { TouchClass::NoHandPose } else { class_of(&margins) };
+                // The surface of the point's grid cell: a step squared across the plate, over
+                // the cosine of the surface's tilt (at most 5 times: steep flanks are sampled
+                // thinly).
+                let area_mm2 = self.step_mm * self.step_mm / normal.z.abs().max(0.2);
+                let segment = segments.map(|m| m.name_of(face).unwrap_or("unlabelled").to_owned());
+                TouchPoint { at_mm: at.to_array(), face, segment, class, cameras: margins, area_mm2 }
+            })
+            .collect()
+    }
+}
+
+impl TouchMap {
+    /// The map of `points`: faces classed by their nearest point, areas per segment.
+    pub(crate) fn new(
+        scene: &optics::Scene,
+        rig: &str,
+        settings: &Touchability,
+        segment_map: Option<&geometry::SegmentMap>,
+        points: Vec<TouchPoint>,
+        cameras: Vec<[f64; 3]>,
+        leds: usize,
+    ) -> TouchMap {
+        let target = scene.target().clone();
+        let bb = target.aabb().unwrap_or(geometry::Aabb { min: DVec3::ZERO, max: DVec3::ONE });
+        let index = GridIndex::new(&points, DVec2::new(bb.min.x, bb.min.y), settings.step_mm);
+        // Faces: the class of the nearest map point where the plate sees the face's centre.
+        let caster = geometry::RayCaster::new(&target);
+        let top = bb.max.z + 1.0;
+        let (mut face_class, mut face_margin) = (Vec::new(), Vec::new());
+        for f in 0..target.triangles.len() {
+            let c = target.corners(f).iter().sum::<DVec3>() / 3.0;
+            let seen = caster
+                .first_hit(DVec3::new(c.x, c.y, top), DVec3::NEG_Z, 0.0, f64::INFINITY, None)
+                .is_some_and(|h| h.triangle as usize == f || (top - h.t - c.z).abs() < 0.5);
+            let (class, margin) = match (seen, index.nearest(&points, c)) {
+                (true, Some(k)) => (points[k].class, best_touch(&points[k])),
+                _ => (TouchClass::HiddenFromPlate, 0.0),
+            };
+            face_class.push(class);
+            face_margin.push(margin);
+        }
+        let segments = segment_areas(&target, segment_map, &points);
+        let report = TouchabilityReport {
+            rig: rig.to_owned(),
+            step_mm: settings.step_mm,
+            cameras,
+            leds,
+            segments,
+            points,
+            check: Vec::new(),
+            agreement: None,
+            seed: settings.seed,
+            map_seconds: 0.0,
+        };
+        TouchMap { report, face_class, face_margin, target, index }
+    }
 }
 
 /// The class and the cameras' margins at `at` for these hands.
@@ -303,34 +449,31 @@ fn predict(
     Ok((class_of(&margins), margins))
 }
 
-/// Per segment (one, `target`, without a map): area by class.
-fn segment_areas(
+/// Per segment (one, `target`, without a map): its faces' area, and the area the plate sees
+/// by class, each map point standing for the surface of its grid cell
+/// ([`TouchPoint::area_mm2`]).
+pub(crate) fn segment_areas(
     target: &geometry::Mesh,
     map: Option<&geometry::SegmentMap>,
-    face_class: &[TouchClass],
     points: &[TouchPoint],
 ) -> Vec<SegmentTouchability> {
     let names: Vec<String> = map.map_or_else(|| vec!["target".to_owned()], |m| m.segments().to_vec());
-    let label = |f: usize| -> Option<usize> { map.map_or(Some(0), |m| m.label_of(f as u32).map(|l| l as usize)) };
+    let label = |f: u32| -> Option<usize> { map.map_or(Some(0), |m| m.label_of(f).map(|l| l as usize)) };
     names
         .iter()
         .enumerate()
         .map(|(l, name)| {
-            let mut by_class: Vec<(TouchClass, f64)> = TouchClass::ALL.iter().map(|c| (*c, 0.0)).collect();
-            let mut area = 0.0;
-            for (f, class) in face_class.iter().enumerate() {
-                if label(f) != Some(l) {
-                    continue;
-                }
-                let a = 0.5 * target.cross(f).length();
-                area += a;
-                if let Some(e) = by_class.iter_mut().find(|e| e.0 == *class) {
-                    e.1 += a;
-                }
-            }
-            let hidden = by_class.iter().find(|e| e.0 == TouchClass::HiddenFromPlate).map_or(0.0, |e| e.1);
+            let area: f64 = (0..target.triangles.len())
+                .filter(|&f| label(f as u32) == Some(l))
+                .map(|f| 0.5 * target.cross(f).length())
+                .sum();
+            let mine: Vec<&TouchPoint> = points.iter().filter(|p| label(p.face) == Some(l)).collect();
+            let by_class: Vec<(TouchClass, f64)> = TouchClass::ALL
+                .iter()
+                .map(|c| (*c, mine.iter().filter(|p| p.class == *c).map(|p| p.area_mm2).sum::<f64>() + 0.0))
+                .collect();
+            let seen: f64 = mine.iter().map(|p| p.area_mm2).sum();
             let touchable = by_class.iter().find(|e| e.0 == TouchClass::Touchable).map_or(0.0, |e| e.1);
-            let seen = area - hidden;
             SegmentTouchability {
                 segment: name.clone(),
                 area_mm2: area,
@@ -338,7 +481,7 @@ fn segment_areas(
                 touchable_mm2: touchable,
                 touchable_fraction: if seen > 0.0 { touchable / seen } else { f64::NAN },
                 by_class,
-                points: points.iter().filter(|p| map.is_none() || p.segment.as_deref() == Some(name)).count(),
+                points: mine.len(),
             }
         })
         .collect()
