@@ -37,13 +37,9 @@ pub const DRAG_S: f64 = 2.0;
 /// tracker's debounce and the loop's latency.
 pub const CREDIT_S: f64 = 0.5;
 
-/// The first surface under plate point `(x, y)` and its face.
+/// The first surface under plate point `(x, y)` and its face ([`geometry::surface_under`]).
 pub fn surface_under(caster: &RayCaster, target: &Mesh, x: f64, y: f64) -> Option<(DVec3, DVec3, u32)> {
-    let bb = target.aabb()?;
-    let hit = caster.first_hit(DVec3::new(x, y, bb.max.z + 1.0), DVec3::NEG_Z, 0.0, f64::INFINITY, None)?;
-    let p = DVec3::new(x, y, bb.max.z + 1.0 - hit.t);
-    let n = target.cross(hit.triangle as usize).normalize_or(DVec3::Z);
-    Some((p, if n.z < 0.0 { -n } else { n }, hit.triangle))
+    geometry::surface_under(caster, target, x, y)
 }
 
 /// The default session for `target` (placed) and its segments, starting at `start_s`: per
@@ -51,28 +47,26 @@ pub fn surface_under(caster: &RayCaster, target: &Mesh, x: f64, y: f64) -> Optio
 /// the second value.
 pub fn default_script(target: &Mesh, segments: &SegmentMap, start_s: f64) -> (HandScript, Vec<String>) {
     let caster = RayCaster::new(target);
-    let Some(bb) = target.aabb() else { return (HandScript::default(), segments.segments().to_vec()) };
+    if target.aabb().is_none() {
+        return (HandScript::default(), segments.segments().to_vec());
+    }
     const STEP: f64 = 2.0;
     let label = |x: f64, y: f64| {
         surface_under(&caster, target, x, y).and_then(|(p, _, f)| segments.label_of(f).map(|l| (p, l)))
     };
     // The grid's points, each with its segment, normal and how far inside the segment it lies
     // (the largest of the margins tried whose four neighbours are on it without a depth step).
-    let (nx, ny) = (((bb.max.x - bb.min.x) / STEP) as usize, ((bb.max.y - bb.min.y) / STEP) as usize);
     let mut grid: Vec<(DVec3, DVec3, u32, f64)> = Vec::new();
-    for j in 0..=ny {
-        for i in 0..=nx {
-            let (x, y) = (bb.min.x + i as f64 * STEP, bb.min.y + j as f64 * STEP);
-            let Some((p, n, f)) = surface_under(&caster, target, x, y) else { continue };
-            let Some(l) = segments.label_of(f) else { continue };
-            let margin = MARGINS_MM.iter().copied().find(|&d| {
-                [(d, 0.0), (-d, 0.0), (0.0, d), (0.0, -d)].iter().all(|(dx, dy)| {
-                    label(x + dx, y + dy).is_some_and(|(q, m)| m == l && (q.z - p.z).abs() < d.max(4.0))
-                })
-            });
-            if let Some(m) = margin {
-                grid.push((p, n, l, m));
-            }
+    for (p, n, f) in geometry::surface_grid(target, STEP) {
+        let (x, y) = (p.x, p.y);
+        let Some(l) = segments.label_of(f) else { continue };
+        let margin = MARGINS_MM.iter().copied().find(|&d| {
+            [(d, 0.0), (-d, 0.0), (0.0, d), (0.0, -d)]
+                .iter()
+                .all(|(dx, dy)| label(x + dx, y + dy).is_some_and(|(q, m)| m == l && (q.z - p.z).abs() < d.max(4.0)))
+        });
+        if let Some(m) = margin {
+            grid.push((p, n, l, m));
         }
     }
     // Per segment, the points of the strictest rule that leaves any: facing the plate within

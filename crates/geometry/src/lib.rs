@@ -29,6 +29,6 @@ pub use mesh::{Aabb, Mesh, Topology};
 pub use normals::SmoothNormals;
 pub use placement::{MAX_DISTANCE_MM, Placement, proxy_of};
 pub use plate::{GLASS_REFRACTIVE_INDEX, MEASURED_MIRROR_REFLECTANCE, Plate};
-pub use raycast::{Hit, RayCaster};
+pub use raycast::{Hit, RayCaster, surface_grid, surface_under};
 pub use sampling::{Element, sample_surface};
 pub use segments::SegmentMap;

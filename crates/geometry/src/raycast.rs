@@ -138,3 +138,29 @@ fn intersect(o: DVec3, d: DVec3, [a, b, c]: &[DVec3; 3]) -> Option<f64> {
     }
     Some(e2.dot(q) * inv)
 }
+
+/// The first surface of `mesh` under plate point `(x, y)`, looking along the plate normal from
+/// above the mesh (the surface the plate sees there): the point, its face's unit normal turned
+/// toward the plate (+z), and the face. `caster` is `mesh`'s.
+pub fn surface_under(caster: &RayCaster, mesh: &Mesh, x: f64, y: f64) -> Option<(DVec3, DVec3, u32)> {
+    let top = mesh.aabb()?.max.z + 1.0;
+    let hit = caster.first_hit(DVec3::new(x, y, top), DVec3::NEG_Z, 0.0, f64::INFINITY, None)?;
+    let n = mesh.cross(hit.triangle as usize).normalize_or(DVec3::Z);
+    Some((DVec3::new(x, y, top - hit.t), if n.z < 0.0 { -n } else { n }, hit.triangle))
+}
+
+/// The surface of `mesh` the plate sees, on a `step_mm` grid across the plate from the corner
+/// of the mesh's bounding box: [`surface_under`] at each node that has a surface, row by row.
+/// What studies and scripts spread their points over.
+pub fn surface_grid(mesh: &Mesh, step_mm: f64) -> Vec<(DVec3, DVec3, u32)> {
+    let Some(bb) = mesh.aabb() else { return Vec::new() };
+    if !(step_mm.is_finite() && step_mm > 0.0) {
+        return Vec::new();
+    }
+    let caster = RayCaster::new(mesh);
+    let (nx, ny) = ((bb.size().x / step_mm) as usize, (bb.size().y / step_mm) as usize);
+    (0..=ny)
+        .flat_map(|j| (0..=nx).map(move |i| (bb.min.x + i as f64 * step_mm, bb.min.y + j as f64 * step_mm)))
+        .filter_map(|(x, y)| surface_under(&caster, mesh, x, y))
+        .collect()
+}

@@ -169,12 +169,8 @@ impl Hand {
 /// The target's surface nearest the plate above plate point `(x, y)`, and its unit normal
 /// (turned toward the plate), if the target is there.
 pub fn surface_under(scene: &optics::Scene, x: f64, y: f64) -> Option<(DVec3, DVec3)> {
-    let bb = scene.target().aabb()?;
-    let caster = geometry::RayCaster::new(scene.target());
-    let top = bb.max.z + 1.0;
-    let hit = caster.first_hit(DVec3::new(x, y, top), DVec3::NEG_Z, 0.0, f64::INFINITY, None)?;
-    let n = scene.target().cross(hit.triangle as usize).normalize_or(DVec3::Z);
-    Some((DVec3::new(x, y, top - hit.t), if n.z < 0.0 { -n } else { n }))
+    let target = scene.target();
+    geometry::surface_under(&geometry::RayCaster::new(target), target, x, y).map(|(p, n, _)| (p, n))
 }
 
 /// Two fingers (index and middle) on the target, 22 mm apart across the arm, centred on plate

@@ -106,6 +106,13 @@ fn bad_frames_are_typed_errors_and_the_detector_goes_on() {
     }
     let ok = disc(DVec2::new(100.0, 75.0), 0.0, 1.0, 5);
     assert_eq!(d.detect(Frame { width: W, height: H, pixels: &ok }, "ok").unwrap().len(), 1);
+    // A background with no pixel bright enough (a camera that sees no lit proxy) is a typed
+    // error naming the setting, not a panic (it overflowed computing an empty region's width).
+    let dark = vec![10u8; W * H];
+    let err = Detector::new(DetectorConfig::default(), W, H, Some(Frame { width: W, height: H, pixels: &dark }))
+        .err()
+        .expect("a dark background is refused");
+    assert!(err.to_string().contains("min_background"), "{err}");
     // A 16-bit PNG is not an IR frame.
     let dir = tempfile::tempdir().unwrap();
     let p = dir.path().join("deep.png");

@@ -60,11 +60,11 @@ pub fn touchable_points(
 ) -> Result<Vec<Touchable>> {
     let target = scene.target();
     let proxy = geometry::proxy_of(target);
-    let bb = target.aabb().ok_or_else(|| SimError::Unsuitable {
+    target.aabb().ok_or_else(|| SimError::Unsuitable {
         what: "the target has no triangles".into(),
         fix: "give a target mesh with faces".into(),
     })?;
-    let (tc, pc) = (RayCaster::new(target), RayCaster::new(&proxy));
+    let pc = RayCaster::new(&proxy);
     let (projector, _) = rig::default_viewpoint(&proxy)?;
     let pin = &ir.camera.pinhole;
     let sees = |eye: DVec3, q: DVec3, n: DVec3, min_cos: f64| {
@@ -82,34 +82,23 @@ pub fn touchable_points(
         (y - r..=y + r).flat_map(|j| (x - r..=x + r).map(move |i| background[j * w + i])).min().unwrap_or(0) as f64
     };
     let mut pts = Vec::new();
-    let (nx, ny) = ((bb.size().x / step) as usize, (bb.size().y / step) as usize);
-    for j in 0..=ny {
-        for i in 0..=nx {
-            let (x, y) = (bb.min.x + i as f64 * step, bb.min.y + j as f64 * step);
-            let Some(hit) = tc.first_hit(DVec3::new(x, y, bb.max.z + 1.0), DVec3::NEG_Z, 0.0, f64::INFINITY, None)
-            else {
-                continue;
-            };
-            let p = DVec3::new(x, y, bb.max.z + 1.0 - hit.t);
-            let n = target.cross(hit.triangle as usize).normalize_or(DVec3::Z);
-            let n = if n.z < 0.0 { -n } else { n };
-            let (q, nq) = (DVec3::new(p.x, p.y, -p.z), DVec3::new(n.x, n.y, -n.z));
-            let margin = 25f64.max(r as f64 + 1.0);
-            let Some(px) = pin
-                .project(q)
-                .filter(|px| px.x > margin && px.y > margin && px.x < w as f64 - margin && px.y < h as f64 - margin)
-            else {
-                continue;
-            };
-            let brightness = mean_5x5(background, w, px);
-            let darkest_near = window_min(px);
-            if brightness >= 0.4 * bright
-                && darkest_near >= reach.min_background
-                && sees(pin.position, q, nq, max_view_deg.to_radians().cos())
-            {
-                let projector_sees = sees(projector, q, nq, 0.5);
-                pts.push(Touchable { point: p, normal: n, triangle: hit.triangle, projector_sees });
-            }
+    for (p, n, triangle) in geometry::surface_grid(target, step) {
+        let (q, nq) = (DVec3::new(p.x, p.y, -p.z), DVec3::new(n.x, n.y, -n.z));
+        let margin = 25f64.max(r as f64 + 1.0);
+        let Some(px) = pin
+            .project(q)
+            .filter(|px| px.x > margin && px.y > margin && px.x < w as f64 - margin && px.y < h as f64 - margin)
+        else {
+            continue;
+        };
+        let brightness = mean_5x5(background, w, px);
+        let darkest_near = window_min(px);
+        if brightness >= 0.4 * bright
+            && darkest_near >= reach.min_background
+            && sees(pin.position, q, nq, max_view_deg.to_radians().cos())
+        {
+            let projector_sees = sees(projector, q, nq, 0.5);
+            pts.push(Touchable { point: p, normal: n, triangle, projector_sees });
         }
     }
     Ok(pts)

@@ -67,17 +67,11 @@ impl LitTargetSide {
             .into_par_iter()
             .map(|i| {
                 let c = view.center(i % view.width, i / view.width);
-                let Some(hit) = caster.first_hit(DVec3::new(c.x, c.y, z_top), DVec3::NEG_Z, 0.0, f64::INFINITY, None)
-                else {
+                let Some((p, n, o, face)) = shading_point(&caster, target, normals, c, z_top, scale) else {
                     return (0.0, false);
                 };
-                let p = DVec3::new(c.x, c.y, z_top - hit.t);
-                let flat = target.cross(hit.triangle as usize);
-                let n = normals.at(target, hit.triangle as usize, p);
-                let n = if flat.z < 0.0 { -n } else { n };
-                let o = p + n * (1e-6 * scale);
                 let e = leds.irradiance(p, n, &|_, led| {
-                    hand_blocks(o, led) || (!convex && caster.any_hit(o, led - o, 1e-9, 1.0, Some(hit.triangle)))
+                    hand_blocks(o, led) || (!convex && caster.any_hit(o, led - o, 1e-9, 1.0, Some(face)))
                 });
                 ((albedo * e) as f32, true)
             })
@@ -92,8 +86,8 @@ impl LitTargetSide {
 
 impl LitTargetSide {
     /// This side (lit without a hand) with `hand` on the target: within `radius_mm` of
-    /// `centre` (across the plate) the target's radiance loses the LEDs the hand blocks, exactly
-    /// as [`LitTargetSide::new`] with the hand computes it there; farther out it keeps its
+    /// `centre` (across the plate) the target's radiance loses the LEDs the hand blocks,
+    /// exactly as [`LitTargetSide::new`] with the hand computes it there; farther out it keeps its
     /// radiance without the hand (the hand's shadow there is left out). The hand's skin is
     /// textured whole. What a camera sees near `centre` comes from there, through the
     /// converging light, and that is what a touch map needs, at a fraction of a frame's cost:
@@ -106,8 +100,7 @@ impl LitTargetSide {
         leds: &IrLeds,
         materials: &IrMaterials,
         hand: &Hand,
-        centre: DVec3,
-        radius_mm: f64,
+        (centre, radius_mm): (DVec3, f64),
     ) -> LitTargetSide {
         let occ = hand.occluder();
         let target = scene.target();
@@ -128,15 +121,10 @@ impl LitTargetSide {
                 if !self.target.covered[i] || dx * dx + dy * dy > r2 {
                     return None;
                 }
-                let hit = caster.first_hit(DVec3::new(c.x, c.y, z_top), DVec3::NEG_Z, 0.0, f64::INFINITY, None)?;
-                let p = DVec3::new(c.x, c.y, z_top - hit.t);
-                let flat = target.cross(hit.triangle as usize);
-                let n = normals.at(target, hit.triangle as usize, p);
-                let n = if flat.z < 0.0 { -n } else { n };
-                let o = p + n * (1e-6 * scale);
+                let (p, n, o, face) = shading_point(&caster, target, normals, c, z_top, scale)?;
                 // The light of the LEDs that the hand blocks and the target itself does not.
                 let lost = leds.irradiance(p, n, &|_, led| {
-                    !occ.blocks(o, led - o) || (!convex && caster.any_hit(o, led - o, 1e-9, 1.0, Some(hit.triangle)))
+                    !occ.blocks(o, led - o) || (!convex && caster.any_hit(o, led - o, 1e-9, 1.0, Some(face)))
                 });
                 (lost > 0.0).then(|| (i, (self.target.pixels[i] - (albedo * lost) as f32).max(0.0)))
             })
@@ -151,6 +139,25 @@ impl LitTargetSide {
             skin,
         }
     }
+}
+
+/// The target's surface under grid centre `c` (seen from `z_top` along the plate normal): the
+/// point, its shading normal toward the plate, the point nudged off the surface for shadow
+/// rays (by `1e-6 scale`), and the face.
+fn shading_point(
+    caster: &RayCaster,
+    target: &geometry::Mesh,
+    normals: &SmoothNormals,
+    c: glam::DVec2,
+    z_top: f64,
+    scale: f64,
+) -> Option<(DVec3, DVec3, DVec3, u32)> {
+    let hit = caster.first_hit(DVec3::new(c.x, c.y, z_top), DVec3::NEG_Z, 0.0, f64::INFINITY, None)?;
+    let p = DVec3::new(c.x, c.y, z_top - hit.t);
+    let flat = target.cross(hit.triangle as usize);
+    let n = normals.at(target, hit.triangle as usize, p);
+    let n = if flat.z < 0.0 { -n } else { n };
+    Some((p, n, p + n * (1e-6 * scale), hit.triangle))
 }
 
 /// Each capsule of `occ` textured with its LED-lit skin (the hand shadows its own skin).

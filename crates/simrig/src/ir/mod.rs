@@ -227,7 +227,8 @@ impl<'a> IrRig<'a> {
         radius_mm: f64,
         pixels: &[usize],
     ) -> Result<Vec<f32>> {
-        let side = base.0.near(self.scene, &self.target_normals, &self.leds, &self.materials, hand, centre, radius_mm);
+        let side =
+            base.0.near(self.scene, &self.target_normals, &self.leds, &self.materials, hand, (centre, radius_mm));
         let at: Vec<Option<usize>> = pixels.iter().map(|px| self.seen.binary_search_by_key(px, |s| s.0).ok()).collect();
         let points: Vec<ProxyPoint> = at.iter().flatten().map(|&k| self.seen[k].1).collect();
         let e = gather_on_proxy(self.scene, &points, &side, self.open.as_deref(), &self.gather, &())?;

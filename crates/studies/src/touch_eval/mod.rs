@@ -14,7 +14,7 @@ use touch::{Detector, DetectorConfig, Frame};
 use crate::{Result, StudyError};
 
 mod matching;
-pub(crate) mod points;
+mod points;
 
 pub use matching::{FUSE_MM, MATCH_REACH_MM, MATCH_REACH_PX, fuse, match_blob, mean_sd};
 use matching::{Figures, guarded_locator};

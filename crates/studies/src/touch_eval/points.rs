@@ -22,28 +22,6 @@ pub(super) struct StudyPoint {
     pub(super) poses: Option<(Hand, Hand)>,
 }
 
-/// The target's surface the plate sees, on a `step_mm` grid across the plate: per node the
-/// first surface point along the plate normal, its face's normal (toward the plate) and the face.
-pub(crate) fn surface_grid(scene: &Scene, step_mm: f64) -> Vec<(DVec3, DVec3, u32)> {
-    let target = scene.target();
-    let Some(bb) = target.aabb() else { return Vec::new() };
-    let caster = geometry::RayCaster::new(target);
-    let top = bb.max.z + 1.0;
-    let (nx, ny) = ((bb.size().x / step_mm) as usize, (bb.size().y / step_mm) as usize);
-    let mut out = Vec::new();
-    for j in 0..=ny {
-        for i in 0..=nx {
-            let (x, y) = (bb.min.x + i as f64 * step_mm, bb.min.y + j as f64 * step_mm);
-            let Some(hit) = caster.first_hit(DVec3::new(x, y, top), DVec3::NEG_Z, 0.0, f64::INFINITY, None) else {
-                continue;
-            };
-            let n = target.cross(hit.triangle as usize).normalize_or(DVec3::Z);
-            out.push((DVec3::new(x, y, top - hit.t), if n.z < 0.0 { -n } else { n }, hit.triangle));
-        }
-    }
-    out
-}
-
 /// Per segment of `map`, up to `count` points spread (farthest-point sampling) over what of the
 /// segment the plate sees (a 2 mm grid of the surface seen along the plate normal), each with a
 /// hand pose that reaches into the target nowhere and keeps clear of its other parts. Every
@@ -51,7 +29,7 @@ pub(crate) fn surface_grid(scene: &Scene, step_mm: f64) -> Vec<(DVec3, DVec3, u3
 /// reports which it sees. Points without a clear pose are skipped.
 pub(super) fn segment_points(scene: &Scene, map: &geometry::SegmentMap, count: usize) -> Vec<StudyPoint> {
     let mut grid: Vec<Vec<(DVec3, DVec3)>> = vec![Vec::new(); map.segments().len()];
-    for (p, n, face) in surface_grid(scene, 2.0) {
+    for (p, n, face) in geometry::surface_grid(scene.target(), 2.0) {
         if let Some(l) = map.label_of(face) {
             grid[l as usize].push((p, n));
         }

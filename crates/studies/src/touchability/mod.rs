@@ -44,7 +44,6 @@ mod optimise;
 
 pub use optimise::{FOOTPRINT_MARGIN_MM, PROJECTOR_CLEAR_DEG, Placed, optimise};
 
-use crate::touch_eval::points::surface_grid;
 use crate::touch_eval::{CameraSetup, MATCH_REACH_MM, camera_setup};
 use crate::{Result, StudyError, TouchEval, touch_eval};
 
@@ -347,7 +346,7 @@ pub(crate) struct Grid {
 
 impl Grid {
     pub(crate) fn of(scene: &optics::Scene, step_mm: f64, rig: &str) -> Result<Grid> {
-        let points = surface_grid(scene, step_mm);
+        let points = geometry::surface_grid(scene.target(), step_mm);
         if points.is_empty() {
             return Err(StudyError::Unsuitable {
                 rig: rig.into(),

@@ -219,12 +219,22 @@ pub fn optimise(
     progress.start((grid.points.len() * cameras.len() * leds.len()) as u64);
     // margins[l][c][k]: LED option l, camera candidate c, grid point k.
     let mut margins: Vec<Vec<Vec<Option<CameraMargin>>>> = Vec::new();
-    for (_, led) in &leds {
+    let mut dropped = dropped;
+    for (name, led) in &leds {
         let variant = rig::Rig { ir_leds: Some(led.clone()), ..rig.clone() };
         let mut per_camera = Vec::new();
         for (c, cam) in cameras.iter().enumerate() {
-            let mut camera = MapCamera::new(&scene, &variant, Some(cam), c, settings, config)?;
-            per_camera.push(camera.map(c, &grid, progress)?);
+            // A candidate whose background the detector cannot use (no lit proxy in view)
+            // sees nothing here: it stays in the search with no point seen.
+            match MapCamera::new(&scene, &variant, Some(cam), c, settings, config) {
+                Ok(mut camera) => per_camera.push(camera.map(c, &grid, progress)?),
+                Err(StudyError::Touch(e)) => {
+                    dropped.push(format!("candidate {c} with LEDs {name} sees nothing usable: {e}"));
+                    progress.advance(grid.points.len() as u64);
+                    per_camera.push(vec![None; grid.points.len()]);
+                }
+                Err(e) => return Err(e),
+            }
         }
         margins.push(per_camera);
     }

@@ -84,7 +84,7 @@ fn bounding_box(mask: &[u8], width: usize, height: usize) -> Option<Region> {
             }
         }
     }
-    (x1 > x0 && y1 > y0).then_some(Region { x: x0, y: y0, width: x1 - x0, height: y1 - y0 })
+    (x1 > x0 && y1 > y0).then(|| Region { x: x0, y: y0, width: x1 - x0, height: y1 - y0 })
 }
 
 /// The flat-field gain over the region (`len` pixels): with a background and its valid mask,

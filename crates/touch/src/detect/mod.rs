@@ -244,14 +244,7 @@ impl Detector {
     /// clears the threshold near the contact, and whether a hover's does. Saturates at
     /// `255 / (4 edge_threshold)` (the edge image's 8 bits).
     pub fn edge_peak(&mut self, frame: Frame<'_>, pixels: &[usize], name: &str) -> Result<f64> {
-        frame.check(name)?;
-        if (frame.width, frame.height) != self.size {
-            return Err(TouchError::BadFrame {
-                frame: name.into(),
-                reason: format!("{} x {}", frame.width, frame.height),
-                fix: format!("this detector takes {} x {} frames", self.size.0, self.size.1),
-            });
-        }
+        self.check_frame(frame, name)?;
         self.copy_region(frame)?;
         self.smooth()?;
         self.edges()?;
@@ -270,8 +263,8 @@ impl Detector {
         Ok(f64::from(peak) / threshold)
     }
 
-    /// The pipeline, stage by stage.
-    fn run(&mut self, frame: Frame<'_>, name: &str, stages: Stages<'_>) -> Result<Vec<Blob>> {
+    /// `frame` is a valid frame of this detector's size.
+    fn check_frame(&self, frame: Frame<'_>, name: &str) -> Result<()> {
         frame.check(name)?;
         if (frame.width, frame.height) != self.size {
             return Err(TouchError::BadFrame {
@@ -280,6 +273,12 @@ impl Detector {
                 fix: format!("this detector takes {} x {} frames", self.size.0, self.size.1),
             });
         }
+        Ok(())
+    }
+
+    /// The pipeline, stage by stage.
+    fn run(&mut self, frame: Frame<'_>, name: &str, stages: Stages<'_>) -> Result<Vec<Blob>> {
+        self.check_frame(frame, name)?;
         self.copy_region(frame)?;
         stages.image(&self.input, "1-input")?;
         stages.normalised(&self.input, self.background.as_ref().map(|(bg, _)| bg), self.config.flat_level)?;
