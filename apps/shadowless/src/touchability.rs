@@ -106,6 +106,9 @@ pub fn run(args: &Args) -> Result<ExitCode> {
         let path = staged.path().join("rig.toml");
         base::write_atomic(&path, |w| w.write_all(placed.rig_toml.as_bytes()))?;
         crate::sink::write_report(&staged.path().join("placement.json"), &placed.report)?;
+        // Where no placement tried reaches: green where some candidate makes a touch
+        // touchable, orange where none does, brown without a hand pose.
+        write_map(&placed.reachable, &staged.path().join("reachable"))?;
         path.display().to_string()
     } else {
         args.rig.clone()
@@ -159,10 +162,7 @@ pub fn run(args: &Args) -> Result<ExitCode> {
             a.agreement
         );
     }
-    let colours: Vec<[u8; 3]> = map.face_class.iter().zip(&map.face_margin).map(|(c, m)| face_colour(*c, *m)).collect();
-    geometry::io::write_obj_face_colours(&map.target, &colours, &staged.path().join("touchability.obj"))?;
-    let (w, h, rgb) = picture(&map)?;
-    base::png::write_rgb8(&staged.path().join("touchability.png"), w, h, &rgb)?;
+    write_map(&map, &staged.path().join("touchability"))?;
     crate::sink::write_report(&staged.path().join("touchability.json"), r)?;
     staged.commit().context("--out")?;
     println!(
@@ -170,9 +170,21 @@ pub fn run(args: &Args) -> Result<ExitCode> {
     );
     println!("  wrote {}", args.out.join("touchability.{json,obj,png}").display());
     if args.optimise {
-        println!("  wrote {} (the rig found) and placement.json", args.out.join("rig.toml").display());
+        println!(
+            "  wrote {} (the rig found), placement.json and reachable.{{obj,png}} (green: touchable by some candidate)",
+            args.out.join("rig.toml").display()
+        );
     }
     Ok(ExitCode::SUCCESS)
+}
+
+/// `map`'s coloured mesh (`STEM.obj`) and picture (`STEM.png`).
+fn write_map(map: &studies::TouchMap, stem: &std::path::Path) -> Result<()> {
+    let colours: Vec<[u8; 3]> = map.face_class.iter().zip(&map.face_margin).map(|(c, m)| face_colour(*c, *m)).collect();
+    geometry::io::write_obj_face_colours(&map.target, &colours, &stem.with_extension("obj"))?;
+    let (w, h, rgb) = picture(map)?;
+    base::png::write_rgb8(&stem.with_extension("png"), w, h, &rgb)?;
+    Ok(())
 }
 
 /// What the search tried, per LED option its best camera set, what it chose, and what no

@@ -828,4 +828,6 @@ fn touchability_optimise_writes_the_rig_it_found_and_that_rig_maps_as_scored() {
     let share = v["segments"][0]["touchable_fraction"].as_f64().unwrap();
     assert!((share - least).abs() <= 0.15, "mapped {share} against scored {least}");
     assert_eq!(v["rig"], "paper-plane-optimised");
+    // Where no candidate reaches, as a map beside it.
+    assert!(out.join("reachable.png").is_file() && out.join("reachable.obj").is_file());
 }

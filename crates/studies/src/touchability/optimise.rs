@@ -47,6 +47,10 @@ pub struct Placed {
     pub map: TouchMap,
     /// What was tried and found.
     pub report: PlacementReport,
+    /// Where some candidate camera under some LED option makes a touch touchable
+    /// ([`TouchClass::Touchable`]) and where none does ([`TouchClass::NoEdge`], or no hand pose):
+    /// what no placement tried reaches, as a map.
+    pub reachable: TouchMap,
 }
 
 /// The camera candidates of `rig` with why any were dropped.
@@ -293,10 +297,19 @@ pub fn optimise(
             p
         })
         .collect();
-    let reachable: Vec<(String, f64)> = segment_areas(scene.target(), segment_map.as_ref(), &union)
+    let reached: Vec<(String, f64)> = segment_areas(scene.target(), segment_map.as_ref(), &union)
         .into_iter()
         .map(|s| (s.segment, if s.touchable_fraction.is_finite() { s.touchable_fraction } else { 0.0 }))
         .collect();
+    let reachable = TouchMap::new(
+        &scene,
+        &format!("{} (any candidate)", rig.name),
+        settings,
+        segment_map.as_ref(),
+        union,
+        Vec::new(),
+        0,
+    );
     let rig_toml = rig_file(spec, &rig, &name, &specs, &led, &choice, &names)?;
     let report = PlacementReport {
         rig: rig.name.clone(),
@@ -311,10 +324,10 @@ pub fn optimise(
         tried,
         chosen: best,
         segments: names,
-        touchable_by_some_candidate: reachable,
+        touchable_by_some_candidate: reached,
         seconds: started.elapsed().as_secs_f64(),
     };
-    Ok(Placed { rig_toml, map, report })
+    Ok(Placed { rig_toml, map, report, reachable })
 }
 
 /// The rig file of the found placement: the original rig's text with its `[[ir_camera]]` and
