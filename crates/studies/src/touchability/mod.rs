@@ -210,7 +210,7 @@ impl<'a> MapCamera<'a> {
         let mut out = Vec::with_capacity(grid.points.len());
         for (&(at, _, _), hands) in grid.points.iter().zip(&grid.hands) {
             out.push(match hands {
-                Some((touching, hovering)) => self.margins(index, at, touching, hovering)?.ok(),
+                Some((touching, hovering)) => self.margins(index, at, touching, hovering)?,
                 None => None,
             });
             progress.advance(1);
@@ -219,18 +219,12 @@ impl<'a> MapCamera<'a> {
     }
 
     /// This camera's margins and blobs for the touching and the hovering hand at `at`, or
-    /// `Err(NotSeen)` where it does not see the point.
-    fn margins(
-        &mut self,
-        index: usize,
-        at: DVec3,
-        touching: &Hand,
-        hovering: &Hand,
-    ) -> Result<std::result::Result<CameraMargin, TouchClass>> {
+    /// `None` where it does not see the point.
+    fn margins(&mut self, index: usize, at: DVec3, touching: &Hand, hovering: &Hand) -> Result<Option<CameraMargin>> {
         let ir = &self.setup.ir;
         let (w, h) = (ir.camera.pinhole.width, ir.camera.pinhole.height);
         let Some(px) = ir.truth(touching).first().and_then(|t| t.pixel) else {
-            return Ok(Err(TouchClass::NotSeen));
+            return Ok(None);
         };
         let near = ir.pixels_near(at, LOOK_MM + SEAM_MM);
         let look: Vec<usize> = ir.pixels_near(at, LOOK_MM);
@@ -246,10 +240,9 @@ impl<'a> MapCamera<'a> {
             }
             let fr = Frame { width: w, height: h, pixels: &frame };
             margin[k] = self.setup.detector.edge_peak(fr, &look, "touch map frame")?;
-            // The whole pipeline (morphology, shape tests) on the same frame: outside the
-            // pixels near the point the frame is the background, so any blob is the hand's.
-            // Only blobs centred near the point count: the hand's change ends where the
-            // simulated pixels do, and that seam is an edge of its own.
+            // The whole pipeline (morphology, shape tests) on the same frame. Only blobs
+            // centred near the point count: the hand's change ends where the simulated pixels
+            // do, and that seam is an edge of its own.
             blobs[k] = self
                 .setup
                 .detector
@@ -261,7 +254,7 @@ impl<'a> MapCamera<'a> {
                 })
                 .count();
         }
-        Ok(Ok(CameraMargin {
+        Ok(Some(CameraMargin {
             camera: index,
             touch: margin[0],
             hover: margin[1],
@@ -441,7 +434,7 @@ fn predict(
 ) -> Result<(TouchClass, Vec<CameraMargin>)> {
     let mut margins = Vec::new();
     for (index, cam) in cameras.iter_mut().enumerate() {
-        if let Ok(m) = cam.margins(index, at, touching, hovering)? {
+        if let Some(m) = cam.margins(index, at, touching, hovering)? {
             margins.push(m);
         }
     }
@@ -536,7 +529,8 @@ fn check_against_frames(
             hover_reported: hover.reported() > 0,
         });
     }
-    Ok((check.clone(), agreement_of(&check)))
+    let agreement = agreement_of(&check);
+    Ok((check, agreement))
 }
 
 /// The confusion counts of `check` and the share of predictions that agree.
