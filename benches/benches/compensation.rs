@@ -1,6 +1,7 @@
 //! Compensation's per-frame solve on the built-in `paper-plane` rig with the default 1366 x 768
 //! projector through all holes: one warm-started frame (sampling the content, the FISTA
-//! iterations on the cell grid, the full-resolution image), and `A x` and `A^T r` alone. The
+//! iterations on the cell grid, the full-resolution image), the interactive loop's frame (a
+//! rendered projector image solved per colour channel), and `A x` and `A^T r` alone. The
 //! transport is built once with `FluxConfig::preview` (its size and kernels do not depend on
 //! the flux settings; its build time is reported by `shadowless compensate`).
 
@@ -41,6 +42,18 @@ fn bench(c: &mut Criterion) {
         comp.frame(&content).unwrap();
         g.bench_function(format!("frame/{iterations}-iterations"), |b| b.iter(|| comp.frame(&content).unwrap()));
     }
+    // The interactive loop's frame (`shadowless-interactive --compensate`): a rendered
+    // projector image, as light, solved once per colour channel at its default 2 iterations.
+    let mut comp = Compensator::new(&transport, SolverConfig { iterations: 2, ..SolverConfig::default() }).unwrap();
+    let rendered = comp.photometric_image(&content).unwrap().light;
+    let mut channels = [comp.clone(), comp.clone(), comp];
+    g.bench_function("frame_light/3-channels-2-iterations", |b| {
+        b.iter(|| {
+            for c in &mut channels {
+                c.frame_light(&rendered).unwrap();
+            }
+        })
+    });
     let n = cw * ch;
     let x = vec![0.5f32; n];
     let mut y = vec![0f32; n];

@@ -12,6 +12,7 @@ use anyhow::{Context, Result};
 use devices::{Camera, GrayFrame, Projector};
 use render::Lookup;
 
+use crate::compensate::InLoop;
 use crate::scene::Scene;
 use crate::{GIF_FPS, Kept};
 
@@ -59,11 +60,16 @@ impl HandView {
 
 /// The session as an animated GIF: per kept frame, the target as the visible camera sees the
 /// state shown then, beside the IR frame with the touches found marked.
-#[allow(clippy::too_many_arguments, reason = "the session's pieces")]
+/// How a state is shown: the scene's looks through the lookup, compensated where it is on.
+pub(crate) struct Look<'a, 'b> {
+    pub(crate) scene: &'b Scene,
+    pub(crate) lookup: &'b Lookup,
+    pub(crate) compensate: Option<InLoop<'a>>,
+}
+
 pub(crate) fn write_animation(
     path: &std::path::Path,
-    scene: &Scene,
-    lookup: &Lookup,
+    look: Look<'_, '_>,
     projector: &mut Box<dyn Projector>,
     viewer: &mut Box<dyn Camera>,
     hand: Option<(&simrig::HandScript, &optics::Scene)>,
@@ -75,11 +81,16 @@ pub(crate) fn write_animation(
     let mut views: Vec<(Vec<usize>, GrayFrame)> = Vec::new();
     let bar = indicatif::ProgressBar::new(kept.len() as u64);
     bar.set_message("the target as the visible camera sees it");
+    let Look { scene, lookup, mut compensate } = look;
     let mut frame = lookup.frame();
     for k in kept {
         if !views.iter().any(|(s, _)| *s == k.state) {
             lookup.gather_segments(&scene.contents(&k.state), &mut frame)?;
-            projector.show(&frame)?;
+            match compensate.as_mut() {
+                // The state as the loop shows it once its refinement has run.
+                Some(c) => projector.show(c.settled(&k.state, &frame)?)?,
+                None => projector.show(&frame)?,
+            };
             let seen = viewer.grab().context("the visible camera")?;
             views.push((k.state.clone(), seen));
         }

@@ -14,11 +14,13 @@
 //! (`--script`, or [`script::default_script`]: two touches and a hover per segment), paced at
 //! its frame rate; at the end the session is scored against the script and an animated GIF is
 //! written of the target as the visible camera twin sees it, beside the IR frames with the
-//! touches found. Not done yet (named, so that nobody relies on them): compensation in the
-//! loop, drags (a script's events hold one pose each), and the hand in the visible camera's view
-//! (the twin renders the target's light, not the skin).
+//! touches found. `--compensate` puts the compensation crate's solve between the render and
+//! the projector ([`compensate`]). Not done yet (named, so that nobody relies on them): the
+//! hand's soft shadow in the visible camera's view, and its compensation in the loop (the
+//! loop does not estimate the hand from the IR frame).
 
 mod animation;
+mod compensate;
 mod present;
 mod queue;
 mod scene;
@@ -90,6 +92,18 @@ struct Args {
     /// samples, which the detector may take for a touch's edge).
     #[arg(long, value_enum, default_value = "touch")]
     sim_quality: SimQuality,
+    /// Compensate each rendered frame for the plate's blur and stray light (the compensation
+    /// crate, one solve per colour channel, refined over the frames after each change of the
+    /// look; see the `compensate` module).
+    #[arg(long)]
+    compensate: bool,
+    /// With `--compensate`: FISTA iterations a frame.
+    #[arg(long, default_value_t = 2, value_parser = clap::value_parser!(u32).range(1..=100))]
+    compensate_iterations: u32,
+    /// With `--compensate`: frames solved after each change of the look (then the last
+    /// solution is shown until the next change).
+    #[arg(long, default_value_t = 12, value_parser = clap::value_parser!(u32).range(1..=1000))]
+    compensate_frames: u32,
     /// Seed of the simulated rig's noise.
     #[arg(long, default_value_t = 1)]
     seed: u64,
@@ -219,6 +233,26 @@ fn run(args: &Args) -> Result<ExitCode> {
     let throughput = Throughput::compute(&optics_scene, &flux, None)?;
     let mut lookup = Lookup::build(&model, &placed, &rig.plate, Some(&segments), Some(&throughput))?;
     lookup.set_gain(Gain { compensation: Compensation::ProjectorAndPlate, reference_quantile: 0.05 })?;
+    let transport = if args.compensate {
+        let t0 = Instant::now();
+        let t = compensation::Transport::build(
+            &lookup,
+            &optics_scene,
+            &flux,
+            None,
+            model.response.black_level,
+            &compensation::TransportConfig::default(),
+        )
+        .context("--compensate: building the light transport")?;
+        eprintln!(
+            "compensation: transport of {} lit cells in {:.1} s",
+            t.lit_cells(),
+            t0.elapsed().as_secs_f64()
+        );
+        Some(t)
+    } else {
+        None
+    };
     // The devices.
     let sim = devices::sim::SimConfig {
         fps: args.fps,
@@ -255,7 +289,7 @@ fn run(args: &Args) -> Result<ExitCode> {
         &segments,
         &scene,
         config,
-        &lookup,
+        (&lookup, transport.as_ref()),
         Devs { ir: &mut ir, viewer: &mut viewer, projector: &mut projector, leds: &mut leds },
         script.as_ref(),
         &optics_scene,
@@ -290,7 +324,7 @@ fn session(
     segments: &SegmentMap,
     scene: &Scene,
     config: DetectorConfig,
-    lookup: &Lookup,
+    (lookup, transport): (&Lookup, Option<&compensation::Transport>),
     devs: Devs<'_>,
     script: Option<&simrig::HandScript>,
     optics_scene: &optics::Scene,
@@ -495,7 +529,8 @@ fn session(
             })
         };
         // Render and present, here.
-        let shown = present::present(args, scene, lookup, projector, &jobs_q, &status, &touches_now, fps);
+        let shown =
+            present::present(args, scene, (lookup, transport), projector, &jobs_q, &status, &touches_now, fps);
         let detected = detection.join().map_err(|_| anyhow::anyhow!("the detection thread panicked"))?;
         let (camera_dropped, _) = capture.join().map_err(|_| anyhow::anyhow!("the capture thread panicked"))?;
         let mut shown = shown?;
@@ -515,7 +550,14 @@ fn session(
     let animation = if twins && !detected.kept.is_empty() {
         let path = staged.path().join("session.gif");
         let hand = script.map(|s| (s, optics_scene));
-        animation::write_animation(&path, scene, lookup, projector, viewer, hand, &detected.kept, (w, h))?;
+        let comp = transport
+            .map(|t| {
+                let (i, f) = (args.compensate_iterations as usize, args.compensate_frames as usize);
+                compensate::InLoop::new(t, i, f, Response::default(), lookup.frame())
+            })
+            .transpose()?;
+        let look = animation::Look { scene, lookup, compensate: comp };
+        animation::write_animation(&path, look, projector, viewer, hand, &detected.kept, (w, h))?;
         Some("session.gif".to_string())
     } else {
         None
@@ -553,6 +595,7 @@ fn session(
         latency_ms: LatencyMs::of(&shown.latency_ms),
         detect_ms: LatencyMs::of(&detected.detect_ms),
         render_ms: LatencyMs::of(&shown.render_ms),
+        compensate_ms: transport.map(|_| LatencyMs::of(&shown.compensate_ms)),
         animation,
     })
 }
@@ -597,6 +640,12 @@ fn print_summary(r: &SessionReport, out: &std::path::Path) {
         "{} frames ({} dropped); latency IR frame -> projector p50 {:.2} ms, p99 {:.2} ms (detection p50 {:.2} ms, render p50 {:.2} ms)",
         r.frames, r.frames_dropped, r.latency_ms.p50, r.latency_ms.p99, r.detect_ms.p50, r.render_ms.p50
     );
+    if let Some(c) = &r.compensate_ms {
+        println!(
+            "compensation: {} frames solved, p50 {:.2} ms, p99 {:.2} ms (the others showed the last solution)",
+            c.frames, c.p50, c.p99
+        );
+    }
     println!(
         "wrote {}{}",
         out.join("session.json").display(),

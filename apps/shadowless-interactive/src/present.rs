@@ -1,5 +1,6 @@
-//! Render and present: each job of the detection thread through the lookup (and the spots) to
-//! the projector, with the latency from its IR frame to the projector's presentation.
+//! Render and present: each job of the detection thread through the lookup, the compensation
+//! where it is on, and the spots to the projector, with the latency from its IR frame to the
+//! projector's presentation.
 
 use std::sync::atomic::Ordering;
 use std::time::{Duration, Instant};
@@ -9,6 +10,7 @@ use devices::Projector;
 use glam::DVec3;
 use render::Lookup;
 
+use crate::compensate::InLoop;
 use crate::queue::Latest;
 use crate::scene::Scene;
 use crate::{Args, Job};
@@ -18,6 +20,7 @@ use crate::{Args, Job};
 pub(crate) struct Shown {
     pub(crate) latency_ms: Vec<f64>,
     pub(crate) render_ms: Vec<f64>,
+    pub(crate) compensate_ms: Vec<f64>,
     pub(crate) dropped: u64,
     pub(crate) last_seq: u64,
 }
@@ -27,7 +30,7 @@ pub(crate) struct Shown {
 pub(crate) fn present(
     args: &Args,
     scene: &Scene,
-    lookup: &Lookup,
+    (lookup, transport): (&Lookup, Option<&compensation::Transport>),
     projector: &mut Box<dyn Projector>,
     jobs: &Latest<Job>,
     status: &indicatif::ProgressBar,
@@ -36,6 +39,13 @@ pub(crate) fn present(
 ) -> Result<Shown> {
     let mut out = Shown::default();
     let mut frame = lookup.frame();
+    let mut comp = transport
+        .map(|t| {
+            let (i, f) = (args.compensate_iterations as usize, args.compensate_frames as usize);
+            InLoop::new(t, i, f, render::Response::default(), lookup.frame())
+        })
+        .transpose()?;
+    let mut shown = lookup.frame();
     let white = spot_white(lookup)?;
     let points: Vec<(usize, glam::Vec3)> = match args.spot_mm {
         Some(_) => lookup.iter().filter(|(_, p)| p.gain > 0.0).map(|(k, p)| (k, p.target.as_vec3())).collect(),
@@ -50,11 +60,20 @@ pub(crate) fn present(
         let t0 = Instant::now();
         // Every frame is rendered, as content that moves would need: the figure is the loop's.
         lookup.gather_segments(&scene.contents(&job.state), &mut frame)?;
-        if let Some(r) = args.spot_mm {
-            overlay_spots(&points, &white, &job.spots, r, &mut frame);
-        }
         out.render_ms.push(t0.elapsed().as_secs_f64() * 1e3);
-        let presented = match projector.show(&frame) {
+        let show = match comp.as_mut() {
+            Some(c) => {
+                let (done, ms) = c.frame(&job.state, &frame)?;
+                shown.rgb.copy_from_slice(&done.rgb);
+                out.compensate_ms.extend(ms);
+                &mut shown
+            }
+            None => &mut frame,
+        };
+        if let Some(r) = args.spot_mm {
+            overlay_spots(&points, &white, &job.spots, r, show);
+        }
+        let presented = match projector.show(show) {
             Ok(t) => t,
             Err(devices::DeviceError::Timeout { .. }) => continue,
             Err(e) => return Err(e.into()),

@@ -74,6 +74,36 @@ fn a_touch_on_the_plane_changes_its_look_and_a_hover_does_not() {
 }
 
 #[test]
+fn with_compensation_a_touch_still_changes_the_look_and_each_change_is_solved_over_its_frames() {
+    let dir = tempfile::tempdir().unwrap();
+    let cal = dir.path().join("calibration.yaml");
+    design_calibration("paper-plane").save(&cal).unwrap();
+    let script = dir.path().join("hand.toml");
+    std::fs::write(&script, "[[event]]\nstart_s = 0.6\nend_s = 1.4\nat_mm = [0, 0]\npose = \"touch\"\n").unwrap();
+    let out = dir.path().join("session");
+    let o = app()
+        .args(["--rig", "paper-plane", "--calibration"])
+        .arg(&cal)
+        .arg("--script")
+        .arg(&script)
+        .args(["--compensate", "--compensate-frames", "6", "--out"])
+        .arg(&out)
+        .output()
+        .unwrap();
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    assert!(o.status.success(), "{stdout}\n{}", String::from_utf8_lossy(&o.stderr));
+    let r: reports::SessionReport = reports::read(&out.join("session.json")).unwrap();
+    assert_eq!((r.touches_scripted, r.segment_changes_correct, r.false_changes), (1, 1, 0), "{stdout}");
+    // Two looks (the first, and the one the touch stepped to), each solved over at most 6
+    // frames (fewer for the second where the session ends first, on a busy machine); the
+    // frames between show the last solution.
+    let c = r.compensate_ms.clone().expect("compensation timed");
+    assert!((7..=12).contains(&c.frames), "{c:?}");
+    assert!(c.p50 > 0.0 && r.latency_ms.frames > c.frames, "{r:?}");
+    assert!(stdout.contains(&format!("compensation: {} frames solved", c.frames)), "{stdout}");
+}
+
+#[test]
 fn bad_input_is_refused_before_any_device_opens() {
     let dir = tempfile::tempdir().unwrap();
     let cal = dir.path().join("calibration.yaml");

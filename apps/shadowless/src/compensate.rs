@@ -37,12 +37,20 @@ pub struct Args {
     /// proxy, whose grazing cells reach almost nothing).
     #[arg(long, default_value_t = 0.02)]
     reach_quantile: f32,
+    /// Fraction of the reachable level kept free for sharpening: the gain is `1 - headroom` of
+    /// the reach (see `compensation::SolverConfig::headroom`).
+    #[arg(long, default_value_t = 0.1)]
+    headroom: f32,
     /// The stray floor's quantile (0: no lift; see `compensation::SolverConfig::floor_quantile`).
     #[arg(long, default_value_t = 0.0)]
     floor_quantile: f32,
     /// Warm-started frames of each content before the one judged.
     #[arg(long, default_value_t = 6)]
     frames: usize,
+    /// Closed-loop camera observations after the model-based frames (0: none); each is followed
+    /// by `--frames` more frames solved with the model's error it measured.
+    #[arg(long, default_value_t = 2)]
+    closed_loop_steps: usize,
     /// Largest proxy surface element of the judging simulation (mm).
     #[arg(long, default_value_t = 2.0)]
     element_mm: f64,
@@ -64,13 +72,18 @@ pub fn run(args: &Args) -> Result<ExitCode> {
             iterations: args.iterations,
             floor_quantile: args.floor_quantile,
             reach_quantile: args.reach_quantile,
+            headroom: args.headroom,
             ..Default::default()
         },
         transport: compensation::TransportConfig { cell_px: args.cell_px, ..Default::default() },
         frames: args.frames,
+        closed_loop_steps: args.closed_loop_steps,
         ..Default::default()
     };
-    settings.solver.validate().context("--iterations / --floor-quantile / --reach-quantile")?;
+    if args.closed_loop_steps > 100 {
+        bail!("--closed-loop-steps {}: give 0..=100 (2 is the default)", args.closed_loop_steps);
+    }
+    settings.solver.validate().context("--iterations / --headroom / --floor-quantile / --reach-quantile")?;
     settings.transport.validate().context("--cell-px")?;
     // Every content read, and the output folder checked, before any work.
     let mut contents = Vec::new();
@@ -105,6 +118,9 @@ pub fn run(args: &Args) -> Result<ExitCode> {
     write_report(&staged.path().join("metrics.json"), &report)?;
     staged.commit()?;
     let [u, w, c] = report.mean;
+    if let Some(cl) = report.closed_loop_mean {
+        println!("closed loop: mean PSNR {:.2} dB, SSIM {:.3}", cl.psnr_db, cl.ssim);
+    }
     println!(
         "{}: mean over {} images: PSNR {:.2} / {:.2} / {:.2} dB, SSIM {:.3} / {:.3} / {:.3} (uncompensated / Wiener / compensated); gain {:.3}; wrote {}",
         rig.name,

@@ -9,7 +9,10 @@
 //!   forward model; [`plate_visibility`] gives a hand's soft shadow as a visibility per point.
 //! - [`Compensator`] ([`solve`]): per frame, the bounded least-squares solve by FISTA, warm
 //!   started, with the global gain chosen from what the rig reaches; the photometric image
-//!   (the renderer's gain alone) and a Wiener deconvolution as baselines.
+//!   (the renderer's gain alone) and a Wiener deconvolution as baselines;
+//!   [`Compensator::frame_light`] compensates a projector image a renderer already made (one
+//!   compensator per colour channel), and [`Compensator::observe`] closes the loop with a
+//!   calibrated camera's view of the target.
 //! - [`metrics`]: PSNR and SSIM over a mask.
 //!
 //! Invariants: pure computation. No OpenCV, no devices, no windows, no file IO. Millimetres

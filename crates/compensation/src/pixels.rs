@@ -118,18 +118,40 @@ impl SamplePlan {
                 (top * (1.0 - fy) + bottom * fy).clamp(0.0, 1.0)
             })
             .collect();
-        let mut cells = vec![0f32; t.d.len()];
-        cells.par_chunks_mut(t.cw).enumerate().for_each(|(cy, row)| {
-            let mut n = vec![0u32; t.cw];
-            for i in table.cell_row(cy) {
-                let cx = (table.index[i] as usize % t.width) / t.cell;
-                row[cx] += px[i];
-                n[cx] += 1;
-            }
-            row.iter_mut().zip(&n).for_each(|(c, k)| *c /= (*k).max(1) as f32);
-        });
+        let cells = cell_means(t, table, &px);
         (px, cells)
     }
+}
+
+/// The content a photometric projector image asks for: per lit pixel `light D / gain` (the
+/// target's light over the gain), clamped into `[0, 1]`, and each cell's mean over its lit
+/// pixels.
+pub(crate) fn content_of_light(t: &Transport, table: &PixelTable, gain: f32, light: &[f32]) -> (Vec<f32>, Vec<f32>) {
+    let px: Vec<f32> = table
+        .index
+        .par_iter()
+        .map(|&p| {
+            let p = p as usize;
+            (light[p] * t.pixel_d[p] / gain).clamp(0.0, 1.0)
+        })
+        .collect();
+    let cells = cell_means(t, table, &px);
+    (px, cells)
+}
+
+/// Each cell's mean of `px` over its lit pixels.
+fn cell_means(t: &Transport, table: &PixelTable, px: &[f32]) -> Vec<f32> {
+    let mut cells = vec![0f32; t.d.len()];
+    cells.par_chunks_mut(t.cw).enumerate().for_each(|(cy, row)| {
+        let mut n = vec![0u32; t.cw];
+        for i in table.cell_row(cy) {
+            let cx = (table.index[i] as usize % t.width) / t.cell;
+            row[cx] += px[i];
+            n[cx] += 1;
+        }
+        row.iter_mut().zip(&n).for_each(|(c, k)| *c /= (*k).max(1) as f32);
+    });
+    cells
 }
 
 /// Per lit pixel `gain c / D` plus the cells' `delta` interpolated bilinearly and divided by the

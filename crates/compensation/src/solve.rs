@@ -17,6 +17,13 @@
 //! pixel's own response (a cell on a faceted proxy spans faces of different throughput),
 //! clamped into the projector's range.
 //!
+//! **Closed loop** ([`Compensator::observe`]): a calibrated camera's view of the target while
+//! a frame's light is shown, per cell, gives the model's error `e = s o - A x` (its scale `s`
+//! fitted by least squares); the following frames solve for `A x + e = g c`. This is iterative
+//! refinement: it converges where the error changes more slowly with `x` than `A` does (the
+//! transport's coarse stray blocks and kernels are near the truth), and it cannot correct what
+//! the camera does not see, nor what the bounds forbid.
+//!
 //! **Baseline** ([`Compensator::wiener`]): a spatially varying Wiener (Tikhonov) deconvolution
 //! of the desired target by the tiles' blur kernels, `(K^T K + nsr) z = K^T g c` by conjugate
 //! gradient, then divided by `D` and clipped; it knows neither the stray light nor the bounds.
@@ -148,6 +155,9 @@ pub struct Compensator<'a> {
     mu: f32,
     step: f32,
     warm: Option<Vec<f32>>,
+    /// The model's error a camera measured at the last observed frame (per cell, target
+    /// light in the transport's units; 0 where the camera does not see the cell).
+    correction: Option<Vec<f32>>,
     s: Scratch,
     pixels: PixelTable,
     plan: Option<SamplePlan>,
@@ -189,7 +199,7 @@ impl<'a> Compensator<'a> {
         let mu = config.smoothness * t.norm2;
         let step = 1.0 / (t.norm2 + 8.0 * mu);
         let pixels = PixelTable::new(t);
-        Ok(Compensator { t, config, gain, mu, step, warm: None, s, pixels, plan: None })
+        Ok(Compensator { t, config, gain, mu, step, warm: None, correction: None, s, pixels, plan: None })
     }
 
     /// The global gain: the target level that content white asks for (units of the median
@@ -198,9 +208,69 @@ impl<'a> Compensator<'a> {
         self.gain
     }
 
-    /// Forget the previous frame (the next one starts cold).
+    /// Forget the previous frame (the next one starts cold) and the camera's last observation.
     pub fn reset(&mut self) {
         self.warm = None;
+        self.correction = None;
+    }
+
+    /// Closed loop: what a calibrated camera saw of the target while the last frame's light
+    /// (this compensator's last [`Self::frame`]) was shown, per cell of the transport (the
+    /// light at [`Transport::cell_targets`], any units; NaN where the camera does not see the
+    /// cell). The camera's scale onto the model is fitted over the cells it sees (least
+    /// squares; its exposure need not be known), and the model's error there, `s o - A x`, is
+    /// kept: the following frames solve for `A x + e = g c`, so that what the camera sees,
+    /// not what the model predicts, approaches the content. The error is assumed to change
+    /// slowly with the light (the model's blur, stray and throughput are close, not exact),
+    /// so one observation serves several frames; each observation replaces the last.
+    /// Returns the fitted scale and the model's relative error over the seen cells.
+    pub fn observe(&mut self, seen: &[f32]) -> Result<(f64, f64)> {
+        let t = self.t;
+        let nc = t.d.len();
+        if seen.len() != nc {
+            return Err(CompensationError::InvalidValue {
+                field: "observed cells".into(),
+                value: format!("{} values", seen.len()),
+                fix: format!("give one value per cell of the transport ({nc}, NaN where the camera does not see it)"),
+            });
+        }
+        let Some(x) = self.warm.clone() else {
+            return Err(CompensationError::Unsuitable {
+                what: "an observation before any frame was shown".into(),
+                fix: "call `frame` first and show its light; then observe what the camera saw".into(),
+            });
+        };
+        let mut y = vec![0f32; nc];
+        t.apply(&x, &mut y, &mut self.s);
+        let (mut yo, mut oo, mut yy, mut n) = (0.0f64, 0.0f64, 0.0f64, 0usize);
+        for &c in &t.lit_list {
+            let c = c as usize;
+            let o = seen[c];
+            if o.is_finite() {
+                yo += f64::from(y[c]) * f64::from(o);
+                oo += f64::from(o) * f64::from(o);
+                yy += f64::from(y[c]) * f64::from(y[c]);
+                n += 1;
+            }
+        }
+        if n * 2 < t.lit_list.len() || oo <= 0.0 || !(yo > 0.0) {
+            return Err(CompensationError::Unsuitable {
+                what: format!("the camera sees {n} of {} lit cells, or sees them dark", t.lit_list.len()),
+                fix: "aim the camera at the target so that it sees at least half of what the projector lights, and check its calibration".into(),
+            });
+        }
+        let scale = yo / oo;
+        let mut e = vec![0f32; nc];
+        let mut ee = 0.0f64;
+        for &c in &t.lit_list {
+            let c = c as usize;
+            if seen[c].is_finite() {
+                e[c] = (scale * f64::from(seen[c])) as f32 - y[c];
+                ee += f64::from(e[c]).powi(2);
+            }
+        }
+        self.correction = Some(e);
+        Ok((scale, (ee / yy.max(f64::MIN_POSITIVE)).sqrt()))
     }
 
     /// Content per lit pixel (in the pixel table's order) and per cell (mean of its lit
@@ -259,12 +329,48 @@ impl<'a> Compensator<'a> {
     /// Warm-started from the previous frame.
     pub fn frame(&mut self, content: &LinearImage) -> Result<(LightImage, FrameStats)> {
         let (px, cells) = self.sample(content)?;
+        self.solve(&px, &cells)
+    }
+
+    /// Compensate a projector image that a renderer made without knowing the plate's blur and
+    /// stray light (the photometric image, e.g. `render::Lookup`'s gather with the plate's
+    /// throughput divided out): `light` per projector pixel (row-major, a fraction of white,
+    /// black level included) says what each lit pixel's target point should show, `light D`
+    /// (`D` its converging response); that target, scaled by this compensator's gain and
+    /// clamped into `[0, 1]` of it (what the rig reaches everywhere), is solved for as
+    /// [`Self::frame`] solves for content. The result keeps the renderer's brightness where
+    /// the rig reaches it. Warm-started; one compensator per colour channel.
+    pub fn frame_light(&mut self, light: &[f32]) -> Result<(LightImage, FrameStats)> {
+        let t = self.t;
+        if light.len() != t.width * t.height {
+            return Err(CompensationError::InvalidValue {
+                field: "projector light".into(),
+                value: format!("{} values", light.len()),
+                fix: format!("give one value per projector pixel ({} x {})", t.width, t.height),
+            });
+        }
+        if light.iter().any(|v| !v.is_finite()) {
+            return Err(CompensationError::InvalidValue {
+                field: "projector light".into(),
+                value: "a non-finite pixel".into(),
+                fix: "give the light of each pixel as a finite fraction of white".into(),
+            });
+        }
+        let (px, cells) = crate::pixels::content_of_light(t, &self.pixels, self.gain, light);
+        self.solve(&px, &cells)
+    }
+
+    /// The bounded solve for the content `px` at the lit pixels and `cells` per cell.
+    fn solve(&mut self, px: &[f32], cells: &[f32]) -> Result<(LightImage, FrameStats)> {
         let t = self.t;
         let nc = t.d.len();
-        let x0 = self.photometric(&cells);
+        let x0 = self.photometric(cells);
         let mut y = vec![0f32; nc];
-        let floor = self.floor(&x0, &cells, &mut y);
-        let desired: Vec<f32> = cells.iter().map(|c| self.gain * c + floor).collect();
+        let floor = self.floor(&x0, cells, &mut y);
+        let mut desired: Vec<f32> = cells.iter().map(|c| self.gain * c + floor).collect();
+        if let Some(e) = self.correction.as_ref().filter(|e| e.len() == nc) {
+            desired.iter_mut().zip(e).for_each(|(d, e)| *d -= e);
+        }
         let photometric_residual = self.residual(&x0, &desired, &mut y);
         let mut x = self.warm.take().filter(|w| w.len() == nc).unwrap_or_else(|| x0.clone());
         let mut prev = x.clone();
@@ -300,7 +406,7 @@ impl<'a> Compensator<'a> {
         }
         let relative_residual = self.residual(&x, &desired, &mut y);
         let delta: Vec<f32> = (0..nc).map(|c| t.d[c] * (x[c] - x0[c])).collect();
-        let (image, [clipped_fraction, clipped_white]) = self.full_resolution(&px, &delta);
+        let (image, [clipped_fraction, clipped_white]) = self.full_resolution(px, &delta);
         self.warm = Some(x);
         let stats = FrameStats {
             iterations: self.config.iterations,
@@ -418,5 +524,120 @@ fn add_smoothness(t: &Transport, x: &[f32], mu: f32, g: &mut [f32]) {
             }
             g[c] += mu * acc;
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    #![allow(clippy::unwrap_used)]
+
+    use super::*;
+    use crate::TransportConfig;
+    use geometry::{Lens, Pinhole, Placement, Plate, proxy_of, targets};
+    use glam::DVec3;
+    use optics::{FluxConfig, PlateOptics, Scene};
+    use render::{Lookup, ProjectorModel, Response, Throughput};
+
+    fn transport() -> Transport {
+        let plate = Plate { size_mm: [200.0, 200.0], ..Plate::default() };
+        let target = Placement::new(200.0, [30.0, 0.0, 0.0]).place(&targets::board(100.0, 100.0, 3.0)).unwrap();
+        let flux = FluxConfig::preview();
+        let scene = Scene::new(plate, PlateOptics::paper(&plate), target.clone(), &flux).unwrap();
+        let placed = rig::PlacedRig { proxy: proxy_of(&target), target };
+        let at = DVec3::new(0.0, -350.0, 150.0);
+        let pinhole = Pinhole::looking_at(at, DVec3::new(0.0, 0.0, 200.0), DVec3::Z, 160, 90, 0.6).unwrap();
+        let model = ProjectorModel { lens: Lens::ideal(pinhole), response: Response::default() };
+        let throughput = Throughput::compute(&scene, &flux, None).unwrap();
+        let lookup = Lookup::build(&model, &placed, &plate, None, Some(&throughput)).unwrap();
+        Transport::build(&lookup, &scene, &flux, None, 0.002, &TransportConfig::default()).unwrap()
+    }
+
+    /// Relative error of what `truth` shows for the cells' solution against the desired target,
+    /// after the least-squares scale onto it (the camera's exposure is not known, so the loop
+    /// corrects the pattern, not the level).
+    fn truth_error(truth: &Transport, x: &[f32], desired: &[f32]) -> f64 {
+        let mut y = vec![0f32; x.len()];
+        truth.apply(x, &mut y, &mut Scratch::default());
+        let lit = || (0..x.len()).filter(|&c| truth.lit[c]);
+        let yd: f64 = lit().map(|c| f64::from(y[c]) * f64::from(desired[c])).sum();
+        let yy: f64 = lit().map(|c| f64::from(y[c]).powi(2)).sum();
+        let s = yd / yy;
+        let num: f64 = lit().map(|c| (s * f64::from(y[c]) - f64::from(desired[c])).powi(2)).sum();
+        let den: f64 = lit().map(|c| f64::from(desired[c]).powi(2)).sum();
+        (num / den).sqrt()
+    }
+
+    #[test]
+    fn the_closed_loop_corrects_a_model_that_is_wrong_and_refuses_what_it_cannot_use() {
+        let model = transport();
+        // The rig as built differs from its model: the left half of the proxy throws back 25 %
+        // more light than modelled (the solve can reach that; less would put the gain out of
+        // reach, which no loop mends), and the stray light is half as strong again.
+        let d: Vec<f32> = (0..model.d.len()).map(|c| if c % model.cw < model.cw / 2 { 1.25 } else { 1.0 }).collect();
+        let truth = Transport {
+            d: model.d.iter().zip(&d).map(|(a, b)| a * b).collect(),
+            stray: model.stray.iter().map(|s| 1.5 * s).collect(),
+            ..model.clone()
+        };
+        let ramp = LinearImage::new(8, 8, (0..64).map(|i| 0.3 + 0.6 * (i % 8) as f32 / 7.0).collect()).unwrap();
+        let mut comp = Compensator::new(&model, SolverConfig { iterations: 8, ..SolverConfig::default() }).unwrap();
+        let nc = model.d.len();
+        assert!(comp.observe(&vec![1.0; nc]).is_err(), "no frame shown yet");
+        for _ in 0..6 {
+            comp.frame(&ramp).unwrap();
+        }
+        let (_, cells) = comp.sample(&ramp).unwrap();
+        let desired: Vec<f32> = cells.iter().map(|c| comp.gain() * c).collect();
+        let open = truth_error(&truth, comp.warm.as_ref().unwrap(), &desired);
+        let mut errors = Vec::new();
+        for _ in 0..3 {
+            // The camera: the truth's light, at an exposure the compensator does not know.
+            let mut seen = vec![0f32; nc];
+            truth.apply(comp.warm.as_ref().unwrap(), &mut seen, &mut Scratch::default());
+            seen.iter_mut().for_each(|v| *v *= 3.0);
+            let (scale, _) = comp.observe(&seen).unwrap();
+            assert!(scale > 0.2 && scale < 0.5, "the camera's scale is fitted: {scale}");
+            for _ in 0..6 {
+                comp.frame(&ramp).unwrap();
+            }
+            errors.push(truth_error(&truth, comp.warm.as_ref().unwrap(), &desired));
+        }
+        println!("open loop {open:.4}, closed loop {errors:?}");
+        assert!(open > 0.05, "the model's error shows: {open}");
+        assert!(errors[2] < 0.3 * open, "open {open}, closed {errors:?}");
+        // A camera that sees too little, or the wrong number of cells, is refused.
+        assert!(comp.observe(&vec![f32::NAN; nc]).is_err());
+        assert!(comp.observe(&vec![1.0; nc + 1]).is_err());
+        let out = comp.frame(&ramp).unwrap().0;
+        assert!(out.light.iter().all(|l| l.is_finite()));
+    }
+
+    #[test]
+    fn a_rendered_projector_image_is_compensated_as_its_content_is() {
+        let t = transport();
+        // Content whose photometric image stays inside the projector's range (here, with the
+        // plate's stray light in the reach, white content would ask some pixels for more than
+        // white), so that the rendered image holds the content exactly.
+        let ramp = LinearImage::new(8, 8, (0..64).map(|i| 0.1 + 0.25 * (i / 8) as f32 / 7.0).collect()).unwrap();
+        let mut a = Compensator::new(&t, SolverConfig::default()).unwrap();
+        let mut b = a.clone();
+        let rendered = a.photometric_image(&ramp).unwrap();
+        let (mut from_content, mut from_light) = (None, None);
+        for _ in 0..4 {
+            from_content = Some(a.frame(&ramp).unwrap().0);
+            from_light = Some(b.frame_light(&rendered.light).unwrap().0);
+        }
+        let (x, y) = (from_content.unwrap(), from_light.unwrap());
+        let worst = x.light.iter().zip(&y.light).map(|(p, q)| (p - q).abs()).fold(0f32, f32::max);
+        let off = x.light.iter().zip(&y.light).filter(|(p, q)| (*p - *q).abs() > 1e-3).count();
+        let clamped = rendered.light.iter().filter(|l| **l >= 1.0).count();
+        let lit = rendered.light.iter().filter(|l| **l > t.black).count();
+        println!("worst {worst}, {off} pixels off of {lit} lit; {clamped} rendered at white");
+        assert_eq!(clamped, 0, "the test's content fits the projector's range");
+        assert!(worst < 1e-4, "the same projector light from the content and from its rendered image: {worst}");
+        assert!(b.frame_light(&rendered.light[1..]).is_err());
+        let mut nan = rendered.light.clone();
+        nan[5] = f32::NAN;
+        assert!(b.frame_light(&nan).is_err());
     }
 }

@@ -66,16 +66,17 @@ pub struct CompensatedShadow {
     /// and compensation over without the hand at the same gain (universal mask).
     #[serde(deserialize_with = "nan_if_null")]
     pub open_loop_retention: f64,
-    /// The same after one closed-loop step (a camera seeing the target reports each point's
-    /// shortfall).
+    /// The same after one closed-loop step (a camera seeing the target reports what each
+    /// point kept of the light it was sent; the gain and the light are chosen again on it).
     #[serde(deserialize_with = "nan_if_null")]
     pub retention: f64,
     /// Mean change of the light outside the region, lit by normal projection (0.01: 1 % brighter).
     #[serde(deserialize_with = "nan_if_null")]
     pub rest_change: f64,
-    /// The global gain: the level every point is turned down to so the shadow can be raised.
+    /// The global gain after the closed-loop step: the level every point is turned down to
+    /// so the shadow can be raised.
     pub gain: f64,
-    /// Fraction of the lit elements that asked for more than white.
+    /// Fraction of the lit elements that asked for more than white in the closed-loop step.
     pub clipped_fraction: f64,
     /// The visibility's mean over the shadow region (the light the plate still sends there).
     pub region_visibility: f64,
@@ -599,6 +600,20 @@ pub struct CompensatedImage {
     pub frames: usize,
     /// FISTA iterations per frame.
     pub iterations: usize,
+    /// The closed loop, where it ran: a camera seeing the target corrects the model's error.
+    #[serde(default)]
+    pub closed_loop: Option<ClosedLoop>,
+}
+
+/// The closed loop's result on one content (`shadowless compensate --closed-loop-steps`).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct ClosedLoop {
+    /// PSNR and SSIM, judged as the others.
+    pub quality: Quality,
+    /// Camera observations, each followed by `frames` solved frames.
+    pub steps: usize,
+    /// Fraction of lit projector pixels clipped in the last frame.
+    pub clipped_fraction: f64,
 }
 
 /// `shadowless compensate`: the projector image that makes the target show the content, against
@@ -622,4 +637,7 @@ pub struct CompensateReport {
     pub images: Vec<CompensatedImage>,
     /// Means over the images: PSNR (dB) and SSIM for uncompensated, Wiener and compensated.
     pub mean: [Quality; 3],
+    /// The closed loop's mean, where it ran on every image.
+    #[serde(default)]
+    pub closed_loop_mean: Option<Quality>,
 }

@@ -115,6 +115,10 @@ pub struct SessionReport {
     pub detect_ms: LatencyMs,
     /// Per frame, the render (lookup gather) alone (ms).
     pub render_ms: LatencyMs,
+    /// With compensation: per frame that was solved (those after a change of the look), the
+    /// compensation alone (ms).
+    #[serde(default)]
+    pub compensate_ms: Option<LatencyMs>,
     /// The animation of the target as the visible camera saw it, where one was written.
     pub animation: Option<String>,
 }

@@ -14,13 +14,21 @@
 //! is scaled by the least-squares gain onto the reference (so brightness is not judged, only
 //! fidelity: blur, stray light, unevenness) and compared over the lit view, 3 px in from its
 //! edge: PSNR and SSIM.
+//!
+//! Closed loop ([`CompensateSettings::closed_loop_steps`]): a camera along the plate normal
+//! sees the compensated target (the judge's view with the camera's own noise), the compensator
+//! fits its scale and keeps the model's error at the cells it sees
+//! ([`compensation::Compensator::observe`]), and `frames` more frames are solved; repeated.
+//! The camera sees the forward simulation the judge uses, as a camera in the rig sees the
+//! target itself: the closed loop corrects what the model gets wrong, and is reported beside
+//! the model-based image, not in place of it.
 
 use std::time::Instant;
 
 use compensation::{Compensator, LightImage, SolverConfig, Transport, TransportConfig, metrics};
 use glam::DVec3;
 use optics::{Appearance, Content, FluxConfig, LinearImage, Psf, TargetImage, TargetView, element_radiance};
-use reports::{CompensateReport, CompensatedImage, Quality};
+use reports::{ClosedLoop, CompensateReport, CompensatedImage, Quality};
 
 use super::SimRig;
 use super::images::keep_target_image;
@@ -38,6 +46,12 @@ pub struct CompensateSettings {
     pub frames: usize,
     /// Side of the judged view (pixels).
     pub view_pixels: usize,
+    /// Closed-loop camera observations after the model-based frames (0: none). After each,
+    /// `frames` more frames are solved with the error it measured (the camera reports every
+    /// `frames`-th projector frame: 10 Hz at 60 fps with the default 6).
+    pub closed_loop_steps: usize,
+    /// The camera's noise per view pixel, as a fraction of the median lit pixel's white.
+    pub camera_noise: f64,
 }
 
 impl Default for CompensateSettings {
@@ -47,6 +61,8 @@ impl Default for CompensateSettings {
             solver: SolverConfig::default(),
             frames: 6,
             view_pixels: 256,
+            closed_loop_steps: 2,
+            camera_noise: 0.005,
         }
     }
 }
@@ -108,6 +124,7 @@ pub fn compensate_experiment(
     let white = LinearImage::new(1, 1, vec![1.0])?;
     let lit_view = predict(&comp.photometric_image(&white)?)?;
     let mask = judged_region(&lit_view);
+    let camera = Camera::new(scene.target(), &transport, &lit_view, &mask, settings.camera_noise);
     let mut images = Vec::new();
     for (name, content) in contents {
         let l = element_radiance(scene.target(), scene.target_elements(), Content::Image(content));
@@ -138,8 +155,31 @@ pub fn compensate_experiment(
             keep_target_image(sink, &format!("{name}-target-{label}.png"), &seen, q.1)?;
             judged.push((q.0, seen, q.1));
         }
-        keep_projector(sink, &format!("{name}-projector.png"), &light, black, gamma)?;
-        keep_compare(sink, &format!("{name}-compare.png"), &reference, &judged)?;
+        // Closed loop: the camera sees what the judge sees (with its own noise) and the
+        // compensator corrects the model's error at the cells it sees.
+        let mut closed = None;
+        if settings.closed_loop_steps > 0 {
+            let mut shown = judged[2].1.clone();
+            let mut last = (light.clone(), stats);
+            for step in 0..settings.closed_loop_steps {
+                let observed = camera.observe(&shown, step as u64);
+                comp.observe(&observed)?;
+                for _ in 0..settings.frames.max(1) {
+                    last = comp.frame(content)?;
+                }
+                shown = predict(&last.0)?;
+            }
+            let q = quality(&shown, &reference, &mask);
+            keep_target_image(sink, &format!("{name}-target-closed-loop.png"), &shown, q.1)?;
+            closed = Some((q.0, shown, q.1, last));
+        }
+        let shown_light = closed.as_ref().map_or(&light, |c| &c.3.0);
+        keep_projector(sink, &format!("{name}-projector.png"), shown_light, black, gamma)?;
+        let mut panels: Vec<(Quality, TargetImage, f64)> = judged.clone();
+        if let Some((q, img, s, _)) = &closed {
+            panels.push((*q, img.clone(), *s));
+        }
+        keep_compare(sink, &format!("{name}-compare.png"), &reference, &panels)?;
         let row = CompensatedImage {
             content: name.clone(),
             uncompensated: judged[0].0,
@@ -150,6 +190,11 @@ pub fn compensate_experiment(
             ms_per_frame: ms,
             frames: settings.frames.max(1),
             iterations: stats.iterations,
+            closed_loop: closed.as_ref().map(|c| ClosedLoop {
+                quality: c.0,
+                steps: settings.closed_loop_steps,
+                clipped_fraction: c.3.1.clipped_fraction,
+            }),
         };
         sink.say(&format!(
             "  {name}: PSNR {:.2} / {:.2} / {:.2} dB, SSIM {:.3} / {:.3} / {:.3} (uncompensated / Wiener / compensated); clipped {:.2} % ({:.0} % of it at white); floor {:.3}; {:.1} ms a frame",
@@ -164,12 +209,26 @@ pub fn compensate_experiment(
             stats.floor,
             ms
         ));
+        if let Some(c) = &row.closed_loop {
+            sink.say(&format!(
+                "  {name}: closed loop ({} camera observations): PSNR {:.2} dB, SSIM {:.3}; clipped {:.2} %",
+                c.steps,
+                c.quality.psnr_db,
+                c.quality.ssim,
+                100.0 * c.clipped_fraction
+            ));
+        }
         images.push(row);
     }
     let n = images.len().max(1) as f64;
     let mean = |f: &dyn Fn(&CompensatedImage) -> Quality| Quality {
         psnr_db: images.iter().map(|i| f(i).psnr_db).sum::<f64>() / n,
         ssim: images.iter().map(|i| f(i).ssim).sum::<f64>() / n,
+    };
+    let closed_loop_mean = if !images.is_empty() && images.iter().all(|i| i.closed_loop.is_some()) {
+        Some(mean(&|i: &CompensatedImage| i.closed_loop.map_or(i.compensated, |c| c.quality)))
+    } else {
+        None
     };
     let mean = [mean(&|i| i.uncompensated), mean(&|i| i.wiener), mean(&|i| i.compensated)];
     Ok(CompensateReport {
@@ -181,11 +240,77 @@ pub fn compensate_experiment(
         transport_seconds,
         images,
         mean,
+        closed_loop_mean,
     })
 }
 
-/// Half the side, in projector pixels, of a surface element's footprint on the proxy.
-fn footprint_px(t: &Transport, element_mm: f64) -> usize {
+/// The closed loop's camera: it looks along the plate normal at the target, as the judge's view
+/// does (its calibration is the view's grid, exact), and reports each cell's light at its
+/// target point where it sees that point (the first surface along the view's ray, within
+/// 1 mm, inside the judged region), with seeded Gaussian noise per pixel. A cell's value is the
+/// mean over its footprint on the target (a 4 x 4 grid of samples over the cell's pitch), as
+/// the cell's content is the mean over its pixels: a sample at the centre alone would read a
+/// fine texture's value there, not the cell's.
+struct Camera {
+    /// Per cell: its target point, where the camera sees it.
+    points: Vec<Option<DVec3>>,
+    /// The cells' pitch on the target (mm).
+    pitch_mm: f64,
+    /// The noise's standard deviation (the view's units).
+    sigma: f32,
+}
+
+impl Camera {
+    fn new(target: &geometry::Mesh, t: &Transport, white: &TargetImage, judged: &[bool], noise: f64) -> Camera {
+        let caster = geometry::RayCaster::new(target);
+        let top = target.aabb().map_or(0.0, |b| b.max.z) + 1.0;
+        let points = t
+            .cell_targets()
+            .iter()
+            .zip(t.cell_lit())
+            .map(|(p, lit)| {
+                let inside = white.view.pixel(p.x, p.y).is_some_and(|i| judged[i]);
+                let first = caster.first_hit(DVec3::new(p.x, p.y, top), DVec3::NEG_Z, 0.0, f64::INFINITY, None);
+                let seen = first.is_some_and(|h| ((top - h.t) - p.z).abs() < 1.0);
+                (*lit && inside && seen).then_some(*p)
+            })
+            .collect();
+        let mut lit: Vec<f32> = white.pixels.iter().zip(judged).filter(|(_, j)| **j).map(|(v, _)| *v).collect();
+        lit.sort_by(f32::total_cmp);
+        let median = lit.get(lit.len() / 2).copied().unwrap_or(0.0);
+        Camera { points, pitch_mm: cell_pitch_mm(t).unwrap_or(0.0), sigma: (noise * f64::from(median)) as f32 }
+    }
+
+    /// Per cell what the camera sees of `shown` (NaN where it does not see the cell).
+    fn observe(&self, shown: &TargetImage, seed: u64) -> Vec<f32> {
+        use rand::SeedableRng;
+        use rand_distr::Distribution;
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(0x00c1_05ed ^ seed);
+        let normal = rand_distr::Normal::new(0.0f32, self.sigma.max(0.0)).ok();
+        let mut noisy = shown.clone();
+        if let Some(n) = normal {
+            noisy.pixels.iter_mut().for_each(|v| *v += n.sample(&mut rng));
+        }
+        let taps: Vec<f64> = (0..4).map(|k| (k as f64 + 0.5) / 4.0 - 0.5).map(|f| f * self.pitch_mm).collect();
+        self.points
+            .iter()
+            .map(|p| {
+                p.map_or(f32::NAN, |p| {
+                    let mut acc = 0.0f32;
+                    for dy in &taps {
+                        for dx in &taps {
+                            acc += noisy.sample(p + DVec3::new(*dx, *dy, 0.0));
+                        }
+                    }
+                    acc / 16.0
+                })
+            })
+            .collect()
+    }
+}
+
+/// The median distance between neighbouring lit cells' target points (mm).
+fn cell_pitch_mm(t: &Transport) -> Option<f64> {
     let (cw, ch) = t.cells();
     let (targets, lit) = (t.cell_targets(), t.cell_lit());
     let mut steps = Vec::new();
@@ -198,7 +323,13 @@ fn footprint_px(t: &Transport, element_mm: f64) -> usize {
         }
     }
     steps.sort_by(f64::total_cmp);
-    let cell_mm = steps.get(steps.len() / 2).copied().unwrap_or(element_mm);
+    steps.get(steps.len() / 2).copied()
+}
+
+/// Half the side, in projector pixels, of a surface element's footprint on the proxy.
+fn footprint_px(t: &Transport, element_mm: f64) -> usize {
+    let cw = t.cells().0;
+    let cell_mm = cell_pitch_mm(t).unwrap_or(element_mm);
     let px_mm = cell_mm / t.size().0.div_ceil(cw).max(1) as f64;
     ((element_mm / px_mm.max(1e-9)) / 2.0).round().clamp(0.0, 64.0) as usize
 }

@@ -210,8 +210,11 @@ impl<'a> SimRig<'a> {
     /// divided by the plate's visibility past the hand (`compensation::plate_visibility`, its
     /// own count over the holes, not the forward model's), under one global gain chosen so
     /// that at most 1 % of the lit elements would need more than white (open loop); then one
-    /// closed-loop step that raises each element by the shortfall a camera seeing the target
-    /// reports (the simulated plate stands in for that camera, per element). Returns the luminance
+    /// closed-loop step: a camera seeing the target (the simulated plate stands in for it, per
+    /// element) gives each element's measured visibility, the light it kept of what it was
+    /// sent, and the gain and each element's light are chosen again by the same rule on it.
+    /// The measured visibility is lower than the model's in the shadow (the hand also cuts
+    /// stray light the model does not count), so the gain drops. Returns the luminance
     /// with the hand and the report row, against `without` (the mask condition without the
     /// hand at full white) over `region`.
     pub fn compensate_shadow(
@@ -246,14 +249,37 @@ impl<'a> SimRig<'a> {
         let reference: Vec<f64> = without.iter().map(|v| v * gain).collect();
         let open_retention = ShadowRetention::of(els, region, &open_loop, &reference).retention;
         // One closed-loop step: a camera that sees the target (here the simulated plate's
-        // own prediction of it, per element) tells each element's shortfall, and its light is
-        // raised by it, within white.
-        let factor: Vec<f64> = factor
+        // own prediction of it, per element) tells what each element keeps of the light it
+        // was sent, its measured visibility `m` (the model's `plate_visibility` misses the
+        // stray light the hand also cuts). The gain is chosen again by the open loop's rule on
+        // the measured visibility (at most 1 % of the lit elements wanting more than white),
+        // and each element is sent `gain / m`, within white.
+        let measured: Vec<f64> = factor
             .iter()
-            .zip(open_loop.iter().zip(&reference))
-            .zip(&lit)
-            .map(|((f, (seen, want)), l)| if *l && *seen > 0.0 { (f * want / seen).min(white) } else { *f })
+            .zip(open_loop.iter().zip(without))
+            .map(|(f, (seen, full))| if *f > 0.0 && *full > 0.0 { seen * white / (f * full) } else { 0.0 })
             .collect();
+        let mut seen_m: Vec<f64> =
+            measured.iter().zip(&lit).filter(|(m, l)| **l && **m > 0.05).map(|(m, _)| *m).collect();
+        seen_m.sort_by(f64::total_cmp);
+        let gain = seen_m.get(seen_m.len() / 100).copied().unwrap_or(gain).clamp(0.05, 1.0);
+        let mut clipped = 0usize;
+        let factor: Vec<f64> = measured
+            .iter()
+            .zip(&lit)
+            .zip(&factor)
+            .map(|((m, l), f)| {
+                if !*l || *m <= 0.0 {
+                    return *f;
+                }
+                let want = gain / m.max(1e-3);
+                if want > 1.0 {
+                    clipped += 1;
+                }
+                white * want.min(1.0)
+            })
+            .collect();
+        let reference: Vec<f64> = without.iter().map(|v| v * gain).collect();
         let with = self.shadowless(&factor, true, Some(hand), progress)?;
         let retention = ShadowRetention::of(els, region, &with, &reference).retention;
         let rest: Vec<bool> = lit.iter().zip(region).map(|(l, r)| *l && !*r).collect();

@@ -1,0 +1,115 @@
+//! Compensation in the loop (`--compensate`): each rendered frame (the lookup's gather, the
+//! plate's throughput divided out) goes through `compensation::Compensator::frame_light`, one
+//! compensator per colour channel over one transport (the plate's optics are the same for
+//! every colour), before the projector shows it.
+//!
+//! The scene's looks are still between touches, so the solve does not run on every frame: when
+//! the state changes it runs `iterations` FISTA iterations a frame, warm-started, for `frames`
+//! frames (the refinement the experiments judge: 6 frames of 4 iterations), and then shows the
+//! last solution until the state changes again. The first frame after a change is the
+//! photometric image plus `iterations` iterations: the look changes at once and sharpens over
+//! the next frames. The spots (`--spot-mm`) go over the compensated frame, uncompensated: they
+//! follow the finger on every frame.
+//!
+//! Assumptions, named: the transport is built from the calibrated projector's lookup and the
+//! rig's geometry at the preview flux settings (8 mm proxy elements; 23 % off the finer
+//! throughput at the bunny's silhouettes, `docs/compensation.md`), without the mask (the
+//! simulated rig's visible twin and projector light every hole); the projector's response is
+//! `render::Response::default()`, as the lookup's.
+
+use anyhow::{Context, Result};
+use base::frame::RgbFrame;
+use compensation::{Compensator, SolverConfig, Transport};
+use render::Response;
+
+/// Steps of the light-to-value table: fine enough that the darkest values (where gamma is
+/// steep) keep their 8-bit step.
+const INVERSE: usize = 1 << 16;
+
+/// The per-channel compensators and the last compensated frame.
+pub(crate) struct InLoop<'a> {
+    channels: Vec<Compensator<'a>>,
+    /// The light of each 8-bit value.
+    lut: [f32; 256],
+    /// The 8-bit value of each light, on `INVERSE` steps from black to white.
+    inverse: Vec<u8>,
+    black: f32,
+    light: Vec<f32>,
+    out: RgbFrame,
+    state: Option<Vec<usize>>,
+    /// Frames of refinement left for the state shown.
+    left: usize,
+    frames: usize,
+}
+
+impl<'a> InLoop<'a> {
+    /// Compensators over `transport`, `iterations` a frame for `frames` frames after a change.
+    pub(crate) fn new(
+        transport: &'a Transport,
+        iterations: usize,
+        frames: usize,
+        response: Response,
+        blank: RgbFrame,
+    ) -> Result<InLoop<'a>> {
+        let config = SolverConfig { iterations, ..SolverConfig::default() };
+        let one = Compensator::new(transport, config).context("--compensate")?;
+        let lut = std::array::from_fn(|v| response.light(v as f64 / 255.0) as f32);
+        let black = response.black_level as f32;
+        let inverse = (0..=INVERSE)
+            .map(|k| {
+                let l = f64::from(black) + (1.0 - f64::from(black)) * k as f64 / INVERSE as f64;
+                (response.invert(l) * 255.0).round().clamp(0.0, 255.0) as u8
+            })
+            .collect();
+        let (w, h) = transport.size();
+        Ok(InLoop {
+            channels: vec![one.clone(), one.clone(), one],
+            lut,
+            inverse,
+            black,
+            light: vec![0.0; w * h],
+            out: blank,
+            state: None,
+            left: 0,
+            frames: frames.max(1),
+        })
+    }
+
+    /// The compensated frame of `rendered`, the render of `state`: solved on (and the time
+    /// it took, ms) while the state's refinement lasts, the last solution otherwise.
+    pub(crate) fn frame(&mut self, state: &[usize], rendered: &RgbFrame) -> Result<(&RgbFrame, Option<f64>)> {
+        if self.state.as_deref() != Some(state) {
+            self.state = Some(state.to_vec());
+            self.left = self.frames;
+            self.channels.iter_mut().for_each(Compensator::reset);
+        }
+        if self.left == 0 {
+            return Ok((&self.out, None));
+        }
+        let t0 = std::time::Instant::now();
+        self.left -= 1;
+        self.out.width = rendered.width;
+        self.out.height = rendered.height;
+        self.out.rgb.resize(rendered.rgb.len(), 0);
+        for (c, comp) in self.channels.iter_mut().enumerate() {
+            for (l, px) in self.light.iter_mut().zip(rendered.rgb.chunks_exact(3)) {
+                *l = self.lut[px[c] as usize];
+            }
+            let (light, _) = comp.frame_light(&self.light).context("compensating the frame")?;
+            let k = INVERSE as f32 / (1.0 - self.black);
+            for (px, l) in self.out.rgb.chunks_exact_mut(3).zip(&light.light) {
+                px[c] = self.inverse[(((l - self.black) * k).round().max(0.0) as usize).min(INVERSE)];
+            }
+        }
+        Ok((&self.out, Some(t0.elapsed().as_secs_f64() * 1e3)))
+    }
+
+    /// Solve `state` to the end of its refinement (for a still picture of it).
+    pub(crate) fn settled(&mut self, state: &[usize], rendered: &RgbFrame) -> Result<&RgbFrame> {
+        self.frame(state, rendered)?;
+        while self.left > 0 {
+            self.frame(state, rendered)?;
+        }
+        Ok(&self.out)
+    }
+}
