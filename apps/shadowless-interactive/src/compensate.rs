@@ -37,6 +37,9 @@ pub(crate) struct InLoop<'a> {
     light: Vec<f32>,
     out: RgbFrame,
     state: Option<Vec<usize>>,
+    /// Its own threads: the simulated twins render on rayon's global pool, and a solve queued
+    /// behind a twin's frame waited up to 2 s for it (measured on the bunny's session).
+    pool: rayon::ThreadPool,
     /// Frames of refinement left for the state shown.
     left: usize,
     frames: usize,
@@ -62,7 +65,14 @@ impl<'a> InLoop<'a> {
             })
             .collect();
         let (w, h) = transport.size();
+        let threads = std::thread::available_parallelism().map_or(2, std::num::NonZeroUsize::get);
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .thread_name(|i| format!("compensate-{i}"))
+            .build()
+            .context("--compensate: starting its threads")?;
         Ok(InLoop {
+            pool,
             channels: vec![one.clone(), one.clone(), one],
             lut,
             inverse,
@@ -91,16 +101,21 @@ impl<'a> InLoop<'a> {
         self.out.width = rendered.width;
         self.out.height = rendered.height;
         self.out.rgb.resize(rendered.rgb.len(), 0);
-        for (c, comp) in self.channels.iter_mut().enumerate() {
-            for (l, px) in self.light.iter_mut().zip(rendered.rgb.chunks_exact(3)) {
-                *l = self.lut[px[c] as usize];
+        let (lut, inverse, black) = (&self.lut, &self.inverse, self.black);
+        let (channels, light, out) = (&mut self.channels, &mut self.light, &mut self.out);
+        self.pool.install(|| -> Result<()> {
+            for (c, comp) in channels.iter_mut().enumerate() {
+                for (l, px) in light.iter_mut().zip(rendered.rgb.chunks_exact(3)) {
+                    *l = lut[px[c] as usize];
+                }
+                let (solved, _) = comp.frame_light(light).context("compensating the frame")?;
+                let k = INVERSE as f32 / (1.0 - black);
+                for (px, l) in out.rgb.chunks_exact_mut(3).zip(&solved.light) {
+                    px[c] = inverse[(((l - black) * k).round().max(0.0) as usize).min(INVERSE)];
+                }
             }
-            let (light, _) = comp.frame_light(&self.light).context("compensating the frame")?;
-            let k = INVERSE as f32 / (1.0 - self.black);
-            for (px, l) in self.out.rgb.chunks_exact_mut(3).zip(&light.light) {
-                px[c] = self.inverse[(((l - self.black) * k).round().max(0.0) as usize).min(INVERSE)];
-            }
-        }
+            Ok(())
+        })?;
         Ok((&self.out, Some(t0.elapsed().as_secs_f64() * 1e3)))
     }
 

@@ -244,11 +244,7 @@ fn run(args: &Args) -> Result<ExitCode> {
             &compensation::TransportConfig::default(),
         )
         .context("--compensate: building the light transport")?;
-        eprintln!(
-            "compensation: transport of {} lit cells in {:.1} s",
-            t.lit_cells(),
-            t0.elapsed().as_secs_f64()
-        );
+        eprintln!("compensation: transport of {} lit cells in {:.1} s", t.lit_cells(), t0.elapsed().as_secs_f64());
         Some(t)
     } else {
         None
@@ -529,8 +525,7 @@ fn session(
             })
         };
         // Render and present, here.
-        let shown =
-            present::present(args, scene, (lookup, transport), projector, &jobs_q, &status, &touches_now, fps);
+        let shown = present::present(args, scene, (lookup, transport), projector, &jobs_q, &status, &touches_now, fps);
         let detected = detection.join().map_err(|_| anyhow::anyhow!("the detection thread panicked"))?;
         let (camera_dropped, _) = capture.join().map_err(|_| anyhow::anyhow!("the capture thread panicked"))?;
         let mut shown = shown?;

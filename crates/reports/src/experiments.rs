@@ -606,7 +606,7 @@ pub struct CompensatedImage {
 }
 
 /// The closed loop's result on one content (`shadowless compensate --closed-loop-steps`).
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct ClosedLoop {
     /// PSNR and SSIM, judged as the others.
     pub quality: Quality,
@@ -614,6 +614,10 @@ pub struct ClosedLoop {
     pub steps: usize,
     /// Fraction of lit projector pixels clipped in the last frame.
     pub clipped_fraction: f64,
+    /// At each observation, the model's relative error over the cells the camera saw
+    /// (`|s o - A x| / |A x|`, the camera's scale `s` fitted).
+    #[serde(default)]
+    pub model_error: Vec<f64>,
 }
 
 /// `shadowless compensate`: the projector image that makes the target show the content, against

@@ -170,5 +170,10 @@ fn compensation_beats_the_photometric_image_on_content_it_was_not_tuned_on() {
         assert!(row.compensated.psnr_db > row.uncompensated.psnr_db, "{}: {row:?}", row.content);
         assert!(row.model_residual[1] < row.model_residual[0]);
         assert!(row.clipped_fraction < 0.2);
+        // The closed loop (a camera seeing the simulated target) keeps what the model gained
+        // (chelsea +0.46 dB over the model-based image, coffee +0.07 dB, measured 2026-12-24).
+        let closed = row.closed_loop.as_ref().expect("the closed loop ran (2 observations by default)");
+        assert_eq!(closed.model_error.len(), 2);
+        assert!(closed.quality.psnr_db > row.compensated.psnr_db - 0.3, "{}: {closed:?}", row.content);
     }
 }

@@ -88,7 +88,9 @@ fn table1_and_the_hand_reproduce_the_papers_findings() {
     let (_, row) = sim.compensate_shadow(&hand, &without.mask, &region, &()).unwrap();
     println!("compensated: {row:?}");
     assert!(row.open_loop_retention > rm.retention + 0.1, "{row:?}");
-    assert!(row.retention > 0.9 && row.rest_change.abs() < 0.02, "{row:?}");
+    // The target: at least 0.95 of the light kept in the shadow, the rest within 2 %
+    // (0.975 and +0.3 % on this coarse simulation, 0.976 at the experiment's settings).
+    assert!(row.retention >= 0.95 && row.rest_change.abs() < 0.02, "{row:?}");
     assert!(row.gain > 0.2 && row.gain < 1.0);
 }
 
