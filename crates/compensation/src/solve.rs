@@ -253,7 +253,7 @@ impl<'a> Compensator<'a> {
                 n += 1;
             }
         }
-        if n * 2 < t.lit_list.len() || oo <= 0.0 || !(yo > 0.0) {
+        if n * 2 < t.lit_list.len() || oo <= 0.0 || yo.is_nan() || yo <= 0.0 {
             return Err(CompensationError::Unsuitable {
                 what: format!("the camera sees {n} of {} lit cells, or sees them dark", t.lit_list.len()),
                 fix: "aim the camera at the target so that it sees at least half of what the projector lights, and check its calibration".into(),

@@ -71,9 +71,11 @@ impl Default for CompensateSettings {
 pub const THROUGHPUT_NODE_STRIDE: usize = 16;
 
 /// Run the experiment on `sim` (its scene placed as `placed`), for each `(name, content)`.
-/// Images per content: `<name>-projector.png` (the compensated projector image),
+/// Images per content: `<name>-projector.png` (the compensated projector image; the closed
+/// loop's where it ran),
 /// `<name>-target-{uncompensated,wiener,compensated}.png` and `<name>-compare.png` (content,
-/// uncompensated, Wiener, compensated side by side, as the paper's Fig. 11b).
+/// uncompensated, Wiener, compensated and, where it ran, the closed loop side by side, as the
+/// paper's Fig. 11b); `<name>-target-closed-loop.png`.
 pub fn compensate_experiment(
     sim: &SimRig<'_>,
     rig: &str,
@@ -399,7 +401,8 @@ fn keep_projector(sink: &dyn Sink, name: &str, light: &LightImage, black: f32, g
     keep(sink, name, Image::Rgb { width: light.width, height: light.height, pixels: &rgb })
 }
 
-/// Content, uncompensated, Wiener, compensated side by side (each scaled by its own gain).
+/// Content, uncompensated, Wiener, compensated (and the closed loop) side by side (each scaled by
+/// its own gain).
 fn keep_compare(
     sink: &dyn Sink,
     name: &str,
