@@ -41,6 +41,10 @@ pub struct Args {
     /// the reach (see `compensation::SolverConfig::headroom`).
     #[arg(long, default_value_t = 0.1)]
     headroom: f32,
+    /// Weigh each cell's error by the share of its light that is its own converging light
+    /// (`compensation::SolverConfig::weight_by_control`; on by default).
+    #[arg(long, default_value_t = true, action = clap::ArgAction::Set)]
+    weight_by_control: bool,
     /// The stray floor's quantile (0: no lift; see `compensation::SolverConfig::floor_quantile`).
     #[arg(long, default_value_t = 0.0)]
     floor_quantile: f32,
@@ -73,6 +77,7 @@ pub fn run(args: &Args) -> Result<ExitCode> {
             floor_quantile: args.floor_quantile,
             reach_quantile: args.reach_quantile,
             headroom: args.headroom,
+            weight_by_control: args.weight_by_control,
             ..Default::default()
         },
         transport: compensation::TransportConfig { cell_px: args.cell_px, ..Default::default() },

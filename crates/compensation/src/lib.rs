@@ -59,6 +59,32 @@ mod shadow;
 pub mod solve;
 pub mod transport;
 
+#[cfg(test)]
+mod testing {
+    #![allow(clippy::unwrap_used)]
+    use crate::{Transport, TransportConfig};
+    use geometry::{Lens, Pinhole, Placement, Plate, proxy_of, targets};
+    use glam::DVec3;
+    use optics::{FluxConfig, PlateOptics, Scene};
+    use render::{Lookup, ProjectorModel, Response, Throughput};
+
+    /// The crate example's rig: a 100 mm board 200 mm under a 200 mm plate, tilted 30 deg, and
+    /// a 160 x 90 projector on its proxy, at the preview flux settings.
+    pub(crate) fn board_transport(config: &TransportConfig) -> Transport {
+        let plate = Plate { size_mm: [200.0, 200.0], ..Plate::default() };
+        let target = Placement::new(200.0, [30.0, 0.0, 0.0]).place(&targets::board(100.0, 100.0, 3.0)).unwrap();
+        let flux = FluxConfig::preview();
+        let scene = Scene::new(plate, PlateOptics::paper(&plate), target.clone(), &flux).unwrap();
+        let placed = rig::PlacedRig { proxy: proxy_of(&target), target };
+        let at = DVec3::new(0.0, -350.0, 150.0);
+        let pinhole = Pinhole::looking_at(at, DVec3::new(0.0, 0.0, 200.0), DVec3::Z, 160, 90, 0.6).unwrap();
+        let model = ProjectorModel { lens: Lens::ideal(pinhole), response: Response::default() };
+        let throughput = Throughput::compute(&scene, &flux, None).unwrap();
+        let lookup = Lookup::build(&model, &placed, &plate, None, Some(&throughput)).unwrap();
+        Transport::build(&lookup, &scene, &flux, None, 0.002, config).unwrap()
+    }
+}
+
 pub use blur::Kernel;
 pub use error::{CompensationError, Result};
 pub use operator::Scratch;

@@ -217,26 +217,11 @@ pub(crate) fn full_resolution(
 mod tests {
     use super::*;
     use crate::TransportConfig;
-    use geometry::{Lens, Pinhole, Placement, Plate, proxy_of, targets};
-    use glam::DVec3;
-    use optics::{FluxConfig, PlateOptics, Scene};
-    use render::{Lookup, ProjectorModel, Response, Throughput};
 
-    /// A 100 mm board under a 200 mm plate and a 160 x 90 projector on its proxy (the crate
-    /// example's rig), with 6-pixel cells so that the last row and column of cells are partial.
+    /// The crate example's rig with 6-pixel cells, so that the last row and column of cells
+    /// are partial.
     fn transport() -> Transport {
-        let plate = Plate { size_mm: [200.0, 200.0], ..Plate::default() };
-        let target = Placement::new(200.0, [30.0, 0.0, 0.0]).place(&targets::board(100.0, 100.0, 3.0)).unwrap();
-        let flux = FluxConfig::preview();
-        let scene = Scene::new(plate, PlateOptics::paper(&plate), target.clone(), &flux).unwrap();
-        let placed = rig::PlacedRig { proxy: proxy_of(&target), target };
-        let at = DVec3::new(0.0, -350.0, 150.0);
-        let pinhole = Pinhole::looking_at(at, DVec3::new(0.0, 0.0, 200.0), DVec3::Z, 160, 90, 0.6).unwrap();
-        let model = ProjectorModel { lens: Lens::ideal(pinhole), response: Response::default() };
-        let throughput = Throughput::compute(&scene, &flux, None).unwrap();
-        let lookup = Lookup::build(&model, &placed, &plate, None, Some(&throughput)).unwrap();
-        let config = TransportConfig { cell_px: 6, ..TransportConfig::default() };
-        Transport::build(&lookup, &scene, &flux, None, 0.002, &config).unwrap()
+        crate::testing::board_transport(&TransportConfig { cell_px: 6, ..TransportConfig::default() })
     }
 
     #[test]

@@ -8,7 +8,9 @@
 //! once per transport and reported.
 //!
 //! **Model-based compensation** ([`Compensator::frame`]): minimise
-//! `1/2 |A x - g c|^2 + mu/2 |grad x|^2` over the lit cells subject to `black <= x <= 1`, by
+//! `1/2 |W^(1/2) (A x - g c)|^2 + mu/2 |grad x|^2` over the lit cells subject to
+//! `black <= x <= 1` (`W` per cell: the share of its light under white that is its own
+//! converging light, at least 0.05, [`SolverConfig::weight_by_control`]; 1 without it), by
 //! FISTA (an accelerated projected gradient, step `1 / (|A|^2 + 8 mu)`, restarted when the
 //! momentum points uphill), warm-started from the previous frame's solution (a cold start begins
 //! at the photometric image `g c / D`). The full-resolution image is the photometric image at
@@ -56,6 +58,13 @@ pub struct SolverConfig {
     /// so that the darkest parts ask for light the rig can reach instead of clipping at
     /// black; 0 turns the lift off.
     pub floor_quantile: f32,
+    /// Weigh each cell's error by the share of its light under full white that is its own
+    /// converging light (the rest is stray light from elsewhere, which the cell's pixels do not
+    /// control): where stray light dominates, the solve does not darken everything around to
+    /// chase a target the cell cannot reach. On by default: on the bunny it takes back 2.2 dB
+    /// (chelsea, where the rule was tried first) and 1.0 dB (astronaut) of what the unweighted
+    /// solve lost; on the plane it changes astronaut by -0.01 dB (`docs/compensation.md`).
+    pub weight_by_control: bool,
 }
 
 impl Default for SolverConfig {
@@ -67,6 +76,7 @@ impl Default for SolverConfig {
             wiener_nsr: 0.01,
             reach_quantile: 0.02,
             floor_quantile: 0.0,
+            weight_by_control: true,
         }
     }
 }
@@ -154,6 +164,8 @@ pub struct Compensator<'a> {
     gain: f32,
     mu: f32,
     step: f32,
+    /// Per cell, the weight of its error (1 without `weight_by_control`).
+    weight: Vec<f32>,
     warm: Option<Vec<f32>>,
     /// The model's error a camera measured at the last observed frame (per cell, target
     /// light in the transport's units; 0 where the camera does not see the cell).
@@ -199,7 +211,17 @@ impl<'a> Compensator<'a> {
         let mu = config.smoothness * t.norm2;
         let step = 1.0 / (t.norm2 + 8.0 * mu);
         let pixels = PixelTable::new(t);
-        Ok(Compensator { t, config, gain, mu, step, warm: None, correction: None, s, pixels, plan: None })
+        let weight = if config.weight_by_control {
+            let mut stray = vec![0f32; ones.len()];
+            t.add_stray(&ones, &mut stray, &mut s);
+            y.iter()
+                .zip(&stray)
+                .map(|(all, st)| if *all > 0.0 { ((all - st) / all).clamp(0.05, 1.0) } else { 1.0 })
+                .collect()
+        } else {
+            vec![1.0; ones.len()]
+        };
+        Ok(Compensator { t, config, gain, mu, step, weight, warm: None, correction: None, s, pixels, plan: None })
     }
 
     /// The global gain: the target level that content white asks for (units of the median
@@ -382,7 +404,7 @@ impl<'a> Compensator<'a> {
             t.apply(&z, &mut y, &mut self.s);
             for &c in &t.lit_list {
                 let c = c as usize;
-                y[c] -= desired[c];
+                y[c] = (y[c] - desired[c]) * self.weight[c];
             }
             t.adjoint(&y, &mut g, &mut self.s);
             if self.mu > 0.0 {
@@ -533,23 +555,9 @@ mod tests {
 
     use super::*;
     use crate::TransportConfig;
-    use geometry::{Lens, Pinhole, Placement, Plate, proxy_of, targets};
-    use glam::DVec3;
-    use optics::{FluxConfig, PlateOptics, Scene};
-    use render::{Lookup, ProjectorModel, Response, Throughput};
 
     fn transport() -> Transport {
-        let plate = Plate { size_mm: [200.0, 200.0], ..Plate::default() };
-        let target = Placement::new(200.0, [30.0, 0.0, 0.0]).place(&targets::board(100.0, 100.0, 3.0)).unwrap();
-        let flux = FluxConfig::preview();
-        let scene = Scene::new(plate, PlateOptics::paper(&plate), target.clone(), &flux).unwrap();
-        let placed = rig::PlacedRig { proxy: proxy_of(&target), target };
-        let at = DVec3::new(0.0, -350.0, 150.0);
-        let pinhole = Pinhole::looking_at(at, DVec3::new(0.0, 0.0, 200.0), DVec3::Z, 160, 90, 0.6).unwrap();
-        let model = ProjectorModel { lens: Lens::ideal(pinhole), response: Response::default() };
-        let throughput = Throughput::compute(&scene, &flux, None).unwrap();
-        let lookup = Lookup::build(&model, &placed, &plate, None, Some(&throughput)).unwrap();
-        Transport::build(&lookup, &scene, &flux, None, 0.002, &TransportConfig::default()).unwrap()
+        crate::testing::board_transport(&TransportConfig::default())
     }
 
     /// Relative error of what `truth` shows for the cells' solution against the desired target,
