@@ -59,6 +59,13 @@ mod shadow;
 pub mod solve;
 pub mod transport;
 
+pub use blur::Kernel;
+pub use error::{CompensationError, Result};
+pub use operator::Scratch;
+pub use shadow::plate_visibility;
+pub use solve::{Compensator, FrameStats, LightImage, SolverConfig};
+pub use transport::{Transport, TransportConfig};
+
 #[cfg(test)]
 mod testing {
     #![allow(clippy::unwrap_used)]
@@ -84,10 +91,3 @@ mod testing {
         Transport::build(&lookup, &scene, &flux, None, 0.002, config).unwrap()
     }
 }
-
-pub use blur::Kernel;
-pub use error::{CompensationError, Result};
-pub use operator::Scratch;
-pub use shadow::plate_visibility;
-pub use solve::{Compensator, FrameStats, LightImage, SolverConfig};
-pub use transport::{Transport, TransportConfig};
