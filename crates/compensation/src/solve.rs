@@ -354,6 +354,15 @@ impl<'a> Compensator<'a> {
         self.solve(&px, &cells)
     }
 
+    /// The target the solve asks for `content`, per cell (the content's mean over the cell's
+    /// lit pixels times the gain, in the transport's units; 0 where no pixel is lit): what a
+    /// closed loop's camera should see, up to its scale.
+    pub fn desired(&mut self, content: &LinearImage) -> Result<Vec<f32>> {
+        let (_, cells) = self.sample(content)?;
+        let t = self.t;
+        Ok(cells.iter().zip(&t.lit).map(|(c, l)| if *l { self.gain * c } else { 0.0 }).collect())
+    }
+
     /// Compensate a projector image that a renderer made without knowing the plate's blur and
     /// stray light (the photometric image, e.g. `render::Lookup`'s gather with the plate's
     /// throughput divided out): `light` per projector pixel (row-major, a fraction of white,
