@@ -27,6 +27,11 @@ impl<'a> PointIndex<'a> {
 
     /// The nearest kept point within `within` mm of `p`.
     pub(crate) fn nearest(&self, p: DVec3, within: f64) -> Option<usize> {
+        self.nearest_where(p, within, |_| true)
+    }
+
+    /// The nearest kept point within `within` mm of `p` for which `accept` holds.
+    pub(crate) fn nearest_where(&self, p: DVec3, within: f64, accept: impl Fn(usize) -> bool) -> Option<usize> {
         let (kx, ky, kz) = Self::key(p, self.size);
         let reach = (within / self.size).ceil() as i64;
         let mut best: Option<(f64, usize)> = None;
@@ -36,7 +41,7 @@ impl<'a> PointIndex<'a> {
                     if let Some(list) = self.map.get(&(kx + dx, ky + dy, kz + dz)) {
                         for &i in list {
                             let d = (self.points[i] - p).length();
-                            if d <= within && best.is_none_or(|b| d < b.0) {
+                            if d <= within && best.is_none_or(|b| d < b.0) && accept(i) {
                                 best = Some((d, i));
                             }
                         }

@@ -405,11 +405,19 @@ impl Transport {
         }
         let config = AppearanceConfig { flux: *flux, idealised: false };
         let s = stray_transport(scene, &radiance, &group, nb, open, &config, &())?;
-        // Each lit cell's receiving element.
+        // Each lit cell's receiving element: the nearest that faces as the cell's surface
+        // does. Without the facing test a cell by the edge of a board took the edge's narrow
+        // side face, whose grazing stray flux over its small area read as 1,000 times the
+        // converging light (found by the closed loop through the devices' twins, 2026-12-24).
         let centers: Vec<DVec3> = els.iter().map(|e| e.center).collect();
         let elements = PointIndex::new(&centers, &vec![true; els.len()], flux.element_mm);
         let receiver: Vec<Option<usize>> = (0..self.d.len())
-            .map(|c| if self.lit[c] { elements.nearest(self.target[c], 2.0 * flux.element_mm) } else { None })
+            .map(|c| {
+                if !self.lit[c] {
+                    return None;
+                }
+                elements.nearest_where(self.target[c], 2.0 * flux.element_mm, |e| els[e].normal.dot(normal[c]) > 0.5)
+            })
             .collect();
         let ne = els.len();
         let mut m = vec![0f32; nb * nb];
