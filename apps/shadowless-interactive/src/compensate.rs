@@ -12,8 +12,8 @@
 //! follow the finger on every frame.
 //!
 //! Assumptions, named: the transport is built from the calibrated projector's lookup and the
-//! rig's geometry at the preview flux settings (8 mm proxy elements; 23 % off the finer
-//! throughput at the bunny's silhouettes, `docs/compensation.md`), without the mask (the
+//! rig's geometry at the preview flux settings (8 mm proxy elements; coarser than the
+//! experiments', `docs/compensation.md`), without the mask (the
 //! simulated rig's visible twin and projector light every hole); the projector's response is
 //! `render::Response::default()`, as the lookup's.
 
@@ -38,7 +38,7 @@ pub(crate) struct InLoop<'a> {
     out: RgbFrame,
     state: Option<Vec<usize>>,
     /// Its own threads: the simulated twins render on rayon's global pool, and a solve queued
-    /// behind a twin's frame waited up to 2 s for it (measured on the bunny's session).
+    /// behind a twin's frame waits for it (`docs/interactive.md`).
     pool: rayon::ThreadPool,
     /// Frames of refinement left for the state shown.
     left: usize,
@@ -46,6 +46,17 @@ pub(crate) struct InLoop<'a> {
 }
 
 impl<'a> InLoop<'a> {
+    /// The in-loop compensation `args` ask for (`--compensate-iterations`, `--compensate-frames`),
+    /// over `transport`, writing frames shaped as `lookup`'s.
+    pub(crate) fn for_args(
+        args: &crate::Args,
+        transport: &'a Transport,
+        lookup: &render::Lookup,
+    ) -> Result<InLoop<'a>> {
+        let (i, f) = (args.compensate_iterations as usize, args.compensate_frames as usize);
+        InLoop::new(transport, i, f, Response::default(), lookup.frame())
+    }
+
     /// Compensators over `transport`, `iterations` a frame for `frames` frames after a change.
     pub(crate) fn new(
         transport: &'a Transport,
@@ -102,6 +113,7 @@ impl<'a> InLoop<'a> {
         self.out.height = rendered.height;
         self.out.rgb.resize(rendered.rgb.len(), 0);
         let (lut, inverse, black) = (&self.lut, &self.inverse, self.black);
+        let k = INVERSE as f32 / (1.0 - black);
         let (channels, light, out) = (&mut self.channels, &mut self.light, &mut self.out);
         self.pool.install(|| -> Result<()> {
             for (c, comp) in channels.iter_mut().enumerate() {
@@ -109,7 +121,6 @@ impl<'a> InLoop<'a> {
                     *l = lut[px[c] as usize];
                 }
                 let (solved, _) = comp.frame_light(light).context("compensating the frame")?;
-                let k = INVERSE as f32 / (1.0 - black);
                 for (px, l) in out.rgb.chunks_exact_mut(3).zip(&solved.light) {
                     px[c] = inverse[(((l - black) * k).round().max(0.0) as usize).min(INVERSE)];
                 }

@@ -545,12 +545,7 @@ fn session(
     let animation = if twins && !detected.kept.is_empty() {
         let path = staged.path().join("session.gif");
         let hand = script.map(|s| (s, optics_scene));
-        let comp = transport
-            .map(|t| {
-                let (i, f) = (args.compensate_iterations as usize, args.compensate_frames as usize);
-                compensate::InLoop::new(t, i, f, Response::default(), lookup.frame())
-            })
-            .transpose()?;
+        let comp = transport.map(|t| compensate::InLoop::for_args(args, t, lookup)).transpose()?;
         let look = animation::Look { scene, lookup, compensate: comp };
         animation::write_animation(&path, look, projector, viewer, hand, &detected.kept, (w, h))?;
         Some("session.gif".to_string())

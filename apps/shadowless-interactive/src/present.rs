@@ -39,13 +39,8 @@ pub(crate) fn present(
 ) -> Result<Shown> {
     let mut out = Shown::default();
     let mut frame = lookup.frame();
-    let mut comp = transport
-        .map(|t| {
-            let (i, f) = (args.compensate_iterations as usize, args.compensate_frames as usize);
-            InLoop::new(t, i, f, render::Response::default(), lookup.frame())
-        })
-        .transpose()?;
-    let mut shown = lookup.frame();
+    let mut comp = transport.map(|t| InLoop::for_args(args, t, lookup)).transpose()?;
+    let mut spotted = lookup.frame();
     let white = spot_white(lookup)?;
     let points: Vec<(usize, glam::Vec3)> = match args.spot_mm {
         Some(_) => lookup.iter().filter(|(_, p)| p.gain > 0.0).map(|(k, p)| (k, p.target.as_vec3())).collect(),
@@ -61,17 +56,17 @@ pub(crate) fn present(
         // Every frame is rendered, as content that moves would need: the figure is the loop's.
         lookup.gather_segments(&scene.contents(&job.state), &mut frame)?;
         out.render_ms.push(t0.elapsed().as_secs_f64() * 1e3);
-        let show = match comp.as_mut() {
-            Some(c) => {
-                let (done, ms) = c.frame(&job.state, &frame)?;
-                shown.rgb.copy_from_slice(&done.rgb);
-                out.compensate_ms.extend(ms);
-                &mut shown
-            }
-            None => &mut frame,
-        };
+        let mut show: &base::frame::RgbFrame = &frame;
+        if let Some(c) = comp.as_mut() {
+            let (done, ms) = c.frame(&job.state, &frame)?;
+            out.compensate_ms.extend(ms);
+            show = done;
+        }
         if let Some(r) = args.spot_mm {
-            overlay_spots(&points, &white, &job.spots, r, show);
+            // Over a copy: the compensated frame is kept for the frames until the next change.
+            spotted.rgb.copy_from_slice(&show.rgb);
+            overlay_spots(&points, &white, &job.spots, r, &mut spotted);
+            show = &spotted;
         }
         let presented = match projector.show(show) {
             Ok(t) => t,

@@ -61,9 +61,8 @@ pub struct SolverConfig {
     /// Weigh each cell's error by the share of its light under full white that is its own
     /// converging light (the rest is stray light from elsewhere, which the cell's pixels do not
     /// control): where stray light dominates, the solve does not darken everything around to
-    /// chase a target the cell cannot reach. On by default: on the bunny it takes back 2.2 dB
-    /// (chelsea, where the rule was tried first) and 1.0 dB (astronaut) of what the unweighted
-    /// solve lost; on the plane it changes astronaut by -0.01 dB (`docs/compensation.md`).
+    /// chase a target the cell cannot reach. On by default (what it does on the plane and the
+    /// bunny: `docs/compensation.md`).
     pub weight_by_control: bool,
 }
 
@@ -256,14 +255,14 @@ impl<'a> Compensator<'a> {
                 fix: format!("give one value per cell of the transport ({nc}, NaN where the camera does not see it)"),
             });
         }
-        let Some(x) = self.warm.clone() else {
+        let Some(x) = self.warm.as_ref() else {
             return Err(CompensationError::Unsuitable {
                 what: "an observation before any frame was shown".into(),
                 fix: "call `frame` first and show its light; then observe what the camera saw".into(),
             });
         };
         let mut y = vec![0f32; nc];
-        t.apply(&x, &mut y, &mut self.s);
+        t.apply(x, &mut y, &mut self.s);
         let (mut yo, mut oo, mut yy, mut n) = (0.0f64, 0.0f64, 0.0f64, 0usize);
         for &c in &t.lit_list {
             let c = c as usize;

@@ -406,9 +406,9 @@ impl Transport {
         let config = AppearanceConfig { flux: *flux, idealised: false };
         let s = stray_transport(scene, &radiance, &group, nb, open, &config, &())?;
         // Each lit cell's receiving element: the nearest that faces as the cell's surface
-        // does. Without the facing test a cell by the edge of a board took the edge's narrow
-        // side face, whose grazing stray flux over its small area read as 1,000 times the
-        // converging light (found by the closed loop through the devices' twins, 2026-12-24).
+        // does (as the sources must): a cell by a board's edge must not take the edge's narrow
+        // side face, whose grazing stray flux over its small area is no light the cell sees
+        // (`docs/compensation.md`, the stray hot spot).
         let centers: Vec<DVec3> = els.iter().map(|e| e.center).collect();
         let elements = PointIndex::new(&centers, &vec![true; els.len()], flux.element_mm);
         let receiver: Vec<Option<usize>> = (0..self.d.len())

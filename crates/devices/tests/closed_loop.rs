@@ -4,13 +4,8 @@
 //! cell's target point through the camera's pose, and `Compensator::observe` corrects the model
 //! by it. The figure is what the camera sees, against the target the solve asks for.
 //!
-//! It found a bug (2026-12-24): the transport's stray term read each cell's light at the
-//! nearest target element whatever its facing, and on the plane's board a cell by the edge took
-//! the edge's narrow side face, whose grazing stray flux over its small area read as 1,000 times
-//! the converging light; the model then disagreed with the camera everywhere (error 1.00) and the
-//! loop could not help (0.382 to 0.381). With the receiver facing as the cell's surface: the
-//! model's error 0.34 (at the preview settings both sides use) and what the camera sees against
-//! the content 0.377 open loop, 0.329 after two observations.
+//! It found the stray hot spot of a transport without a mask; the figures before and after
+//! the fix are in `docs/compensation.md`.
 
 #![allow(clippy::unwrap_used)]
 

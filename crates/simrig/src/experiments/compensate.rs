@@ -172,16 +172,16 @@ pub fn compensate_experiment(
                 }
                 shown = predict(&last.0)?;
             }
-            let q = quality(&shown, &reference, &mask);
-            keep_target_image(sink, &format!("{name}-target-closed-loop.png"), &shown, q.1)?;
-            closed = Some((q.0, shown, q.1, last, errors));
+            // (the last frame's light and stats, the judged view as the compare figure takes it,
+            // the model's error at each observation)
+            let (q, scale) = quality(&shown, &reference, &mask);
+            keep_target_image(sink, &format!("{name}-target-closed-loop.png"), &shown, scale)?;
+            closed = Some((last, (q, shown, scale), errors));
         }
-        let shown_light = closed.as_ref().map_or(&light, |c| &c.3.0);
+        let shown_light = closed.as_ref().map_or(&light, |c| &c.0.0);
         keep_projector(sink, &format!("{name}-projector.png"), shown_light, black, gamma)?;
         let mut panels: Vec<(Quality, TargetImage, f64)> = judged.clone();
-        if let Some((q, img, s, ..)) = &closed {
-            panels.push((*q, img.clone(), *s));
-        }
+        panels.extend(closed.as_ref().map(|c| c.1.clone()));
         keep_compare(sink, &format!("{name}-compare.png"), &reference, &panels)?;
         let row = CompensatedImage {
             content: name.clone(),
@@ -193,11 +193,11 @@ pub fn compensate_experiment(
             ms_per_frame: ms,
             frames: settings.frames.max(1),
             iterations: stats.iterations,
-            closed_loop: closed.as_ref().map(|c| ClosedLoop {
-                quality: c.0,
+            closed_loop: closed.map(|((_, stats), (quality, ..), model_error)| ClosedLoop {
+                quality,
                 steps: settings.closed_loop_steps,
-                clipped_fraction: c.3.1.clipped_fraction,
-                model_error: c.4.clone(),
+                clipped_fraction: stats.clipped_fraction,
+                model_error,
             }),
         };
         sink.say(&format!(
@@ -253,9 +253,8 @@ pub fn compensate_experiment(
 /// does (its calibration is the view's grid, exact), and reports each cell's light at its
 /// target point where it sees that point (the first surface along the view's ray, within
 /// 1 mm, inside the judged region), with seeded Gaussian noise per pixel. A cell's value is the
-/// view's at the cell's target point, where the transport predicts the cell's light (the mean
-/// over a square of the cell's pitch around it was tried on `astronaut` and `brick` and was
-/// worse: 27.29 and 31.12 dB against 27.45 and 31.60).
+/// view's at the cell's target point, where the transport predicts the cell's light (a mean
+/// over the cell's footprint was tried and was worse: `docs/compensation.md`).
 struct Camera {
     /// Per cell: its target point, where the camera sees it.
     points: Vec<Option<DVec3>>,
