@@ -25,7 +25,7 @@ impl Transport {
     }
 
     /// `y += A_stray x`: the stray term alone (block means, the matrix, bilinear between block
-    /// centres), at the lit cells.
+    /// centres, each cell's receiving factor), at the lit cells.
     pub fn add_stray(&self, x: &[f32], y: &mut [f32], s: &mut Scratch) {
         let nb = self.bw * self.bh;
         s.xb.clear();
@@ -41,7 +41,7 @@ impl Transport {
         }
         for (i, &c) in self.lit_list.iter().enumerate() {
             let w = &self.recv[i];
-            y[c as usize] += w.iter().map(|(r, wt)| s.sr[*r as usize] * wt).sum::<f32>();
+            y[c as usize] += self.stray_gain[c as usize] * w.iter().map(|(r, wt)| s.sr[*r as usize] * wt).sum::<f32>();
         }
     }
 
@@ -66,7 +66,7 @@ impl Transport {
         s.sr.clear();
         s.sr.resize(nb, 0.0);
         for (i, &c) in self.lit_list.iter().enumerate() {
-            let v = r[c as usize];
+            let v = r[c as usize] * self.stray_gain[c as usize];
             for (q, wt) in &self.recv[i] {
                 s.sr[*q as usize] += wt * v;
             }

@@ -595,7 +595,10 @@ mod tests {
             stray: model.stray.iter().map(|s| 1.5 * s).collect(),
             ..model.clone()
         };
-        let ramp = LinearImage::new(8, 8, (0..64).map(|i| 0.3 + 0.6 * (i % 8) as f32 / 7.0).collect()).unwrap();
+        // A ramp that tops at 0.8 of the gain: at 0.9, 3 % of the cells asked the truth for more
+        // than white (the half not brightened, with its stronger stray light), and a loop cannot
+        // mend what the projector cannot show.
+        let ramp = LinearImage::new(8, 8, (0..64).map(|i| 0.3 + 0.5 * (i % 8) as f32 / 7.0).collect()).unwrap();
         let mut comp = Compensator::new(&model, SolverConfig { iterations: 8, ..SolverConfig::default() }).unwrap();
         let nc = model.d.len();
         assert!(comp.observe(&vec![1.0; nc]).is_err(), "no frame shown yet");

@@ -18,7 +18,10 @@
 //!   walk of the forward model ([`optics::stray_transport`]) gives the stray irradiance that each
 //!   block, lit white alone, puts on each target element; read at the blocks' target points it
 //!   is a `blocks x blocks` matrix, applied to each block's falloff-weighted mean light and
-//!   interpolated bilinearly between block centres.
+//!   interpolated bilinearly between block centres. Each cell then takes its own share: a
+//!   receiving factor, its own element's stray light under white over the interpolation's, so
+//!   that a cell turned away from the stray light (or shadowed by the target itself) inside a
+//!   block that receives much gets its own little.
 //! - an optional **visibility** per cell (the fraction of the plate a target point still sees
 //!   past an occluder, [`crate::plate_visibility`]) that multiplies the converging term: a hand's soft
 //!   shadow.
@@ -37,6 +40,10 @@ use crate::blur::{Kernel, kernel_in_cells};
 use crate::index::PointIndex;
 use crate::operator::Scratch;
 use crate::{CompensationError, Result};
+
+/// The largest receiving factor a cell's stray light may take over its blocks' (a cell that
+/// the blocks' interpolation gives almost nothing and its own element a little).
+const MAX_STRAY_GAIN: f64 = 20.0;
 
 /// Settings of [`Transport::build`].
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -124,6 +131,9 @@ pub struct Transport {
     pub(crate) block_weight: Vec<f32>,
     /// Stray irradiance at receiver block `r` per unit light of source block `b`: `[r * nb + b]`.
     pub(crate) stray: Vec<f32>,
+    /// Per cell: its own receiving factor on the blocks' interpolated stray light (1 where
+    /// none is known; see the module docs' stray term).
+    pub(crate) stray_gain: Vec<f32>,
     /// Per cell: the converging visibility (1 without an occluder).
     pub(crate) visible: Option<Vec<f32>>,
     pub(crate) black: f32,
@@ -239,6 +249,7 @@ impl Transport {
             bh: ch.div_ceil(config.block_cells),
             block_weight: vec![0.0; nc],
             stray: Vec::new(),
+            stray_gain: vec![1.0; nc],
             visible: None,
             black: black as f32,
             psf_rms_mm: (0.0, 0.0),
@@ -262,7 +273,7 @@ impl Transport {
                 t.block_weight[c] = (sum_f[c] / block_sum[t.block_of(c)]) as f32;
             }
         }
-        t.stray = t.stray_matrix(scene, flux, open, &sum_f, &count, &normal, r_ref)?;
+        (t.stray, t.stray_gain) = t.stray_matrix(scene, flux, open, &sum_f, &count, &normal, r_ref)?;
         t.index_cells();
         t.norm2 = t.estimate_norm2();
         Ok(t)
@@ -375,7 +386,8 @@ impl Transport {
     }
 
     /// The coarse stray matrix: one grouped walk of the forward model with every lit cell's
-    /// proxy light (white), read at each block's lit cells.
+    /// proxy light (white), read at each block's lit cells; and each lit cell's receiving
+    /// factor, its own stray light under white over what the blocks' interpolation gives it.
     #[allow(clippy::too_many_arguments)]
     fn stray_matrix(
         &self,
@@ -386,7 +398,7 @@ impl Transport {
         count: &[u32],
         normal: &[DVec3],
         r_ref: f64,
-    ) -> Result<Vec<f32>> {
+    ) -> Result<(Vec<f32>, Vec<f32>)> {
         let nb = self.bw * self.bh;
         let els = scene.target_elements();
         let index = PointIndex::new(&self.target, &self.lit, flux.element_mm);
@@ -452,7 +464,25 @@ impl Transport {
                 m[r * nb..(r + 1) * nb].copy_from_slice(&row);
             }
         }
-        Ok(m)
+        // Each cell's receiving factor: the stray light a block's mean hands every cell in it
+        // is not what each receives (on a curved target a cell turned from where the stray
+        // light comes from, or shadowed by the target itself, gets a small part of its
+        // neighbours'); the factor makes the term exact per cell under white and keeps the
+        // blocks' spread over the sources.
+        let mut gain = vec![1f32; self.d.len()];
+        for c in 0..self.d.len() {
+            let Some(e) = receiver[c] else { continue };
+            let own: f64 = (0..nb).map(|b| f64::from(s[b * ne + e])).sum::<f64>() / r_ref;
+            let interpolated: f64 = self
+                .bilinear(c)
+                .iter()
+                .map(|(r, wt)| f64::from(*wt) * m[*r as usize * nb..(*r as usize + 1) * nb].iter().map(|v| f64::from(*v)).sum::<f64>())
+                .sum();
+            if interpolated > 0.0 && own.is_finite() {
+                gain[c] = (own / interpolated).min(MAX_STRAY_GAIN) as f32;
+            }
+        }
+        Ok((m, gain))
     }
 
     /// `|A|^2` by power iteration on `A^T W A` (W: the lit cells), with a 10 % margin.

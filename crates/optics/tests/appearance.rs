@@ -410,3 +410,82 @@ fn the_grouped_stray_transport_adds_up_to_the_stray_of_each_group_lit_alone() {
     assert!(stray_transport(&scene, &l, &group[1..], 2, None, &config, &()).is_err());
     assert!(stray_transport(&scene, &l, &group, 1, None, &config, &()).is_err());
 }
+
+/// The board of [`scene`] with its front face cut by an interior vertex 0.05 mm off its
+/// diagonal: one sliver triangle along the diagonal, 0.05 mm wide, whose elements have a
+/// fortieth of a 2 mm square's area or less (the mesh stays closed: no vertex on an edge).
+fn sliver_board(size: f64) -> geometry::Mesh {
+    let mut m = targets::board(size, size, 3.0);
+    let p = m.positions.len() as u32;
+    let off = 0.05 / std::f64::consts::SQRT_2;
+    m.positions.push(DVec3::new(-off, off, 1.5));
+    if let Some(uvs) = m.uvs.as_mut() {
+        uvs.push(DVec2::new(0.5 - off / size, 0.5 + off / size));
+    }
+    // The front face (+z, corners 4 5 6 7): [4, 5, 6] kept, [4, 6, 7] split around the vertex.
+    m.triangles.retain(|t| *t != [4, 6, 7]);
+    m.triangles.extend([[4, 6, p], [6, 7, p], [7, 4, p]]);
+    m
+}
+
+#[test]
+fn stray_irradiance_does_not_depend_on_how_the_target_is_meshed() {
+    // Stray light lands wherever its ray meets the target and is handed to the nearest
+    // element; a sliver element collects the light of the surface around its centre, so its
+    // irradiance must be that flux over the surface it collects from, not over its own tiny
+    // area. The same board meshed two ways must show the same stray light at the same place.
+    let (plain, config) = scene([45.0, 0.0, 0.0], 50.0, 2.0);
+    let plate = plain.plate();
+    let board = Placement::new(75.0, [45.0, 0.0, 0.0]).place(&sliver_board(50.0)).unwrap();
+    let cut = Scene::new(plate, PlateOptics::paper(&plate), board, &config.flux).unwrap();
+    assert!(cut.watertight());
+    let stray = |scene: &Scene| {
+        let l = element_radiance(scene.target(), scene.target_elements(), Content::Uniform(1.0));
+        target_appearance(scene, &l, None, None, &config, &()).unwrap()
+    };
+    let (a, b) = (stray(&plain), stray(&cut));
+    // Energy is the same either way.
+    assert!((b.stray_flux / a.stray_flux - 1.0).abs() < 0.01, "{} vs {}", b.stray_flux, a.stray_flux);
+    let sliver = cut.target().triangles.len() as u32 - 3;
+    let front_n = cut.target().cross(sliver as usize).normalize();
+    let mut ratios = Vec::new();
+    let mut sliver_ratios = Vec::new();
+    for (k, e) in cut.target_elements().iter().enumerate() {
+        // The front face, within 20 mm of its centre (its rim takes light from the side faces).
+        let local = (e.center - cut.target().aabb().unwrap().center()).length();
+        if e.normal.dot(front_n) < 0.99 || local > 20.0 {
+            continue;
+        }
+        let front = front_like(&plain, e);
+        let Some(j) = front else { continue };
+        let (vb, va) = (f64::from(b.stray[k]), f64::from(a.stray[j]));
+        if va <= 0.0 {
+            continue;
+        }
+        if e.triangle == sliver {
+            sliver_ratios.push(vb / va);
+        } else {
+            ratios.push(vb / va);
+        }
+    }
+    let median = |v: &mut Vec<f64>| {
+        v.sort_by(f64::total_cmp);
+        v[v.len() / 2]
+    };
+    assert!(sliver_ratios.len() >= 10 && ratios.len() > 100, "{} sliver, {} other", sliver_ratios.len(), ratios.len());
+    let (ms, mo) = (median(&mut sliver_ratios), median(&mut ratios));
+    let worst = sliver_ratios.iter().copied().fold(0.0f64, f64::max);
+    assert!((mo - 1.0).abs() < 0.1, "the rest of the face: median ratio {mo}");
+    assert!((0.5..2.0).contains(&ms) && worst < 4.0, "the sliver's elements: median ratio {ms}, largest {worst}");
+}
+
+/// The element of `scene` facing as `e` whose centre is nearest `e`'s.
+fn front_like(scene: &Scene, e: &geometry::Element) -> Option<usize> {
+    (0..scene.target_elements().len())
+        .filter(|&k| scene.target_elements()[k].normal.dot(e.normal) > 0.99)
+        .min_by(|&a, &b| {
+            (scene.target_elements()[a].center - e.center)
+                .length()
+                .total_cmp(&(scene.target_elements()[b].center - e.center).length())
+        })
+}

@@ -13,6 +13,10 @@ use crate::flux::{DirectionRaster, Elements, Nodes, node_weights};
 use crate::holes::{E_BOTTOM, E_TOP};
 use crate::{FluxConfig, Occluder, OpticsError, PlateOptics, Progress, Result, Scene};
 
+/// The pieces that measure each element's catchment ([`ElementIndex::catchment`]) are at most
+/// this fraction of the element size on a side.
+const CATCHMENT_SPACING: f64 = 0.25;
+
 /// Settings of [`target_appearance`].
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct AppearanceConfig {
@@ -96,11 +100,14 @@ pub fn target_appearance(
     let weights = node_weights(scene, &nodes, open);
     let ctx = DepositContext { scene, els: &els, active: &active, occluder, config, index: &index };
     let (conv, stray) = ctx.deposit_nodes(&nodes, &weights, progress);
-    let per_area =
-        |v: &[f64]| -> Vec<f32> { v.iter().zip(scene.target_elements()).map(|(f, e)| (f / e.area) as f32).collect() };
+    // Converging flux lands on its own element (the source's mirror): per the element's area.
+    // Stray flux lands on the element nearest its landing point: per that element's catchment.
+    let converging = conv.iter().zip(scene.target_elements()).map(|(f, e)| (f / e.area) as f32).collect();
+    let catchment = index.catchment(scene, CATCHMENT_SPACING * config.flux.element_mm);
+    let stray_per_area = stray.iter().zip(&catchment).map(|(f, a)| (f / a) as f32).collect();
     Ok(Appearance {
-        converging: per_area(&conv),
-        stray: per_area(&stray),
+        converging,
+        stray: stray_per_area,
         converging_flux: conv.iter().sum(),
         stray_flux: stray.iter().sum(),
     })
@@ -210,10 +217,12 @@ pub fn stray_transport(
     for part in parts {
         flux.iter_mut().zip(part).for_each(|(a, b)| *a += b);
     }
-    // Flux to irradiance: per unit area of the receiving element.
+    // Flux to irradiance: per unit area of the receiving element's catchment (as
+    // `target_appearance`'s stray).
+    let catchment = index.catchment(scene, CATCHMENT_SPACING * config.flux.element_mm);
     for row in flux.chunks_mut(ne.max(1)) {
-        for (v, e) in row.iter_mut().zip(scene.target_elements()) {
-            *v = (*v as f64 / e.area) as f32;
+        for (v, a) in row.iter_mut().zip(&catchment) {
+            *v = (*v as f64 / a) as f32;
         }
     }
     Ok(flux)

@@ -4,6 +4,12 @@
 //! The forward deposit looks up where each stray ray lands; rendering averages the elements
 //! around each pixel's surface point (and walks the cells itself, hence the fields visible to
 //! the sibling modules).
+//!
+//! A deposit by nearest element collects the flux that lands anywhere in the element's
+//! *catchment*, the part of the surface nearer its centre than any other's, so its irradiance
+//! is that flux over the catchment's area ([`ElementIndex::catchment`]), not over the element's
+//! own area: the elements are triangles clipped to squares, and a sliver a thousandth of a
+//! square's area still collects the light of about a square around its centre.
 
 use glam::DVec3;
 
@@ -88,5 +94,61 @@ impl ElementIndex {
             }
         }
         best.map(|b| b.0)
+    }
+
+    /// Per element, the area of the target's surface whose nearest element (as
+    /// [`Self::nearest`] finds it) is this one, estimated by splitting every triangle into
+    /// pieces at most `spacing` mm on a side and giving each piece's area to the element
+    /// nearest its centroid. An element that no piece names keeps its own area (a landing that
+    /// finds it then reads as before).
+    pub(super) fn catchment(&self, scene: &Scene, spacing: f64) -> Vec<f64> {
+        use rayon::prelude::*;
+        let mesh = scene.target();
+        let ne = scene.target_elements().len();
+        let spacing = if spacing.is_finite() && spacing > 0.0 { spacing } else { self.cell / 4.0 };
+        let parts: Vec<Vec<f64>> = (0..mesh.triangles.len())
+            .collect::<Vec<_>>()
+            .par_chunks(64)
+            .map(|tris| {
+                let mut acc = vec![0f64; ne];
+                for &t in tris {
+                    let [a, b, c] = mesh.corners(t);
+                    let area = 0.5 * (b - a).cross(c - a).length();
+                    if !(area > 0.0) {
+                        continue;
+                    }
+                    let longest = (b - a).length().max((c - b).length()).max((a - c).length());
+                    // n x n sub-triangles of equal area (n^2 of them, half pointing each way).
+                    let n = ((longest / spacing).ceil() as usize).clamp(1, 4096);
+                    let piece = area / (n * n) as f64;
+                    let (u, v) = ((b - a) / n as f64, (c - a) / n as f64);
+                    for i in 0..n {
+                        for j in 0..n - i {
+                            let up = a + u * (i as f64 + 1.0 / 3.0) + v * (j as f64 + 1.0 / 3.0);
+                            if let Some(k) = self.nearest(scene, up) {
+                                acc[k] += piece;
+                            }
+                            if i + j + 1 < n {
+                                let down = a + u * (i as f64 + 2.0 / 3.0) + v * (j as f64 + 2.0 / 3.0);
+                                if let Some(k) = self.nearest(scene, down) {
+                                    acc[k] += piece;
+                                }
+                            }
+                        }
+                    }
+                }
+                acc
+            })
+            .collect();
+        let mut out = vec![0f64; ne];
+        for part in parts {
+            out.iter_mut().zip(part).for_each(|(a, b)| *a += b);
+        }
+        out.iter_mut().zip(scene.target_elements()).for_each(|(a, e)| {
+            if *a <= 0.0 {
+                *a = e.area;
+            }
+        });
+        out
     }
 }
