@@ -64,6 +64,12 @@ pub struct SolverConfig {
     /// chase a target the cell cannot reach. On by default (what it does on the plane and the
     /// bunny: `docs/compensation.md`).
     pub weight_by_control: bool,
+    /// At full resolution, darken each pixel by the factor its cell was darkened by, instead
+    /// of taking the cell's darkening from every pixel alike (which pushes a cell's dark
+    /// pixels below black where the content varies inside it, so that the cell shows brighter
+    /// than solved). On by default (what it does to quality and clipping:
+    /// `docs/compensation.md`).
+    pub darken_by_factor: bool,
 }
 
 impl Default for SolverConfig {
@@ -76,6 +82,7 @@ impl Default for SolverConfig {
             reach_quantile: 0.02,
             floor_quantile: 0.0,
             weight_by_control: true,
+            darken_by_factor: true,
         }
     }
 }
@@ -436,7 +443,8 @@ impl<'a> Compensator<'a> {
         }
         let relative_residual = self.residual(&x, &desired, &mut y);
         let delta: Vec<f32> = (0..nc).map(|c| t.d[c] * (x[c] - x0[c])).collect();
-        let (image, [clipped_fraction, clipped_white]) = self.full_resolution(px, &delta);
+        let base = self.darkening_base(&x0);
+        let (image, [clipped_fraction, clipped_white]) = self.full_resolution(px, &delta, base.as_deref());
         self.warm = Some(x);
         let stats = FrameStats {
             iterations: self.config.iterations,
@@ -453,7 +461,7 @@ impl<'a> Compensator<'a> {
     /// crate's gain, in this transport's units; what the target shows uncompensated.
     pub fn photometric_image(&mut self, content: &LinearImage) -> Result<LightImage> {
         let (px, _) = self.sample(content)?;
-        Ok(self.full_resolution(&px, &vec![0.0; self.t.d.len()]).0)
+        Ok(self.full_resolution(&px, &vec![0.0; self.t.d.len()], None).0)
     }
 
     /// The Wiener baseline at full resolution (see the module docs).
@@ -504,21 +512,32 @@ impl<'a> Compensator<'a> {
         let delta: Vec<f32> =
             (0..nc).map(|c| if t.lit[c] { (z[c] / t.d[c]).clamp(t.black, 1.0) - x0[c] } else { 0.0 }).collect();
         let delta: Vec<f32> = delta.iter().zip(&t.d).map(|(v, d)| v * d).collect();
-        Ok(self.full_resolution(&px, &delta).0)
+        let base = self.darkening_base(&x0);
+        Ok(self.full_resolution(&px, &delta, base.as_deref()).0)
     }
 
     /// Per pixel: `g c / D` plus the cells' `delta` (a change of the target's light,
     /// `D_cell (x - x0)`) interpolated bilinearly and divided by the pixel's own `D`, clamped; and the
     /// fraction of lit pixels clipped: asked for more than white, or pushed below black by the
     /// correction (content black asks for no light, which black already is: not clipped).
-    fn full_resolution(&self, px: &[f32], delta: &[f32]) -> (LightImage, [f64; 2]) {
+    fn full_resolution(&self, px: &[f32], delta: &[f32], base: Option<&[f32]>) -> (LightImage, [f64; 2]) {
         let t = self.t;
-        let (light, [lit, clipped, white]) = full_resolution(t, &self.pixels, self.gain, px, delta);
+        let (light, [lit, clipped, white]) = full_resolution(t, &self.pixels, self.gain, px, delta, base);
         let n = lit.max(1) as f64;
         (
             LightImage { width: t.width, height: t.height, light },
             [clipped as f64 / n, white as f64 / clipped.max(1) as f64],
         )
+    }
+}
+
+impl Compensator<'_> {
+    /// Per cell, the photometric light above black on the target, `D (x0 - black)`, which a
+    /// darkening scales at full resolution ([`crate::pixels::full_resolution`]); `None` where
+    /// [`SolverConfig::darken_by_factor`] is off.
+    fn darkening_base(&self, x0: &[f32]) -> Option<Vec<f32>> {
+        let t = self.t;
+        self.config.darken_by_factor.then(|| x0.iter().zip(&t.d).map(|(x, d)| d * (x - t.black).max(0.0)).collect())
     }
 }
 
