@@ -1,7 +1,8 @@
 //! Compensation's per-frame solve on the built-in `paper-plane` rig with the default 1366 x 768
 //! projector through all holes: one warm-started frame (sampling the content, the FISTA
 //! iterations on the cell grid, the full-resolution image), the interactive loop's frame (a
-//! rendered projector image solved per colour channel), and `A x` and `A^T r` alone. The
+//! rendered projector image solved per colour channel, or once by its luminance), and `A x`
+//! and `A^T r` alone. The
 //! transport is built once with `FluxConfig::preview` (its size and kernels do not depend on
 //! the flux settings; its build time is reported by `shadowless compensate`).
 
@@ -53,6 +54,13 @@ fn bench(c: &mut Criterion) {
                 c.frame_light(&rendered).unwrap();
             }
         })
+    });
+    // The same frame in colour, solved once by its luminance (the app's default).
+    let rgb: Vec<f32> = rendered.iter().flat_map(|l| [*l, *l * 0.9, *l * 0.8]).collect();
+    let mut out = Vec::new();
+    let mut lum = channels[0].clone();
+    g.bench_function("frame_rgb_by_luminance/2-iterations", |b| {
+        b.iter(|| lum.frame_rgb_by_luminance(&rgb, &mut out).unwrap())
     });
     let n = cw * ch;
     let x = vec![0.5f32; n];

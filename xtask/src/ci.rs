@@ -12,7 +12,7 @@ use crate::util::{cargo, run, run_captured};
 /// Debian packages the workspace needs to build and test: OpenCV 4 and libclang for the
 /// `opencv` crate (touch, the devices' camera); avr-gcc and avr-libc for the LED board's
 /// firmware; Xvfb for the window projector's test (x11rb speaks X11 itself, no X libraries); GStreamer's base and good
-/// plugins for the live camera test (`videotestsrc`).
+/// plugins for the live camera test (`videotestsrc`); ffmpeg for the interactive session's MP4.
 pub const SYSTEM_PACKAGES: &[&str] = &[
     "libopencv-dev",
     "clang",
@@ -23,6 +23,7 @@ pub const SYSTEM_PACKAGES: &[&str] = &[
     "xvfb",
     "gstreamer1.0-plugins-base",
     "gstreamer1.0-plugins-good",
+    "ffmpeg",
 ];
 
 /// Crates that must never be below the pure computation crates, even transitively.

@@ -1,5 +1,7 @@
 //! The session as an animated GIF (simulated rig): the visible camera twin's view of each state
-//! beside the IR frames, the tracker's touches circled.
+//! beside the IR frames, the tracker's touches circled. Where `ffmpeg` is installed (on the
+//! `PATH`), the same frames also go to an MP4 (H.264, [`Mp4`]); where it is not, or it fails,
+//! the session says so and keeps the GIF.
 //!
 //! The scripted hand is drawn into the view: its capsules ray-cast from the visible camera's
 //! pose (the twin's, `simrig::Viewer::for_target`), where they lie in front of the target,
@@ -67,15 +69,80 @@ pub(crate) struct Look<'a, 'b> {
     pub(crate) compensate: Option<InLoop<'a>>,
 }
 
+/// An H.264 video written by an `ffmpeg` child from raw RGB frames on its standard input.
+pub(crate) struct Mp4 {
+    child: std::process::Child,
+    stdin: Option<std::process::ChildStdin>,
+    size: (u32, u32),
+}
+
+impl Mp4 {
+    /// Start `ffmpeg` writing `path` from `width x height` frames at `fps`; `None` where no
+    /// `ffmpeg` is on the `PATH`.
+    pub(crate) fn start(path: &std::path::Path, width: u32, height: u32, fps: f64) -> Result<Option<Mp4>> {
+        use std::process::{Command, Stdio};
+        let spawned = Command::new("ffmpeg")
+            .args(["-hide_banner", "-loglevel", "error", "-y", "-f", "rawvideo", "-pix_fmt", "rgb24"])
+            .args(["-s", &format!("{width}x{height}"), "-r", &format!("{fps}"), "-i", "-"])
+            // H.264 in 4:2:0 needs even sides.
+            .args(["-vf", "pad=ceil(iw/2)*2:ceil(ih/2)*2", "-c:v", "libx264", "-pix_fmt", "yuv420p"])
+            .arg(path)
+            .stdin(Stdio::piped())
+            .stdout(Stdio::null())
+            .stderr(Stdio::piped())
+            .spawn();
+        let mut child = match spawned {
+            Ok(c) => c,
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(None),
+            Err(e) => return Err(e).context("starting ffmpeg for the MP4"),
+        };
+        let stdin = child.stdin.take();
+        Ok(Some(Mp4 { child, stdin, size: (width, height) }))
+    }
+
+    /// Append one frame (the video's size).
+    pub(crate) fn push(&mut self, frame: &image::RgbaImage) -> Result<()> {
+        use std::io::Write;
+        anyhow::ensure!(frame.dimensions() == self.size, "an MP4 frame of another size");
+        let rgb: Vec<u8> = frame.pixels().flat_map(|p| [p[0], p[1], p[2]]).collect();
+        let Some(stdin) = self.stdin.as_mut() else { anyhow::bail!("ffmpeg's input is closed") };
+        stdin.write_all(&rgb).context("writing a frame to ffmpeg (it stopped?)")
+    }
+
+    /// Close the input and wait for `ffmpeg`; its own message where it failed.
+    pub(crate) fn finish(mut self) -> Result<()> {
+        use std::io::Read;
+        drop(self.stdin.take());
+        let status = self.child.wait().context("waiting for ffmpeg")?;
+        if !status.success() {
+            let mut msg = String::new();
+            if let Some(mut e) = self.child.stderr.take() {
+                let _ = e.read_to_string(&mut msg);
+            }
+            anyhow::bail!("ffmpeg failed ({status}): {}", msg.trim());
+        }
+        Ok(())
+    }
+}
+
+/// Where the session's pictures go: the GIF, and the MP4 beside it (`None` where none was
+/// asked for or `ffmpeg` is not installed).
+pub(crate) struct Outputs<'p> {
+    pub(crate) gif: &'p std::path::Path,
+    pub(crate) mp4: Option<&'p std::path::Path>,
+}
+
+/// Writes the animation; returns whether the MP4 was written (a warning is printed where
+/// `ffmpeg` was there and failed: the GIF stands).
 pub(crate) fn write_animation(
-    path: &std::path::Path,
+    outputs: Outputs<'_>,
     look: Look<'_, '_>,
     projector: &mut Box<dyn Projector>,
     viewer: &mut Box<dyn Camera>,
     hand: Option<(&simrig::HandScript, &optics::Scene)>,
     kept: &[Kept],
     (w, h): (usize, usize),
-) -> Result<()> {
+) -> Result<bool> {
     use image::codecs::gif::{GifEncoder, Repeat};
     // One view of the target per distinct state (each is a render of the simulated plate).
     let mut views: Vec<(Vec<usize>, GrayFrame)> = Vec::new();
@@ -108,9 +175,12 @@ pub(crate) fn write_animation(
         (Some((_, scene)), Some((_, v))) => Some(HandView::new(scene, v.width, v.height)?),
         _ => None,
     };
+    let path = outputs.gif;
     let file = std::fs::File::create(path).with_context(|| format!("creating {}", path.display()))?;
     let mut gif = GifEncoder::new_with_speed(std::io::BufWriter::new(file), 20);
     gif.set_repeat(Repeat::Infinite)?;
+    let mut mp4: Option<Mp4> = None;
+    let mut mp4_failed: Option<anyhow::Error> = None;
     for k in kept {
         let Some((_, seen)) = views.iter().find(|(s, _)| *s == k.state) else { continue };
         let (vw, vh) = (seen.width, seen.height);
@@ -146,8 +216,38 @@ pub(crate) fn write_animation(
                 }
             }
         }
+        if mp4.is_none()
+            && mp4_failed.is_none()
+            && let Some(p) = outputs.mp4
+        {
+            match Mp4::start(p, rgba.width(), rgba.height(), GIF_FPS) {
+                Ok(Some(m)) => mp4 = Some(m),
+                Ok(None) => {}
+                Err(e) => mp4_failed = Some(e),
+            }
+        }
+        if let Some(m) = mp4.as_mut()
+            && let Err(e) = m.push(&rgba)
+        {
+            mp4_failed = Some(e);
+        }
         let delay = image::Delay::from_numer_denom_ms((1000.0 / GIF_FPS) as u32, 1);
         gif.encode_frame(image::Frame::from_parts(rgba, 0, 0, delay))?;
     }
-    Ok(())
+    let mut written = false;
+    if let Some(m) = mp4 {
+        match m.finish() {
+            Ok(()) if mp4_failed.is_none() => written = true,
+            Ok(()) => {}
+            Err(e) => mp4_failed = Some(e),
+        }
+    }
+    if let Some(e) = mp4_failed {
+        eprintln!("warning: no MP4 of the session ({e:#}); the GIF is written");
+        if let Some(p) = outputs.mp4 {
+            let _ = std::fs::remove_file(p);
+        }
+        written = false;
+    }
+    Ok(written)
 }

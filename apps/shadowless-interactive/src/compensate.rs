@@ -11,6 +11,12 @@
 //! the next frames. The spots (`--spot-mm`) go over the compensated frame, uncompensated: they
 //! follow the finger on every frame.
 //!
+//! Colour (`--compensate-colour`): by default the frame's luminance is solved once and each
+//! pixel's three colours scaled by what the solve did to it
+//! (`Compensator::frame_rgb_by_luminance`): the plate's optics are the same for every colour,
+//! so where a pixel's colour is locally even this is what three solves give, at a third of
+//! the work (the per-frame budget, `docs/interactive.md`). `channels` solves each colour.
+//!
 //! Assumptions, named: the transport is built from the calibrated projector's lookup and the
 //! rig's geometry at the preview flux settings (8 mm proxy elements; coarser than the
 //! experiments', `docs/compensation.md`), without the mask (the
@@ -26,9 +32,23 @@ use render::Response;
 /// steep) keep their 8-bit step.
 const INVERSE: usize = 1 << 16;
 
+/// How a colour frame is compensated.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub(crate) enum Colour {
+    /// One solve of the luminance, each colour scaled by it.
+    Luminance,
+    /// One solve per colour channel.
+    Channels,
+}
+
 /// The per-channel compensators and the last compensated frame.
 pub(crate) struct InLoop<'a> {
+    /// One compensator (luminance) or three (channels).
     channels: Vec<Compensator<'a>>,
+    colour: Colour,
+    /// The rendered frame's light (interleaved colours) and the compensated light.
+    rgb_light: Vec<f32>,
+    rgb_out: Vec<f32>,
     /// The light of each 8-bit value.
     lut: [f32; 256],
     /// The 8-bit value of each light, on `INVERSE` steps from black to white.
@@ -54,7 +74,7 @@ impl<'a> InLoop<'a> {
         lookup: &render::Lookup,
     ) -> Result<InLoop<'a>> {
         let (i, f) = (args.compensate_iterations as usize, args.compensate_frames as usize);
-        InLoop::new(transport, i, f, Response::default(), lookup.frame())
+        InLoop::new(transport, i, f, args.compensate_colour, Response::default(), lookup.frame())
     }
 
     /// Compensators over `transport`, `iterations` a frame for `frames` frames after a change.
@@ -62,6 +82,7 @@ impl<'a> InLoop<'a> {
         transport: &'a Transport,
         iterations: usize,
         frames: usize,
+        colour: Colour,
         response: Response,
         blank: RgbFrame,
     ) -> Result<InLoop<'a>> {
@@ -84,7 +105,13 @@ impl<'a> InLoop<'a> {
             .context("--compensate: starting its threads")?;
         Ok(InLoop {
             pool,
-            channels: vec![one.clone(), one.clone(), one],
+            channels: match colour {
+                Colour::Luminance => vec![one],
+                Colour::Channels => vec![one.clone(), one.clone(), one],
+            },
+            colour,
+            rgb_light: Vec::new(),
+            rgb_out: Vec::new(),
             lut,
             inverse,
             black,
@@ -115,7 +142,18 @@ impl<'a> InLoop<'a> {
         let (lut, inverse, black) = (&self.lut, &self.inverse, self.black);
         let k = INVERSE as f32 / (1.0 - black);
         let (channels, light, out) = (&mut self.channels, &mut self.light, &mut self.out);
+        let (rgb_light, rgb_out) = (&mut self.rgb_light, &mut self.rgb_out);
+        let colour = self.colour;
         self.pool.install(|| -> Result<()> {
+            if colour == Colour::Luminance {
+                rgb_light.clear();
+                rgb_light.extend(rendered.rgb.iter().map(|v| lut[*v as usize]));
+                channels[0].frame_rgb_by_luminance(rgb_light, rgb_out).context("compensating the frame")?;
+                for (v, l) in out.rgb.iter_mut().zip(rgb_out.iter()) {
+                    *v = inverse[(((l - black) * k).round().max(0.0) as usize).min(INVERSE)];
+                }
+                return Ok(());
+            }
             for (c, comp) in channels.iter_mut().enumerate() {
                 for (l, px) in light.iter_mut().zip(rendered.rgb.chunks_exact(3)) {
                     *l = lut[px[c] as usize];

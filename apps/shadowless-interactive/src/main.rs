@@ -12,9 +12,9 @@
 //!
 //! On the simulated rig (the default `[devices]`), the IR camera twin renders a scripted hand
 //! (`--script`, or [`script::default_script`]: two touches and a hover per segment), paced at
-//! its frame rate; at the end the session is scored against the script and an animated GIF is
-//! written of the target as the visible camera twin sees it, beside the IR frames with the
-//! touches found. `--compensate` puts the compensation crate's solve between the render and
+//! its frame rate; at the end the session is scored against the script and an animated GIF
+//! (and an MP4 where `ffmpeg` is installed) is written of the target as the visible camera twin
+//! sees it, beside the IR frames with the touches found. `--compensate` puts the compensation crate's solve between the render and
 //! the projector ([`compensate`]). Not done yet (named, so that nobody relies on them): the
 //! hand's soft shadow in the visible camera's view, and its compensation in the loop (the
 //! loop does not estimate the hand from the IR frame).
@@ -104,10 +104,16 @@ struct Args {
     /// solution is shown until the next change).
     #[arg(long, default_value_t = 12, value_parser = clap::value_parser!(u32).range(1..=1000))]
     compensate_frames: u32,
+    /// With `--compensate`: solve the rendered frame's luminance once and scale each colour
+    /// by it (`luminance`, the default), or solve each colour channel (`channels`, three
+    /// times the work; see the `compensate` module).
+    #[arg(long, value_enum, default_value_t = compensate::Colour::Luminance)]
+    compensate_colour: compensate::Colour,
     /// Seed of the simulated rig's noise.
     #[arg(long, default_value_t = 1)]
     seed: u64,
-    /// Output folder: `session.json`, `session.gif` (simulated rig).
+    /// Output folder: `session.json`, `session.gif` and, where `ffmpeg` is installed,
+    /// `session.mp4` (simulated rig).
     #[arg(long, default_value = "session")]
     out: PathBuf,
 }
@@ -542,15 +548,16 @@ fn session(
     // The animation (simulated rig): the target as the visible camera twin sees each state.
     let twins =
         pace && rig.devices.projector == rig::ProjectorBackend::Sim && rig.devices.camera == rig::CameraBackend::Sim;
-    let animation = if twins && !detected.kept.is_empty() {
-        let path = staged.path().join("session.gif");
+    let (animation, video) = if twins && !detected.kept.is_empty() {
+        let (gif, mp4_path) = (staged.path().join("session.gif"), staged.path().join("session.mp4"));
         let hand = script.map(|s| (s, optics_scene));
         let comp = transport.map(|t| compensate::InLoop::for_args(args, t, lookup)).transpose()?;
         let look = animation::Look { scene, lookup, compensate: comp };
-        animation::write_animation(&path, look, projector, viewer, hand, &detected.kept, (w, h))?;
-        Some("session.gif".to_string())
+        let outputs = animation::Outputs { gif: &gif, mp4: Some(&mp4_path) };
+        let mp4 = animation::write_animation(outputs, look, projector, viewer, hand, &detected.kept, (w, h))?;
+        (Some("session.gif".to_string()), mp4.then(|| "session.mp4".to_string()))
     } else {
-        None
+        (None, None)
     };
     let duration_s = shown.last_seq as f64 / fps;
     let names = segments.segments();
@@ -587,6 +594,7 @@ fn session(
         render_ms: LatencyMs::of(&shown.render_ms),
         compensate_ms: transport.map(|_| LatencyMs::of(&shown.compensate_ms)),
         animation,
+        video,
     })
 }
 
@@ -636,9 +644,7 @@ fn print_summary(r: &SessionReport, out: &std::path::Path) {
             c.frames, c.p50, c.p99
         );
     }
-    println!(
-        "wrote {}{}",
-        out.join("session.json").display(),
-        r.animation.as_ref().map_or(String::new(), |a| format!(" and {}", out.join(a).display()))
-    );
+    let pictures: Vec<String> =
+        r.animation.iter().chain(&r.video).map(|a| format!(" and {}", out.join(a).display())).collect();
+    println!("wrote {}{}", out.join("session.json").display(), pictures.concat());
 }

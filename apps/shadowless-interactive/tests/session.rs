@@ -70,6 +70,22 @@ fn a_touch_on_the_plane_changes_its_look_and_a_hover_does_not() {
         image::AnimationDecoder::into_frames(image::codecs::gif::GifDecoder::new(std::io::Cursor::new(gif)).unwrap())
             .count();
     assert!(frames >= 20, "{frames} frames");
+    // The MP4 where ffmpeg is installed (`cargo xtask ci` installs it): the same frames.
+    let ffmpeg = std::process::Command::new("ffmpeg").arg("-version").output().is_ok_and(|o| o.status.success());
+    if ffmpeg {
+        assert_eq!(r.video.as_deref(), Some("session.mp4"), "{stdout}");
+        let probe = std::process::Command::new("ffprobe")
+            .args(["-v", "error", "-count_frames", "-select_streams", "v:0"])
+            .args(["-show_entries", "stream=nb_read_frames,codec_name", "-of", "csv=p=0"])
+            .arg(out.join("session.mp4"))
+            .output()
+            .unwrap();
+        let probed = String::from_utf8_lossy(&probe.stdout).trim().to_string();
+        assert_eq!(probed, format!("h264,{frames}"), "ffprobe of session.mp4");
+    } else {
+        assert_eq!(r.video, None);
+        assert!(!out.join("session.mp4").exists());
+    }
     println!("{stdout}"); // the session's log, for `--nocapture`
 }
 

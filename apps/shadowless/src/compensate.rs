@@ -45,10 +45,6 @@ pub struct Args {
     /// (`compensation::SolverConfig::weight_by_control`; on by default).
     #[arg(long, default_value_t = true, action = clap::ArgAction::Set)]
     weight_by_control: bool,
-    /// Darken each pixel by its cell's factor, not by its cell's amount of light
-    /// (`compensation::SolverConfig::darken_by_factor`; on by default).
-    #[arg(long, default_value_t = true, action = clap::ArgAction::Set)]
-    darken_by_factor: bool,
     /// The stray floor's quantile (0: no lift; see `compensation::SolverConfig::floor_quantile`).
     #[arg(long, default_value_t = 0.0)]
     floor_quantile: f32,
@@ -82,7 +78,6 @@ pub fn run(args: &Args) -> Result<ExitCode> {
             reach_quantile: args.reach_quantile,
             headroom: args.headroom,
             weight_by_control: args.weight_by_control,
-            darken_by_factor: args.darken_by_factor,
             ..Default::default()
         },
         transport: compensation::TransportConfig { cell_px: args.cell_px, ..Default::default() },

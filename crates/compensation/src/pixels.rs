@@ -156,21 +156,17 @@ fn cell_means(t: &Transport, table: &PixelTable, px: &[f32]) -> Vec<f32> {
 
 /// Per lit pixel `gain c / D` plus the cells' `delta` interpolated bilinearly and divided by the
 /// pixel's `D`, clamped into `[black, 1]`, black elsewhere; and the counts of lit, clipped and
-/// clipped-at-white pixels (see [`crate::Compensator`]'s `full_resolution`).
+/// clipped-at-white pixels (see [`crate::Compensator`]'s `full_resolution`). With `bound` (per
+/// cell: -1 where the solve asked for less than black, +1 for more than white), a pixel of such
+/// a cell counts as clipped too (at black only where its content asks for light).
 ///
-/// With `darkening` (per cell, the photometric light above black that `delta` changes, on the
-/// target: `D (x0 - black)`), a darkening is a factor instead: the pixel's light above black
-/// times `1 + corr / darkening` (both interpolated), never below black. On a cell of uniform content
-/// the two are the same; where the content varies inside a cell, the additive form takes the
-/// cell's darkening from its dark pixels whole and pushes them below black (the cell then
-/// shows brighter than solved), the factor takes from each pixel its share.
 pub(crate) fn full_resolution(
     t: &Transport,
     table: &PixelTable,
     gain: f32,
     px: &[f32],
     delta: &[f32],
-    darkening: Option<&[f32]>,
+    bound: Option<&[i8]>,
 ) -> (Vec<f32>, [usize; 3]) {
     let cell = t.cell as f32;
     let eps = 2e-3;
@@ -204,24 +200,13 @@ pub(crate) fn full_resolution(
                 let plain = gain * px[i] / d;
                 // The cells' correction is light on the target: each pixel gives its share
                 // through its own response (faces within a cell differ on a faceted proxy).
-                let raw = match darkening {
-                    Some(b) if corr < 0.0 => {
-                        let at = |cx: usize, cy: usize| b[cy * t.cw + cx];
-                        let under = (at(x0, y0) * (1.0 - ax) + at(x1, y0) * ax) * (1.0 - ay)
-                            + (at(x0, y1) * (1.0 - ax) + at(x1, y1) * ax) * ay;
-                        if under > 0.0 {
-                            t.black + (plain - t.black).max(0.0) * (1.0 + corr / under).max(0.0)
-                        } else {
-                            plain + corr / d
-                        }
-                    }
-                    _ => plain + corr / d,
-                };
+                let raw = plain + corr / d;
                 k[0] += 1;
-                if raw > 1.0 + eps {
+                let wants = bound.map_or(0, |b| b[(y / t.cell) * t.cw + x / t.cell]);
+                if raw > 1.0 + eps || wants > 0 {
                     k[1] += 1;
                     k[2] += 1;
-                } else if raw < t.black - eps && plain > t.black {
+                } else if (raw < t.black - eps || wants < 0) && plain > t.black {
                     k[1] += 1;
                 }
                 out[p - base] = raw.clamp(t.black, 1.0);
@@ -311,59 +296,28 @@ mod tests {
     }
 
     #[test]
-    fn a_darkening_by_factor_keeps_each_cells_light_and_pushes_no_pixel_below_black() {
+    fn a_cell_whose_solve_asked_for_less_than_black_counts_its_pixels_clipped() {
         let t = transport();
         let table = PixelTable::new(&t);
-        let gain = 0.7;
-        // Content that varies inside every cell (stripes 3 pixels apart on a 6-pixel cell).
         let (w, h) = (t.width, t.height);
-        let content = LinearImage::new(w, h, (0..w * h).map(|i| if i % 3 == 0 { 0.1 } else { 0.9 }).collect()).unwrap();
+        let content = LinearImage::new(w, h, vec![0.5; w * h]).unwrap();
         let plan = SamplePlan::new(&t, &table, w, h);
-        let (px, cells) = plan.sample(&t, &table, &content);
-        // Each cell's photometric light above black, and a darkening of `k` of it.
-        let base: Vec<f32> = (0..t.d.len())
-            .map(|c| if t.lit[c] { t.d[c] * ((gain * cells[c] / t.d[c]).clamp(t.black, 1.0) - t.black) } else { 0.0 })
-            .collect();
-        // The light each cell's pixels put on the target above black.
-        let on_target = |light: &[f32]| -> Vec<f64> {
-            let mut sum = vec![0f64; t.d.len()];
-            for (p, (&l, &d)) in light.iter().zip(&t.pixel_d).enumerate() {
-                if d > 0.0 {
-                    sum[(p / t.width / t.cell) * t.cw + (p % t.width) / t.cell] += f64::from(d) * f64::from(l - t.black);
-                }
-            }
-            sum
+        let (px, _) = plan.sample(&t, &table, &content);
+        let zero = vec![0f32; t.d.len()];
+        let none = full_resolution(&t, &table, 0.5, &px, &zero, None).1;
+        assert_eq!(none[1], 0, "the plain image clips nothing");
+        // One lit cell asked below black, another above white: their lit pixels count.
+        let lit: Vec<usize> = (0..t.d.len()).filter(|&c| t.lit[c]).collect();
+        let (low, high) = (lit[lit.len() / 3], lit[2 * lit.len() / 3]);
+        let mut bound = vec![0i8; t.d.len()];
+        bound[low] = -1;
+        bound[high] = 1;
+        let pixels_of = |c: usize| {
+            (0..w * h).filter(|&p| t.pixel_d[p] > 0.0 && (p / w / t.cell) * t.cw + (p % w) / t.cell == c).count()
         };
-        let plain = on_target(&full_resolution(&t, &table, gain, &px, &vec![0.0; t.d.len()], None).0);
-        for k in [0.3f32, 0.8] {
-            let delta: Vec<f32> = base.iter().map(|b| -k * b).collect();
-            let (added, [_, clipped_added, _]) = full_resolution(&t, &table, gain, &px, &delta, None);
-            let (scaled, [lit, clipped, _]) = full_resolution(&t, &table, gain, &px, &delta, Some(&base));
-            assert!(scaled.iter().all(|l| (t.black..=1.0).contains(l)));
-            assert_eq!(clipped, 0, "darkened by {k}: no pixel is pushed below black");
-            if k > 0.5 {
-                assert!(clipped_added * 10 > lit, "the additive form clips the dark stripes: {clipped_added} of {lit}");
-            }
-            // Inside the lit region (cells whose neighbours are lit too, where the bilinear
-            // weights read lit cells only), each cell loses its `k` of the light either way.
-            let (got, want) = (on_target(&scaled), on_target(&added));
-            let mut checked = 0;
-            for c in 0..t.d.len() {
-                let (cx, cy) = (c % t.cw, c / t.cw);
-                let inner = cx > 0 && cy > 0 && cx + 1 < t.cw && cy + 1 < t.ch && {
-                    (0..9).all(|n| t.lit[(cy + n / 3 - 1) * t.cw + cx + n % 3 - 1])
-                };
-                if !inner || plain[c] <= 0.0 {
-                    continue;
-                }
-                let expect = f64::from(1.0 - k) * plain[c];
-                assert!((got[c] / expect - 1.0).abs() < 0.02, "cell {c}, darkened by {k}: {} against {expect}", got[c]);
-                if k < 0.5 {
-                    assert!((want[c] / expect - 1.0).abs() < 0.02, "the additive form agrees where it does not clip");
-                }
-                checked += 1;
-            }
-            assert!(checked >= 40, "{checked} cells checked");
-        }
+        let (light, counts) = full_resolution(&t, &table, 0.5, &px, &zero, Some(&bound));
+        assert_eq!(counts, [none[0], pixels_of(low) + pixels_of(high), pixels_of(high)]);
+        // The image is the same: the count says what the projector could not show.
+        assert_eq!(light, full_resolution(&t, &table, 0.5, &px, &zero, None).0);
     }
 }

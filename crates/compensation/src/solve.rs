@@ -64,12 +64,6 @@ pub struct SolverConfig {
     /// chase a target the cell cannot reach. On by default (what it does on the plane and the
     /// bunny: `docs/compensation.md`).
     pub weight_by_control: bool,
-    /// At full resolution, darken each pixel by the factor its cell was darkened by, instead
-    /// of taking the cell's darkening from every pixel alike (which pushes a cell's dark
-    /// pixels below black where the content varies inside it, so that the cell shows brighter
-    /// than solved). On by default (what it does to quality and clipping:
-    /// `docs/compensation.md`).
-    pub darken_by_factor: bool,
 }
 
 impl Default for SolverConfig {
@@ -82,7 +76,6 @@ impl Default for SolverConfig {
             reach_quantile: 0.02,
             floor_quantile: 0.0,
             weight_by_control: true,
-            darken_by_factor: true,
         }
     }
 }
@@ -132,8 +125,9 @@ pub struct FrameStats {
     pub relative_residual: f64,
     /// The same for the photometric image (the start of a cold solve).
     pub photometric_residual: f64,
-    /// Fraction of lit pixels clipped (asked for more than white, or pushed below black by
-    /// the correction).
+    /// Fraction of lit pixels clipped: asked for more than white, or for less than black
+    /// where the content asks for light (pushed below black by the correction, or in a cell
+    /// whose solve asked for less than black).
     pub clipped_fraction: f64,
     /// Of those, the fraction asked for more than white.
     pub clipped_white: f64,
@@ -397,6 +391,46 @@ impl<'a> Compensator<'a> {
         self.solve(&px, &cells)
     }
 
+    /// Compensate a rendered colour projector image by its luminance alone: `rgb` is the light
+    /// of each pixel's red, green and blue (interleaved, row-major, fractions of white, black
+    /// level included), its luminance (Rec. 709 weights on linear light) is solved as
+    /// [`Self::frame_light`] solves a channel, and each pixel's three lights above black are
+    /// scaled by what the solve did to its luminance (a pixel the solve lights from black
+    /// gets that light gray). Writes the compensated lights into `out` (the same layout).
+    ///
+    /// One solve a frame instead of three: the plate's optics are the same for every colour
+    /// (the simulated plate is gray), so what changes between the channels is only the
+    /// content, and where the colour is locally even the scaled channels are what three solves
+    /// would give. Where it changes sharply (a colour edge) the stray light and blur that cross
+    /// the edge are corrected as the luminance's, not each colour's.
+    pub fn frame_rgb_by_luminance(&mut self, rgb: &[f32], out: &mut Vec<f32>) -> Result<FrameStats> {
+        let t = self.t;
+        let n = t.width * t.height;
+        if rgb.len() != 3 * n {
+            return Err(CompensationError::InvalidValue {
+                field: "projector light".into(),
+                value: format!("{} values", rgb.len()),
+                fix: format!("give three values (red, green, blue) per projector pixel ({} x {} x 3)", t.width, t.height),
+            });
+        }
+        let luminance: Vec<f32> =
+            rgb.chunks_exact(3).map(|p| LUMA[0] * p[0] + LUMA[1] * p[1] + LUMA[2] * p[2]).collect();
+        let (solved, stats) = self.frame_light(&luminance)?;
+        let black = t.black;
+        out.clear();
+        out.reserve(3 * n);
+        for ((p, y), s) in rgb.chunks_exact(3).zip(&luminance).zip(&solved.light) {
+            let above = y - black;
+            if above > 1e-6 {
+                let k = (s - black).max(0.0) / above;
+                out.extend(p.iter().map(|c| (black + (c - black).max(0.0) * k).clamp(black, 1.0)));
+            } else {
+                out.extend([*s, *s, *s]);
+            }
+        }
+        Ok(stats)
+    }
+
     /// The bounded solve for the content `px` at the lit pixels and `cells` per cell.
     fn solve(&mut self, px: &[f32], cells: &[f32]) -> Result<(LightImage, FrameStats)> {
         let t = self.t;
@@ -414,6 +448,9 @@ impl<'a> Compensator<'a> {
         let mut z = x.clone();
         let mut g = vec![0f32; nc];
         let mut tk = 1.0f32;
+        // Per cell, whether the last step asked it for less than black (-1) or more than
+        // white (+1): the cells the projector cannot show as solved.
+        let mut bound = vec![0i8; nc];
         for _ in 0..self.config.iterations {
             // Gradient at z: A^T (A z - d) + mu (-laplacian z), lit cells only.
             t.apply(&z, &mut y, &mut self.s);
@@ -429,7 +466,15 @@ impl<'a> Compensator<'a> {
             let mut uphill = 0.0f32;
             for &c in &t.lit_list {
                 let c = c as usize;
-                x[c] = (z[c] - self.step * g[c]).clamp(t.black, 1.0);
+                let wanted = z[c] - self.step * g[c];
+                bound[c] = if wanted < t.black - BOUND_TOLERANCE {
+                    -1
+                } else if wanted > 1.0 + BOUND_TOLERANCE {
+                    1
+                } else {
+                    0
+                };
+                x[c] = wanted.clamp(t.black, 1.0);
                 // The step and the momentum disagree: restart.
                 uphill += (z[c] - x[c]) * (x[c] - prev[c]);
             }
@@ -443,8 +488,7 @@ impl<'a> Compensator<'a> {
         }
         let relative_residual = self.residual(&x, &desired, &mut y);
         let delta: Vec<f32> = (0..nc).map(|c| t.d[c] * (x[c] - x0[c])).collect();
-        let base = self.darkening_base(&x0);
-        let (image, [clipped_fraction, clipped_white]) = self.full_resolution(px, &delta, base.as_deref());
+        let (image, [clipped_fraction, clipped_white]) = self.full_resolution(px, &delta, Some(&bound));
         self.warm = Some(x);
         let stats = FrameStats {
             iterations: self.config.iterations,
@@ -512,17 +556,21 @@ impl<'a> Compensator<'a> {
         let delta: Vec<f32> =
             (0..nc).map(|c| if t.lit[c] { (z[c] / t.d[c]).clamp(t.black, 1.0) - x0[c] } else { 0.0 }).collect();
         let delta: Vec<f32> = delta.iter().zip(&t.d).map(|(v, d)| v * d).collect();
-        let base = self.darkening_base(&x0);
-        Ok(self.full_resolution(&px, &delta, base.as_deref()).0)
+        Ok(self.full_resolution(&px, &delta, None).0)
     }
 
     /// Per pixel: `g c / D` plus the cells' `delta` (a change of the target's light,
     /// `D_cell (x - x0)`) interpolated bilinearly and divided by the pixel's own `D`, clamped; and the
     /// fraction of lit pixels clipped: asked for more than white, or pushed below black by the
     /// correction (content black asks for no light, which black already is: not clipped).
-    fn full_resolution(&self, px: &[f32], delta: &[f32], base: Option<&[f32]>) -> (LightImage, [f64; 2]) {
+    fn full_resolution(
+        &self,
+        px: &[f32],
+        delta: &[f32],
+        bound: Option<&[i8]>,
+    ) -> (LightImage, [f64; 2]) {
         let t = self.t;
-        let (light, [lit, clipped, white]) = full_resolution(t, &self.pixels, self.gain, px, delta, base);
+        let (light, [lit, clipped, white]) = full_resolution(t, &self.pixels, self.gain, px, delta, bound);
         let n = lit.max(1) as f64;
         (
             LightImage { width: t.width, height: t.height, light },
@@ -531,15 +579,12 @@ impl<'a> Compensator<'a> {
     }
 }
 
-impl Compensator<'_> {
-    /// Per cell, the photometric light above black on the target, `D (x0 - black)`, which a
-    /// darkening scales at full resolution ([`crate::pixels::full_resolution`]); `None` where
-    /// [`SolverConfig::darken_by_factor`] is off.
-    fn darkening_base(&self, x0: &[f32]) -> Option<Vec<f32>> {
-        let t = self.t;
-        self.config.darken_by_factor.then(|| x0.iter().zip(&t.d).map(|(x, d)| d * (x - t.black).max(0.0)).collect())
-    }
-}
+/// Rec. 709 luminance weights on linear light (red, green, blue).
+const LUMA: [f32; 3] = [0.2126, 0.7152, 0.0722];
+
+/// How far past a bound a cell's last step must ask for it to count as clipped (a fraction
+/// of white).
+const BOUND_TOLERANCE: f32 = 1e-3;
 
 /// Refuse content with a non-finite pixel.
 fn check_content(content: &LinearImage) -> Result<()> {
@@ -677,5 +722,38 @@ mod tests {
         let mut nan = rendered.light.clone();
         nan[5] = f32::NAN;
         assert!(b.frame_light(&nan).is_err());
+    }
+
+    #[test]
+    fn a_colour_image_compensated_by_its_luminance_is_what_each_channel_would_be_where_its_colour_is_even() {
+        let t = transport();
+        let ramp = LinearImage::new(8, 8, (0..64).map(|i| 0.1 + 0.25 * (i / 8) as f32 / 7.0).collect()).unwrap();
+        let mut a = Compensator::new(&t, SolverConfig::default()).unwrap();
+        let gray = a.photometric_image(&ramp).unwrap().light;
+        // One colour over the whole image: each channel the gray image's light above black
+        // times its own factor.
+        let tint = [0.6f32, 1.0, 0.8];
+        let black = t.black;
+        let rgb: Vec<f32> = gray.iter().flat_map(|l| tint.map(|k| black + k * (l - black))).collect();
+        let mut by_channel: Vec<Compensator> = (0..3).map(|_| a.clone()).collect();
+        let mut out = Vec::new();
+        let mut expect = vec![Vec::new(); 3];
+        for _ in 0..4 {
+            a.frame_rgb_by_luminance(&rgb, &mut out).unwrap();
+            for (c, comp) in by_channel.iter_mut().enumerate() {
+                let channel: Vec<f32> = rgb.iter().skip(c).step_by(3).copied().collect();
+                expect[c] = comp.frame_light(&channel).unwrap().0.light;
+            }
+        }
+        let worst = (0..gray.len())
+            .flat_map(|p| (0..3).map(move |c| (p, c)))
+            .map(|(p, c)| (out[3 * p + c] - expect[c][p]).abs())
+            .fold(0f32, f32::max);
+        println!("luminance against three solves: worst {worst}");
+        assert!(worst < 2e-3, "{worst}");
+        // The compensation did something: the image is not the rendered one.
+        let moved = out.iter().zip(&rgb).filter(|(a, b)| (*a - *b).abs() > 1e-3).count();
+        assert!(moved * 20 > out.len() / 3, "{moved} of {} values changed", out.len());
+        assert!(a.frame_rgb_by_luminance(&rgb[1..], &mut out).is_err());
     }
 }

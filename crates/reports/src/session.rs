@@ -121,6 +121,9 @@ pub struct SessionReport {
     pub compensate_ms: Option<LatencyMs>,
     /// The animation of the target as the visible camera saw it, where one was written.
     pub animation: Option<String>,
+    /// The same frames as an MP4, where `ffmpeg` was installed to write one.
+    #[serde(default)]
+    pub video: Option<String>,
 }
 
 impl LatencyMs {
