@@ -33,6 +33,9 @@ pub struct Args {
     /// Projector pixels per cell side of the solve's grid.
     #[arg(long, default_value_t = 8)]
     cell_px: usize,
+    /// Cells per side of a stray-light block (see `compensation::TransportConfig::block_cells`).
+    #[arg(long, default_value_t = 6)]
+    block_cells: usize,
     /// Which lit cell's reach sets the gain, as a quantile (0.02 for a plane; 0.1 for a curved
     /// proxy, whose grazing cells reach almost nothing).
     #[arg(long, default_value_t = 0.02)]
@@ -80,7 +83,11 @@ pub fn run(args: &Args) -> Result<ExitCode> {
             weight_by_control: args.weight_by_control,
             ..Default::default()
         },
-        transport: compensation::TransportConfig { cell_px: args.cell_px, ..Default::default() },
+        transport: compensation::TransportConfig {
+            cell_px: args.cell_px,
+            block_cells: args.block_cells,
+            ..Default::default()
+        },
         frames: args.frames,
         closed_loop_steps: args.closed_loop_steps,
         ..Default::default()
@@ -89,7 +96,7 @@ pub fn run(args: &Args) -> Result<ExitCode> {
         bail!("--closed-loop-steps {}: give 0..=100 (2 is the default)", args.closed_loop_steps);
     }
     settings.solver.validate().context("--iterations / --headroom / --floor-quantile / --reach-quantile")?;
-    settings.transport.validate().context("--cell-px")?;
+    settings.transport.validate().context("--cell-px / --block-cells")?;
     // Every content read, and the output folder checked, before any work.
     let mut contents = Vec::new();
     for path in &args.content {

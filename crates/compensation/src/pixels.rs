@@ -173,6 +173,8 @@ pub(crate) fn full_resolution(
     let mut light = vec![t.black; t.width * t.height];
     // Rows of cells own disjoint bands of pixel rows: write each band in parallel.
     let band = t.width * t.cell;
+    // Each pixel column's cell column (a division per column, not per pixel).
+    let column_cell: Vec<u32> = (0..t.width).map(|x| (x / t.cell) as u32).collect();
     let counts: Vec<[usize; 3]> = light
         .par_chunks_mut(band)
         .enumerate()
@@ -202,7 +204,7 @@ pub(crate) fn full_resolution(
                 // through its own response (faces within a cell differ on a faceted proxy).
                 let raw = plain + corr / d;
                 k[0] += 1;
-                let wants = bound.map_or(0, |b| b[(y / t.cell) * t.cw + x / t.cell]);
+                let wants = bound.map_or(0, |b| b[cy * t.cw + column_cell[x] as usize]);
                 if raw > 1.0 + eps || wants > 0 {
                     k[1] += 1;
                     k[2] += 1;
