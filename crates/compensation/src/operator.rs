@@ -25,7 +25,7 @@ impl Transport {
     }
 
     /// `y += A_stray x`: the stray term alone (block means, the matrix, bilinear between block
-    /// centres, each cell's receiving factor), at the lit cells.
+    /// centres, times each cell's receiving factor, folded into its weights), at the lit cells.
     pub fn add_stray(&self, x: &[f32], y: &mut [f32], s: &mut Scratch) {
         let nb = self.bw * self.bh;
         s.xb.clear();
@@ -41,7 +41,7 @@ impl Transport {
         }
         for (i, &c) in self.lit_list.iter().enumerate() {
             let w = &self.recv[i];
-            y[c as usize] += self.stray_gain[c as usize] * w.iter().map(|(r, wt)| s.sr[*r as usize] * wt).sum::<f32>();
+            y[c as usize] += w.iter().map(|(r, wt)| s.sr[*r as usize] * wt).sum::<f32>();
         }
     }
 
@@ -66,7 +66,7 @@ impl Transport {
         s.sr.clear();
         s.sr.resize(nb, 0.0);
         for (i, &c) in self.lit_list.iter().enumerate() {
-            let v = r[c as usize] * self.stray_gain[c as usize];
+            let v = r[c as usize];
             for (q, wt) in &self.recv[i] {
                 s.sr[*q as usize] += wt * v;
             }
@@ -107,7 +107,13 @@ impl Transport {
         self.lit_list = (0..self.d.len()).filter(|&c| self.lit[c]).map(|c| c as u32).collect();
         self.cell_block = (0..self.d.len()).map(|c| self.block_of(c) as u32).collect();
         self.cell_tile = (0..self.d.len()).map(|c| self.tile_of(c % self.cw, c / self.cw) as u32).collect();
-        self.recv = self.lit_list.iter().map(|&c| self.bilinear(c as usize)).collect();
+        // Each lit cell's receiver weights: bilinear between block centres, times its own
+        // receiving factor (one multiply fewer per cell in `apply` and `adjoint`).
+        self.recv = self
+            .lit_list
+            .iter()
+            .map(|&c| self.bilinear(c as usize).map(|(r, w)| (r, w * self.stray_gain[c as usize])))
+            .collect();
         self.flipped = self
             .kernels
             .iter()

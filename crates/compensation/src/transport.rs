@@ -146,7 +146,8 @@ pub struct Transport {
     pub(crate) cell_block: Vec<u32>,
     /// Per cell: its blur tile.
     pub(crate) cell_tile: Vec<u32>,
-    /// Per lit cell (in `lit_list` order): its receiver blocks and bilinear weights.
+    /// Per lit cell (in `lit_list` order): its receiver blocks and bilinear weights, times its
+    /// receiving factor.
     pub(crate) recv: Vec<[(u32, f32); 4]>,
     /// The kernels with each row reversed (the convolution's dot products).
     pub(crate) flipped: Vec<Kernel>,
