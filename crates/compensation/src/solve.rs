@@ -410,24 +410,40 @@ impl<'a> Compensator<'a> {
             return Err(CompensationError::InvalidValue {
                 field: "projector light".into(),
                 value: format!("{} values", rgb.len()),
-                fix: format!("give three values (red, green, blue) per projector pixel ({} x {} x 3)", t.width, t.height),
+                fix: format!(
+                    "give three values (red, green, blue) per projector pixel ({} x {} x 3)",
+                    t.width, t.height
+                ),
             });
         }
-        let luminance: Vec<f32> =
-            rgb.chunks_exact(3).map(|p| LUMA[0] * p[0] + LUMA[1] * p[1] + LUMA[2] * p[2]).collect();
+        use rayon::prelude::*;
+        // Rows of pixels in parallel, both ways (a million pixels each).
+        let w = t.width;
+        let mut luminance = vec![0f32; n];
+        luminance.par_chunks_mut(w).zip(rgb.par_chunks(3 * w)).for_each(|(row, src)| {
+            for (y, p) in row.iter_mut().zip(src.chunks_exact(3)) {
+                *y = LUMA[0] * p[0] + LUMA[1] * p[1] + LUMA[2] * p[2];
+            }
+        });
         let (solved, stats) = self.frame_light(&luminance)?;
         let black = t.black;
-        out.clear();
-        out.reserve(3 * n);
-        for ((p, y), s) in rgb.chunks_exact(3).zip(&luminance).zip(&solved.light) {
-            let above = y - black;
-            if above > 1e-6 {
-                let k = (s - black).max(0.0) / above;
-                out.extend(p.iter().map(|c| (black + (c - black).max(0.0) * k).clamp(black, 1.0)));
-            } else {
-                out.extend([*s, *s, *s]);
-            }
-        }
+        out.resize(3 * n, 0.0);
+        out.par_chunks_mut(3 * w)
+            .zip(rgb.par_chunks(3 * w))
+            .zip(luminance.par_chunks(w).zip(solved.light.par_chunks(w)))
+            .for_each(|((dst, src), (lum, sol))| {
+                for (((o, p), y), s) in dst.chunks_exact_mut(3).zip(src.chunks_exact(3)).zip(lum).zip(sol) {
+                    let above = y - black;
+                    if above > 1e-6 {
+                        let k = (s - black).max(0.0) / above;
+                        for (o, c) in o.iter_mut().zip(p) {
+                            *o = (black + (c - black).max(0.0) * k).clamp(black, 1.0);
+                        }
+                    } else {
+                        o.fill(*s);
+                    }
+                }
+            });
         Ok(stats)
     }
 
@@ -563,12 +579,7 @@ impl<'a> Compensator<'a> {
     /// `D_cell (x - x0)`) interpolated bilinearly and divided by the pixel's own `D`, clamped; and the
     /// fraction of lit pixels clipped: asked for more than white, or pushed below black by the
     /// correction (content black asks for no light, which black already is: not clipped).
-    fn full_resolution(
-        &self,
-        px: &[f32],
-        delta: &[f32],
-        bound: Option<&[i8]>,
-    ) -> (LightImage, [f64; 2]) {
+    fn full_resolution(&self, px: &[f32], delta: &[f32], bound: Option<&[i8]>) -> (LightImage, [f64; 2]) {
         let t = self.t;
         let (light, [lit, clipped, white]) = full_resolution(t, &self.pixels, self.gain, px, delta, bound);
         let n = lit.max(1) as f64;

@@ -477,7 +477,10 @@ impl Transport {
             let interpolated: f64 = self
                 .bilinear(c)
                 .iter()
-                .map(|(r, wt)| f64::from(*wt) * m[*r as usize * nb..(*r as usize + 1) * nb].iter().map(|v| f64::from(*v)).sum::<f64>())
+                .map(|(r, wt)| {
+                    f64::from(*wt)
+                        * m[*r as usize * nb..(*r as usize + 1) * nb].iter().map(|v| f64::from(*v)).sum::<f64>()
+                })
                 .sum();
             if interpolated > 0.0 && own.is_finite() {
                 gain[c] = (own / interpolated).min(MAX_STRAY_GAIN) as f32;
