@@ -481,11 +481,11 @@ fn stray_irradiance_does_not_depend_on_how_the_target_is_meshed() {
 
 /// The element of `scene` facing as `e` whose centre is nearest `e`'s.
 fn front_like(scene: &Scene, e: &geometry::Element) -> Option<usize> {
-    (0..scene.target_elements().len())
-        .filter(|&k| scene.target_elements()[k].normal.dot(e.normal) > 0.99)
-        .min_by(|&a, &b| {
+    (0..scene.target_elements().len()).filter(|&k| scene.target_elements()[k].normal.dot(e.normal) > 0.99).min_by(
+        |&a, &b| {
             (scene.target_elements()[a].center - e.center)
                 .length()
                 .total_cmp(&(scene.target_elements()[b].center - e.center).length())
-        })
+        },
+    )
 }

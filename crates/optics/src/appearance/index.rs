@@ -114,7 +114,7 @@ impl ElementIndex {
                 for &t in tris {
                     let [a, b, c] = mesh.corners(t);
                     let area = 0.5 * (b - a).cross(c - a).length();
-                    if !(area > 0.0) {
+                    if area.is_nan() || area <= 0.0 {
                         continue;
                     }
                     let longest = (b - a).length().max((c - b).length()).max((a - c).length());
