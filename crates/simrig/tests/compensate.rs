@@ -169,7 +169,10 @@ fn compensation_beats_the_photometric_image_on_content_it_was_not_tuned_on() {
         println!("{row:?}");
         assert!(row.compensated.psnr_db > row.uncompensated.psnr_db, "{}: {row:?}", row.content);
         assert!(row.model_residual[1] < row.model_residual[0]);
-        assert!(row.clipped_fraction < 0.2);
+        // Clipping counts the pixels of cells whose solve asks for less than black (since
+        // 2026-12-24; docs/compensation.md): chelsea 6 %, coffee 26 % on this coarse
+        // simulation (22 % on the full one). Not everything clips:
+        assert!(row.clipped_fraction < 0.35, "{}: clipped {}", row.content, row.clipped_fraction);
         // The closed loop (a camera seeing the simulated target) keeps what the model gained
         // (chelsea +0.46 dB over the model-based image, coffee +0.07 dB, measured 2026-12-24).
         let closed = row.closed_loop.as_ref().expect("the closed loop ran (2 observations by default)");
