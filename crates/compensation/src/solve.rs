@@ -37,6 +37,9 @@ use crate::pixels::{PixelTable, SamplePlan, full_resolution};
 use crate::transport::Transport;
 use crate::{CompensationError, Result};
 
+mod colour;
+mod wiener;
+
 /// Settings of the solve.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SolverConfig {
@@ -391,62 +394,6 @@ impl<'a> Compensator<'a> {
         self.solve(&px, &cells)
     }
 
-    /// Compensate a rendered colour projector image by its luminance alone: `rgb` is the light
-    /// of each pixel's red, green and blue (interleaved, row-major, fractions of white, black
-    /// level included), its luminance (Rec. 709 weights on linear light) is solved as
-    /// [`Self::frame_light`] solves a channel, and each pixel's three lights above black are
-    /// scaled by what the solve did to its luminance (a pixel the solve lights from black
-    /// gets that light gray). Writes the compensated lights into `out` (the same layout).
-    ///
-    /// One solve a frame instead of three: the plate's optics are the same for every colour
-    /// (the simulated plate is gray), so what changes between the channels is only the
-    /// content, and where the colour is locally even the scaled channels are what three solves
-    /// would give. Where it changes sharply (a colour edge) the stray light and blur that cross
-    /// the edge are corrected as the luminance's, not each colour's.
-    pub fn frame_rgb_by_luminance(&mut self, rgb: &[f32], out: &mut Vec<f32>) -> Result<FrameStats> {
-        let t = self.t;
-        let n = t.width * t.height;
-        if rgb.len() != 3 * n {
-            return Err(CompensationError::InvalidValue {
-                field: "projector light".into(),
-                value: format!("{} values", rgb.len()),
-                fix: format!(
-                    "give three values (red, green, blue) per projector pixel ({} x {} x 3)",
-                    t.width, t.height
-                ),
-            });
-        }
-        use rayon::prelude::*;
-        // Rows of pixels in parallel, both ways (a million pixels each).
-        let w = t.width;
-        let mut luminance = vec![0f32; n];
-        luminance.par_chunks_mut(w).zip(rgb.par_chunks(3 * w)).for_each(|(row, src)| {
-            for (y, p) in row.iter_mut().zip(src.chunks_exact(3)) {
-                *y = LUMA[0] * p[0] + LUMA[1] * p[1] + LUMA[2] * p[2];
-            }
-        });
-        let (solved, stats) = self.frame_light(&luminance)?;
-        let black = t.black;
-        out.resize(3 * n, 0.0);
-        out.par_chunks_mut(3 * w)
-            .zip(rgb.par_chunks(3 * w))
-            .zip(luminance.par_chunks(w).zip(solved.light.par_chunks(w)))
-            .for_each(|((dst, src), (lum, sol))| {
-                for (((o, p), y), s) in dst.chunks_exact_mut(3).zip(src.chunks_exact(3)).zip(lum).zip(sol) {
-                    let above = y - black;
-                    if above > 1e-6 {
-                        let k = (s - black).max(0.0) / above;
-                        for (o, c) in o.iter_mut().zip(p) {
-                            *o = (black + (c - black).max(0.0) * k).clamp(black, 1.0);
-                        }
-                    } else {
-                        o.fill(*s);
-                    }
-                }
-            });
-        Ok(stats)
-    }
-
     /// The bounded solve for the content `px` at the lit pixels and `cells` per cell.
     fn solve(&mut self, px: &[f32], cells: &[f32]) -> Result<(LightImage, FrameStats)> {
         let t = self.t;
@@ -524,57 +471,6 @@ impl<'a> Compensator<'a> {
         Ok(self.full_resolution(&px, &vec![0.0; self.t.d.len()], None).0)
     }
 
-    /// The Wiener baseline at full resolution (see the module docs).
-    pub fn wiener(&mut self, content: &LinearImage) -> Result<LightImage> {
-        let (px, cells) = self.sample(content)?;
-        let t = self.t;
-        let nc = t.d.len();
-        let b: Vec<f32> = (0..nc).map(|c| if t.lit[c] { self.gain * cells[c] } else { 0.0 }).collect();
-        // Solve (K^T K + nsr I) z = K^T b by conjugate gradient, K the blur alone (D = 1).
-        let blur_only = Transport { d: vec![1.0; nc], stray: vec![0.0; t.stray.len()], visible: None, ..t.clone() };
-        let nsr = self.config.wiener_nsr;
-        let mut s = Scratch::default();
-        let mut tmp = vec![0f32; nc];
-        let normal = |v: &[f32], out: &mut [f32], tmp: &mut [f32], s: &mut Scratch| {
-            blur_only.apply(v, tmp, s);
-            tmp.iter_mut().zip(&t.lit).filter(|(_, l)| !**l).for_each(|(v, _)| *v = 0.0);
-            blur_only.adjoint(tmp, out, s);
-            for c in 0..nc {
-                out[c] += nsr * v[c];
-            }
-        };
-        let mut rhs = vec![0f32; nc];
-        blur_only.adjoint(&b, &mut rhs, &mut s);
-        let mut z = b.clone();
-        let mut ap = vec![0f32; nc];
-        normal(&z, &mut ap, &mut tmp, &mut s);
-        let mut r: Vec<f32> = rhs.iter().zip(&ap).map(|(a, b)| a - b).collect();
-        let mut p = r.clone();
-        let mut rr: f32 = r.iter().map(|v| v * v).sum();
-        for _ in 0..50 {
-            if rr <= 1e-12 {
-                break;
-            }
-            normal(&p, &mut ap, &mut tmp, &mut s);
-            let pap: f32 = p.iter().zip(&ap).map(|(a, b)| a * b).sum();
-            if pap <= 0.0 {
-                break;
-            }
-            let alpha = rr / pap;
-            z.iter_mut().zip(&p).for_each(|(a, b)| *a += alpha * b);
-            r.iter_mut().zip(&ap).for_each(|(a, b)| *a -= alpha * b);
-            let rr_next: f32 = r.iter().map(|v| v * v).sum();
-            let beta = rr_next / rr;
-            rr = rr_next;
-            p.iter_mut().zip(&r).for_each(|(a, b)| *a = b + beta * *a);
-        }
-        let x0 = self.photometric(&cells);
-        let delta: Vec<f32> =
-            (0..nc).map(|c| if t.lit[c] { (z[c] / t.d[c]).clamp(t.black, 1.0) - x0[c] } else { 0.0 }).collect();
-        let delta: Vec<f32> = delta.iter().zip(&t.d).map(|(v, d)| v * d).collect();
-        Ok(self.full_resolution(&px, &delta, None).0)
-    }
-
     /// Per pixel: `g c / D` plus the cells' `delta` (a change of the target's light,
     /// `D_cell (x - x0)`) interpolated bilinearly and divided by the pixel's own `D`, clamped; and the
     /// fraction of lit pixels clipped: asked for more than white, or pushed below black by the
@@ -589,9 +485,6 @@ impl<'a> Compensator<'a> {
         )
     }
 }
-
-/// Rec. 709 luminance weights on linear light (red, green, blue).
-const LUMA: [f32; 3] = [0.2126, 0.7152, 0.0722];
 
 /// How far past a bound a cell's last step must ask for it to count as clipped (a fraction
 /// of white).
@@ -733,38 +626,5 @@ mod tests {
         let mut nan = rendered.light.clone();
         nan[5] = f32::NAN;
         assert!(b.frame_light(&nan).is_err());
-    }
-
-    #[test]
-    fn a_colour_image_compensated_by_its_luminance_is_what_each_channel_would_be_where_its_colour_is_even() {
-        let t = transport();
-        let ramp = LinearImage::new(8, 8, (0..64).map(|i| 0.1 + 0.25 * (i / 8) as f32 / 7.0).collect()).unwrap();
-        let mut a = Compensator::new(&t, SolverConfig::default()).unwrap();
-        let gray = a.photometric_image(&ramp).unwrap().light;
-        // One colour over the whole image: each channel the gray image's light above black
-        // times its own factor.
-        let tint = [0.6f32, 1.0, 0.8];
-        let black = t.black;
-        let rgb: Vec<f32> = gray.iter().flat_map(|l| tint.map(|k| black + k * (l - black))).collect();
-        let mut by_channel: Vec<Compensator> = (0..3).map(|_| a.clone()).collect();
-        let mut out = Vec::new();
-        let mut expect = vec![Vec::new(); 3];
-        for _ in 0..4 {
-            a.frame_rgb_by_luminance(&rgb, &mut out).unwrap();
-            for (c, comp) in by_channel.iter_mut().enumerate() {
-                let channel: Vec<f32> = rgb.iter().skip(c).step_by(3).copied().collect();
-                expect[c] = comp.frame_light(&channel).unwrap().0.light;
-            }
-        }
-        let worst = (0..gray.len())
-            .flat_map(|p| (0..3).map(move |c| (p, c)))
-            .map(|(p, c)| (out[3 * p + c] - expect[c][p]).abs())
-            .fold(0f32, f32::max);
-        println!("luminance against three solves: worst {worst}");
-        assert!(worst < 2e-3, "{worst}");
-        // The compensation did something: the image is not the rendered one.
-        let moved = out.iter().zip(&rgb).filter(|(a, b)| (*a - *b).abs() > 1e-3).count();
-        assert!(moved * 20 > out.len() / 3, "{moved} of {} values changed", out.len());
-        assert!(a.frame_rgb_by_luminance(&rgb[1..], &mut out).is_err());
     }
 }

@@ -13,14 +13,15 @@ use optics::{
 
 /// The target element nearest `p` among those facing +z (the front of a board facing the plate).
 fn front_element(scene: &Scene, p: DVec3) -> usize {
-    (0..scene.target_elements().len())
-        .filter(|&k| scene.target_elements()[k].normal.z > 0.9)
-        .min_by(|&a, &b| {
-            (scene.target_elements()[a].center - p)
-                .length()
-                .total_cmp(&(scene.target_elements()[b].center - p).length())
-        })
-        .unwrap()
+    nearest_facing(scene, p, DVec3::Z, 0.9).unwrap()
+}
+
+/// The element of `scene` nearest `p` whose normal lies within `cos` of `n`.
+fn nearest_facing(scene: &Scene, p: DVec3, n: DVec3, cos: f64) -> Option<usize> {
+    let els = scene.target_elements();
+    (0..els.len())
+        .filter(|&k| els[k].normal.dot(n) > cos)
+        .min_by(|&a, &b| (els[a].center - p).length().total_cmp(&(els[b].center - p).length()))
 }
 
 fn scene(rot: [f64; 3], size: f64, element_mm: f64) -> (Scene, AppearanceConfig) {
@@ -456,7 +457,7 @@ fn stray_irradiance_does_not_depend_on_how_the_target_is_meshed() {
         if e.normal.dot(front_n) < 0.99 || local > 20.0 {
             continue;
         }
-        let front = front_like(&plain, e);
+        let front = nearest_facing(&plain, e.center, e.normal, 0.99);
         let Some(j) = front else { continue };
         let (vb, va) = (f64::from(b.stray[k]), f64::from(a.stray[j]));
         if va <= 0.0 {
@@ -477,15 +478,4 @@ fn stray_irradiance_does_not_depend_on_how_the_target_is_meshed() {
     let worst = sliver_ratios.iter().copied().fold(0.0f64, f64::max);
     assert!((mo - 1.0).abs() < 0.1, "the rest of the face: median ratio {mo}");
     assert!((0.5..2.0).contains(&ms) && worst < 4.0, "the sliver's elements: median ratio {ms}, largest {worst}");
-}
-
-/// The element of `scene` facing as `e` whose centre is nearest `e`'s.
-fn front_like(scene: &Scene, e: &geometry::Element) -> Option<usize> {
-    (0..scene.target_elements().len()).filter(|&k| scene.target_elements()[k].normal.dot(e.normal) > 0.99).min_by(
-        |&a, &b| {
-            (scene.target_elements()[a].center - e.center)
-                .length()
-                .total_cmp(&(scene.target_elements()[b].center - e.center).length())
-        },
-    )
 }
