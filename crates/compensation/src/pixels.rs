@@ -21,21 +21,22 @@ use crate::transport::Transport;
 pub(crate) struct PixelTable {
     /// Lit pixel indices, row-major.
     pub(crate) index: Vec<u32>,
-    /// Per row of cells: where its lit pixels start in `index` (`ch + 1` entries).
-    pub(crate) cell_row_start: Vec<usize>,
+    /// Per pixel row: where its lit pixels start in `index` (`height + 1` entries), so that
+    /// a pass over a row knows each pixel's column without a division.
+    pub(crate) row_start: Vec<usize>,
     /// Per pixel column: the cells left and right of it (bilinear between cell centres) and
     /// the right one's weight.
     pub(crate) column: Vec<(u32, u32, f32)>,
+    /// Per pixel column: the cell column it lies in.
+    pub(crate) column_cell: Vec<u32>,
 }
 
 impl PixelTable {
     pub(crate) fn new(t: &Transport) -> PixelTable {
         let mut index = Vec::new();
-        let mut cell_row_start = Vec::with_capacity(t.ch + 1);
+        let mut row_start = Vec::with_capacity(t.height + 1);
         for y in 0..t.height {
-            if y % t.cell == 0 {
-                cell_row_start.push(index.len());
-            }
+            row_start.push(index.len());
             for x in 0..t.width {
                 let p = y * t.width + x;
                 if t.pixel_d[p] > 0.0 {
@@ -43,9 +44,7 @@ impl PixelTable {
                 }
             }
         }
-        while cell_row_start.len() <= t.ch {
-            cell_row_start.push(index.len());
-        }
+        row_start.push(index.len());
         let cell = t.cell as f32;
         let column = (0..t.width)
             .map(|x| {
@@ -55,12 +54,14 @@ impl PixelTable {
                 (x0 as u32, x1 as u32, fx - x0 as f32)
             })
             .collect();
-        PixelTable { index, cell_row_start, column }
+        let column_cell = (0..t.width).map(|x| (x / t.cell) as u32).collect();
+        PixelTable { index, row_start, column, column_cell }
     }
 
-    /// The lit pixels of the cell row `cy`: the range in `index`.
-    fn cell_row(&self, cy: usize) -> std::ops::Range<usize> {
-        self.cell_row_start[cy]..self.cell_row_start[cy + 1]
+    /// The pixel rows of the cell row `cy`, each with the range of its lit pixels in `index`.
+    fn pixel_rows(&self, t: &Transport, cy: usize) -> impl Iterator<Item = (usize, std::ops::Range<usize>)> + '_ {
+        let rows = cy * t.cell..((cy + 1) * t.cell).min(t.height);
+        rows.map(move |y| (y, self.row_start[y]..self.row_start[y + 1]))
     }
 }
 
@@ -125,18 +126,62 @@ impl SamplePlan {
 
 /// The content a photometric projector image asks for: per lit pixel `light D / gain` (the
 /// target's light over the gain), clamped into `[0, 1]`, and each cell's mean over its lit
-/// pixels.
-pub(crate) fn content_of_light(t: &Transport, table: &PixelTable, gain: f32, light: &[f32]) -> (Vec<f32>, Vec<f32>) {
+/// pixels; `None` if a lit pixel's light is not finite (the pixels that light nothing are not
+/// read).
+pub(crate) fn content_of_light(
+    t: &Transport,
+    table: &PixelTable,
+    gain: f32,
+    light: &[f32],
+) -> Option<(Vec<f32>, Vec<f32>)> {
     let px: Vec<f32> = table
         .index
         .par_iter()
         .map(|&p| {
             let p = p as usize;
-            (light[p] * t.pixel_d[p] / gain).clamp(0.0, 1.0)
+            let l = light[p];
+            // NaN marks a non-finite input (clamp keeps NaN; infinity would clamp to white).
+            if l.is_finite() { (l * t.pixel_d[p] / gain).clamp(0.0, 1.0) } else { f32::NAN }
         })
         .collect();
+    if px.par_iter().any(|v| v.is_nan()) {
+        return None;
+    }
     let cells = cell_means(t, table, &px);
-    (px, cells)
+    Some((px, cells))
+}
+
+/// Rec. 709 luminance weights on linear light (red, green, blue).
+pub(crate) const LUMA: [f32; 3] = [0.2126, 0.7152, 0.0722];
+
+/// [`content_of_light`] for a colour image (`rgb` interleaved, row-major) by its luminance
+/// (Rec. 709 on linear light), with each lit pixel's luminance; `None` if a colour of a lit
+/// pixel is not finite.
+pub(crate) fn content_of_rgb(
+    t: &Transport,
+    table: &PixelTable,
+    gain: f32,
+    rgb: &[f32],
+) -> Option<(Vec<f32>, Vec<f32>, Vec<f32>)> {
+    let (luminance, px): (Vec<f32>, Vec<f32>) = table
+        .index
+        .par_iter()
+        .map(|&p| {
+            let p = p as usize;
+            let c = &rgb[3 * p..3 * p + 3];
+            if c.iter().all(|v| v.is_finite()) {
+                let l = LUMA[0] * c[0] + LUMA[1] * c[1] + LUMA[2] * c[2];
+                (l, (l * t.pixel_d[p] / gain).clamp(0.0, 1.0))
+            } else {
+                (f32::NAN, f32::NAN)
+            }
+        })
+        .unzip();
+    if px.par_iter().any(|v| v.is_nan()) {
+        return None;
+    }
+    let cells = cell_means(t, table, &px);
+    Some((luminance, px, cells))
 }
 
 /// Each cell's mean of `px` over its lit pixels.
@@ -144,14 +189,77 @@ fn cell_means(t: &Transport, table: &PixelTable, px: &[f32]) -> Vec<f32> {
     let mut cells = vec![0f32; t.d.len()];
     cells.par_chunks_mut(t.cw).enumerate().for_each(|(cy, row)| {
         let mut n = vec![0u32; t.cw];
-        for i in table.cell_row(cy) {
-            let cx = (table.index[i] as usize % t.width) / t.cell;
-            row[cx] += px[i];
-            n[cx] += 1;
+        for (y, lit) in table.pixel_rows(t, cy) {
+            let start = y * t.width;
+            for i in lit {
+                let cx = table.column_cell[table.index[i] as usize - start] as usize;
+                row[cx] += px[i];
+                n[cx] += 1;
+            }
         }
         row.iter_mut().zip(&n).for_each(|(c, k)| *c /= (*k).max(1) as f32);
     });
     cells
+}
+
+/// The corrected light of the lit pixels of cell row `cy`: per lit pixel `gain c / D` plus the
+/// cells' `delta` interpolated bilinearly and divided by the pixel's `D`, clamped into
+/// `[black, 1]`, handed to `emit(i, p, light)` (`i` in the table's order, `p` the pixel); and the
+/// row's counts of lit, clipped and clipped-at-white pixels. With `bound` (per cell: -1 where
+/// the solve asked for less than black, +1 for more than white), a pixel of such a cell counts
+/// as clipped too (at black only where its content asks for light).
+struct Correction<'a> {
+    t: &'a Transport,
+    table: &'a PixelTable,
+    gain: f32,
+    px: &'a [f32],
+    delta: &'a [f32],
+    bound: Option<&'a [i8]>,
+}
+
+impl Correction<'_> {
+    fn row(&self, cy: usize, mut emit: impl FnMut(usize, usize, f32)) -> [usize; 3] {
+        let (t, table) = (self.t, self.table);
+        let cell = t.cell as f32;
+        let eps = 2e-3;
+        let mut k = [0usize; 3];
+        for (y, lit) in table.pixel_rows(t, cy) {
+            let fy = ((y as f32 + 0.5) / cell - 0.5).clamp(0.0, (t.ch - 1) as f32);
+            let y0 = fy.floor() as usize;
+            let y1 = (y0 + 1).min(t.ch - 1);
+            let ay = fy - y0 as f32;
+            let (row0, row1) = (&self.delta[y0 * t.cw..(y0 + 1) * t.cw], &self.delta[y1 * t.cw..(y1 + 1) * t.cw]);
+            let bound = self.bound.map(|b| &b[cy * t.cw..(cy + 1) * t.cw]);
+            let start = y * t.width;
+            for i in lit {
+                let p = table.index[i] as usize;
+                let x = p - start;
+                let d = t.pixel_d[p];
+                let (x0, x1, ax) = table.column[x];
+                let (x0, x1) = (x0 as usize, x1 as usize);
+                let corr =
+                    (row0[x0] * (1.0 - ax) + row0[x1] * ax) * (1.0 - ay) + (row1[x0] * (1.0 - ax) + row1[x1] * ax) * ay;
+                let plain = self.gain * self.px[i] / d;
+                // The cells' correction is light on the target: each pixel gives its share
+                // through its own response (faces within a cell differ on a faceted proxy).
+                let raw = plain + corr / d;
+                k[0] += 1;
+                let wants = bound.map_or(0, |b| b[table.column_cell[x] as usize]);
+                if raw > 1.0 + eps || wants > 0 {
+                    k[1] += 1;
+                    k[2] += 1;
+                } else if (raw < t.black - eps || wants < 0) && plain > t.black {
+                    k[1] += 1;
+                }
+                emit(i, p, raw.clamp(t.black, 1.0));
+            }
+        }
+        k
+    }
+}
+
+fn sum_counts(counts: Vec<[usize; 3]>) -> [usize; 3] {
+    counts.iter().fold([0usize; 3], |a, b| [a[0] + b[0], a[1] + b[1], a[2] + b[2]])
 }
 
 /// Per lit pixel `gain c / D` plus the cells' `delta` interpolated bilinearly and divided by the
@@ -159,7 +267,6 @@ fn cell_means(t: &Transport, table: &PixelTable, px: &[f32]) -> Vec<f32> {
 /// clipped-at-white pixels (see [`crate::Compensator`]'s `full_resolution`). With `bound` (per
 /// cell: -1 where the solve asked for less than black, +1 for more than white), a pixel of such
 /// a cell counts as clipped too (at black only where its content asks for light).
-///
 pub(crate) fn full_resolution(
     t: &Transport,
     table: &PixelTable,
@@ -168,56 +275,62 @@ pub(crate) fn full_resolution(
     delta: &[f32],
     bound: Option<&[i8]>,
 ) -> (Vec<f32>, [usize; 3]) {
-    let cell = t.cell as f32;
-    let eps = 2e-3;
+    let correction = Correction { t, table, gain, px, delta, bound };
     let mut light = vec![t.black; t.width * t.height];
     // Rows of cells own disjoint bands of pixel rows: write each band in parallel.
     let band = t.width * t.cell;
-    // Each pixel column's cell column (a division per column, not per pixel).
-    let column_cell: Vec<u32> = (0..t.width).map(|x| (x / t.cell) as u32).collect();
     let counts: Vec<[usize; 3]> = light
         .par_chunks_mut(band)
         .enumerate()
         .map(|(cy, out)| {
-            let mut k = [0usize; 3];
             let base = cy * band;
-            let mut row_of = usize::MAX;
-            let (mut y0, mut y1, mut ay) = (0usize, 0usize, 0f32);
-            for i in table.cell_row(cy) {
-                let p = table.index[i] as usize;
-                let (y, x) = (p / t.width, p % t.width);
-                if y != row_of {
-                    row_of = y;
-                    let fy = ((y as f32 + 0.5) / cell - 0.5).clamp(0.0, (t.ch - 1) as f32);
-                    y0 = fy.floor() as usize;
-                    y1 = (y0 + 1).min(t.ch - 1);
-                    ay = fy - y0 as f32;
-                }
-                let d = t.pixel_d[p];
-                let (x0, x1, ax) = table.column[x];
-                let (x0, x1) = (x0 as usize, x1 as usize);
-                let at = |cx: usize, cy: usize| delta[cy * t.cw + cx];
-                let corr = (at(x0, y0) * (1.0 - ax) + at(x1, y0) * ax) * (1.0 - ay)
-                    + (at(x0, y1) * (1.0 - ax) + at(x1, y1) * ax) * ay;
-                let plain = gain * px[i] / d;
-                // The cells' correction is light on the target: each pixel gives its share
-                // through its own response (faces within a cell differ on a faceted proxy).
-                let raw = plain + corr / d;
-                k[0] += 1;
-                let wants = bound.map_or(0, |b| b[cy * t.cw + column_cell[x] as usize]);
-                if raw > 1.0 + eps || wants > 0 {
-                    k[1] += 1;
-                    k[2] += 1;
-                } else if (raw < t.black - eps || wants < 0) && plain > t.black {
-                    k[1] += 1;
-                }
-                out[p - base] = raw.clamp(t.black, 1.0);
-            }
-            k
+            correction.row(cy, |_, p, v| out[p - base] = v)
         })
         .collect();
-    let total = counts.iter().fold([0usize; 3], |a, b| [a[0] + b[0], a[1] + b[1], a[2] + b[2]]);
-    (light, total)
+    (light, sum_counts(counts))
+}
+
+/// [`full_resolution`] for a colour image solved by its luminance: each lit pixel's colours
+/// above black (`rgb`, interleaved) scaled by what the correction did to its luminance
+/// (`luminance`, in the table's order), black elsewhere, written into `out` (`3 width height`
+/// values); a pixel the correction lights from black gets that light gray.
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn full_resolution_rgb(
+    t: &Transport,
+    table: &PixelTable,
+    gain: f32,
+    px: &[f32],
+    delta: &[f32],
+    bound: Option<&[i8]>,
+    rgb: &[f32],
+    luminance: &[f32],
+    out: &mut Vec<f32>,
+) -> [usize; 3] {
+    let correction = Correction { t, table, gain, px, delta, bound };
+    let black = t.black;
+    out.resize(3 * t.width * t.height, 0.0);
+    let band = 3 * t.width * t.cell;
+    let counts: Vec<[usize; 3]> = out
+        .par_chunks_mut(band)
+        .enumerate()
+        .map(|(cy, dst)| {
+            dst.fill(black);
+            let base = cy * band;
+            correction.row(cy, |i, p, s| {
+                let o = &mut dst[3 * p - base..3 * p - base + 3];
+                let above = luminance[i] - black;
+                if above > 1e-6 {
+                    let k = (s - black).max(0.0) / above;
+                    for (o, c) in o.iter_mut().zip(&rgb[3 * p..3 * p + 3]) {
+                        *o = (black + (c - black).max(0.0) * k).clamp(black, 1.0);
+                    }
+                } else {
+                    o.fill(s);
+                }
+            })
+        })
+        .collect();
+    sum_counts(counts)
 }
 
 #[cfg(test)]

@@ -373,7 +373,9 @@ impl<'a> Compensator<'a> {
     /// (`D` its converging response); that target, scaled by this compensator's gain and
     /// clamped into `[0, 1]` of it (what the rig reaches everywhere), is solved for as
     /// [`Self::frame`] solves for content. The result keeps the renderer's brightness where
-    /// the rig reaches it. Warm-started; one compensator per colour channel.
+    /// the rig reaches it. Warm-started; one compensator per colour channel. Only the pixels
+    /// that light the target are read (the others stay black): a non-finite light there is
+    /// an error, elsewhere it is ignored.
     pub fn frame_light(&mut self, light: &[f32]) -> Result<(LightImage, FrameStats)> {
         let t = self.t;
         if light.len() != t.width * t.height {
@@ -383,19 +385,21 @@ impl<'a> Compensator<'a> {
                 fix: format!("give one value per projector pixel ({} x {})", t.width, t.height),
             });
         }
-        if light.iter().any(|v| !v.is_finite()) {
-            return Err(CompensationError::InvalidValue {
-                field: "projector light".into(),
-                value: "a non-finite pixel".into(),
-                fix: "give the light of each pixel as a finite fraction of white".into(),
-            });
-        }
-        let (px, cells) = crate::pixels::content_of_light(t, &self.pixels, self.gain, light);
+        let (px, cells) =
+            crate::pixels::content_of_light(t, &self.pixels, self.gain, light).ok_or_else(non_finite_light)?;
         self.solve(&px, &cells)
     }
 
-    /// The bounded solve for the content `px` at the lit pixels and `cells` per cell.
+    /// The bounded solve for the content `px` at the lit pixels and `cells` per cell, and its
+    /// full-resolution image.
     fn solve(&mut self, px: &[f32], cells: &[f32]) -> Result<(LightImage, FrameStats)> {
+        let solved = self.solve_cells(cells);
+        let (image, clipped) = self.full_resolution(px, &solved.delta, Some(&solved.bound));
+        Ok((image, solved.stats(clipped)))
+    }
+
+    /// The bounded solve on the cells for `cells` (the content per cell).
+    fn solve_cells(&mut self, cells: &[f32]) -> Solved {
         let t = self.t;
         let nc = t.d.len();
         let x0 = self.photometric(cells);
@@ -451,17 +455,15 @@ impl<'a> Compensator<'a> {
         }
         let relative_residual = self.residual(&x, &desired, &mut y);
         let delta: Vec<f32> = (0..nc).map(|c| t.d[c] * (x[c] - x0[c])).collect();
-        let (image, [clipped_fraction, clipped_white]) = self.full_resolution(px, &delta, Some(&bound));
         self.warm = Some(x);
-        let stats = FrameStats {
+        Solved {
+            delta,
+            bound,
             iterations: self.config.iterations,
             relative_residual,
             photometric_residual,
-            clipped_fraction,
-            clipped_white,
             floor: f64::from(floor / self.gain),
-        };
-        Ok((image, stats))
+        }
     }
 
     /// The plain photometric image at full resolution (`g c / D` per pixel): the rendering
@@ -477,12 +479,48 @@ impl<'a> Compensator<'a> {
     /// correction (content black asks for no light, which black already is: not clipped).
     fn full_resolution(&self, px: &[f32], delta: &[f32], bound: Option<&[i8]>) -> (LightImage, [f64; 2]) {
         let t = self.t;
-        let (light, [lit, clipped, white]) = full_resolution(t, &self.pixels, self.gain, px, delta, bound);
-        let n = lit.max(1) as f64;
-        (
-            LightImage { width: t.width, height: t.height, light },
-            [clipped as f64 / n, white as f64 / clipped.max(1) as f64],
-        )
+        let (light, counts) = full_resolution(t, &self.pixels, self.gain, px, delta, bound);
+        (LightImage { width: t.width, height: t.height, light }, clipped_shares(counts))
+    }
+}
+
+/// The clipped fraction of the lit pixels and the share of it at white, from the counts of lit,
+/// clipped and clipped-at-white pixels.
+fn clipped_shares([lit, clipped, white]: [usize; 3]) -> [f64; 2] {
+    [clipped as f64 / lit.max(1) as f64, white as f64 / clipped.max(1) as f64]
+}
+
+/// What the solve on the cells gives the full-resolution step, and its statistics.
+struct Solved {
+    /// Per cell, the correction as light on the target, `D (x - x0)`.
+    delta: Vec<f32>,
+    /// Per cell, whether the last step asked for less than black (-1) or more than white (+1).
+    bound: Vec<i8>,
+    iterations: usize,
+    relative_residual: f64,
+    photometric_residual: f64,
+    floor: f64,
+}
+
+impl Solved {
+    fn stats(&self, [clipped_fraction, clipped_white]: [f64; 2]) -> FrameStats {
+        FrameStats {
+            iterations: self.iterations,
+            relative_residual: self.relative_residual,
+            photometric_residual: self.photometric_residual,
+            clipped_fraction,
+            clipped_white,
+            floor: self.floor,
+        }
+    }
+}
+
+/// The error for a projector image with a non-finite light where a pixel lights the target.
+fn non_finite_light() -> CompensationError {
+    CompensationError::InvalidValue {
+        field: "projector light".into(),
+        value: "a non-finite pixel".into(),
+        fix: "give the light of each pixel as a finite fraction of white".into(),
     }
 }
 
@@ -623,8 +661,19 @@ mod tests {
         assert_eq!(clamped, 0, "the test's content fits the projector's range");
         assert!(worst < 1e-4, "the same projector light from the content and from its rendered image: {worst}");
         assert!(b.frame_light(&rendered.light[1..]).is_err());
+        // A non-finite light where a pixel lights the target is refused; where it lights
+        // nothing it is not read, and the image stays finite.
+        let lit_pixel = t.pixel_d.iter().position(|d| *d > 0.0).unwrap();
+        let dark_pixel = t.pixel_d.iter().position(|d| *d <= 0.0).unwrap();
         let mut nan = rendered.light.clone();
-        nan[5] = f32::NAN;
+        nan[lit_pixel] = f32::NAN;
         assert!(b.frame_light(&nan).is_err());
+        nan[lit_pixel] = f32::INFINITY;
+        assert!(b.frame_light(&nan).is_err());
+        let mut nan = rendered.light.clone();
+        nan[dark_pixel] = f32::NAN;
+        let (image, _) = b.frame_light(&nan).unwrap();
+        assert!(image.light.iter().all(|l| l.is_finite()));
+        assert_eq!(image.light[dark_pixel], t.black);
     }
 }

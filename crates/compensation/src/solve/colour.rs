@@ -3,16 +3,14 @@
 use super::Compensator;
 use crate::{CompensationError, FrameStats, Result};
 
-/// Rec. 709 luminance weights on linear light (red, green, blue).
-const LUMA: [f32; 3] = [0.2126, 0.7152, 0.0722];
-
 impl Compensator<'_> {
     /// Compensate a rendered colour projector image by its luminance alone: `rgb` is the light
     /// of each pixel's red, green and blue (interleaved, row-major, fractions of white, black
     /// level included), its luminance (Rec. 709 weights on linear light) is solved as
     /// [`Self::frame_light`] solves a channel, and each pixel's three lights above black are
     /// scaled by what the solve did to its luminance (a pixel the solve lights from black
-    /// gets that light gray). Writes the compensated lights into `out` (the same layout).
+    /// gets that light gray). Writes the compensated lights into `out` (the same layout). Only
+    /// the pixels that light the target are read, as in [`Self::frame_light`].
     ///
     /// One solve a frame instead of three: the plate's optics are the same for every colour
     /// (the simulated plate is gray), so what changes between the channels is only the
@@ -32,34 +30,22 @@ impl Compensator<'_> {
                 ),
             });
         }
-        use rayon::prelude::*;
-        // Rows of pixels in parallel, both ways (a million pixels each).
-        let w = t.width;
-        let mut luminance = vec![0f32; n];
-        luminance.par_chunks_mut(w).zip(rgb.par_chunks(3 * w)).for_each(|(row, src)| {
-            for (y, p) in row.iter_mut().zip(src.chunks_exact(3)) {
-                *y = LUMA[0] * p[0] + LUMA[1] * p[1] + LUMA[2] * p[2];
-            }
-        });
-        let (solved, stats) = self.frame_light(&luminance)?;
-        let black = t.black;
-        out.resize(3 * n, 0.0);
-        out.par_chunks_mut(3 * w)
-            .zip(rgb.par_chunks(3 * w))
-            .zip(luminance.par_chunks(w).zip(solved.light.par_chunks(w)))
-            .for_each(|((dst, src), (lum, sol))| {
-                for (((o, p), y), s) in dst.chunks_exact_mut(3).zip(src.chunks_exact(3)).zip(lum).zip(sol) {
-                    let above = y - black;
-                    if above > 1e-6 {
-                        let k = (s - black).max(0.0) / above;
-                        for (o, c) in o.iter_mut().zip(p) {
-                            *o = (black + (c - black).max(0.0) * k).clamp(black, 1.0);
-                        }
-                    } else {
-                        o.fill(*s);
-                    }
-                }
-            });
+        let (luminance, px, cells) =
+            crate::pixels::content_of_rgb(t, &self.pixels, self.gain, rgb).ok_or_else(super::non_finite_light)?;
+        let solved = self.solve_cells(&cells);
+        let bound = Some(&solved.bound[..]);
+        let counts = crate::pixels::full_resolution_rgb(
+            t,
+            &self.pixels,
+            self.gain,
+            &px,
+            &solved.delta,
+            bound,
+            rgb,
+            &luminance,
+            out,
+        );
+        let stats = solved.stats(super::clipped_shares(counts));
         Ok(stats)
     }
 }
@@ -107,5 +93,17 @@ mod tests {
         let moved = out.iter().zip(&rgb).filter(|(a, b)| (*a - *b).abs() > 1e-3).count();
         assert!(moved * 20 > out.len() / 3, "{moved} of {} values changed", out.len());
         assert!(a.frame_rgb_by_luminance(&rgb[1..], &mut out).is_err());
+        // A non-finite colour where a pixel lights the target is refused; where it lights
+        // nothing it is not read, and the pixel stays black.
+        let lit_pixel = t.pixel_d.iter().position(|d| *d > 0.0).unwrap();
+        let dark_pixel = t.pixel_d.iter().position(|d| *d <= 0.0).unwrap();
+        let mut bad = rgb.clone();
+        bad[3 * lit_pixel + 2] = f32::NAN;
+        assert!(a.frame_rgb_by_luminance(&bad, &mut out).is_err());
+        let mut bad = rgb.clone();
+        bad[3 * dark_pixel] = f32::INFINITY;
+        a.frame_rgb_by_luminance(&bad, &mut out).unwrap();
+        assert!(out.iter().all(|v| v.is_finite()));
+        assert_eq!(&out[3 * dark_pixel..3 * dark_pixel + 3], &[black; 3]);
     }
 }
