@@ -6,7 +6,11 @@
 //! full ([`queue::Latest`], depth 2 for IR frames, 1 for frames to show): capture (the IR
 //! camera's `grab`, never held up), detection and tracking (which also keeps the scene's state),
 //! and render and present (here, the main thread). Every IR frame's timestamp travels with it to
-//! the projector's `show`: the latency histogram is that difference. A device that times out is
+//! the projector's `show`: the latency histogram is that difference. A rig with several IR
+//! cameras (`[[ir_camera]]` tables; `[devices] extra_ir_cameras` says what drives the further
+//! ones) has each grabbed on its own thread every tick, each with its own background and
+//! detector; their touches are located on the surface and fused into one per finger
+//! ([`touch::fuse`], as `touch-eval` fuses them) before the tracker ([`sensed`]). A device that times out is
 //! reported and waited out; one that is gone ends the session, as does Ctrl-C; either way the
 //! projector is left black and the LEDs off.
 //!
@@ -267,9 +271,15 @@ fn run(args: &Args) -> Result<ExitCode> {
         },
         ..Default::default()
     };
-    let devices::Devices { ir_camera: mut ir, camera: mut viewer, mut projector, ir_leds: mut leds } =
-        devices::Devices::open(&rig, sim)?;
-    let described = vec![ir.describe(), viewer.describe(), projector.describe(), leds.describe()];
+    let devices::Devices {
+        ir_camera: mut ir,
+        camera: mut viewer,
+        mut projector,
+        ir_leds: mut leds,
+        extra_ir_cameras: mut extra_ir,
+    } = devices::Devices::open(&rig, sim)?;
+    let mut described = vec![ir.describe(), viewer.describe(), projector.describe(), leds.describe()];
+    described.extend(extra_ir.iter().map(|c| c.describe()));
     let (pw, ph) = projector.size();
     ensure!(
         [pw, ph] == cal.stereo.projector.size,
@@ -292,7 +302,7 @@ fn run(args: &Args) -> Result<ExitCode> {
         &scene,
         config,
         (&lookup, transport.as_ref()),
-        Devs { ir: &mut ir, viewer: &mut viewer, projector: &mut projector, leds: &mut leds },
+        Devs { ir: &mut ir, extra_ir: &mut extra_ir, viewer: &mut viewer, projector: &mut projector, leds: &mut leds },
         script.as_ref(),
         &optics_scene,
         seconds,
@@ -313,9 +323,88 @@ fn run(args: &Args) -> Result<ExitCode> {
 
 struct Devs<'a> {
     ir: &'a mut Box<dyn Camera>,
+    /// The rig's further IR cameras.
+    extra_ir: &'a mut [Box<dyn Camera>],
     viewer: &'a mut Box<dyn Camera>,
     projector: &'a mut Box<dyn Projector>,
     leds: &'a mut Box<dyn IrLeds>,
+}
+
+/// One IR camera of the session, set up: its detector (flat-fielded by its background, held to
+/// the surface's scale), its pixel -> surface locator, and its pose and lens.
+struct Sensor {
+    detector: Detector,
+    locator: Locator,
+    pinhole: geometry::Pinhole,
+}
+
+/// How the session names IR camera `k` in messages.
+fn camera_name(k: usize) -> String {
+    if k == 0 { "the IR camera".into() } else { format!("IR camera {k}") }
+}
+
+/// The touch candidates of one tick (a frame of each camera): where the tracker follows them,
+/// and where each lies on the surface. With one camera, its blobs' centroids (pixels), located
+/// later from where the tracker has them (as the live touch app does). With several, each
+/// camera's blobs are located on the surface by that camera, fused into one per finger
+/// ([`touch::fuse`], as `touch-eval` fuses them), and followed in the first camera's image
+/// coordinates (the fused point projected through its pinhole, seen by it or not), so that the
+/// tracker's settings, the TUIO positions and the animation's circles keep its pixels; each
+/// fused touch keeps the face of the member nearest its mean.
+fn sensed(
+    sensors: &mut [Sensor],
+    frames: &[GrayFrame],
+    errors: &mut Vec<String>,
+) -> Vec<(DVec2, Option<touch::SurfacePoint>)> {
+    let mut blobs_of = Vec::with_capacity(sensors.len());
+    for (k, (sensor, frame)) in sensors.iter_mut().zip(frames).enumerate() {
+        let view = touch::Frame { width: frame.width, height: frame.height, pixels: &frame.pixels };
+        blobs_of.push(match sensor.detector.detect(view, &frame.seq.to_string()) {
+            Ok(b) => b,
+            Err(e) => {
+                let camera = if k == 0 { String::new() } else { format!("{}, ", camera_name(k)) };
+                errors.push(format!("{camera}frame {}: {e}", frame.seq));
+                Vec::new()
+            }
+        });
+    }
+    if sensors.len() == 1 {
+        return blobs_of[0].iter().map(|b| (b.centroid, None)).collect();
+    }
+    let located: Vec<touch::SurfacePoint> = sensors
+        .iter()
+        .zip(&blobs_of)
+        .flat_map(|(sensor, blobs)| blobs.iter().filter_map(|b| sensor.locator.locate(b.centroid)))
+        .collect();
+    touch::fuse(&located.iter().map(|p| p.position).collect::<Vec<_>>())
+        .into_iter()
+        .filter_map(|(mean, _)| {
+            let nearest = located
+                .iter()
+                .min_by(|a, b| (a.position - mean).length_squared().total_cmp(&(b.position - mean).length_squared()))?;
+            let chart = sensors[0].pinhole.project(mean)?;
+            Some((chart, Some(touch::SurfacePoint { position: mean, face: nearest.face })))
+        })
+        .collect()
+}
+
+/// The surface point of a touch the tracker has at `p` (the first camera's pixels): located by
+/// that camera with one camera; with several, the fused touch of this tick charted nearest `p`
+/// within the tracker's reach (none where the touch was missed this tick).
+fn locate_charted(
+    sensors: &[Sensor],
+    touches: &[(DVec2, Option<touch::SurfacePoint>)],
+    p: DVec2,
+) -> Option<touch::SurfacePoint> {
+    if sensors.len() == 1 {
+        return sensors[0].locator.locate(p);
+    }
+    let reach = touch::TrackerConfig::default().max_jump_px;
+    touches
+        .iter()
+        .filter(|(chart, _)| (*chart - p).length() <= reach)
+        .min_by(|a, b| (a.0 - p).length().total_cmp(&(b.0 - p).length()))
+        .and_then(|t| t.1)
 }
 
 #[allow(clippy::too_many_arguments, reason = "one call, from run")]
@@ -334,34 +423,43 @@ fn session(
     stop: &AtomicBool,
     staged: &base::StagedDir,
 ) -> Result<SessionReport> {
-    let Devs { ir, viewer, projector, leds } = devs;
+    let Devs { ir, extra_ir, viewer, projector, leds } = devs;
     leds.all(u8::MAX)?;
-    // The background: the first frames, the hand out of view.
-    let mut first = Vec::new();
-    for _ in 0..args.background_frames {
-        first.push(ir.grab().context("the IR camera, grabbing the background")?);
+    // Each IR camera: its background (the first frames, the hand out of view), its pixel ->
+    // surface map from the rig's geometry (as the touch app maps it), its detector.
+    let mut cameras: Vec<&mut Box<dyn Camera>> = std::iter::once(ir).chain(extra_ir.iter_mut()).collect();
+    let mut sensors = Vec::with_capacity(cameras.len());
+    for (k, cam) in cameras.iter_mut().enumerate() {
+        let name = camera_name(k);
+        let pinhole = match k {
+            0 => rig.ir_camera(&placed.proxy)?,
+            _ => rig.extra_ir_cameras[k - 1].pinhole()?,
+        };
+        let mut first = Vec::new();
+        for _ in 0..args.background_frames {
+            first.push(cam.grab().with_context(|| format!("{name}, grabbing the background"))?);
+        }
+        let (w, h) = (first[0].width, first[0].height);
+        ensure!(
+            (pinhole.width, pinhole.height) == (w, h),
+            "{name} gives {w} x {h} frames but rig {}'s camera there is {} x {}",
+            rig.name,
+            pinhole.width,
+            pinhole.height
+        );
+        let views: Vec<touch::Frame<'_>> =
+            first.iter().map(|f| touch::Frame { width: f.width, height: f.height, pixels: &f.pixels }).collect();
+        let background = OwnedFrame::mean("background", &views)?;
+        drop(views);
+        let mapping = Mapping::lookup_faces(w, h, geometry::surface_map(&pinhole, &placed.proxy))?;
+        let mut detector = Detector::new(config, w, h, Some(background.frame()))?;
+        detector.scale_to_surface(&mapping.footprint_mm(w, h))?;
+        sensors.push(Sensor { detector, locator: Locator::new(mapping), pinhole });
     }
-    let (w, h) = (first[0].width, first[0].height);
-    let views: Vec<touch::Frame<'_>> =
-        first.iter().map(|f| touch::Frame { width: f.width, height: f.height, pixels: &f.pixels }).collect();
-    let background = OwnedFrame::mean("background", &views)?;
-    drop(views);
-    // Pixel -> surface from the rig's geometry, as the touch app maps it.
-    let camera = rig.ir_camera(&placed.proxy)?;
-    ensure!(
-        (camera.width, camera.height) == (w, h),
-        "the IR camera gives {w} x {h} frames but rig {}'s IR camera is {} x {}",
-        rig.name,
-        camera.width,
-        camera.height
-    );
-    let mapping = Mapping::lookup_faces(w, h, geometry::surface_map(&camera, &placed.proxy))?;
-    let mut detector = Detector::new(config, w, h, Some(background.frame()))?;
-    detector.scale_to_surface(&mapping.footprint_mm(w, h))?;
-    let locator = Locator::new(mapping);
+    let (w, h) = (sensors[0].pinhole.width, sensors[0].pinhole.height);
     let mut tuio = args.tuio.as_deref().map(touch::TuioSender::new).transpose()?;
 
-    let frames_q: Arc<Latest<GrayFrame>> = Arc::new(Latest::new(2));
+    let frames_q: Arc<Latest<Vec<GrayFrame>>> = Arc::new(Latest::new(2));
     let jobs_q: Arc<Latest<Job>> = Arc::new(Latest::new(1));
     let fps = args.fps;
     let pace = rig.devices.ir_camera == rig::CameraBackend::Sim;
@@ -375,9 +473,10 @@ fn session(
     let camera_errors = std::sync::Mutex::new(Vec::<String>::new());
 
     eprintln!(
-        "running on {}: {} segment(s){}; Ctrl-C to stop",
+        "running on {}: {} segment(s), {} IR camera(s){}; Ctrl-C to stop",
         rig.name,
         scene.names().len(),
+        sensors.len(),
         seconds.map_or(String::new(), |s| format!(", {s:.1} s"))
     );
     let (detected, shown) = std::thread::scope(|s| -> Result<(Detected, Shown)> {
@@ -397,31 +496,65 @@ fn session(
                             std::thread::sleep(wait);
                         }
                     }
-                    match ir.grab() {
-                        Ok(f) => {
-                            timeouts = 0;
-                            let t = f.seq as f64 / fps;
-                            frames_q.push(f);
-                            n += 1;
-                            if seconds.is_some_and(|end| t >= end) {
+                    // One frame of each camera, grabbed at once (each camera, or twin, on its
+                    // own thread), so that none waits for another's exposure.
+                    let grabbed: Vec<devices::Result<GrayFrame>> = match &mut cameras[..] {
+                        [one] => vec![one.grab()],
+                        several => std::thread::scope(|g| {
+                            let grabs: Vec<_> = several.iter_mut().map(|c| g.spawn(move || c.grab())).collect();
+                            grabs
+                                .into_iter()
+                                .enumerate()
+                                .map(|(k, h)| {
+                                    h.join().unwrap_or_else(|_| {
+                                        Err(devices::DeviceError::Gone {
+                                            device: camera_name(k),
+                                            reason: "its grab panicked".into(),
+                                            fix: "see the message above".into(),
+                                        })
+                                    })
+                                })
+                                .collect()
+                        }),
+                    };
+                    let mut frames = Vec::with_capacity(cameras.len());
+                    let mut gone = false;
+                    for (k, grab) in grabbed.into_iter().enumerate() {
+                        match grab {
+                            Ok(f) => {
+                                timeouts = 0;
+                                frames.push(f);
+                            }
+                            Err(devices::DeviceError::Timeout { .. }) if timeouts < 10 => {
+                                // A slow camera is waited out, and said; the tick is skipped.
+                                timeouts += 1;
+                                let mut e = camera_errors.lock().unwrap_or_else(|e| e.into_inner());
+                                e.push(format!("{}: no frame in time (try {timeouts} of 10)", camera_name(k)));
+                                break;
+                            }
+                            Err(e) => {
+                                let mut errs = camera_errors.lock().unwrap_or_else(|e| e.into_inner());
+                                errs.push(format!("{}: {e}", camera_name(k)));
+                                gone = true;
                                 break;
                             }
                         }
-                        Err(devices::DeviceError::Timeout { .. }) if timeouts < 10 => {
-                            // A slow camera is waited out, and said.
-                            timeouts += 1;
-                            let mut e = camera_errors.lock().unwrap_or_else(|e| e.into_inner());
-                            e.push(format!("IR camera: no frame in time (try {timeouts} of 10)"));
-                        }
-                        Err(e) => {
-                            let mut errs = camera_errors.lock().unwrap_or_else(|e| e.into_inner());
-                            errs.push(format!("IR camera: {e}"));
-                            break;
-                        }
+                    }
+                    if gone {
+                        break;
+                    }
+                    if frames.len() < cameras.len() {
+                        continue;
+                    }
+                    let t = frames[0].seq as f64 / fps;
+                    frames_q.push(frames);
+                    n += 1;
+                    if seconds.is_some_and(|end| t >= end) {
+                        break;
                     }
                 }
                 frames_q.close();
-                (ir.dropped(), n)
+                (cameras.iter().map(|c| c.dropped()).sum::<u64>(), n)
             })
         };
         // Detection, tracking and the scene's state.
@@ -429,7 +562,7 @@ fn session(
             let frames_q = frames_q.clone();
             let jobs_q = jobs_q.clone();
             let touches_now = &touches_now;
-            let locator = &locator;
+            let sensors = &mut sensors;
             s.spawn(move || {
                 let mut out = Detected::default();
                 let mut tracker = Tracker::new(touch::TrackerConfig::default());
@@ -437,23 +570,18 @@ fn session(
                 let mut on_segment: Vec<(u32, Option<u32>)> = Vec::new();
                 let mut last_up: Vec<Option<f64>> = vec![None; scene.names().len()];
                 while let Some(item) = frames_q.pop(Duration::from_millis(100)) {
-                    let Some(frame) = item else { continue };
+                    let Some(frames) = item else { continue };
+                    let frame = &frames[0];
                     let t_s = frame.seq as f64 / fps;
                     let t0 = Instant::now();
-                    let view = touch::Frame { width: frame.width, height: frame.height, pixels: &frame.pixels };
-                    let blobs = match detector.detect(view, &frame.seq.to_string()) {
-                        Ok(b) => b,
-                        Err(e) => {
-                            out.errors.push(format!("frame {}: {e}", frame.seq));
-                            Vec::new()
-                        }
-                    };
-                    let events = tracker.update(t_s, &blobs.iter().map(|b| b.centroid).collect::<Vec<_>>());
+                    let touches = sensed(sensors, &frames, &mut out.errors);
+                    let events = tracker.update(t_s, &touches.iter().map(|t| t.0).collect::<Vec<_>>());
+                    let locate = |p: DVec2| locate_charted(sensors, &touches, p);
                     for e in &events {
                         match e.phase {
                             touch::TouchPhase::Down => {
                                 out.downs_s.push(t_s);
-                                let sp = locator.locate(e.position);
+                                let sp = locate(e.position);
                                 let label = sp.and_then(|p| p.face).and_then(|f| segments.label_of(f));
                                 // A segment steps when it goes from untouched to touched: two
                                 // fingers on it step it once.
@@ -491,16 +619,14 @@ fn session(
                     let active: Vec<touch::ActiveTouch> = tracker.active().collect();
                     touches_now.store(active.len(), Ordering::Relaxed);
                     let spots: Vec<DVec3> = match args.spot_mm {
-                        Some(_) => {
-                            active.iter().filter_map(|a| locator.locate(a.position)).map(|p| p.position).collect()
-                        }
+                        Some(_) => active.iter().filter_map(|a| locate(a.position)).map(|p| p.position).collect(),
                         None => Vec::new(),
                     };
                     if let Some(t) = &mut tuio {
                         let touches: Vec<touch::TuioTouch<'_>> = active
                             .iter()
                             .map(|a| {
-                                let sp = locator.locate(a.position);
+                                let sp = locate(a.position);
                                 touch::TuioTouch {
                                     id: a.id,
                                     position: DVec2::new(a.position.x / w as f64, a.position.y / h as f64),
@@ -524,7 +650,12 @@ fn session(
                             state: state.clone(),
                         });
                     }
-                    jobs_q.push(Job { seq: frame.seq, captured: frame.timestamp, state: state.clone(), spots });
+                    // The latency runs from the tick's last frame to come: with several cameras
+                    // the loop starts when all are in. (The twins deliver a frame when they
+                    // have rendered it, and one renders a new hand pose for longer than another:
+                    // that skew is the simulation's, where a rig's cameras expose together.)
+                    let captured = frames.iter().map(|f| f.timestamp).max().unwrap_or(frame.timestamp);
+                    jobs_q.push(Job { seq: frame.seq, captured, state: state.clone(), spots });
                 }
                 jobs_q.close();
                 out

@@ -120,6 +120,62 @@ fn with_compensation_a_touch_still_changes_the_look_and_each_change_is_solved_ov
 }
 
 #[test]
+fn with_two_ir_cameras_a_touch_that_both_see_steps_its_segment_once() {
+    let dir = tempfile::tempdir().unwrap();
+    let cal = dir.path().join("calibration.yaml");
+    design_calibration("paper-plane").save(&cal).unwrap();
+    // The plane's rig with two IR cameras: the default one, and one 80 mm to its right looking
+    // at the same point, so that both see every touch and the session must fuse them.
+    let rig = rig::Rig::builtin("paper-plane").unwrap();
+    let placed = rig.place().unwrap();
+    let first = rig::default_ir_camera(&placed.proxy, &rig.plate).unwrap();
+    let forward = first.rotation.col(2);
+    let look_at = first.position + forward * 300.0;
+    let hfov = 2.0 * (0.5 * first.width as f64 / first.fx).atan().to_degrees();
+    let camera = |p: glam::DVec3| {
+        format!(
+            "[[ir_camera]]\nposition_mm = [{}, {}, {}]\nlook_at_mm = [{}, {}, {}]\nhfov_deg = {hfov}\n",
+            p.x, p.y, p.z, look_at.x, look_at.y, look_at.z
+        )
+    };
+    let text = std::fs::read_to_string(fixtures::path("rigs/paper-plane.toml")).unwrap();
+    let file = dir.path().join("rig.toml");
+    let second = first.position + first.rotation.col(0) * 80.0;
+    std::fs::write(&file, format!("{text}\n{}{}", camera(first.position), camera(second))).unwrap();
+    let script = dir.path().join("hand.toml");
+    std::fs::write(
+        &script,
+        "[[event]]\nstart_s = 0.6\nend_s = 1.4\nat_mm = [0, 0]\npose = \"touch\"\n\
+         [[event]]\nstart_s = 2.0\nend_s = 2.8\nat_mm = [0, 0]\npose = \"hover\"\n\
+         [[event]]\nstart_s = 3.4\nend_s = 4.2\nat_mm = [20, 20]\npose = \"touch\"\n",
+    )
+    .unwrap();
+    let out = dir.path().join("session");
+    let o = app()
+        .arg("--rig")
+        .arg(&file)
+        .arg("--calibration")
+        .arg(&cal)
+        .arg("--script")
+        .arg(&script)
+        .arg("--out")
+        .arg(&out)
+        .output()
+        .unwrap();
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success(), "{stdout}\n{stderr}");
+    assert!(stderr.contains("2 IR camera(s)"), "{stderr}");
+    let r: reports::SessionReport = reports::read(&out.join("session.json")).unwrap();
+    assert_eq!(r.devices.iter().filter(|d| d.contains("IR camera")).count(), 2, "{:?}", r.devices);
+    assert_eq!((r.touches_scripted, r.touches_detected, r.segment_changes_correct), (2, 2, 2), "{stdout}");
+    assert_eq!((r.false_changes, r.hover_changes), (0, 0), "{stdout}");
+    // Each touch stepped the look once: the two cameras' blobs of one finger are one touch.
+    let looks: Vec<usize> = r.changes.iter().map(|c| c.look).collect();
+    assert_eq!(looks, [1, 2], "{stdout}");
+}
+
+#[test]
 fn bad_input_is_refused_before_any_device_opens() {
     let dir = tempfile::tempdir().unwrap();
     let cal = dir.path().join("calibration.yaml");

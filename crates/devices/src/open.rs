@@ -125,6 +125,8 @@ pub struct Devices {
     pub projector: Box<dyn Projector>,
     /// The IR LEDs.
     pub ir_leds: Box<dyn IrLeds>,
+    /// The rig's further IR cameras (its `[[ir_camera]]` tables after the first), in order.
+    pub extra_ir_cameras: Vec<Box<dyn Camera>>,
 }
 
 impl Devices {
@@ -133,6 +135,7 @@ impl Devices {
     pub fn open(rig: &rig::Rig, sim: crate::sim::SimConfig) -> Result<Devices> {
         let d = &rig.devices;
         let any_sim = d.ir_camera == CameraBackend::Sim
+            || d.extra_ir_cameras.contains(&CameraBackend::Sim)
             || d.camera == CameraBackend::Sim
             || d.projector == ProjectorBackend::Sim
             || d.ir_leds == LedBackend::Sim;
@@ -142,6 +145,15 @@ impl Devices {
             projector: open_projector(&d.projector, world.as_ref())?,
             ir_camera: open_camera(&d.ir_camera, true, world.as_ref())?,
             camera: open_camera(&d.camera, false, world.as_ref())?,
+            extra_ir_cameras: d
+                .extra_ir_cameras
+                .iter()
+                .enumerate()
+                .map(|(k, b)| match (b, world.as_ref()) {
+                    (CameraBackend::Sim, Some(w)) => Ok(Box::new(w.extra_ir_camera(k)?) as Box<dyn Camera>),
+                    _ => open_camera(b, true, None),
+                })
+                .collect::<Result<_>>()?,
         })
     }
 
@@ -154,6 +166,7 @@ impl Devices {
             projector: open_projector(&d.projector, None)?,
             ir_camera: open_camera(&d.ir_camera, true, None)?,
             camera: open_camera(&d.camera, false, None)?,
+            extra_ir_cameras: d.extra_ir_cameras.iter().map(|b| open_camera(b, true, None)).collect::<Result<_>>()?,
         })
     }
 }

@@ -111,3 +111,33 @@ fn a_render_longer_than_the_timeout_is_an_error_and_its_late_frame_is_dropped() 
     assert_eq!(f.seq, 1);
     assert_eq!(cam.dropped(), 1, "the first grab's frame came late and was dropped");
 }
+
+#[test]
+fn the_led_twin_drives_every_channel_the_rig_uses_and_each_ir_camera_has_a_twin() {
+    // bunny-two-cameras: four bars on channels 0 to 3 and three rings on 4 to 6, two cameras.
+    let rig = rig::Rig::load_or_builtin(fixtures::path("rigs/bunny-two-cameras.toml").to_str().unwrap()).unwrap();
+    let w = World::new(&rig, SimConfig::default()).unwrap();
+    let mut leds = w.leds();
+    assert_eq!(leds.bars(), 7);
+    assert!(matches!(leds.set(7, 1), Err(DeviceError::InvalidValue { .. })));
+    let mut cam = w.ir_camera().unwrap();
+    let mut other = w.extra_ir_camera(0).unwrap();
+    assert!(w.extra_ir_camera(1).is_err(), "the rig has one further camera");
+    assert_ne!(cam.describe(), other.describe());
+    leds.all(255).unwrap();
+    let (all, all_other) = (mean(&cam.grab().unwrap().pixels), mean(&other.grab().unwrap().pixels));
+    // The rings off: each camera sees less light (the rings light the bunny from the side).
+    for ring in 4..7 {
+        leds.set(ring, 0).unwrap();
+    }
+    let (bars, bars_other) = (mean(&cam.grab().unwrap().pixels), mean(&other.grab().unwrap().pixels));
+    assert!(
+        bars < 0.9 * all && bars_other < 0.9 * all_other,
+        "all {all:.1} / {all_other:.1}, bars {bars:.1} / {bars_other:.1}"
+    );
+    // The two cameras see the proxy from different sides: their frames differ.
+    assert_eq!(other.size(), cam.size());
+    let (a, b) = (cam.grab().unwrap().pixels, other.grab().unwrap().pixels);
+    let differ = a.iter().zip(&b).filter(|(p, q)| p.abs_diff(**q) > 20).count();
+    assert!(differ > a.len() / 50, "{differ} pixels differ");
+}

@@ -7,6 +7,7 @@
 //! projector = "sim"            # | "window:1" (monitor index) | "images:DIR"
 //! ir_leds = "sim"              # | "serial:/dev/ttyACM0"
 //! baud = 115200                # the LED board's serial rate
+//! extra_ir_cameras = ["opencv:1"]  # one per [[ir_camera]] after the first; missing: all "sim"
 //! ```
 //! A missing key means `sim`: the simulated twin of that device. `file:PATH` is a folder of PNG
 //! frames (replayed in name order) or a video file. The strings are parsed here, so that a typo
@@ -68,6 +69,9 @@ pub struct DevicesSpec {
     pub projector: ProjectorBackend,
     /// The IR LED bars.
     pub ir_leds: LedBackend,
+    /// The rig's further IR cameras (its `[[ir_camera]]` tables after the first), in order: one
+    /// backend each (`extra_ir_cameras`; all simulated when the key is absent).
+    pub extra_ir_cameras: Vec<CameraBackend>,
 }
 
 impl Default for DevicesSpec {
@@ -77,6 +81,7 @@ impl Default for DevicesSpec {
             camera: CameraBackend::Sim,
             projector: ProjectorBackend::Sim,
             ir_leds: LedBackend::Sim,
+            extra_ir_cameras: Vec::new(),
         }
     }
 }
@@ -93,6 +98,7 @@ pub(crate) struct DevicesFile {
     projector: Option<String>,
     ir_leds: Option<String>,
     baud: Option<u32>,
+    extra_ir_cameras: Option<Vec<String>>,
 }
 
 fn bad(key: &str, value: &str, fix: &str) -> GeometryError {
@@ -165,7 +171,12 @@ pub fn parse_leds(text: &str, baud: u32) -> Result<LedBackend, GeometryError> {
 
 impl DevicesFile {
     /// Validate and parse; relative paths are resolved against `base` (the rig file's folder).
-    pub(crate) fn parse(self, base: Option<&std::path::Path>) -> Result<DevicesSpec, GeometryError> {
+    /// `extra_cameras` is how many IR cameras the rig has after the first.
+    pub(crate) fn parse(
+        self,
+        base: Option<&std::path::Path>,
+        extra_cameras: usize,
+    ) -> Result<DevicesSpec, GeometryError> {
         let baud = self.baud.unwrap_or(DEFAULT_BAUD);
         if !(300..=4_000_000).contains(&baud) {
             return Err(bad(
@@ -184,7 +195,25 @@ impl DevicesFile {
                 other => other,
             })
         };
+        let extra_ir_cameras = match self.extra_ir_cameras {
+            None => vec![CameraBackend::Sim; extra_cameras],
+            Some(list) if list.len() != extra_cameras => {
+                return Err(bad(
+                    "extra_ir_cameras",
+                    &format!("{list:?}"),
+                    &format!(
+                        "give one backend for each [[ir_camera]] after the first ({extra_cameras} in this rig), or leave the key out to simulate them"
+                    ),
+                ));
+            }
+            Some(list) => list
+                .into_iter()
+                .enumerate()
+                .map(|(k, v)| camera(&format!("extra_ir_cameras[{k}]"), Some(v)))
+                .collect::<Result<_, _>>()?,
+        };
         Ok(DevicesSpec {
+            extra_ir_cameras,
             ir_camera: camera("ir_camera", self.ir_camera)?,
             camera: camera("camera", self.camera)?,
             projector: match self.projector.map(|v| parse_projector(&v)).transpose()? {
@@ -270,10 +299,10 @@ mod tests {
     #[test]
     fn relative_paths_resolve_against_the_rig_files_folder() {
         let file = DevicesFile { ir_camera: Some("file:frames".into()), ..Default::default() };
-        let spec = file.parse(Some(std::path::Path::new("/lab/rig"))).unwrap();
+        let spec = file.parse(Some(std::path::Path::new("/lab/rig")), 0).unwrap();
         assert_eq!(spec.ir_camera, CameraBackend::File("/lab/rig/frames".into()));
         assert_eq!(spec.projector, ProjectorBackend::Sim);
         let slow = DevicesFile { baud: Some(7), ..Default::default() };
-        assert!(slow.parse(None).unwrap_err().to_string().contains("devices.baud"));
+        assert!(slow.parse(None, 0).unwrap_err().to_string().contains("devices.baud"));
     }
 }

@@ -257,6 +257,11 @@ fn under_plate(field: &str, p: DVec3, plate: &Plate) -> Result<(), GeometryError
 }
 
 impl IrLedsSpec {
+    /// How many of the LED board's channels the groups use: one past the highest `channel`.
+    pub fn channels(&self) -> usize {
+        self.bar.iter().map(|b| b.channel).chain(self.ring.iter().map(|r| r.channel)).max().map_or(0, |c| c + 1)
+    }
+
     /// Check every group against `plate` (errors name `ir_leds.bar[K].field`).
     pub fn validate(&self, plate: &Plate) -> Result<(), GeometryError> {
         if self.bar.is_empty() && self.ring.is_empty() {

@@ -26,8 +26,8 @@
 //! [ir_camera]        # optional: where the touch sensor's IR camera stands (plate frame, mm,
 //!                    # on the proxy's side, z > 0); otherwise `default_ir_camera` places one.
 //!                    # These are the bunny-ears rig's, aimed at the bunny's ears. Several
-//!                    # cameras (up to 4) as [[ir_camera]] tables: touch-eval fuses their
-//!                    # views; the live sensor uses the first.
+//!                    # cameras (up to 4) as [[ir_camera]] tables: touch-eval and the
+//!                    # interactive app fuse their views; the live touch app uses the first.
 //! position_mm = [147.0, -284.0, 60.0]
 //! look_at_mm = [-27.0, 16.0, 260.0]
 //! hfov_deg = 16.0
@@ -472,9 +472,9 @@ impl Rig {
             checks: file.checks,
             optics: file.optics,
             ir_camera: ir_cameras.next(),
+            devices: file.devices.parse(base, ir_cameras.len()).map_err(value_err)?,
             extra_ir_cameras: ir_cameras.collect(),
             ir_leds: file.ir_leds,
-            devices: file.devices.parse(base).map_err(value_err)?,
         })
     }
 
@@ -567,6 +567,15 @@ mod tests {
         // Neither a table nor an array of tables.
         let e = parse(&format!("ir_camera = 3\n{target}")).unwrap_err().to_string();
         assert!(e.contains("ir_camera") && e.contains("integer"), "{e}");
+        // The further cameras' backends: simulated unless given, one per further camera.
+        let two = format!("{}{}{target}", cam(100.0, 20.0), cam(-100.0, 25.0));
+        assert_eq!(rig.devices.extra_ir_cameras, vec![CameraBackend::Sim]);
+        let given = parse(&format!("{two}[devices]\nextra_ir_cameras = [\"opencv:1\"]\n")).unwrap();
+        assert_eq!(given.devices.extra_ir_cameras, vec![CameraBackend::OpenCvIndex(1)]);
+        let e = parse(&format!("{two}[devices]\nextra_ir_cameras = [\"sim\", \"sim\"]\n")).unwrap_err().to_string();
+        assert!(e.contains("devices.extra_ir_cameras") && e.contains("1 in this rig"), "{e}");
+        let e = parse(&format!("{two}[devices]\nextra_ir_cameras = [\"usb\"]\n")).unwrap_err().to_string();
+        assert!(e.contains("devices.extra_ir_cameras[0]"), "{e}");
     }
 
     #[test]

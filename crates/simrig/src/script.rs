@@ -177,7 +177,14 @@ pub fn hand_of(scene: &optics::Scene, e: &HandEvent) -> Option<Hand> {
 
 /// The hand of event `e` on `scene`'s target at time `t_s` (along a drag, [`HandEvent::position_at`];
 /// the arm keeps the direction it came in from at the drag's start).
+///
+/// A one-finger touch or hover in place whose hand, pointing from the arm's direction, would
+/// come within [`crate::experiments::ir::SEGMENT_CLEARANCE_MM`] of another part of the target
+/// (a knuckle on the bunny's other ear: a touch there too) is posed as the touch studies pose
+/// it ([`crate::experiments::ir::clear_pose`]: the arm turned, the finger steeper), where such
+/// a pose exists; a hand cannot rest on the target where no touch is meant.
 pub fn hand_of_at(scene: &optics::Scene, e: &HandEvent, t_s: f64) -> Option<Hand> {
+    use crate::experiments::ir::{SEGMENT_APART_MM, SEGMENT_CLEARANCE_MM, clear_posing};
     let pose = match e.pose {
         ScriptPose::Touch => HandPose::Touching,
         ScriptPose::Hover => HandPose::Hovering(e.hover_mm),
@@ -187,10 +194,22 @@ pub fn hand_of_at(scene: &optics::Scene, e: &HandEvent, t_s: f64) -> Option<Hand
     let from = crate::experiments::ir::arm_direction(scene, DVec3::new(x0, y0, c.z));
     let [x, y] = e.position_at(t_s);
     if e.fingers == 2 {
-        two_fingers_from(scene, x, y, from, pose)
-    } else {
-        let (p, n) = surface_under(scene, x, y)?;
-        Some(Hand::pointing(p, n, from, pose))
+        return two_fingers_from(scene, x, y, from, pose);
+    }
+    let (p, n) = surface_under(scene, x, y)?;
+    let pointing = Hand::pointing(p, n, from, pose);
+    if e.to_mm.is_some() {
+        return Some(pointing);
+    }
+    // Whether the hand is clear is asked of its touching pose, so that a hover over the point
+    // is the same hand lifted.
+    let touching = Hand::pointing(p, n, from, HandPose::Touching);
+    if touching.clearance(scene.target(), SEGMENT_APART_MM) >= SEGMENT_CLEARANCE_MM {
+        return Some(pointing);
+    }
+    match clear_posing(scene, p, n, e.hover_mm) {
+        Some((from, rise)) => Some(Hand::rising(&[(p, n)], from, pose, rise)),
+        None => Some(pointing),
     }
 }
 

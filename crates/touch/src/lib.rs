@@ -65,7 +65,7 @@ pub use detect::{Blob, Detector, DetectorConfig, Frame, Region};
 #[cfg(any(test, feature = "test-hooks"))]
 pub use detect::{opencv_components, run_components};
 pub use error::{Result, TouchError};
-pub use mapping::{Locator, MAX_LOCATOR_SHIFT_MM, Mapping, SurfacePoint};
+pub use mapping::{FUSE_MM, Locator, MAX_LOCATOR_SHIFT_MM, Mapping, SurfacePoint, fuse};
 pub use noise::NoiseModel;
 pub use source::{FrameSource, OwnedFrame};
 pub use track::{ActiveTouch, OneEuro, TouchEvent, TouchPhase, Tracker, TrackerConfig};

@@ -338,3 +338,25 @@ impl Locator {
         Some(SurfacePoint { position: s.position + shift, face: s.face })
     }
 }
+
+/// How near (mm) two cameras' located touches must lie to be one touch ([`fuse`]): a fingertip
+/// is about as wide, and the touch studies pose other fingers and knuckles 15 mm off
+/// (`simrig::SEGMENT_APART_MM`).
+pub const FUSE_MM: f64 = 15.0;
+
+/// Touches located by several cameras (mm), fused into one per finger: greedily, each point
+/// joins the first cluster whose mean lies within [`FUSE_MM`], else starts one. The clusters'
+/// means, with how many points each holds.
+pub fn fuse(points: &[DVec3]) -> Vec<(DVec3, usize)> {
+    let mut clusters: Vec<(DVec3, usize)> = Vec::new();
+    for &p in points {
+        match clusters.iter_mut().find(|(c, n)| (*c / *n as f64 - p).length() < FUSE_MM) {
+            Some((sum, n)) => {
+                *sum += p;
+                *n += 1;
+            }
+            None => clusters.push((p, 1)),
+        }
+    }
+    clusters.into_iter().map(|(sum, n)| (sum / n as f64, n)).collect()
+}

@@ -3,9 +3,11 @@
 //!   rig's IR camera pose (the rig file's `[ir_camera]` or the default one), with the LEDs at the
 //!   levels the [`SimLeds`] twin holds and the scripted hand ([`simrig::HandScript`]) at the
 //!   frame's time (frame number / frame rate: simulated time, so a run is reproducible).
-//! - [`SimLeds`]: four bars (the default arrays along the plate's edges, [`simrig::LED_BARS`]),
-//!   off at start like the firmware; their levels scale the simulated LEDs' power, so turning a
-//!   bar off darkens the IR frame where that bar lit, as the optics say.
+//! - [`SimLeds`]: one channel per LED bar of the board: the rig's `[ir_leds]` groups' channels
+//!   (one past the highest `channel`), or the four default bars along the plate's edges
+//!   ([`simrig::LED_BARS`]) where the rig states none, and never fewer than those four; off at
+//!   start like the firmware; their levels scale the simulated LEDs' power, so turning a
+//!   channel off darkens the IR frame where its LEDs lit, as the optics say.
 //! - [`SimProjector`]: 1366 x 768, the rig's default projector pose; what it shows lights the
 //!   simulated proxy.
 //! - [`SimCamera`] from [`World::viewer_camera`]: a visible camera beside the rig (the default viewer, 640 x 480) that
@@ -157,7 +159,10 @@ impl World {
             Quality::Full => FluxConfig::default(),
         };
         let scene = simrig::scene_of(rig, None, &flux)?;
-        let shared = Shared { levels: vec![0; simrig::LED_BARS], ..Default::default() };
+        // Every channel the rig's LEDs use (a ring on channel 6 is lit only if the twin has
+        // that channel).
+        let channels = rig.ir_leds.as_ref().map_or(0, |l| l.channels()).max(simrig::LED_BARS);
+        let shared = Shared { levels: vec![0; channels], ..Default::default() };
         Ok(World { rig: rig.clone(), scene: Arc::new(scene), config, flux, shared: Arc::new(Mutex::new(shared)) })
     }
 
@@ -182,7 +187,20 @@ impl World {
 
     /// The IR camera twin.
     pub fn ir_camera(&self) -> Result<SimCamera> {
-        SimIrCamera::spawn(self)
+        SimIrCamera::spawn(self, 0)
+    }
+
+    /// The twin of the rig's further IR camera `k` (its `[[ir_camera]]` table `k + 1`), its
+    /// noise seeded apart from the first's.
+    pub fn extra_ir_camera(&self, k: usize) -> Result<SimCamera> {
+        if k >= self.rig.extra_ir_cameras.len() {
+            return Err(DeviceError::Open {
+                device: format!("sim IR camera {}", k + 1),
+                reason: format!("rig {} has {} further IR camera(s)", self.rig.name, self.rig.extra_ir_cameras.len()),
+                fix: "add an [[ir_camera]] table to the rig file for each camera".into(),
+            });
+        }
+        SimIrCamera::spawn(self, k + 1)
     }
 
     /// The visible camera twin.
@@ -407,14 +425,21 @@ impl Camera for SimCamera {
 struct SimIrCamera;
 
 impl SimIrCamera {
-    fn spawn(world: &World) -> Result<SimCamera> {
+    /// The twin of the rig's IR camera `index` (0: the first, `[ir_camera]` or the default).
+    fn spawn(world: &World, index: usize) -> Result<SimCamera> {
         let scene = world.scene.clone();
         let rig = world.rig.clone();
         let gather = world.gather();
         let script = world.config.script.clone();
-        let (fps, seed) = (world.config.fps, world.config.seed);
-        let worker = Worker::spawn("sim IR camera", move |init, requests, replies| {
-            let mut ir = match IrRig::for_rig(&scene, &rig, gather) {
+        let fps = world.config.fps;
+        // The first camera keeps the session's seed; a further one draws its noise apart.
+        let seed = if index == 0 { world.config.seed } else { base::seed::camera(world.config.seed, index as u64) };
+        // A rig has at most 4 IR cameras (rig::MAX_IR_CAMERAS).
+        const NAMES: [&str; 4] = ["sim IR camera", "sim IR camera 1", "sim IR camera 2", "sim IR camera 3"];
+        let name = NAMES.get(index).copied().unwrap_or("sim IR camera (further)");
+        let worker = Worker::spawn(name, move |init, requests, replies| {
+            let spec = if index == 0 { rig.ir_camera.as_ref() } else { rig.extra_ir_cameras.get(index - 1) };
+            let mut ir = match IrRig::for_rig_camera(&scene, &rig, spec, gather) {
                 Ok(ir) => ir,
                 Err(e) => return init(Err(e.to_string())),
             };
@@ -458,7 +483,11 @@ impl SimIrCamera {
             worker,
             shared: world.shared.clone(),
             kind: Kind::Ir,
-            describe: format!("sim (IR camera twin of rig {}, {w} x {h}, {:?})", world.rig.name, world.config.quality),
+            describe: if index == 0 {
+                format!("sim (IR camera twin of rig {}, {w} x {h}, {:?})", world.rig.name, world.config.quality)
+            } else {
+                format!("sim (IR camera {index} twin of rig {}, {w} x {h}, {:?})", world.rig.name, world.config.quality)
+            },
         })
     }
 }
@@ -578,13 +607,14 @@ pub struct SimLeds {
 
 impl IrLeds for SimLeds {
     fn describe(&self) -> String {
-        format!("sim (IR LED twin, {} bars along the plate's edges)", simrig::LED_BARS)
+        format!("sim (IR LED twin, {} channels)", lock(&self.shared).levels.len())
     }
     fn bars(&self) -> usize {
-        simrig::LED_BARS
+        lock(&self.shared).levels.len()
     }
     fn set(&mut self, bar: usize, level: u8) -> Result<()> {
-        check_bar("sim IR LEDs", bar, simrig::LED_BARS)?;
+        let channels = lock(&self.shared).levels.len();
+        check_bar("sim IR LEDs", bar, channels)?;
         lock(&self.shared).levels[bar] = level;
         Ok(())
     }

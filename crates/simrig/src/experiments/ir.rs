@@ -368,19 +368,29 @@ fn segment_frames(
 /// as one reaches for a narrow part. With it, the same hand hovering [`SEGMENT_HOVER_MM`] over
 /// `p`.
 pub fn clear_pose(scene: &Scene, p: DVec3, n: DVec3) -> Option<(Hand, Hand)> {
+    clear_posing(scene, p, n, SEGMENT_HOVER_MM).map(|(from, rise)| {
+        let posed = |pose| Hand::rising(&[(p, n)], from, pose, rise);
+        (posed(HandPose::Touching), posed(HandPose::Hovering(SEGMENT_HOVER_MM)))
+    })
+}
+
+/// The arm's direction and the finger's rise (rad) of [`clear_pose`] at `p` (normal `n`), its
+/// hover `hover_mm` over `p`.
+pub(crate) fn clear_posing(scene: &Scene, p: DVec3, n: DVec3, hover_mm: f64) -> Option<(DVec3, f64)> {
     let down = -(DVec3::Z - n * n.z);
     let down = if down.length() > 0.2 { down.normalize() } else { -DVec3::Y };
     let side = n.cross(down).normalize_or_zero();
     FINGER_RISES_DEG.into_iter().find_map(|rise| {
         ARM_TURNS_DEG.into_iter().find_map(|deg| {
             let (s, c) = deg.to_radians().sin_cos();
-            let posed = |pose| Hand::rising(&[(p, n)], down * c + side * s, pose, rise.to_radians());
-            let (hand, hover) = (posed(HandPose::Touching), posed(HandPose::Hovering(SEGMENT_HOVER_MM)));
+            let from = down * c + side * s;
+            let posed = |pose| Hand::rising(&[(p, n)], from, pose, rise.to_radians());
+            let (hand, hover) = (posed(HandPose::Touching), posed(HandPose::Hovering(hover_mm)));
             // The hover, lifted along the normal, may come nearer another part of the target.
             (hand.penetration(scene.target()) == 0.0
                 && hand.clearance(scene.target(), SEGMENT_APART_MM) >= SEGMENT_CLEARANCE_MM
                 && hover.clearance(scene.target(), 0.0) >= SEGMENT_CLEARANCE_MM)
-                .then_some((hand, hover))
+                .then_some((from, rise.to_radians()))
         })
     })
 }

@@ -5,30 +5,11 @@ use glam::{DVec2, DVec3};
 use reports::StudySample;
 use touch::Mapping;
 
-/// How near (mm) two cameras' located touches must lie to be one touch ([`fuse`]): the hand
-/// posing of the study keeps other fingers and knuckles 15 mm off (`simrig::SEGMENT_APART_MM`).
-pub const FUSE_MM: f64 = 15.0;
-
 /// How far (mm) a fused touch may lie from the contact and still be that touch (several
 /// cameras): the longest shift the locator accepts, [`touch::MAX_LOCATOR_SHIFT_MM`].
 pub const MATCH_REACH_MM: f64 = touch::MAX_LOCATOR_SHIFT_MM;
 
-/// Touches located by several cameras (mm), fused into one per finger: greedily, each point
-/// joins the first cluster whose mean lies within [`FUSE_MM`], else starts one. The clusters'
-/// means, with how many points each holds.
-pub fn fuse(points: &[DVec3]) -> Vec<(DVec3, usize)> {
-    let mut clusters: Vec<(DVec3, usize)> = Vec::new();
-    for &p in points {
-        match clusters.iter_mut().find(|(c, n)| (*c / *n as f64 - p).length() < FUSE_MM) {
-            Some((sum, n)) => {
-                *sum += p;
-                *n += 1;
-            }
-            None => clusters.push((p, 1)),
-        }
-    }
-    clusters.into_iter().map(|(sum, n)| (sum / n as f64, n)).collect()
-}
+pub use touch::{FUSE_MM, fuse};
 
 /// The study's figures over some of its samples.
 pub(super) struct Figures {
