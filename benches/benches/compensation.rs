@@ -1,7 +1,8 @@
 //! Compensation's per-frame solve on the built-in `paper-plane` rig with the default 1366 x 768
 //! projector through all holes: one warm-started frame (sampling the content, the FISTA
 //! iterations on the cell grid, the full-resolution image), the interactive loop's frame (a
-//! rendered projector image solved per colour channel, or once by its luminance), and `A x`
+//! rendered projector image solved per colour channel, or once by its luminance, as light or
+//! as the app's 8-bit values), and `A x`
 //! and `A^T r` alone. The
 //! transport is built once with `FluxConfig::preview` (its size and kernels do not depend on
 //! the flux settings; its build time is reported by `shadowless compensate`).
@@ -61,6 +62,21 @@ fn bench(c: &mut Criterion) {
     let mut lum = channels[0].clone();
     g.bench_function("frame_rgb_by_luminance/2-iterations", |b| {
         b.iter(|| lum.frame_rgb_by_luminance(&rgb, &mut out).unwrap())
+    });
+    // The same frame as the app hands it over: 8-bit values, converted at the lit pixels only
+    // (gamma 2.2 over the default black level; light to value through a table of 2^16 steps,
+    // as the app's).
+    let black = transport.black();
+    let light_of: [f32; 256] = std::array::from_fn(|v| black + (1.0 - black) * (v as f32 / 255.0).powf(2.2));
+    let steps = 1usize << 16;
+    let inverse: Vec<u8> =
+        (0..=steps).map(|k| ((k as f32 / steps as f32).powf(1.0 / 2.2) * 255.0 + 0.5) as u8).collect();
+    let k = steps as f32 / (1.0 - black);
+    let value_of = |l: f32| inverse[((((l - black) * k).max(0.0) + 0.5) as usize).min(steps)];
+    let rgb8: Vec<u8> = rgb.iter().map(|l| value_of(*l)).collect();
+    let mut out8 = Vec::new();
+    g.bench_function("frame_rgb8_by_luminance/2-iterations", |b| {
+        b.iter(|| lum.frame_rgb8_by_luminance(&rgb8, &light_of, value_of, &mut out8).unwrap())
     });
     let n = cw * ch;
     let x = vec![0.5f32; n];

@@ -13,7 +13,8 @@
 //!
 //! Colour (`--compensate-colour`): by default the frame's luminance is solved once and each
 //! pixel's three colours scaled by what the solve did to it
-//! (`Compensator::frame_rgb_by_luminance`): the plate's optics are the same for every colour,
+//! (`Compensator::frame_rgb8_by_luminance`, which converts the 8-bit frame to light and back at
+//! the lit pixels only): the plate's optics are the same for every colour,
 //! so where a pixel's colour is locally even this is what three solves give, at a third of
 //! the work (the per-frame budget, `docs/interactive.md`). `channels` solves each colour.
 //!
@@ -32,6 +33,13 @@ use render::Response;
 /// steep) keep their 8-bit step.
 const INVERSE: usize = 1 << 16;
 
+/// The inverse table's step of light `l` (`k` steps per unit of light above `black`): rounded
+/// by adding a half (`f32::round` is a library call, and a frame has three million of them).
+#[inline]
+fn to_step(l: f32, black: f32, k: f32) -> usize {
+    ((((l - black) * k).max(0.0) + 0.5) as usize).min(INVERSE)
+}
+
 /// How a colour frame is compensated.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
 pub(crate) enum Colour {
@@ -46,9 +54,6 @@ pub(crate) struct InLoop<'a> {
     /// One compensator (luminance) or three (channels).
     channels: Vec<Compensator<'a>>,
     colour: Colour,
-    /// The rendered frame's light (interleaved colours) and the compensated light.
-    rgb_light: Vec<f32>,
-    rgb_out: Vec<f32>,
     /// The light of each 8-bit value.
     lut: [f32; 256],
     /// The 8-bit value of each light, on `INVERSE` steps from black to white.
@@ -110,8 +115,6 @@ impl<'a> InLoop<'a> {
                 Colour::Channels => vec![one.clone(), one.clone(), one],
             },
             colour,
-            rgb_light: Vec::new(),
-            rgb_out: Vec::new(),
             lut,
             inverse,
             black,
@@ -142,16 +145,16 @@ impl<'a> InLoop<'a> {
         let (lut, inverse, black) = (&self.lut, &self.inverse, self.black);
         let k = INVERSE as f32 / (1.0 - black);
         let (channels, light, out) = (&mut self.channels, &mut self.light, &mut self.out);
-        let (rgb_light, rgb_out) = (&mut self.rgb_light, &mut self.rgb_out);
         let colour = self.colour;
         self.pool.install(|| -> Result<()> {
             if colour == Colour::Luminance {
-                rgb_light.clear();
-                rgb_light.extend(rendered.rgb.iter().map(|v| lut[*v as usize]));
-                channels[0].frame_rgb_by_luminance(rgb_light, rgb_out).context("compensating the frame")?;
-                for (v, l) in out.rgb.iter_mut().zip(rgb_out.iter()) {
-                    *v = inverse[(((l - black) * k).round().max(0.0) as usize).min(INVERSE)];
-                }
+                // The 8-bit frame converted to light and back at the lit pixels only, inside
+                // the solve's own passes (over the whole frame, the conversions took as long as
+                // the solve).
+                let value_of = |l: f32| inverse[to_step(l, black, k)];
+                channels[0]
+                    .frame_rgb8_by_luminance(&rendered.rgb, lut, value_of, &mut out.rgb)
+                    .context("compensating the frame")?;
                 return Ok(());
             }
             for (c, comp) in channels.iter_mut().enumerate() {
@@ -160,7 +163,7 @@ impl<'a> InLoop<'a> {
                 }
                 let (solved, _) = comp.frame_light(light).context("compensating the frame")?;
                 for (px, l) in out.rgb.chunks_exact_mut(3).zip(&solved.light) {
-                    px[c] = inverse[(((l - black) * k).round().max(0.0) as usize).min(INVERSE)];
+                    px[c] = inverse[to_step(*l, black, k)];
                 }
             }
             Ok(())

@@ -76,7 +76,8 @@ struct Args {
     /// IR frames averaged into the background at the start (the hand out of view).
     #[arg(long, default_value_t = 8, value_parser = clap::value_parser!(u32).range(1..=1000))]
     background_frames: u32,
-    /// The IR camera's frame rate (the simulated one's, and the tracker's clock).
+    /// The IR camera's frame rate (the simulated one's, and the tracker's clock); a device
+    /// camera is asked for it (a replayed recording, `file:FOLDER`, is paced at it).
     #[arg(long, default_value_t = 30.0)]
     fps: f64,
     /// Stop after this many seconds (by default: the script's end and a second more; without a
@@ -435,6 +436,15 @@ fn session(
             0 => rig.ir_camera(&placed.proxy)?,
             _ => rig.extra_ir_cameras[k - 1].pinhole()?,
         };
+        let backend = if k == 0 { &rig.devices.ir_camera } else { &rig.devices.extra_ir_cameras[k - 1] };
+        if *backend != rig::CameraBackend::Sim {
+            // A twin is paced by the loop; a device is asked for the rate.
+            let asked = devices::CameraSettings { fps: Some(args.fps), ..Default::default() };
+            // One that cannot set it runs at its own rate, said.
+            if let Err(e) = cam.configure(&asked) {
+                eprintln!("warning: {name}: --fps {} not set: {e}", args.fps);
+            }
+        }
         let mut first = Vec::new();
         for _ in 0..args.background_frames {
             first.push(cam.grab().with_context(|| format!("{name}, grabbing the background"))?);

@@ -105,6 +105,8 @@ impl Transport {
     /// The per-cell tables the operators read: lit cells, blocks, receivers, flipped kernels.
     pub(crate) fn index_cells(&mut self) {
         self.lit_list = (0..self.d.len()).filter(|&c| self.lit[c]).map(|c| c as u32).collect();
+        self.lit_row_start =
+            (0..=self.ch).map(|cy| self.lit_list.partition_point(|&c| (c as usize) < cy * self.cw)).collect();
         self.cell_block = (0..self.d.len()).map(|c| self.block_of(c) as u32).collect();
         self.cell_tile = (0..self.d.len()).map(|c| self.tile_of(c % self.cw, c / self.cw) as u32).collect();
         // Each lit cell's receiver weights: bilinear between block centres, times its own
@@ -177,13 +179,18 @@ impl Transport {
         acc
     }
 
-    /// The adjoint of [`Self::convolve`]: `g_c = sum_k K_tile(c + k)[k] r_(c + k)`.
+    /// The adjoint of [`Self::convolve`]: `g_c = sum_k K_tile(c + k)[k] r_(c + k)`, at the lit
+    /// cells (0 elsewhere: the adjoint keeps only those).
     fn correlate(&self, r: &[f32], g: &mut [f32]) {
         let (cw, ch) = (self.cw, self.ch);
         let tile = self.tile;
         let reach = self.max_radius();
         g.par_chunks_mut(cw).enumerate().for_each(|(cy, row)| {
-            for (cx, out) in row.iter_mut().enumerate() {
+            row.fill(0.0);
+            let lit = &self.lit_list[self.lit_row_start[cy]..self.lit_row_start[cy + 1]];
+            for &c in lit {
+                let cx = c as usize - cy * cw;
+                let out = &mut row[cx];
                 let own = self.tile_of(cx, cy);
                 let rad = self.kernels[own].radius;
                 // Every cell that can reach it (within the largest kernel's radius) in its own

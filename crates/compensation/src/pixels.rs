@@ -154,21 +154,21 @@ pub(crate) fn content_of_light(
 /// Rec. 709 luminance weights on linear light (red, green, blue).
 pub(crate) const LUMA: [f32; 3] = [0.2126, 0.7152, 0.0722];
 
-/// [`content_of_light`] for a colour image (`rgb` interleaved, row-major) by its luminance
-/// (Rec. 709 on linear light), with each lit pixel's luminance; `None` if a colour of a lit
-/// pixel is not finite.
+/// [`content_of_light`] for a colour image by its luminance (Rec. 709 on linear light), with
+/// each lit pixel's luminance; `colour(p)` is pixel `p`'s light of red, green and blue. `None`
+/// if a colour of a lit pixel is not finite.
 pub(crate) fn content_of_rgb(
     t: &Transport,
     table: &PixelTable,
     gain: f32,
-    rgb: &[f32],
+    colour: impl Fn(usize) -> [f32; 3] + Sync,
 ) -> Option<(Vec<f32>, Vec<f32>, Vec<f32>)> {
     let (luminance, px): (Vec<f32>, Vec<f32>) = table
         .index
         .par_iter()
         .map(|&p| {
             let p = p as usize;
-            let c = &rgb[3 * p..3 * p + 3];
+            let c = colour(p);
             if c.iter().all(|v| v.is_finite()) {
                 let l = LUMA[0] * c[0] + LUMA[1] * c[1] + LUMA[2] * c[2];
                 (l, (l * t.pixel_d[p] / gain).clamp(0.0, 1.0))
@@ -290,42 +290,53 @@ pub(crate) fn full_resolution(
     (light, sum_counts(counts))
 }
 
+/// What [`full_resolution_rgb`] reads and writes: each pixel's colours (`colour(p)`, light of
+/// red, green and blue) and the values it writes (`value(light)`; `black` where a pixel lights
+/// nothing).
+pub(crate) struct RgbIo<C, V, T> {
+    pub(crate) colour: C,
+    pub(crate) value: V,
+    pub(crate) black: T,
+}
+
 /// [`full_resolution`] for a colour image solved by its luminance: each lit pixel's colours
-/// above black (`rgb`, interleaved) scaled by what the correction did to its luminance
-/// (`luminance`, in the table's order), black elsewhere, written into `out` (`3 width height`
-/// values); a pixel the correction lights from black gets that light gray.
-#[allow(clippy::too_many_arguments)]
-pub(crate) fn full_resolution_rgb(
-    t: &Transport,
-    table: &PixelTable,
-    gain: f32,
-    px: &[f32],
-    delta: &[f32],
-    bound: Option<&[i8]>,
-    rgb: &[f32],
+/// above black scaled by what the correction did to its luminance (`luminance`, in the table's
+/// order), written as `io.value` of that light into `out` (`3 width height` values, interleaved),
+/// `io.black` elsewhere; a pixel the correction lights from black gets that light gray.
+pub(crate) fn full_resolution_rgb<C, V, T>(
+    correction: (&Transport, &PixelTable, f32),
+    solved: (&[f32], &[f32], Option<&[i8]>),
     luminance: &[f32],
-    out: &mut Vec<f32>,
-) -> [usize; 3] {
+    io: &RgbIo<C, V, T>,
+    out: &mut Vec<T>,
+) -> [usize; 3]
+where
+    C: Fn(usize) -> [f32; 3] + Sync,
+    V: Fn(f32) -> T + Sync,
+    T: Copy + Send + Sync,
+{
+    let (t, table, gain) = correction;
+    let (px, delta, bound) = solved;
     let correction = Correction { t, table, gain, px, delta, bound };
     let black = t.black;
-    out.resize(3 * t.width * t.height, 0.0);
+    out.resize(3 * t.width * t.height, io.black);
     let band = 3 * t.width * t.cell;
     let counts: Vec<[usize; 3]> = out
         .par_chunks_mut(band)
         .enumerate()
         .map(|(cy, dst)| {
-            dst.fill(black);
+            dst.fill(io.black);
             let base = cy * band;
             correction.row(cy, |i, p, s| {
                 let o = &mut dst[3 * p - base..3 * p - base + 3];
                 let above = luminance[i] - black;
                 if above > 1e-6 {
                     let k = (s - black).max(0.0) / above;
-                    for (o, c) in o.iter_mut().zip(&rgb[3 * p..3 * p + 3]) {
-                        *o = (black + (c - black).max(0.0) * k).clamp(black, 1.0);
+                    for (o, c) in o.iter_mut().zip((io.colour)(p)) {
+                        *o = (io.value)((black + (c - black).max(0.0) * k).clamp(black, 1.0));
                     }
                 } else {
-                    o.fill(s);
+                    o.fill((io.value)(s));
                 }
             })
         })

@@ -142,6 +142,8 @@ pub struct Transport {
     pub(crate) norm2: f32,
     /// The lit cells, in order.
     pub(crate) lit_list: Vec<u32>,
+    /// Per row of cells: where its lit cells start in `lit_list` (`ch + 1` entries).
+    pub(crate) lit_row_start: Vec<usize>,
     /// Per cell: its block.
     pub(crate) cell_block: Vec<u32>,
     /// Per cell: its blur tile.
@@ -256,6 +258,7 @@ impl Transport {
             psf_rms_mm: (0.0, 0.0),
             norm2: 1.0,
             lit_list: Vec::new(),
+            lit_row_start: Vec::new(),
             cell_block: Vec::new(),
             cell_tile: Vec::new(),
             recv: Vec::new(),

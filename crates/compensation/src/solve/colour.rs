@@ -1,6 +1,7 @@
 //! A colour frame compensated by one solve of its luminance ([`Compensator::frame_rgb_by_luminance`]).
 
 use super::Compensator;
+use crate::pixels::RgbIo;
 use crate::{CompensationError, FrameStats, Result};
 
 impl Compensator<'_> {
@@ -30,23 +31,63 @@ impl Compensator<'_> {
                 ),
             });
         }
-        let (luminance, px, cells) =
-            crate::pixels::content_of_rgb(t, &self.pixels, self.gain, rgb).ok_or_else(super::non_finite_light)?;
+        let colour = |p: usize| [rgb[3 * p], rgb[3 * p + 1], rgb[3 * p + 2]];
+        let io = RgbIo { colour, value: |l: f32| l, black: t.black };
+        self.rgb_by_luminance(&io, out)
+    }
+
+    /// [`Self::frame_rgb_by_luminance`] for an 8-bit projector frame, converted at the lit pixels
+    /// only: `rgb` holds each pixel's red, green and blue values (interleaved, row-major),
+    /// `light_of` the light of each value (the projector's response, black level included),
+    /// and `value_of` the value that shows a light; `out` gets the compensated values, 0 where a
+    /// pixel lights nothing (black). Where a frame's pixels outnumber its lit ones (a proxy that
+    /// fills part of the projector), converting only those is most of the saving over
+    /// converting the whole frame to light and back.
+    pub fn frame_rgb8_by_luminance(
+        &mut self,
+        rgb: &[u8],
+        light_of: &[f32; 256],
+        value_of: impl Fn(f32) -> u8 + Sync,
+        out: &mut Vec<u8>,
+    ) -> Result<FrameStats> {
+        let t = self.t;
+        if rgb.len() != 3 * t.width * t.height {
+            return Err(CompensationError::InvalidValue {
+                field: "projector frame".into(),
+                value: format!("{} values", rgb.len()),
+                fix: format!(
+                    "give three values (red, green, blue) per projector pixel ({} x {} x 3)",
+                    t.width, t.height
+                ),
+            });
+        }
+        let colour = |p: usize| {
+            [light_of[rgb[3 * p] as usize], light_of[rgb[3 * p + 1] as usize], light_of[rgb[3 * p + 2] as usize]]
+        };
+        let io = RgbIo { colour, value: value_of, black: 0u8 };
+        self.rgb_by_luminance(&io, out)
+    }
+
+    /// The luminance solve of a colour frame read and written through `io`.
+    fn rgb_by_luminance<C, V, T>(&mut self, io: &RgbIo<C, V, T>, out: &mut Vec<T>) -> Result<FrameStats>
+    where
+        C: Fn(usize) -> [f32; 3] + Sync,
+        V: Fn(f32) -> T + Sync,
+        T: Copy + Send + Sync,
+    {
+        let t = self.t;
+        let (luminance, px, cells) = crate::pixels::content_of_rgb(t, &self.pixels, self.gain, &io.colour)
+            .ok_or_else(super::non_finite_light)?;
         let solved = self.solve_cells(&cells);
         let bound = Some(&solved.bound[..]);
         let counts = crate::pixels::full_resolution_rgb(
-            t,
-            &self.pixels,
-            self.gain,
-            &px,
-            &solved.delta,
-            bound,
-            rgb,
+            (t, &self.pixels, self.gain),
+            (&px, &solved.delta, bound),
             &luminance,
+            io,
             out,
         );
-        let stats = solved.stats(super::clipped_shares(counts));
-        Ok(stats)
+        Ok(solved.stats(super::clipped_shares(counts)))
     }
 }
 
@@ -105,5 +146,30 @@ mod tests {
         a.frame_rgb_by_luminance(&bad, &mut out).unwrap();
         assert!(out.iter().all(|v| v.is_finite()));
         assert_eq!(&out[3 * dark_pixel..3 * dark_pixel + 3], &[black; 3]);
+    }
+
+    #[test]
+    fn an_8_bit_frame_is_compensated_as_its_light_is_and_converted_at_the_lit_pixels() {
+        let t = transport();
+        let ramp = LinearImage::new(8, 8, (0..64).map(|i| 0.1 + 0.25 * (i / 8) as f32 / 7.0).collect()).unwrap();
+        let mut a = Compensator::new(&t, SolverConfig::default()).unwrap();
+        let gray = a.photometric_image(&ramp).unwrap().light;
+        // A projector response: black level, gamma 2.2; its table and its inverse.
+        let black = t.black;
+        let light_of: [f32; 256] = std::array::from_fn(|v| black + (1.0 - black) * (v as f32 / 255.0).powf(2.2));
+        let value_of = |l: f32| (((l - black) / (1.0 - black)).clamp(0.0, 1.0).powf(1.0 / 2.2) * 255.0).round() as u8;
+        let rgb8: Vec<u8> =
+            gray.iter().flat_map(|l| [0.6f32, 1.0, 0.8].map(|k| value_of(black + k * (l - black)))).collect();
+        let rgb: Vec<f32> = rgb8.iter().map(|v| light_of[*v as usize]).collect();
+        let mut b = a.clone();
+        let (mut out8, mut out) = (Vec::new(), Vec::new());
+        for _ in 0..3 {
+            a.frame_rgb8_by_luminance(&rgb8, &light_of, value_of, &mut out8).unwrap();
+            b.frame_rgb_by_luminance(&rgb, &mut out).unwrap();
+        }
+        let expect: Vec<u8> = out.iter().map(|l| value_of(*l)).collect();
+        assert_eq!(out8, expect);
+        assert!(out8.iter().any(|v| *v > 0), "the board is lit");
+        assert!(a.frame_rgb8_by_luminance(&rgb8[1..], &light_of, value_of, &mut out8).is_err());
     }
 }
