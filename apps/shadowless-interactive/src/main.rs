@@ -639,7 +639,12 @@ fn session(
                                 let sp = locate(a.position);
                                 touch::TuioTouch {
                                     id: a.id,
-                                    position: DVec2::new(a.position.x / w as f64, a.position.y / h as f64),
+                                    // With several cameras a touch the first does not frame
+                                    // lies outside its image: TUIO's range is 0 to 1, clamped.
+                                    position: DVec2::new(
+                                        (a.position.x / w as f64).clamp(0.0, 1.0),
+                                        (a.position.y / h as f64).clamp(0.0, 1.0),
+                                    ),
                                     velocity: DVec2::new(a.velocity.x / w as f64, a.velocity.y / h as f64),
                                     surface_mm: sp.map(|p| p.position),
                                     segment: sp.and_then(|p| p.face).and_then(|f| segments.name_of(f)),

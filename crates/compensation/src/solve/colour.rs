@@ -20,17 +20,7 @@ impl Compensator<'_> {
     /// the edge are corrected as the luminance's, not each colour's.
     pub fn frame_rgb_by_luminance(&mut self, rgb: &[f32], out: &mut Vec<f32>) -> Result<FrameStats> {
         let t = self.t;
-        let n = t.width * t.height;
-        if rgb.len() != 3 * n {
-            return Err(CompensationError::InvalidValue {
-                field: "projector light".into(),
-                value: format!("{} values", rgb.len()),
-                fix: format!(
-                    "give three values (red, green, blue) per projector pixel ({} x {} x 3)",
-                    t.width, t.height
-                ),
-            });
-        }
+        check_rgb_len(t, rgb.len(), "projector light")?;
         let colour = |p: usize| [rgb[3 * p], rgb[3 * p + 1], rgb[3 * p + 2]];
         let io = RgbIo { colour, value: |l: f32| l, black: t.black };
         self.rgb_by_luminance(&io, out)
@@ -51,16 +41,7 @@ impl Compensator<'_> {
         out: &mut Vec<u8>,
     ) -> Result<FrameStats> {
         let t = self.t;
-        if rgb.len() != 3 * t.width * t.height {
-            return Err(CompensationError::InvalidValue {
-                field: "projector frame".into(),
-                value: format!("{} values", rgb.len()),
-                fix: format!(
-                    "give three values (red, green, blue) per projector pixel ({} x {} x 3)",
-                    t.width, t.height
-                ),
-            });
-        }
+        check_rgb_len(t, rgb.len(), "projector frame")?;
         let colour = |p: usize| {
             [light_of[rgb[3 * p] as usize], light_of[rgb[3 * p + 1] as usize], light_of[rgb[3 * p + 2] as usize]]
         };
@@ -89,6 +70,18 @@ impl Compensator<'_> {
         );
         Ok(solved.stats(super::clipped_shares(counts)))
     }
+}
+
+/// Refuse a colour frame (`field`) of `len` values that is not three per projector pixel.
+fn check_rgb_len(t: &crate::Transport, len: usize, field: &str) -> Result<()> {
+    if len == 3 * t.width * t.height {
+        return Ok(());
+    }
+    Err(CompensationError::InvalidValue {
+        field: field.into(),
+        value: format!("{len} values"),
+        fix: format!("give three values (red, green, blue) per projector pixel ({} x {} x 3)", t.width, t.height),
+    })
 }
 
 #[cfg(test)]
