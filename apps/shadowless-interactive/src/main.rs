@@ -279,6 +279,14 @@ fn run(args: &Args) -> Result<ExitCode> {
         ir_leds: mut leds,
         extra_ir_cameras: mut extra_ir,
     } = devices::Devices::open(&rig, sim)?;
+    if rig.extra_ir_cameras.len() > extra_ir.len() {
+        eprintln!(
+            "note: rig {} has {} further IR camera(s), and [devices] extra_ir_cameras names {}; the session uses those it names",
+            rig.name,
+            rig.extra_ir_cameras.len(),
+            extra_ir.len()
+        );
+    }
     let mut described = vec![ir.describe(), viewer.describe(), projector.describe(), leds.describe()];
     described.extend(extra_ir.iter().map(|c| c.describe()));
     let (pw, ph) = projector.size();
@@ -497,7 +505,10 @@ fn session(
             s.spawn(move || {
                 let t0 = Instant::now();
                 let mut n = 0u64;
-                let mut timeouts = 0;
+                // Timeouts in a row, per camera: each camera gets its 10 tries.
+                let mut timeouts = vec![0u32; cameras.len()];
+                // Frames of ticks that another camera's timeout cut short.
+                let mut discarded = 0u64;
                 while !stop.load(Ordering::SeqCst) {
                     if pace {
                         // The simulated camera renders as fast as it can: hold it to its rate.
@@ -532,21 +543,19 @@ fn session(
                     for (k, grab) in grabbed.into_iter().enumerate() {
                         match grab {
                             Ok(f) => {
-                                timeouts = 0;
+                                timeouts[k] = 0;
                                 frames.push(f);
                             }
-                            Err(devices::DeviceError::Timeout { .. }) if timeouts < 10 => {
+                            Err(devices::DeviceError::Timeout { .. }) if timeouts[k] < 10 => {
                                 // A slow camera is waited out, and said; the tick is skipped.
-                                timeouts += 1;
+                                timeouts[k] += 1;
                                 let mut e = camera_errors.lock().unwrap_or_else(|e| e.into_inner());
-                                e.push(format!("{}: no frame in time (try {timeouts} of 10)", camera_name(k)));
-                                break;
+                                e.push(format!("{}: no frame in time (try {} of 10)", camera_name(k), timeouts[k]));
                             }
                             Err(e) => {
                                 let mut errs = camera_errors.lock().unwrap_or_else(|e| e.into_inner());
                                 errs.push(format!("{}: {e}", camera_name(k)));
                                 gone = true;
-                                break;
                             }
                         }
                     }
@@ -554,6 +563,8 @@ fn session(
                         break;
                     }
                     if frames.len() < cameras.len() {
+                        // The other cameras' frames of a tick cut short are dropped, and counted.
+                        discarded += frames.len() as u64;
                         continue;
                     }
                     let t = frames[0].seq as f64 / fps;
@@ -564,7 +575,7 @@ fn session(
                     }
                 }
                 frames_q.close();
-                (cameras.iter().map(|c| c.dropped()).sum::<u64>(), n)
+                (cameras.iter().map(|c| c.dropped()).sum::<u64>() + discarded, n)
             })
         };
         // Detection, tracking and the scene's state.

@@ -8,6 +8,7 @@
 //! ir_leds = "sim"              # | "serial:/dev/ttyACM0"
 //! baud = 115200                # the LED board's serial rate
 //! extra_ir_cameras = ["opencv:1"]  # one per [[ir_camera]] after the first; missing: all "sim"
+//!                              # where ir_camera is "sim", else none opened
 //! ```
 //! A missing key means `sim`: the simulated twin of that device. `file:PATH` is a folder of PNG
 //! frames (replayed in name order) or a video file. The strings are parsed here, so that a typo
@@ -70,7 +71,8 @@ pub struct DevicesSpec {
     /// The IR LED bars.
     pub ir_leds: LedBackend,
     /// The rig's further IR cameras (its `[[ir_camera]]` tables after the first), in order: one
-    /// backend each (`extra_ir_cameras`; all simulated when the key is absent).
+    /// backend each (`extra_ir_cameras`). When the key is absent: all simulated where the first
+    /// camera is, else none (a device rig opens only the cameras it names).
     pub extra_ir_cameras: Vec<CameraBackend>,
 }
 
@@ -195,8 +197,12 @@ impl DevicesFile {
                 other => other,
             })
         };
+        let ir_camera = camera("ir_camera", self.ir_camera)?;
         let extra_ir_cameras = match self.extra_ir_cameras {
-            None => vec![CameraBackend::Sim; extra_cameras],
+            // Simulated where the first camera is; a rig with a device camera opens no further
+            // camera that the key does not name (its tables still serve the touch studies).
+            None if ir_camera == CameraBackend::Sim => vec![CameraBackend::Sim; extra_cameras],
+            None => Vec::new(),
             Some(list) if list.len() != extra_cameras => {
                 return Err(bad(
                     "extra_ir_cameras",
@@ -214,7 +220,7 @@ impl DevicesFile {
         };
         Ok(DevicesSpec {
             extra_ir_cameras,
-            ir_camera: camera("ir_camera", self.ir_camera)?,
+            ir_camera,
             camera: camera("camera", self.camera)?,
             projector: match self.projector.map(|v| parse_projector(&v)).transpose()? {
                 Some(ProjectorBackend::Images(p)) => ProjectorBackend::Images(resolve(p)),

@@ -576,6 +576,10 @@ mod tests {
         assert!(e.contains("devices.extra_ir_cameras") && e.contains("1 in this rig"), "{e}");
         let e = parse(&format!("{two}[devices]\nextra_ir_cameras = [\"usb\"]\n")).unwrap_err().to_string();
         assert!(e.contains("devices.extra_ir_cameras[0]"), "{e}");
+        // A device first camera and no key: no further camera is opened (none simulated).
+        let device = parse(&format!("{two}[devices]\nir_camera = \"opencv:0\"\n")).unwrap();
+        assert!(device.devices.extra_ir_cameras.is_empty());
+        assert_eq!(device.extra_ir_cameras.len(), 1, "the table stays for the touch studies");
     }
 
     #[test]

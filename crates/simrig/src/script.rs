@@ -184,7 +184,7 @@ pub fn hand_of(scene: &optics::Scene, e: &HandEvent) -> Option<Hand> {
 /// it ([`crate::experiments::ir::clear_pose`]: the arm turned, the finger steeper), where such
 /// a pose exists; a hand cannot rest on the target where no touch is meant.
 pub fn hand_of_at(scene: &optics::Scene, e: &HandEvent, t_s: f64) -> Option<Hand> {
-    use crate::experiments::ir::{SEGMENT_APART_MM, SEGMENT_CLEARANCE_MM, clear_posing};
+    use crate::experiments::ir::{SEGMENT_APART_MM, SEGMENT_CLEARANCE_MM, SEGMENT_HOVER_MM, clear_posing};
     let pose = match e.pose {
         ScriptPose::Touch => HandPose::Touching,
         ScriptPose::Hover => HandPose::Hovering(e.hover_mm),
@@ -207,7 +207,12 @@ pub fn hand_of_at(scene: &optics::Scene, e: &HandEvent, t_s: f64) -> Option<Hand
     if touching.clearance(scene.target(), SEGMENT_APART_MM) >= SEGMENT_CLEARANCE_MM {
         return Some(pointing);
     }
-    match clear_posing(scene, p, n, e.hover_mm) {
+    // The hover checked as the touch studies check it: at their hover height or higher.
+    let hover_mm = match e.pose {
+        ScriptPose::Hover => e.hover_mm.max(SEGMENT_HOVER_MM),
+        ScriptPose::Touch => SEGMENT_HOVER_MM,
+    };
+    match clear_posing(scene, p, n, hover_mm) {
         Some((from, rise)) => Some(Hand::rising(&[(p, n)], from, pose, rise)),
         None => Some(pointing),
     }
