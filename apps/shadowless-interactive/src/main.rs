@@ -29,6 +29,7 @@ mod present;
 mod queue;
 mod scene;
 mod script;
+mod sensors;
 
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -46,7 +47,8 @@ use queue::Latest;
 use render::{Compensation, Gain, Lookup, ProjectorModel, Response, Throughput};
 use reports::{LatencyMs, SegmentChange, SessionReport};
 use scene::Scene;
-use touch::{Detector, DetectorConfig, Locator, Mapping, OwnedFrame, Tracker};
+use sensors::{Sensor, locate_charted, sensed};
+use touch::{DetectorConfig, Tracker};
 
 /// Run the interactive rig: touch a segment and its look changes.
 #[derive(Parser)]
@@ -339,83 +341,6 @@ struct Devs<'a> {
     leds: &'a mut Box<dyn IrLeds>,
 }
 
-/// One IR camera of the session, set up: its detector (flat-fielded by its background, held to
-/// the surface's scale), its pixel -> surface locator, and its pose and lens.
-struct Sensor {
-    detector: Detector,
-    locator: Locator,
-    pinhole: geometry::Pinhole,
-}
-
-/// How the session names IR camera `k` in messages.
-fn camera_name(k: usize) -> String {
-    if k == 0 { "the IR camera".into() } else { format!("IR camera {k}") }
-}
-
-/// The touch candidates of one tick (a frame of each camera): where the tracker follows them,
-/// and where each lies on the surface. With one camera, its blobs' centroids (pixels), located
-/// later from where the tracker has them (as the live touch app does). With several, each
-/// camera's blobs are located on the surface by that camera, fused into one per finger
-/// ([`touch::fuse`], as `touch-eval` fuses them), and followed in the first camera's image
-/// coordinates (the fused point projected through its pinhole, seen by it or not), so that the
-/// tracker's settings, the TUIO positions and the animation's circles keep its pixels; each
-/// fused touch keeps the face of the member nearest its mean.
-fn sensed(
-    sensors: &mut [Sensor],
-    frames: &[GrayFrame],
-    errors: &mut Vec<String>,
-) -> Vec<(DVec2, Option<touch::SurfacePoint>)> {
-    let mut blobs_of = Vec::with_capacity(sensors.len());
-    for (k, (sensor, frame)) in sensors.iter_mut().zip(frames).enumerate() {
-        let view = touch::Frame { width: frame.width, height: frame.height, pixels: &frame.pixels };
-        blobs_of.push(match sensor.detector.detect(view, &frame.seq.to_string()) {
-            Ok(b) => b,
-            Err(e) => {
-                let camera = if k == 0 { String::new() } else { format!("{}, ", camera_name(k)) };
-                errors.push(format!("{camera}frame {}: {e}", frame.seq));
-                Vec::new()
-            }
-        });
-    }
-    if sensors.len() == 1 {
-        return blobs_of[0].iter().map(|b| (b.centroid, None)).collect();
-    }
-    let located: Vec<touch::SurfacePoint> = sensors
-        .iter()
-        .zip(&blobs_of)
-        .flat_map(|(sensor, blobs)| blobs.iter().filter_map(|b| sensor.locator.locate(b.centroid)))
-        .collect();
-    touch::fuse(&located.iter().map(|p| p.position).collect::<Vec<_>>())
-        .into_iter()
-        .filter_map(|(mean, _)| {
-            let nearest = located
-                .iter()
-                .min_by(|a, b| (a.position - mean).length_squared().total_cmp(&(b.position - mean).length_squared()))?;
-            let chart = sensors[0].pinhole.project(mean)?;
-            Some((chart, Some(touch::SurfacePoint { position: mean, face: nearest.face })))
-        })
-        .collect()
-}
-
-/// The surface point of a touch the tracker has at `p` (the first camera's pixels): located by
-/// that camera with one camera; with several, the fused touch of this tick charted nearest `p`
-/// within the tracker's reach (none where the touch was missed this tick).
-fn locate_charted(
-    sensors: &[Sensor],
-    touches: &[(DVec2, Option<touch::SurfacePoint>)],
-    p: DVec2,
-) -> Option<touch::SurfacePoint> {
-    if sensors.len() == 1 {
-        return sensors[0].locator.locate(p);
-    }
-    let reach = touch::TrackerConfig::default().max_jump_px;
-    touches
-        .iter()
-        .filter(|(chart, _)| (*chart - p).length() <= reach)
-        .min_by(|a, b| (a.0 - p).length().total_cmp(&(b.0 - p).length()))
-        .and_then(|t| t.1)
-}
-
 #[allow(clippy::too_many_arguments, reason = "one call, from run")]
 fn session(
     args: &Args,
@@ -437,43 +362,12 @@ fn session(
     // Each IR camera: its background (the first frames, the hand out of view), its pixel ->
     // surface map from the rig's geometry (as the touch app maps it), its detector.
     let mut cameras: Vec<&mut Box<dyn Camera>> = std::iter::once(ir).chain(extra_ir.iter_mut()).collect();
-    let mut sensors = Vec::with_capacity(cameras.len());
-    for (k, cam) in cameras.iter_mut().enumerate() {
-        let name = camera_name(k);
-        let pinhole = match k {
-            0 => rig.ir_camera(&placed.proxy)?,
-            _ => rig.extra_ir_cameras[k - 1].pinhole()?,
-        };
-        let backend = if k == 0 { &rig.devices.ir_camera } else { &rig.devices.extra_ir_cameras[k - 1] };
-        if *backend != rig::CameraBackend::Sim {
-            // A twin is paced by the loop; a device is asked for the rate.
-            let asked = devices::CameraSettings { fps: Some(args.fps), ..Default::default() };
-            // One that cannot set it runs at its own rate, said.
-            if let Err(e) = cam.configure(&asked) {
-                eprintln!("warning: {name}: --fps {} not set: {e}", args.fps);
-            }
-        }
-        let mut first = Vec::new();
-        for _ in 0..args.background_frames {
-            first.push(cam.grab().with_context(|| format!("{name}, grabbing the background"))?);
-        }
-        let (w, h) = (first[0].width, first[0].height);
-        ensure!(
-            (pinhole.width, pinhole.height) == (w, h),
-            "{name} gives {w} x {h} frames but rig {}'s camera there is {} x {}",
-            rig.name,
-            pinhole.width,
-            pinhole.height
-        );
-        let views: Vec<touch::Frame<'_>> =
-            first.iter().map(|f| touch::Frame { width: f.width, height: f.height, pixels: &f.pixels }).collect();
-        let background = OwnedFrame::mean("background", &views)?;
-        drop(views);
-        let mapping = Mapping::lookup_faces(w, h, geometry::surface_map(&pinhole, &placed.proxy))?;
-        let mut detector = Detector::new(config, w, h, Some(background.frame()))?;
-        detector.scale_to_surface(&mapping.footprint_mm(w, h))?;
-        sensors.push(Sensor { detector, locator: Locator::new(mapping), pinhole });
-    }
+    let sensors: Result<Vec<Sensor>> = cameras
+        .iter_mut()
+        .enumerate()
+        .map(|(k, cam)| Sensor::set_up(k, cam.as_mut(), rig, placed, config, (args.fps, args.background_frames)))
+        .collect();
+    let mut sensors = sensors?;
     let (w, h) = (sensors[0].pinhole.width, sensors[0].pinhole.height);
     let mut tuio = args.tuio.as_deref().map(touch::TuioSender::new).transpose()?;
 
@@ -517,56 +411,16 @@ fn session(
                             std::thread::sleep(wait);
                         }
                     }
-                    // One frame of each camera, grabbed at once (each camera, or twin, on its
-                    // own thread), so that none waits for another's exposure.
-                    let grabbed: Vec<devices::Result<GrayFrame>> = match &mut cameras[..] {
-                        [one] => vec![one.grab()],
-                        several => std::thread::scope(|g| {
-                            let grabs: Vec<_> = several.iter_mut().map(|c| g.spawn(move || c.grab())).collect();
-                            grabs
-                                .into_iter()
-                                .enumerate()
-                                .map(|(k, h)| {
-                                    h.join().unwrap_or_else(|_| {
-                                        Err(devices::DeviceError::Gone {
-                                            device: camera_name(k),
-                                            reason: "its grab panicked".into(),
-                                            fix: "see the message above".into(),
-                                        })
-                                    })
-                                })
-                                .collect()
-                        }),
-                    };
-                    let mut frames = Vec::with_capacity(cameras.len());
-                    let mut gone = false;
-                    for (k, grab) in grabbed.into_iter().enumerate() {
-                        match grab {
-                            Ok(f) => {
-                                timeouts[k] = 0;
-                                frames.push(f);
-                            }
-                            Err(devices::DeviceError::Timeout { .. }) if timeouts[k] < 10 => {
-                                // A slow camera is waited out, and said; the tick is skipped.
-                                timeouts[k] += 1;
-                                let mut e = camera_errors.lock().unwrap_or_else(|e| e.into_inner());
-                                e.push(format!("{}: no frame in time (try {} of 10)", camera_name(k), timeouts[k]));
-                            }
-                            Err(e) => {
-                                let mut errs = camera_errors.lock().unwrap_or_else(|e| e.into_inner());
-                                errs.push(format!("{}: {e}", camera_name(k)));
-                                gone = true;
-                            }
+                    let frames = match sensors::take_tick(sensors::grab_all(&mut cameras), &mut timeouts, camera_errors)
+                    {
+                        sensors::Tick::Frames(f) => f,
+                        sensors::Tick::Skipped(dropped) => {
+                            // The other cameras' frames of a tick cut short are dropped, and counted.
+                            discarded += dropped;
+                            continue;
                         }
-                    }
-                    if gone {
-                        break;
-                    }
-                    if frames.len() < cameras.len() {
-                        // The other cameras' frames of a tick cut short are dropped, and counted.
-                        discarded += frames.len() as u64;
-                        continue;
-                    }
+                        sensors::Tick::Gone => break,
+                    };
                     let t = frames[0].seq as f64 / fps;
                     frames_q.push(frames);
                     n += 1;

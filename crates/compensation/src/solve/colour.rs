@@ -96,12 +96,19 @@ mod tests {
         crate::testing::board_transport(&TransportConfig::default())
     }
 
+    /// A compensator over `t` and the photometric light of a ramp that stays inside the
+    /// projector's range.
+    fn gray_ramp(t: &crate::Transport) -> (Compensator<'_>, Vec<f32>) {
+        let ramp = LinearImage::new(8, 8, (0..64).map(|i| 0.1 + 0.25 * (i / 8) as f32 / 7.0).collect()).unwrap();
+        let mut a = Compensator::new(t, SolverConfig::default()).unwrap();
+        let gray = a.photometric_image(&ramp).unwrap().light;
+        (a, gray)
+    }
+
     #[test]
     fn a_colour_image_compensated_by_its_luminance_is_what_each_channel_would_be_where_its_colour_is_even() {
         let t = transport();
-        let ramp = LinearImage::new(8, 8, (0..64).map(|i| 0.1 + 0.25 * (i / 8) as f32 / 7.0).collect()).unwrap();
-        let mut a = Compensator::new(&t, SolverConfig::default()).unwrap();
-        let gray = a.photometric_image(&ramp).unwrap().light;
+        let (mut a, gray) = gray_ramp(&t);
         // One colour over the whole image: each channel the gray image's light above black
         // times its own factor.
         let tint = [0.6f32, 1.0, 0.8];
@@ -144,9 +151,7 @@ mod tests {
     #[test]
     fn an_8_bit_frame_is_compensated_as_its_light_is_and_converted_at_the_lit_pixels() {
         let t = transport();
-        let ramp = LinearImage::new(8, 8, (0..64).map(|i| 0.1 + 0.25 * (i / 8) as f32 / 7.0).collect()).unwrap();
-        let mut a = Compensator::new(&t, SolverConfig::default()).unwrap();
-        let gray = a.photometric_image(&ramp).unwrap().light;
+        let (mut a, gray) = gray_ramp(&t);
         // A projector response: black level, gamma 2.2; its table and its inverse.
         let black = t.black;
         let light_of: [f32; 256] = std::array::from_fn(|v| black + (1.0 - black) * (v as f32 / 255.0).powf(2.2));
