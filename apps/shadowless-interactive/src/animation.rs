@@ -3,12 +3,23 @@
 //! `PATH`), the same frames also go to an MP4 (H.264, [`Mp4`]); where it is not, or it fails,
 //! the session says so and keeps the GIF.
 //!
-//! The scripted hand is drawn into the view: its capsules ray-cast from the visible camera's
-//! pose (the twin's, `simrig::Viewer::for_target`), where they lie in front of the target,
-//! skin-coloured and shaded by their normal. It is a picture of where the hand is, not a
-//! simulation of the light on it, and the hand's soft shadow on the target is not rendered
-//! there (each state is one render of the simulated plate); the IR frames beside show the hand
-//! as the touch camera sees it.
+//! The scripted hand is in the view twice. Its soft shadow on the target is the visible camera
+//! twin's: set to the frame's moment ([`devices::sim::ViewerClock`]), the twin renders the
+//! target with the hand's capsules cutting the converging and stray light they are in the way
+//! of (one render of the simulated plate per state and pose of the hand). And the hand itself
+//! is drawn over it: its capsules ray-cast from the visible camera's pose (the twin's,
+//! `simrig::Viewer::for_target`), where they lie in front of the target, skin-coloured and
+//! shaded by their normal, a picture of where the hand is, not a simulation of the light on
+//! it. The IR frames beside show the hand as the touch camera sees it.
+//!
+//! The shadow is measured on the way ([`reports::SessionShadow`]): per frame with a hand, each
+//! view pixel's target point gets the plate's visibility past the hand (on every 4th pixel
+//! across and down, [`compensation::plate_visibility`]); where it is below 0.9 the view's
+//! light with the hand is summed against the same state's view without it, and likewise
+//! where it is above 0.99 (the rest). Pixels the hand covers in the view are left out, and so
+//! are pixels darker than 8 DN without the hand (the camera's noise and its clipping at 0).
+
+use std::collections::HashMap;
 
 use anyhow::{Context, Result};
 use devices::{Camera, GrayFrame, Projector};
@@ -16,7 +27,16 @@ use render::Lookup;
 
 use crate::compensate::InLoop;
 use crate::scene::Scene;
+use crate::shadow::Lifter;
 use crate::{GIF_FPS, Kept};
+
+/// View pixels a visibility sample stands for, across and down.
+const VIS_STEP: usize = 4;
+/// Below this visibility a view pixel is in the shadow; above [`REST_VISIBILITY`], the rest.
+const SHADOW_VISIBILITY: f32 = 0.9;
+const REST_VISIBILITY: f32 = 0.99;
+/// View pixels darker than this without the hand (DN) are not counted.
+const DARK_DN: u8 = 8;
 
 /// The skin's colour in the view (sRGB), at full light.
 const SKIN: [f64; 3] = [235.0, 185.0, 150.0];
@@ -45,6 +65,38 @@ impl HandView {
         Ok(HandView { viewer, depth })
     }
 
+    /// The plate's visibility past `hand` at every view pixel's target point (sampled every
+    /// [`VIS_STEP`] pixels, each pixel taking its sample's); `None` where the pixel's ray misses
+    /// the target.
+    fn visibility(&self, scene: &optics::Scene, hand: &simrig::Hand) -> Vec<Option<f32>> {
+        let pin = self.viewer.pinhole;
+        let (w, h) = (pin.width, pin.height);
+        let (sw, sh) = (w.div_ceil(VIS_STEP), h.div_ceil(VIS_STEP));
+        let mut at: Vec<Option<usize>> = vec![None; sw * sh];
+        let mut points = Vec::new();
+        for sy in 0..sh {
+            for sx in 0..sw {
+                let (x, y) = ((sx * VIS_STEP + VIS_STEP / 2).min(w - 1), (sy * VIS_STEP + VIS_STEP / 2).min(h - 1));
+                let d = self.depth[y * w + x];
+                if d.is_finite() {
+                    let u = pin.ray(glam::DVec2::new(x as f64 + 0.5, y as f64 + 0.5));
+                    at[sy * sw + sx] = Some(points.len());
+                    points.push(pin.position + u * d);
+                }
+            }
+        }
+        let vis = compensation::plate_visibility(scene, &points, None, &hand.occluder(), 10.0);
+        (0..w * h)
+            .map(|i| {
+                let (x, y) = (i % w, i / w);
+                if !self.depth[i].is_finite() {
+                    return None;
+                }
+                at[(y / VIS_STEP) * sw + x / VIS_STEP].map(|k| vis[k])
+            })
+            .collect()
+    }
+
     fn shade(&self, hand: &simrig::Hand) -> Vec<Option<f64>> {
         use rayon::prelude::*;
         let occluder = hand.occluder();
@@ -60,13 +112,79 @@ impl HandView {
     }
 }
 
-/// The session as an animated GIF: per kept frame, the target as the visible camera sees the
-/// state shown then, beside the IR frame with the touches found marked.
-/// How a state is shown: the scene's looks through the lookup, compensated where it is on.
+/// How a state is shown: the scene's looks through the lookup, compensated where it is on, the
+/// hand's shadow lifted where that is on.
 pub(crate) struct Look<'a, 'b> {
     pub(crate) scene: &'b Scene,
     pub(crate) lookup: &'b Lookup,
     pub(crate) compensate: Option<InLoop<'a>>,
+    pub(crate) lift: Option<&'b Lifter<'b>>,
+}
+
+/// The scripted hand: where it is at each moment, and the visible camera twin's clock (to see
+/// its shadow; without one the view shows no shadow).
+pub(crate) struct Hand<'a> {
+    pub(crate) script: &'a simrig::HandScript,
+    pub(crate) scene: &'a optics::Scene,
+    pub(crate) clock: Option<&'a devices::sim::ViewerClock>,
+}
+
+/// What [`write_animation`] wrote and measured.
+pub(crate) struct Written {
+    /// Whether the MP4 was written.
+    pub(crate) mp4: bool,
+    /// The hand's shadow in the view, where a hand was in it.
+    pub(crate) shadow: Option<reports::SessionShadow>,
+}
+
+/// The shadow's sums over the animation's frames.
+#[derive(Default)]
+struct ShadowSums {
+    frames: usize,
+    px: usize,
+    shadow: [f64; 2],
+    rest: [f64; 2],
+    /// Projector pixels lifted, and of those clipped at white.
+    lifted: [usize; 2],
+}
+
+impl ShadowSums {
+    /// Add one frame: `with` and `without` the hand, the visibility and the hand's own pixels.
+    fn add(&mut self, with: &GrayFrame, without: &GrayFrame, vis: &[Option<f32>], skin: Option<&Vec<Option<f64>>>) {
+        let mut px = 0;
+        for (i, v) in vis.iter().enumerate() {
+            let (Some(v), a, b) = (*v, without.pixels[i], with.pixels[i]) else { continue };
+            if a < DARK_DN || skin.is_some_and(|s| s[i].is_some()) {
+                continue;
+            }
+            let sums = if v < SHADOW_VISIBILITY {
+                px += 1;
+                &mut self.shadow
+            } else if v > REST_VISIBILITY {
+                &mut self.rest
+            } else {
+                continue;
+            };
+            sums[0] += f64::from(b);
+            sums[1] += f64::from(a);
+        }
+        if px > 0 {
+            self.frames += 1;
+            self.px += px;
+        }
+    }
+
+    fn report(&self, lifted: bool) -> Option<reports::SessionShadow> {
+        let clipped_fraction = (lifted && self.lifted[0] > 0).then(|| self.lifted[1] as f64 / self.lifted[0] as f64);
+        (self.frames > 0 && self.shadow[1] > 0.0 && self.rest[1] > 0.0).then(|| reports::SessionShadow {
+            lifted,
+            frames: self.frames,
+            shadow_px: self.px,
+            light_kept: self.shadow[0] / self.shadow[1],
+            rest_change: self.rest[0] / self.rest[1] - 1.0,
+            clipped_fraction,
+        })
+    }
 }
 
 /// An H.264 video written by an `ffmpeg` child from raw RGB frames on its standard input.
@@ -132,34 +250,65 @@ pub(crate) struct Outputs<'p> {
     pub(crate) mp4: Option<&'p std::path::Path>,
 }
 
-/// Writes the animation; returns whether the MP4 was written (a warning is printed where
-/// `ffmpeg` was there and failed: the GIF stands).
+/// The session as an animated GIF: per kept frame, the target as the visible camera sees the
+/// state shown then (with the hand's shadow where a hand is there), beside the IR frame with
+/// the touches found marked. A warning is printed where `ffmpeg` was there and failed: the GIF
+/// stands.
 pub(crate) fn write_animation(
     outputs: Outputs<'_>,
     look: Look<'_, '_>,
     projector: &mut Box<dyn Projector>,
     viewer: &mut Box<dyn Camera>,
-    hand: Option<(&simrig::HandScript, &optics::Scene)>,
+    hand: Option<Hand<'_>>,
     kept: &[Kept],
     (w, h): (usize, usize),
-) -> Result<bool> {
+) -> Result<Written> {
     use image::codecs::gif::{GifEncoder, Repeat};
-    // One view of the target per distinct state (each is a render of the simulated plate).
+    // One view of the target per distinct state without the hand, and one per state and pose
+    // of the hand with it (each is a render of the simulated plate).
     let mut views: Vec<(Vec<usize>, GrayFrame)> = Vec::new();
+    let mut shown: Vec<(Vec<usize>, base::frame::RgbFrame)> = Vec::new();
+    let mut hand_views: HashMap<(Vec<usize>, (usize, usize)), GrayFrame> = HashMap::new();
+    let mut sums = ShadowSums::default();
     let bar = indicatif::ProgressBar::new(kept.len() as u64);
     bar.set_message("the target as the visible camera sees it");
-    let Look { scene, lookup, mut compensate } = look;
+    let Look { scene, lookup, mut compensate, lift } = look;
+    let clock = hand.as_ref().and_then(|h| h.clock);
+    let pose_of = |t: f64| hand.as_ref().and_then(|h| h.script.pose_at(t));
     let mut frame = lookup.frame();
     for k in kept {
         if !views.iter().any(|(s, _)| *s == k.state) {
             lookup.gather_segments(&scene.contents(&k.state), &mut frame)?;
-            match compensate.as_mut() {
-                // The state as the loop shows it once its refinement has run.
-                Some(c) => projector.show(c.settled(&k.state, &frame)?)?,
-                None => projector.show(&frame)?,
+            // The state as the loop shows it once its refinement has run.
+            let state_frame = match compensate.as_mut() {
+                Some(c) => c.settled(&k.state, &frame)?.clone(),
+                None => frame.clone(),
             };
+            projector.show(&state_frame)?;
+            if let Some(c) = clock {
+                c.set(None);
+            }
             let seen = viewer.grab().context("the visible camera")?;
             views.push((k.state.clone(), seen));
+            shown.push((k.state.clone(), state_frame));
+        }
+        if let (Some(c), Some(pose)) = (clock, pose_of(k.t_s))
+            && !hand_views.contains_key(&(k.state.clone(), pose))
+            && let Some((_, state_frame)) = shown.iter().find(|(s, _)| *s == k.state)
+        {
+            let mut f = state_frame.clone();
+            if let Some(l) = lift
+                && let Some(map) = l.map(pose, k.t_s)
+            {
+                let stats = l.lift(&map, &mut f.rgb)?;
+                sums.lifted[0] += stats.lifted;
+                sums.lifted[1] += stats.clipped;
+            }
+            projector.show(&f)?;
+            c.set(Some(k.t_s));
+            let seen = viewer.grab().context("the visible camera, with the hand")?;
+            c.set(None);
+            hand_views.insert((k.state.clone(), pose), seen);
         }
         bar.inc(1);
     }
@@ -171,10 +320,11 @@ pub(crate) fn write_animation(
     lit.sort_unstable();
     let top = lit.get(lit.len() * 995 / 1000).copied().unwrap_or(u8::MAX).max(1);
     let stretch = |v: u8| (f64::from(v) * 240.0 / f64::from(top)).round().min(255.0) as u8;
-    let hand_view = match (hand, views.first()) {
-        (Some((_, scene)), Some((_, v))) => Some(HandView::new(scene, v.width, v.height)?),
+    let hand_view = match (&hand, views.first()) {
+        (Some(hd), Some((_, v))) => Some(HandView::new(hd.scene, v.width, v.height)?),
         _ => None,
     };
+    let mut visibility: HashMap<(usize, usize), Vec<Option<f32>>> = HashMap::new();
     let path = outputs.gif;
     let file = std::fs::File::create(path).with_context(|| format!("creating {}", path.display()))?;
     let mut gif = GifEncoder::new_with_speed(std::io::BufWriter::new(file), 20);
@@ -182,15 +332,23 @@ pub(crate) fn write_animation(
     let mut mp4: Option<Mp4> = None;
     let mut mp4_failed: Option<anyhow::Error> = None;
     for k in kept {
-        let Some((_, seen)) = views.iter().find(|(s, _)| *s == k.state) else { continue };
+        let Some((_, without)) = views.iter().find(|(s, _)| *s == k.state) else { continue };
+        let pose = pose_of(k.t_s);
+        let with = pose.and_then(|p| hand_views.get(&(k.state.clone(), p)));
+        let seen = with.unwrap_or(without);
         let (vw, vh) = (seen.width, seen.height);
         // The IR frame scaled to the view's height, beside it.
         let iw = (w * vh).div_ceil(h);
         let mut rgba = image::RgbaImage::new((vw + iw) as u32, vh as u32);
-        let skin = match (&hand_view, hand) {
-            (Some(hv), Some((script, scene))) => script.hand_at(scene, k.t_s).map(|hand| hv.shade(&hand)),
+        let the_hand = hand.as_ref().and_then(|hd| hd.script.hand_at(hd.scene, k.t_s));
+        let skin = match (&hand_view, &the_hand) {
+            (Some(hv), Some(hand)) => Some(hv.shade(hand)),
             _ => None,
         };
+        if let (Some(hv), Some(hd), Some(hand), Some(p), Some(with)) = (&hand_view, &hand, &the_hand, pose, with) {
+            let vis = visibility.entry(p).or_insert_with(|| hv.visibility(hd.scene, hand));
+            sums.add(with, without, vis, skin.as_ref());
+        }
         for y in 0..vh {
             for x in 0..vw {
                 let v = stretch(seen.pixels[y * vw + x]);
@@ -249,5 +407,5 @@ pub(crate) fn write_animation(
         }
         written = false;
     }
-    Ok(written)
+    Ok(Written { mp4: written, shadow: sums.report(lift.is_some()) })
 }

@@ -30,6 +30,7 @@ mod queue;
 mod scene;
 mod script;
 mod sensors;
+mod shadow;
 
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -116,6 +117,16 @@ struct Args {
     /// times the work; see the `compensate` module).
     #[arg(long, value_enum, default_value_t = compensate::Colour::Luminance)]
     compensate_colour: compensate::Colour,
+    /// Lift the hand's soft shadow: raise the projector's light where the hand hides part of
+    /// the plate from the target, within white (see the `shadow` module). Needs the simulated
+    /// IR camera's scripted hand: the loop does not estimate the hand from IR frames.
+    #[arg(long)]
+    lift_shadow: bool,
+    /// With `--lift-shadow`: the share of every pixel's light kept in reserve for the lift
+    /// (`render::Gain::headroom`): the whole target is dimmer by it, and a shadow can be
+    /// lifted by up to `1 / (1 - headroom)`.
+    #[arg(long, default_value_t = 0.0)]
+    lift_headroom: f64,
     /// Seed of the simulated rig's noise.
     #[arg(long, default_value_t = 1)]
     seed: u64,
@@ -234,6 +245,19 @@ fn run(args: &Args) -> Result<ExitCode> {
             args.fps
         );
     }
+    ensure!(
+        args.lift_headroom.is_finite() && (0.0..=0.9).contains(&args.lift_headroom),
+        "--lift-headroom {}: a share of white from 0 to 0.9",
+        args.lift_headroom
+    );
+    ensure!(
+        args.lift_headroom == 0.0 || args.lift_shadow,
+        "--lift-headroom keeps light in reserve for --lift-shadow; give both, or neither"
+    );
+    ensure!(
+        !args.lift_shadow || (sim_ir && script.is_some()),
+        "--lift-shadow needs the simulated IR camera's scripted hand (the loop does not estimate the hand from IR frames); leave it off on a rig with an IR camera device"
+    );
     let seconds = match (args.seconds, &script) {
         (Some(s), _) => Some(s),
         (None, Some(s)) => Some(s.duration_s().max(background_s) + 1.0),
@@ -245,7 +269,11 @@ fn run(args: &Args) -> Result<ExitCode> {
     let optics_scene = simrig::scene_of(&rig, None, &flux)?;
     let throughput = Throughput::compute(&optics_scene, &flux, None)?;
     let mut lookup = Lookup::build(&model, &placed, &rig.plate, Some(&segments), Some(&throughput))?;
-    lookup.set_gain(Gain { compensation: Compensation::ProjectorAndPlate, reference_quantile: 0.05 })?;
+    lookup.set_gain(Gain {
+        compensation: Compensation::ProjectorAndPlate,
+        reference_quantile: 0.05,
+        headroom: args.lift_headroom,
+    })?;
     let transport = if args.compensate {
         let t0 = Instant::now();
         let t = compensation::Transport::build(
@@ -280,6 +308,7 @@ fn run(args: &Args) -> Result<ExitCode> {
         mut projector,
         ir_leds: mut leds,
         extra_ir_cameras: mut extra_ir,
+        viewer_clock,
     } = devices::Devices::open(&rig, sim)?;
     if rig.extra_ir_cameras.len() > extra_ir.len() {
         eprintln!(
@@ -313,7 +342,14 @@ fn run(args: &Args) -> Result<ExitCode> {
         &scene,
         config,
         (&lookup, transport.as_ref()),
-        Devs { ir: &mut ir, extra_ir: &mut extra_ir, viewer: &mut viewer, projector: &mut projector, leds: &mut leds },
+        Devs {
+            ir: &mut ir,
+            extra_ir: &mut extra_ir,
+            viewer: &mut viewer,
+            viewer_clock: viewer_clock.as_ref(),
+            projector: &mut projector,
+            leds: &mut leds,
+        },
         script.as_ref(),
         &optics_scene,
         seconds,
@@ -337,6 +373,8 @@ struct Devs<'a> {
     /// The rig's further IR cameras.
     extra_ir: &'a mut [Box<dyn Camera>],
     viewer: &'a mut Box<dyn Camera>,
+    /// Which moment of the script the visible camera twin sees (simulated rig).
+    viewer_clock: Option<&'a devices::sim::ViewerClock>,
     projector: &'a mut Box<dyn Projector>,
     leds: &'a mut Box<dyn IrLeds>,
 }
@@ -357,7 +395,11 @@ fn session(
     stop: &AtomicBool,
     staged: &base::StagedDir,
 ) -> Result<SessionReport> {
-    let Devs { ir, extra_ir, viewer, projector, leds } = devs;
+    let Devs { ir, extra_ir, viewer, viewer_clock, projector, leds } = devs;
+    let lifter = match script {
+        Some(s) if args.lift_shadow => Some(shadow::Lifter::new(lookup, s, optics_scene)?),
+        _ => None,
+    };
     leds.all(u8::MAX)?;
     // Each IR camera: its background (the first frames, the hand out of view), its pixel ->
     // surface map from the rig's geometry (as the touch app maps it), its detector.
@@ -542,7 +584,17 @@ fn session(
             })
         };
         // Render and present, here.
-        let shown = present::present(args, scene, (lookup, transport), projector, &jobs_q, &status, &touches_now, fps);
+        let shown = present::present(
+            args,
+            scene,
+            (lookup, transport),
+            lifter.as_ref(),
+            projector,
+            &jobs_q,
+            &status,
+            &touches_now,
+            fps,
+        );
         let detected = detection.join().map_err(|_| anyhow::anyhow!("the detection thread panicked"))?;
         let (camera_dropped, _) = capture.join().map_err(|_| anyhow::anyhow!("the capture thread panicked"))?;
         let mut shown = shown?;
@@ -559,16 +611,16 @@ fn session(
     // The animation (simulated rig): the target as the visible camera twin sees each state.
     let twins =
         pace && rig.devices.projector == rig::ProjectorBackend::Sim && rig.devices.camera == rig::CameraBackend::Sim;
-    let (animation, video) = if twins && !detected.kept.is_empty() {
+    let (animation, video, shadow) = if twins && !detected.kept.is_empty() {
         let (gif, mp4_path) = (staged.path().join("session.gif"), staged.path().join("session.mp4"));
-        let hand = script.map(|s| (s, optics_scene));
+        let hand = script.map(|s| animation::Hand { script: s, scene: optics_scene, clock: viewer_clock });
         let comp = transport.map(|t| compensate::InLoop::for_args(args, t, lookup)).transpose()?;
-        let look = animation::Look { scene, lookup, compensate: comp };
+        let look = animation::Look { scene, lookup, compensate: comp, lift: lifter.as_ref() };
         let outputs = animation::Outputs { gif: &gif, mp4: Some(&mp4_path) };
-        let mp4 = animation::write_animation(outputs, look, projector, viewer, hand, &detected.kept, (w, h))?;
-        (Some("session.gif".to_string()), mp4.then(|| "session.mp4".to_string()))
+        let written = animation::write_animation(outputs, look, projector, viewer, hand, &detected.kept, (w, h))?;
+        (Some("session.gif".to_string()), written.mp4.then(|| "session.mp4".to_string()), written.shadow)
     } else {
-        (None, None)
+        (None, None, None)
     };
     let duration_s = shown.last_seq as f64 / fps;
     let names = segments.segments();
@@ -606,6 +658,8 @@ fn session(
         compensate_ms: transport.map(|_| LatencyMs::of(&shown.compensate_ms)),
         animation,
         video,
+        shadow,
+        lift_ms: lifter.as_ref().map(|_| LatencyMs::of(&shown.lift_ms)),
     })
 }
 
@@ -654,6 +708,19 @@ fn print_summary(r: &SessionReport, out: &std::path::Path) {
             "compensation: {} frames solved, p50 {:.2} ms, p99 {:.2} ms (the others showed the last solution)",
             c.frames, c.p50, c.p99
         );
+    }
+    if let Some(sh) = &r.shadow {
+        println!(
+            "the hand's soft shadow{}: {:.3} of the light kept there ({} view pixels over {} frames), the rest {:+.1} %",
+            if sh.lifted { ", lifted" } else { "" },
+            sh.light_kept,
+            sh.shadow_px,
+            sh.frames,
+            100.0 * sh.rest_change
+        );
+        if let Some(c) = sh.clipped_fraction {
+            println!("  of the projector pixels lifted, {:.1} % wanted more than white", 100.0 * c);
+        }
     }
     let pictures: Vec<String> =
         r.animation.iter().chain(&r.video).map(|a| format!(" and {}", out.join(a).display())).collect();

@@ -1,5 +1,5 @@
 //! Render and present: each job of the detection thread through the lookup, the compensation
-//! where it is on, and the spots to the projector, with the latency from its IR frame to the
+//! where it is on, the shadow's lift where it is on, and the spots to the projector, with the latency from its IR frame to the
 //! projector's presentation.
 
 use std::sync::atomic::Ordering;
@@ -13,6 +13,7 @@ use render::Lookup;
 use crate::compensate::InLoop;
 use crate::queue::Latest;
 use crate::scene::Scene;
+use crate::shadow::{Follow, Lifter};
 use crate::{Args, Job};
 
 /// What the presenter measured.
@@ -21,16 +22,48 @@ pub(crate) struct Shown {
     pub(crate) latency_ms: Vec<f64>,
     pub(crate) render_ms: Vec<f64>,
     pub(crate) compensate_ms: Vec<f64>,
+    pub(crate) lift_ms: Vec<f64>,
     pub(crate) dropped: u64,
     pub(crate) last_seq: u64,
 }
 
-/// Render each job through the lookup and show it.
+/// Render each job through the lookup and show it; with `lifter`, its maps made on a thread of
+/// their own ([`crate::shadow`]).
 #[allow(clippy::too_many_arguments, reason = "the loop's pieces")]
 pub(crate) fn present(
     args: &Args,
     scene: &Scene,
     (lookup, transport): (&Lookup, Option<&compensation::Transport>),
+    lifter: Option<&Lifter<'_>>,
+    projector: &mut Box<dyn Projector>,
+    jobs: &Latest<Job>,
+    status: &indicatif::ProgressBar,
+    touches_now: &std::sync::atomic::AtomicUsize,
+    fps: f64,
+) -> Result<Shown> {
+    let requests = Latest::new(1);
+    let latest = std::sync::Mutex::new(None);
+    std::thread::scope(|s| {
+        if let Some(l) = lifter {
+            s.spawn(|| l.serve(&requests, &latest));
+        }
+        let mut follow = lifter.map(|l| Follow::new(l, &requests, &latest));
+        let shown =
+            present_loop(args, scene, (lookup, transport), follow.as_mut(), projector, jobs, status, touches_now, fps);
+        // The map thread ends whatever the loop did.
+        requests.close();
+        let mut shown = shown?;
+        shown.lift_ms = follow.map(|f| f.lift_ms).unwrap_or_default();
+        Ok(shown)
+    })
+}
+
+#[allow(clippy::too_many_arguments, reason = "the loop's pieces")]
+fn present_loop(
+    args: &Args,
+    scene: &Scene,
+    (lookup, transport): (&Lookup, Option<&compensation::Transport>),
+    mut follow: Option<&mut Follow<'_, '_>>,
     projector: &mut Box<dyn Projector>,
     jobs: &Latest<Job>,
     status: &indicatif::ProgressBar,
@@ -62,10 +95,17 @@ pub(crate) fn present(
             out.compensate_ms.extend(ms);
             show = done;
         }
-        if let Some(r) = args.spot_mm {
-            // Over a copy: the compensated frame is kept for the frames until the next change.
+        // The lift and the spots go over a copy: the compensated frame is kept for the frames
+        // until the next change.
+        let map = follow.as_mut().and_then(|f| f.map_for(job.seq as f64 / fps));
+        if map.is_some() || args.spot_mm.is_some() {
             spotted.rgb.copy_from_slice(&show.rgb);
-            overlay_spots(&points, &white, &job.spots, r, &mut spotted);
+            if let (Some(f), Some(m)) = (follow.as_mut(), map.as_ref()) {
+                f.lift(m, &mut spotted.rgb)?;
+            }
+            if let Some(r) = args.spot_mm {
+                overlay_spots(&points, &white, &job.spots, r, &mut spotted);
+            }
             show = &spotted;
         }
         let presented = match projector.show(show) {

@@ -122,6 +122,7 @@ pub fn run(args: &Args) -> Result<ExitCode> {
     lookup.set_gain(Gain {
         compensation: Compensation::ProjectorAndPlate,
         reference_quantile: args.reference_quantile,
+        ..Gain::default()
     })?;
     let mut frame = lookup.frame();
     match &content {

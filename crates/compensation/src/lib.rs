@@ -6,7 +6,8 @@
 //!   to the target, built from the optics: per cell of pixels the converging response (the
 //!   projector's falloff on the proxy times the plate's throughput), the plate's spatially
 //!   varying blur as tiled kernels, and a coarse stray term from one grouped walk of the
-//!   forward model; [`plate_visibility`] gives a hand's soft shadow as a visibility per point.
+//!   forward model; [`plate_visibility`] gives a hand's soft shadow as a visibility per point,
+//!   and [`ShadowLift`] raises a projector image there within white.
 //! - [`Compensator`] ([`solve`]): per frame, the bounded least-squares solve by FISTA, warm
 //!   started, with the global gain chosen from what the rig reaches; the photometric image
 //!   (the renderer's gain alone) and a Wiener deconvolution as baselines;
@@ -62,7 +63,7 @@ pub mod transport;
 pub use blur::Kernel;
 pub use error::{CompensationError, Result};
 pub use operator::Scratch;
-pub use shadow::plate_visibility;
+pub use shadow::{LiftStats, ShadowLift, plate_visibility};
 pub use solve::{Compensator, FrameStats, LightImage, SolverConfig};
 pub use transport::{Transport, TransportConfig};
 
@@ -76,8 +77,8 @@ mod testing {
     use render::{Lookup, ProjectorModel, Response, Throughput};
 
     /// The crate example's rig: a 100 mm board 200 mm under a 200 mm plate, tilted 30 deg, and
-    /// a 160 x 90 projector on its proxy, at the preview flux settings.
-    pub(crate) fn board_transport(config: &TransportConfig) -> Transport {
+    /// a 160 x 90 projector on its proxy, at the preview flux settings: its lookup and scene.
+    pub(crate) fn board_lookup() -> (Lookup, Scene) {
         let plate = Plate { size_mm: [200.0, 200.0], ..Plate::default() };
         let target = Placement::new(200.0, [30.0, 0.0, 0.0]).place(&targets::board(100.0, 100.0, 3.0)).unwrap();
         let flux = FluxConfig::preview();
@@ -87,7 +88,12 @@ mod testing {
         let pinhole = Pinhole::looking_at(at, DVec3::new(0.0, 0.0, 200.0), DVec3::Z, 160, 90, 0.6).unwrap();
         let model = ProjectorModel { lens: Lens::ideal(pinhole), response: Response::default() };
         let throughput = Throughput::compute(&scene, &flux, None).unwrap();
-        let lookup = Lookup::build(&model, &placed, &plate, None, Some(&throughput)).unwrap();
-        Transport::build(&lookup, &scene, &flux, None, 0.002, config).unwrap()
+        (Lookup::build(&model, &placed, &plate, None, Some(&throughput)).unwrap(), scene)
+    }
+
+    /// [`board_lookup`]'s transport.
+    pub(crate) fn board_transport(config: &TransportConfig) -> Transport {
+        let (lookup, scene) = board_lookup();
+        Transport::build(&lookup, &scene, &FluxConfig::preview(), None, 0.002, config).unwrap()
     }
 }

@@ -1,5 +1,6 @@
 //! A hand's soft shadow: how much of the plate each target point still sees past an occluder.
 
+use crate::{CompensationError, Result};
 use glam::{DVec2, DVec3};
 use optics::{Occluder, Scene};
 use rayon::prelude::*;
@@ -18,11 +19,32 @@ pub fn plate_visibility(
     occluder: &Occluder,
     spacing_mm: f64,
 ) -> Vec<f32> {
+    let samples: Vec<(DVec3, Option<optics::GnomonicBox>)> =
+        plate_samples(scene, open, spacing_mm).into_iter().map(|h| (h, occluder.gnomonic_box(h.truncate()))).collect();
+    points
+        .par_iter()
+        .map(|x| {
+            let (mut all, mut seen) = (0.0f64, 0.0f64);
+            for (h3, gbox) in &samples {
+                let Some(w) = converging_weight(scene, *h3, *x) else { continue };
+                all += w;
+                if !blocked(occluder, gbox.as_ref(), *h3, *x) {
+                    seen += w;
+                }
+            }
+            if all > 0.0 { (seen / all) as f32 } else { 0.0 }
+        })
+        .collect()
+}
+
+/// The open holes at the points of a `spacing_mm` grid on the plate (10 mm where the spacing is
+/// not a positive number), as points of the plate plane.
+fn plate_samples(scene: &Scene, open: Option<&[bool]>, spacing_mm: f64) -> Vec<DVec3> {
     let holes = scene.holes();
     let plate = scene.plate();
     let spacing = if spacing_mm.is_finite() && spacing_mm > 0.0 { spacing_mm } else { 10.0 };
     let (nx, ny) = ((plate.size_mm[0] / spacing).ceil() as usize, (plate.size_mm[1] / spacing).ceil() as usize);
-    let mut samples: Vec<(DVec3, Option<optics::GnomonicBox>)> = Vec::new();
+    let mut samples = Vec::new();
     for j in 0..ny {
         for i in 0..nx {
             let p = DVec2::new(
@@ -33,33 +55,381 @@ pub fn plate_visibility(
                 && open.is_none_or(|o| o.get(id).copied().unwrap_or(false))
             {
                 let h = holes.position(id);
-                samples.push((DVec3::new(h.x, h.y, 0.0), occluder.gnomonic_box(h)));
+                samples.push(DVec3::new(h.x, h.y, 0.0));
             }
         }
     }
-    let optics = scene.optics();
-    points
-        .par_iter()
-        .map(|x| {
-            let p = DVec3::new(x.x, x.y, -x.z);
-            let (mut all, mut seen) = (0.0f64, 0.0f64);
-            for (h3, gbox) in &samples {
-                let d = *h3 - p;
-                let u = d.normalize();
-                let w = optics.paths(u).both * (-u.z) / d.length_squared();
-                if w.is_nan() || w <= 0.0 {
-                    continue;
+    samples
+}
+
+/// The converging flux from hole `h3` to target point `x`, relative (Eq. 2's both-deflected
+/// fraction, the incidence cosine, `1 / d^2`, from `x`'s mirror on the proxy); `None` where the
+/// hole sends it none.
+fn converging_weight(scene: &Scene, h3: DVec3, x: DVec3) -> Option<f64> {
+    let p = DVec3::new(x.x, x.y, -x.z);
+    let d = h3 - p;
+    let u = d.normalize();
+    let w = scene.optics().paths(u).both * (-u.z) / d.length_squared();
+    (w > 0.0).then_some(w)
+}
+
+/// Whether `occluder` cuts the ray from hole `h3` to target point `x`. The occluder's
+/// directions from the hole (`gbox`) bound where it can cut (gnomonic coordinates of the ray
+/// toward the point); most rays pass far from it.
+fn blocked(occluder: &Occluder, gbox: Option<&optics::GnomonicBox>, h3: DVec3, x: DVec3) -> bool {
+    let g = DVec2::new(x.x - h3.x, x.y - h3.y) / -x.z;
+    gbox.is_none_or(|b| b.may_hit(g)) && occluder.blocks(h3, x - h3)
+}
+
+/// The shadow's lift of a projector image: a hand's soft shadow compensated by raising each
+/// projector pixel's light by the inverse of what its target point still sees of the plate
+/// ([`plate_visibility`]), within white. The paper names this (raising the projector's
+/// brightness in the soft shadow around a touching hand) as its crucial future work.
+///
+/// The lit pixels (those content white asks light of) are grouped into square blocks of
+/// `block_px`; each block's visibility is taken at one target point, that of its lit pixel
+/// nearest the block's centre: the visibility varies over the penumbra's tens of millimetres,
+/// far more than a block. A pixel's light is raised by `1 / v` and its three colours keep their
+/// proportions: where the lift would take a colour past white, the pixel is raised only as far
+/// as its brightest colour reaches white (counted as clipped).
+///
+/// The lift is open loop (the visibility model alone: the forward model also loses the stray
+/// light the hand cuts, so it leaves a little of the shadow; `docs/compensation.md`) and
+/// multiplies the image it is given: over a compensated frame it assumes the blur's correction
+/// is the same with and without the hand, which the visibility's slow variation makes nearly so.
+#[derive(Debug, Clone)]
+pub struct ShadowLift {
+    width: usize,
+    height: usize,
+    /// One target point a block.
+    points: Vec<DVec3>,
+    /// The lit pixels (row-major index), grouped by block: block `b`'s are
+    /// `pixels[starts[b]..starts[b + 1]]`.
+    pixels: Vec<u32>,
+    starts: Vec<u32>,
+    /// The plate's sample holes ([`plate_visibility`]'s 10 mm grid of the open holes).
+    samples: Vec<DVec3>,
+    /// Each block point's converging weight from each sample (point-major), and their sums:
+    /// they do not depend on the hand, so a visibility map only tests the hand's rays.
+    weights: Vec<f32>,
+    totals: Vec<f64>,
+    /// The light of each 8-bit value.
+    light_of: [f32; 256],
+    /// The 8-bit value of each light, on [`LIFT_STEPS`] steps from black to white.
+    value_of: Vec<u8>,
+    black: f32,
+}
+
+/// The spacing of the plate's sample holes for a visibility (mm): the visibility varies over
+/// the penumbra's tens of millimetres.
+const VISIBILITY_SPACING_MM: f64 = 10.0;
+
+/// Steps of the lift's light-to-value table: fine enough that the darkest values (where gamma
+/// is steep) keep their 8-bit step.
+const LIFT_STEPS: usize = 1 << 16;
+
+/// What one lift did.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct LiftStats {
+    /// Lit pixels raised (their block sees less than 99.9 % of its plate).
+    pub lifted: usize,
+    /// Of those, the pixels that white stopped short of the lift.
+    pub clipped: usize,
+}
+
+impl ShadowLift {
+    /// The blocks of `block_px` (1 to 64) over `lookup`'s lit pixels, for a projector with
+    /// `response`, on `scene`'s plate with the holes `open` (every hole where `None`).
+    ///
+    /// It keeps each block point's weight from each of the plate's sample holes (10 mm apart:
+    /// about 2,400 on the paper's plate, 4 bytes each), so that [`ShadowLift::visibility`]
+    /// only tests which of them the hand cuts.
+    pub fn new(
+        lookup: &render::Lookup,
+        scene: &Scene,
+        open: Option<&[bool]>,
+        block_px: usize,
+        response: render::Response,
+    ) -> Result<ShadowLift> {
+        if let Some(o) = open
+            && o.len() != scene.holes().len()
+        {
+            return Err(CompensationError::InvalidValue {
+                field: "shadow lift mask".into(),
+                value: format!("{} holes", o.len()),
+                fix: format!("one entry per hole of the plate ({})", scene.holes().len()),
+            });
+        }
+        if !(1..=64).contains(&block_px) {
+            return Err(CompensationError::InvalidValue {
+                field: "shadow lift block_px".into(),
+                value: block_px.to_string(),
+                fix: "a block of 1 to 64 projector pixels (8 is finer than the penumbra)".into(),
+            });
+        }
+        response.validate().map_err(|e| CompensationError::InvalidValue {
+            field: "shadow lift response".into(),
+            value: format!("{response:?}"),
+            fix: e.to_string(),
+        })?;
+        let (width, height) = (lookup.width(), lookup.height());
+        let bw = width.div_ceil(block_px);
+        // Per block: its lit pixels, and the one nearest its centre.
+        let mut of_block: Vec<(usize, u32, DVec3, f64)> = lookup
+            .iter()
+            .filter(|(_, p)| p.gain > 0.0)
+            .map(|(k, p)| {
+                let (x, y) = (k % width, k / width);
+                let b = (y / block_px) * bw + x / block_px;
+                let c = (block_px as f64 - 1.0) / 2.0;
+                let d = ((x % block_px) as f64 - c).powi(2) + ((y % block_px) as f64 - c).powi(2);
+                (b, k as u32, p.target, d)
+            })
+            .collect();
+        of_block.sort_by_key(|&(b, k, _, _)| (b, k));
+        let (mut points, mut pixels, mut starts) = (Vec::new(), Vec::with_capacity(of_block.len()), vec![0u32]);
+        for run in of_block.chunk_by(|a, b| a.0 == b.0) {
+            let centre = run.iter().min_by(|a, b| a.3.total_cmp(&b.3)).map_or(DVec3::ZERO, |r| r.2);
+            points.push(centre);
+            pixels.extend(run.iter().map(|r| r.1));
+            starts.push(pixels.len() as u32);
+        }
+        let light_of = std::array::from_fn(|v| response.light(v as f64 / 255.0) as f32);
+        let black = response.black_level;
+        let value_of = (0..=LIFT_STEPS)
+            .map(|k| {
+                let l = black + (1.0 - black) * k as f64 / LIFT_STEPS as f64;
+                (response.invert(l) * 255.0).round().clamp(0.0, 255.0) as u8
+            })
+            .collect();
+        let samples = plate_samples(scene, open, VISIBILITY_SPACING_MM);
+        let weights: Vec<f32> = points
+            .par_iter()
+            .flat_map_iter(|x| samples.iter().map(|h| converging_weight(scene, *h, *x).unwrap_or(0.0) as f32))
+            .collect();
+        let totals = weights.par_chunks(samples.len().max(1)).map(|w| w.iter().map(|&v| f64::from(v)).sum()).collect();
+        Ok(ShadowLift {
+            width,
+            height,
+            points,
+            pixels,
+            starts,
+            samples,
+            weights,
+            totals,
+            light_of,
+            value_of,
+            black: black as f32,
+        })
+    }
+
+    /// One target point per block, where [`ShadowLift::lift_rgb8`] wants its visibility.
+    pub fn points(&self) -> &[DVec3] {
+        &self.points
+    }
+
+    /// The visibility of each block's point past `occluder`: [`plate_visibility`] on its 10 mm
+    /// grid of the open holes given to [`ShadowLift::new`], from the weights kept there.
+    pub fn visibility(&self, occluder: &Occluder) -> Vec<f32> {
+        let n = self.samples.len();
+        // Per sample hole, each capsule's box of directions: a hand's arm spans far more
+        // directions than its finger, so the capsules are culled one by one.
+        let boxes: Vec<Option<Vec<optics::GnomonicBox>>> =
+            self.samples.iter().map(|h| occluder.capsule_boxes(h.truncate())).collect();
+        let singles: Vec<Occluder> = occluder.capsules().iter().map(|c| Occluder::new(vec![*c])).collect();
+        self.points
+            .par_iter()
+            .enumerate()
+            .map(|(b, x)| {
+                let all = self.totals[b];
+                if all <= 0.0 {
+                    return 0.0;
                 }
-                all += w;
-                // The occluder's directions from this hole bound where it can cut (gnomonic
-                // coordinates of the ray toward the point); most rays pass far from it.
-                let g = DVec2::new(x.x - h3.x, x.y - h3.y) / -x.z;
-                let maybe = gbox.as_ref().is_none_or(|b| b.may_hit(g));
-                if !(maybe && occluder.blocks(*h3, *x - *h3)) {
-                    seen += w;
+                let mut cut = 0.0f64;
+                for (s, (h3, capsule_boxes)) in self.samples.iter().zip(&boxes).enumerate() {
+                    let w = self.weights[b * n + s];
+                    if w <= 0.0 {
+                        continue;
+                    }
+                    let d = *x - *h3;
+                    let hit = match capsule_boxes {
+                        Some(cb) => {
+                            let g = DVec2::new(d.x, d.y) / -x.z;
+                            cb.iter().zip(&singles).any(|(bx, one)| bx.may_hit(g) && one.blocks(*h3, d))
+                        }
+                        None => occluder.blocks(*h3, d),
+                    };
+                    if hit {
+                        cut += f64::from(w);
+                    }
+                }
+                ((all - cut) / all).clamp(0.0, 1.0) as f32
+            })
+            .collect()
+    }
+
+    /// Raise the 8-bit colour frame `rgb` (row-major, 3 bytes a pixel, the lookup's size) in
+    /// place by each block's `visibility` (one per [`ShadowLift::points`]; a block seeing
+    /// nothing of the plate, or a visibility that is not a number, is left as it is: no light
+    /// can reach it).
+    pub fn lift_rgb8(&self, visibility: &[f32], rgb: &mut [u8]) -> Result<LiftStats> {
+        if rgb.len() != 3 * self.width * self.height {
+            return Err(CompensationError::Size {
+                what: "the frame to lift".into(),
+                got_width: rgb.len() / 3,
+                got_height: 1,
+                expected_width: self.width,
+                expected_height: self.height,
+                fix: "lift a frame of the lookup's size (3 bytes a pixel)".into(),
+            });
+        }
+        if visibility.len() != self.points.len() {
+            return Err(CompensationError::InvalidValue {
+                field: "shadow lift visibility".into(),
+                value: format!("{} values", visibility.len()),
+                fix: format!("one per block point ({}): ShadowLift::visibility", self.points.len()),
+            });
+        }
+        let mut stats = LiftStats::default();
+        for (b, &v) in visibility.iter().enumerate() {
+            // Nothing to lift where the plate is all seen, nothing possible where none is.
+            if !(v > 0.0 && v < 0.999) {
+                continue;
+            }
+            let gain = 1.0 / v;
+            let per_step = LIFT_STEPS as f32 / (1.0 - self.black);
+            for &k in &self.pixels[self.starts[b] as usize..self.starts[b + 1] as usize] {
+                let px = &mut rgb[3 * k as usize..3 * k as usize + 3];
+                let light =
+                    [self.light_of[px[0] as usize], self.light_of[px[1] as usize], self.light_of[px[2] as usize]];
+                let top = light[0].max(light[1]).max(light[2]);
+                let room = if top > 0.0 { 1.0 / top } else { gain };
+                let g = gain.min(room);
+                stats.lifted += 1;
+                if room < gain {
+                    stats.clipped += 1;
+                }
+                for (c, l) in px.iter_mut().zip(light) {
+                    // Rounded by adding a half: a frame has a million of these.
+                    let step = ((((l * g - self.black) * per_step).max(0.0) + 0.5) as usize).min(LIFT_STEPS);
+                    *c = self.value_of[step];
                 }
             }
-            if all > 0.0 { (seen / all) as f32 } else { 0.0 }
-        })
-        .collect()
+        }
+        Ok(stats)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    #![allow(clippy::unwrap_used)]
+    use super::*;
+
+    fn lifted(block_px: usize) -> (render::Lookup, Scene, ShadowLift) {
+        let (lookup, scene) = crate::testing::board_lookup();
+        let lift = ShadowLift::new(&lookup, &scene, None, block_px, render::Response::default()).unwrap();
+        (lookup, scene, lift)
+    }
+
+    #[test]
+    fn every_lit_pixel_is_in_one_block_and_each_block_point_is_one_of_its_pixels_targets() {
+        let (lookup, _, lift) = lifted(8);
+        let lit: Vec<usize> = lookup.iter().filter(|(_, p)| p.gain > 0.0).map(|(k, _)| k).collect();
+        let mut grouped: Vec<usize> = lift.pixels.iter().map(|&k| k as usize).collect();
+        grouped.sort_unstable();
+        assert_eq!(grouped, lit);
+        for b in 0..lift.points.len() {
+            let run = &lift.pixels[lift.starts[b] as usize..lift.starts[b + 1] as usize];
+            let (x0, y0) = (run[0] as usize % 160 / 8, run[0] as usize / 160 / 8);
+            assert!(run.iter().all(|&k| (k as usize % 160 / 8, k as usize / 160 / 8) == (x0, y0)));
+            let targets: Vec<DVec3> =
+                run.iter().map(|&k| lookup.pixel(k as usize % 160, k as usize / 160).unwrap().target).collect();
+            assert!(targets.contains(&lift.points[b]));
+        }
+    }
+
+    #[test]
+    fn the_lift_raises_light_by_the_inverse_visibility_keeps_colour_and_stops_at_white() {
+        let response = render::Response::default();
+        let (lookup, _, lift) = lifted(8);
+        let (w, h) = (lookup.width(), lookup.height());
+        let mut rgb = vec![0u8; 3 * w * h];
+        for (k, _) in lookup.iter() {
+            rgb[3 * k..3 * k + 3].copy_from_slice(&[100, 50, 20]);
+        }
+        let before = rgb.clone();
+        // Every block at half its plate, but the first at 0.1 (more than white can give).
+        let mut vis = vec![0.5f32; lift.points().len()];
+        vis[0] = 0.1;
+        let stats = lift.lift_rgb8(&vis, &mut rgb).unwrap();
+        assert_eq!(stats.lifted, lift.pixels.len());
+        let first = (lift.starts[1] - lift.starts[0]) as usize;
+        assert_eq!(stats.clipped, first);
+        let light = |v: u8| response.light(f64::from(v) / 255.0);
+        for (b, &v) in vis.iter().enumerate() {
+            for &k in &lift.pixels[lift.starts[b] as usize..lift.starts[b + 1] as usize] {
+                let (o, n) = (&before[3 * k as usize..][..3], &rgb[3 * k as usize..][..3]);
+                let ratios: Vec<f64> = (0..3).map(|c| light(n[c]) / light(o[c])).collect();
+                if v == 0.1 {
+                    // The brightest colour at white, the others in proportion.
+                    assert_eq!(n[0], 255);
+                    let want = 1.0 / light(100);
+                    assert!(ratios.iter().all(|r| (r / want - 1.0).abs() < 0.06), "{ratios:?}");
+                } else {
+                    // Within the 8-bit step of each colour (the darkest one's is coarse).
+                    assert!(ratios.iter().all(|r| (r / 2.0 - 1.0).abs() < 0.06), "{ratios:?}");
+                }
+            }
+        }
+        // Pixels outside the lookup's lit ones are untouched.
+        let lit: std::collections::HashSet<usize> = lift.pixels.iter().map(|&k| k as usize).collect();
+        assert!((0..w * h).filter(|k| !lit.contains(k)).all(|k| rgb[3 * k..3 * k + 3] == before[3 * k..3 * k + 3]));
+    }
+
+    #[test]
+    fn full_visibility_nan_and_wrong_sizes_leave_the_frame_or_are_errors() {
+        let (lookup, scene, lift) = lifted(8);
+        let (w, h) = (lookup.width(), lookup.height());
+        let mut rgb = vec![77u8; 3 * w * h];
+        let mut vis = vec![1.0f32; lift.points().len()];
+        vis[0] = f32::NAN;
+        vis[1] = 0.0;
+        assert_eq!(lift.lift_rgb8(&vis, &mut rgb).unwrap(), LiftStats::default());
+        assert!(rgb.iter().all(|&v| v == 77));
+        assert!(lift.lift_rgb8(&vis[1..], &mut rgb).is_err());
+        assert!(lift.lift_rgb8(&vis, &mut rgb[3..]).is_err());
+        assert!(ShadowLift::new(&lookup, &scene, None, 0, render::Response::default()).is_err());
+        let bad = render::Response { gamma: f64::NAN, black_level: 0.002 };
+        assert!(ShadowLift::new(&lookup, &scene, None, 8, bad).is_err());
+        assert!(ShadowLift::new(&lookup, &scene, Some(&[true]), 8, render::Response::default()).is_err());
+    }
+
+    #[test]
+    fn the_kept_weights_give_the_plate_visibility_and_a_finger_over_the_board_shadows_it() {
+        let (_, scene, lift) = lifted(4);
+        // A finger 15 mm over the board's centre, pointing along it, its hand above.
+        // The board's lit face: its points' centre, and the normal of the faces toward the plate.
+        let c = lift.points().iter().sum::<DVec3>() / lift.points().len() as f64;
+        let mesh = scene.target();
+        let n = (0..mesh.triangles.len()).map(|t| mesh.cross(t)).filter(|x| x.z > 0.0).sum::<DVec3>().normalize();
+        let occluder = Occluder::new(vec![
+            optics::Capsule { a: c + n * 15.0, b: c + n * 15.0 + DVec3::new(0.0, 60.0, 20.0), radius: 8.0 },
+            optics::Capsule {
+                a: c + n * 15.0 + DVec3::new(0.0, 60.0, 20.0),
+                b: c + n * 60.0 + DVec3::new(0.0, 120.0, 60.0),
+                radius: 25.0,
+            },
+        ]);
+        let kept = lift.visibility(&occluder);
+        let direct = plate_visibility(&scene, lift.points(), None, &occluder, 10.0);
+        assert_eq!(kept.len(), direct.len());
+        assert!(kept.iter().zip(&direct).all(|(a, b)| (a - b).abs() < 1e-4), "the same visibility");
+        // Under the finger the board sees less of the plate; 40 mm and more away on the side
+        // the hand is not, nearly all of it.
+        let (under, far): (Vec<_>, Vec<_>) = lift.points().iter().zip(&kept).partition(|(p, _)| p.distance(c) < 10.0);
+        assert!(!under.is_empty() && under.iter().all(|(_, v)| **v < 0.95), "{under:?}");
+        let far: Vec<f32> =
+            far.iter().filter(|(p, _)| p.distance(c) > 40.0 && (p.y - c.y) < 0.0).map(|(_, v)| **v).collect();
+        assert!(!far.is_empty() && far.iter().all(|v| *v > 0.98), "{far:?}");
+    }
 }

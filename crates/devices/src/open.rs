@@ -127,6 +127,10 @@ pub struct Devices {
     pub ir_leds: Box<dyn IrLeds>,
     /// The rig's further IR cameras (its `[[ir_camera]]` tables after the first), in order.
     pub extra_ir_cameras: Vec<Box<dyn Camera>>,
+    /// The simulated world's clock for its visible camera twin (which moment of the hand script
+    /// it sees); `None` where nothing is simulated.
+    #[cfg(feature = "sim")]
+    pub viewer_clock: Option<crate::sim::ViewerClock>,
 }
 
 impl Devices {
@@ -154,6 +158,7 @@ impl Devices {
                     _ => open_camera(b, true, None),
                 })
                 .collect::<Result<_>>()?,
+            viewer_clock: world.as_ref().map(crate::sim::World::viewer_clock),
         })
     }
 

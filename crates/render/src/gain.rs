@@ -37,11 +37,16 @@ pub struct Gain {
     /// everything else down to their level; a quantile such as 0.05 keeps the brightness and
     /// leaves the dimmest 5 % (at full white) dimmer than the rest.
     pub reference_quantile: f64,
+    /// The share of each pixel's light kept in reserve, in `[0, 1)` (0, the default, keeps
+    /// none): every gain is scaled by `1 - headroom`, so that a later step may raise any lit
+    /// pixel by up to `1 / (1 - headroom)` within white (a hand's soft shadow lifted,
+    /// `compensation::ShadowLift`), at the price of the whole target's brightness.
+    pub headroom: f64,
 }
 
 impl Default for Gain {
     fn default() -> Self {
-        Gain { compensation: Compensation::ProjectorAndPlate, reference_quantile: 0.0 }
+        Gain { compensation: Compensation::ProjectorAndPlate, reference_quantile: 0.0, headroom: 0.0 }
     }
 }
 
@@ -107,6 +112,12 @@ impl Lookup {
                 fix: "the gain's reference quantile must lie in [0, 1) (0: the dimmest lit pixel gets white)".into(),
             });
         }
+        if !(gain.headroom.is_finite() && (0.0..1.0).contains(&gain.headroom)) {
+            return Err(RenderError::Throughput {
+                what: format!("headroom {}", gain.headroom),
+                fix: "the gain's headroom must lie in [0, 1) (0: none kept in reserve)".into(),
+            });
+        }
         let tput = match (gain.compensation, &self.throughput) {
             (Compensation::ProjectorAndPlate, None) => {
                 return Err(RenderError::Throughput {
@@ -142,7 +153,7 @@ impl Lookup {
             if *r <= 0.0 {
                 continue;
             }
-            let g = (reference / r).min(1.0);
+            let g = (reference / r).min(1.0) * (1.0 - gain.headroom);
             hot.gain[i] = g as f32;
             let pixel = self.pixel[i];
             let n = hot.entry.len() as u32;

@@ -95,5 +95,10 @@ fn meshes_segments_and_throughputs_of_another_target_are_refused() {
     let mut plain = plain;
     let e = plain.set_gain(Gain { compensation: Compensation::ProjectorAndPlate, ..Gain::default() }).unwrap_err();
     assert!(e.to_string().contains("Throughput::compute"), "{e}");
-    assert!(plain.set_gain(Gain { compensation: Compensation::None, reference_quantile: 1.5 }).is_err());
+    assert!(plain.set_gain(Gain { compensation: Compensation::None, reference_quantile: 1.5, headroom: 0.0 }).is_err());
+    for headroom in [1.0, -0.1, f64::NAN] {
+        let e =
+            plain.set_gain(Gain { compensation: Compensation::None, reference_quantile: 0.0, headroom }).unwrap_err();
+        assert!(e.to_string().contains("headroom"), "{e}");
+    }
 }

@@ -152,6 +152,23 @@ fn a_checker_lands_where_the_analytic_uv_mapping_puts_it() {
 }
 
 #[test]
+fn a_headroom_scales_every_lit_pixels_gain_and_lights_no_other() {
+    let quad = Quad::new();
+    let placed = quad.placed();
+    let model = small_model(&placed.proxy, 160, 90);
+    let mut lookup = Lookup::build(&model, &placed, &Plate::default(), None, None).unwrap();
+    lookup.set_gain(Gain { compensation: Compensation::Projector, ..Gain::default() }).unwrap();
+    let full: Vec<f64> = lookup.iter().map(|(_, p)| p.gain).collect();
+    lookup.set_gain(Gain { compensation: Compensation::Projector, headroom: 0.3, ..Gain::default() }).unwrap();
+    let kept: Vec<f64> = lookup.iter().map(|(_, p)| p.gain).collect();
+    assert!(full.iter().filter(|g| **g > 0.0).count() > 1000);
+    for (f, k) in full.iter().zip(&kept) {
+        assert!((k - 0.7 * f).abs() < 1e-6, "{f} -> {k}");
+    }
+    assert!(full.iter().any(|g| (g - 1.0).abs() < 1e-6), "the reference pixel at white before");
+}
+
+#[test]
 fn each_segment_shows_its_own_content() {
     let quad = Quad::new();
     let placed = quad.placed();

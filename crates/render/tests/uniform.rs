@@ -51,7 +51,7 @@ fn spreads(rig: &str, quantile: f64) -> Spreads {
     let uniform = run(&ProjectorImage::uniform(w, h, 1.0));
     let mut compensated = vec![];
     for compensation in [Compensation::Projector, Compensation::ProjectorAndPlate] {
-        lookup.set_gain(Gain { compensation, reference_quantile: quantile }).unwrap();
+        lookup.set_gain(Gain { compensation, reference_quantile: quantile, ..Gain::default() }).unwrap();
         lookup.gather_texture(&white, &mut frame).unwrap();
         compensated.push(run(&ProjectorImage::from_frame(&frame)));
     }

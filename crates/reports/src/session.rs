@@ -124,6 +124,35 @@ pub struct SessionReport {
     /// The same frames as an MP4, where `ffmpeg` was installed to write one.
     #[serde(default)]
     pub video: Option<String>,
+    /// The scripted hand's soft shadow on the target as the visible camera saw it, where the
+    /// animation was made with a hand in it.
+    #[serde(default)]
+    pub shadow: Option<SessionShadow>,
+    /// With the shadow lifted: per frame the lift was applied to (ms).
+    #[serde(default)]
+    pub lift_ms: Option<LatencyMs>,
+}
+
+/// The hand's soft shadow in the visible camera's view of a session: over the animation's
+/// frames with a hand in view, the light the target shows where the plate's visibility past
+/// the hand is below 0.9 (the shadow) and above 0.99 (the rest), each against the view of the
+/// same state without the hand; the view's pixels that the hand itself covers are left out.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct SessionShadow {
+    /// Whether the loop lifted the shadow (`--lift-shadow`).
+    pub lifted: bool,
+    /// Animation frames with a hand's shadow in view.
+    pub frames: usize,
+    /// View pixels in the shadow, summed over those frames.
+    pub shadow_px: usize,
+    /// The light kept in the shadow: its sum with the hand over its sum without.
+    pub light_kept: f64,
+    /// The change of the light elsewhere (with the hand over without, minus 1).
+    pub rest_change: f64,
+    /// With the shadow lifted: of the projector pixels the animation's frames lifted, the
+    /// fraction that white stopped short of their lift.
+    #[serde(default)]
+    pub clipped_fraction: Option<f64>,
 }
 
 impl LatencyMs {

@@ -157,6 +157,14 @@ impl HandScript {
         self.events.iter().find(|e| e.start_s <= t_s && t_s < e.end_s)
     }
 
+    /// What the hand's pose at time `t_s` depends on: the event under way (its index) and a
+    /// drag's step along it; `None` between events. Two times with the same key show the same
+    /// hand, so a renderer may keep what it made of one for the other.
+    pub fn pose_at(&self, t_s: f64) -> Option<(usize, usize)> {
+        let k = self.events.iter().position(|e| e.start_s <= t_s && t_s < e.end_s)?;
+        Some((k, self.events[k].step_at(t_s)))
+    }
+
     /// The hand at time `t_s` over `scene`'s target, if an event is under way and the target lies
     /// under its fingertips.
     pub fn hand_at(&self, scene: &optics::Scene, t_s: f64) -> Option<Hand> {

@@ -11,7 +11,8 @@
 //! - [`SimProjector`]: 1366 x 768, the rig's default projector pose; what it shows lights the
 //!   simulated proxy.
 //! - [`SimCamera`] from [`World::viewer_camera`]: a visible camera beside the rig (the default viewer, 640 x 480) that
-//!   sees the target lit by the plate from the proxy that the projector lights.
+//!   sees the target lit by the plate from the proxy that the projector lights, and the soft
+//!   shadow of the scripted hand at the moment its [`ViewerClock`] is set to (no hand unset).
 //!
 //! Assumptions, named: the IR camera's exposure is set once, at open, so that the brightest
 //! 0.5 % of the background with every bar at full reach 200 DN (as one sets a camera up at
@@ -118,6 +119,8 @@ struct Shared {
     generation: u64,
     /// What the calibration camera looks at, set by the operator twin.
     setup: Option<crate::Setup>,
+    /// The script's time (s) whose hand the visible camera twin sees ([`ViewerClock`]).
+    viewer_hand_s: Option<f64>,
 }
 
 /// The simulated rig the twins share: its scene, its LED levels and what its projector shows.
@@ -217,6 +220,31 @@ impl World {
     pub fn leds(&self) -> SimLeds {
         SimLeds { shared: self.shared.clone() }
     }
+
+    /// The visible camera twin's clock: which moment of the hand script it sees.
+    pub fn viewer_clock(&self) -> ViewerClock {
+        ViewerClock { shared: self.shared.clone() }
+    }
+}
+
+/// Which moment of the hand script ([`SimConfig::script`]) the visible camera twin sees: the
+/// hand at that time stands between the plate and the target, and cuts the converging and the
+/// stray light its capsules are in the way of (`optics::target_appearance`'s occluder), so the
+/// view shows its soft shadow. Unset (the default), the visible twin sees no hand.
+///
+/// The IR camera twin keeps its own clock (its frame count over the frame rate): the visible
+/// one is grabbed at other moments (after a session, once per state shown), so whoever grabs
+/// it says which moment it shows.
+#[derive(Clone)]
+pub struct ViewerClock {
+    shared: Arc<Mutex<Shared>>,
+}
+
+impl ViewerClock {
+    /// See the hand of the script at `t_s` seconds (`None`: no hand) from the next grab on.
+    pub fn set(&self, t_s: Option<f64>) {
+        lock(&self.shared).viewer_hand_s = t_s.filter(|t| t.is_finite());
+    }
 }
 
 mod procam;
@@ -231,6 +259,8 @@ struct Request {
     levels: Vec<u8>,
     shown: Option<(u64, RgbFrame)>,
     setup: Option<crate::Setup>,
+    /// The visible twin's moment of the hand script.
+    hand_s: Option<f64>,
 }
 
 type Reply = (u64, std::result::Result<Vec<u8>, String>);
@@ -303,6 +333,7 @@ impl Worker {
         levels: Vec<u8>,
         shown: Option<(u64, RgbFrame)>,
         setup: Option<crate::Setup>,
+        hand_s: Option<f64>,
     ) -> Result<GrayFrame> {
         let seq = self.seq;
         self.seq += 1;
@@ -312,7 +343,7 @@ impl Worker {
             fix: "reopen the simulated rig".into(),
         };
         let tx = self.requests.as_ref().ok_or_else(|| gone("closed"))?;
-        tx.send(Request { seq, levels, shown, setup }).map_err(|_| gone("its simulation thread stopped"))?;
+        tx.send(Request { seq, levels, shown, setup, hand_s }).map_err(|_| gone("its simulation thread stopped"))?;
         let deadline = Instant::now() + self.settings.timeout;
         loop {
             let left = deadline.saturating_duration_since(Instant::now());
@@ -406,15 +437,15 @@ impl Camera for SimCamera {
         self.worker.configure(settings)
     }
     fn grab(&mut self) -> Result<GrayFrame> {
-        let (levels, shown, setup) = {
+        let (levels, shown, setup, hand_s) = {
             let s = lock(&self.shared);
             match self.kind {
-                Kind::Ir => (s.levels.clone(), None, None),
-                Kind::Viewer => (Vec::new(), s.shown.clone().map(|f| (s.generation, f)), None),
-                Kind::Calibration => (Vec::new(), s.shown.clone().map(|f| (s.generation, f)), s.setup.clone()),
+                Kind::Ir => (s.levels.clone(), None, None, None),
+                Kind::Viewer => (Vec::new(), s.shown.clone().map(|f| (s.generation, f)), None, s.viewer_hand_s),
+                Kind::Calibration => (Vec::new(), s.shown.clone().map(|f| (s.generation, f)), s.setup.clone(), None),
             }
         };
-        self.worker.grab(levels, shown, setup)
+        self.worker.grab(levels, shown, setup, hand_s)
     }
     fn dropped(&self) -> u64 {
         self.worker.dropped
@@ -453,10 +484,10 @@ impl SimIrCamera {
             let mut cache: Option<(IrKey, Vec<f32>)> = None;
             while let Ok(req) = requests.recv() {
                 let t = req.seq as f64 / fps;
-                let event = script.events.iter().position(|e| e.start_s <= t && t < e.end_s);
                 // A drag's hand moves in steps: each step is a new frame.
-                let step = event.map_or(0, |k| script.events[k].step_at(t));
-                let key = (req.levels.clone(), event, step);
+                let pose = script.pose_at(t);
+                let event = pose.map(|p| p.0);
+                let key = (req.levels.clone(), event, pose.map_or(0, |p| p.1));
                 let radiance = match cache.take() {
                     Some((k, r)) if k == key => Ok(r),
                     _ => {
@@ -501,6 +532,7 @@ impl SimViewerCamera {
         let flux = world.flux;
         let (vw, vh) = world.config.viewer_size;
         let seed = world.config.seed;
+        let script = world.config.script.clone();
         let worker = Worker::spawn("sim camera", move |init, requests, replies| {
             let proxy = geometry::proxy_of(scene.target());
             let setup = (|| -> simrig::Result<_> {
@@ -516,16 +548,17 @@ impl SimViewerCamera {
                 (0..scene.target_elements().len()).map(|k| scene.proxy_element(k)).collect();
             let view = TargetView::of(scene.target(), 256);
             let config = AppearanceConfig { flux, idealised: false };
-            let see = |image: &ProjectorImage| -> optics::Result<Vec<f32>> {
+            let see = |image: &ProjectorImage, hand: Option<&simrig::Hand>| -> optics::Result<Vec<f32>> {
                 let irr = projector.irradiance(&proxy, &elements, image, &|_, _| false);
                 let radiance: Vec<f32> = irr.iter().map(|e| (e / PI) as f32).collect();
-                let app = target_appearance(&scene, &radiance, None, None, &config, &())?;
+                let occluder = hand.map(simrig::Hand::occluder);
+                let app = target_appearance(&scene, &radiance, None, occluder.as_ref(), &config, &())?;
                 let total: Vec<f32> = app.total().map(|v| v as f32).collect();
                 let along = Appearance::render(&scene, &total, &view, flux.element_mm, None);
                 Ok(viewer.view(scene.target(), &along))
             };
             // The exposure: white's brightest 1 % at 230 DN.
-            let gain = match see(&ProjectorImage::uniform(1, 1, 1.0)) {
+            let gain = match see(&ProjectorImage::uniform(1, 1, 1.0), None) {
                 Ok(white) => {
                     let mut v: Vec<f32> = white.into_iter().filter(|v| *v > 0.0).collect();
                     v.sort_by(f32::total_cmp);
@@ -534,17 +567,24 @@ impl SimViewerCamera {
                 Err(e) => return init(Err(e.to_string())),
             };
             init(Ok((vw, vh)));
-            let mut cache: Option<(u64, Vec<f32>)> = None;
+            // The last view, reused while neither the frame shown nor the hand's pose change.
+            let mut cache: Option<((u64, Option<(usize, usize)>), Vec<f32>)> = None;
             while let Ok(req) = requests.recv() {
                 let generation = req.shown.as_ref().map_or(0, |s| s.0);
+                let pose = req.hand_s.and_then(|t| script.pose_at(t));
+                let key = (generation, pose);
                 let seen = match cache.take() {
-                    Some((g, s)) if g == generation => Ok(s),
+                    Some((k, s)) if k == key => Ok(s),
                     _ => {
                         let image = match &req.shown {
                             Some((_, f)) => ProjectorImage { width: f.width, height: f.height, values: f.luma() },
                             None => ProjectorImage::uniform(1, 1, 0.0),
                         };
-                        see(&image)
+                        let hand = match (pose, req.hand_s) {
+                            (Some((k, _)), Some(t)) => simrig::script::hand_of_at(&scene, &script.events[k], t),
+                            _ => None,
+                        };
+                        see(&image, hand.as_ref())
                     }
                 };
                 let reply = match seen {
@@ -553,7 +593,7 @@ impl SimViewerCamera {
                             s.iter().map(|v| f64::from(*v) * gain),
                             base::seed::splitmix(seed ^ 0x5eed, req.seq),
                         );
-                        cache = Some((generation, s));
+                        cache = Some((key, s));
                         Ok(px)
                     }
                     Err(e) => Err(e.to_string()),
