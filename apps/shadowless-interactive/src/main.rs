@@ -18,10 +18,12 @@
 //! (`--script`, or [`script::default_script`]: two touches and a hover per segment), paced at
 //! its frame rate; at the end the session is scored against the script and an animated GIF
 //! (and an MP4 where `ffmpeg` is installed) is written of the target as the visible camera twin
-//! sees it, beside the IR frames with the touches found. `--compensate` puts the compensation crate's solve between the render and
-//! the projector ([`compensate`]). Not done yet (named, so that nobody relies on them): the
-//! hand's soft shadow in the visible camera's view, and its compensation in the loop (the
-//! loop does not estimate the hand from the IR frame).
+//! sees it, beside the IR frames with the touches found; the view shows the scripted hand's
+//! soft shadow, measured into `session.json`'s `shadow`. `--compensate` puts the compensation
+//! crate's solve between the render and the projector ([`compensate`]); `--lift-shadow` raises
+//! the projector's light in the hand's shadow ([`shadow`]). Not done yet (named, so that nobody
+//! relies on it): estimating the hand from the IR frames, so the lift needs the simulated rig's
+//! scripted hand.
 
 mod animation;
 mod compensate;

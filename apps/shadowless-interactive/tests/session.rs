@@ -175,6 +175,54 @@ fn with_two_ir_cameras_a_touch_that_both_see_steps_its_segment_once() {
     assert_eq!(looks, [1, 2], "{stdout}");
 }
 
+/// A touch held on the plane's centre: the hand's soft shadow as the visible camera twin sees
+/// it (the forward model, with the hand's capsules cutting the plate's light), then lifted by
+/// the loop (the visibility model). The shadow is soft (the plate lights the target from its
+/// whole area: some of the light stays), and the lift, with light kept in reserve, brings it
+/// close to the light without the hand while leaving the rest within a few per cent.
+#[test]
+fn a_held_touch_casts_a_soft_shadow_and_lifting_it_brings_its_light_back() {
+    let dir = tempfile::tempdir().unwrap();
+    let cal = dir.path().join("calibration.yaml");
+    design_calibration("paper-plane").save(&cal).unwrap();
+    let script = dir.path().join("hand.toml");
+    std::fs::write(&script, "[[event]]\nstart_s = 0.6\nend_s = 2.0\nat_mm = [0, 0]\npose = \"touch\"\n").unwrap();
+    let session = |extra: &[&str], name: &str| {
+        let out = dir.path().join(name);
+        let o = app()
+            .args(["--rig", "paper-plane", "--calibration"])
+            .arg(&cal)
+            .arg("--script")
+            .arg(&script)
+            .args(extra)
+            .arg("--out")
+            .arg(&out)
+            .output()
+            .unwrap();
+        let stdout = String::from_utf8_lossy(&o.stdout).into_owned();
+        assert!(o.status.success(), "{stdout}\n{}", String::from_utf8_lossy(&o.stderr));
+        let r: reports::SessionReport = reports::read(&out.join("session.json")).unwrap();
+        (r, stdout)
+    };
+    let (plain, stdout) = session(&[], "plain");
+    let shadow = plain.shadow.clone().expect("the shadow measured");
+    assert!(!shadow.lifted && shadow.frames >= 3 && shadow.shadow_px > 1000, "{shadow:?}");
+    assert!((0.4..0.9).contains(&shadow.light_kept), "a soft shadow: {shadow:?}");
+    assert!(shadow.rest_change.abs() < 0.01, "{shadow:?}");
+    assert!(plain.lift_ms.is_none() && shadow.clipped_fraction.is_none());
+    assert!(stdout.contains("the hand's soft shadow:"), "{stdout}");
+    let (lifted, stdout) = session(&["--lift-shadow", "--lift-headroom", "0.3"], "lifted");
+    let l = lifted.shadow.clone().expect("the shadow measured");
+    assert!(l.lifted && l.frames == shadow.frames, "{l:?}");
+    assert!(l.light_kept > 0.9 && l.light_kept > shadow.light_kept + 0.1, "{l:?} against {shadow:?}");
+    assert!(l.rest_change.abs() < 0.05, "{l:?}");
+    assert!(l.clipped_fraction.is_some_and(|c| c < 0.3), "{l:?}");
+    // The loop lifted frames of the touch (its map made on its own thread while it lasted).
+    let ms = lifted.lift_ms.clone().expect("the lift timed");
+    assert!(ms.frames > 0, "{ms:?}\n{stdout}");
+    assert_eq!(lifted.segment_changes_correct, 1, "{stdout}");
+}
+
 #[test]
 fn bad_input_is_refused_before_any_device_opens() {
     let dir = tempfile::tempdir().unwrap();
@@ -196,6 +244,10 @@ fn bad_input_is_refused_before_any_device_opens() {
     std::fs::write(&scene, "[[segment]]\nname = \"body\"\nlooks = [\"#ffffff\"]\n").unwrap();
     let e = run(&["--scene", scene.to_str().unwrap(), "--out", &out]);
     assert!(e.contains("segment[0].name") && e.contains("target"), "{e}");
+    let e = run(&["--lift-headroom", "0.3", "--out", &out]);
+    assert!(e.contains("--lift-shadow"), "{e}");
+    let e = run(&["--lift-shadow", "--lift-headroom", "1.5", "--out", &out]);
+    assert!(e.contains("--lift-headroom"), "{e}");
     // A script whose first touch falls inside the background frames.
     let script = dir.path().join("early.toml");
     std::fs::write(&script, "[[event]]\nstart_s = 0.1\nend_s = 0.5\nat_mm = [0, 0]\npose = \"touch\"\n").unwrap();

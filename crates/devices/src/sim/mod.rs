@@ -523,6 +523,10 @@ impl SimIrCamera {
     }
 }
 
+/// What a view of the visible camera twin depends on: the projector's frame (its generation)
+/// and the hand's pose (the script's event and drag step).
+type ViewKey = (u64, Option<(usize, usize)>);
+
 /// The visible camera twin's renderer: what a camera beside the rig sees of the target.
 struct SimViewerCamera;
 
@@ -568,7 +572,7 @@ impl SimViewerCamera {
             };
             init(Ok((vw, vh)));
             // The last view, reused while neither the frame shown nor the hand's pose change.
-            let mut cache: Option<((u64, Option<(usize, usize)>), Vec<f32>)> = None;
+            let mut cache: Option<(ViewKey, Vec<f32>)> = None;
             while let Ok(req) = requests.recv() {
                 let generation = req.shown.as_ref().map_or(0, |s| s.0);
                 let pose = req.hand_s.and_then(|t| script.pose_at(t));
