@@ -13,8 +13,8 @@
 //! it. The IR frames beside show the hand as the touch camera sees it.
 //!
 //! The shadow is measured on the way ([`reports::SessionShadow`]): per frame with a hand, each
-//! view pixel's target point gets the plate's visibility past the hand (on every 4th pixel
-//! across and down, [`compensation::plate_visibility`]); where it is below 0.9 the view's
+//! view pixel's target point gets the plate's visibility past the hand (on every 8th pixel
+//! across and down, [`compensation::PlateWeights`]); where it is below 0.9 the view's
 //! light with the hand is summed against the same state's view without it, and likewise
 //! where it is above 0.99 (the rest). Pixels the hand covers in the view are left out, and so
 //! are pixels darker than 8 DN without the hand (the camera's noise and its clipping at 0).
@@ -30,8 +30,9 @@ use crate::scene::Scene;
 use crate::shadow::Lifter;
 use crate::{GIF_FPS, Kept};
 
-/// View pixels a visibility sample stands for, across and down.
-const VIS_STEP: usize = 4;
+/// View pixels a visibility sample stands for, across and down (about 2 mm on the target in
+/// the default viewer; the penumbra is tens).
+const VIS_STEP: usize = 8;
 /// Below this visibility a view pixel is in the shadow; above [`REST_VISIBILITY`], the rest.
 const SHADOW_VISIBILITY: f32 = 0.9;
 const REST_VISIBILITY: f32 = 0.99;
@@ -42,11 +43,17 @@ const DARK_DN: u8 = 8;
 const SKIN: [f64; 3] = [235.0, 185.0, 150.0];
 
 /// The scripted hand as the visible camera sees it: per view pixel, the shade (0 to 1) of the
-/// hand where it lies in front of the target, `None` elsewhere.
+/// hand where it lies in front of the target, `None` elsewhere; and what the target points the
+/// view samples see of the plate, for the shadow's measure.
 struct HandView {
     viewer: simrig::Viewer,
     /// The distance to the target along each pixel's ray (infinite where it misses).
     depth: Vec<f64>,
+    /// Every [`VIS_STEP`]-th pixel across and down: its index among `plate`'s points, where its
+    /// ray meets the target.
+    at: Vec<Option<usize>>,
+    /// Those pixels' target points and what they see of the plate (the hand-free weights).
+    plate: compensation::PlateWeights,
 }
 
 impl HandView {
@@ -55,44 +62,48 @@ impl HandView {
         let viewer = simrig::Viewer::for_target(scene.target(), width, height)?;
         let caster = geometry::RayCaster::new(scene.target());
         let pin = viewer.pinhole;
-        let depth = (0..width * height)
+        let mesh = scene.target();
+        let hits: Vec<Option<geometry::Hit>> = (0..width * height)
             .into_par_iter()
             .map(|i| {
                 let u = pin.ray(glam::DVec2::new((i % width) as f64 + 0.5, (i / width) as f64 + 0.5));
-                caster.first_hit(pin.position, u, 0.0, f64::INFINITY, None).map_or(f64::INFINITY, |h| h.t)
+                caster.first_hit(pin.position, u, 0.0, f64::INFINITY, None)
             })
             .collect();
-        Ok(HandView { viewer, depth })
+        let depth = hits.iter().map(|h| h.as_ref().map_or(f64::INFINITY, |h| h.t)).collect();
+        let (sw, sh) = (width.div_ceil(VIS_STEP), height.div_ceil(VIS_STEP));
+        let mut at: Vec<Option<usize>> = vec![None; sw * sh];
+        let (mut points, mut normals) = (Vec::new(), Vec::new());
+        for sy in 0..sh {
+            for sx in 0..sw {
+                let (x, y) =
+                    ((sx * VIS_STEP + VIS_STEP / 2).min(width - 1), (sy * VIS_STEP + VIS_STEP / 2).min(height - 1));
+                if let Some(hit) = &hits[y * width + x] {
+                    let u = pin.ray(glam::DVec2::new(x as f64 + 0.5, y as f64 + 0.5));
+                    at[sy * sw + sx] = Some(points.len());
+                    points.push(pin.position + u * hit.t);
+                    normals.push(mesh.cross(hit.triangle as usize).normalize_or_zero());
+                }
+            }
+        }
+        let plate = compensation::PlateWeights::new(scene, points, normals, None)?;
+        Ok(HandView { viewer, depth, at, plate })
     }
 
     /// The plate's visibility past `hand` at every view pixel's target point (sampled every
     /// [`VIS_STEP`] pixels, each pixel taking its sample's); `None` where the pixel's ray misses
     /// the target.
-    fn visibility(&self, scene: &optics::Scene, hand: &simrig::Hand) -> Vec<Option<f32>> {
-        let pin = self.viewer.pinhole;
-        let (w, h) = (pin.width, pin.height);
-        let (sw, sh) = (w.div_ceil(VIS_STEP), h.div_ceil(VIS_STEP));
-        let mut at: Vec<Option<usize>> = vec![None; sw * sh];
-        let mut points = Vec::new();
-        for sy in 0..sh {
-            for sx in 0..sw {
-                let (x, y) = ((sx * VIS_STEP + VIS_STEP / 2).min(w - 1), (sy * VIS_STEP + VIS_STEP / 2).min(h - 1));
-                let d = self.depth[y * w + x];
-                if d.is_finite() {
-                    let u = pin.ray(glam::DVec2::new(x as f64 + 0.5, y as f64 + 0.5));
-                    at[sy * sw + sx] = Some(points.len());
-                    points.push(pin.position + u * d);
-                }
-            }
-        }
-        let vis = compensation::plate_visibility(scene, &points, None, &hand.occluder(), 10.0);
+    fn visibility(&self, hand: &simrig::Hand) -> Vec<Option<f32>> {
+        let (w, h) = (self.viewer.pinhole.width, self.viewer.pinhole.height);
+        let sw = w.div_ceil(VIS_STEP);
+        let vis = self.plate.visibility(&hand.occluder());
         (0..w * h)
             .map(|i| {
                 let (x, y) = (i % w, i / w);
                 if !self.depth[i].is_finite() {
                     return None;
                 }
-                at[(y / VIS_STEP) * sw + x / VIS_STEP].map(|k| vis[k])
+                self.at[(y / VIS_STEP) * sw + x / VIS_STEP].map(|k| vis[k])
             })
             .collect()
     }
@@ -321,7 +332,7 @@ pub(crate) fn write_animation(
     let top = lit.get(lit.len() * 995 / 1000).copied().unwrap_or(u8::MAX).max(1);
     let stretch = |v: u8| (f64::from(v) * 240.0 / f64::from(top)).round().min(255.0) as u8;
     let hand_view = match (&hand, views.first()) {
-        (Some(hd), Some((_, v))) => Some(HandView::new(hd.scene, v.width, v.height)?),
+        (Some(hd), Some((_, v))) if !hand_views.is_empty() => Some(HandView::new(hd.scene, v.width, v.height)?),
         _ => None,
     };
     let mut visibility: HashMap<(usize, usize), Vec<Option<f32>>> = HashMap::new();
@@ -345,8 +356,8 @@ pub(crate) fn write_animation(
             (Some(hv), Some(hand)) => Some(hv.shade(hand)),
             _ => None,
         };
-        if let (Some(hv), Some(hd), Some(hand), Some(p), Some(with)) = (&hand_view, &hand, &the_hand, pose, with) {
-            let vis = visibility.entry(p).or_insert_with(|| hv.visibility(hd.scene, hand));
+        if let (Some(hv), Some(hand), Some(p), Some(with)) = (&hand_view, &the_hand, pose, with) {
+            let vis = visibility.entry(p).or_insert_with(|| hv.visibility(hand));
             sums.add(with, without, vis, skin.as_ref());
         }
         for y in 0..vh {

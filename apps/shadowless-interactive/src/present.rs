@@ -47,11 +47,17 @@ pub(crate) fn present(
         if let Some(l) = lifter {
             s.spawn(|| l.serve(&requests, &latest));
         }
+        // The map thread ends whatever the loop does, a panic included.
+        struct CloseOnDrop<'q, T>(&'q Latest<T>);
+        impl<T> Drop for CloseOnDrop<'_, T> {
+            fn drop(&mut self) {
+                self.0.close();
+            }
+        }
+        let _close = CloseOnDrop(&requests);
         let mut follow = lifter.map(|l| Follow::new(l, &requests, &latest));
         let shown =
             present_loop(args, scene, (lookup, transport), follow.as_mut(), projector, jobs, status, touches_now, fps);
-        // The map thread ends whatever the loop did.
-        requests.close();
         let mut shown = shown?;
         shown.lift_ms = follow.map(|f| f.lift_ms).unwrap_or_default();
         Ok(shown)

@@ -176,8 +176,9 @@ fn with_two_ir_cameras_a_touch_that_both_see_steps_its_segment_once() {
 }
 
 /// A touch held on the plane's centre: the hand's soft shadow as the visible camera twin sees
-/// it (the forward model, with the hand's capsules cutting the plate's light), then lifted by
-/// the loop (the visibility model). The shadow is soft (the plate lights the target from its
+/// it (the forward model, with the hand's capsules cutting the plate's light), then lifted (the
+/// visibility model; the animation's frames by their own pose's map, the loop's by the latest
+/// map made). The shadow is soft (the plate lights the target from its
 /// whole area: some of the light stays), and the lift, with light kept in reserve, brings it
 /// close to the light without the hand while leaving the rest within a few per cent.
 #[test]

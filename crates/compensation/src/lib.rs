@@ -63,7 +63,7 @@ pub mod transport;
 pub use blur::Kernel;
 pub use error::{CompensationError, Result};
 pub use operator::Scratch;
-pub use shadow::{LiftStats, ShadowLift, plate_visibility};
+pub use shadow::{LiftStats, PlateWeights, ShadowLift, plate_visibility};
 pub use solve::{Compensator, FrameStats, LightImage, SolverConfig};
 pub use transport::{Transport, TransportConfig};
 

@@ -121,6 +121,8 @@ pub struct Transport {
     pub(crate) pixel_uv: Vec<[f32; 2]>,
     /// Per cell: its mean target point (mm).
     pub(crate) target: Vec<DVec3>,
+    /// Per cell, the mean outward normal of its lit pixels' target faces (zero where none).
+    pub(crate) normal: Vec<DVec3>,
     pub(crate) tile: usize,
     pub(crate) tx: usize,
     pub(crate) kernels: Vec<Kernel>,
@@ -244,6 +246,7 @@ impl Transport {
             pixel_d,
             pixel_uv,
             target,
+            normal: normal.clone(),
             tile: config.tile_cells,
             tx: cw.div_ceil(config.tile_cells),
             kernels: Vec::new(),
@@ -311,6 +314,12 @@ impl Transport {
     /// Per cell, the mean target point of its lit pixels (mm; zero where none).
     pub fn cell_targets(&self) -> &[DVec3] {
         &self.target
+    }
+
+    /// Per cell, the mean outward normal of its lit pixels' target faces (unit; zero where
+    /// none): with [`Transport::cell_targets`], what [`crate::plate_visibility`] takes.
+    pub fn cell_normals(&self) -> &[DVec3] {
+        &self.normal
     }
 
     /// Per cell, whether the plate sees what it lights.

@@ -103,8 +103,8 @@ impl Lookup {
     }
 
     /// Change the gain's settings (with or without the plate's throughput, which pixel is the
-    /// reference). Errors: throughput compensation asked of a lookup built without one, a
-    /// quantile outside `[0, 1)`.
+    /// reference, the headroom). Errors: throughput compensation asked of a lookup built
+    /// without one, a quantile or a headroom outside `[0, 1)`.
     pub fn set_gain(&mut self, gain: Gain) -> Result<()> {
         if !(gain.reference_quantile.is_finite() && (0.0..1.0).contains(&gain.reference_quantile)) {
             return Err(RenderError::Throughput {

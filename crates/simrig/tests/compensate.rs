@@ -112,7 +112,15 @@ fn the_transport_predicts_the_forward_simulations_light_and_its_stray_light() {
     assert!(Transport::build(&lookup, &scene, &flux, Some(&sim.open), 1.0, &config).is_err());
     // A hand's soft shadow: the cells it darkens get more light, the model's target is met.
     let hand = sim.hand_at_centre(simrig::HandPose::Touching);
-    let vis = compensation::plate_visibility(&scene, t.cell_targets(), Some(&sim.open), &hand.occluder(), 10.0);
+    let vis = compensation::plate_visibility(
+        &scene,
+        t.cell_targets(),
+        t.cell_normals(),
+        Some(&sim.open),
+        &hand.occluder(),
+        10.0,
+    )
+    .unwrap();
     let mut t3 = t.clone();
     t3.set_visibility(Some(vis.clone())).unwrap();
     let mut c3 = Compensator::new(&t3, SolverConfig::default()).unwrap();

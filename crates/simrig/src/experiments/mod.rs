@@ -226,8 +226,9 @@ impl<'a> SimRig<'a> {
     ) -> Result<(Vec<f64>, reports::CompensatedShadow)> {
         let els = self.scene.target_elements();
         let centers: Vec<DVec3> = els.iter().map(|e| e.center).collect();
+        let normals: Vec<DVec3> = els.iter().map(|e| e.normal).collect();
         let occluder = hand.occluder();
-        let vis = compensation::plate_visibility(self.scene, &centers, Some(&self.open), &occluder, 10.0);
+        let vis = compensation::plate_visibility(self.scene, &centers, &normals, Some(&self.open), &occluder, 10.0)?;
         let lit = self.lit();
         let mut seen: Vec<f32> = vis.iter().zip(&lit).filter(|(v, l)| **l && **v > 0.05).map(|(v, _)| *v).collect();
         seen.sort_by(f32::total_cmp);
