@@ -129,8 +129,17 @@ pub(crate) struct Look<'a, 'b> {
     pub(crate) scene: &'b Scene,
     pub(crate) lookup: &'b Lookup,
     pub(crate) compensate: Option<InLoop<'a>>,
-    pub(crate) lift: Option<&'b Lifter<'b>>,
+    /// The shadow's lift, and per frame shown the map the loop lifted it by (its pose and
+    /// moment; `None` where the loop had no map of the event yet).
+    pub(crate) lift: Option<(&'b Lifter<'b>, &'b LiftedBy)>,
 }
+
+/// Per IR frame shown, the map the loop lifted it by.
+pub(crate) type LiftedBy = HashMap<u64, Option<((usize, usize), f64)>>;
+
+/// A view with the hand: the state, the hand's pose, and the pose of the map the frame was
+/// lifted by.
+type HandKey = (Vec<usize>, (usize, usize), Option<(usize, usize)>);
 
 /// The scripted hand: where it is at each moment, and the visible camera twin's clock (to see
 /// its shadow; without one the view shows no shadow).
@@ -146,6 +155,11 @@ pub(crate) struct Written {
     pub(crate) mp4: bool,
     /// The hand's shadow in the view, where a hand was in it.
     pub(crate) shadow: Option<reports::SessionShadow>,
+}
+
+/// The map the loop lifted frame `seq` by, where the shadow was lifted.
+fn lifted_by(lift: Option<(&Lifter<'_>, &LiftedBy)>, seq: u64) -> Option<((usize, usize), f64)> {
+    lift.and_then(|(_, by)| by.get(&seq).copied().flatten())
 }
 
 /// The shadow's sums over the animation's frames.
@@ -279,7 +293,8 @@ pub(crate) fn write_animation(
     // of the hand with it (each is a render of the simulated plate).
     let mut views: Vec<(Vec<usize>, GrayFrame)> = Vec::new();
     let mut shown: Vec<(Vec<usize>, base::frame::RgbFrame)> = Vec::new();
-    let mut hand_views: HashMap<(Vec<usize>, (usize, usize)), GrayFrame> = HashMap::new();
+    let mut hand_views: HashMap<HandKey, GrayFrame> = HashMap::new();
+    let mut maps: HashMap<(usize, usize), Option<crate::shadow::Map>> = HashMap::new();
     let mut sums = ShadowSums::default();
     let bar = indicatif::ProgressBar::new(kept.len() as u64);
     bar.set_message("the target as the visible camera sees it");
@@ -303,23 +318,27 @@ pub(crate) fn write_animation(
             views.push((k.state.clone(), seen));
             shown.push((k.state.clone(), state_frame));
         }
+        let by = lifted_by(lift, k.seq);
         if let (Some(c), Some(pose)) = (clock, pose_of(k.t_s))
-            && !hand_views.contains_key(&(k.state.clone(), pose))
+            && !hand_views.contains_key(&(k.state.clone(), pose, by.map(|b| b.0)))
             && let Some((_, state_frame)) = shown.iter().find(|(s, _)| *s == k.state)
         {
             let mut f = state_frame.clone();
-            if let Some(l) = lift
-                && let Some(map) = l.map(pose, k.t_s)
-            {
-                let stats = l.lift(&map, &mut f.rgb)?;
-                sums.lifted[0] += stats.lifted;
-                sums.lifted[1] += stats.clipped;
+            // Lifted as the loop lifted this frame: by the map it had then (made for an earlier
+            // moment of the same event, or none yet).
+            if let (Some((l, _)), Some((q, tq))) = (lift, by) {
+                let map = maps.entry(q).or_insert_with(|| l.map(q, tq));
+                if let Some(map) = map.as_ref() {
+                    let stats = l.lift(map, &mut f.rgb)?;
+                    sums.lifted[0] += stats.lifted;
+                    sums.lifted[1] += stats.clipped;
+                }
             }
             projector.show(&f)?;
             c.set(Some(k.t_s));
             let seen = viewer.grab().context("the visible camera, with the hand")?;
             c.set(None);
-            hand_views.insert((k.state.clone(), pose), seen);
+            hand_views.insert((k.state.clone(), pose, by.map(|b| b.0)), seen);
         }
         bar.inc(1);
     }
@@ -345,7 +364,8 @@ pub(crate) fn write_animation(
     for k in kept {
         let Some((_, without)) = views.iter().find(|(s, _)| *s == k.state) else { continue };
         let pose = pose_of(k.t_s);
-        let with = pose.and_then(|p| hand_views.get(&(k.state.clone(), p)));
+        let by = lifted_by(lift, k.seq).map(|b| b.0);
+        let with = pose.and_then(|p| hand_views.get(&(k.state.clone(), p, by)));
         let seen = with.unwrap_or(without);
         let (vw, vh) = (seen.width, seen.height);
         // The IR frame scaled to the view's height, beside it.

@@ -175,6 +175,8 @@ struct Job {
 
 /// What the detection thread keeps of a frame for the animation.
 struct Kept {
+    /// The IR frame's number.
+    seq: u64,
     /// The frame's time in the session (s).
     t_s: f64,
     ir: Vec<u8>,
@@ -568,6 +570,7 @@ fn session(
                     out.frames += 1;
                     if pace && frame.seq % gif_every == 0 {
                         out.kept.push(Kept {
+                            seq: frame.seq,
                             t_s,
                             ir: frame.pixels.clone(),
                             touches: active.iter().map(|a| a.position).collect(),
@@ -617,7 +620,8 @@ fn session(
         let (gif, mp4_path) = (staged.path().join("session.gif"), staged.path().join("session.mp4"));
         let hand = script.map(|s| animation::Hand { script: s, scene: optics_scene, clock: viewer_clock });
         let comp = transport.map(|t| compensate::InLoop::for_args(args, t, lookup)).transpose()?;
-        let look = animation::Look { scene, lookup, compensate: comp, lift: lifter.as_ref() };
+        let lift = lifter.as_ref().map(|l| (l, &shown.lifted_by));
+        let look = animation::Look { scene, lookup, compensate: comp, lift };
         let outputs = animation::Outputs { gif: &gif, mp4: Some(&mp4_path) };
         let written = animation::write_animation(outputs, look, projector, viewer, hand, &detected.kept, (w, h))?;
         (Some("session.gif".to_string()), written.mp4.then(|| "session.mp4".to_string()), written.shadow)

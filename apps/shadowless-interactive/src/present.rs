@@ -23,6 +23,9 @@ pub(crate) struct Shown {
     pub(crate) render_ms: Vec<f64>,
     pub(crate) compensate_ms: Vec<f64>,
     pub(crate) lift_ms: Vec<f64>,
+    /// With the shadow lifted: per frame shown, the map (its pose and moment) the loop lifted
+    /// it by, if any.
+    pub(crate) lifted_by: crate::animation::LiftedBy,
     pub(crate) dropped: u64,
     pub(crate) last_seq: u64,
 }
@@ -108,6 +111,9 @@ fn present_loop(
             spotted.rgb.copy_from_slice(&show.rgb);
             if let (Some(f), Some(m)) = (follow.as_mut(), map.as_ref()) {
                 f.lift(m, &mut spotted.rgb)?;
+            }
+            if follow.is_some() {
+                out.lifted_by.insert(job.seq, map.as_ref().map(|m| (m.pose, m.t_s)));
             }
             if let Some(r) = args.spot_mm {
                 overlay_spots(&points, &white, &job.spots, r, &mut spotted);

@@ -4,12 +4,13 @@
 //!
 //! The hand: the loop does not estimate it from the IR frames, so the lift needs the simulated
 //! rig's scripted hand (an oracle of where the hand is, as the compensation issue allows:
-//! "capsules from the simulated hand"). Its visibility map takes tens of milliseconds
-//! ([`compensation::plate_visibility`] over the lit blocks), so it is computed on its own
-//! thread for each new pose of the hand, and the presenter lifts each frame by the latest map
-//! made for the event under way: the loop never waits for it, and a drag's shadow trails the
-//! hand by the map's time. The animation lifts each of its frames by the map of that frame's
-//! own pose.
+//! "capsules from the simulated hand"). Its visibility map takes about 100 ms on the plane
+//! ([`compensation::ShadowLift::visibility`] over the lit blocks), so it is computed on threads
+//! of its own for each new pose of the hand, and the presenter lifts each frame by the latest
+//! map made for the event under way: the loop never waits for it, and the first frames of a
+//! touch, and a drag's shadow, trail the hand by the map's time. The animation lifts each of its
+//! frames as the loop did (by the map the loop had then, or not at all), so what
+//! `session.json` measures holds that lag.
 //!
 //! Assumptions, named: the twins light every hole (no mask), so every hole counts; the lift is
 //! open loop and leaves some of the shadow (the forward model also loses the stray light the
@@ -27,8 +28,14 @@ use crate::queue::Latest;
 /// on the bunny: the penumbra is tens of millimetres). A map's time goes with the blocks.
 const BLOCK_PX: usize = 16;
 
-/// A visibility map and the pose (event, drag step) it was made for.
-pub(crate) type Map = ((usize, usize), Arc<Vec<f32>>);
+/// A visibility map: the pose (the script's event, a drag's step) and the moment it was made
+/// for, and each block's visibility.
+#[derive(Clone)]
+pub(crate) struct Map {
+    pub(crate) pose: (usize, usize),
+    pub(crate) t_s: f64,
+    vis: Arc<Vec<f32>>,
+}
 
 /// The lift and the hand it follows.
 pub(crate) struct Lifter<'a> {
@@ -47,10 +54,11 @@ impl<'a> Lifter<'a> {
     ) -> Result<Lifter<'a>> {
         let lift =
             ShadowLift::new(lookup, scene, None, BLOCK_PX, render::Response::default()).context("--lift-shadow")?;
-        // Its own thread: on rayon's global pool it would queue behind the twins' rendering.
+        // Its own threads: on rayon's global pool it would queue behind the twins' rendering.
+        let threads = std::thread::available_parallelism().map_or(2, std::num::NonZeroUsize::get);
         let pool = rayon::ThreadPoolBuilder::new()
-            .num_threads(1)
-            .thread_name(|_| "shadow".into())
+            .num_threads(threads)
+            .thread_name(|i| format!("shadow-{i}"))
             .build()
             .context("--lift-shadow: starting its thread")?;
         Ok(Lifter { lift, script, scene, pool })
@@ -68,12 +76,12 @@ impl<'a> Lifter<'a> {
         let hand = simrig::script::hand_of_at(self.scene, event, t_s)?;
         let occluder = hand.occluder();
         let vis = self.pool.install(|| self.lift.visibility(&occluder));
-        Some((pose, Arc::new(vis)))
+        Some(Map { pose, t_s, vis: Arc::new(vis) })
     }
 
     /// Lift `rgb` (a frame of the lookup's size) by `map`.
     pub(crate) fn lift(&self, map: &Map, rgb: &mut [u8]) -> Result<compensation::LiftStats> {
-        Ok(self.lift.lift_rgb8(&map.1, rgb)?)
+        Ok(self.lift.lift_rgb8(&map.vis, rgb)?)
     }
 
     /// Make the map of each pose asked for on `requests` (the latest only, when they come
@@ -120,7 +128,7 @@ impl<'l, 'a> Follow<'l, 'a> {
         let pose = pose?;
         let map = self.latest.lock().unwrap_or_else(|e| e.into_inner()).clone();
         // A map of an earlier event is another hand's shadow: not this one's.
-        map.filter(|m| m.0.0 == pose.0)
+        map.filter(|m| m.pose.0 == pose.0)
     }
 
     /// Lift `rgb` by `map`, timed.

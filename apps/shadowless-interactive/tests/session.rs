@@ -187,7 +187,7 @@ fn a_held_touch_casts_a_soft_shadow_and_lifting_it_brings_its_light_back() {
     let cal = dir.path().join("calibration.yaml");
     design_calibration("paper-plane").save(&cal).unwrap();
     let script = dir.path().join("hand.toml");
-    std::fs::write(&script, "[[event]]\nstart_s = 0.6\nend_s = 2.0\nat_mm = [0, 0]\npose = \"touch\"\n").unwrap();
+    std::fs::write(&script, "[[event]]\nstart_s = 0.6\nend_s = 3.0\nat_mm = [0, 0]\npose = \"touch\"\n").unwrap();
     let session = |extra: &[&str], name: &str| {
         let out = dir.path().join(name);
         let o = app()

@@ -139,10 +139,10 @@ pub struct SessionReport {
 /// same state without the hand; the view's pixels that the hand itself covers are left out.
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct SessionShadow {
-    /// Whether the shadow was lifted (`--lift-shadow`). The animation's frames are each lifted
-    /// by the map of their own pose, so this measures the lift once its map is made; the loop
-    /// itself lifts a frame by the latest map made (`lift_ms` counts the frames it lifted), so
-    /// the first frames of a touch, and a drag's moving shadow, lag by a map's time.
+    /// Whether the shadow was lifted (`--lift-shadow`). Each animation frame is lifted as the
+    /// loop lifted it: by the map the loop had when it showed that frame (made for an earlier
+    /// moment of the same event), or not at all where the loop had none yet, so the figure
+    /// holds the maps' lag (the first frames of a touch, a drag's moving shadow).
     pub lifted: bool,
     /// Animation frames with a hand's shadow in view.
     pub frames: usize,
@@ -153,8 +153,8 @@ pub struct SessionShadow {
     /// The change of the light elsewhere (with the hand over without, minus 1).
     pub rest_change: f64,
     /// With the shadow lifted: of the projector pixels lifted over the animation's renders
-    /// (one per state and pose of the hand, not per frame), the fraction that white stopped
-    /// short of their lift.
+    /// (one per state, pose of the hand and map it was lifted by, not per frame), the fraction
+    /// that white stopped short of their lift.
     #[serde(default)]
     pub clipped_fraction: Option<f64>,
 }
