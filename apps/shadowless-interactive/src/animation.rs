@@ -162,6 +162,10 @@ fn lifted_by(lift: Option<(&Lifter<'_>, &LiftedBy)>, seq: u64) -> Option<((usize
     lift.and_then(|(_, by)| by.get(&seq).copied().flatten())
 }
 
+/// Per view pixel, the hand's shade where it covers the target, and the plate's visibility
+/// past the hand.
+type ViewOfHand = (Vec<Option<f64>>, Vec<Option<f32>>);
+
 /// The shadow's sums over the animation's frames.
 #[derive(Default)]
 struct ShadowSums {
@@ -354,7 +358,7 @@ pub(crate) fn write_animation(
         (Some(hd), Some((_, v))) if !hand_views.is_empty() => Some(HandView::new(hd.scene, v.width, v.height)?),
         _ => None,
     };
-    let mut visibility: HashMap<(usize, usize), Vec<Option<f32>>> = HashMap::new();
+    let mut by_pose: HashMap<(usize, usize), Option<ViewOfHand>> = HashMap::new();
     let path = outputs.gif;
     let file = std::fs::File::create(path).with_context(|| format!("creating {}", path.display()))?;
     let mut gif = GifEncoder::new_with_speed(std::io::BufWriter::new(file), 20);
@@ -371,14 +375,18 @@ pub(crate) fn write_animation(
         // The IR frame scaled to the view's height, beside it.
         let iw = (w * vh).div_ceil(h);
         let mut rgba = image::RgbaImage::new((vw + iw) as u32, vh as u32);
-        let the_hand = hand.as_ref().and_then(|hd| hd.script.hand_at(hd.scene, k.t_s));
-        let skin = match (&hand_view, &the_hand) {
-            (Some(hv), Some(hand)) => Some(hv.shade(hand)),
-            _ => None,
+        // The hand's pixels and the plate's visibility past it, once per pose of the hand.
+        let (skin, vis) = match (&hand_view, &hand, pose) {
+            (Some(hv), Some(hd), Some(p)) => {
+                let seen = by_pose.entry(p).or_insert_with(|| {
+                    hd.script.hand_at(hd.scene, k.t_s).map(|hand| (hv.shade(&hand), hv.visibility(&hand)))
+                });
+                (seen.as_ref().map(|s| &s.0), seen.as_ref().map(|s| &s.1))
+            }
+            _ => (None, None),
         };
-        if let (Some(hv), Some(hand), Some(p), Some(with)) = (&hand_view, &the_hand, pose, with) {
-            let vis = visibility.entry(p).or_insert_with(|| hv.visibility(hand));
-            sums.add(with, without, vis, skin.as_ref());
+        if let (Some(vis), Some(with)) = (vis, with) {
+            sums.add(with, without, vis, skin);
         }
         for y in 0..vh {
             for x in 0..vw {

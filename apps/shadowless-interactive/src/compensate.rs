@@ -102,12 +102,7 @@ impl<'a> InLoop<'a> {
             })
             .collect();
         let (w, h) = transport.size();
-        let threads = std::thread::available_parallelism().map_or(2, std::num::NonZeroUsize::get);
-        let pool = rayon::ThreadPoolBuilder::new()
-            .num_threads(threads)
-            .thread_name(|i| format!("compensate-{i}"))
-            .build()
-            .context("--compensate: starting its threads")?;
+        let pool = crate::own_pool("compensate", "--compensate")?;
         Ok(InLoop {
             pool,
             channels: match colour {

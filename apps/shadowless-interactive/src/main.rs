@@ -156,6 +156,17 @@ const REARM_S: f64 = 0.4;
 /// The animation's frame rate (frames a second of the session's time).
 const GIF_FPS: f64 = 5.0;
 
+/// A thread pool of its own, a thread per core, its threads named `{name}-{i}`: on rayon's
+/// global pool work queues behind the simulated twins' rendering (`docs/interactive.md`).
+pub(crate) fn own_pool(name: &'static str, flag: &str) -> Result<rayon::ThreadPool> {
+    let threads = std::thread::available_parallelism().map_or(2, std::num::NonZeroUsize::get);
+    rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .thread_name(move |i| format!("{name}-{i}"))
+        .build()
+        .with_context(|| format!("{flag}: starting its threads"))
+}
+
 fn main() -> ExitCode {
     match run(&Args::parse()) {
         Ok(code) => code,

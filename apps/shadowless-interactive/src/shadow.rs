@@ -54,13 +54,7 @@ impl<'a> Lifter<'a> {
     ) -> Result<Lifter<'a>> {
         let lift =
             ShadowLift::new(lookup, scene, None, BLOCK_PX, render::Response::default()).context("--lift-shadow")?;
-        // Its own threads: on rayon's global pool it would queue behind the twins' rendering.
-        let threads = std::thread::available_parallelism().map_or(2, std::num::NonZeroUsize::get);
-        let pool = rayon::ThreadPoolBuilder::new()
-            .num_threads(threads)
-            .thread_name(|i| format!("shadow-{i}"))
-            .build()
-            .context("--lift-shadow: starting its thread")?;
+        let pool = crate::own_pool("shadow", "--lift-shadow")?;
         Ok(Lifter { lift, script, scene, pool })
     }
 

@@ -28,24 +28,51 @@ pub fn plate_visibility(
 ) -> Result<Vec<f32>> {
     check_points(points, normals)?;
     let sight = PlateSight::new(scene, open, spacing_mm)?;
-    let boxes: Vec<Option<optics::GnomonicBox>> =
-        sight.samples.iter().map(|h| occluder.gnomonic_box(h.truncate())).collect();
+    let cutter = Cutter::new(occluder, &sight.samples);
     Ok(points
         .par_iter()
         .zip(normals)
         .map(|(x, n)| {
             let (mut all, mut seen) = (0.0f64, 0.0f64);
-            for (h3, gbox) in sight.samples.iter().zip(&boxes) {
+            for (s, h3) in sight.samples.iter().enumerate() {
                 let Some(w) = sight.weight(*x, *n, *h3) else { continue };
                 all += w;
-                let g = DVec2::new(x.x - h3.x, x.y - h3.y) / -x.z;
-                if !(gbox.as_ref().is_none_or(|b| b.may_hit(g)) && occluder.blocks(*h3, *x - *h3)) {
+                if !cutter.cuts(occluder, s, *h3, *x) {
                     seen += w;
                 }
             }
             if all > 0.0 { (seen / all) as f32 } else { 0.0 }
         })
         .collect())
+}
+
+/// Which rays from the plate's sample holes an occluder cuts: per sample hole, each capsule's
+/// box of directions (a hand's arm spans far more directions than its finger, so the capsules
+/// are culled one by one), and each capsule as an occluder of its own.
+struct Cutter {
+    boxes: Vec<Option<Vec<optics::GnomonicBox>>>,
+    singles: Vec<Occluder>,
+}
+
+impl Cutter {
+    fn new(occluder: &Occluder, samples: &[DVec3]) -> Cutter {
+        Cutter {
+            boxes: samples.iter().map(|h| occluder.capsule_boxes(h.truncate())).collect(),
+            singles: occluder.capsules().iter().map(|c| Occluder::new(vec![*c])).collect(),
+        }
+    }
+
+    /// Whether `occluder` cuts the ray from sample hole `s` (at `h3`) to target point `x`.
+    fn cuts(&self, occluder: &Occluder, s: usize, h3: DVec3, x: DVec3) -> bool {
+        let d = x - h3;
+        match &self.boxes[s] {
+            Some(cb) => {
+                let g = DVec2::new(d.x, d.y) / -x.z;
+                cb.iter().zip(&self.singles).any(|(bx, one)| bx.may_hit(g) && one.blocks(h3, d))
+            }
+            None => occluder.blocks(h3, d),
+        }
+    }
 }
 
 fn check_points(points: &[DVec3], normals: &[DVec3]) -> Result<()> {
@@ -185,11 +212,7 @@ impl PlateWeights {
     /// The visibility of each point past `occluder`: [`plate_visibility`] from the weights kept.
     pub fn visibility(&self, occluder: &Occluder) -> Vec<f32> {
         let n = self.samples.len();
-        // Per sample hole, each capsule's box of directions: a hand's arm spans far more
-        // directions than its finger, so the capsules are culled one by one.
-        let boxes: Vec<Option<Vec<optics::GnomonicBox>>> =
-            self.samples.iter().map(|h| occluder.capsule_boxes(h.truncate())).collect();
-        let singles: Vec<Occluder> = occluder.capsules().iter().map(|c| Occluder::new(vec![*c])).collect();
+        let cutter = Cutter::new(occluder, &self.samples);
         self.points
             .par_iter()
             .enumerate()
@@ -199,20 +222,9 @@ impl PlateWeights {
                     return 0.0;
                 }
                 let mut cut = 0.0f64;
-                for (s, (h3, capsule_boxes)) in self.samples.iter().zip(&boxes).enumerate() {
+                for (s, h3) in self.samples.iter().enumerate() {
                     let w = self.weights[b * n + s];
-                    if w <= 0.0 {
-                        continue;
-                    }
-                    let d = *x - *h3;
-                    let hit = match capsule_boxes {
-                        Some(cb) => {
-                            let g = DVec2::new(d.x, d.y) / -x.z;
-                            cb.iter().zip(&singles).any(|(bx, one)| bx.may_hit(g) && one.blocks(*h3, d))
-                        }
-                        None => occluder.blocks(*h3, d),
-                    };
-                    if hit {
+                    if w > 0.0 && cutter.cuts(occluder, s, *h3, *x) {
                         cut += f64::from(w);
                     }
                 }
