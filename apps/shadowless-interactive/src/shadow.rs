@@ -4,8 +4,9 @@
 //!
 //! The hand: the loop does not estimate it from the IR frames, so the lift needs the simulated
 //! rig's scripted hand (an oracle of where the hand is, as the compensation issue allows:
-//! "capsules from the simulated hand"). Its visibility map takes about 100 ms on the plane
-//! ([`compensation::ShadowLift::visibility`] over the lit blocks), so it is computed on threads
+//! "capsules from the simulated hand"). Its visibility map takes far longer than a frame
+//! ([`compensation::ShadowLift::visibility`] over the lit blocks; its time is in
+//! `docs/interactive.md`), so it is computed on threads
 //! of its own for each new pose of the hand, and the presenter lifts each frame by the latest
 //! map made for the event under way: the loop never waits for it, and the first frames of a
 //! touch, and a drag's shadow, trail the hand by the map's time. The animation lifts each of its
