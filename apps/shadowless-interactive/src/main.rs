@@ -76,6 +76,12 @@ struct Args {
     /// for the score.
     #[arg(long)]
     script: Option<PathBuf>,
+    /// In place of the default script, touch where this touch map of the rig predicts a touch
+    /// works (`shadowless touchability --rig R --segments S`'s `touchability.json`): per
+    /// segment, two touches and a hover at its `touchable` points, the hand posed as the map
+    /// posed it (see the `script` module's `map_script`). Simulated IR camera only.
+    #[arg(long, conflicts_with = "script")]
+    touch_map: Option<PathBuf>,
     /// Detector settings (TOML with keys of touch::DetectorConfig).
     #[arg(long)]
     detector: Option<PathBuf>,
@@ -242,14 +248,27 @@ fn run(args: &Args) -> Result<ExitCode> {
             Some(simrig::HandScript::parse(&text, &p.display().to_string())?)
         }
         None if sim_ir => {
-            let (s, missing) = script::default_script(&placed.target, &segments, background_s + 0.5);
+            let (s, missing) = match &args.touch_map {
+                Some(p) => {
+                    let map: reports::TouchabilityReport =
+                        reports::read(p).map_err(|e| anyhow::anyhow!("--touch-map: {e}"))?;
+                    script::map_script(&map, &placed.target, &segments, background_s + 0.5)
+                        .map_err(|e| anyhow::anyhow!("--touch-map {}: {e}", p.display()))?
+                }
+                None => script::default_script(&placed.target, &segments, background_s + 0.5),
+            };
             if !missing.is_empty() {
-                eprintln!("note: no point to touch inside segment(s) {} of the default script", missing.join(", "));
+                let what = if args.touch_map.is_some() { "touchable point" } else { "point to touch" };
+                eprintln!("note: no {what} inside segment(s) {} of the default script", missing.join(", "));
             }
             Some(s)
         }
         None => None,
     };
+    ensure!(
+        args.touch_map.is_none() || sim_ir,
+        "--touch-map scripts the simulated IR camera's hand; this rig's IR camera is a device (give the script a person follows with --script)"
+    );
     if let Some(s) = &script
         && let Some(first) = s.events.first()
     {

@@ -100,6 +100,7 @@ pub fn default_script(target: &Mesh, segments: &SegmentMap, start_s: f64) -> (Ha
             hover_mm: 10.0,
             fingers: 1,
             to_mm: to.map(|p| [p.x, p.y]),
+            clear: false,
         });
         *t += length + GAP_S;
     };
@@ -147,6 +148,87 @@ pub fn default_script(target: &Mesh, segments: &SegmentMap, start_s: f64) -> (Ha
         push(p, Some(q), ScriptPose::Touch, &mut t);
     }
     (HandScript { events }, missing)
+}
+
+/// Map points of one segment this far apart at least (mm) make its two touches and its hover.
+const MAP_APART_MM: f64 = 20.0;
+
+/// The session for `target` (placed) and its segments that touches where a touch map of this
+/// rig (`shadowless touchability`'s `touchability.json`) predicts a touch works, starting at
+/// `start_s`: per segment, two touches and a hover at its map points classed `touchable`, each
+/// hand posed as the map posed it ([`HandEvent::clear`]). The points are the segment's
+/// touchable ones with the strongest edge (the best camera's touch margin): the strongest,
+/// then the strongest at least [`MAP_APART_MM`] from it, and the hover at the strongest left
+/// that far from both (or, on a small segment, the strongest left). Segments with no touchable
+/// point are left out and named in the second value. No drag: the map predicts points, not
+/// the paths between them.
+///
+/// This replays the map's prediction in the live loop: it says what the rig does where the map
+/// says touch works, not what it does on the rest of the target (the map's other classes, and
+/// `touch-eval`, say that).
+pub fn map_script(
+    map: &reports::TouchabilityReport,
+    target: &Mesh,
+    segments: &SegmentMap,
+    start_s: f64,
+) -> Result<(HandScript, Vec<String>), String> {
+    let caster = RayCaster::new(target);
+    let mut events = Vec::new();
+    let mut missing = Vec::new();
+    let mut t = start_s;
+    for name in segments.segments() {
+        // The touchable points of the segment whose plate point lands on it again (the map
+        // was made for this target, placed as it is now), strongest edge first.
+        let mut points: Vec<(DVec3, f64)> = Vec::new();
+        for p in map.points.iter().filter(|p| p.class == reports::TouchClass::Touchable) {
+            if p.segment.as_deref() != Some(name.as_str()) {
+                continue;
+            }
+            let at = DVec3::from_array(p.at_mm);
+            if !at.is_finite() {
+                return Err(format!("a point of segment {name} is not finite: {:?}", p.at_mm));
+            }
+            let lands = surface_under(&caster, target, at.x, at.y)
+                .is_some_and(|(q, _, f)| q.distance(at) < 1.0 && segments.name_of(f) == Some(name.as_str()));
+            if !lands {
+                return Err(format!(
+                    "its point ({:.1}, {:.1}, {:.1}) mm on segment {name} is not on this rig's target there: \
+                     the map is of another rig or placement; map this rig (`shadowless touchability --rig R`)",
+                    at.x, at.y, at.z
+                ));
+            }
+            let margin = p.cameras.iter().map(|c| c.touch).fold(0.0, f64::max);
+            points.push((at, margin));
+        }
+        points.sort_by(|a, b| b.1.total_cmp(&a.1));
+        let Some(&(first, _)) = points.first() else {
+            missing.push(name.clone());
+            continue;
+        };
+        let apart = |q: DVec3, from: &[DVec3]| from.iter().all(|f| f.distance(q) >= MAP_APART_MM);
+        let second = points.iter().map(|p| p.0).find(|&q| apart(q, &[first]));
+        let chosen: Vec<DVec3> = std::iter::once(first).chain(second).collect();
+        let hover = points
+            .iter()
+            .map(|p| p.0)
+            .find(|&q| apart(q, &chosen))
+            .or_else(|| points.iter().map(|p| p.0).find(|q| !chosen.contains(q)));
+        let touches = if chosen.len() == 2 { chosen.clone() } else { vec![first, first] };
+        for (at, pose) in touches.iter().map(|&a| (a, ScriptPose::Touch)).chain(hover.map(|h| (h, ScriptPose::Hover))) {
+            events.push(HandEvent {
+                start_s: t,
+                end_s: t + EVENT_S,
+                at_mm: [at.x, at.y],
+                pose,
+                hover_mm: 10.0,
+                fingers: 1,
+                to_mm: None,
+                clear: true,
+            });
+            t += EVENT_S + GAP_S;
+        }
+    }
+    Ok((HandScript { events }, missing))
 }
 
 /// What a session made of its script.
@@ -298,6 +380,91 @@ mod tests {
             assert!(n.z >= 80f64.to_radians().cos(), "event {k}: the surface faces away from the plate");
         }
         assert_eq!(script.events.iter().filter(|e| e.pose == ScriptPose::Hover).count(), 3);
+    }
+
+    /// A touch map of the placed bunny with every grid point of `touchable` segments classed
+    /// touchable, the edge margin rising along x.
+    fn map_of(target: &Mesh, map: &SegmentMap, touchable: &[&str]) -> reports::TouchabilityReport {
+        let points = geometry::surface_grid(target, 5.0)
+            .into_iter()
+            .map(|(p, _, f)| {
+                let segment = map.name_of(f).map(str::to_owned);
+                let on = segment.as_deref().is_some_and(|s| touchable.contains(&s));
+                reports::TouchPoint {
+                    at_mm: p.to_array(),
+                    face: f,
+                    segment,
+                    class: if on { reports::TouchClass::Touchable } else { reports::TouchClass::NoEdge },
+                    cameras: vec![reports::CameraMargin {
+                        camera: 0,
+                        touch: 1.0 + (p.x + 200.0) / 100.0,
+                        hover: 0.2,
+                        touch_blobs: 1,
+                        hover_blobs: 0,
+                        dim: false,
+                    }],
+                    area_mm2: 25.0,
+                }
+            })
+            .collect();
+        reports::TouchabilityReport {
+            rig: "paper-bunny".into(),
+            step_mm: 5.0,
+            cameras: vec![[0.0; 3]],
+            leds: 120,
+            segments: Vec::new(),
+            points,
+            check: Vec::new(),
+            agreement: None,
+            seed: 1,
+            map_seconds: 0.0,
+        }
+    }
+
+    #[test]
+    fn a_map_script_touches_where_the_map_says_touch_works_and_only_there() {
+        let (target, map) = bunny();
+        let touch_map = map_of(&target, &map, &["body", "ears"]);
+        let (script, missing) = map_script(&touch_map, &target, &map, 1.0).unwrap();
+        script.validate("map script").unwrap();
+        assert_eq!(missing, ["head"]);
+        assert_eq!(script.events.len(), 6);
+        let caster = RayCaster::new(&target);
+        for (k, seg) in [(0, "body"), (3, "ears")] {
+            let e = &script.events[k..k + 3];
+            assert_eq!(
+                e.iter().map(|e| e.pose).collect::<Vec<_>>(),
+                [ScriptPose::Touch, ScriptPose::Touch, ScriptPose::Hover]
+            );
+            assert!(e.iter().all(|e| e.clear && e.fingers == 1 && e.to_mm.is_none()));
+            for ev in e {
+                let f = surface_under(&caster, &target, ev.at_mm[0], ev.at_mm[1]).unwrap().2;
+                assert_eq!(map.name_of(f), Some(seg));
+            }
+            // The strongest edge first, then points at least MAP_APART_MM from those before.
+            let best = touch_map
+                .points
+                .iter()
+                .filter(|p| p.segment.as_deref() == Some(seg))
+                .map(|p| p.at_mm[0])
+                .fold(f64::MIN, f64::max);
+            assert!((e[0].at_mm[0] - best).abs() < 1e-9, "{seg}: the strongest edge first");
+            let on = |ev: &HandEvent| surface_under(&caster, &target, ev.at_mm[0], ev.at_mm[1]).unwrap().0;
+            let (a, b, h) = (on(&e[0]), on(&e[1]), on(&e[2]));
+            assert!(a.distance(b) >= MAP_APART_MM, "{seg}: touches {:.1} mm apart", a.distance(b));
+            assert!(h.distance(a).min(h.distance(b)) >= MAP_APART_MM, "{seg}: the hover beside a touch");
+        }
+        // A map of another placement (every point 30 mm off) is refused, with the fix.
+        let mut moved = touch_map.clone();
+        for p in &mut moved.points {
+            p.at_mm[0] += 30.0;
+        }
+        let e = map_script(&moved, &target, &map, 1.0).unwrap_err();
+        assert!(e.contains("another rig"), "{e}");
+        // NaN in the map is an error, not a NaN in the script.
+        let mut bad = touch_map;
+        bad.points.iter_mut().find(|p| p.class == reports::TouchClass::Touchable).unwrap().at_mm[1] = f64::NAN;
+        assert!(map_script(&bad, &target, &map, 1.0).unwrap_err().contains("not finite"));
     }
 
     #[test]

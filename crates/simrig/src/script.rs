@@ -51,6 +51,13 @@ pub struct HandEvent {
     /// A drag's end (plate point, mm): the fingertip moves from `at_mm` to here.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub to_mm: Option<[f64; 2]>,
+    /// Pose the hand as the touch studies pose it ([`crate::experiments::ir::clear_pose`]: the
+    /// arm turned, the finger steeper, clear of the rest of the target), whatever the arm's
+    /// direction would give: the hand that `touch-eval --segments` and `shadowless
+    /// touchability` pose at the point, so that a script can replay the map's prediction. A
+    /// one-finger touch or hover in place only; where no such pose exists, as without it.
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub clear: bool,
 }
 
 /// How far a dragged fingertip moves between the simulated hand's poses (mm): the hand is
@@ -212,7 +219,7 @@ pub fn hand_of_at(scene: &optics::Scene, e: &HandEvent, t_s: f64) -> Option<Hand
     // Whether the hand is clear is asked of its touching pose, so that a hover over the point
     // is the same hand lifted.
     let touching = Hand::pointing(p, n, from, HandPose::Touching);
-    if touching.clearance(scene.target(), SEGMENT_APART_MM) >= SEGMENT_CLEARANCE_MM {
+    if !e.clear && touching.clearance(scene.target(), SEGMENT_APART_MM) >= SEGMENT_CLEARANCE_MM {
         return Some(pointing);
     }
     // The hover checked as the touch studies check it: at their hover height or higher.

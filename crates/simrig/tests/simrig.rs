@@ -329,3 +329,44 @@ fn a_frame_near_a_contact_is_the_whole_frame_there() {
     assert!(change > 0.05 * peak, "the hand changes the frame near the contact: {change} of {peak}");
     assert!(worst < 0.05 * change, "the shortcut's error is small beside the hand's change: {worst} of {change}");
 }
+
+#[test]
+fn a_clear_event_poses_the_hand_as_the_touch_map_does() {
+    // A script event with `clear = true` gets the hand the touch studies (and the touch map)
+    // pose at the point, touching and hovering, though the arm's own direction would be clear
+    // too; without it, that arm's hand.
+    let flux = FluxConfig { element_mm: 8.0, ..FluxConfig::default() };
+    let (_, scene) = simrig::prepare_scene("paper-bunny", None, &flux).unwrap();
+    // The first point of a 10 mm grid, facing the plate, that has a clear pose.
+    let (at, (touching, hovering)) = geometry::surface_grid(scene.target(), 10.0)
+        .into_iter()
+        .filter(|(_, n, _)| n.z > 0.7)
+        .find_map(|(p, n, _)| simrig::clear_pose(&scene, p, n).map(|h| (p, h)))
+        .expect("a clear pose on the bunny");
+    let c = at;
+    assert_eq!(simrig::surface_under(&scene, c.x, c.y).map(|s| s.0), Some(at));
+    let event = |pose, clear| simrig::HandEvent {
+        start_s: 1.0,
+        end_s: 2.0,
+        at_mm: [c.x, c.y],
+        pose,
+        hover_mm: 10.0,
+        fingers: 1,
+        to_mm: None,
+        clear,
+    };
+    let touch = simrig::script::hand_of(&scene, &event(simrig::ScriptPose::Touch, true)).unwrap();
+    let hover = simrig::script::hand_of(&scene, &event(simrig::ScriptPose::Hover, true)).unwrap();
+    assert_eq!(touch, touching);
+    assert_eq!(hover, hovering);
+    let arm = simrig::script::hand_of(&scene, &event(simrig::ScriptPose::Touch, false)).unwrap();
+    assert!(arm.contacts[0].distance(at) < 1e-9);
+    // The two differ here (else the test says nothing about the flag).
+    assert_ne!(arm, touching, "the arm's own hand is the clear pose here: pick another point");
+    // The flag is written only when set, and read back.
+    let text = toml::to_string(&simrig::HandScript { events: vec![event(simrig::ScriptPose::Touch, true)] }).unwrap();
+    assert!(text.contains("clear = true"), "{text}");
+    assert_eq!(simrig::HandScript::parse(&text, "t").unwrap().events[0].clear, true);
+    let plain = toml::to_string(&simrig::HandScript { events: vec![event(simrig::ScriptPose::Touch, false)] }).unwrap();
+    assert!(!plain.contains("clear"), "{plain}");
+}
