@@ -1,6 +1,7 @@
 //! `cargo xtask demo`: the main job on the built-in bunny rig, step by step (the proxy, the mask,
 //! a hand over the bunny, the IR camera's frames, the calibration and a texture rendered with it,
-//! a scripted session of the interactive rig, the touch study on its ears), written to
+//! scripted sessions of the interactive rig (on paper-bunny, and on bunny-touch where its touch
+//! map predicts touch works), the touch study on its ears), written to
 //! `<workspace root>/target/demo/` with a summary of each step.
 
 use std::path::Path;
@@ -34,30 +35,74 @@ pub fn demo(dirs: &Dirs) -> Result<()> {
     hand_step(&exe, &out)?;
     ir_step(&exe, &out)?;
     calibrate_step(&dirs.root, &exe, &out)?;
-    interactive_step(&dirs.root, &interactive, &out)?;
+    interactive_step(&dirs.root, &exe, &interactive, &out)?;
     ear_study(&dirs.root, &exe, &touch_app, &out)
 }
 
 /// The interactive rig of the paper's Fig. 1c on the simulated bunny, with the calibration just
-/// made: a scripted hand touches body, head and ears twice each and hovers over each; each
-/// touch that is found steps its segment's look. Prints the event log, the score against the
-/// script, the latency and where the animation is.
-fn interactive_step(root: &Path, app: &Bin, out: &Path) -> Result<()> {
-    let session = out.join("session");
-    println!("  the interactive rig (Fig. 1c), a scripted session on the simulated bunny:");
-    run(app
+/// made. Twice: first on `paper-bunny`, the default script (two touches and a hover per
+/// segment at points chosen from the geometry alone), through its one IR camera and four LED
+/// bars, which find few touches on the bunny (docs/touch-limits.md); then on the built-in
+/// `bunny-touch`, the same plate, target and projector with the two IR cameras and LED rings
+/// that `shadowless touchability --optimise` found for the bunny, calibrated (its calibration
+/// names its rig), its touch map made, and the session scripted where the map predicts a touch
+/// works (`--touch-map`). Each prints its score against the script, its latency and where its
+/// animation is.
+fn interactive_step(root: &Path, exe: &Bin, app: &Bin, out: &Path) -> Result<()> {
+    let calibration = out.join("calibration").join("calibration.yaml");
+    println!("  the interactive rig (Fig. 1c), scripted sessions on the simulated bunny:");
+    session(root, app, &calibration, "paper-bunny", None, &out.join("session"))?;
+    let rig = "bunny-touch";
+    let cal = out.join("calibration-touch");
+    run(exe.command()?.args(["calibrate", "--rig", rig, "--poses", "8", "--out"]).arg(&cal))?;
+    // The touch map of the placement found for the bunny's touch (10 mm grid; its check
+    // against full frames is touchability's own, not rerun here).
+    let map_dir = out.join("touch-map");
+    run(exe
         .command()?
-        .args(["--rig", "paper-bunny", "--calibration"])
-        .arg(out.join("calibration").join("calibration.yaml"))
+        .args(["touchability", "--rig", rig])
+        .arg("--segments")
+        .arg(root.join("fixtures/segments/bunny.json"))
+        .args(["--step-mm", "10", "--check-per-segment", "0", "--out"])
+        .arg(&map_dir))?;
+    let map: reports::TouchabilityReport = read_report(&map_dir.join("touchability.json"))?;
+    let shares: Vec<String> =
+        map.segments.iter().map(|s| format!("{} {:.0} %", s.segment, 100.0 * s.touchable_fraction)).collect();
+    println!(
+        "  bunny-touch's touch map: touchable share of what the plate sees: {} ({})",
+        shares.join(", "),
+        map_dir.join("touchability.png").display()
+    );
+    session(root, app, &cal.join("calibration.yaml"), rig, Some(&map_dir), &out.join("session-touch-map"))
+}
+
+/// One scripted session of the interactive app on `rig`, scripted by default or, with
+/// `touch_map` (a folder of `touchability.json`), where that map predicts touch works.
+fn session(
+    root: &Path,
+    app: &Bin,
+    calibration: &Path,
+    rig: &str,
+    touch_map: Option<&Path>,
+    session: &Path,
+) -> Result<()> {
+    let mut cmd = app.command()?;
+    cmd.args(["--rig", rig, "--calibration"])
+        .arg(calibration)
         .arg("--segments")
         .arg(root.join("fixtures/segments/bunny.json"))
         .arg("--scene")
         .arg(root.join("fixtures/scenes/bunny.toml"))
         .arg("--out")
-        .arg(&session))?;
+        .arg(session);
+    if let Some(m) = touch_map {
+        cmd.arg("--touch-map").arg(m.join("touchability.json"));
+    }
+    run(&mut cmd)?;
     let report: reports::SessionReport = read_report(&session.join("session.json"))?;
+    let how = if touch_map.is_some() { "scripted where its touch map predicts touch works" } else { "default script" };
     println!(
-        "  session: {} of {} scripted touches changed their segment, {} false changes, {} on hovers; latency p50 {:.2} ms, p99 {:.2} ms",
+        "  session on {rig} ({how}): {} of {} scripted touches changed their segment, {} false changes, {} on hovers; latency p50 {:.2} ms, p99 {:.2} ms",
         report.segment_changes_correct,
         report.touches_scripted,
         report.false_changes,
@@ -65,8 +110,14 @@ fn interactive_step(root: &Path, app: &Bin, out: &Path) -> Result<()> {
         report.latency_ms.p50,
         report.latency_ms.p99
     );
+    let per: Vec<String> = report
+        .segments
+        .iter()
+        .map(|s| format!("{} {} of {} ({} hover)", s.segment, s.changes_correct, s.touches_scripted, s.hovers))
+        .collect();
+    println!("    per segment: {}", per.join(", "));
     if let Some(a) = &report.animation {
-        println!("  the target as a viewer sees it, beside the IR frames: {}", session.join(a).display());
+        println!("    the target as a viewer sees it, beside the IR frames: {}", session.join(a).display());
     }
     Ok(())
 }

@@ -15,8 +15,9 @@
 //! projector is left black and the LEDs off.
 //!
 //! On the simulated rig (the default `[devices]`), the IR camera twin renders a scripted hand
-//! (`--script`, or [`script::default_script`]: two touches and a hover per segment), paced at
-//! its frame rate; at the end the session is scored against the script and an animated GIF
+//! (`--script`, or [`script::default_script`]: two touches and a hover per segment, or with
+//! `--touch-map` [`script::map_script`]: the same where the rig's touch map predicts touch
+//! works), paced at its frame rate; at the end the session is scored against the script and an animated GIF
 //! (and an MP4 where `ffmpeg` is installed) is written of the target as the visible camera twin
 //! sees it, beside the IR frames with the touches found; the view shows the scripted hand's
 //! soft shadow, measured into `session.json`'s `shadow`. `--compensate` puts the compensation

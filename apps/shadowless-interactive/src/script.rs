@@ -42,6 +42,20 @@ pub fn surface_under(caster: &RayCaster, target: &Mesh, x: f64, y: f64) -> Optio
     geometry::surface_under(caster, target, x, y)
 }
 
+/// How far inside segment `l` the surface point `p` lies: the largest of [`MARGINS_MM`] whose
+/// four neighbours across the plate (that far in x and y) are on the segment without a step in
+/// depth; `None` when not even the smallest is.
+fn inside_margin(caster: &RayCaster, target: &Mesh, segments: &SegmentMap, p: DVec3, l: u32) -> Option<f64> {
+    let on = |x: f64, y: f64, d: f64| {
+        surface_under(caster, target, x, y)
+            .is_some_and(|(q, _, f)| segments.label_of(f) == Some(l) && (q.z - p.z).abs() < d.max(4.0))
+    };
+    MARGINS_MM
+        .iter()
+        .copied()
+        .find(|&d| [(d, 0.0), (-d, 0.0), (0.0, d), (0.0, -d)].iter().all(|(dx, dy)| on(p.x + dx, p.y + dy, d)))
+}
+
 /// The default session for `target` (placed) and its segments, starting at `start_s`: per
 /// segment, two touches and a hover. Segments with no point to touch are left out and named in
 /// the second value.
@@ -54,18 +68,11 @@ pub fn default_script(target: &Mesh, segments: &SegmentMap, start_s: f64) -> (Ha
     let label = |x: f64, y: f64| {
         surface_under(&caster, target, x, y).and_then(|(p, _, f)| segments.label_of(f).map(|l| (p, l)))
     };
-    // The grid's points, each with its segment, normal and how far inside the segment it lies
-    // (the largest of the margins tried whose four neighbours are on it without a depth step).
+    // The grid's points, each with its segment, normal and how far inside the segment it lies.
     let mut grid: Vec<(DVec3, DVec3, u32, f64)> = Vec::new();
     for (p, n, f) in geometry::surface_grid(target, STEP) {
-        let (x, y) = (p.x, p.y);
         let Some(l) = segments.label_of(f) else { continue };
-        let margin = MARGINS_MM.iter().copied().find(|&d| {
-            [(d, 0.0), (-d, 0.0), (0.0, d), (0.0, -d)]
-                .iter()
-                .all(|(dx, dy)| label(x + dx, y + dy).is_some_and(|(q, m)| m == l && (q.z - p.z).abs() < d.max(4.0)))
-        });
-        if let Some(m) = margin {
+        if let Some(m) = inside_margin(&caster, target, segments, p, l) {
             grid.push((p, n, l, m));
         }
     }
@@ -157,10 +164,13 @@ const MAP_APART_MM: f64 = 20.0;
 /// rig (`shadowless touchability`'s `touchability.json`) predicts a touch works, starting at
 /// `start_s`: per segment, two touches and a hover at its map points classed `touchable`, each
 /// hand posed as the map posed it ([`HandEvent::clear`]). The points are the segment's
-/// touchable ones with the strongest edge (the best camera's touch margin): the strongest,
-/// then the strongest at least [`MAP_APART_MM`] from it, and the hover at the strongest left
-/// that far from both (or, on a small segment, the strongest left). Segments with no touchable
-/// point are left out and named in the second value. No drag: the map predicts points, not
+/// touchable ones, ranked deepest inside the segment first (the default script's margins, so
+/// that the locator's few millimetres of error do not carry a touch over the segment's border),
+/// then by the strongest edge (the best camera's touch margin): the first, then the first at
+/// least [`MAP_APART_MM`] from it, and the hover at the first left that far from both (on a
+/// small segment, the first left, else over the first touch: the map found no hover taken at a
+/// touchable point). Segments with no touchable point are left out and named in the second
+/// value. No drag: the map predicts points, not
 /// the paths between them.
 ///
 /// This replays the map's prediction in the live loop: it says what the rig does where the map
@@ -178,8 +188,9 @@ pub fn map_script(
     let mut t = start_s;
     for name in segments.segments() {
         // The touchable points of the segment whose plate point lands on it again (the map
-        // was made for this target, placed as it is now), strongest edge first.
-        let mut points: Vec<(DVec3, f64)> = Vec::new();
+        // was made for this target, placed as it is now), with how far inside it they lie and
+        // their edge.
+        let mut points: Vec<(DVec3, f64, f64)> = Vec::new();
         for p in map.points.iter().filter(|p| p.class == reports::TouchClass::Touchable) {
             if p.segment.as_deref() != Some(name.as_str()) {
                 continue;
@@ -197,24 +208,31 @@ pub fn map_script(
                     at.x, at.y, at.z
                 ));
             }
-            let margin = p.cameras.iter().map(|c| c.touch).fold(0.0, f64::max);
-            points.push((at, margin));
+            let edge = p.cameras.iter().map(|c| c.touch).fold(0.0, f64::max);
+            let label = segments.segments().iter().position(|s| s == name).map(|l| l as u32);
+            let inside = label.and_then(|l| inside_margin(&caster, target, segments, at, l)).unwrap_or(0.0);
+            points.push((at, inside, edge));
         }
-        points.sort_by(|a, b| b.1.total_cmp(&a.1));
-        let Some(&(first, _)) = points.first() else {
+        // Deepest inside the segment first (the locator's error must not carry a touch over
+        // its border), then the strongest edge.
+        points.sort_by(|a, b| b.1.total_cmp(&a.1).then(b.2.total_cmp(&a.2)));
+        let Some(&(first, _, _)) = points.first() else {
             missing.push(name.clone());
             continue;
         };
         let apart = |q: DVec3, from: &[DVec3]| from.iter().all(|f| f.distance(q) >= MAP_APART_MM);
         let second = points.iter().map(|p| p.0).find(|&q| apart(q, &[first]));
         let chosen: Vec<DVec3> = std::iter::once(first).chain(second).collect();
+        // The hover: a third point, else over the first touch's (the map found no hover
+        // taken at any touchable point).
         let hover = points
             .iter()
             .map(|p| p.0)
             .find(|&q| apart(q, &chosen))
-            .or_else(|| points.iter().map(|p| p.0).find(|q| !chosen.contains(q)));
+            .or_else(|| points.iter().map(|p| p.0).find(|q| !chosen.contains(q)))
+            .unwrap_or(first);
         let touches = if chosen.len() == 2 { chosen.clone() } else { vec![first, first] };
-        for (at, pose) in touches.iter().map(|&a| (a, ScriptPose::Touch)).chain(hover.map(|h| (h, ScriptPose::Hover))) {
+        for (at, pose) in touches.iter().map(|&a| (a, ScriptPose::Touch)).chain([(hover, ScriptPose::Hover)]) {
             events.push(HandEvent {
                 start_s: t,
                 end_s: t + EVENT_S,
@@ -441,14 +459,22 @@ mod tests {
                 let f = surface_under(&caster, &target, ev.at_mm[0], ev.at_mm[1]).unwrap().2;
                 assert_eq!(map.name_of(f), Some(seg));
             }
-            // The strongest edge first, then points at least MAP_APART_MM from those before.
-            let best = touch_map
+            // First the strongest edge (here the largest x) of the points deepest inside the
+            // segment, then points at least MAP_APART_MM from those before.
+            let l = map.segments().iter().position(|s| s == seg).unwrap() as u32;
+            let inside: Vec<(f64, f64)> = touch_map
                 .points
                 .iter()
                 .filter(|p| p.segment.as_deref() == Some(seg))
-                .map(|p| p.at_mm[0])
-                .fold(f64::MIN, f64::max);
-            assert!((e[0].at_mm[0] - best).abs() < 1e-9, "{seg}: the strongest edge first");
+                .map(|p| {
+                    let at = DVec3::from_array(p.at_mm);
+                    (inside_margin(&caster, &target, &map, at, l).unwrap_or(0.0), at.x)
+                })
+                .collect();
+            let deepest = inside.iter().map(|m| m.0).fold(0.0, f64::max);
+            assert!(deepest >= 2.0, "{seg}: {deepest}");
+            let best = inside.iter().filter(|m| m.0 == deepest).map(|m| m.1).fold(f64::MIN, f64::max);
+            assert!((e[0].at_mm[0] - best).abs() < 1e-9, "{seg}: the deepest, strongest point first");
             let on = |ev: &HandEvent| surface_under(&caster, &target, ev.at_mm[0], ev.at_mm[1]).unwrap().0;
             let (a, b, h) = (on(&e[0]), on(&e[1]), on(&e[2]));
             assert!(a.distance(b) >= MAP_APART_MM, "{seg}: touches {:.1} mm apart", a.distance(b));

@@ -258,6 +258,32 @@ fn bad_input_is_refused_before_any_device_opens() {
     std::fs::write(&script, "[[event]]\nstart_s = 0.1\nend_s = 0.5\nat_mm = [0, 0]\npose = \"touch\"\n").unwrap();
     let e = run(&["--script", script.to_str().unwrap(), "--out", &out]);
     assert!(e.contains("background"), "{e}");
+    // A touch map that is none, and one of another target (its point is not on the plane).
+    let e = run(&["--touch-map", script.to_str().unwrap(), "--out", &out]);
+    assert!(e.contains("--touch-map") && e.contains("early.toml"), "{e}");
+    let map = reports::TouchabilityReport {
+        rig: "paper-bunny".into(),
+        step_mm: 10.0,
+        cameras: vec![[0.0; 3]],
+        leds: 120,
+        segments: Vec::new(),
+        points: vec![reports::TouchPoint {
+            at_mm: [5.0, 5.0, -250.0],
+            face: 0,
+            segment: Some("target".into()),
+            class: reports::TouchClass::Touchable,
+            cameras: Vec::new(),
+            area_mm2: 100.0,
+        }],
+        check: Vec::new(),
+        agreement: None,
+        seed: 1,
+        map_seconds: 1.0,
+    };
+    let map_path = dir.path().join("touchability.json");
+    std::fs::write(&map_path, serde_json::to_string(&map).unwrap()).unwrap();
+    let e = run(&["--touch-map", map_path.to_str().unwrap(), "--out", &out]);
+    assert!(e.contains("--touch-map") && e.contains("another rig"), "{e}");
     // Another rig's calibration.
     let o = app().args(["--rig", "paper-bunny", "--calibration"]).arg(&cal).arg("--out").arg(&out).output().unwrap();
     let e = String::from_utf8_lossy(&o.stderr);
