@@ -73,7 +73,17 @@ fn interactive_step(root: &Path, exe: &Bin, app: &Bin, out: &Path) -> Result<()>
         shares.join(", "),
         map_dir.join("touchability.png").display()
     );
-    session(root, app, &cal.join("calibration.yaml"), rig, Some(&map_dir), &out.join("session-touch-map"))
+    let report = session(root, app, &cal.join("calibration.yaml"), rig, Some(&map_dir), &out.join("session-touch-map"))?;
+    // Where the map says touch works the loop found 5 or 6 of the 6 touches on three seeds
+    // (docs/interactive.md): none is a regression, to be looked at.
+    if report.segment_changes_correct == 0 {
+        bail!(
+            "the session on {rig} changed no segment on any of its {} touches, scripted where its touch map predicts \
+             touch works (it changed 5 or 6 of 6 before: a regression; see docs/interactive.md)",
+            report.touches_scripted
+        );
+    }
+    Ok(())
 }
 
 /// One scripted session of the interactive app on `rig`, scripted by default or, with
@@ -85,7 +95,7 @@ fn session(
     rig: &str,
     touch_map: Option<&Path>,
     session: &Path,
-) -> Result<()> {
+) -> Result<reports::SessionReport> {
     let mut cmd = app.command()?;
     cmd.args(["--rig", rig, "--calibration"])
         .arg(calibration)
@@ -119,7 +129,7 @@ fn session(
     if let Some(a) = &report.animation {
         println!("    the target as a viewer sees it, beside the IR frames: {}", session.join(a).display());
     }
-    Ok(())
+    Ok(report)
 }
 
 /// Calibrate the simulated bunny rig (a simulated person holds the board), then render a
