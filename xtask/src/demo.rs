@@ -73,14 +73,26 @@ fn interactive_step(root: &Path, exe: &Bin, app: &Bin, out: &Path) -> Result<()>
         shares.join(", "),
         map_dir.join("touchability.png").display()
     );
-    let report = session(root, app, &cal.join("calibration.yaml"), rig, Some(&map_dir), &out.join("session-touch-map"))?;
-    // Where the map says touch works the loop found 5 or 6 of the 6 touches on three seeds
-    // (docs/interactive.md): none is a regression, to be looked at.
-    if report.segment_changes_correct == 0 {
+    let report =
+        session(root, app, &cal.join("calibration.yaml"), rig, Some(&map_dir), &out.join("session-touch-map"))?;
+    // The map classes points of every segment touchable: two touches each.
+    if report.touches_scripted != 6 {
         bail!(
-            "the session on {rig} changed no segment on any of its {} touches, scripted where its touch map predicts \
-             touch works (it changed 5 or 6 of 6 before: a regression; see docs/interactive.md)",
-            report.touches_scripted
+            "the session on {rig} scripted {} touches from its touch map, not 6 (two on each of body, head and ears): \
+             the map found a segment with no touchable point; see {}",
+            report.touches_scripted,
+            map_dir.join("touchability.png").display()
+        );
+    }
+    // Where the map says touch works, the loop changed 5 or 6 of the 6 on three seeds, every
+    // segment at least once (docs/interactive.md): a segment never changed is a regression.
+    let unchanged: Vec<&str> =
+        report.segments.iter().filter(|s| s.changes_correct == 0).map(|s| s.segment.as_str()).collect();
+    if !unchanged.is_empty() {
+        bail!(
+            "the session on {rig}, scripted where its touch map predicts touch works, changed no look of {} on its \
+             touches (every segment changed before: a regression; see docs/interactive.md)",
+            unchanged.join(", ")
         );
     }
     Ok(())
@@ -123,7 +135,7 @@ fn session(
     let per: Vec<String> = report
         .segments
         .iter()
-        .map(|s| format!("{} {} of {} ({} hover)", s.segment, s.changes_correct, s.touches_scripted, s.hovers))
+        .map(|s| format!("{} {} of {} ({} hover scripted)", s.segment, s.changes_correct, s.touches_scripted, s.hovers))
         .collect();
     println!("    per segment: {}", per.join(", "));
     if let Some(a) = &report.animation {

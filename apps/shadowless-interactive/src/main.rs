@@ -140,7 +140,8 @@ struct Args {
     /// Seed of the simulated rig's noise.
     #[arg(long, default_value_t = 1)]
     seed: u64,
-    /// Output folder: `session.json`, `session.gif` and, where `ffmpeg` is installed,
+    /// Output folder: `session.json`, the script the simulated hand followed (`script.toml`, to
+    /// replay with `--script`), `session.gif` and, where `ffmpeg` is installed,
     /// `session.mp4` (simulated rig).
     #[arg(long, default_value = "session")]
     out: PathBuf,
@@ -251,16 +252,27 @@ fn run(args: &Args) -> Result<ExitCode> {
         None if sim_ir => {
             let (s, missing) = match &args.touch_map {
                 Some(p) => {
-                    let map: reports::TouchabilityReport =
-                        reports::read(p).map_err(|e| anyhow::anyhow!("--touch-map: {e}"))?;
-                    script::map_script(&map, &placed.target, &segments, background_s + 0.5)
+                    let map: reports::TouchabilityReport = reports::read(p).map_err(|e| {
+                        anyhow::anyhow!(
+                            "--touch-map: {e} (give the touchability.json that `shadowless touchability --rig R --segments S` writes)"
+                        )
+                    })?;
+                    script::map_script(&map, &rig.name, &placed.target, &segments, background_s + 0.5)
                         .map_err(|e| anyhow::anyhow!("--touch-map {}: {e}", p.display()))?
                 }
                 None => script::default_script(&placed.target, &segments, background_s + 0.5),
             };
             if !missing.is_empty() {
-                let what = if args.touch_map.is_some() { "touchable point" } else { "point to touch" };
-                eprintln!("note: no {what} inside segment(s) {} of the default script", missing.join(", "));
+                match &args.touch_map {
+                    Some(_) => eprintln!(
+                        "note: the touch map classes no point of segment(s) {} touchable; the script leaves them out",
+                        missing.join(", ")
+                    ),
+                    None => eprintln!(
+                        "note: no point to touch inside segment(s) {} of the default script",
+                        missing.join(", ")
+                    ),
+                }
             }
             Some(s)
         }
@@ -399,6 +411,10 @@ fn run(args: &Args) -> Result<ExitCode> {
     report.devices = described;
     let json = serde_json::to_string_pretty(&report)?;
     std::fs::write(staged.path().join("session.json"), json).context("writing session.json")?;
+    // The script the simulated hand followed, made here or given, to replay with `--script`.
+    if let Some(s) = &script {
+        std::fs::write(staged.path().join("script.toml"), toml::to_string(s)?).context("writing script.toml")?;
+    }
     staged.commit().context("--out")?;
     summary::print(&report, &args.out);
     Ok(ExitCode::SUCCESS)

@@ -178,41 +178,58 @@ const MAP_APART_MM: f64 = 20.0;
 /// `touch-eval`, say that).
 pub fn map_script(
     map: &reports::TouchabilityReport,
+    rig_name: &str,
     target: &Mesh,
     segments: &SegmentMap,
     start_s: f64,
 ) -> Result<(HandScript, Vec<String>), String> {
+    let remap =
+        format!("map this rig: `shadowless touchability --rig {rig_name} --segments S` with the session's segment map");
+    if map.rig != rig_name {
+        return Err(format!("it is a map of rig `{}`, not `{rig_name}`; {remap}", map.rig));
+    }
     let caster = RayCaster::new(target);
+    // Every touchable point, on the segment the session's own map gives the face it lands on
+    // (the map was made for this target, placed as it is now), with how far inside that
+    // segment it lies and its edge.
+    let mut per_segment: Vec<Vec<(DVec3, f64, f64)>> = vec![Vec::new(); segments.segments().len()];
+    for p in map.points.iter().filter(|p| p.class == reports::TouchClass::Touchable) {
+        let at = DVec3::from_array(p.at_mm);
+        if !at.is_finite() {
+            return Err(format!("a touchable point is not finite ({:?}); {remap}", p.at_mm));
+        }
+        let landed = surface_under(&caster, target, at.x, at.y).filter(|(q, _, _)| q.distance(at) < 1.0);
+        let Some((_, _, face)) = landed else {
+            return Err(format!(
+                "its point ({:.1}, {:.1}, {:.1}) mm is not on this rig's target there: the map is of another \
+                 placement; {remap}",
+                at.x, at.y, at.z
+            ));
+        };
+        let Some(l) = segments.label_of(face) else { continue };
+        let ours = &segments.segments()[l as usize];
+        if let Some(theirs) = p.segment.as_deref()
+            && theirs != ours
+        {
+            return Err(format!(
+                "its point ({:.1}, {:.1}, {:.1}) mm is on segment `{theirs}` there, on `{ours}` in the session's \
+                 segment map: the map was made with another one; {remap}",
+                at.x, at.y, at.z
+            ));
+        }
+        let edge = p.cameras.iter().map(|c| c.touch).fold(0.0, f64::max);
+        let inside = inside_margin(&caster, target, segments, at, l).unwrap_or(0.0);
+        per_segment[l as usize].push((at, inside, edge));
+    }
+    if per_segment.iter().all(Vec::is_empty) {
+        return Err("it classes no point of this target touchable: there is nothing to script (the map's other \
+                    classes say why; `shadowless touchability --optimise` searches for a rig where touch works)"
+            .into());
+    }
     let mut events = Vec::new();
     let mut missing = Vec::new();
     let mut t = start_s;
-    for name in segments.segments() {
-        // The touchable points of the segment whose plate point lands on it again (the map
-        // was made for this target, placed as it is now), with how far inside it they lie and
-        // their edge.
-        let mut points: Vec<(DVec3, f64, f64)> = Vec::new();
-        for p in map.points.iter().filter(|p| p.class == reports::TouchClass::Touchable) {
-            if p.segment.as_deref() != Some(name.as_str()) {
-                continue;
-            }
-            let at = DVec3::from_array(p.at_mm);
-            if !at.is_finite() {
-                return Err(format!("a point of segment {name} is not finite: {:?}", p.at_mm));
-            }
-            let lands = surface_under(&caster, target, at.x, at.y)
-                .is_some_and(|(q, _, f)| q.distance(at) < 1.0 && segments.name_of(f) == Some(name.as_str()));
-            if !lands {
-                return Err(format!(
-                    "its point ({:.1}, {:.1}, {:.1}) mm on segment {name} is not on this rig's target there: \
-                     the map is of another rig or placement; map this rig (`shadowless touchability --rig R`)",
-                    at.x, at.y, at.z
-                ));
-            }
-            let edge = p.cameras.iter().map(|c| c.touch).fold(0.0, f64::max);
-            let label = segments.segments().iter().position(|s| s == name).map(|l| l as u32);
-            let inside = label.and_then(|l| inside_margin(&caster, target, segments, at, l)).unwrap_or(0.0);
-            points.push((at, inside, edge));
-        }
+    for (name, mut points) in segments.segments().iter().zip(per_segment) {
         // Deepest inside the segment first (the locator's error must not carry a touch over
         // its border), then the strongest edge.
         points.sort_by(|a, b| b.1.total_cmp(&a.1).then(b.2.total_cmp(&a.2)));
@@ -443,7 +460,7 @@ mod tests {
     fn a_map_script_touches_where_the_map_says_touch_works_and_only_there() {
         let (target, map) = bunny();
         let touch_map = map_of(&target, &map, &["body", "ears"]);
-        let (script, missing) = map_script(&touch_map, &target, &map, 1.0).unwrap();
+        let (script, missing) = map_script(&touch_map, "paper-bunny", &target, &map, 1.0).unwrap();
         script.validate("map script").unwrap();
         assert_eq!(missing, ["head"]);
         assert_eq!(script.events.len(), 6);
@@ -485,12 +502,59 @@ mod tests {
         for p in &mut moved.points {
             p.at_mm[0] += 30.0;
         }
-        let e = map_script(&moved, &target, &map, 1.0).unwrap_err();
-        assert!(e.contains("another rig"), "{e}");
+        let e = map_script(&moved, "paper-bunny", &target, &map, 1.0).unwrap_err();
+        assert!(e.contains("another placement") && e.contains("--rig paper-bunny"), "{e}");
+        // A map of another rig, by its name.
+        let e = map_script(&touch_map, "bunny-touch", &target, &map, 1.0).unwrap_err();
+        assert!(e.contains("`paper-bunny`, not `bunny-touch`"), "{e}");
+        // A map made with another segment map, and one made without any (its points carry no
+        // segment: the session's map names them).
+        let mut renamed = touch_map.clone();
+        for p in renamed.points.iter_mut().filter(|p| p.segment.as_deref() == Some("ears")) {
+            p.segment = Some("tail".into());
+        }
+        let e = map_script(&renamed, "paper-bunny", &target, &map, 1.0).unwrap_err();
+        assert!(e.contains("`tail`") && e.contains("another one"), "{e}");
+        let mut unnamed = touch_map.clone();
+        unnamed.points.iter_mut().for_each(|p| p.segment = None);
+        assert_eq!(map_script(&unnamed, "paper-bunny", &target, &map, 1.0).unwrap().0, script);
+        // Nothing touchable: an error, not an empty session.
+        let mut none = touch_map.clone();
+        none.points.iter_mut().for_each(|p| p.class = reports::TouchClass::NoEdge);
+        assert!(map_script(&none, "paper-bunny", &target, &map, 1.0).unwrap_err().contains("no point"));
         // NaN in the map is an error, not a NaN in the script.
         let mut bad = touch_map;
         bad.points.iter_mut().find(|p| p.class == reports::TouchClass::Touchable).unwrap().at_mm[1] = f64::NAN;
-        assert!(map_script(&bad, &target, &map, 1.0).unwrap_err().contains("not finite"));
+        assert!(map_script(&bad, "paper-bunny", &target, &map, 1.0).unwrap_err().contains("not finite"));
+    }
+
+    #[test]
+    fn on_a_small_segment_the_map_script_touches_what_there_is() {
+        let (target, map) = bunny();
+        let full = map_of(&target, &map, &["head"]);
+        let head: Vec<&reports::TouchPoint> =
+            full.points.iter().filter(|p| p.class == reports::TouchClass::Touchable).collect();
+        // One touchable point: both touches and the hover over it.
+        let one = reports::TouchabilityReport { points: vec![head[0].clone()], ..full.clone() };
+        let (s, missing) = map_script(&one, "paper-bunny", &target, &map, 1.0).unwrap();
+        assert_eq!(missing, ["body", "ears"]);
+        assert_eq!(s.events.len(), 3);
+        assert!(s.events.iter().all(|e| e.at_mm == [head[0].at_mm[0], head[0].at_mm[1]]));
+        assert_eq!(s.events[2].pose, ScriptPose::Hover);
+        // Two points closer than MAP_APART_MM: both touches on the first, the hover over the
+        // other.
+        let a = DVec3::from_array(head[0].at_mm);
+        let b = head.iter().find(|p| {
+            let d = DVec3::from_array(p.at_mm).distance(a);
+            d > 1.0 && d < MAP_APART_MM
+        });
+        let b = b.expect("a second head point within 20 mm");
+        let two = reports::TouchabilityReport { points: vec![head[0].clone(), (*b).clone()], ..full };
+        let (s, _) = map_script(&two, "paper-bunny", &target, &map, 1.0).unwrap();
+        assert_eq!(s.events.len(), 3);
+        assert_eq!(s.events[0].at_mm, s.events[1].at_mm);
+        assert_ne!(s.events[2].at_mm, s.events[0].at_mm);
+        assert_eq!(s.events[2].pose, ScriptPose::Hover);
     }
 
     #[test]

@@ -60,6 +60,13 @@ fn a_touch_on_the_plane_changes_its_look_and_a_hover_does_not() {
     let looks: Vec<usize> = r.changes.iter().map(|c| c.look).collect();
     assert_eq!(looks, [1, 2, 3, 0]);
     assert_eq!(r.script.iter().filter(|e| e.pose == "drag").count(), 1);
+    // The script it followed, written beside the report, is the one given.
+    let written = std::fs::read_to_string(out.join("script.toml")).unwrap();
+    let given = std::fs::read_to_string(&script).unwrap();
+    assert_eq!(
+        simrig::HandScript::parse(&written, "script.toml").unwrap(),
+        simrig::HandScript::parse(&given, "hand.toml").unwrap()
+    );
     // Every frame shown was measured, from its IR frame to the projector.
     assert!(r.latency_ms.frames > 100 && r.latency_ms.p50 > 0.0 && r.latency_ms.p99 >= r.latency_ms.p50, "{r:?}");
     assert_eq!(r.latency_ms.histogram.iter().sum::<usize>(), r.latency_ms.frames);
@@ -261,8 +268,8 @@ fn bad_input_is_refused_before_any_device_opens() {
     // A touch map that is none, and one of another target (its point is not on the plane).
     let e = run(&["--touch-map", script.to_str().unwrap(), "--out", &out]);
     assert!(e.contains("--touch-map") && e.contains("early.toml"), "{e}");
-    let map = reports::TouchabilityReport {
-        rig: "paper-bunny".into(),
+    let mut map = reports::TouchabilityReport {
+        rig: "paper-plane".into(),
         step_mm: 10.0,
         cameras: vec![[0.0; 3]],
         leds: 120,
@@ -283,7 +290,11 @@ fn bad_input_is_refused_before_any_device_opens() {
     let map_path = dir.path().join("touchability.json");
     std::fs::write(&map_path, serde_json::to_string(&map).unwrap()).unwrap();
     let e = run(&["--touch-map", map_path.to_str().unwrap(), "--out", &out]);
-    assert!(e.contains("--touch-map") && e.contains("another rig"), "{e}");
+    assert!(e.contains("--touch-map") && e.contains("another placement"), "{e}");
+    map.rig = "paper-bunny".into();
+    std::fs::write(&map_path, serde_json::to_string(&map).unwrap()).unwrap();
+    let e = run(&["--touch-map", map_path.to_str().unwrap(), "--out", &out]);
+    assert!(e.contains("`paper-bunny`, not `paper-plane`"), "{e}");
     // Another rig's calibration.
     let o = app().args(["--rig", "paper-bunny", "--calibration"]).arg(&cal).arg("--out").arg(&out).output().unwrap();
     let e = String::from_utf8_lossy(&o.stderr);

@@ -155,6 +155,13 @@ impl HandScript {
                     return Err(bad("to_mm", format!("{to:?}"), "a drag is a touch that moves: pose = \"touch\""));
                 }
             }
+            if e.clear && (e.to_mm.is_some() || e.fingers != 1) {
+                return Err(bad(
+                    "clear",
+                    "true".into(),
+                    "`clear` poses a one-finger touch or hover in place: drop `clear`, or `to_mm` and `fingers`",
+                ));
+            }
         }
         Ok(())
     }
@@ -197,7 +204,8 @@ pub fn hand_of(scene: &optics::Scene, e: &HandEvent) -> Option<Hand> {
 /// come within [`crate::experiments::ir::SEGMENT_CLEARANCE_MM`] of another part of the target
 /// (a knuckle on the bunny's other ear: a touch there too) is posed as the touch studies pose
 /// it ([`crate::experiments::ir::clear_pose`]: the arm turned, the finger steeper), where such
-/// a pose exists; a hand cannot rest on the target where no touch is meant.
+/// a pose exists; a hand cannot rest on the target where no touch is meant. An event with
+/// [`HandEvent::clear`] is posed so whatever the arm's direction would give.
 pub fn hand_of_at(scene: &optics::Scene, e: &HandEvent, t_s: f64) -> Option<Hand> {
     use crate::experiments::ir::{SEGMENT_APART_MM, SEGMENT_CLEARANCE_MM, SEGMENT_HOVER_MM, clear_posing};
     let pose = match e.pose {
@@ -273,5 +281,20 @@ mod tests {
             .unwrap_err()
             .to_string();
         assert!(e.contains("s.toml"), "{e}");
+        // `clear` is for one finger in place.
+        let e = HandScript::parse(
+            "[[event]]\nstart_s = 0\nend_s = 1\nat_mm = [0, 0]\nto_mm = [5, 0]\npose = \"touch\"\nclear = true\n",
+            "s.toml",
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(e.contains("event[0].clear"), "{e}");
+        let e = HandScript::parse(
+            "[[event]]\nstart_s = 0\nend_s = 1\nat_mm = [0, 0]\nfingers = 2\npose = \"touch\"\nclear = true\n",
+            "s.toml",
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(e.contains("event[0].clear"), "{e}");
     }
 }
