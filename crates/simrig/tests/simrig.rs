@@ -366,7 +366,7 @@ fn a_clear_event_poses_the_hand_as_the_touch_map_does() {
     // The flag is written only when set, and read back.
     let text = toml::to_string(&simrig::HandScript { events: vec![event(simrig::ScriptPose::Touch, true)] }).unwrap();
     assert!(text.contains("clear = true"), "{text}");
-    assert_eq!(simrig::HandScript::parse(&text, "t").unwrap().events[0].clear, true);
+    assert!(simrig::HandScript::parse(&text, "t").unwrap().events[0].clear);
     let plain = toml::to_string(&simrig::HandScript { events: vec![event(simrig::ScriptPose::Touch, false)] }).unwrap();
     assert!(!plain.contains("clear"), "{plain}");
 }
