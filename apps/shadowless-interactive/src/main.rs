@@ -244,44 +244,15 @@ fn run(args: &Args) -> Result<ExitCode> {
     let config = args.detector.as_deref().map(DetectorConfig::load).transpose()?.unwrap_or_default();
     let sim_ir = rig.devices.ir_camera == rig::CameraBackend::Sim;
     let background_s = f64::from(args.background_frames) / args.fps;
-    let script = match &args.script {
-        Some(p) => {
-            let text = std::fs::read_to_string(p).with_context(|| format!("--script: reading {}", p.display()))?;
-            Some(simrig::HandScript::parse(&text, &p.display().to_string())?)
-        }
-        None if sim_ir => {
-            let (s, missing) = match &args.touch_map {
-                Some(p) => {
-                    let map: reports::TouchabilityReport = reports::read(p).map_err(|e| {
-                        anyhow::anyhow!(
-                            "--touch-map: {e} (give the touchability.json that `shadowless touchability --rig R --segments S` writes)"
-                        )
-                    })?;
-                    script::map_script(&map, &rig.name, &placed.target, &segments, background_s + 0.5)
-                        .map_err(|e| anyhow::anyhow!("--touch-map {}: {e}", p.display()))?
-                }
-                None => script::default_script(&placed.target, &segments, background_s + 0.5),
-            };
-            if !missing.is_empty() {
-                match &args.touch_map {
-                    Some(_) => eprintln!(
-                        "note: the touch map classes no point of segment(s) {} touchable; the script leaves them out",
-                        missing.join(", ")
-                    ),
-                    None => eprintln!(
-                        "note: no point to touch inside segment(s) {} of the default script",
-                        missing.join(", ")
-                    ),
-                }
-            }
-            Some(s)
-        }
-        None => None,
-    };
-    ensure!(
-        args.touch_map.is_none() || sim_ir,
-        "--touch-map scripts the simulated IR camera's hand; this rig's IR camera is a device (give the script a person follows with --script)"
-    );
+    let script = script::for_session(
+        args.script.as_deref(),
+        args.touch_map.as_deref(),
+        sim_ir,
+        &rig.name,
+        &placed.target,
+        &segments,
+        background_s + 0.5,
+    )?;
     if let Some(s) = &script
         && let Some(first) = s.events.first()
     {

@@ -17,6 +17,9 @@
 //! coming down, so a drag steps the segment it starts on once, and nothing it moves over: a
 //! tracker that loses the moving finger and finds it again shows as an extra or wrong change.
 
+use std::path::Path;
+
+use anyhow::Context;
 use geometry::{Mesh, RayCaster, SegmentMap};
 use glam::DVec3;
 use reports::{ScriptedEvent, SegmentChange, SessionSegment};
@@ -40,6 +43,53 @@ pub const CREDIT_S: f64 = 0.5;
 /// The first surface under plate point `(x, y)` and its face ([`geometry::surface_under`]).
 pub fn surface_under(caster: &RayCaster, target: &Mesh, x: f64, y: f64) -> Option<(DVec3, DVec3, u32)> {
     geometry::surface_under(caster, target, x, y)
+}
+
+/// The session's script: the file given (`--script`); with the simulated IR camera and none
+/// given, [`map_script`] of the touch map given (`--touch-map`) or else [`default_script`],
+/// starting at `start_s`, each segment left out named on stderr; with a device IR camera and
+/// no file, none (a touch map then is an error: it scripts the simulated hand).
+pub fn for_session(
+    given: Option<&Path>,
+    touch_map: Option<&Path>,
+    sim_ir: bool,
+    rig_name: &str,
+    target: &Mesh,
+    segments: &SegmentMap,
+    start_s: f64,
+) -> anyhow::Result<Option<HandScript>> {
+    anyhow::ensure!(
+        touch_map.is_none() || sim_ir,
+        "--touch-map scripts the simulated IR camera's hand; this rig's IR camera is a device (give the script a person follows with --script)"
+    );
+    if let Some(p) = given {
+        let text = std::fs::read_to_string(p).with_context(|| format!("--script: reading {}", p.display()))?;
+        return Ok(Some(HandScript::parse(&text, &p.display().to_string())?));
+    }
+    if !sim_ir {
+        return Ok(None);
+    }
+    let Some(p) = touch_map else {
+        let (s, missing) = default_script(target, segments, start_s);
+        if !missing.is_empty() {
+            eprintln!("note: no point to touch inside segment(s) {} of the default script", missing.join(", "));
+        }
+        return Ok(Some(s));
+    };
+    let map: reports::TouchabilityReport = reports::read(p).map_err(|e| {
+        anyhow::anyhow!(
+            "--touch-map: {e} (give the touchability.json that `shadowless touchability --rig R --segments S` writes)"
+        )
+    })?;
+    let (s, missing) = map_script(&map, rig_name, target, segments, start_s)
+        .map_err(|e| anyhow::anyhow!("--touch-map {}: {e}", p.display()))?;
+    if !missing.is_empty() {
+        eprintln!(
+            "note: the touch map classes no point of segment(s) {} touchable; the script leaves them out",
+            missing.join(", ")
+        );
+    }
+    Ok(Some(s))
 }
 
 /// How far inside segment `l` the surface point `p` lies: the largest of [`MARGINS_MM`] whose
