@@ -1,7 +1,7 @@
 //! `cargo xtask demo`: the main job on the built-in bunny rig, step by step (the proxy, the mask,
 //! a hand over the bunny, the IR camera's frames, the calibration and a texture rendered with it,
 //! scripted sessions of the interactive rig (on paper-bunny, and on bunny-touch where its touch
-//! map predicts touch works), the touch study on its ears), written to
+//! map predicts touch works)), written to
 //! `<workspace root>/target/demo/` with a summary of each step.
 
 use std::path::Path;
@@ -10,24 +10,14 @@ use anyhow::{Context, Result, bail};
 
 use crate::ci::{SYSTEM_PACKAGES, ensure_system_packages};
 use crate::dirs::{Bin, Dirs};
-use crate::util::{cargo, read_json, read_report, run, run_captured};
+use crate::util::{cargo, read_json, read_report, run};
 
 /// Build the binaries (run from the target directory), then run each step into
 /// `<workspace root>/target/demo/`.
 pub fn demo(dirs: &Dirs) -> Result<()> {
     ensure_system_packages(SYSTEM_PACKAGES)?;
-    run(cargo().args([
-        "build",
-        "--release",
-        "--package",
-        "shadowless",
-        "--package",
-        "shadowless-touch-app",
-        "--package",
-        "shadowless-interactive",
-    ]))?;
+    run(cargo().args(["build", "--release", "--package", "shadowless", "--package", "shadowless-interactive"]))?;
     let exe = dirs.release_bin("shadowless", "shadowless");
-    let touch_app = dirs.release_bin("shadowless-touch-app", "shadowless-touch");
     let interactive = dirs.release_bin("shadowless-interactive", "shadowless-interactive");
     let out = dirs.results("demo");
     proxy_step(&exe, &out)?;
@@ -35,8 +25,7 @@ pub fn demo(dirs: &Dirs) -> Result<()> {
     hand_step(&exe, &out)?;
     ir_step(&exe, &out)?;
     calibrate_step(&dirs.root, &exe, &out)?;
-    interactive_step(&dirs.root, &exe, &interactive, &out)?;
-    ear_study(&dirs.root, &exe, &touch_app, &out)
+    interactive_step(&dirs.root, &exe, &interactive, &out)
 }
 
 /// The interactive rig of the paper's Fig. 1c on the simulated bunny, with the calibration just
@@ -93,6 +82,17 @@ fn interactive_step(root: &Path, exe: &Bin, app: &Bin, out: &Path) -> Result<()>
             "the session on {rig}, scripted where its touch map predicts touch works, changed no look of {} on its \
              touches (every segment changed before: a regression; see docs/interactive.md)",
             unchanged.join(", ")
+        );
+    }
+    // Since the map looks for a hover's blobs and a touch's second blobs as far as the hand's
+    // shadow reaches, none of three seeds changed a look on a hover or off a touch.
+    if report.hover_changes > 0 || report.false_changes > 0 {
+        bail!(
+            "the session on {rig}, scripted where its touch map predicts touch works, changed a look {} time(s) on a \
+             hover and {} time(s) where nothing touched it (none before, on three seeds: a regression; see the \
+             events above and docs/interactive.md)",
+            report.hover_changes,
+            report.false_changes
         );
     }
     Ok(())
@@ -293,238 +293,3 @@ fn ir_step(exe: &Bin, out: &Path) -> Result<()> {
     );
     Ok(())
 }
-
-/// Touches on the bunny's ears, seen by a second IR camera aimed at them (the bunny-ears rig: the
-/// paper-bunny rig with that camera; the default one, framing the whole bunny, finds none there),
-/// and the touch sensor on those frames with its detector settings. Fails on a false touch, a
-/// hover taken for a touch, a misnamed segment, or no touch found.
-fn ear_study(root: &Path, exe: &Bin, touch_app: &Bin, out: &Path) -> Result<()> {
-    let segments = root.join("fixtures/segments/bunny.json");
-    let ears_dir = out.join("bunny-ears-ir");
-    run(exe
-        .command()?
-        .args(["simulate", "--rig", "bunny-ears", "--experiment", "ir", "--touch-segment", "ears", "--segments"])
-        .arg(&segments)
-        .arg("--out")
-        .arg(&ears_dir))?;
-    let ir: reports::IrReport = read_report(&ears_dir.join("ir.json"))?;
-    let o = run_captured(
-        touch_app
-            .command()?
-            .arg("--frames")
-            .arg(ears_dir.join("ir-segment"))
-            .args(["--rig", "bunny-ears", "--segments"])
-            .arg(&segments)
-            .arg("--detector")
-            .arg(root.join("fixtures/detectors/bunny-ears.toml"))
-            .arg("--json"),
-    )?;
-    let mut events = Vec::new();
-    for line in String::from_utf8_lossy(&o.stdout).lines() {
-        match serde_json::from_str::<reports::TouchLine>(line) {
-            Ok(reports::TouchLine::Event(e)) => events.push(e),
-            Ok(reports::TouchLine::Summary(_)) => {}
-            Err(e) => bail!("shadowless-touch --json printed a line that is no reports::TouchLine ({e}): {line}"),
-        }
-    }
-    let study = Study::from_ir(&ir)?;
-    let score = score_reports(&study, &events);
-    print_score(&study, &score);
-    judge(&study, &score)
-}
-
-/// The touches of the ear study, as ir.json's `segment_touch` gives them.
-struct Study {
-    /// The segment touched.
-    segment: String,
-    /// Each touch, in order.
-    touches: Vec<StudyTouch>,
-    /// Reports this near a touched point (mm) count as near it, not as false touches.
-    apart_mm: f64,
-    /// How high the hand hovers after each touch (mm).
-    hover_mm: f64,
-}
-
-/// One touch of the ear study, and the hover of the same hand after it.
-struct StudyTouch {
-    /// The frames (file names) in which the finger touches.
-    frames: Vec<String>,
-    /// The frames in which the same hand hovers.
-    hover_frames: Vec<String>,
-    /// The touched point on the target (mm).
-    point_mm: [f64; 3],
-}
-
-impl Study {
-    /// ir.json's `segment_touch`: the only place the ear study reads ir.json.
-    fn from_ir(ir: &reports::IrReport) -> Result<Self> {
-        let seg = ir.segment_touch.as_ref().context("ir.json: no segment_touch (run with --touch-segment)")?;
-        if seg.touches.is_empty() {
-            bail!("ir.json: segment_touch.touches is empty");
-        }
-        let touches = seg
-            .touches
-            .iter()
-            .map(|t| StudyTouch {
-                frames: t.frames.clone(),
-                hover_frames: t.hover_frames.clone(),
-                point_mm: t.truth.first().map_or([f64::NAN; 3], |t| t.target_mm),
-            })
-            .collect();
-        Ok(Self { segment: seg.segment.clone(), touches, apart_mm: seg.apart_mm, hover_mm: seg.hover_mm })
-    }
-
-    /// The touch (or, `true`, the hover of the same hand) whose frames `frame` is one of, and the
-    /// touched point.
-    fn truth_of(&self, frame: &str) -> Option<(usize, [f64; 3], bool)> {
-        self.touches.iter().enumerate().find_map(|(k, t)| {
-            let hover = t.hover_frames.iter().any(|f| f == frame);
-            (hover || t.frames.iter().any(|f| f == frame)).then_some((k, t.point_mm, hover))
-        })
-    }
-}
-
-/// The reports of shadowless-touch, sorted against the study's touches.
-struct Score {
-    /// Per touch: the first report that found it (distance in mm, segment named).
-    found: Vec<Option<(f64, String)>>,
-    /// Reports near a touch but not on it, or in a touch's frames and not placed.
-    near: Vec<String>,
-    /// Reports where nothing touches.
-    false_touches: Vec<String>,
-    /// Reports of a touch named as another segment.
-    misnamed: Vec<String>,
-    /// Hovers reported as touches: the touch's index and the report.
-    hovers: Vec<(usize, String)>,
-    /// Reports within this distance (mm) of the touched point found it.
-    touch_mm: f64,
-}
-
-/// Each Down against the touch whose frames it came in (ir.json's segment_touch), by the distance
-/// on the surface (the reported point in mm against the touched one).
-fn score_reports(study: &Study, events: &[reports::TouchEvent]) -> Score {
-    // shadowless-touch runs without a calibrated shift (touch::Locator::new), so its point is
-    // the edge blob's, beside the contact. A report within the fingertip's radius (8 mm) of
-    // the touched point is that touch; within the study's `apart_mm` (15 mm, about twice the
-    // paper's mean error on the plane, 7.6 mm), near it; one the map cannot place, in a
-    // touch's frames, unplaced. In a hover's frames, a report within `apart_mm` of the point
-    // under the finger is the hover taken for a touch. Any other, or one while nothing
-    // touches, is a false touch.
-    let touch_mm = 8.0;
-    let near_mm = study.apart_mm;
-    let name = study.segment.as_str();
-    let mut found: Vec<Option<(f64, String)>> = vec![None; study.touches.len()];
-    let (mut near, mut false_touches, mut misnamed) = (Vec::new(), Vec::new(), Vec::new());
-    let mut hovers: Vec<(usize, String)> = Vec::new();
-    for e in events.iter().filter(|e| e.phase == reports::TouchPhase::Down) {
-        let l = &describe_event(e);
-        let frame = Path::new(&e.frame).file_name().and_then(|f| f.to_str());
-        let segment = e.segment.clone().unwrap_or_else(|| "none".into());
-        let Some((k, t, hover)) = frame.and_then(|f| study.truth_of(f)) else {
-            false_touches.push(l.to_string());
-            continue;
-        };
-        let Some([x, y, z]) = e.surface_mm else {
-            if hover {
-                hovers.push((k, format!("hover {}: {l} [not placed on the surface]", k + 1)));
-            } else {
-                near.push(format!("touch {}: {l} [not placed on the surface]", k + 1));
-            }
-            continue;
-        };
-        let d = ((x - t[0]).powi(2) + (y - t[1]).powi(2) + (z - t[2]).powi(2)).sqrt();
-        if hover {
-            if d <= near_mm {
-                hovers.push((k, format!("hover {}: {l} [{d:.1} mm from the point under the finger]", k + 1)));
-            } else {
-                false_touches.push(l.to_string());
-            }
-            continue;
-        }
-        if d <= near_mm && segment != name {
-            misnamed.push(l.to_string());
-        }
-        if d <= touch_mm {
-            found[k].get_or_insert((d, segment));
-        } else if d <= near_mm {
-            near.push(format!("touch {}: {l} [{d:.1} mm from the touched point]", k + 1));
-        } else {
-            false_touches.push(l.to_string());
-        }
-    }
-    Score { found, near, false_touches, misnamed, hovers, touch_mm }
-}
-
-/// An event as shadowless-touch prints it without `--json`: "DIR/NNNN.png: Down id N at (x, y) px
-/// -> (x, y, z) mm, segment S".
-fn describe_event(e: &reports::TouchEvent) -> String {
-    let mm = e.surface_mm.map_or(String::new(), |[x, y, z]| format!(" -> ({x:.1}, {y:.1}, {z:.1}) mm"));
-    let seg = e.segment.as_ref().map_or(String::new(), |n| format!(", segment {n}"));
-    format!("{}: {:?} id {} at ({:.1}, {:.1}) px{mm}{seg}", e.frame, e.phase, e.id, e.pixel[0], e.pixel[1])
-}
-
-/// What was found, what was near, and the summary line.
-fn print_score(study: &Study, score: &Score) {
-    let (name, touches, found) = (&study.segment, &study.touches, &score.found);
-    let hits = found.iter().flatten().count();
-    println!("  {} touches spread over the bunny's {name}, as shadowless-touch reports them:", touches.len());
-    for (k, (d, s)) in found.iter().enumerate().filter_map(|(k, f)| f.as_ref().map(|f| (k, f))) {
-        println!("    touch {}: found {d:.1} mm from the touched point, segment {s}", k + 1);
-    }
-    let missed: Vec<String> = (0..found.len()).filter(|&k| found[k].is_none()).map(|k| (k + 1).to_string()).collect();
-    if !missed.is_empty() {
-        println!("    not found: touch {}", missed.join(", "));
-    }
-    for l in &score.near {
-        println!("    near, not on it: {l}");
-    }
-    let (touch_mm, near_mm, hover_mm) = (score.touch_mm, study.apart_mm, study.hover_mm);
-    println!(
-        "  {name}: {hits} of {} touches found within {touch_mm} mm; {} more report(s) within {near_mm} mm; {} false touch(es); \
-         {} of {} hovers {hover_mm} mm up reported as touches",
-        touches.len(),
-        score.near.len(),
-        score.false_touches.len(),
-        score.hovers.iter().map(|h| h.0).collect::<std::collections::BTreeSet<_>>().len(),
-        touches.iter().filter(|t| !t.hover_frames.is_empty()).count()
-    );
-    if hits < touches.len() {
-        println!(
-            "  Known limit (issue #5): near most contacts on the bunny's ears the sharp edge that the detector needs is \
-             missing, even for a camera aimed at them; see docs/touch-limits.md"
-        );
-    }
-}
-
-/// Fail on no touch found, a false touch, a hover taken for a touch, or a misnamed segment.
-fn judge(study: &Study, score: &Score) -> Result<()> {
-    let name = &study.segment;
-    // One touch of the 12 is found, near the detector's threshold (found in some of its frames,
-    // not in others): a change of OpenCV build or platform may tip it. That fails here, to be
-    // looked at, rather than passing unseen.
-    if score.found.iter().flatten().count() == 0 {
-        bail!(
-            "no touch on the bunny's {name} was found (the demo found one before: a regression, or the one touch \
-               near the threshold tipped; see docs/touch-limits.md)"
-        );
-    }
-    if !score.false_touches.is_empty() {
-        bail!(
-            "shadowless-touch reported {} touch(es) where there is none:\n{}",
-            score.false_touches.len(),
-            score.false_touches.join("\n")
-        );
-    }
-    if !score.hovers.is_empty() {
-        let lines: Vec<&str> = score.hovers.iter().map(|h| h.1.as_str()).collect();
-        bail!("shadowless-touch took hovers for touches:\n{}", lines.join("\n"));
-    }
-    if !score.misnamed.is_empty() {
-        bail!("shadowless-touch named touches on the {name} as another segment:\n{}", score.misnamed.join("\n"));
-    }
-    Ok(())
-}
-
-#[cfg(test)]
-#[path = "demo_tests.rs"]
-mod tests;

@@ -486,6 +486,7 @@ mod tests {
                         hover: 0.2,
                         touch_blobs: 1,
                         hover_blobs: 0,
+                        touch_far_blobs: 0,
                         dim: false,
                     }],
                     area_mm2: 25.0,

@@ -61,6 +61,7 @@ pub fn class_colour(class: TouchClass) -> [u8; 3] {
         TouchClass::NotSeen => [120, 140, 200],
         TouchClass::TooDim => [150, 80, 190],
         TouchClass::HoverTaken => [220, 40, 40],
+        TouchClass::SecondTouch => [230, 110, 190],
         TouchClass::NoEdge => [240, 160, 40],
         TouchClass::Touchable => [40, 190, 70],
     }
@@ -132,13 +133,14 @@ pub fn run(args: &Args) -> Result<ExitCode> {
             if s.seen_by_plate_mm2 > 0.0 { 100.0 * a / s.seen_by_plate_mm2 + 0.0 } else { 0.0 }
         };
         println!(
-            "  {:<10} {:>6.0} mm^2, {:>5.0} seen by the plate: touchable {:>5.1} %; no edge {:.0} %, hover taken {:.0} %, too dim {:.0} %, not seen by a camera {:.0} %, no hand pose {:.0} %",
+            "  {:<10} {:>6.0} mm^2, {:>5.0} seen by the plate: touchable {:>5.1} %; no edge {:.0} %, hover taken {:.0} %, second touch {:.0} %, too dim {:.0} %, not seen by a camera {:.0} %, no hand pose {:.0} %",
             s.segment,
             s.area_mm2,
             s.seen_by_plate_mm2,
             100.0 * s.touchable_fraction + 0.0,
             share(TouchClass::NoEdge),
             share(TouchClass::HoverTaken),
+            share(TouchClass::SecondTouch),
             share(TouchClass::TooDim),
             share(TouchClass::NotSeen),
             share(TouchClass::NoHandPose)
@@ -149,7 +151,7 @@ pub fn run(args: &Args) -> Result<ExitCode> {
     }
     if let Some(a) = &r.agreement {
         println!(
-            "  against touch-eval on {} points (full frames, camera noise): touches with an edge {} found / {} missed, without {} found / {} missed; hovers predicted taken {} reported / {} clean, predicted clean {} reported / {} clean; agreement {:.2}",
+            "  against touch-eval on {} points (full frames, camera noise): touches with an edge {} found / {} missed, without {} found / {} missed; hovers predicted taken {} reported / {} clean, predicted clean {} reported / {} clean; agreement {:.2}; second touches beside the contact predicted {} reported / {} clean, not predicted {} reported / {} clean",
             r.check.len(),
             a.edge_found,
             a.edge_missed,
@@ -159,14 +161,18 @@ pub fn run(args: &Args) -> Result<ExitCode> {
             a.hover_predicted_clean,
             a.hover_clean_reported,
             a.hover_clean_clean,
-            a.agreement
+            a.agreement,
+            a.second_predicted_reported,
+            a.second_predicted_clean,
+            a.second_clean_reported,
+            a.second_clean_clean
         );
     }
     write_map(&map, &staged.path().join("touchability"))?;
     crate::sink::write_report(&staged.path().join("touchability.json"), r)?;
     staged.commit().context("--out")?;
     println!(
-        "  colours: green touchable (darker: more margin), orange no edge, red hover taken, purple too dim, blue not seen by a camera, brown no hand pose, dark grey hidden from the plate"
+        "  colours: green touchable (darker: more margin), orange no edge, red hover taken, pink second touch, purple too dim, blue not seen by a camera, brown no hand pose, dark grey hidden from the plate"
     );
     println!("  wrote {}", args.out.join("touchability.{json,obj,png}").display());
     if args.optimise {

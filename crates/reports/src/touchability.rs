@@ -19,6 +19,10 @@ pub enum TouchClass {
     /// A camera's detector finds a blob on a 10 mm hover over the point (it would take the
     /// hover for a touch).
     HoverTaken,
+    /// A camera's detector finds the touch and also a second blob beyond a finger's reach of
+    /// the contact, where the rest of the hand meets or shadows the surface (it would report a
+    /// false touch beside the true one).
+    SecondTouch,
     /// Seen, but no camera's detector finds the touch.
     NoEdge,
     /// Some camera's detector finds the touch and none finds the hover.
@@ -27,12 +31,13 @@ pub enum TouchClass {
 
 impl TouchClass {
     /// Every class, in order.
-    pub const ALL: [TouchClass; 7] = [
+    pub const ALL: [TouchClass; 8] = [
         TouchClass::HiddenFromPlate,
         TouchClass::NoHandPose,
         TouchClass::NotSeen,
         TouchClass::TooDim,
         TouchClass::HoverTaken,
+        TouchClass::SecondTouch,
         TouchClass::NoEdge,
         TouchClass::Touchable,
     ];
@@ -45,6 +50,7 @@ impl TouchClass {
             TouchClass::NotSeen => "not_seen",
             TouchClass::TooDim => "too_dim",
             TouchClass::HoverTaken => "hover_taken",
+            TouchClass::SecondTouch => "second_touch",
             TouchClass::NoEdge => "no_edge",
             TouchClass::Touchable => "touchable",
         }
@@ -61,10 +67,16 @@ pub struct CameraMargin {
     pub touch: f64,
     /// The same for a 10 mm hover over the point.
     pub hover: f64,
-    /// Blobs the whole detector (morphology, shape tests) finds on the touch's noise-free frame.
+    /// Blobs the whole detector (morphology, shape tests) finds on the touch's noise-free frame
+    /// within a finger's reach of the contact.
     pub touch_blobs: usize,
-    /// Blobs it finds on the hover's.
+    /// Blobs it finds on the hover's, anywhere within the map's far look (tens of mm around
+    /// the point: a hover taken for a touch there).
     pub hover_blobs: usize,
+    /// Blobs it finds on the touch's frame beyond a finger's reach of the contact, within the
+    /// far look: false touches beside the true one (0 in maps written before it was counted).
+    #[serde(default)]
+    pub touch_far_blobs: usize,
     /// The background at the contact is darker than the detector's floor (`min_background`).
     pub dim: bool,
 }
@@ -127,6 +139,13 @@ pub struct TouchabilityCheck {
     pub found: bool,
     /// The detector reported anything on the hover's frame.
     pub hover_reported: bool,
+    /// The map's prediction there: some camera's detector finds a second blob on the touch's
+    /// frame beyond a finger's reach of the contact (false in checks written before).
+    #[serde(default)]
+    pub predicted_second: bool,
+    /// The detector reported a touch besides the true one on the touch's frame.
+    #[serde(default)]
+    pub second_reported: bool,
 }
 
 /// How well the map's predictions agree with touch-eval's frames.
@@ -144,12 +163,25 @@ pub struct TouchabilityAgreement {
     pub hover_predicted_reported: usize,
     /// Hovers predicted taken and not reported.
     pub hover_predicted_clean: usize,
-    /// Hovers predicted clean and reported (by a blob anywhere in the frame, the map looks
-    /// only near the point).
+    /// Hovers predicted clean and reported (by a blob anywhere in the frame; the map looks
+    /// within its far look of the point).
     pub hover_clean_reported: usize,
     /// Hovers predicted clean and not reported.
     pub hover_clean_clean: usize,
-    /// Touch and hover predictions that agree, over all of them.
+    /// Touches predicted to make a second blob, and a second touch reported.
+    #[serde(default)]
+    pub second_predicted_reported: usize,
+    /// Touches predicted to make a second blob, and none reported.
+    #[serde(default)]
+    pub second_predicted_clean: usize,
+    /// Touches predicted without a second blob, and a second touch reported.
+    #[serde(default)]
+    pub second_clean_reported: usize,
+    /// Touches predicted without a second blob, and none reported.
+    #[serde(default)]
+    pub second_clean_clean: usize,
+    /// Touch and hover predictions that agree, over all of them (the second blobs not
+    /// counted, so that the figure compares with maps checked before they were predicted).
     pub agreement: f64,
 }
 

@@ -212,6 +212,20 @@ impl<'a> IrRig<'a> {
         self.seen.iter().filter(|s| (s.1.position - q).length() <= radius_mm).map(|s| s.0).collect()
     }
 
+    /// The camera pixels (frame indices, ascending) whose proxy point mirrors to within
+    /// `radius_mm` of target point `p` across the plate (in the plate's plane, at any depth).
+    pub fn pixels_across(&self, p: DVec3, radius_mm: f64) -> Vec<usize> {
+        let r2 = radius_mm * radius_mm;
+        self.seen
+            .iter()
+            .filter(|s| {
+                let (dx, dy) = (s.1.position.x - p.x, s.1.position.y - p.y);
+                dx * dx + dy * dy <= r2
+            })
+            .map(|s| s.0)
+            .collect()
+    }
+
     /// The noise-free proxy radiance at camera `pixels` (frame indices; 0 for one that sees no
     /// proxy) with `hand` on the target, where the hand's shadow on the target is taken within
     /// `radius_mm` of `centre` and left out farther off (the radiance there is `base`'s).

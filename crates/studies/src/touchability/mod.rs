@@ -8,11 +8,13 @@
 //! IR camera that sees the point's mirror on the proxy, the camera's frame of each hand is
 //! simulated near the point alone ([`simrig::IrRig::radiance_near`]: the plate's converging and
 //! stray light at the pixels whose surface lies within [`LOOK_MM`] + [`SEAM_MM`] of the contact, the
-//! hand's shadow on the target within [`SHADOW_MM`]), without camera noise, and added to the
+//! hand's shadow on the target within [`SHADOW_MM`]; for the hover, within [`HOVER_LOOK_MM`] +
+//! [`SEAM_MM`] and [`HOVER_SHADOW_MM`]), without camera noise, and added to the
 //! camera's background frame as the change the hand makes. The camera's own detector, set up as
 //! `touch-eval` sets it up (background, noise model fitted to background frames, scale to the
 //! surface), runs on that frame: whether it finds a blob centred within [`LOOK_MM`] of the
-//! contact, and the strongest edge within
+//! contact (for the hover, anywhere within [`HOVER_LOOK_MM`]: a hover's sharp shadow edge can be
+//! taken for a touch far from the finger), and the strongest edge within
 //! [`LOOK_MM`] of the contact in units of its threshold there ([`touch::Detector::edge_peak`]),
 //! the touch's margin and the hover's. The threshold holds the noise model's false-alarm rate
 //! and the allowance for the background's own edges, so a margin above 1 is an edge the
@@ -23,8 +25,9 @@
 //! nearest grid point; faces the plate does not see are [`TouchClass::HiddenFromPlate`].
 //!
 //! What the map does not see, and the check does: camera noise (an edge just over the
-//! threshold may still be missed, one just under found), and a hover's shadow edges farther
-//! than [`LOOK_MM`] from the point. So the map is checked against `touch-eval` on full
+//! threshold may still be missed, one just under found), a hover's shadow edges farther
+//! than [`HOVER_LOOK_MM`] from the point, and a touch's farther than [`LOOK_MM`] (a second
+//! blob that the touch frame makes beside the contact). So the map is checked against `touch-eval` on full
 //! simulated frames with noise, at touch-eval's own points and hands
 //! ([`Touchability::check_per_segment`]), and both are reported.
 
@@ -56,9 +59,23 @@ pub const LOOK_MM: f64 = MATCH_REACH_MM;
 pub const SEAM_MM: f64 = 8.0;
 
 /// How far around the contact (mm across the plate) the hand's shadow on the target is
-/// recomputed for the map's frames: the look radius, a finger's width and the plate's blur
+/// recomputed for the map's touch frames: the look radius, a finger's width and the plate's blur
 /// around it. Farther shadows reach the pixels near the contact only as stray light.
 pub const SHADOW_MM: f64 = 45.0;
+
+/// How far from the point (mm across the plate, at any depth) the map looks for blobs
+/// besides the touch's own: on the hover's frame (a hover taken for a touch) and on the
+/// touch's frame beyond [`LOOK_MM`] (a second touch reported beside the contact). A hand's
+/// shadow edges fall on the surface and are as sharp there as a contact's, so a hover, or the
+/// rest of a touching hand, can be reported as a touch far from the finger: on the bunny, 20 to
+/// 38 mm away and on another segment, and 44 mm below an ear's contact on the body (the
+/// interactive sessions of docs/interactive.md). touch-eval counts every report of a frame; the
+/// map looks as far as the hand's shadow is recomputed for the touch ([`SHADOW_MM`]).
+pub const FAR_LOOK_MM: f64 = SHADOW_MM;
+
+/// How far around the point (mm across the plate) the shadow is recomputed for the far look:
+/// [`FAR_LOOK_MM`] with the same allowance beyond it as [`SHADOW_MM`] has beyond [`LOOK_MM`].
+pub const FAR_SHADOW_MM: f64 = FAR_LOOK_MM + SHADOW_MM - LOOK_MM;
 
 /// The map's settings.
 #[derive(Debug, Clone, PartialEq)]
@@ -226,12 +243,15 @@ impl<'a> MapCamera<'a> {
         let Some(px) = ir.truth(touching).first().and_then(|t| t.pixel) else {
             return Ok(None);
         };
-        let near = ir.pixels_near(at, LOOK_MM + SEAM_MM);
         let look: Vec<usize> = ir.pixels_near(at, LOOK_MM);
+        // The frame is simulated across the far look and its seam (which holds the look's
+        // sphere); blobs beyond the look count from the far look's pixels.
+        let far: Vec<usize> = ir.pixels_across(at, FAR_LOOK_MM);
+        let near = ir.pixels_across(at, FAR_LOOK_MM + SEAM_MM);
         let exposure = ir.camera.exposure as f32;
-        let (mut margin, mut blobs) = ([0.0; 2], [0usize; 2]);
+        let (mut margin, mut blobs, mut far_blobs) = ([0.0; 2], [0usize; 2], 0usize);
         for (k, hand) in [touching, hovering].into_iter().enumerate() {
-            let radiance = ir.radiance_near(&self.base, hand, at, SHADOW_MM, &near)?;
+            let radiance = ir.radiance_near(&self.base, hand, at, FAR_SHADOW_MM, &near)?;
             // The hand's change, noise-free, on the camera's background frame.
             let mut frame = self.setup.background.clone();
             for (&i, &r) in near.iter().zip(&radiance) {
@@ -241,18 +261,26 @@ impl<'a> MapCamera<'a> {
             let fr = Frame { width: w, height: h, pixels: &frame };
             margin[k] = self.setup.detector.edge_peak(fr, &look, "touch map frame")?;
             // The whole pipeline (morphology, shape tests) on the same frame. Only blobs
-            // centred near the point count: the hand's change ends where the simulated pixels
-            // do, and that seam is an edge of its own.
-            blobs[k] = self
-                .setup
-                .detector
-                .detect(fr, "touch map frame")?
-                .iter()
-                .filter(|b| {
-                    let (x, y) = (b.centroid.x.floor(), b.centroid.y.floor());
-                    x >= 0.0 && y >= 0.0 && look.binary_search(&(y as usize * w + x as usize)).is_ok()
-                })
-                .count();
+            // centred where the frame is simulated, short of its seam, count: the hand's change
+            // ends where the simulated pixels do, and that seam is an edge of its own.
+            for b in self.setup.detector.detect(fr, "touch map frame")? {
+                let (x, y) = (b.centroid.x.floor(), b.centroid.y.floor());
+                if x < 0.0 || y < 0.0 {
+                    continue;
+                }
+                let i = y as usize * w + x as usize;
+                if look.binary_search(&i).is_ok() {
+                    blobs[k] += 1;
+                } else if far.binary_search(&i).is_ok() {
+                    // A hover's blob anywhere is the hover taken; a touch's beyond the finger's
+                    // reach is a second touch.
+                    if k == 0 {
+                        far_blobs += 1;
+                    } else {
+                        blobs[k] += 1;
+                    }
+                }
+            }
         }
         Ok(Some(CameraMargin {
             camera: index,
@@ -260,6 +288,7 @@ impl<'a> MapCamera<'a> {
             hover: margin[1],
             touch_blobs: blobs[0],
             hover_blobs: blobs[1],
+            touch_far_blobs: far_blobs,
             dim: simrig::mean_5x5(&self.setup.background, w, px) < self.setup.config.min_background,
         }))
     }
@@ -267,13 +296,16 @@ impl<'a> MapCamera<'a> {
 
 /// The class of a point from its cameras' predictions (`margins`, one a camera that sees it):
 /// a hover is taken where the detector finds a blob on some camera's hover frame; a touch
-/// passes where it finds one on some camera's touch frame; where neither, the contact is too
+/// makes a second touch where some camera's touch frame has a blob beyond a finger's reach; a
+/// touch passes where some camera's touch frame has one within it; where none, the contact is too
 /// dim where every camera that sees it sees it under the detector's floor, else it has no edge.
 pub(crate) fn class_of(margins: &[CameraMargin]) -> TouchClass {
     if margins.is_empty() {
         TouchClass::NotSeen
     } else if margins.iter().any(|m| m.hover_blobs > 0) {
         TouchClass::HoverTaken
+    } else if margins.iter().any(|m| m.touch_far_blobs > 0) {
+        TouchClass::SecondTouch
     } else if margins.iter().any(|m| m.touch_blobs > 0) {
         TouchClass::Touchable
     } else if margins.iter().all(|m| m.dim) {
@@ -527,6 +559,8 @@ fn check_against_frames(
             hover_margin,
             found: touch.error_mm.is_some(),
             hover_reported: hover.reported() > 0,
+            predicted_second: margins.iter().any(|m| m.touch_far_blobs > 0),
+            second_reported: touch.false_blobs > 0,
         });
     }
     let agreement = agreement_of(&check);
@@ -545,6 +579,10 @@ pub fn agreement_of(check: &[TouchabilityCheck]) -> TouchabilityAgreement {
         hover_predicted_clean: count(&|c| c.predicted_hover && !c.hover_reported),
         hover_clean_reported: count(&|c| !c.predicted_hover && c.hover_reported),
         hover_clean_clean: count(&|c| !c.predicted_hover && !c.hover_reported),
+        second_predicted_reported: count(&|c| c.predicted_second && c.second_reported),
+        second_predicted_clean: count(&|c| c.predicted_second && !c.second_reported),
+        second_clean_reported: count(&|c| !c.predicted_second && c.second_reported),
+        second_clean_clean: count(&|c| !c.predicted_second && !c.second_reported),
         agreement: f64::NAN,
     };
     let agree = a.edge_found + a.no_edge_missed + a.hover_predicted_reported + a.hover_clean_clean;
@@ -557,7 +595,7 @@ mod tests {
     use super::*;
 
     fn m(touch_blobs: usize, hover_blobs: usize, dim: bool) -> CameraMargin {
-        CameraMargin { camera: 0, touch: 0.0, hover: 0.0, touch_blobs, hover_blobs, dim }
+        CameraMargin { camera: 0, touch: 0.0, hover: 0.0, touch_blobs, hover_blobs, touch_far_blobs: 0, dim }
     }
 
     #[test]
@@ -570,6 +608,11 @@ mod tests {
         // A dim contact whose edge is found anyway (the blob lies beside it) is touchable.
         assert_eq!(class_of(&[m(2, 0, true)]), TouchClass::Touchable);
         assert_eq!(class_of(&[]), TouchClass::NotSeen);
+        // A touch that one camera also reports beside the contact gives a false touch, even
+        // where another camera finds it cleanly; a hover taken is worse still.
+        let second = CameraMargin { touch_far_blobs: 1, ..m(1, 0, false) };
+        assert_eq!(class_of(&[m(1, 0, false), second]), TouchClass::SecondTouch);
+        assert_eq!(class_of(&[second, m(0, 1, false)]), TouchClass::HoverTaken);
     }
 
     #[test]
@@ -583,10 +626,15 @@ mod tests {
             hover_margin: 0.0,
             found,
             hover_reported,
+            predicted_second: predicted_hover,
+            second_reported: hover_reported,
         };
         let a = agreement_of(&[c(true, true, false, false), c(true, false, false, true), c(false, false, true, true)]);
         assert_eq!((a.edge_found, a.edge_missed, a.no_edge_missed), (1, 1, 1));
         assert_eq!((a.hover_clean_clean, a.hover_clean_reported, a.hover_predicted_reported), (1, 1, 1));
+        // Second blobs (here predicted and reported as the hovers are).
+        assert_eq!((a.second_clean_clean, a.second_clean_reported, a.second_predicted_reported), (1, 1, 1));
+        assert_eq!(a.second_predicted_clean, 0);
         // Agreeing: 2 touches of 3 and 2 hovers of 3.
         assert!((a.agreement - 4.0 / 6.0).abs() < 1e-12);
         assert!(agreement_of(&[]).agreement.is_nan());
