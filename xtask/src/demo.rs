@@ -6,7 +6,7 @@
 
 use std::path::Path;
 
-use anyhow::{Context, Result, bail};
+use anyhow::{Result, bail};
 
 use crate::ci::{SYSTEM_PACKAGES, ensure_system_packages};
 use crate::dirs::{Bin, Dirs};
