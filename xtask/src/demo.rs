@@ -36,7 +36,8 @@ pub fn demo(dirs: &Dirs) -> Result<()> {
 /// that `shadowless touchability --optimise` found for the bunny, calibrated (its calibration
 /// names its rig), its touch map made, and the session scripted where the map predicts a touch
 /// works (`--touch-map`). Each prints its score against the script, its latency and where its
-/// animation is.
+/// animation is. The second fails on a segment its touches never changed, and on a look
+/// changed on a hover or where nothing touched.
 fn interactive_step(root: &Path, exe: &Bin, app: &Bin, out: &Path) -> Result<()> {
     let calibration = out.join("calibration").join("calibration.yaml");
     println!("  the interactive rig (Fig. 1c), scripted sessions on the simulated bunny:");
@@ -84,8 +85,8 @@ fn interactive_step(root: &Path, exe: &Bin, app: &Bin, out: &Path) -> Result<()>
             unchanged.join(", ")
         );
     }
-    // Since the map looks for a hover's blobs and a touch's second blobs as far as the hand's
-    // shadow reaches, none of three seeds changed a look on a hover or off a touch.
+    // Since the map looks for a hover's blobs and a touch's second blobs within 45 mm across the
+    // plate (its far look), none of three seeds changed a look on a hover or off a touch.
     if report.hover_changes > 0 || report.false_changes > 0 {
         bail!(
             "the session on {rig}, scripted where its touch map predicts touch works, changed a look {} time(s) on a \

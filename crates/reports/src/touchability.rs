@@ -25,7 +25,7 @@ pub enum TouchClass {
     SecondTouch,
     /// Seen, but no camera's detector finds the touch.
     NoEdge,
-    /// Some camera's detector finds the touch and none finds the hover.
+    /// Some camera's detector finds the touch, and none finds the hover or a second touch.
     Touchable,
 }
 
@@ -143,7 +143,8 @@ pub struct TouchabilityCheck {
     /// frame beyond a finger's reach of the contact (false in checks written before).
     #[serde(default)]
     pub predicted_second: bool,
-    /// The detector reported a touch besides the true one on the touch's frame.
+    /// The detector found the touch and reported another touch besides it on the touch's
+    /// frame (anywhere in it; false in checks written before).
     #[serde(default)]
     pub second_reported: bool,
 }

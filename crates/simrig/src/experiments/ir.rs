@@ -264,7 +264,7 @@ fn two_finger_frame(
 /// are passed over). The arm comes from down the slope (away from the plate along the surface)
 /// where it can, so the finger lies below the contact as the plate sees it: a fingertip covers
 /// its contact from straight above, and only the slope above it shows the plate the sharp edge.
-/// Spread rather than picked, so that the demo reports how much of the segment the sensor
+/// Spread rather than picked, so that a study reports how much of the segment the sensor
 /// covers, not its best point.
 fn segment_frames(
     scene: &Scene,

@@ -6,29 +6,30 @@
 //! the plate), a hand is posed touching the point and hovering 10 mm over it, clear of the rest
 //! of the target (`simrig::clear_pose`, as `touch-eval --segments` poses its hands). For each
 //! IR camera that sees the point's mirror on the proxy, the camera's frame of each hand is
-//! simulated near the point alone ([`simrig::IrRig::radiance_near`]: the plate's converging and
-//! stray light at the pixels whose surface lies within [`LOOK_MM`] + [`SEAM_MM`] of the contact, the
-//! hand's shadow on the target within [`SHADOW_MM`]; for the hover, within [`HOVER_LOOK_MM`] +
-//! [`SEAM_MM`] and [`HOVER_SHADOW_MM`]), without camera noise, and added to the
-//! camera's background frame as the change the hand makes. The camera's own detector, set up as
-//! `touch-eval` sets it up (background, noise model fitted to background frames, scale to the
-//! surface), runs on that frame: whether it finds a blob centred within [`LOOK_MM`] of the
-//! contact (for the hover, anywhere within [`HOVER_LOOK_MM`]: a hover's sharp shadow edge can be
-//! taken for a touch far from the finger), and the strongest edge within
+//! simulated around the point alone ([`simrig::IrRig::radiance_near`]: the plate's converging
+//! and stray light at the pixels whose surface lies within [`FAR_LOOK_MM`] + [`SEAM_MM`] of the
+//! point across the plate, at any depth, the hand's shadow on the target within
+//! [`FAR_SHADOW_MM`]), without camera noise, and added to the camera's background frame as the
+//! change the hand makes. The camera's own detector, set up as `touch-eval` sets it up
+//! (background, noise model fitted to background frames, scale to the surface), runs on that
+//! frame: whether it finds a blob centred within [`LOOK_MM`] of the contact (the touch found),
+//! one on the touch's frame beyond that but within [`FAR_LOOK_MM`] across the plate (a second
+//! touch), one anywhere within [`FAR_LOOK_MM`] on the hover's (a hover's sharp shadow edge taken
+//! for a touch, far from the finger as well as near it), and the strongest edge within
 //! [`LOOK_MM`] of the contact in units of its threshold there ([`touch::Detector::edge_peak`]),
 //! the touch's margin and the hover's. The threshold holds the noise model's false-alarm rate
 //! and the allowance for the background's own edges, so a margin above 1 is an edge the
 //! detector marks despite both.
 //!
-//! A point is [`TouchClass::Touchable`] where some camera's detector finds the touch and no
-//! camera's finds the hover; the other classes say what fails. Faces take the class of their
-//! nearest grid point; faces the plate does not see are [`TouchClass::HiddenFromPlate`].
+//! A point is [`TouchClass::Touchable`] where some camera's detector finds the touch, and no
+//! camera's finds the hover or a second touch; the other classes say what fails. Faces take the
+//! class of their nearest grid point; faces the plate does not see are
+//! [`TouchClass::HiddenFromPlate`].
 //!
 //! What the map does not see, and the check does: camera noise (an edge just over the
-//! threshold may still be missed, one just under found), a hover's shadow edges farther
-//! than [`HOVER_LOOK_MM`] from the point, and a touch's farther than [`LOOK_MM`] (a second
-//! blob that the touch frame makes beside the contact). So the map is checked against `touch-eval` on full
-//! simulated frames with noise, at touch-eval's own points and hands
+//! threshold may still be missed, one just under found), and a hand's shadow edges farther
+//! than [`FAR_LOOK_MM`] across the plate from the point. So the map is checked against
+//! `touch-eval` on full simulated frames with noise, at touch-eval's own points and hands
 //! ([`Touchability::check_per_segment`]), and both are reported.
 
 use std::path::PathBuf;
@@ -54,27 +55,29 @@ use crate::{Result, StudyError, TouchEval, touch_eval};
 /// reach, as far as touch-eval takes a blob to be the touch ([`MATCH_REACH_MM`]).
 pub const LOOK_MM: f64 = MATCH_REACH_MM;
 
-/// How far beyond [`LOOK_MM`] the map's frames are simulated (mm): the seam where the hand's
-/// simulated change ends stays this far from the blobs and edges that count.
+/// How far beyond [`FAR_LOOK_MM`] (across the plate) the map's frames are simulated (mm): the
+/// seam where the hand's simulated change ends stays this far from the blobs that count.
 pub const SEAM_MM: f64 = 8.0;
 
-/// How far around the contact (mm across the plate) the hand's shadow on the target is
-/// recomputed for the map's touch frames: the look radius, a finger's width and the plate's blur
-/// around it. Farther shadows reach the pixels near the contact only as stray light.
+/// How far around the contact (mm across the plate) the hand's shadow on the target was
+/// recomputed for the map's frames before the far look: the look radius, a finger's width and
+/// the plate's blur around it. The far look's radius is set from it.
 pub const SHADOW_MM: f64 = 45.0;
 
 /// How far from the point (mm across the plate, at any depth) the map looks for blobs
 /// besides the touch's own: on the hover's frame (a hover taken for a touch) and on the
 /// touch's frame beyond [`LOOK_MM`] (a second touch reported beside the contact). A hand's
 /// shadow edges fall on the surface and are as sharp there as a contact's, so a hover, or the
-/// rest of a touching hand, can be reported as a touch far from the finger: on the bunny, 20 to
-/// 38 mm away and on another segment, and 44 mm below an ear's contact on the body (the
-/// interactive sessions of docs/interactive.md). touch-eval counts every report of a frame; the
-/// map looks as far as the hand's shadow is recomputed for the touch ([`SHADOW_MM`]).
+/// rest of a touching hand, can be reported as a touch far from the finger: on the bunny, a
+/// hover over the head stepped the body from 20 mm off, and an ears touch the body from 44 mm
+/// below the contact (8 mm across the plate; the interactive sessions of docs/interactive.md,
+/// "Where the touch map says touch works"). touch-eval counts every report of a frame; the map
+/// looks as far as it recomputed the touch's shadow before ([`SHADOW_MM`]).
 pub const FAR_LOOK_MM: f64 = SHADOW_MM;
 
-/// How far around the point (mm across the plate) the shadow is recomputed for the far look:
-/// [`FAR_LOOK_MM`] with the same allowance beyond it as [`SHADOW_MM`] has beyond [`LOOK_MM`].
+/// How far around the point (mm across the plate) the hand's shadow is recomputed for the map's
+/// frames: [`FAR_LOOK_MM`] with the same allowance beyond it as [`SHADOW_MM`] had beyond
+/// [`LOOK_MM`].
 pub const FAR_SHADOW_MM: f64 = FAR_LOOK_MM + SHADOW_MM - LOOK_MM;
 
 /// The map's settings.
@@ -296,15 +299,16 @@ impl<'a> MapCamera<'a> {
 
 /// The class of a point from its cameras' predictions (`margins`, one a camera that sees it):
 /// a hover is taken where the detector finds a blob on some camera's hover frame; a touch
-/// makes a second touch where some camera's touch frame has a blob beyond a finger's reach; a
-/// touch passes where some camera's touch frame has one within it; where none, the contact is too
+/// makes a second touch where it is found (some camera's touch frame has a blob within a
+/// finger's reach) and some camera's touch frame also has one beyond; a touch passes where it
+/// is found without; where no camera finds it, the contact is too
 /// dim where every camera that sees it sees it under the detector's floor, else it has no edge.
 pub(crate) fn class_of(margins: &[CameraMargin]) -> TouchClass {
     if margins.is_empty() {
         TouchClass::NotSeen
     } else if margins.iter().any(|m| m.hover_blobs > 0) {
         TouchClass::HoverTaken
-    } else if margins.iter().any(|m| m.touch_far_blobs > 0) {
+    } else if margins.iter().any(|m| m.touch_far_blobs > 0) && margins.iter().any(|m| m.touch_blobs > 0) {
         TouchClass::SecondTouch
     } else if margins.iter().any(|m| m.touch_blobs > 0) {
         TouchClass::Touchable
@@ -560,7 +564,7 @@ fn check_against_frames(
             found: touch.error_mm.is_some(),
             hover_reported: hover.reported() > 0,
             predicted_second: margins.iter().any(|m| m.touch_far_blobs > 0),
-            second_reported: touch.false_blobs > 0,
+            second_reported: touch.error_mm.is_some() && touch.false_blobs > 0,
         });
     }
     let agreement = agreement_of(&check);
@@ -613,6 +617,9 @@ mod tests {
         let second = CameraMargin { touch_far_blobs: 1, ..m(1, 0, false) };
         assert_eq!(class_of(&[m(1, 0, false), second]), TouchClass::SecondTouch);
         assert_eq!(class_of(&[second, m(0, 1, false)]), TouchClass::HoverTaken);
+        // Far blobs without the touch found: the touch fails first.
+        let far_only = CameraMargin { touch_far_blobs: 1, ..m(0, 0, false) };
+        assert_eq!(class_of(&[far_only]), TouchClass::NoEdge);
     }
 
     #[test]

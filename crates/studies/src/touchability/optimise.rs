@@ -284,13 +284,17 @@ pub fn optimise(
     );
     map.report.map_seconds = started.elapsed().as_secs_f64();
     // What no candidate makes touchable: per segment, the share of what the plate sees where
-    // no camera under any LED option finds the touch without also finding the hover.
+    // no camera under any LED option finds the touch without also finding the hover or a
+    // second touch.
     let union: Vec<reports::TouchPoint> = grid
         .assemble(&[], segment_map.as_ref())
         .into_iter()
         .enumerate()
         .map(|(k, mut p)| {
-            let any = margins.iter().flatten().any(|m| m[k].is_some_and(|m| m.touch_blobs > 0 && m.hover_blobs == 0));
+            let any = margins
+                .iter()
+                .flatten()
+                .any(|m| m[k].is_some_and(|m| m.touch_blobs > 0 && m.hover_blobs == 0 && m.touch_far_blobs == 0));
             if grid.hands[k].is_some() {
                 p.class = if any { TouchClass::Touchable } else { TouchClass::NoEdge };
             }
