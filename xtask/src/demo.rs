@@ -2,15 +2,19 @@
 //! a hand over the bunny, the IR camera's frames, the calibration and a texture rendered with it,
 //! scripted sessions of the interactive rig (on paper-bunny, and on bunny-touch where its touch
 //! map predicts touch works)), written to
-//! `<workspace root>/target/demo/` with a summary of each step.
+//! `<workspace root>/target/demo/` with a summary of each step. The steps whose results do not
+//! change between runs (the calibrations, the mask, the hand experiment, the touch map) are
+//! skipped when their folder holds what the same binary wrote from the same inputs
+//! (`run_cached`); the sessions always run.
 
 use std::path::Path;
+use std::process::Command;
 
-use anyhow::{Result, bail};
+use anyhow::{Context, Result, bail};
 
 use crate::ci::{SYSTEM_PACKAGES, ensure_system_packages};
 use crate::dirs::{Bin, Dirs};
-use crate::util::{cargo, read_json, read_report, run};
+use crate::util::{cargo, describe, read_json, read_report, run};
 
 /// Build the binaries (run from the target directory), then run each step into
 /// `<workspace root>/target/demo/`.
@@ -44,17 +48,19 @@ fn interactive_step(root: &Path, exe: &Bin, app: &Bin, out: &Path) -> Result<()>
     session(root, app, &calibration, "paper-bunny", None, &out.join("session"))?;
     let rig = "bunny-touch";
     let cal = out.join("calibration-touch");
-    run(exe.command()?.args(["calibrate", "--rig", rig, "--poses", "8", "--out"]).arg(&cal))?;
+    run_cached(exe.command()?.args(["calibrate", "--rig", rig, "--poses", "8", "--out"]).arg(&cal), &cal)?;
     // The touch map of the placement found for the bunny's touch (10 mm grid; its check
     // against full frames is touchability's own, not rerun here).
     let map_dir = out.join("touch-map");
-    run(exe
-        .command()?
-        .args(["touchability", "--rig", rig])
-        .arg("--segments")
-        .arg(root.join("fixtures/segments/bunny.json"))
-        .args(["--step-mm", "10", "--check-per-segment", "0", "--out"])
-        .arg(&map_dir))?;
+    run_cached(
+        exe.command()?
+            .args(["touchability", "--rig", rig])
+            .arg("--segments")
+            .arg(root.join("fixtures/segments/bunny.json"))
+            .args(["--step-mm", "10", "--check-per-segment", "0", "--out"])
+            .arg(&map_dir),
+        &map_dir,
+    )?;
     let map: reports::TouchabilityReport = read_report(&map_dir.join("touchability.json"))?;
     let shares: Vec<String> =
         map.segments.iter().map(|s| format!("{} {:.0} %", s.segment, 100.0 * s.touchable_fraction)).collect();
@@ -151,7 +157,7 @@ fn session(
 /// of another tool would be (`calibrate procam`).
 fn calibrate_step(root: &Path, exe: &Bin, out: &Path) -> Result<()> {
     let cal = out.join("calibration");
-    run(exe.command()?.args(["calibrate", "--rig", "paper-bunny", "--poses", "8", "--out"]).arg(&cal))?;
+    run_cached(exe.command()?.args(["calibrate", "--rig", "paper-bunny", "--poses", "8", "--out"]).arg(&cal), &cal)?;
     let report: reports::CalibrationReport = serde_json::from_value(read_json(&cal.join("report.json"))?)?;
     let content = root.join("fixtures").join("natural").join("astronaut.png");
     let shown = out.join("render");
@@ -223,7 +229,7 @@ fn proxy_step(exe: &Bin, out: &Path) -> Result<()> {
 /// The universal stray-light mask, to print.
 fn mask_step(exe: &Bin, out: &Path) -> Result<()> {
     let mask_dir = out.join("bunny-mask");
-    run(exe.command()?.args(["mask", "--rig", "paper-bunny", "--out"]).arg(&mask_dir))?;
+    run_cached(exe.command()?.args(["mask", "--rig", "paper-bunny", "--out"]).arg(&mask_dir), &mask_dir)?;
     let m: reports::MaskReport = read_report(&mask_dir.join("mask.json"))?;
     println!(
         "  universal mask: lambda* = {:.2}, E = {:.4}, covers {:.1} % of the holes",
@@ -245,21 +251,23 @@ fn mask_step(exe: &Bin, out: &Path) -> Result<()> {
 fn hand_step(exe: &Bin, out: &Path) -> Result<()> {
     let hand_dir = out.join("bunny-hand");
     // Coarser than the defaults (4 mm elements, nodes every 8 holes: about 30 s instead of 3 min).
-    run(exe
-        .command()?
-        .args([
-            "simulate",
-            "--rig",
-            "paper-bunny",
-            "--experiment",
-            "hand",
-            "--element-mm",
-            "4",
-            "--node-stride",
-            "8",
-            "--out",
-        ])
-        .arg(&hand_dir))?;
+    run_cached(
+        exe.command()?
+            .args([
+                "simulate",
+                "--rig",
+                "paper-bunny",
+                "--experiment",
+                "hand",
+                "--element-mm",
+                "4",
+                "--node-stride",
+                "8",
+                "--out",
+            ])
+            .arg(&hand_dir),
+        &hand_dir,
+    )?;
     let h: reports::HandReport = read_report(&hand_dir.join("hand.json"))?;
     let r = h.shadow_retention;
     println!(
@@ -292,5 +300,40 @@ fn ir_step(exe: &Bin, out: &Path) -> Result<()> {
         ir_dir.join("ir-{touch,hover}.png").display(),
         touched.join(" and ")
     );
+    Ok(())
+}
+
+/// Run `cmd`, which writes the folder `out` as a whole, unless `out` holds what the same
+/// command wrote before: the same binary (its bytes), the same arguments and the same bytes of
+/// every file named among them. The steps that do not change between runs (the calibrations,
+/// the mask, the hand experiment, the touch map) then take no time on a second demo. The key is
+/// kept beside the folder (`<out>.demo-key`), written after the run succeeds (through a temp file).
+fn run_cached(cmd: &mut Command, out: &Path) -> Result<()> {
+    use std::hash::{Hash, Hasher};
+    let mut h = std::collections::hash_map::DefaultHasher::new();
+    let program = Path::new(cmd.get_program());
+    std::fs::read(program).with_context(|| format!("cannot read {}", program.display()))?.hash(&mut h);
+    for a in cmd.get_args() {
+        a.hash(&mut h);
+        let p = Path::new(a);
+        if p.is_file() {
+            std::fs::read(p).with_context(|| format!("cannot read {}", p.display()))?.hash(&mut h);
+        }
+    }
+    let key = format!("{:016x}\n", h.finish());
+    let mut key_file = out.as_os_str().to_owned();
+    key_file.push(".demo-key");
+    let key_file = std::path::PathBuf::from(key_file);
+    if out.is_dir() && std::fs::read_to_string(&key_file).is_ok_and(|k| k == key) {
+        eprintln!("$ {} (skipped: {} holds its results, same binary and inputs)", describe(cmd), out.display());
+        return Ok(());
+    }
+    // A run that fails leaves no key, so the next demo runs it again.
+    let _ = std::fs::remove_file(&key_file);
+    run(cmd)?;
+    let mut tmp = key_file.as_os_str().to_owned();
+    tmp.push(".tmp");
+    std::fs::write(&tmp, key).with_context(|| format!("cannot write {}", Path::new(&tmp).display()))?;
+    std::fs::rename(&tmp, &key_file).with_context(|| format!("cannot write {}", key_file.display()))?;
     Ok(())
 }
