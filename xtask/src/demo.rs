@@ -37,7 +37,8 @@ pub fn demo(dirs: &Dirs) -> Result<()> {
 /// segment at points chosen from the geometry alone), through its one IR camera and four LED
 /// bars, which find few touches on the bunny (docs/touch-limits.md); then on the built-in
 /// `bunny-touch`, the same plate, target and projector with the two IR cameras and LED rings
-/// that `shadowless touchability --optimise` found for the bunny, calibrated (its calibration
+/// that `shadowless touchability --optimise` found for the bunny (under its map's near look),
+/// calibrated (its calibration
 /// names its rig), its touch map made, and the session scripted where the map predicts a touch
 /// works (`--touch-map`). Each prints its score against the script, its latency and where its
 /// animation is. The second fails on a segment its touches never changed, and on a look
@@ -80,7 +81,7 @@ fn interactive_step(root: &Path, exe: &Bin, app: &Bin, out: &Path) -> Result<()>
             map_dir.join("touchability.png").display()
         );
     }
-    // Where the map says touch works, the loop changed 5 or 6 of the 6 on three seeds, every
+    // Where the map says touch works, the loop changed 5 or 6 of the 6 on five seeds, every
     // segment at least once (docs/interactive.md): a segment never changed is a regression.
     let unchanged: Vec<&str> =
         report.segments.iter().filter(|s| s.changes_correct == 0).map(|s| s.segment.as_str()).collect();
@@ -92,11 +93,11 @@ fn interactive_step(root: &Path, exe: &Bin, app: &Bin, out: &Path) -> Result<()>
         );
     }
     // Since the map looks for a hover's blobs and a touch's second blobs within 45 mm across the
-    // plate (its far look), none of three seeds changed a look on a hover or off a touch.
+    // plate (its far look), none of five seeds changed a look on a hover or off a touch.
     if report.hover_changes > 0 || report.false_changes > 0 {
         bail!(
             "the session on {rig}, scripted where its touch map predicts touch works, changed a look {} time(s) on a \
-             hover and {} time(s) where nothing touched it (none before, on three seeds: a regression; see the \
+             hover and {} time(s) where nothing touched it (none before, on five seeds: a regression; see the \
              events above and docs/interactive.md)",
             report.hover_changes,
             report.false_changes
@@ -303,9 +304,12 @@ fn ir_step(exe: &Bin, out: &Path) -> Result<()> {
     Ok(())
 }
 
-/// Run `cmd`, which writes the folder `out` as a whole, unless `out` holds what the same
-/// command wrote before: the same binary (its bytes), the same arguments and the same bytes of
-/// every file named among them. The steps that do not change between runs (the calibrations,
+/// Run `cmd`, which writes the folder `out`, unless `out` holds what the same command wrote
+/// before: the same binary (its bytes, which hold the built-in rigs and fixtures), the same
+/// arguments, working directory and environment it sets, and the same bytes of every file named
+/// among them (a folder among them other than `out` is an error: its files would not be keyed).
+/// Otherwise `out` is removed first, so that a step that writes in place (`calibrate`) leaves
+/// no file of an earlier run. The steps that do not change between runs (the calibrations,
 /// the mask, the hand experiment, the touch map) then take no time on a second demo. The key is
 /// kept beside the folder (`<out>.demo-key`), written after the run succeeds (through a temp file).
 fn run_cached(cmd: &mut Command, out: &Path) -> Result<()> {
@@ -318,7 +322,13 @@ fn run_cached(cmd: &mut Command, out: &Path) -> Result<()> {
         let p = Path::new(a);
         if p.is_file() {
             std::fs::read(p).with_context(|| format!("cannot read {}", p.display()))?.hash(&mut h);
+        } else if p.is_dir() && p != out {
+            bail!("run_cached cannot key {} by a folder among its arguments ({})", describe(cmd), p.display());
         }
+    }
+    cmd.get_current_dir().hash(&mut h);
+    for (k, v) in cmd.get_envs() {
+        (k, v).hash(&mut h);
     }
     let key = format!("{:016x}\n", h.finish());
     let mut key_file = out.as_os_str().to_owned();
@@ -329,7 +339,15 @@ fn run_cached(cmd: &mut Command, out: &Path) -> Result<()> {
         return Ok(());
     }
     // A run that fails leaves no key, so the next demo runs it again.
-    let _ = std::fs::remove_file(&key_file);
+    match std::fs::remove_file(&key_file) {
+        Err(e) if e.kind() != std::io::ErrorKind::NotFound => {
+            return Err(e).with_context(|| format!("cannot remove {}", key_file.display()));
+        }
+        _ => {}
+    }
+    if out.is_dir() {
+        std::fs::remove_dir_all(out).with_context(|| format!("cannot remove {} to run it again", out.display()))?;
+    }
     run(cmd)?;
     let mut tmp = key_file.as_os_str().to_owned();
     tmp.push(".tmp");

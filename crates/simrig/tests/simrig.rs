@@ -328,18 +328,21 @@ fn a_frame_near_a_contact_is_the_whole_frame_there() {
     println!("the hand's change near the contact: {change:.3e}");
     assert!(change > 0.05 * peak, "the hand changes the frame near the contact: {change} of {peak}");
     assert!(worst < 0.05 * change, "the shortcut's error is small beside the hand's change: {worst} of {change}");
-    // The map's far look: the pixels within 45 mm across the plate at any depth (ascending, as
-    // the map's lookups need, and holding the sphere's), with the shadow taken within 70 mm:
-    // the same bound there.
+    // The map's far look (45 and 70 mm: `studies::FAR_LOOK_MM` and `FAR_SHADOW_MM`): the
+    // pixels within 45 mm across the plate at any depth, ascending as the map's lookups need,
+    // with the shadow taken within 70 mm. Judged where the sphere above does not reach, and
+    // only where the hand changes the frame there.
     let far = ir.pixels_across(at, 45.0);
     assert!(far.windows(2).all(|w| w[0] < w[1]), "ascending");
-    assert!(near.iter().all(|i| far.binary_search(i).is_ok()), "the sphere lies inside the cylinder");
-    assert!(far.len() > near.len(), "{} against {}", far.len(), near.len());
-    let wide = ir.radiance_near(&base, &touching, at, 70.0, &far).unwrap();
-    let peak = far.iter().map(|&i| full[i]).fold(0f32, f32::max);
-    let worst = far.iter().zip(&wide).map(|(&i, v)| (full[i] - v).abs()).fold(0f32, f32::max);
-    println!("far look: worst {worst:.3e} of {peak:.3e} ({:.2} %)", 100.0 * worst / peak);
-    assert!(worst < 0.02 * peak, "far look: worst {worst} of {peak}");
+    let beyond: Vec<usize> = far.iter().copied().filter(|i| near.binary_search(i).is_err()).collect();
+    assert!(beyond.len() > 200, "{} pixels beyond the sphere", beyond.len());
+    let wide = ir.radiance_near(&base, &touching, at, 70.0, &beyond).unwrap();
+    let peak = beyond.iter().map(|&i| full[i]).fold(0f32, f32::max);
+    let worst = beyond.iter().zip(&wide).map(|(&i, v)| (full[i] - v).abs()).fold(0f32, f32::max);
+    let change = beyond.iter().map(|&i| (full[i] - background[i]).abs()).fold(0f32, f32::max);
+    println!("far look: worst {worst:.3e} of {peak:.3e}, the hand's change there {change:.3e}");
+    assert!(change > 0.02 * peak, "the hand changes the far look's pixels: {change} of {peak}");
+    assert!(worst < 0.05 * change, "far look: worst {worst} against the hand's change {change}");
 }
 
 #[test]
