@@ -315,8 +315,16 @@ fn ir_step(exe: &Bin, out: &Path) -> Result<()> {
 fn run_cached(cmd: &mut Command, out: &Path) -> Result<()> {
     use std::hash::{Hash, Hasher};
     let mut h = std::collections::hash_map::DefaultHasher::new();
-    let program = Path::new(cmd.get_program());
-    std::fs::read(program).with_context(|| format!("cannot read {}", program.display()))?.hash(&mut h);
+    // The program by its path, or found on the PATH as the command would find it.
+    let named = Path::new(cmd.get_program());
+    let program = if named.components().count() > 1 {
+        named.to_path_buf()
+    } else {
+        std::env::var_os("PATH")
+            .and_then(|paths| std::env::split_paths(&paths).map(|d| d.join(named)).find(|p| p.is_file()))
+            .with_context(|| format!("cannot find {} on the PATH", named.display()))?
+    };
+    std::fs::read(&program).with_context(|| format!("cannot read {}", program.display()))?.hash(&mut h);
     for a in cmd.get_args() {
         a.hash(&mut h);
         let p = Path::new(a);
@@ -354,4 +362,63 @@ fn run_cached(cmd: &mut Command, out: &Path) -> Result<()> {
     std::fs::write(&tmp, key).with_context(|| format!("cannot write {}", Path::new(&tmp).display()))?;
     std::fs::rename(&tmp, &key_file).with_context(|| format!("cannot write {}", key_file.display()))?;
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A step that copies `input` to `out/result` and appends a line to `runs` (named by its
+    /// environment, not among its arguments: a file there would be keyed) each time it runs.
+    fn step(out: &Path, input: &Path, runs: &Path) -> Command {
+        let mut cmd = Command::new("sh");
+        cmd.arg("-c")
+            .arg("mkdir -p \"$1\" && cat \"$2\" > \"$1/result\" && echo ran >> \"$RUNS\"")
+            .arg("step")
+            .arg(out)
+            .arg(input)
+            .env("RUNS", runs);
+        cmd
+    }
+
+    fn runs(path: &Path) -> usize {
+        std::fs::read_to_string(path).map_or(0, |s| s.lines().count())
+    }
+
+    #[test]
+    fn a_step_runs_again_only_when_its_inputs_change() {
+        let dir = std::env::temp_dir().join(format!("xtask-run-cached-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        std::fs::create_dir_all(&dir).unwrap();
+        let (out, input, count) = (dir.join("out"), dir.join("input.txt"), dir.join("runs"));
+        std::fs::write(&input, "one").unwrap();
+        run_cached(&mut step(&out, &input, &count), &out).unwrap();
+        run_cached(&mut step(&out, &input, &count), &out).unwrap();
+        assert_eq!(runs(&count), 1, "the second run is skipped");
+        // A file among the arguments changes: it runs again, in a fresh folder.
+        std::fs::write(out.join("stale"), "left over").unwrap();
+        std::fs::write(&input, "two").unwrap();
+        run_cached(&mut step(&out, &input, &count), &out).unwrap();
+        assert_eq!(runs(&count), 2);
+        assert_eq!(std::fs::read_to_string(out.join("result")).unwrap(), "two");
+        assert!(!out.join("stale").exists(), "the folder is cleared before the step runs again");
+        // The folder gone: it runs again.
+        std::fs::remove_dir_all(&out).unwrap();
+        run_cached(&mut step(&out, &input, &count), &out).unwrap();
+        assert_eq!(runs(&count), 3);
+        // A step that fails leaves no key: the next call runs it.
+        let mut failing = Command::new("sh");
+        failing.args(["-c", "exit 3"]);
+        let other = dir.join("other");
+        assert!(run_cached(&mut failing, &other).is_err());
+        let mut key = other.as_os_str().to_owned();
+        key.push(".demo-key");
+        assert!(!Path::new(&key).exists());
+        // A folder among the arguments cannot be keyed.
+        let mut with_dir = step(&out, &input, &count);
+        with_dir.arg(&dir);
+        let e = run_cached(&mut with_dir, &out).unwrap_err().to_string();
+        assert!(e.contains("folder"), "{e}");
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
 }
