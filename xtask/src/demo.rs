@@ -311,7 +311,7 @@ fn ir_step(exe: &Bin, out: &Path) -> Result<()> {
 /// Otherwise `out` is removed first, so that a step that writes in place (`calibrate`) leaves
 /// no file of an earlier run. The steps that do not change between runs (the calibrations,
 /// the mask, the hand experiment, the touch map) then take no time on a second demo. The key is
-/// kept beside the folder (`<out>.demo-key`), written after the run succeeds (through a temp file).
+/// kept beside the folder (`<out>.demo-key`), written after the run succeeds (`base::write_atomic`).
 fn run_cached(cmd: &mut Command, out: &Path) -> Result<()> {
     use std::hash::{Hash, Hasher};
     let mut h = std::collections::hash_map::DefaultHasher::new();
@@ -357,11 +357,7 @@ fn run_cached(cmd: &mut Command, out: &Path) -> Result<()> {
         std::fs::remove_dir_all(out).with_context(|| format!("cannot remove {} to run it again", out.display()))?;
     }
     run(cmd)?;
-    let mut tmp = key_file.as_os_str().to_owned();
-    tmp.push(".tmp");
-    std::fs::write(&tmp, key).with_context(|| format!("cannot write {}", Path::new(&tmp).display()))?;
-    std::fs::rename(&tmp, &key_file).with_context(|| format!("cannot write {}", key_file.display()))?;
-    Ok(())
+    base::write_atomic(&key_file, |w| std::io::Write::write_all(w, key.as_bytes())).map_err(anyhow::Error::msg)
 }
 
 #[cfg(test)]

@@ -209,21 +209,19 @@ impl<'a> IrRig<'a> {
     /// `radius_mm` of target point `p`.
     pub fn pixels_near(&self, p: DVec3, radius_mm: f64) -> Vec<usize> {
         let q = DVec3::new(p.x, p.y, -p.z);
-        self.seen.iter().filter(|s| (s.1.position - q).length() <= radius_mm).map(|s| s.0).collect()
+        self.pixels_where(|at| (at - q).length() <= radius_mm)
     }
 
     /// The camera pixels (frame indices, ascending) whose proxy point mirrors to within
     /// `radius_mm` of target point `p` across the plate (in the plate's plane, at any depth).
     pub fn pixels_across(&self, p: DVec3, radius_mm: f64) -> Vec<usize> {
         let r2 = radius_mm * radius_mm;
-        self.seen
-            .iter()
-            .filter(|s| {
-                let (dx, dy) = (s.1.position.x - p.x, s.1.position.y - p.y);
-                dx * dx + dy * dy <= r2
-            })
-            .map(|s| s.0)
-            .collect()
+        self.pixels_where(|at| (at.x - p.x).powi(2) + (at.y - p.y).powi(2) <= r2)
+    }
+
+    /// The camera pixels (frame indices, ascending) whose proxy point satisfies `keep`.
+    fn pixels_where(&self, keep: impl Fn(DVec3) -> bool) -> Vec<usize> {
+        self.seen.iter().filter(|s| keep(s.1.position)).map(|s| s.0).collect()
     }
 
     /// The noise-free proxy radiance at camera `pixels` (frame indices; 0 for one that sees no

@@ -68,11 +68,9 @@ pub const SHADOW_MM: f64 = 45.0;
 /// besides the touch's own: on the hover's frame (a hover taken for a touch) and on the
 /// touch's frame beyond [`LOOK_MM`] (a second touch reported beside the contact). A hand's
 /// shadow edges fall on the surface and are as sharp there as a contact's, so a hover, or the
-/// rest of a touching hand, can be reported as a touch far from the finger: on the bunny, a
-/// hover over the head stepped the body from 20 mm off, and an ears touch the body from 44 mm
-/// below the contact (8 mm across the plate; the interactive sessions of docs/interactive.md,
-/// "Where the touch map says touch works"). touch-eval counts every report of a frame; the map
-/// looks as far as it recomputed the touch's shadow before ([`SHADOW_MM`]).
+/// rest of a touching hand, can be reported as a touch far from the finger, at another depth
+/// (what was measured: docs/touch-limits.md, "The far look"). touch-eval counts every report of
+/// a frame; the map looks as far as it recomputed the touch's shadow before ([`SHADOW_MM`]).
 pub const FAR_LOOK_MM: f64 = SHADOW_MM;
 
 /// How far around the point (mm across the plate) the hand's shadow is recomputed for the map's

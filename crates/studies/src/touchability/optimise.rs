@@ -30,7 +30,7 @@ use reports::{CameraMargin, PlacementCandidate, PlacementReport, PlacementTried,
 use rig::{IrCameraSpec, IrLedsSpec, LedBar, LedRing};
 use touch::DetectorConfig;
 
-use super::{Grid, MapCamera, TouchMap, Touchability, load_segments, segment_areas};
+use super::{Grid, MapCamera, TouchMap, Touchability, class_of, load_segments, segment_areas};
 use crate::{Result, StudyError};
 
 /// How far outside the plate's footprint a camera must stand (mm).
@@ -291,10 +291,11 @@ pub fn optimise(
         .into_iter()
         .enumerate()
         .map(|(k, mut p)| {
+            // One camera alone, classed as the map classes a point.
             let any = margins
                 .iter()
                 .flatten()
-                .any(|m| m[k].is_some_and(|m| m.touch_blobs > 0 && m.hover_blobs == 0 && m.touch_far_blobs == 0));
+                .any(|m| m[k].is_some_and(|m| class_of(std::slice::from_ref(&m)) == TouchClass::Touchable));
             if grid.hands[k].is_some() {
                 p.class = if any { TouchClass::Touchable } else { TouchClass::NoEdge };
             }
