@@ -488,6 +488,10 @@ mod tests {
                         hover_blobs: 0,
                         touch_far_blobs: 0,
                         dim: false,
+                        noisy_frames: 0,
+                        touch_found_noisy: 0,
+                        hover_noisy: 0,
+                        second_noisy: 0,
                     }],
                     area_mm2: 25.0,
                 }

@@ -31,6 +31,16 @@ pub struct Args {
     /// and hands); 0 skips the check.
     #[arg(long, default_value_t = 4)]
     check_per_segment: usize,
+    /// Frames with camera noise the detector also runs on, per hand and camera, besides the
+    /// noise-free one (a touch counts where it is found in half of them, a hover or a second
+    /// blob where one of them shows it); 0: the noise-free frame alone.
+    #[arg(long, default_value_t = studies::NOISY_FRAMES)]
+    noisy_frames: usize,
+    /// Renders of each camera's frames, each with its own jitter of the plate's samples (and
+    /// its own background and noise); a point's prediction is the worst of them. The map's
+    /// time grows with it.
+    #[arg(long, default_value_t = 1)]
+    renders: usize,
     /// Plate samples per side of the IR gather.
     #[arg(long, default_value_t = 12)]
     plate_samples: usize,
@@ -63,6 +73,7 @@ pub fn class_colour(class: TouchClass) -> [u8; 3] {
         TouchClass::HoverTaken => [220, 40, 40],
         TouchClass::SecondTouch => [230, 110, 190],
         TouchClass::NoEdge => [240, 160, 40],
+        TouchClass::NoisyEdge => [245, 215, 120],
         TouchClass::Touchable => [40, 190, 70],
     }
 }
@@ -87,6 +98,8 @@ pub fn run(args: &Args) -> Result<ExitCode> {
         seed: args.seed,
         segments: args.segments.clone(),
         check_per_segment: args.check_per_segment,
+        noisy_frames: args.noisy_frames,
+        renders: args.renders,
     };
     settings.validate()?;
     // The rig and the segment map checked before any work.
@@ -133,12 +146,13 @@ pub fn run(args: &Args) -> Result<ExitCode> {
             if s.seen_by_plate_mm2 > 0.0 { 100.0 * a / s.seen_by_plate_mm2 + 0.0 } else { 0.0 }
         };
         println!(
-            "  {:<10} {:>6.0} mm^2, {:>5.0} seen by the plate: touchable {:>5.1} %; no edge {:.0} %, hover taken {:.0} %, second touch {:.0} %, too dim {:.0} %, not seen by a camera {:.0} %, no hand pose {:.0} %",
+            "  {:<10} {:>6.0} mm^2, {:>5.0} seen by the plate: touchable {:>5.1} %; no edge {:.0} %, noisy edge {:.0} %, hover taken {:.0} %, second touch {:.0} %, too dim {:.0} %, not seen by a camera {:.0} %, no hand pose {:.0} %",
             s.segment,
             s.area_mm2,
             s.seen_by_plate_mm2,
             100.0 * s.touchable_fraction + 0.0,
             share(TouchClass::NoEdge),
+            share(TouchClass::NoisyEdge),
             share(TouchClass::HoverTaken),
             share(TouchClass::SecondTouch),
             share(TouchClass::TooDim),
@@ -172,7 +186,7 @@ pub fn run(args: &Args) -> Result<ExitCode> {
     crate::sink::write_report(&staged.path().join("touchability.json"), r)?;
     staged.commit().context("--out")?;
     println!(
-        "  colours: green touchable (darker: more margin), orange no edge, red hover taken, pink second touch, purple too dim, blue not seen by a camera, brown no hand pose, dark grey hidden from the plate"
+        "  colours: green touchable (darker: more margin), orange no edge, pale orange noisy edge (found without noise only), red hover taken, pink second touch, purple too dim, blue not seen by a camera, brown no hand pose, dark grey hidden from the plate"
     );
     println!("  wrote {}", args.out.join("touchability.{json,obj,png}").display());
     if args.optimise {

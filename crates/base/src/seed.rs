@@ -48,6 +48,26 @@ pub fn experiment_frame(seed: u64) -> u64 {
     seed.wrapping_add(1)
 }
 
+/// The seed of noisy frame `k` of map point `point` through camera `camera`, in a touch map
+/// made with `seed` ([`splitmix`] of each in turn, on a stream of its own).
+pub fn map_frame(seed: u64, camera: u64, point: u64, k: u64) -> u64 {
+    splitmix(splitmix(splitmix(seed ^ 0x3A90_0000_0000_0000, camera), point), k)
+}
+
+/// The seed of the background frames that camera `camera` is set up again from for noisy
+/// frame `k` of every point of a touch map made with `seed` (a stream of its own, apart from
+/// [`map_frame`]'s and from the map's own background, [`camera`]).
+pub fn map_background(seed: u64, camera: u64, k: u64) -> u64 {
+    splitmix(splitmix(seed ^ 0x3A91_0000_0000_0000, camera), k)
+}
+
+/// The seed of render `g` (from 1; render 0 keeps `seed`) of a touch map made with `seed`: the
+/// plate samples' jitter, the background's and the frames' noise of that render (a stream of
+/// its own, so that no small session seed shares it).
+pub fn map_render(seed: u64, g: u64) -> u64 {
+    splitmix(seed ^ 0x3A92_0000_0000_0000, g)
+}
+
 /// The state of a small multiplicative generator started from `seed` (odd, never zero): the
 /// explicit micro-mirror tracer's ray jitter (`optics::traced_offsets`).
 pub fn jitter_state(seed: u64) -> u64 {

@@ -25,13 +25,18 @@ pub enum TouchClass {
     SecondTouch,
     /// Seen, but no camera's detector finds the touch.
     NoEdge,
-    /// Some camera's detector finds the touch, and none finds the hover or a second touch.
+    /// A camera's detector finds the touch on the noise-free frame, but no camera's finds it in
+    /// at least half of its frames with camera noise: an edge just over the threshold, that
+    /// noise breaks up or hides.
+    NoisyEdge,
+    /// Some camera's detector finds the touch (on the noise-free frame and in at least half of
+    /// the noisy ones), and none finds the hover or a second touch on any frame.
     Touchable,
 }
 
 impl TouchClass {
     /// Every class, in order.
-    pub const ALL: [TouchClass; 8] = [
+    pub const ALL: [TouchClass; 9] = [
         TouchClass::HiddenFromPlate,
         TouchClass::NoHandPose,
         TouchClass::NotSeen,
@@ -39,6 +44,7 @@ impl TouchClass {
         TouchClass::HoverTaken,
         TouchClass::SecondTouch,
         TouchClass::NoEdge,
+        TouchClass::NoisyEdge,
         TouchClass::Touchable,
     ];
 
@@ -52,6 +58,7 @@ impl TouchClass {
             TouchClass::HoverTaken => "hover_taken",
             TouchClass::SecondTouch => "second_touch",
             TouchClass::NoEdge => "no_edge",
+            TouchClass::NoisyEdge => "noisy_edge",
             TouchClass::Touchable => "touchable",
         }
     }
@@ -79,6 +86,20 @@ pub struct CameraMargin {
     pub touch_far_blobs: usize,
     /// The background at the contact is darker than the detector's floor (`min_background`).
     pub dim: bool,
+    /// Frames of each hand with the camera's shot and read noise (seeded) the detector also ran
+    /// on, besides the noise-free one (0 in maps written before they were drawn).
+    #[serde(default)]
+    pub noisy_frames: usize,
+    /// Of the touch's noisy frames, those with a blob within a finger's reach of the contact.
+    #[serde(default)]
+    pub touch_found_noisy: usize,
+    /// Of the hover's noisy frames, those with a blob within the far look.
+    #[serde(default)]
+    pub hover_noisy: usize,
+    /// Of the touch's noisy frames, those with a blob beyond a finger's reach, within the far
+    /// look.
+    #[serde(default)]
+    pub second_noisy: usize,
 }
 
 /// A point of the map: a node of the grid over the surface the plate sees.

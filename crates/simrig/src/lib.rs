@@ -50,6 +50,6 @@ pub use predict::{predict_appearance, predict_target};
 pub use procam::{PROXY_ALBEDO, ProcamSurface, ProcamView, board_poses};
 pub use projector::{Projector, ProjectorImage};
 pub use rig::default_viewpoint;
-pub use scene::{prepare_scene, scene_of};
+pub use scene::{TOUCH_FLUX, prepare_scene, scene_of};
 pub use script::{HandEvent, HandScript, ScriptPose};
 pub use viewer::Viewer;

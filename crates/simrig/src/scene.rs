@@ -18,6 +18,13 @@ pub fn prepare_scene(
     Ok((rig, scene))
 }
 
+/// How the touch studies (`touch-eval`, the touch map) and the IR twin at touch quality prepare
+/// a rig's scene: 8 mm surface elements (a frame's hand is the change that counts, and the
+/// proxy's elements only carry the LEDs' light), the default flux's stray-light nodes (every 4
+/// holes) and direction raster.
+pub const TOUCH_FLUX: FluxConfig =
+    FluxConfig { element_mm: 8.0, node_stride: 4, direction_raster: 128, occlusion_tolerance_mm: 1.0 };
+
 /// The optics scene of a loaded rig (see [`prepare_scene`]).
 pub fn scene_of(
     rig: &rig::Rig,
@@ -36,4 +43,15 @@ pub fn scene_of(
     };
     Scene::new(rig.plate, optics, placed.target, flux)
         .map_err(|e| SimError::Scene { rig: rig.origin.clone(), cause: Box::new(e) })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_touch_flux_is_the_default_flux_with_8_mm_elements() {
+        // The touch studies' figures were recorded with these settings.
+        assert_eq!(TOUCH_FLUX, FluxConfig { element_mm: 8.0, ..FluxConfig::default() });
+    }
 }

@@ -43,7 +43,8 @@ pub use touch_eval::{
     FUSE_MM, Files, MATCH_REACH_MM, MATCH_REACH_PX, TouchEval, fuse, match_blob, mean_sd, touch_eval,
 };
 pub use touchability::{
-    FAR_LOOK_MM, FAR_SHADOW_MM, FOOTPRINT_MARGIN_MM, LOOK_MM, PROJECTOR_CLEAR_DEG, Placed, SEAM_MM, SHADOW_MM,
+    FAR_LOOK_MM, FAR_SHADOW_MM, FOOTPRINT_MARGIN_MM, LOOK_MM, NOISY_FRAMES, PROJECTOR_CLEAR_DEG, Placed, SEAM_MM,
+    SHADOW_MM,
     TouchMap, Touchability, agreement_of, best_touch, optimise, touchability,
 };
 

@@ -3,7 +3,7 @@
 use std::path::{Path, PathBuf};
 
 use glam::{DVec2, DVec3};
-use optics::{FluxConfig, GatherConfig};
+use optics::GatherConfig;
 use rand::SeedableRng;
 use rand_distr::{Distribution, Normal};
 use reports::SegmentTouchEval;
@@ -183,19 +183,45 @@ pub(crate) fn camera_setup<'a>(
     let mut ir = IrRig::for_rig_camera(scene, rig, spec, gather)?;
     let background_radiance = ir.radiance(None, &())?;
     ir.auto_exposure(&background_radiance, 200.0);
+    // Pixel -> surface.
+    let mapping = mapping_of(&ir, plane)?;
+    let footprint = mapping.footprint_mm(ir.camera.pinhole.width, ir.camera.pinhole.height);
+    let set_up = detector_at_setup(&ir, &background_radiance, base::seed::camera(seed, index as u64), config, &footprint)?;
+    let SetUp { detector, noise, background, config } = set_up;
+    Ok(CameraSetup { ir, detector, noise, background, background_radiance, mapping, config })
+}
+
+/// A camera's detector as set up on a rig: its background and noise model from background
+/// frames of `background_radiance`.
+pub(crate) struct SetUp {
+    pub(crate) detector: Detector,
+    pub(crate) noise: touch::NoiseModel,
+    /// The background frame (the mean of the background exposures).
+    pub(crate) background: Vec<u8>,
+    /// The detector's settings with the noise model applied.
+    pub(crate) config: DetectorConfig,
+}
+
+/// The detector that camera `ir` sets up for `config` from background frames of
+/// `background_radiance` with noise drawn from `seed`, scaled to the surface by `footprint`
+/// (mm a pixel): the background, and the camera's noise measured from its frames, as at setup
+/// (the detector's noise model then holds its false-alarm rate: touch::DetectorConfig).
+pub(crate) fn detector_at_setup(
+    ir: &IrRig<'_>,
+    background_radiance: &[f32],
+    seed: u64,
+    config: &DetectorConfig,
+    footprint: &[f32],
+) -> Result<SetUp> {
     let (w, h) = (ir.camera.pinhole.width, ir.camera.pinhole.height);
-    // The background, and the camera's noise measured from its frames, as at setup (the
-    // detector's noise model then holds its false-alarm rate: touch::DetectorConfig).
-    let exposures = simrig::background_exposures(&ir, &background_radiance, base::seed::camera(seed, index as u64));
+    let exposures = simrig::background_exposures(ir, background_radiance, seed);
     let frames: Vec<Frame<'_>> = exposures.iter().map(|p| Frame { width: w, height: h, pixels: p }).collect();
     let noise = touch::NoiseModel::fit("background frames", &frames)?;
     let background = touch::OwnedFrame::mean("background", &frames)?.pixels;
     let config = noise.apply(*config);
     let mut detector = Detector::new(config, w, h, Some(Frame { width: w, height: h, pixels: &background }))?;
-    // Pixel -> surface.
-    let mapping = mapping_of(&ir, plane)?;
-    detector.scale_to_surface(&mapping.footprint_mm(w, h))?;
-    Ok(CameraSetup { ir, detector, noise, background, background_radiance, mapping, config })
+    detector.scale_to_surface(footprint)?;
+    Ok(SetUp { detector, noise, background, config })
 }
 
 /// The touch accuracy study of rig `spec` (a file or a built-in name) with `settings` and the
@@ -217,7 +243,7 @@ pub fn touch_eval(
 ) -> Result<RigTouchEval> {
     let args = settings;
     args.validate()?;
-    let flux = FluxConfig { element_mm: 8.0, ..FluxConfig::default() };
+    let flux = simrig::TOUCH_FLUX;
     let (rig, scene) = simrig::prepare_scene(spec, None, &flux)?;
     let gather = GatherConfig { plate_samples: args.plate_samples, seed: args.seed, ..Default::default() };
     let plane = plane_frame(&scene);

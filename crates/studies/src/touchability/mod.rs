@@ -21,14 +21,28 @@
 //! and the allowance for the background's own edges, so a margin above 1 is an edge the
 //! detector marks despite both.
 //!
+//! Camera noise ([`Touchability::noisy_frames`], [`NOISY_FRAMES`] by default): the same hands'
+//! radiance is also exposed as the camera records it (shot and read noise, seeded per point,
+//! camera, hand and frame), each noisy frame read by the camera set up again from background
+//! frames of their own (its background, noise model and threshold, as the live loop sets them
+//! up at its start). A camera finds the touch where its noise-free frame and at least half of
+//! its noisy frames have the blob within reach (the tracker needs a blob in frames in a row); a
+//! blob on any noisy hover frame is the hover taken, and one beyond reach on any noisy touch
+//! frame a second touch: the live loop sees every frame of a hover, so a blob that noise makes
+//! now and then steps a segment. A touch found on the noise-free frame only is
+//! [`TouchClass::NoisyEdge`].
+//!
 //! A point is [`TouchClass::Touchable`] where some camera's detector finds the touch, and no
 //! camera's finds the hover or a second touch; the other classes say what fails. Faces take the
 //! class of their nearest grid point; faces the plate does not see are
 //! [`TouchClass::HiddenFromPlate`].
 //!
-//! What the map does not see, and the check does: camera noise (an edge just over the
-//! threshold may still be missed, one just under found), and a hand's shadow edges farther
-//! than [`FAR_LOOK_MM`] across the plate from the point. So the map is checked against
+//! What the map does not see, and the check does: a hand's shadow edges farther than
+//! [`FAR_LOOK_MM`] across the plate from the point, and the plate integration's own sampling
+//! error. The frames are rendered with one jitter of the plate's samples (the map's seed); a
+//! rendering with another (the live loop's `--seed`) moves an edge's margin by up to about a
+//! third of the threshold on the bunny (docs/touch-limits.md, "Camera noise in the map"), so a
+//! point near the threshold may be classed otherwise there. So the map is checked against
 //! `touch-eval` on full simulated frames with noise, at touch-eval's own points and hands
 //! ([`Touchability::check_per_segment`]), and both are reported.
 
@@ -36,7 +50,7 @@ use std::path::PathBuf;
 use std::time::Instant;
 
 use glam::{DVec2, DVec3};
-use optics::{FluxConfig, GatherConfig, Progress};
+use optics::{GatherConfig, Progress};
 use reports::{
     CameraMargin, SegmentTouchability, TouchClass, TouchPoint, TouchabilityAgreement, TouchabilityCheck,
     TouchabilityReport,
@@ -48,7 +62,7 @@ mod optimise;
 
 pub use optimise::{FOOTPRINT_MARGIN_MM, PROJECTOR_CLEAR_DEG, Placed, optimise};
 
-use crate::touch_eval::{CameraSetup, MATCH_REACH_MM, camera_setup};
+use crate::touch_eval::{CameraSetup, MATCH_REACH_MM, SetUp, camera_setup, detector_at_setup};
 use crate::{Result, StudyError, TouchEval, touch_eval};
 
 /// How far from the contact (mm on the target) the map looks for the touch's edge: a finger's
@@ -93,11 +107,38 @@ pub struct Touchability {
     /// Points a segment that the check studies on full frames with touch-eval (0: no check;
     /// without a segment map, touch-eval's own points).
     pub check_per_segment: usize,
+    /// Frames of each hand with the camera's shot and read noise that the detector also runs
+    /// on, besides the noise-free one ([`NOISY_FRAMES`] by default; 0: noise-free only, as maps
+    /// were made before).
+    pub noisy_frames: usize,
+    /// How many times each camera's frames are rendered, each with its own jitter of the
+    /// plate's samples (the first with `seed`, as before), and its own background and set-up:
+    /// a point's prediction is the worst of them ([`worst_of`]). The plate's integration by
+    /// 12 x 12 jittered samples moves a touch's margin by up to about a third of the threshold
+    /// between jitters, and a live session renders with its own (docs/touch-limits.md, "Camera
+    /// noise and the plate's sampling in the map"). 1 by default; the map's time grows with it.
+    pub renders: usize,
 }
+
+/// How many frames with camera noise the map draws of each hand by default. The live loop
+/// sees every frame of a touch (36 at 30 fps in a scripted 1.2 s touch) and the tracker takes a
+/// blob seen in 2 frames in a row for a touch, so a blob that noise makes in one frame of ten
+/// steps a segment in a third of such hovers. Six draws see a blob of that rate at least once
+/// in about half of the points where it occurs, a blob of one frame in three nearly always;
+/// the detector's cost is small beside the frame's gather, which the draws share.
+pub const NOISY_FRAMES: usize = 6;
 
 impl Default for Touchability {
     fn default() -> Self {
-        Touchability { step_mm: 5.0, plate_samples: 12, seed: 1, segments: None, check_per_segment: 4 }
+        Touchability {
+            step_mm: 5.0,
+            plate_samples: 12,
+            seed: 1,
+            segments: None,
+            check_per_segment: 4,
+            noisy_frames: NOISY_FRAMES,
+            renders: 1,
+        }
     }
 }
 
@@ -123,6 +164,20 @@ impl Touchability {
                 field: "check_per_segment".into(),
                 value: self.check_per_segment.to_string(),
                 fix: "0 (no check) to 1000 points a segment (4 is the default)".into(),
+            });
+        }
+        if !(1..=8).contains(&self.renders) {
+            return Err(StudyError::InvalidValue {
+                field: "renders".into(),
+                value: self.renders.to_string(),
+                fix: "1 to 8 renders of each camera's frames (1 is the default)".into(),
+            });
+        }
+        if self.noisy_frames > 64 {
+            return Err(StudyError::InvalidValue {
+                field: "noisy_frames".into(),
+                value: self.noisy_frames.to_string(),
+                fix: format!("0 (noise-free frames only) to 64 noisy frames a hand ({NOISY_FRAMES} is the default)"),
             });
         }
         Ok(())
@@ -198,6 +253,11 @@ impl GridIndex {
 pub(crate) struct MapCamera<'a> {
     setup: CameraSetup<'a>,
     base: LitBase,
+    /// The map's seed, for its noisy frames.
+    seed: u64,
+    /// Per noisy frame of a hand ([`Touchability::noisy_frames`]), the camera set up again from
+    /// background frames of their own: what the live loop does at its start, with its seed.
+    draws: Vec<SetUp>,
 }
 
 impl<'a> MapCamera<'a> {
@@ -214,7 +274,15 @@ impl<'a> MapCamera<'a> {
         let gather = GatherConfig { plate_samples: settings.plate_samples, seed: settings.seed, ..Default::default() };
         let setup = camera_setup(scene, rig, spec, index, gather, settings.seed, config, None)?;
         let base = setup.ir.lit_base();
-        Ok(MapCamera { setup, base })
+        let (w, h) = (setup.ir.camera.pinhole.width, setup.ir.camera.pinhole.height);
+        let footprint = setup.mapping.footprint_mm(w, h);
+        let draws = (0..settings.noisy_frames as u64)
+            .map(|d| {
+                let seed = base::seed::map_background(settings.seed, index as u64, d);
+                detector_at_setup(&setup.ir, &setup.background_radiance, seed, config, &footprint)
+            })
+            .collect::<Result<Vec<_>>>()?;
+        Ok(MapCamera { setup, base, seed: settings.seed, draws })
     }
 
     /// This camera's margins at every point of `grid` (`None` where it does not see the point
@@ -226,9 +294,9 @@ impl<'a> MapCamera<'a> {
         progress: &dyn Progress,
     ) -> Result<Vec<Option<CameraMargin>>> {
         let mut out = Vec::with_capacity(grid.points.len());
-        for (&(at, _, _), hands) in grid.points.iter().zip(&grid.hands) {
+        for (k, (&(at, _, _), hands)) in grid.points.iter().zip(&grid.hands).enumerate() {
             out.push(match hands {
-                Some((touching, hovering)) => self.margins(index, at, touching, hovering)?,
+                Some((touching, hovering)) => self.margins(index, k as u64, at, touching, hovering)?,
                 None => None,
             });
             progress.advance(1);
@@ -236,9 +304,17 @@ impl<'a> MapCamera<'a> {
         Ok(out)
     }
 
-    /// This camera's margins and blobs for the touching and the hovering hand at `at`, or
-    /// `None` where it does not see the point.
-    fn margins(&mut self, index: usize, at: DVec3, touching: &Hand, hovering: &Hand) -> Result<Option<CameraMargin>> {
+    /// This camera's margins and blobs for the touching and the hovering hand at `at` (map
+    /// point number `point`, which seeds its noisy frames), or `None` where it does not see the
+    /// point.
+    fn margins(
+        &mut self,
+        index: usize,
+        point: u64,
+        at: DVec3,
+        touching: &Hand,
+        hovering: &Hand,
+    ) -> Result<Option<CameraMargin>> {
         let ir = &self.setup.ir;
         let (w, h) = (ir.camera.pinhole.width, ir.camera.pinhole.height);
         let Some(px) = ir.truth(touching).first().and_then(|t| t.pixel) else {
@@ -251,6 +327,10 @@ impl<'a> MapCamera<'a> {
         let near = ir.pixels_across(at, FAR_LOOK_MM + SEAM_MM);
         let exposure = ir.camera.exposure as f32;
         let (mut margin, mut blobs, mut far_blobs) = ([0.0; 2], [0usize; 2], 0usize);
+        // Per hand, the noisy frames with the blob that counts (the touch's within reach, the
+        // hover's anywhere), and the touch's with a blob beyond reach.
+        let (mut found_noisy, mut second_noisy) = ([0usize; 2], 0usize);
+        let draws = self.draws.len();
         for (k, hand) in [touching, hovering].into_iter().enumerate() {
             let radiance = ir.radiance_near(&self.base, hand, at, FAR_SHADOW_MM, &near)?;
             // The hand's change, noise-free, on the camera's background frame.
@@ -261,25 +341,30 @@ impl<'a> MapCamera<'a> {
             }
             let fr = Frame { width: w, height: h, pixels: &frame };
             margin[k] = self.setup.detector.edge_peak(fr, &look, "touch map frame")?;
-            // The whole pipeline (morphology, shape tests) on the same frame. Only blobs
-            // centred where the frame is simulated, short of its seam, count: the hand's change
-            // ends where the simulated pixels do, and that seam is an edge of its own.
-            for b in self.setup.detector.detect(fr, "touch map frame")? {
-                let (x, y) = (b.centroid.x.floor(), b.centroid.y.floor());
-                if x < 0.0 || y < 0.0 {
-                    continue;
+            // The whole pipeline (morphology, shape tests) on the same frame. A hover's blob
+            // anywhere is the hover taken; a touch's beyond the finger's reach is a second
+            // touch.
+            let (inside, beyond) = blobs_of(&mut self.setup.detector, &frame, w, h, &look, &far)?;
+            if k == 0 {
+                (blobs[0], far_blobs) = (inside, beyond);
+            } else {
+                blobs[1] = inside + beyond;
+            }
+            // The same hand as the camera records it, with its shot and read noise over the
+            // simulated pixels (elsewhere the background), each frame read by the camera set
+            // up from background frames of its own.
+            for (d, draw) in self.draws.iter_mut().enumerate() {
+                let mut noisy = draw.background.clone();
+                let seed = base::seed::map_frame(self.seed, index as u64, point, (2 * d + k) as u64);
+                for (&i, v) in near.iter().zip(ir.expose(&radiance, seed)) {
+                    noisy[i] = v;
                 }
-                let i = y as usize * w + x as usize;
-                if look.binary_search(&i).is_ok() {
-                    blobs[k] += 1;
-                } else if far.binary_search(&i).is_ok() {
-                    // A hover's blob anywhere is the hover taken; a touch's beyond the finger's
-                    // reach is a second touch.
-                    if k == 0 {
-                        far_blobs += 1;
-                    } else {
-                        blobs[k] += 1;
-                    }
+                let (inside, beyond) = blobs_of(&mut draw.detector, &noisy, w, h, &look, &far)?;
+                if k == 0 {
+                    found_noisy[0] += usize::from(inside > 0);
+                    second_noisy += usize::from(beyond > 0);
+                } else {
+                    found_noisy[1] += usize::from(inside + beyond > 0);
                 }
             }
         }
@@ -291,30 +376,95 @@ impl<'a> MapCamera<'a> {
             hover_blobs: blobs[1],
             touch_far_blobs: far_blobs,
             dim: simrig::mean_5x5(&self.setup.background, w, px) < self.setup.config.min_background,
+            noisy_frames: draws,
+            touch_found_noisy: found_noisy[0],
+            hover_noisy: found_noisy[1],
+            second_noisy,
         }))
     }
 }
 
+/// The blobs `detector` finds on `frame` (`w` x `h`) centred within the look's pixels `look`
+/// and, beyond them, within the far look's `far` (both ascending). Only blobs centred where the
+/// frame is simulated, short of its seam, count: the hand's change ends where the simulated
+/// pixels do, and that seam is an edge of its own.
+fn blobs_of(
+    detector: &mut touch::Detector,
+    frame: &[u8],
+    w: usize,
+    h: usize,
+    look: &[usize],
+    far: &[usize],
+) -> Result<(usize, usize)> {
+    let (mut inside, mut beyond) = (0, 0);
+    for b in detector.detect(Frame { width: w, height: h, pixels: frame }, "touch map frame")? {
+        let (x, y) = (b.centroid.x.floor(), b.centroid.y.floor());
+        if x < 0.0 || y < 0.0 {
+            continue;
+        }
+        let i = y as usize * w + x as usize;
+        if look.binary_search(&i).is_ok() {
+            inside += 1;
+        } else if far.binary_search(&i).is_ok() {
+            beyond += 1;
+        }
+    }
+    Ok((inside, beyond))
+}
+
 /// The class of a point from its cameras' predictions (`margins`, one a camera that sees it):
-/// a hover is taken where the detector finds a blob on some camera's hover frame; a touch
-/// makes a second touch where it is found (some camera's touch frame has a blob within a
-/// finger's reach) and some camera's touch frame also has one beyond; a touch passes where it
-/// is found without; where no camera finds it, the contact is too
-/// dim where every camera that sees it sees it under the detector's floor, else it has no edge.
+/// a hover is taken where the detector finds a blob on some camera's hover frame, noise-free or
+/// noisy; a touch makes a second touch where it is found and some camera's touch frame (either
+/// kind) also has a blob beyond a finger's reach; a camera finds the touch where its noise-free
+/// frame has a blob within reach and so do at least half of its noisy frames
+/// ([`found_by`]); a touch passes where it is found without the others; where a camera finds
+/// it noise-free only, the edge is noisy; where none finds it, the contact is too dim where
+/// every camera that sees it sees it under the detector's floor, else it has no edge.
 pub(crate) fn class_of(margins: &[CameraMargin]) -> TouchClass {
+    let found = margins.iter().any(found_by);
     if margins.is_empty() {
         TouchClass::NotSeen
-    } else if margins.iter().any(|m| m.hover_blobs > 0) {
+    } else if margins.iter().any(|m| m.hover_blobs > 0 || m.hover_noisy > 0) {
         TouchClass::HoverTaken
-    } else if margins.iter().any(|m| m.touch_far_blobs > 0) && margins.iter().any(|m| m.touch_blobs > 0) {
+    } else if found && margins.iter().any(|m| m.touch_far_blobs > 0 || m.second_noisy > 0) {
         TouchClass::SecondTouch
-    } else if margins.iter().any(|m| m.touch_blobs > 0) {
+    } else if found {
         TouchClass::Touchable
+    } else if margins.iter().any(|m| m.touch_blobs > 0) {
+        TouchClass::NoisyEdge
     } else if margins.iter().all(|m| m.dim) {
         TouchClass::TooDim
     } else {
         TouchClass::NoEdge
     }
+}
+
+/// The worse of one camera's predictions at a point from two renders: the weaker touch, the
+/// more blobs beside it and on the hover, the fewer noisy frames that find the touch and the
+/// more that show a blob beside it or on the hover. A camera that sees the point in one render
+/// sees it in the other (the geometry is the same); where one render has none, so has this.
+pub(crate) fn worst_of(a: Option<CameraMargin>, b: Option<CameraMargin>) -> Option<CameraMargin> {
+    let (a, b) = (a?, b?);
+    Some(CameraMargin {
+        camera: a.camera,
+        touch: a.touch.min(b.touch),
+        hover: a.hover.max(b.hover),
+        touch_blobs: a.touch_blobs.min(b.touch_blobs),
+        hover_blobs: a.hover_blobs.max(b.hover_blobs),
+        touch_far_blobs: a.touch_far_blobs.max(b.touch_far_blobs),
+        dim: a.dim || b.dim,
+        noisy_frames: a.noisy_frames.max(b.noisy_frames),
+        touch_found_noisy: a.touch_found_noisy.min(b.touch_found_noisy),
+        hover_noisy: a.hover_noisy.max(b.hover_noisy),
+        second_noisy: a.second_noisy.max(b.second_noisy),
+    })
+}
+
+/// Whether camera `m` finds the touch: a blob within a finger's reach of the contact on its
+/// noise-free frame and in at least half of its noisy ones (the tracker needs the blob in
+/// frames in a row; in maps without noisy frames, the noise-free one alone).
+pub(crate) fn found_by(m: &CameraMargin) -> bool {
+    m.touch_blobs > 0 && 2 * m.touch_found_noisy >= m.noisy_frames
 }
 
 /// The touch map of rig `spec` (a file or a built-in name) with `settings` and detector
@@ -327,23 +477,36 @@ pub fn touchability(
 ) -> Result<TouchMap> {
     settings.validate()?;
     let started = Instant::now();
-    let flux = FluxConfig { element_mm: 8.0, ..FluxConfig::default() };
+    let flux = simrig::TOUCH_FLUX;
     let (rig, scene) = simrig::prepare_scene(spec, None, &flux)?;
     let segment_map = load_segments(settings, &scene)?;
     let grid = Grid::of(&scene, settings.step_mm, &rig.name)?;
     let specs: Vec<Option<&rig::IrCameraSpec>> =
         std::iter::once(rig.ir_camera.as_ref()).chain(rig.extra_ir_cameras.iter().map(Some)).collect();
-    progress.start((grid.points.len() * specs.len()) as u64);
+    let renders = settings.renders.max(1);
+    progress.start((grid.points.len() * specs.len() * renders) as u64);
     let mut cameras = Vec::new();
     let mut per_camera = Vec::new();
     for (index, spec) in specs.iter().enumerate() {
         let mut camera = MapCamera::new(&scene, &rig, *spec, index, settings, config)?;
-        per_camera.push(camera.map(index, &grid, progress)?);
-        cameras.push(camera);
+        let mut margins = camera.map(index, &grid, progress)?;
+        let mut rendered = vec![camera];
+        // The same camera rendered with other jitters of the plate's samples, each with its
+        // own background and set-up: the worst of the renders counts.
+        for g in 1..renders as u64 {
+            let other = Touchability { seed: base::seed::map_render(settings.seed, g), ..settings.clone() };
+            let mut again = MapCamera::new(&scene, &rig, *spec, index, &other, config)?;
+            for (m, a) in margins.iter_mut().zip(again.map(index, &grid, progress)?) {
+                *m = worst_of(*m, a);
+            }
+            rendered.push(again);
+        }
+        per_camera.push(margins);
+        cameras.push(rendered);
     }
     let points = grid.assemble(&per_camera, segment_map.as_ref());
-    let positions = cameras.iter().map(|c| c.setup.ir.camera.pinhole.position.to_array()).collect();
-    let leds = cameras.first().map_or(0, |c| c.setup.ir.leds.leds.len());
+    let positions = cameras.iter().map(|c| c[0].setup.ir.camera.pinhole.position.to_array()).collect();
+    let leds = cameras.first().map_or(0, |c| c[0].setup.ir.leds.leds.len());
     let mut map = TouchMap::new(&scene, &rig.name, settings, segment_map.as_ref(), points, positions, leds);
     map.report.map_seconds = started.elapsed().as_secs_f64();
     if settings.check_per_segment > 0 {
@@ -459,16 +622,26 @@ impl TouchMap {
     }
 }
 
-/// The class and the cameras' margins at `at` for these hands.
+/// The class and the cameras' margins at `at` for these hands (`point` seeds the noisy
+/// frames): per camera, the worst of its renders.
 fn predict(
-    cameras: &mut [MapCamera<'_>],
+    cameras: &mut [Vec<MapCamera<'_>>],
+    point: u64,
     at: DVec3,
     touching: &Hand,
     hovering: &Hand,
 ) -> Result<(TouchClass, Vec<CameraMargin>)> {
     let mut margins = Vec::new();
-    for (index, cam) in cameras.iter_mut().enumerate() {
-        if let Some(m) = cam.margins(index, at, touching, hovering)? {
+    for (index, renders) in cameras.iter_mut().enumerate() {
+        let mut worst: Option<Option<CameraMargin>> = None;
+        for cam in renders.iter_mut() {
+            let m = cam.margins(index, point, at, touching, hovering)?;
+            worst = Some(match worst {
+                None => m,
+                Some(w) => worst_of(w, m),
+            });
+        }
+        if let Some(Some(m)) = worst {
             margins.push(m);
         }
     }
@@ -513,6 +686,10 @@ pub(crate) fn segment_areas(
         .collect()
 }
 
+/// The check's points are numbered from here for their noisy frames' seeds, apart from the
+/// grid's.
+const CHECK_POINTS: u64 = 1 << 40;
+
 /// touch-eval on full frames (camera noise on, one touch a point without scatter, a hover),
 /// its points' predictions by the map, and how they agree.
 fn check_against_frames(
@@ -520,7 +697,7 @@ fn check_against_frames(
     settings: &Touchability,
     config: &DetectorConfig,
     scene: &optics::Scene,
-    cameras: &mut [MapCamera<'_>],
+    cameras: &mut [Vec<MapCamera<'_>>],
     progress: &dyn Progress,
 ) -> Result<(Vec<TouchabilityCheck>, TouchabilityAgreement)> {
     let study = TouchEval {
@@ -533,7 +710,7 @@ fn check_against_frames(
     };
     let eval = touch_eval(spec, &study, config, &crate::Files::none(), progress)?;
     let mut check = Vec::new();
-    for touch in eval.samples.iter().filter(|s| !s.hover) {
+    for (n, touch) in eval.samples.iter().filter(|s| !s.hover).enumerate() {
         let Some(hover) = eval.samples.iter().find(|s| s.hover && s.point == touch.point) else { continue };
         let at = DVec3::from_array(touch.contact_mm);
         let normal = surface_under(scene, at.x, at.y).map_or(DVec3::Z, |s| s.1);
@@ -547,7 +724,8 @@ fn check_against_frames(
             ))
         };
         let margins = match &hands {
-            Some((t, h)) => predict(cameras, at, t, h)?.1,
+            // Numbered apart from the grid's points.
+            Some((t, h)) => predict(cameras, CHECK_POINTS + n as u64, at, t, h)?.1,
             None => Vec::new(),
         };
         let touch_margin = margins.iter().map(|m| m.touch).fold(0.0, f64::max);
@@ -555,13 +733,13 @@ fn check_against_frames(
         check.push(TouchabilityCheck {
             at_mm: touch.contact_mm,
             segment: touch.segment.clone(),
-            predicted_edge: margins.iter().any(|m| m.touch_blobs > 0),
-            predicted_hover: margins.iter().any(|m| m.hover_blobs > 0),
+            predicted_edge: margins.iter().any(found_by),
+            predicted_hover: margins.iter().any(|m| m.hover_blobs > 0 || m.hover_noisy > 0),
             touch_margin,
             hover_margin,
             found: touch.error_mm.is_some(),
             hover_reported: hover.reported() > 0,
-            predicted_second: margins.iter().any(|m| m.touch_far_blobs > 0),
+            predicted_second: margins.iter().any(|m| m.touch_far_blobs > 0 || m.second_noisy > 0),
             second_reported: touch.error_mm.is_some() && touch.false_blobs > 0,
         });
     }
@@ -597,7 +775,58 @@ mod tests {
     use super::*;
 
     fn m(touch_blobs: usize, hover_blobs: usize, dim: bool) -> CameraMargin {
-        CameraMargin { camera: 0, touch: 0.0, hover: 0.0, touch_blobs, hover_blobs, touch_far_blobs: 0, dim }
+        CameraMargin {
+            camera: 0,
+            touch: 0.0,
+            hover: 0.0,
+            touch_blobs,
+            hover_blobs,
+            touch_far_blobs: 0,
+            dim,
+            noisy_frames: 0,
+            touch_found_noisy: 0,
+            hover_noisy: 0,
+            second_noisy: 0,
+        }
+    }
+
+    #[test]
+    fn the_worst_of_two_renders_counts() {
+        let a = CameraMargin { touch: 1.4, noisy_frames: 6, touch_found_noisy: 6, ..m(1, 0, false) };
+        let b = CameraMargin { touch: 1.1, touch_found_noisy: 2, hover_noisy: 1, ..a };
+        let w = worst_of(Some(a), Some(b)).unwrap();
+        assert_eq!((w.touch, w.touch_found_noisy, w.hover_noisy), (1.1, 2, 1));
+        assert_eq!(class_of(&[a]), TouchClass::Touchable);
+        assert_eq!(class_of(&[w]), TouchClass::HoverTaken);
+        // A render that finds no blob at all takes the touch away.
+        let lost = worst_of(Some(a), Some(CameraMargin { touch_blobs: 0, ..a })).unwrap();
+        assert_eq!(class_of(&[lost]), TouchClass::NoEdge);
+        assert!(worst_of(Some(a), None).is_none());
+    }
+
+    #[test]
+    fn noisy_frames_take_a_touch_found_in_too_few_and_see_blobs_the_noise_free_frame_lacks() {
+        let noisy = |found: usize, hover: usize, second: usize| CameraMargin {
+            noisy_frames: 6,
+            touch_found_noisy: found,
+            hover_noisy: hover,
+            second_noisy: second,
+            ..m(1, 0, false)
+        };
+        assert_eq!(class_of(&[noisy(6, 0, 0)]), TouchClass::Touchable);
+        assert_eq!(class_of(&[noisy(3, 0, 0)]), TouchClass::Touchable);
+        // Found noise-free, but in fewer than half of the noisy frames.
+        assert_eq!(class_of(&[noisy(2, 0, 0)]), TouchClass::NoisyEdge);
+        // Another camera that finds it reliably makes the point touchable.
+        assert_eq!(class_of(&[noisy(2, 0, 0), noisy(5, 0, 0)]), TouchClass::Touchable);
+        // One noisy hover frame with a blob, or one noisy touch frame with a second blob.
+        assert_eq!(class_of(&[noisy(6, 1, 0)]), TouchClass::HoverTaken);
+        assert_eq!(class_of(&[noisy(6, 0, 1)]), TouchClass::SecondTouch);
+        // A second blob where the touch is not found reliably: the touch fails first.
+        assert_eq!(class_of(&[noisy(1, 0, 3)]), TouchClass::NoisyEdge);
+        // Noise-free blobs are needed too: noisy finds alone are not a touch.
+        let lucky = CameraMargin { touch_blobs: 0, ..noisy(6, 0, 0) };
+        assert_eq!(class_of(&[lucky]), TouchClass::NoEdge);
     }
 
     #[test]

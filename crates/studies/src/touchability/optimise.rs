@@ -214,7 +214,7 @@ pub fn optimise(
         });
     }
     let started = std::time::Instant::now();
-    let flux = optics::FluxConfig { element_mm: 8.0, ..optics::FluxConfig::default() };
+    let flux = simrig::TOUCH_FLUX;
     let (rig, scene) = simrig::prepare_scene(spec, None, &flux)?;
     let segment_map = load_segments(settings, &scene)?;
     let grid = Grid::of(&scene, settings.step_mm, &rig.name)?;
