@@ -51,14 +51,16 @@ fn interactive_step(root: &Path, exe: &Bin, app: &Bin, out: &Path) -> Result<()>
     let cal = out.join("calibration-touch");
     run_cached(exe.command()?.args(["calibrate", "--rig", rig, "--poses", "8", "--out"]).arg(&cal), &cal)?;
     // The touch map of the placement found for the bunny's touch (10 mm grid; its check
-    // against full frames is touchability's own, not rerun here).
+    // against full frames is touchability's own, not rerun here), rendered twice with two
+    // jitters of the plate's samples: a point counts where both find the touch, so the session
+    // does not hang on its own render matching the map's (docs/touch-limits.md).
     let map_dir = out.join("touch-map");
     run_cached(
         exe.command()?
             .args(["touchability", "--rig", rig])
             .arg("--segments")
             .arg(root.join("fixtures/segments/bunny.json"))
-            .args(["--step-mm", "10", "--check-per-segment", "0", "--out"])
+            .args(["--step-mm", "10", "--check-per-segment", "0", "--renders", "2", "--out"])
             .arg(&map_dir),
         &map_dir,
     )?;
@@ -81,7 +83,7 @@ fn interactive_step(root: &Path, exe: &Bin, app: &Bin, out: &Path) -> Result<()>
             map_dir.join("touchability.png").display()
         );
     }
-    // Where the map says touch works, the loop changed 5 or 6 of the 6 on five seeds, every
+    // Where the map says touch works, the loop changed 5 or 6 of the 6 on seven seeds, every
     // segment at least once (docs/interactive.md): a segment never changed is a regression.
     let unchanged: Vec<&str> =
         report.segments.iter().filter(|s| s.changes_correct == 0).map(|s| s.segment.as_str()).collect();
@@ -93,11 +95,13 @@ fn interactive_step(root: &Path, exe: &Bin, app: &Bin, out: &Path) -> Result<()>
         );
     }
     // Since the map looks for a hover's blobs and a touch's second blobs within 45 mm across the
-    // plate (its far look), none of five seeds changed a look on a hover or off a touch.
+    // plate (its far look), none of seeds 1 to 6 changed a look on a hover or off a touch, the
+    // demo's seed 1 among them (seed 7 stepped the body twice on a touch the tracker lost and
+    // found again: docs/interactive.md).
     if report.hover_changes > 0 || report.false_changes > 0 {
         bail!(
             "the session on {rig}, scripted where its touch map predicts touch works, changed a look {} time(s) on a \
-             hover and {} time(s) where nothing touched it (none before, on five seeds: a regression; see the \
+             hover and {} time(s) where nothing touched it (none before, on the demo's seed: a regression; see the \
              events above and docs/interactive.md)",
             report.hover_changes,
             report.false_changes

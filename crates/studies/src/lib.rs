@@ -44,8 +44,7 @@ pub use touch_eval::{
 };
 pub use touchability::{
     FAR_LOOK_MM, FAR_SHADOW_MM, FOOTPRINT_MARGIN_MM, LOOK_MM, NOISY_FRAMES, PROJECTOR_CLEAR_DEG, Placed, SEAM_MM,
-    SHADOW_MM,
-    TouchMap, Touchability, agreement_of, best_touch, optimise, touchability,
+    SHADOW_MM, TouchMap, Touchability, agreement_of, best_touch, optimise, touchability,
 };
 
 /// Everything that can go wrong in a study.

@@ -186,7 +186,8 @@ pub(crate) fn camera_setup<'a>(
     // Pixel -> surface.
     let mapping = mapping_of(&ir, plane)?;
     let footprint = mapping.footprint_mm(ir.camera.pinhole.width, ir.camera.pinhole.height);
-    let set_up = detector_at_setup(&ir, &background_radiance, base::seed::camera(seed, index as u64), config, &footprint)?;
+    let set_up =
+        detector_at_setup(&ir, &background_radiance, base::seed::camera(seed, index as u64), config, &footprint)?;
     let SetUp { detector, noise, background, config } = set_up;
     Ok(CameraSetup { ir, detector, noise, background, background_radiance, mapping, config })
 }

@@ -37,14 +37,18 @@
 //! class of their nearest grid point; faces the plate does not see are
 //! [`TouchClass::HiddenFromPlate`].
 //!
+//! The plate's sampling ([`Touchability::renders`]): a frame is the plate's light integrated
+//! over jittered samples of its holes, and another jitter (a live session's `--seed`) moves an
+//! edge's margin by up to about half the threshold on the bunny (docs/touch-limits.md, "Camera
+//! noise and the plate's sampling in the map"). With `renders` > 1 each camera's frames are
+//! rendered again with other jitters, each with its own background and set-up, and the worst
+//! render counts ([`worst_of`]).
+//!
 //! What the map does not see, and the check does: a hand's shadow edges farther than
-//! [`FAR_LOOK_MM`] across the plate from the point, and the plate integration's own sampling
-//! error. The frames are rendered with one jitter of the plate's samples (the map's seed); a
-//! rendering with another (the live loop's `--seed`) moves an edge's margin by up to about a
-//! third of the threshold on the bunny (docs/touch-limits.md, "Camera noise in the map"), so a
-//! point near the threshold may be classed otherwise there. So the map is checked against
-//! `touch-eval` on full simulated frames with noise, at touch-eval's own points and hands
-//! ([`Touchability::check_per_segment`]), and both are reported.
+//! [`FAR_LOOK_MM`] across the plate from the point, and, with one render, the sampling error
+//! above. So the map is checked against `touch-eval` on full simulated frames with noise, at
+//! touch-eval's own points and hands ([`Touchability::check_per_segment`]), and both are
+//! reported.
 
 use std::path::PathBuf;
 use std::time::Instant;
@@ -113,8 +117,9 @@ pub struct Touchability {
     pub noisy_frames: usize,
     /// How many times each camera's frames are rendered, each with its own jitter of the
     /// plate's samples (the first with `seed`, as before), and its own background and set-up:
-    /// a point's prediction is the worst of them ([`worst_of`]). The plate's integration by
-    /// 12 x 12 jittered samples moves a touch's margin by up to about a third of the threshold
+    /// a point's prediction is the worst of them (the weaker edge, the fewer noisy frames
+    /// finding the touch, the more blobs beside it or on the hover). The plate's integration by
+    /// 12 x 12 jittered samples moves a touch's margin by up to about half the threshold
     /// between jitters, and a live session renders with its own (docs/touch-limits.md, "Camera
     /// noise and the plate's sampling in the map"). 1 by default; the map's time grows with it.
     pub renders: usize,
@@ -880,6 +885,11 @@ mod tests {
         assert!(bad.validate().unwrap_err().to_string().contains("step_mm"));
         let bad = Touchability { plate_samples: 0, ..Default::default() };
         assert!(bad.validate().unwrap_err().to_string().contains("plate_samples"));
+        let bad = Touchability { renders: 0, ..Default::default() };
+        assert!(bad.validate().unwrap_err().to_string().contains("renders"));
+        let bad = Touchability { noisy_frames: 65, ..Default::default() };
+        assert!(bad.validate().unwrap_err().to_string().contains("noisy_frames"));
+        Touchability { noisy_frames: 0, ..Default::default() }.validate().unwrap();
         Touchability::default().validate().unwrap();
     }
 }
