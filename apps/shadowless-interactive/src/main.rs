@@ -78,7 +78,8 @@ struct Args {
     #[arg(long)]
     script: Option<PathBuf>,
     /// In place of the default script, touch where this touch map of the rig predicts a touch
-    /// works (`shadowless touchability --rig R --segments S`'s `touchability.json`): per
+    /// works (`shadowless touchability --rig R --segments S --renders 2`'s `touchability.json`;
+    /// two renders keep the points that do not hang on the plate's sampling): per
     /// segment, two touches and a hover at its `touchable` points, the hand posed as the map
     /// posed it (see the `script` module's `map_script`). Simulated IR camera only.
     #[arg(long, conflicts_with = "script")]

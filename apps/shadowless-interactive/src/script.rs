@@ -233,8 +233,10 @@ pub fn map_script(
     segments: &SegmentMap,
     start_s: f64,
 ) -> Result<(HandScript, Vec<String>), String> {
-    let remap =
-        format!("map this rig: `shadowless touchability --rig {rig_name} --segments S` with the session's segment map");
+    let remap = format!(
+        "map this rig: `shadowless touchability --rig {rig_name} --segments S --renders 2` with the session's \
+         segment map"
+    );
     if map.rig != rig_name {
         return Err(format!("it is a map of rig `{}`, not `{rig_name}`; {remap}", map.rig));
     }
@@ -488,6 +490,7 @@ mod tests {
                         hover_blobs: 0,
                         touch_far_blobs: 0,
                         dim: false,
+                        sees_contact: true,
                         noisy_frames: 0,
                         touch_found_noisy: 0,
                         hover_noisy: 0,
@@ -507,6 +510,8 @@ mod tests {
             check: Vec::new(),
             agreement: None,
             seed: 1,
+            noisy_frames: 6,
+            renders: 2,
             map_seconds: 0.0,
         }
     }

@@ -285,6 +285,8 @@ fn bad_input_is_refused_before_any_device_opens() {
         check: Vec::new(),
         agreement: None,
         seed: 1,
+        noisy_frames: 6,
+        renders: 2,
         map_seconds: 1.0,
     };
     let map_path = dir.path().join("touchability.json");

@@ -37,8 +37,8 @@ pub struct Args {
     #[arg(long, default_value_t = studies::NOISY_FRAMES)]
     noisy_frames: usize,
     /// Renders of each camera's frames, each with its own jitter of the plate's samples (and
-    /// its own background and noise); a point's prediction is the worst of them. The map's
-    /// time grows with it.
+    /// its own background and noise); per camera the worst counts. The map's time grows with
+    /// it. With --optimise, the search renders once and the map of the rig found this often.
     #[arg(long, default_value_t = 1)]
     renders: usize,
     /// Plate samples per side of the IR gather.

@@ -84,8 +84,14 @@ pub struct CameraMargin {
     /// far look: false touches beside the true one (0 in maps written before it was counted).
     #[serde(default)]
     pub touch_far_blobs: usize,
-    /// The background at the contact is darker than the detector's floor (`min_background`).
+    /// The background at the contact is darker than the detector's floor (`min_background`;
+    /// false where the camera does not see the contact).
     pub dim: bool,
+    /// The camera sees the contact's mirror on the proxy. A camera that does not still sees
+    /// the surface around it, where a hand's shadow can make a blob (true in maps written
+    /// before such cameras were counted).
+    #[serde(default = "sees")]
+    pub sees_contact: bool,
     /// Frames of each hand with the camera's shot and read noise (seeded) the detector also ran
     /// on, besides the noise-free one (0 in maps written before they were drawn).
     #[serde(default)]
@@ -102,6 +108,17 @@ pub struct CameraMargin {
     pub second_noisy: usize,
 }
 
+/// The default of [`TouchabilityReport::renders`]: maps written before rendered once.
+fn one() -> usize {
+    1
+}
+
+/// The default of [`CameraMargin::sees_contact`]: maps written before it held only the cameras
+/// that see the contact.
+fn sees() -> bool {
+    true
+}
+
 /// A point of the map: a node of the grid over the surface the plate sees.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct TouchPoint {
@@ -113,7 +130,8 @@ pub struct TouchPoint {
     pub segment: Option<String>,
     /// What a touch there comes to.
     pub class: TouchClass,
-    /// Per camera that sees it: its margins and blobs.
+    /// Per camera that sees it or the surface within the map's far look around it: its margins
+    /// and blobs.
     pub cameras: Vec<CameraMargin>,
     /// The surface it stands for (mm^2): its grid cell across the plate over the cosine of the
     /// surface's tilt to the plate (at most 5 cells).
@@ -229,6 +247,14 @@ pub struct TouchabilityReport {
     pub agreement: Option<TouchabilityAgreement>,
     /// The seed of the check's camera noise and of the plate integration.
     pub seed: u64,
+    /// Frames with camera noise per hand and camera besides the noise-free one (0 in maps
+    /// written before they were drawn).
+    #[serde(default)]
+    pub noisy_frames: usize,
+    /// Renders of each camera's frames, each with its own jitter of the plate's samples; per
+    /// camera the worst counts (1 in maps written before).
+    #[serde(default = "one")]
+    pub renders: usize,
     /// Seconds the map took (the check excluded).
     pub map_seconds: f64,
 }

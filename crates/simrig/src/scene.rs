@@ -18,8 +18,8 @@ pub fn prepare_scene(
     Ok((rig, scene))
 }
 
-/// How the touch studies (`touch-eval`, the touch map) and the IR twin at touch quality prepare
-/// a rig's scene: 8 mm surface elements (a frame's hand is the change that counts, and the
+/// How the touch studies (`touch-eval`, the touch map) prepare a rig's scene (the IR twin of
+/// the live loop renders at the coarser `FluxConfig::preview`): 8 mm surface elements (a frame's hand is the change that counts, and the
 /// proxy's elements only carry the LEDs' light), the default flux's stray-light nodes (every 4
 /// holes) and direction raster.
 pub const TOUCH_FLUX: FluxConfig =

@@ -5,7 +5,9 @@
 //! How a point is judged: on a grid over the surface the plate sees (`step_mm` apart across
 //! the plate), a hand is posed touching the point and hovering 10 mm over it, clear of the rest
 //! of the target (`simrig::clear_pose`, as `touch-eval --segments` poses its hands). For each
-//! IR camera that sees the point's mirror on the proxy, the camera's frame of each hand is
+//! IR camera that sees the point's mirror on the proxy, or the surface around it within
+//! [`FAR_LOOK_MM`] (where the hand's shadow can make a blob it reports), the camera's frame of
+//! each hand is
 //! simulated around the point alone ([`simrig::IrRig::radiance_near`]: the plate's converging
 //! and stray light at the pixels whose surface lies within [`FAR_LOOK_MM`] + [`SEAM_MM`] of the
 //! point across the plate, at any depth, the hand's shadow on the target within
@@ -24,8 +26,8 @@
 //! Camera noise ([`Touchability::noisy_frames`], [`NOISY_FRAMES`] by default): the same hands'
 //! radiance is also exposed as the camera records it (shot and read noise, seeded per point,
 //! camera, hand and frame), each noisy frame read by the camera set up again from background
-//! frames of their own (its background, noise model and threshold, as the live loop sets them
-//! up at its start). A camera finds the touch where its noise-free frame and at least half of
+//! frames of their own (its background, noise model and threshold, as touch-eval sets them up;
+//! a live session sets its own up at its start). A camera finds the touch where its noise-free frame and at least half of
 //! its noisy frames have the blob within reach (the tracker needs a blob in frames in a row); a
 //! blob on any noisy hover frame is the hover taken, and one beyond reach on any noisy touch
 //! frame a second touch: the live loop sees every frame of a hover, so a blob that noise makes
@@ -38,17 +40,26 @@
 //! [`TouchClass::HiddenFromPlate`].
 //!
 //! The plate's sampling ([`Touchability::renders`]): a frame is the plate's light integrated
-//! over jittered samples of its holes, and another jitter (a live session's `--seed`) moves an
-//! edge's margin by up to about half the threshold on the bunny (docs/touch-limits.md, "Camera
-//! noise and the plate's sampling in the map"). With `renders` > 1 each camera's frames are
-//! rendered again with other jitters, each with its own background and set-up, and the worst
-//! render counts ([`worst_of`]).
+//! over jittered samples of its holes. Between maps of two seeds (another jitter, and other
+//! background draws) an edge's margin moved by up to about half the threshold on the bunny
+//! (docs/touch-limits.md, "Camera noise and the plate's sampling in the map"), and a live
+//! session renders with its own jitter (its `--seed`). With `renders` > 1 each camera's frames
+//! are rendered again with other jitters, each with its own background and set-up, and per
+//! camera the worst render counts ([`worst_of`]): a point counts where the same camera finds
+//! the touch in every render.
 //!
 //! What the map does not see, and the check does: a hand's shadow edges farther than
-//! [`FAR_LOOK_MM`] across the plate from the point, and, with one render, the sampling error
-//! above. So the map is checked against `touch-eval` on full simulated frames with noise, at
-//! touch-eval's own points and hands ([`Touchability::check_per_segment`]), and both are
-//! reported.
+//! [`FAR_LOOK_MM`] across the plate from the point. So the map is checked against
+//! `touch-eval` on full simulated frames with noise, at touch-eval's own points and hands
+//! ([`Touchability::check_per_segment`]), and both are reported. The check's frames are
+//! rendered with the map's seed (its first render): with `renders` > 1 its predictions are the
+//! worst of the renders, its frames one of them.
+//!
+//! Where the map's set-up differs from the live loop's (`shadowless-interactive`): the map's
+//! cameras, as touch-eval's, average 64 background frames and fit the noise model to them; the
+//! live loop averages `--background-frames` (8 by default) and takes the detector's noise model
+//! as given (the simulated camera's own, by default). Noisy frames set up as the live loop
+//! sets its camera up did not change what the map found (docs/touch-limits.md).
 
 use std::path::PathBuf;
 use std::time::Instant;
@@ -261,7 +272,7 @@ pub(crate) struct MapCamera<'a> {
     /// The map's seed, for its noisy frames.
     seed: u64,
     /// Per noisy frame of a hand ([`Touchability::noisy_frames`]), the camera set up again from
-    /// background frames of their own: what the live loop does at its start, with its seed.
+    /// background frames of their own, as touch-eval sets it up.
     draws: Vec<SetUp>,
 }
 
@@ -322,13 +333,16 @@ impl<'a> MapCamera<'a> {
     ) -> Result<Option<CameraMargin>> {
         let ir = &self.setup.ir;
         let (w, h) = (ir.camera.pinhole.width, ir.camera.pinhole.height);
-        let Some(px) = ir.truth(touching).first().and_then(|t| t.pixel) else {
-            return Ok(None);
-        };
+        let contact = ir.truth(touching).first().and_then(|t| t.pixel);
         let look: Vec<usize> = ir.pixels_near(at, LOOK_MM);
         // The frame is simulated across the far look and its seam (which holds the look's
-        // sphere); blobs beyond the look count from the far look's pixels.
+        // sphere); blobs beyond the look count from the far look's pixels. A camera that does
+        // not see the contact is still asked: the hand's shadow edges around it are in its view,
+        // and the live loop fuses its reports with the others'.
         let far: Vec<usize> = ir.pixels_across(at, FAR_LOOK_MM);
+        if contact.is_none() && far.is_empty() {
+            return Ok(None);
+        }
         let near = ir.pixels_across(at, FAR_LOOK_MM + SEAM_MM);
         let exposure = ir.camera.exposure as f32;
         let (mut margin, mut blobs, mut far_blobs) = ([0.0; 2], [0usize; 2], 0usize);
@@ -380,7 +394,9 @@ impl<'a> MapCamera<'a> {
             touch_blobs: blobs[0],
             hover_blobs: blobs[1],
             touch_far_blobs: far_blobs,
-            dim: simrig::mean_5x5(&self.setup.background, w, px) < self.setup.config.min_background,
+            dim: contact
+                .is_some_and(|px| simrig::mean_5x5(&self.setup.background, w, px) < self.setup.config.min_background),
+            sees_contact: contact.is_some(),
             noisy_frames: draws,
             touch_found_noisy: found_noisy[0],
             hover_noisy: found_noisy[1],
@@ -417,17 +433,19 @@ fn blobs_of(
     Ok((inside, beyond))
 }
 
-/// The class of a point from its cameras' predictions (`margins`, one a camera that sees it):
-/// a hover is taken where the detector finds a blob on some camera's hover frame, noise-free or
-/// noisy; a touch makes a second touch where it is found and some camera's touch frame (either
-/// kind) also has a blob beyond a finger's reach; a camera finds the touch where its noise-free
-/// frame has a blob within reach and so do at least half of its noisy frames
+/// The class of a point from its cameras' predictions (`margins`, one a camera that sees it
+/// or the surface around it): where no camera sees the contact and none finds the touch, it
+/// is not seen; a hover is taken where the detector finds a blob on some camera's hover frame,
+/// noise-free or noisy; a touch makes a second touch where it is found and some camera's touch
+/// frame (either kind) also has a blob beyond a finger's reach; a camera finds the touch where
+/// its noise-free frame has a blob within reach and so do at least half of its noisy frames
 /// ([`found_by`]); a touch passes where it is found without the others; where a camera finds
 /// it noise-free only, the edge is noisy; where none finds it, the contact is too dim where
 /// every camera that sees it sees it under the detector's floor, else it has no edge.
 pub(crate) fn class_of(margins: &[CameraMargin]) -> TouchClass {
     let found = margins.iter().any(found_by);
-    if margins.is_empty() {
+    let seeing = || margins.iter().filter(|m| m.sees_contact);
+    if !found && seeing().next().is_none() {
         TouchClass::NotSeen
     } else if margins.iter().any(|m| m.hover_blobs > 0 || m.hover_noisy > 0) {
         TouchClass::HoverTaken
@@ -437,7 +455,7 @@ pub(crate) fn class_of(margins: &[CameraMargin]) -> TouchClass {
         TouchClass::Touchable
     } else if margins.iter().any(|m| m.touch_blobs > 0) {
         TouchClass::NoisyEdge
-    } else if margins.iter().all(|m| m.dim) {
+    } else if seeing().all(|m| m.dim) {
         TouchClass::TooDim
     } else {
         TouchClass::NoEdge
@@ -458,6 +476,7 @@ pub(crate) fn worst_of(a: Option<CameraMargin>, b: Option<CameraMargin>) -> Opti
         hover_blobs: a.hover_blobs.max(b.hover_blobs),
         touch_far_blobs: a.touch_far_blobs.max(b.touch_far_blobs),
         dim: a.dim || b.dim,
+        sees_contact: a.sees_contact && b.sees_contact,
         noisy_frames: a.noisy_frames.max(b.noisy_frames),
         touch_found_noisy: a.touch_found_noisy.min(b.touch_found_noisy),
         hover_noisy: a.hover_noisy.max(b.hover_noisy),
@@ -621,6 +640,8 @@ impl TouchMap {
             check: Vec::new(),
             agreement: None,
             seed: settings.seed,
+            noisy_frames: settings.noisy_frames,
+            renders: settings.renders.max(1),
             map_seconds: 0.0,
         };
         TouchMap { report, face_class, face_margin, target, index }
@@ -788,11 +809,31 @@ mod tests {
             hover_blobs,
             touch_far_blobs: 0,
             dim,
+            sees_contact: true,
             noisy_frames: 0,
             touch_found_noisy: 0,
             hover_noisy: 0,
             second_noisy: 0,
         }
+    }
+
+    #[test]
+    fn a_camera_that_does_not_see_the_contact_still_spoils_it_with_its_blobs() {
+        let blind = |hover_blobs, touch_far_blobs| CameraMargin {
+            sees_contact: false,
+            hover_blobs,
+            touch_far_blobs,
+            ..m(0, 0, false)
+        };
+        // Alone, and clean, it does not see the point.
+        assert_eq!(class_of(&[blind(0, 0)]), TouchClass::NotSeen);
+        assert_eq!(class_of(&[blind(1, 0)]), TouchClass::NotSeen);
+        // Beside a camera that finds the touch, its blobs around the contact count.
+        assert_eq!(class_of(&[m(1, 0, false), blind(0, 0)]), TouchClass::Touchable);
+        assert_eq!(class_of(&[m(1, 0, false), blind(1, 0)]), TouchClass::HoverTaken);
+        assert_eq!(class_of(&[m(1, 0, false), blind(0, 1)]), TouchClass::SecondTouch);
+        // Its darkness at a contact it does not see says nothing.
+        assert_eq!(class_of(&[m(0, 0, true), blind(0, 0)]), TouchClass::TooDim);
     }
 
     #[test]

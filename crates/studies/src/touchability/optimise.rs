@@ -16,7 +16,9 @@
 //!   lower bounding face, at the ring's height) by 10 mm, so the LEDs cast no shadow of their
 //!   own into the shadowless light.
 //!
-//! Each camera candidate is mapped once per LED option ([`super::MapCamera::map`]); a set of
+//! Each camera candidate is mapped once per LED option ([`super::MapCamera::map`]), with the
+//! settings' noisy frames but one render (`Touchability::renders` is for the map of the rig
+//! found, which the command makes after the search); a set of
 //! cameras then takes, per point, the class its cameras' margins give together, so every set
 //! of up to `max_cameras` candidates is scored without simulating it again. The score is the
 //! least touchable share over the segments, then their mean, then fewer cameras, then the
