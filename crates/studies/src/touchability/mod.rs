@@ -40,10 +40,9 @@
 //! [`TouchClass::HiddenFromPlate`].
 //!
 //! The plate's sampling ([`Touchability::renders`]): a frame is the plate's light integrated
-//! over jittered samples of its holes. Between maps of two seeds (another jitter, and other
-//! background draws) an edge's margin moved by up to about half the threshold on the bunny
-//! (docs/touch-limits.md, "Camera noise and the plate's sampling in the map"), and a live
-//! session renders with its own jitter (its `--seed`). With `renders` > 1 each camera's frames
+//! over jittered samples of its holes, and a live session renders with its own jitter (its
+//! `--seed`); what that moves is measured in docs/touch-limits.md ("Camera noise and the
+//! plate's sampling in the map"). With `renders` > 1 each camera's frames
 //! are rendered again with other jitters, each with its own background and set-up, and per
 //! camera the worst render counts ([`worst_of`]): a point counts where the same camera finds
 //! the touch in every render.
@@ -58,27 +57,29 @@
 //! Where the map's set-up differs from the live loop's (`shadowless-interactive`): the map's
 //! cameras, as touch-eval's, average 64 background frames and fit the noise model to them; the
 //! live loop averages `--background-frames` (8 by default) and takes the detector's noise model
-//! as given (the simulated camera's own, by default). Noisy frames set up as the live loop
-//! sets its camera up did not change what the map found (docs/touch-limits.md).
+//! as given (the simulated camera's own, by default; docs/touch-limits.md says what a map set up
+//! as the live loop found).
 
 use std::path::PathBuf;
 use std::time::Instant;
 
 use glam::{DVec2, DVec3};
 use optics::{GatherConfig, Progress};
-use reports::{
-    CameraMargin, SegmentTouchability, TouchClass, TouchPoint, TouchabilityAgreement, TouchabilityCheck,
-    TouchabilityReport,
-};
-use simrig::{Hand, HandPose, LitBase, surface_under};
+use reports::{CameraMargin, SegmentTouchability, TouchClass, TouchPoint, TouchabilityReport};
+use simrig::{Hand, LitBase};
 use touch::{DetectorConfig, Frame};
 
+mod check;
+mod class;
 mod optimise;
 
+pub use check::agreement_of;
+use check::check_against_frames;
+pub(crate) use class::{class_of, found_by, worst_of};
 pub use optimise::{FOOTPRINT_MARGIN_MM, PROJECTOR_CLEAR_DEG, Placed, optimise};
 
 use crate::touch_eval::{CameraSetup, MATCH_REACH_MM, SetUp, camera_setup, detector_at_setup};
-use crate::{Result, StudyError, TouchEval, touch_eval};
+use crate::{Result, StudyError};
 
 /// How far from the contact (mm on the target) the map looks for the touch's edge: a finger's
 /// reach, as far as touch-eval takes a blob to be the touch ([`MATCH_REACH_MM`]).
@@ -129,10 +130,9 @@ pub struct Touchability {
     /// How many times each camera's frames are rendered, each with its own jitter of the
     /// plate's samples (the first with `seed`, as before), and its own background and set-up:
     /// a point's prediction is the worst of them (the weaker edge, the fewer noisy frames
-    /// finding the touch, the more blobs beside it or on the hover). The plate's integration by
-    /// 12 x 12 jittered samples moves a touch's margin by up to about half the threshold
-    /// between jitters, and a live session renders with its own (docs/touch-limits.md, "Camera
-    /// noise and the plate's sampling in the map"). 1 by default; the map's time grows with it.
+    /// finding the touch, the more blobs beside it or on the hover). A live session renders
+    /// with its own jitter (docs/touch-limits.md, "Camera noise and the plate's sampling in
+    /// the map"). 1 by default; the map's time grows with it.
     pub renders: usize,
 }
 
@@ -433,64 +433,6 @@ fn blobs_of(
     Ok((inside, beyond))
 }
 
-/// The class of a point from its cameras' predictions (`margins`, one a camera that sees it
-/// or the surface around it): where no camera sees the contact and none finds the touch, it
-/// is not seen; a hover is taken where the detector finds a blob on some camera's hover frame,
-/// noise-free or noisy; a touch makes a second touch where it is found and some camera's touch
-/// frame (either kind) also has a blob beyond a finger's reach; a camera finds the touch where
-/// its noise-free frame has a blob within reach and so do at least half of its noisy frames
-/// ([`found_by`]); a touch passes where it is found without the others; where a camera finds
-/// it noise-free only, the edge is noisy; where none finds it, the contact is too dim where
-/// every camera that sees it sees it under the detector's floor, else it has no edge.
-pub(crate) fn class_of(margins: &[CameraMargin]) -> TouchClass {
-    let found = margins.iter().any(found_by);
-    let seeing = || margins.iter().filter(|m| m.sees_contact);
-    if !found && seeing().next().is_none() {
-        TouchClass::NotSeen
-    } else if margins.iter().any(|m| m.hover_blobs > 0 || m.hover_noisy > 0) {
-        TouchClass::HoverTaken
-    } else if found && margins.iter().any(|m| m.touch_far_blobs > 0 || m.second_noisy > 0) {
-        TouchClass::SecondTouch
-    } else if found {
-        TouchClass::Touchable
-    } else if margins.iter().any(|m| m.touch_blobs > 0) {
-        TouchClass::NoisyEdge
-    } else if seeing().all(|m| m.dim) {
-        TouchClass::TooDim
-    } else {
-        TouchClass::NoEdge
-    }
-}
-
-/// The worse of one camera's predictions at a point from two renders: the weaker touch, the
-/// more blobs beside it and on the hover, the fewer noisy frames that find the touch and the
-/// more that show a blob beside it or on the hover. A camera that sees the point in one render
-/// sees it in the other (the geometry is the same); where one render has none, so has this.
-pub(crate) fn worst_of(a: Option<CameraMargin>, b: Option<CameraMargin>) -> Option<CameraMargin> {
-    let (a, b) = (a?, b?);
-    Some(CameraMargin {
-        camera: a.camera,
-        touch: a.touch.min(b.touch),
-        hover: a.hover.max(b.hover),
-        touch_blobs: a.touch_blobs.min(b.touch_blobs),
-        hover_blobs: a.hover_blobs.max(b.hover_blobs),
-        touch_far_blobs: a.touch_far_blobs.max(b.touch_far_blobs),
-        dim: a.dim || b.dim,
-        sees_contact: a.sees_contact && b.sees_contact,
-        noisy_frames: a.noisy_frames.max(b.noisy_frames),
-        touch_found_noisy: a.touch_found_noisy.min(b.touch_found_noisy),
-        hover_noisy: a.hover_noisy.max(b.hover_noisy),
-        second_noisy: a.second_noisy.max(b.second_noisy),
-    })
-}
-
-/// Whether camera `m` finds the touch: a blob within a finger's reach of the contact on its
-/// noise-free frame and in at least half of its noisy ones (the tracker needs the blob in
-/// frames in a row; in maps without noisy frames, the noise-free one alone).
-pub(crate) fn found_by(m: &CameraMargin) -> bool {
-    m.touch_blobs > 0 && 2 * m.touch_found_noisy >= m.noisy_frames
-}
-
 /// The touch map of rig `spec` (a file or a built-in name) with `settings` and detector
 /// `config` (each camera's noise model then fitted to its background frames).
 pub fn touchability(
@@ -650,7 +592,7 @@ impl TouchMap {
 
 /// The class and the cameras' margins at `at` for these hands (`point` seeds the noisy
 /// frames): per camera, the worst of its renders.
-fn predict(
+pub(super) fn predict(
     cameras: &mut [Vec<MapCamera<'_>>],
     point: u64,
     at: DVec3,
@@ -712,213 +654,9 @@ pub(crate) fn segment_areas(
         .collect()
 }
 
-/// The check's points are numbered from here for their noisy frames' seeds, apart from the
-/// grid's.
-const CHECK_POINTS: u64 = 1 << 40;
-
-/// touch-eval on full frames (camera noise on, one touch a point without scatter, a hover),
-/// its points' predictions by the map, and how they agree.
-fn check_against_frames(
-    spec: &str,
-    settings: &Touchability,
-    config: &DetectorConfig,
-    scene: &optics::Scene,
-    cameras: &mut [Vec<MapCamera<'_>>],
-    progress: &dyn Progress,
-) -> Result<(Vec<TouchabilityCheck>, TouchabilityAgreement)> {
-    let study = TouchEval {
-        touches: 1,
-        scatter_mm: 0.0,
-        plate_samples: settings.plate_samples,
-        seed: settings.seed,
-        segments: settings.segments.clone(),
-        points_per_segment: settings.check_per_segment.max(1),
-    };
-    let eval = touch_eval(spec, &study, config, &crate::Files::none(), progress)?;
-    let mut check = Vec::new();
-    for (n, touch) in eval.samples.iter().filter(|s| !s.hover).enumerate() {
-        let Some(hover) = eval.samples.iter().find(|s| s.hover && s.point == touch.point) else { continue };
-        let at = DVec3::from_array(touch.contact_mm);
-        let normal = surface_under(scene, at.x, at.y).map_or(DVec3::Z, |s| s.1);
-        // touch-eval's hands: posed clear of the target with a segment map, else pointing.
-        let hands = if settings.segments.is_some() {
-            simrig::clear_pose(scene, at, normal)
-        } else {
-            Some((
-                Hand::pointing(at, normal, -DVec3::Y, HandPose::Touching),
-                Hand::pointing(at, normal, -DVec3::Y, HandPose::Hovering(10.0)),
-            ))
-        };
-        let margins = match &hands {
-            // Numbered apart from the grid's points.
-            Some((t, h)) => predict(cameras, CHECK_POINTS + n as u64, at, t, h)?.1,
-            None => Vec::new(),
-        };
-        let touch_margin = margins.iter().map(|m| m.touch).fold(0.0, f64::max);
-        let hover_margin = margins.iter().map(|m| m.hover).fold(0.0, f64::max);
-        check.push(TouchabilityCheck {
-            at_mm: touch.contact_mm,
-            segment: touch.segment.clone(),
-            predicted_edge: margins.iter().any(found_by),
-            predicted_hover: margins.iter().any(|m| m.hover_blobs > 0 || m.hover_noisy > 0),
-            touch_margin,
-            hover_margin,
-            found: touch.error_mm.is_some(),
-            hover_reported: hover.reported() > 0,
-            predicted_second: margins.iter().any(|m| m.touch_far_blobs > 0 || m.second_noisy > 0),
-            second_reported: touch.error_mm.is_some() && touch.false_blobs > 0,
-        });
-    }
-    let agreement = agreement_of(&check);
-    Ok((check, agreement))
-}
-
-/// The confusion counts of `check` and the share of predictions that agree.
-pub fn agreement_of(check: &[TouchabilityCheck]) -> TouchabilityAgreement {
-    let count = |f: &dyn Fn(&TouchabilityCheck) -> bool| check.iter().filter(|c| f(c)).count();
-    let a = TouchabilityAgreement {
-        edge_found: count(&|c| c.predicted_edge && c.found),
-        edge_missed: count(&|c| c.predicted_edge && !c.found),
-        no_edge_found: count(&|c| !c.predicted_edge && c.found),
-        no_edge_missed: count(&|c| !c.predicted_edge && !c.found),
-        hover_predicted_reported: count(&|c| c.predicted_hover && c.hover_reported),
-        hover_predicted_clean: count(&|c| c.predicted_hover && !c.hover_reported),
-        hover_clean_reported: count(&|c| !c.predicted_hover && c.hover_reported),
-        hover_clean_clean: count(&|c| !c.predicted_hover && !c.hover_reported),
-        second_predicted_reported: count(&|c| c.predicted_second && c.second_reported),
-        second_predicted_clean: count(&|c| c.predicted_second && !c.second_reported),
-        second_clean_reported: count(&|c| !c.predicted_second && c.second_reported),
-        second_clean_clean: count(&|c| !c.predicted_second && !c.second_reported),
-        agreement: f64::NAN,
-    };
-    let agree = a.edge_found + a.no_edge_missed + a.hover_predicted_reported + a.hover_clean_clean;
-    let all = 2 * check.len();
-    TouchabilityAgreement { agreement: if all > 0 { agree as f64 / all as f64 } else { f64::NAN }, ..a }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    fn m(touch_blobs: usize, hover_blobs: usize, dim: bool) -> CameraMargin {
-        CameraMargin {
-            camera: 0,
-            touch: 0.0,
-            hover: 0.0,
-            touch_blobs,
-            hover_blobs,
-            touch_far_blobs: 0,
-            dim,
-            sees_contact: true,
-            noisy_frames: 0,
-            touch_found_noisy: 0,
-            hover_noisy: 0,
-            second_noisy: 0,
-        }
-    }
-
-    #[test]
-    fn a_camera_that_does_not_see_the_contact_still_spoils_it_with_its_blobs() {
-        let blind = |hover_blobs, touch_far_blobs| CameraMargin {
-            sees_contact: false,
-            hover_blobs,
-            touch_far_blobs,
-            ..m(0, 0, false)
-        };
-        // Alone, and clean, it does not see the point.
-        assert_eq!(class_of(&[blind(0, 0)]), TouchClass::NotSeen);
-        assert_eq!(class_of(&[blind(1, 0)]), TouchClass::NotSeen);
-        // Beside a camera that finds the touch, its blobs around the contact count.
-        assert_eq!(class_of(&[m(1, 0, false), blind(0, 0)]), TouchClass::Touchable);
-        assert_eq!(class_of(&[m(1, 0, false), blind(1, 0)]), TouchClass::HoverTaken);
-        assert_eq!(class_of(&[m(1, 0, false), blind(0, 1)]), TouchClass::SecondTouch);
-        // Its darkness at a contact it does not see says nothing.
-        assert_eq!(class_of(&[m(0, 0, true), blind(0, 0)]), TouchClass::TooDim);
-    }
-
-    #[test]
-    fn the_worst_of_two_renders_counts() {
-        let a = CameraMargin { touch: 1.4, noisy_frames: 6, touch_found_noisy: 6, ..m(1, 0, false) };
-        let b = CameraMargin { touch: 1.1, touch_found_noisy: 2, hover_noisy: 1, ..a };
-        let w = worst_of(Some(a), Some(b)).unwrap();
-        assert_eq!((w.touch, w.touch_found_noisy, w.hover_noisy), (1.1, 2, 1));
-        assert_eq!(class_of(&[a]), TouchClass::Touchable);
-        assert_eq!(class_of(&[w]), TouchClass::HoverTaken);
-        // A render that finds no blob at all takes the touch away.
-        let lost = worst_of(Some(a), Some(CameraMargin { touch_blobs: 0, ..a })).unwrap();
-        assert_eq!(class_of(&[lost]), TouchClass::NoEdge);
-        assert!(worst_of(Some(a), None).is_none());
-    }
-
-    #[test]
-    fn noisy_frames_take_a_touch_found_in_too_few_and_see_blobs_the_noise_free_frame_lacks() {
-        let noisy = |found: usize, hover: usize, second: usize| CameraMargin {
-            noisy_frames: 6,
-            touch_found_noisy: found,
-            hover_noisy: hover,
-            second_noisy: second,
-            ..m(1, 0, false)
-        };
-        assert_eq!(class_of(&[noisy(6, 0, 0)]), TouchClass::Touchable);
-        assert_eq!(class_of(&[noisy(3, 0, 0)]), TouchClass::Touchable);
-        // Found noise-free, but in fewer than half of the noisy frames.
-        assert_eq!(class_of(&[noisy(2, 0, 0)]), TouchClass::NoisyEdge);
-        // Another camera that finds it reliably makes the point touchable.
-        assert_eq!(class_of(&[noisy(2, 0, 0), noisy(5, 0, 0)]), TouchClass::Touchable);
-        // One noisy hover frame with a blob, or one noisy touch frame with a second blob.
-        assert_eq!(class_of(&[noisy(6, 1, 0)]), TouchClass::HoverTaken);
-        assert_eq!(class_of(&[noisy(6, 0, 1)]), TouchClass::SecondTouch);
-        // A second blob where the touch is not found reliably: the touch fails first.
-        assert_eq!(class_of(&[noisy(1, 0, 3)]), TouchClass::NoisyEdge);
-        // Noise-free blobs are needed too: noisy finds alone are not a touch.
-        let lucky = CameraMargin { touch_blobs: 0, ..noisy(6, 0, 0) };
-        assert_eq!(class_of(&[lucky]), TouchClass::NoEdge);
-    }
-
-    #[test]
-    fn a_point_is_touchable_only_where_a_touch_gives_a_blob_and_no_hover_does() {
-        assert_eq!(class_of(&[m(1, 0, false)]), TouchClass::Touchable);
-        // One camera's hover blob spoils it: fused, that camera reports the hover.
-        assert_eq!(class_of(&[m(1, 0, false), m(0, 1, false)]), TouchClass::HoverTaken);
-        assert_eq!(class_of(&[m(0, 0, false), m(0, 0, true)]), TouchClass::NoEdge);
-        assert_eq!(class_of(&[m(0, 0, true), m(0, 0, true)]), TouchClass::TooDim);
-        // A dim contact whose edge is found anyway (the blob lies beside it) is touchable.
-        assert_eq!(class_of(&[m(2, 0, true)]), TouchClass::Touchable);
-        assert_eq!(class_of(&[]), TouchClass::NotSeen);
-        // A touch that one camera also reports beside the contact gives a false touch, even
-        // where another camera finds it cleanly; a hover taken is worse still.
-        let second = CameraMargin { touch_far_blobs: 1, ..m(1, 0, false) };
-        assert_eq!(class_of(&[m(1, 0, false), second]), TouchClass::SecondTouch);
-        assert_eq!(class_of(&[second, m(0, 1, false)]), TouchClass::HoverTaken);
-        // Far blobs without the touch found: the touch fails first.
-        let far_only = CameraMargin { touch_far_blobs: 1, ..m(0, 0, false) };
-        assert_eq!(class_of(&[far_only]), TouchClass::NoEdge);
-    }
-
-    #[test]
-    fn agreement_counts_touches_and_hovers() {
-        let c = |predicted_edge, found, predicted_hover, hover_reported| TouchabilityCheck {
-            at_mm: [0.0; 3],
-            segment: None,
-            predicted_edge,
-            predicted_hover,
-            touch_margin: 0.0,
-            hover_margin: 0.0,
-            found,
-            hover_reported,
-            predicted_second: predicted_hover,
-            second_reported: hover_reported,
-        };
-        let a = agreement_of(&[c(true, true, false, false), c(true, false, false, true), c(false, false, true, true)]);
-        assert_eq!((a.edge_found, a.edge_missed, a.no_edge_missed), (1, 1, 1));
-        assert_eq!((a.hover_clean_clean, a.hover_clean_reported, a.hover_predicted_reported), (1, 1, 1));
-        // Second blobs (here predicted and reported as the hovers are).
-        assert_eq!((a.second_clean_clean, a.second_clean_reported, a.second_predicted_reported), (1, 1, 1));
-        assert_eq!(a.second_predicted_clean, 0);
-        // Agreeing: 2 touches of 3 and 2 hovers of 3.
-        assert!((a.agreement - 4.0 / 6.0).abs() < 1e-12);
-        assert!(agreement_of(&[]).agreement.is_nan());
-    }
 
     #[test]
     fn settings_out_of_range_are_named() {
