@@ -27,7 +27,7 @@ use render::Lookup;
 
 use crate::compensate::InLoop;
 use crate::scene::Scene;
-use crate::shadow::Lifter;
+use crate::shadow::{Lifter, MapKey};
 use crate::{GIF_FPS, Kept};
 
 /// View pixels a visibility sample stands for, across and down (about 2 mm on the target in
@@ -135,11 +135,11 @@ pub(crate) struct Look<'a, 'b> {
 }
 
 /// Per IR frame shown, the map the loop lifted it by.
-pub(crate) type LiftedBy = HashMap<u64, Option<((usize, usize), f64)>>;
+pub(crate) type LiftedBy = HashMap<u64, Option<(MapKey, f64)>>;
 
 /// A view with the hand: the state, the hand's pose, and the pose of the map the frame was
 /// lifted by.
-type HandKey = (Vec<usize>, (usize, usize), Option<(usize, usize)>);
+type HandKey = (Vec<usize>, (usize, usize), Option<MapKey>);
 
 /// The scripted hand: where it is at each moment, and the visible camera twin's clock (to see
 /// its shadow; without one the view shows no shadow).
@@ -158,8 +158,8 @@ pub(crate) struct Written {
 }
 
 /// The map the loop lifted frame `seq` by, where the shadow was lifted.
-fn lifted_by(lift: Option<(&Lifter<'_>, &LiftedBy)>, seq: u64) -> Option<((usize, usize), f64)> {
-    lift.and_then(|(_, by)| by.get(&seq).copied().flatten())
+fn lifted_by(lift: Option<(&Lifter<'_>, &LiftedBy)>, seq: u64) -> Option<(MapKey, f64)> {
+    lift.and_then(|(_, by)| by.get(&seq).cloned().flatten())
 }
 
 /// Per view pixel, the hand's shade where it covers the target, and the plate's visibility
@@ -298,7 +298,7 @@ pub(crate) fn write_animation(
     let mut views: Vec<(Vec<usize>, GrayFrame)> = Vec::new();
     let mut shown: Vec<(Vec<usize>, base::frame::RgbFrame)> = Vec::new();
     let mut hand_views: HashMap<HandKey, GrayFrame> = HashMap::new();
-    let mut maps: HashMap<(usize, usize), Option<crate::shadow::Map>> = HashMap::new();
+    let mut maps: HashMap<MapKey, Option<crate::shadow::Map>> = HashMap::new();
     let mut sums = ShadowSums::default();
     let bar = indicatif::ProgressBar::new(kept.len() as u64);
     bar.set_message("the target as the visible camera sees it");
@@ -324,14 +324,14 @@ pub(crate) fn write_animation(
         }
         let by = lifted_by(lift, k.seq);
         if let (Some(c), Some(pose)) = (clock, pose_of(k.t_s))
-            && !hand_views.contains_key(&(k.state.clone(), pose, by.map(|b| b.0)))
+            && !hand_views.contains_key(&(k.state.clone(), pose, by.as_ref().map(|b| b.0.clone())))
             && let Some((_, state_frame)) = shown.iter().find(|(s, _)| *s == k.state)
         {
             let mut f = state_frame.clone();
             // Lifted as the loop lifted this frame: by the map it had then (made for an earlier
             // moment of the same event, or none yet).
-            if let (Some((l, _)), Some((q, tq))) = (lift, by) {
-                let map = maps.entry(q).or_insert_with(|| l.map(q, tq));
+            if let (Some((l, _)), Some((q, tq))) = (lift, by.clone()) {
+                let map = maps.entry(q.clone()).or_insert_with(|| l.map(&q, tq));
                 if let Some(map) = map.as_ref() {
                     let stats = l.lift(map, &mut f.rgb)?;
                     sums.lifted[0] += stats.lifted;

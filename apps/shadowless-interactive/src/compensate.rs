@@ -102,7 +102,7 @@ impl<'a> InLoop<'a> {
             })
             .collect();
         let (w, h) = transport.size();
-        let pool = crate::own_pool("compensate", "--compensate")?;
+        let pool = crate::queue::own_pool("compensate", "--compensate")?;
         Ok(InLoop {
             pool,
             channels: match colour {
@@ -174,4 +174,19 @@ impl<'a> InLoop<'a> {
         }
         Ok(&self.out)
     }
+}
+
+/// `--compensate`'s light transport of the rig's lookup through `scene`, built once before the
+/// session (its time said on stderr).
+pub(crate) fn transport(
+    lookup: &render::Lookup,
+    scene: &optics::Scene,
+    flux: &optics::FluxConfig,
+    black_level: f64,
+) -> Result<Transport> {
+    let t0 = std::time::Instant::now();
+    let t = Transport::build(lookup, scene, flux, None, black_level, &compensation::TransportConfig::default())
+        .context("--compensate: building the light transport")?;
+    eprintln!("compensation: transport of {} lit cells in {:.1} s", t.lit_cells(), t0.elapsed().as_secs_f64());
+    Ok(t)
 }

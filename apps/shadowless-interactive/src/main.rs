@@ -9,7 +9,8 @@
 //! the projector's `show`: the latency histogram is that difference. A rig with several IR
 //! cameras (`[[ir_camera]]` tables; `[devices] extra_ir_cameras` says what drives the further
 //! ones) has each grabbed on its own thread every tick, each with its own background and
-//! detector; their touches are located on the surface and fused into one per finger
+//! detector (its noise model fitted to its background frames, `--camera-noise`, so that a
+//! camera other than the simulated one needs no detector file); their touches are located on the surface and fused into one per finger
 //! ([`touch::fuse`], as `touch-eval` fuses them) before the tracker ([`sensed`]). A device that times out is
 //! reported and waited out; one that is gone ends the session, as does Ctrl-C; either way the
 //! projector is left black and the LEDs off.
@@ -22,9 +23,10 @@
 //! sees it, beside the IR frames with the touches found; the view shows the scripted hand's
 //! soft shadow, measured into `session.json`'s `shadow`. `--compensate` puts the compensation
 //! crate's solve between the render and the projector ([`compensate`]); `--lift-shadow` raises
-//! the projector's light in the hand's shadow ([`shadow`]). Not done yet (named, so that nobody
-//! relies on it): estimating the hand from the IR frames, so the lift needs the simulated rig's
-//! scripted hand.
+//! the projector's light in the hand's shadow ([`shadow`]), the hand estimated from the touches
+//! found (or, to compare with, the simulated rig's scripted hand). Not done yet (named, so that
+//! nobody relies on it): a hand seen in the IR frames beyond its touches (a hovering hand, the
+//! arm's true direction).
 
 mod animation;
 mod compensate;
@@ -87,6 +89,11 @@ struct Args {
     /// Detector settings (TOML with keys of touch::DetectorConfig).
     #[arg(long)]
     detector: Option<PathBuf>,
+    /// Each IR camera's noise model (which sets its detector's thresholds where the flat
+    /// field amplifies the noise): fitted to its background frames (needs 4 or more), or the
+    /// detector file's (or the built-in simulated camera's).
+    #[arg(long, value_enum, default_value = "fit")]
+    camera_noise: sensors::CameraNoise,
     /// IR frames averaged into the background at the start (the hand out of view).
     #[arg(long, default_value_t = 8, value_parser = clap::value_parser!(u32).range(1..=1000))]
     background_frames: u32,
@@ -111,6 +118,10 @@ struct Args {
     /// samples, which the detector may take for a touch's edge).
     #[arg(long, value_enum, default_value = "touch")]
     sim_quality: SimQuality,
+    /// The simulated IR cameras' sensor noise, `ELECTRONS_PER_DN,READ_NOISE_DN` (by default
+    /// the paper's camera, 10 and 1 DN: what the detector's built-in noise model assumes).
+    #[arg(long, value_parser = sensors::parse_noise)]
+    sim_ir_noise: Option<(f64, f64)>,
     /// Compensate each rendered frame for the plate's blur and stray light (the compensation
     /// crate, one solve per colour channel, refined over the frames after each change of the
     /// look; see the `compensate` module).
@@ -129,10 +140,14 @@ struct Args {
     #[arg(long, value_enum, default_value_t = compensate::Colour::Luminance)]
     compensate_colour: compensate::Colour,
     /// Lift the hand's soft shadow: raise the projector's light where the hand hides part of
-    /// the plate from the target, within white (see the `shadow` module). Needs the simulated
-    /// IR camera's scripted hand: the loop does not estimate the hand from IR frames.
+    /// the plate from the target, within white (see the `shadow` module).
     #[arg(long)]
     lift_shadow: bool,
+    /// With `--lift-shadow`: the hand whose shadow is lifted, estimated from the `touches`
+    /// found (any rig; a hovering hand is not seen), or the simulated rig's `script`ed hand
+    /// (an oracle, to compare with).
+    #[arg(long, value_enum, default_value = "touches")]
+    shadow_hand: shadow::ShadowHand,
     /// With `--lift-shadow`: the share of every pixel's light kept in reserve for the lift
     /// (`render::Gain::headroom`): the whole target is dimmer by it, and a shadow can be
     /// lifted by up to `1 / (1 - headroom)`.
@@ -164,17 +179,6 @@ const DEFAULT_COLOURS: [[u8; 3]; 4] = [[200, 200, 200], [255, 128, 48], [48, 160
 const REARM_S: f64 = 0.4;
 /// The animation's frame rate (frames a second of the session's time).
 const GIF_FPS: f64 = 5.0;
-
-/// A thread pool of its own, a thread per core, its threads named `{name}-{i}`: on rayon's
-/// global pool work queues behind the simulated twins' rendering (`docs/interactive.md`).
-pub(crate) fn own_pool(name: &'static str, flag: &str) -> Result<rayon::ThreadPool> {
-    let threads = std::thread::available_parallelism().map_or(2, std::num::NonZeroUsize::get);
-    rayon::ThreadPoolBuilder::new()
-        .num_threads(threads)
-        .thread_name(move |i| format!("{name}-{i}"))
-        .build()
-        .with_context(|| format!("{flag}: starting its threads"))
-}
 
 fn main() -> ExitCode {
     match run(&Args::parse()) {
@@ -275,8 +279,8 @@ fn run(args: &Args) -> Result<ExitCode> {
         "--lift-headroom keeps light in reserve for --lift-shadow; give both, or neither"
     );
     ensure!(
-        !args.lift_shadow || (sim_ir && script.is_some()),
-        "--lift-shadow needs the simulated IR camera's scripted hand (the loop does not estimate the hand from IR frames); leave it off on a rig with an IR camera device"
+        !args.lift_shadow || args.shadow_hand == shadow::ShadowHand::Touches || (sim_ir && script.is_some()),
+        "--shadow-hand script follows the simulated IR camera's scripted hand; on a rig with an IR camera device use --shadow-hand touches"
     );
     let seconds = match (args.seconds, &script) {
         (Some(s), _) => Some(s),
@@ -295,18 +299,7 @@ fn run(args: &Args) -> Result<ExitCode> {
         headroom: args.lift_headroom,
     })?;
     let transport = if args.compensate {
-        let t0 = Instant::now();
-        let t = compensation::Transport::build(
-            &lookup,
-            &optics_scene,
-            &flux,
-            None,
-            model.response.black_level,
-            &compensation::TransportConfig::default(),
-        )
-        .context("--compensate: building the light transport")?;
-        eprintln!("compensation: transport of {} lit cells in {:.1} s", t.lit_cells(), t0.elapsed().as_secs_f64());
-        Some(t)
+        Some(compensate::transport(&lookup, &optics_scene, &flux, model.response.black_level)?)
     } else {
         None
     };
@@ -320,6 +313,7 @@ fn run(args: &Args) -> Result<ExitCode> {
             SimQuality::Full => devices::sim::Quality::Full,
             SimQuality::Preview => devices::sim::Quality::Preview,
         },
+        ir_noise: args.sim_ir_noise,
         ..Default::default()
     };
     let devices::Devices {
@@ -420,20 +414,23 @@ fn session(
     staged: &base::StagedDir,
 ) -> Result<SessionReport> {
     let Devs { ir, extra_ir, viewer, viewer_clock, projector, leds } = devs;
-    let lifter = match script {
-        Some(s) if args.lift_shadow => Some(shadow::Lifter::new(lookup, s, optics_scene)?),
-        _ => None,
+    let lifter = match (args.shadow_hand, script) {
+        _ if !args.lift_shadow => None,
+        (shadow::ShadowHand::Script, s) => Some(shadow::Lifter::new(lookup, s, optics_scene)?),
+        (shadow::ShadowHand::Touches, _) => Some(shadow::Lifter::new(lookup, None, optics_scene)?),
     };
     leds.all(u8::MAX)?;
     // Each IR camera: its background (the first frames, the hand out of view), its pixel ->
     // surface map from the rig's geometry (as the touch app maps it), its detector.
     let mut cameras: Vec<&mut Box<dyn Camera>> = std::iter::once(ir).chain(extra_ir.iter_mut()).collect();
-    let sensors: Result<Vec<Sensor>> = cameras
+    let sensors: Result<Vec<(Sensor, reports::SessionCamera)>> = cameras
         .iter_mut()
         .enumerate()
-        .map(|(k, cam)| Sensor::set_up(k, cam.as_mut(), rig, placed, config, (args.fps, args.background_frames)))
+        .map(|(k, cam)| {
+            Sensor::set_up(k, cam.as_mut(), rig, placed, config, (args.fps, args.background_frames, args.camera_noise))
+        })
         .collect();
-    let mut sensors = sensors?;
+    let (mut sensors, ir_cameras): (Vec<Sensor>, Vec<reports::SessionCamera>) = sensors?.into_iter().unzip();
     let (w, h) = (sensors[0].pinhole.width, sensors[0].pinhole.height);
     let mut tuio = args.tuio.as_deref().map(touch::TuioSender::new).transpose()?;
 
@@ -559,9 +556,11 @@ fn session(
                     }
                     let active: Vec<touch::ActiveTouch> = tracker.active().collect();
                     touches_now.store(active.len(), Ordering::Relaxed);
-                    let spots: Vec<DVec3> = match args.spot_mm {
-                        Some(_) => active.iter().filter_map(|a| locate(a.position)).map(|p| p.position).collect(),
-                        None => Vec::new(),
+                    // Where the touches are on the surface: the spots', and the lifted hand's.
+                    let spots: Vec<DVec3> = if args.spot_mm.is_some() || args.lift_shadow {
+                        active.iter().filter_map(|a| locate(a.position)).map(|p| p.position).collect()
+                    } else {
+                        Vec::new()
                     };
                     if let Some(t) = &mut tuio {
                         let touches: Vec<touch::TuioTouch<'_>> = active
@@ -686,5 +685,6 @@ fn session(
         video,
         shadow,
         lift_ms: lifter.as_ref().map(|_| LatencyMs::of(&shown.lift_ms)),
+        ir_cameras,
     })
 }

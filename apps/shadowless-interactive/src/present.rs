@@ -106,14 +106,14 @@ fn present_loop(
         }
         // The lift and the spots go over a copy: the compensated frame is kept for the frames
         // until the next change.
-        let map = follow.as_mut().and_then(|f| f.map_for(job.seq as f64 / fps));
+        let map = follow.as_mut().and_then(|f| f.map_for(job.seq as f64 / fps, &job.spots));
         if map.is_some() || args.spot_mm.is_some() {
             spotted.rgb.copy_from_slice(&show.rgb);
             if let (Some(f), Some(m)) = (follow.as_mut(), map.as_ref()) {
                 f.lift(m, &mut spotted.rgb)?;
             }
             if follow.is_some() {
-                out.lifted_by.insert(job.seq, map.as_ref().map(|m| (m.pose, m.t_s)));
+                out.lifted_by.insert(job.seq, map.as_ref().map(|m| (m.key.clone(), m.t_s)));
             }
             if let Some(r) = args.spot_mm {
                 overlay_spots(&points, &white, &job.spots, r, &mut spotted);

@@ -1,6 +1,6 @@
 //! A bounded queue between the loop's threads that never blocks its producer: when full, the
 //! oldest item goes (and is counted), so a camera is never held up by a slow consumer and the
-//! consumer always gets the newest frames.
+//! consumer always gets the newest frames. And the thread pools of the loop's own work.
 
 use std::collections::VecDeque;
 use std::sync::{Condvar, Mutex, MutexGuard};
@@ -73,6 +73,17 @@ impl<T> Latest<T> {
     pub fn dropped(&self) -> u64 {
         self.lock().dropped
     }
+}
+
+/// A thread pool of its own, a thread per core, its threads named `{name}-{i}`: on rayon's
+/// global pool work queues behind the simulated twins' rendering (`docs/interactive.md`).
+pub(crate) fn own_pool(name: &'static str, flag: &str) -> anyhow::Result<rayon::ThreadPool> {
+    let threads = std::thread::available_parallelism().map_or(2, std::num::NonZeroUsize::get);
+    rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .thread_name(move |i| format!("{name}-{i}"))
+        .build()
+        .map_err(|e| anyhow::anyhow!("{flag}: starting its threads: {e}"))
 }
 
 #[cfg(test)]

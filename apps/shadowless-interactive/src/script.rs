@@ -16,6 +16,12 @@
 //! without a step in depth (else from a touch to the middle point). A segment steps on a touch
 //! coming down, so a drag steps the segment it starts on once, and nothing it moves over: a
 //! tracker that loses the moving finger and finds it again shows as an extra or wrong change.
+//!
+//! Last, one touch with two fingers at once (index and middle, 22 mm apart: `fingers = 2`),
+//! on the segment with the most such points, at the point nearest its middle whose circle of
+//! [`TWO_FINGER_HALF_SPREAD_MM`] stays on the segment without a step in depth, so that both
+//! fingertips land on it whichever way the arm comes in; none where no segment has such a point
+//! (the bunny's ears and head are too small). Two fingers on one segment step it once.
 
 use std::path::Path;
 
@@ -36,6 +42,8 @@ const RULES: [(f64, f64); 3] = [(60.0, 8.0), (70.0, 4.0), (80.0, 2.0)];
 pub const GAP_S: f64 = 0.8;
 /// How long the default script's drag lasts (s).
 pub const DRAG_S: f64 = 2.0;
+/// Half the spread of a two-finger hand's fingertips (mm; `simrig::two_fingers_from`'s 22 mm).
+pub const TWO_FINGER_HALF_SPREAD_MM: f64 = 11.0;
 /// How long after its end a scripted touch may still be credited with a change (s): the
 /// tracker's debounce and the loop's latency.
 pub const CREDIT_S: f64 = 0.5;
@@ -147,7 +155,7 @@ pub fn default_script(target: &Mesh, segments: &SegmentMap, start_s: f64) -> (Ha
     let mut events = Vec::new();
     let mut missing = Vec::new();
     let mut t = start_s;
-    let mut push = |at: DVec3, to: Option<DVec3>, pose: ScriptPose, t: &mut f64| {
+    let mut push = |at: DVec3, to: Option<DVec3>, (pose, fingers): (ScriptPose, usize), t: &mut f64| {
         let length = if to.is_some() { DRAG_S } else { EVENT_S };
         events.push(HandEvent {
             start_s: *t,
@@ -155,7 +163,7 @@ pub fn default_script(target: &Mesh, segments: &SegmentMap, start_s: f64) -> (Ha
             at_mm: [at.x, at.y],
             pose,
             hover_mm: 10.0,
-            fingers: 1,
+            fingers,
             to_mm: to.map(|p| [p.x, p.y]),
             clear: false,
         });
@@ -190,9 +198,9 @@ pub fn default_script(target: &Mesh, segments: &SegmentMap, start_s: f64) -> (Ha
         let nearest =
             |q: DVec3| points.iter().copied().min_by(|u, v| u.distance(q).total_cmp(&v.distance(q))).unwrap_or(q);
         let (a, b, m) = (nearest(a.lerp(mid, 0.25)), nearest(b.lerp(mid, 0.25)), nearest(mid));
-        push(a, None, ScriptPose::Touch, &mut t);
-        push(b, None, ScriptPose::Touch, &mut t);
-        push(m, None, ScriptPose::Hover, &mut t);
+        push(a, None, (ScriptPose::Touch, 1), &mut t);
+        push(b, None, (ScriptPose::Touch, 1), &mut t);
+        push(m, None, (ScriptPose::Hover, 1), &mut t);
         let l32 = l as u32;
         let path = [(a, b), (a, m), (b, m)].into_iter().find(|&(p, q)| p.distance(q) > 4.0 && stays_on(p, q, l32));
         if let Some((p, q)) = path
@@ -202,7 +210,27 @@ pub fn default_script(target: &Mesh, segments: &SegmentMap, start_s: f64) -> (Ha
         }
     }
     if let Some((_, p, q)) = drag {
-        push(p, Some(q), ScriptPose::Touch, &mut t);
+        push(p, Some(q), (ScriptPose::Touch, 1), &mut t);
+    }
+    // Two fingers at once: on the segment with the most points, the point nearest its middle
+    // whose circle of the fingertips' half spread stays on it: 16 radii, each without a step.
+    let room = |p: DVec3, l: u32| {
+        (0..16).all(|k| {
+            let phi = f64::from(k) / 16.0 * std::f64::consts::TAU;
+            stays_on(p, p + DVec3::new(phi.cos(), phi.sin(), 0.0) * TWO_FINGER_HALF_SPREAD_MM, l)
+        })
+    };
+    let mut by_size: Vec<usize> = (0..per_segment.len()).filter(|&l| !per_segment[l].is_empty()).collect();
+    by_size.sort_by_key(|&l| std::cmp::Reverse(per_segment[l].len()));
+    let two = by_size.into_iter().find_map(|l| {
+        let points = &per_segment[l];
+        let mid = points.iter().copied().sum::<DVec3>() / points.len() as f64;
+        let mut near: Vec<DVec3> = points.clone();
+        near.sort_by(|a, b| a.distance(mid).total_cmp(&b.distance(mid)));
+        near.into_iter().find(|&p| room(p, l as u32))
+    });
+    if let Some(p) = two {
+        push(p, None, (ScriptPose::Touch, 2), &mut t);
     }
     (HandScript { events }, missing)
 }
@@ -445,11 +473,11 @@ mod tests {
         let (script, missing) = default_script(&target, &map, 1.0);
         script.validate("default script").unwrap();
         assert!(missing.is_empty(), "{missing:?}");
-        assert_eq!(script.events.len(), 10);
+        assert_eq!(script.events.len(), 11);
         let caster = RayCaster::new(&target);
-        // Last, one drag, whose path stays on the segment it starts on.
-        let drag = script.events.last().unwrap();
-        let (to, from) = (drag.to_mm.expect("the last event is a drag"), drag.at_mm);
+        // Then one drag, whose path stays on the segment it starts on.
+        let drag = &script.events[9];
+        let (to, from) = (drag.to_mm.expect("the tenth event is a drag"), drag.at_mm);
         let start = map.label_of(surface_under(&caster, &target, from[0], from[1]).unwrap().2);
         for i in 0..=20 {
             let f = i as f64 / 20.0;
@@ -467,6 +495,19 @@ mod tests {
             assert!(n.z >= 80f64.to_radians().cos(), "event {k}: the surface faces away from the plate");
         }
         assert_eq!(script.events.iter().filter(|e| e.pose == ScriptPose::Hover).count(), 3);
+        // Last, two fingers at once, both fingertips on one segment (the body, the largest) as
+        // the session poses the hand.
+        let two = script.events.last().unwrap();
+        assert_eq!((two.fingers, two.pose, two.to_mm), (2, ScriptPose::Touch, None));
+        let rig = rig::Rig::builtin("paper-bunny").unwrap();
+        let scene = simrig::scene_of(&rig, None, &optics::FluxConfig::preview()).unwrap();
+        let hand = simrig::script::hand_of(&scene, two).expect("a two-finger hand");
+        assert_eq!(hand.contacts.len(), 2);
+        for c in &hand.contacts {
+            let f = surface_under(&caster, &target, c.x, c.y).unwrap().2;
+            assert_eq!(map.name_of(f), Some("body"), "a fingertip at {c:?}");
+        }
+        assert!(hand.contacts[0].distance(hand.contacts[1]) > 15.0);
     }
 
     /// A touch map of the placed bunny with every grid point of `touchable` segments classed

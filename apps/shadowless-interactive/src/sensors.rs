@@ -9,6 +9,34 @@ use devices::{Camera, GrayFrame};
 use glam::DVec2;
 use touch::{Detector, DetectorConfig, Locator, Mapping, OwnedFrame};
 
+/// Where each IR camera's detector takes its noise model from (`--camera-noise`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub(crate) enum CameraNoise {
+    /// Fitted to the camera's own background frames ([`touch::NoiseModel::fit`]): what a new
+    /// camera needs, since the built-in model is the simulated camera's. Where the fit cannot
+    /// be made (fewer than 4 background frames, a scene without a range of brightness), the
+    /// given model is used and the reason said on stderr and in `session.json`.
+    Fit,
+    /// The detector file's model (`--detector`), or the built-in one.
+    Given,
+}
+
+/// `--sim-ir-noise`'s `ELECTRONS_PER_DN,READ_NOISE_DN`: a positive gain and a read noise of
+/// 0 or more.
+pub(crate) fn parse_noise(s: &str) -> Result<(f64, f64), String> {
+    let parts: Vec<&str> = s.split(',').map(str::trim).collect();
+    let (e, r) = match parts.as_slice() {
+        [e, r] => (e.parse::<f64>(), r.parse::<f64>()),
+        _ => return Err(format!("{s:?}: give two numbers, ELECTRONS_PER_DN,READ_NOISE_DN (the paper's camera: 10,1)")),
+    };
+    match (e, r) {
+        (Ok(e), Ok(r)) if e.is_finite() && e > 0.0 && r.is_finite() && r >= 0.0 => Ok((e, r)),
+        _ => Err(format!(
+            "{s:?}: electrons per DN must be a positive number and the read noise (DN) one of 0 or more (the paper's camera: 10,1)"
+        )),
+    }
+}
+
 /// One IR camera of the session, set up: its detector (flat-fielded by its background, held to
 /// the surface's scale), its pixel -> surface locator, and its pose and lens.
 pub(crate) struct Sensor {
@@ -90,15 +118,16 @@ impl Sensor {
     /// IR camera `k` of `rig` set up: a device camera asked for `fps` (a twin is paced by the
     /// loop), its background the mean of its first `background_frames` (the hand out of view),
     /// its pixel -> surface map from the rig's geometry (as the touch app maps it), its
-    /// detector flat-fielded by the background and held to the surface's scale.
+    /// detector flat-fielded by the background and held to the surface's scale, its noise
+    /// model fitted to the background frames or given (`noise`; what it used is returned).
     pub(crate) fn set_up(
         k: usize,
         cam: &mut dyn Camera,
         rig: &rig::Rig,
         placed: &rig::PlacedRig,
         config: DetectorConfig,
-        (fps, background_frames): (f64, u32),
-    ) -> Result<Sensor> {
+        (fps, background_frames, noise): (f64, u32, CameraNoise),
+    ) -> Result<(Sensor, reports::SessionCamera)> {
         let name = camera_name(k);
         let pinhole = match k {
             0 => rig.ir_camera(&placed.proxy)?,
@@ -127,10 +156,45 @@ impl Sensor {
         let views: Vec<touch::Frame<'_>> =
             first.iter().map(|f| touch::Frame { width: f.width, height: f.height, pixels: &f.pixels }).collect();
         let background = OwnedFrame::mean("background", &views)?;
+        let (config, noise_from) = noise_model(&name, &views, config, noise);
+        let used = reports::SessionCamera {
+            camera: name,
+            noise_electrons_per_dn: config.noise_electrons_per_dn,
+            noise_read_dn: config.noise_read_dn,
+            noise_from,
+        };
         let mapping = Mapping::lookup_faces(w, h, geometry::surface_map(&pinhole, &placed.proxy))?;
         let mut detector = Detector::new(config, w, h, Some(background.frame()))?;
         detector.scale_to_surface(&mapping.footprint_mm(w, h))?;
-        Ok(Sensor { detector, locator: Locator::new(mapping), pinhole })
+        Ok((Sensor { detector, locator: Locator::new(mapping), pinhole }, used))
+    }
+}
+
+/// `config` with camera `name`'s noise model as `noise` asks, and where it came from. A fit
+/// that cannot be made falls back to `config`'s model, said on stderr.
+fn noise_model(
+    name: &str,
+    background: &[touch::Frame<'_>],
+    config: DetectorConfig,
+    noise: CameraNoise,
+) -> (DetectorConfig, String) {
+    if noise == CameraNoise::Given {
+        return (config, "given".into());
+    }
+    match touch::NoiseModel::fit(&format!("{name}'s background frames"), background) {
+        Ok(m) => {
+            eprintln!(
+                "{name}: noise fitted to {} background frames: {:.2} electrons per DN, read noise {:.2} DN",
+                background.len(),
+                m.electrons_per_dn,
+                m.read_dn
+            );
+            (m.apply(config), format!("fitted to {} background frames", background.len()))
+        }
+        Err(e) => {
+            eprintln!("warning: {name}: the detector keeps the given noise model: {e}");
+            (config, format!("given (no fit: {e})"))
+        }
     }
 }
 

@@ -2,13 +2,19 @@
 //! the plate and the target, each projector pixel's light is raised by the inverse of what its
 //! target point still sees of the plate ([`compensation::ShadowLift`]), within white.
 //!
-//! The hand: the loop does not estimate it from the IR frames, so the lift needs the simulated
-//! rig's scripted hand (an oracle of where the hand is, as the compensation issue allows:
-//! "capsules from the simulated hand"). Its visibility map takes far longer than a frame
+//! The hand (`--shadow-hand`): by default estimated from the touches the loop found
+//! ([`simrig::script::hand_at_touches`]: a touching fingertip at each touch's surface point,
+//! two close ones fingers of one hand, the arm assumed to come in as the touch studies' arm
+//! does), which works on any rig but knows nothing of a hand that hovers or of the arm's true
+//! direction; or, on the simulated rig, the scripted hand itself (an oracle of where the hand
+//! is, as the compensation issue allows: "capsules from the simulated hand"). A new map is asked
+//! for when a touch comes, goes or moves more than [`MOVE_MM`].
+//!
+//! Its visibility map takes far longer than a frame
 //! ([`compensation::ShadowLift::visibility`] over the lit blocks; its time is in
 //! `docs/interactive.md`), so it is computed on threads
 //! of its own for each new pose of the hand, and the presenter lifts each frame by the latest
-//! map made for the event under way: the loop never waits for it, and the first frames of a
+//! map made for the hand under way: the loop never waits for it, and the first frames of a
 //! touch, and a drag's shadow, trail the hand by the map's time. The animation lifts each of its
 //! frames as the loop did (by the map the loop had then, or not at all), so what
 //! `session.json` measures holds that lag.
@@ -22,6 +28,7 @@ use std::time::{Duration, Instant};
 
 use anyhow::{Context, Result};
 use compensation::ShadowLift;
+use glam::DVec3;
 
 use crate::queue::Latest;
 
@@ -29,11 +36,60 @@ use crate::queue::Latest;
 /// on the bunny: the penumbra is tens of millimetres). A map's time goes with the blocks.
 const BLOCK_PX: usize = 16;
 
-/// A visibility map: the pose (the script's event, a drag's step) and the moment it was made
-/// for, and each block's visibility.
+/// A touch that moved this far (mm) from where its map was made for asks for a new map.
+pub(crate) const MOVE_MM: f64 = 3.0;
+/// A map made for touches each within this distance (mm) of the touches now is still this
+/// hand's (one that lifted off and came down elsewhere is not).
+const SAME_HAND_MM: f64 = 15.0;
+
+/// Where the lift's hand comes from (`--shadow-hand`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub(crate) enum ShadowHand {
+    /// Estimated from the touches the loop found (any rig).
+    Touches,
+    /// The simulated rig's scripted hand (an oracle, to compare with).
+    Script,
+}
+
+/// What a map was made for: the script's event and drag step, or the touches found (their
+/// surface points on a 0.5 mm grid).
+#[derive(Clone, Debug, PartialEq, Eq, Hash)]
+pub(crate) enum MapKey {
+    Script(usize, usize),
+    Touches(Vec<[i64; 3]>),
+}
+
+impl MapKey {
+    fn of_touches(spots: &[DVec3]) -> MapKey {
+        MapKey::Touches(spots.iter().map(|p| (*p * 2.0).round().as_i64vec3().to_array()).collect())
+    }
+
+    fn touches(&self) -> Vec<DVec3> {
+        match self {
+            MapKey::Script(..) => Vec::new(),
+            MapKey::Touches(q) => q.iter().map(|q| glam::I64Vec3::from_array(*q).as_dvec3() / 2.0).collect(),
+        }
+    }
+
+    /// Whether a map made for `self` still shows the hand of `now`: the same event of the
+    /// script; or as many touches, each within [`SAME_HAND_MM`] of one of its own.
+    fn same_hand(&self, now: &MapKey) -> bool {
+        match (self, now) {
+            (MapKey::Script(a, _), MapKey::Script(b, _)) => a == b,
+            (MapKey::Touches(_), MapKey::Touches(_)) => {
+                let (a, b) = (self.touches(), now.touches());
+                a.len() == b.len() && b.iter().all(|p| a.iter().any(|q| q.distance(*p) <= SAME_HAND_MM))
+            }
+            _ => false,
+        }
+    }
+}
+
+/// A visibility map: what it was made for, the moment it was made for, and each block's
+/// visibility.
 #[derive(Clone)]
 pub(crate) struct Map {
-    pub(crate) pose: (usize, usize),
+    pub(crate) key: MapKey,
     pub(crate) t_s: f64,
     vis: Arc<Vec<f32>>,
 }
@@ -41,37 +97,47 @@ pub(crate) struct Map {
 /// The lift and the hand it follows.
 pub(crate) struct Lifter<'a> {
     lift: ShadowLift,
-    script: &'a simrig::HandScript,
+    /// The scripted hand, where the lift follows it; else the touches.
+    script: Option<&'a simrig::HandScript>,
     scene: &'a optics::Scene,
     pool: rayon::ThreadPool,
 }
 
 impl<'a> Lifter<'a> {
-    /// The lift over `lookup`'s lit pixels, following `script`'s hand over `scene`.
+    /// The lift over `lookup`'s lit pixels over `scene`, following `script`'s hand where one is
+    /// given, else the touches found.
     pub(crate) fn new(
         lookup: &render::Lookup,
-        script: &'a simrig::HandScript,
+        script: Option<&'a simrig::HandScript>,
         scene: &'a optics::Scene,
     ) -> Result<Lifter<'a>> {
         let lift =
             ShadowLift::new(lookup, scene, None, BLOCK_PX, render::Response::default()).context("--lift-shadow")?;
-        let pool = crate::own_pool("shadow", "--lift-shadow")?;
+        let pool = crate::queue::own_pool("shadow", "--lift-shadow")?;
         Ok(Lifter { lift, script, scene, pool })
     }
 
-    /// The pose of the hand at `t_s` (the script's event and drag step), if one is under way.
-    pub(crate) fn pose_at(&self, t_s: f64) -> Option<(usize, usize)> {
-        self.script.pose_at(t_s)
+    /// What the hand is at `t_s`, with the touches found on the frame `spots`: the script's
+    /// event and drag step, or the touches; `None` where there is no hand to lift for.
+    fn key_at(&self, t_s: f64, spots: &[DVec3]) -> Option<MapKey> {
+        match self.script {
+            Some(s) => s.pose_at(t_s).map(|(e, k)| MapKey::Script(e, k)),
+            None if spots.is_empty() => None,
+            None => Some(MapKey::of_touches(spots)),
+        }
     }
 
-    /// The visibility of each block past the hand of `pose` at `t_s`; `None` where the script
-    /// poses no hand there (the target not under its fingertips).
-    pub(crate) fn map(&self, pose: (usize, usize), t_s: f64) -> Option<Map> {
-        let event = self.script.events.get(pose.0)?;
-        let hand = simrig::script::hand_of_at(self.scene, event, t_s)?;
+    /// The visibility of each block past the hand of `key` at `t_s`; `None` where there is no
+    /// such hand (the target not under its fingertips).
+    pub(crate) fn map(&self, key: &MapKey, t_s: f64) -> Option<Map> {
+        let hand = match (key, self.script) {
+            (MapKey::Script(e, _), Some(s)) => simrig::script::hand_of_at(self.scene, s.events.get(*e)?, t_s)?,
+            (MapKey::Touches(_), _) => simrig::script::hand_at_touches(self.scene, &key.touches())?,
+            (MapKey::Script(..), None) => return None,
+        };
         let occluder = hand.occluder();
         let vis = self.pool.install(|| self.lift.visibility(&occluder));
-        Some(Map { pose, t_s, vis: Arc::new(vis) })
+        Some(Map { key: key.clone(), t_s, vis: Arc::new(vis) })
     }
 
     /// Lift `rgb` (a frame of the lookup's size) by `map`.
@@ -79,24 +145,24 @@ impl<'a> Lifter<'a> {
         Ok(self.lift.lift_rgb8(&map.vis, rgb)?)
     }
 
-    /// Make the map of each pose asked for on `requests` (the latest only, when they come
+    /// Make the map of each hand asked for on `requests` (the latest only, when they come
     /// faster than it works), leaving it in `latest`, until `requests` closes.
-    pub(crate) fn serve(&self, requests: &Latest<((usize, usize), f64)>, latest: &Mutex<Option<Map>>) {
+    pub(crate) fn serve(&self, requests: &Latest<(MapKey, f64)>, latest: &Mutex<Option<Map>>) {
         while let Some(item) = requests.pop(Duration::from_millis(100)) {
-            let Some((pose, t_s)) = item else { continue };
-            let map = self.map(pose, t_s);
+            let Some((key, t_s)) = item else { continue };
+            let map = self.map(&key, t_s);
             *latest.lock().unwrap_or_else(|e| e.into_inner()) = map;
         }
     }
 }
 
-/// The presenter's side: asks for a map when the hand's pose changes, and lifts each frame by
-/// the latest map made for the event under way.
+/// The presenter's side: asks for a map when the hand changes, and lifts each frame by the
+/// latest map made for the hand under way.
 pub(crate) struct Follow<'l, 'a> {
     lifter: &'l Lifter<'a>,
-    requests: &'l Latest<((usize, usize), f64)>,
+    requests: &'l Latest<(MapKey, f64)>,
     latest: &'l Mutex<Option<Map>>,
-    asked: Option<(usize, usize)>,
+    asked: Option<MapKey>,
     /// Per frame lifted (ms).
     pub(crate) lift_ms: Vec<f64>,
 }
@@ -104,26 +170,35 @@ pub(crate) struct Follow<'l, 'a> {
 impl<'l, 'a> Follow<'l, 'a> {
     pub(crate) fn new(
         lifter: &'l Lifter<'a>,
-        requests: &'l Latest<((usize, usize), f64)>,
+        requests: &'l Latest<(MapKey, f64)>,
         latest: &'l Mutex<Option<Map>>,
     ) -> Self {
         Follow { lifter, requests, latest, asked: None, lift_ms: Vec::new() }
     }
 
-    /// The map to lift the frame shown at session time `t_s` by: the latest made for the event
-    /// under way, if one is there yet (asking for the pose's own when it is new).
-    pub(crate) fn map_for(&mut self, t_s: f64) -> Option<Map> {
-        let pose = self.lifter.pose_at(t_s);
-        if pose != self.asked {
-            if let Some(p) = pose {
-                self.requests.push((p, t_s));
+    /// The map to lift the frame shown at session time `t_s` by, the frame's touches found at
+    /// `spots`: the latest made for the hand under way, if one is there yet (asking for the
+    /// hand's own when it is new: a new event of the script, or touches that came, went or
+    /// moved more than [`MOVE_MM`] from those of the last asked).
+    pub(crate) fn map_for(&mut self, t_s: f64, spots: &[DVec3]) -> Option<Map> {
+        let now = self.lifter.key_at(t_s, spots);
+        let new = match (&self.asked, &now) {
+            (Some(MapKey::Touches(_)), Some(MapKey::Touches(_))) => {
+                let (asked, now) = (self.asked.as_ref().map(MapKey::touches).unwrap_or_default(), spots);
+                asked.len() != now.len() || now.iter().any(|p| asked.iter().all(|q| q.distance(*p) > MOVE_MM))
             }
-            self.asked = pose;
+            (a, n) => a != n,
+        };
+        if new {
+            if let Some(k) = &now {
+                self.requests.push((k.clone(), t_s));
+            }
+            self.asked = now.clone();
         }
-        let pose = pose?;
+        let now = now?;
         let map = self.latest.lock().unwrap_or_else(|e| e.into_inner()).clone();
-        // A map of an earlier event is another hand's shadow: not this one's.
-        map.filter(|m| m.pose.0 == pose.0)
+        // A map of another hand (an earlier event, touches elsewhere) is not this one's shadow.
+        map.filter(|m| m.key.same_hand(&now))
     }
 
     /// Lift `rgb` by `map`, timed.

@@ -6,8 +6,9 @@ use reports::SessionReport;
 pub(crate) fn print(r: &SessionReport, out: &std::path::Path) {
     for e in &r.script {
         println!(
-            "  {:6.2} s  scripted {} on {}: {}",
+            "  {:6.2} s  scripted {}{} on {}: {}",
             e.start_s,
+            if e.fingers == 2 { "two-finger " } else { "" },
             e.pose,
             e.segment.as_deref().unwrap_or("no segment"),
             match (e.pose.as_str(), e.detected, e.changed) {

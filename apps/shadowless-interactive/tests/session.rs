@@ -219,12 +219,18 @@ fn a_held_touch_casts_a_soft_shadow_and_lifting_it_brings_its_light_back() {
     assert!(shadow.rest_change.abs() < 0.01, "{shadow:?}");
     assert!(plain.lift_ms.is_none() && shadow.clipped_fraction.is_none());
     assert!(stdout.contains("the hand's soft shadow:"), "{stdout}");
+    // The hand estimated from the touch found (the default), and the scripted hand (the
+    // oracle): both lift the shadow.
+    let (oracle, _) = session(&["--lift-shadow", "--lift-headroom", "0.3", "--shadow-hand", "script"], "oracle");
+    let o = oracle.shadow.clone().expect("the shadow measured");
+    assert!(o.lifted && o.light_kept > 0.8 && o.light_kept > shadow.light_kept + 0.05, "{o:?} against {shadow:?}");
     let (lifted, stdout) = session(&["--lift-shadow", "--lift-headroom", "0.3"], "lifted");
     let l = lifted.shadow.clone().expect("the shadow measured");
     assert!(l.lifted && l.frames == shadow.frames, "{l:?}");
-    // As the loop showed it: its first frames unlifted while the map is made (beside the IR
-    // twin's render of the new pose, 0.3 to 1.1 s on a 2-core VM; the touch is held 4.4 s).
-    // 0.88 to 0.91 measured alone, 0.75 unlifted; the bound leaves room for a busier machine.
+    // As the loop showed it: its first frames unlifted while the touch is found and the map
+    // made (beside the IR twin's render of the new pose, 0.3 to 1.1 s on a 2-core VM; the
+    // touch is held 4.4 s). With the scripted hand 0.88 to 0.91 was measured alone, 0.75
+    // unlifted; the bound leaves room for a busier machine.
     assert!(l.light_kept > 0.8 && l.light_kept > shadow.light_kept + 0.05, "{l:?} against {shadow:?}");
     assert!(l.rest_change.abs() < 0.05, "{l:?}");
     // The shadow's core asks for more than the headroom gives.
@@ -260,6 +266,10 @@ fn bad_input_is_refused_before_any_device_opens() {
     assert!(e.contains("--lift-shadow"), "{e}");
     let e = run(&["--lift-shadow", "--lift-headroom", "1.5", "--out", &out]);
     assert!(e.contains("--lift-headroom"), "{e}");
+    let e = run(&["--sim-ir-noise", "nan,1", "--out", &out]);
+    assert!(e.contains("--sim-ir-noise") && e.contains("electrons per DN"), "{e}");
+    let e = run(&["--sim-ir-noise", "10", "--out", &out]);
+    assert!(e.contains("--sim-ir-noise") && e.contains("two numbers"), "{e}");
     // A script whose first touch falls inside the background frames.
     let script = dir.path().join("early.toml");
     std::fs::write(&script, "[[event]]\nstart_s = 0.1\nend_s = 0.5\nat_mm = [0, 0]\npose = \"touch\"\n").unwrap();

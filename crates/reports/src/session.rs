@@ -131,6 +131,25 @@ pub struct SessionReport {
     /// With the shadow lifted: per frame the lift was applied to (ms).
     #[serde(default)]
     pub lift_ms: Option<LatencyMs>,
+    /// Each IR camera's noise model as its detector used it (sessions before 2026-12-25 did
+    /// not record it).
+    #[serde(default)]
+    pub ir_cameras: Vec<SessionCamera>,
+}
+
+/// One IR camera of a session: the noise model its detector's thresholds were set from.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SessionCamera {
+    /// How the session names it (`the IR camera`, `IR camera 1`, ...).
+    pub camera: String,
+    /// Photo-electrons per DN of the model used.
+    pub noise_electrons_per_dn: f64,
+    /// Read noise (DN, rms) of the model used.
+    pub noise_read_dn: f64,
+    /// Where the model came from: `fitted to N background frames`, or `given` (the detector
+    /// file's or the built-in default, which is the simulated camera's) with the reason a fit
+    /// was not used.
+    pub noise_from: String,
 }
 
 /// The hand's soft shadow in the visible camera's view of a session: over the animation's

@@ -241,9 +241,82 @@ pub fn hand_of_at(scene: &optics::Scene, e: &HandEvent, t_s: f64) -> Option<Hand
     }
 }
 
+/// Touches this close (mm) are taken for two fingers of one hand by [`hand_at_touches`] (the
+/// script's two fingers are 22 mm apart).
+pub const ONE_HAND_MM: f64 = 30.0;
+
+/// A hand estimated from where touches were found on `scene`'s target (`touches`, mm, plate
+/// frame): what a rig knows of the hand without an oracle, for the shadow's lift. Each touch is
+/// a touching fingertip at the first surface under its plate point; two within
+/// [`ONE_HAND_MM`] are two fingers of one hand; the arm is assumed to come in as the touch
+/// studies' arm does (from -y, the paper's Fig. 12, turned where the fingers would reach into
+/// the target), since the IR frames do not say where it is. The hands' capsules are merged into
+/// one. `None` without touches, or where no touch lies over the target.
+pub fn hand_at_touches(scene: &optics::Scene, touches: &[DVec3]) -> Option<Hand> {
+    use crate::experiments::ir::arm_direction;
+    let on: Vec<(DVec3, DVec3)> = touches.iter().filter_map(|t| surface_under(scene, t.x, t.y)).collect();
+    let mut used = vec![false; on.len()];
+    let mut merged: Option<Hand> = None;
+    for i in 0..on.len() {
+        if used[i] {
+            continue;
+        }
+        used[i] = true;
+        let partner = (0..on.len())
+            .filter(|&j| !used[j] && on[j].0.distance(on[i].0) <= ONE_HAND_MM)
+            .min_by(|&a, &b| on[a].0.distance(on[i].0).total_cmp(&on[b].0.distance(on[i].0)));
+        let fingers: Vec<(DVec3, DVec3)> = match partner {
+            Some(j) => {
+                used[j] = true;
+                vec![on[i], on[j]]
+            }
+            None => vec![on[i]],
+        };
+        let centre = fingers.iter().map(|f| f.0).sum::<DVec3>() / fingers.len() as f64;
+        let hand = Hand::with_fingers(&fingers, arm_direction(scene, centre), HandPose::Touching);
+        merged = Some(match merged {
+            None => hand,
+            Some(mut m) => {
+                m.capsules.extend(hand.capsules);
+                m.fingertips.extend(hand.fingertips);
+                m.contacts.extend(hand.contacts);
+                m
+            }
+        });
+    }
+    merged
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_hand_from_touches_puts_a_fingertip_on_each_and_pairs_the_near_ones() {
+        let rig = rig::Rig::builtin("paper-plane").unwrap();
+        let scene = crate::scene_of(&rig, None, &optics::FluxConfig::preview()).unwrap();
+        assert!(hand_at_touches(&scene, &[]).is_none());
+        // Off the target: no hand.
+        assert!(hand_at_touches(&scene, &[DVec3::new(5000.0, 0.0, 0.0)]).is_none());
+        let at = |x: f64, y: f64| surface_under(&scene, x, y).unwrap().0;
+        // One touch: one extended finger, its contact the surface under the touch.
+        let one = hand_at_touches(&scene, &[at(0.0, 0.0)]).unwrap();
+        assert_eq!(one.contacts.len(), 1);
+        assert!(one.contacts[0].distance(at(0.0, 0.0)) < 1e-9);
+        // Two 22 mm apart: one hand of two fingers (one palm); two 100 mm apart: two hands.
+        let pair = hand_at_touches(&scene, &[at(-11.0, 0.0), at(11.0, 0.0)]).unwrap();
+        let apart = hand_at_touches(&scene, &[at(-50.0, 0.0), at(50.0, 0.0)]).unwrap();
+        assert_eq!((pair.contacts.len(), apart.contacts.len()), (2, 2));
+        let palms = |h: &Hand| h.capsules.iter().filter(|c| c.radius == 25.0).count();
+        assert_eq!((palms(&one), palms(&pair), palms(&apart)), (1, 1, 2));
+        // Each fingertip sits over its contact, the fingertip's sphere meeting the surface.
+        for h in [&one, &pair, &apart] {
+            for (tip, c) in h.fingertips.iter().zip(&h.contacts) {
+                let d = tip.distance(*c);
+                assert!(d > 5.0 && d < 8.0, "fingertip {d:.2} mm from its contact");
+            }
+        }
+    }
 
     #[test]
     fn scripts_parse_and_bad_ones_name_the_event() {

@@ -95,6 +95,11 @@ pub struct SimConfig {
     pub viewer_size: (usize, usize),
     /// How the rig was built (the calibration twin's truth).
     pub as_built: AsBuilt,
+    /// The IR camera twins' sensor noise: photo-electrons per DN and read noise (DN, rms).
+    /// `None`: the paper's camera ([`base::camera::SIM_ELECTRONS_PER_DN`],
+    /// [`base::camera::SIM_READ_NOISE_DN`]), which the detector's built-in noise model also
+    /// assumes; another value predicts a session with another camera.
+    pub ir_noise: Option<(f64, f64)>,
 }
 
 impl Default for SimConfig {
@@ -106,6 +111,7 @@ impl Default for SimConfig {
             seed: 1,
             viewer_size: (640, 480),
             as_built: AsBuilt::default(),
+            ir_noise: None,
         }
     }
 }
@@ -463,6 +469,7 @@ impl SimIrCamera {
         let gather = world.gather();
         let script = world.config.script.clone();
         let fps = world.config.fps;
+        let noise = world.config.ir_noise;
         // The first camera keeps the session's seed; a further one draws its noise apart.
         let seed = if index == 0 { world.config.seed } else { base::seed::camera(world.config.seed, index as u64) };
         // A rig has at most 4 IR cameras (rig::MAX_IR_CAMERAS).
@@ -474,6 +481,13 @@ impl SimIrCamera {
                 Ok(ir) => ir,
                 Err(e) => return init(Err(e.to_string())),
             };
+            if let Some((electrons_per_dn, read_noise_dn)) = noise {
+                ir.camera.electrons_per_dn = electrons_per_dn;
+                ir.camera.read_noise_dn = read_noise_dn;
+                if let Err(e) = ir.camera.validate() {
+                    return init(Err(e.to_string()));
+                }
+            }
             let full = ir.leds.clone();
             match ir.radiance(None, &()) {
                 Ok(bg) => ir.auto_exposure(&bg, 200.0),
