@@ -120,8 +120,8 @@ struct Args {
     sim_quality: SimQuality,
     /// The simulated IR cameras' sensor noise, `ELECTRONS_PER_DN,READ_NOISE_DN` (by default
     /// the paper's camera, 10 and 1 DN: what the detector's built-in noise model assumes).
-    #[arg(long, value_parser = sensors::parse_noise)]
-    sim_ir_noise: Option<(f64, f64)>,
+    #[arg(long)]
+    sim_ir_noise: Option<String>,
     /// Compensate each rendered frame for the plate's blur and stray light (the compensation
     /// crate, one solve per colour channel, refined over the frames after each change of the
     /// look; see the `compensate` module).
@@ -221,6 +221,7 @@ struct Detected {
 }
 
 fn run(args: &Args) -> Result<ExitCode> {
+    let ir_noise = args.sim_ir_noise.as_deref().map(sensors::parse_noise).transpose()?;
     ensure!(
         args.fps.is_finite() && args.fps > 0.0 && args.fps <= 1000.0,
         "--fps {}: a frame rate above 0 and at most 1000",
@@ -313,7 +314,7 @@ fn run(args: &Args) -> Result<ExitCode> {
             SimQuality::Full => devices::sim::Quality::Full,
             SimQuality::Preview => devices::sim::Quality::Preview,
         },
-        ir_noise: args.sim_ir_noise,
+        ir_noise,
         ..Default::default()
     };
     let devices::Devices {

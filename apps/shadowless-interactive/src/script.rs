@@ -682,12 +682,14 @@ mod tests {
         let s = score(&script, &target, &map, &mut changes, &[at(0), at(3), at(4)]);
         let verdicts: Vec<_> = changes.iter().map(|c| c.verdict.clone().unwrap()).collect();
         assert_eq!(verdicts, ["correct", "extra", "wrong_segment", "hover", "unscripted", "correct"]);
-        // Six touches and the drag (a touch too), which found no touch-down.
-        assert_eq!((s.touches_scripted, s.touches_detected, s.segment_changes_correct), (7, 3, 2));
+        // Six touches, the drag and the two-finger touch (touches too), which found no
+        // touch-down.
+        assert_eq!((s.touches_scripted, s.touches_detected, s.segment_changes_correct), (8, 3, 2));
         assert_eq!((s.false_changes, s.hover_changes), (3, 1));
-        assert_eq!(s.script.last().map(|e| e.pose.as_str()), Some("drag"));
-        assert!(!s.script.last().unwrap().detected);
-        assert_eq!(s.segments.iter().map(|x| x.touches_scripted).sum::<usize>(), 7);
+        assert_eq!(s.script[9].pose, "drag");
+        assert_eq!((s.script[10].pose.as_str(), s.script[10].fingers), ("touch", 2));
+        assert!(!s.script[9].detected && !s.script[10].detected);
+        assert_eq!(s.segments.iter().map(|x| x.touches_scripted).sum::<usize>(), 8);
         assert_eq!(s.segments[0].changes_correct, 1);
         assert_eq!(s.segments[1].changes_correct, 1);
         assert_eq!(s.segments[2].changes_correct, 0);

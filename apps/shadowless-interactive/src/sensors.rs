@@ -23,17 +23,18 @@ pub(crate) enum CameraNoise {
 
 /// `--sim-ir-noise`'s `ELECTRONS_PER_DN,READ_NOISE_DN`: a positive gain and a read noise of
 /// 0 or more.
-pub(crate) fn parse_noise(s: &str) -> Result<(f64, f64), String> {
+pub(crate) fn parse_noise(s: &str) -> Result<(f64, f64)> {
     let parts: Vec<&str> = s.split(',').map(str::trim).collect();
-    let (e, r) = match parts.as_slice() {
-        [e, r] => (e.parse::<f64>(), r.parse::<f64>()),
-        _ => return Err(format!("{s:?}: give two numbers, ELECTRONS_PER_DN,READ_NOISE_DN (the paper's camera: 10,1)")),
+    let [e, r] = parts.as_slice() else {
+        anyhow::bail!(
+            "--sim-ir-noise {s:?}: give two numbers, ELECTRONS_PER_DN,READ_NOISE_DN (the paper's camera: 10,1)"
+        );
     };
-    match (e, r) {
+    match (e.parse::<f64>(), r.parse::<f64>()) {
         (Ok(e), Ok(r)) if e.is_finite() && e > 0.0 && r.is_finite() && r >= 0.0 => Ok((e, r)),
-        _ => Err(format!(
-            "{s:?}: electrons per DN must be a positive number and the read noise (DN) one of 0 or more (the paper's camera: 10,1)"
-        )),
+        _ => anyhow::bail!(
+            "--sim-ir-noise {s:?}: electrons per DN must be a positive number and the read noise (DN) one of 0 or more (the paper's camera: 10,1)"
+        ),
     }
 }
 

@@ -54,6 +54,12 @@ fn a_touch_on_the_plane_changes_its_look_and_a_hover_does_not() {
     assert_eq!(r.touches_detected, 4, "{stdout}");
     assert_eq!(r.segment_changes_correct, 4, "{stdout}");
     assert_eq!((r.false_changes, r.hover_changes), (0, 0), "{stdout}");
+    // The camera's noise model, fitted to its background frames, is the twin's: 10 e-/DN and
+    // 1 DN of read noise, with the 8-bit rounding's 1/12 DN^2.
+    let cam = &r.ir_cameras[0];
+    assert!(cam.noise_from.starts_with("fitted"), "{cam:?}");
+    assert!((cam.noise_electrons_per_dn / 10.0 - 1.0).abs() < 0.1, "{cam:?}");
+    assert!((cam.noise_read_dn - (1.0f64 + 1.0 / 12.0).sqrt()).abs() < 0.2, "{cam:?}");
     // The look it stepped to: the default scene's four colours, 0 -> 1 -> 2 -> 3 -> 0; the two
     // fingers on one segment stepped it once, and so did the drag, the tracker following the
     // finger over 60 mm (an `extra` change would be a false one).
@@ -109,6 +115,8 @@ fn with_compensation_a_touch_still_changes_the_look_and_each_change_is_solved_ov
         .arg(&cal)
         .arg("--script")
         .arg(&script)
+        // A camera noisier than the paper's (4 e-/DN, 2 DN of read noise, against 10 and 1).
+        .args(["--sim-ir-noise", "4,2"])
         .args(["--compensate", "--compensate-frames", "6", "--out"])
         .arg(&out)
         .output()
@@ -117,6 +125,12 @@ fn with_compensation_a_touch_still_changes_the_look_and_each_change_is_solved_ov
     assert!(o.status.success(), "{stdout}\n{}", String::from_utf8_lossy(&o.stderr));
     let r: reports::SessionReport = reports::read(&out.join("session.json")).unwrap();
     assert_eq!((r.touches_scripted, r.segment_changes_correct, r.false_changes), (1, 1, 0), "{stdout}");
+    // Its detector's noise model was fitted to its own background frames: the twin's sensor,
+    // its read noise with the 8-bit rounding's 1/12 DN^2.
+    let cam = &r.ir_cameras[0];
+    assert!(cam.noise_from.starts_with("fitted to 8 background frames"), "{cam:?}");
+    assert!((cam.noise_electrons_per_dn / 4.0 - 1.0).abs() < 0.1, "{cam:?}");
+    assert!((cam.noise_read_dn - (4.0f64 + 1.0 / 12.0).sqrt()).abs() < 0.2, "{cam:?}");
     // Two looks (the first, and the one the touch stepped to), each solved over at most 6
     // frames (fewer for the second where the session ends first, on a busy machine); the
     // frames between show the last solution.
