@@ -129,17 +129,18 @@ pub(crate) struct Look<'a, 'b> {
     pub(crate) scene: &'b Scene,
     pub(crate) lookup: &'b Lookup,
     pub(crate) compensate: Option<InLoop<'a>>,
-    /// The shadow's lift, and per frame shown the map the loop lifted it by (its pose and
-    /// moment; `None` where the loop had no map of the event yet).
+    /// The shadow's lift, and per frame shown the map the loop lifted it by (what it was made
+    /// for and the moment; `None` where the loop had no map of the hand yet).
     pub(crate) lift: Option<(&'b Lifter<'b>, &'b LiftedBy)>,
 }
 
 /// Per IR frame shown, the map the loop lifted it by.
 pub(crate) type LiftedBy = HashMap<u64, Option<(MapKey, f64)>>;
 
-/// A view with the hand: the state, the hand's pose, and the pose of the map the frame was
-/// lifted by.
-type HandKey = (Vec<usize>, (usize, usize), Option<MapKey>);
+/// A view with the hand or lifted: the state, the scripted hand's pose (none where the loop
+/// lifted a frame without a hand in view: a touch the tracker still held after the hand left,
+/// or a false one), and what the map the frame was lifted by was made for.
+type HandKey = (Vec<usize>, Option<(usize, usize)>, Option<MapKey>);
 
 /// The scripted hand: where it is at each moment, and the visible camera twin's clock (to see
 /// its shadow; without one the view shows no shadow).
@@ -323,13 +324,15 @@ pub(crate) fn write_animation(
             shown.push((k.state.clone(), state_frame));
         }
         let by = lifted_by(lift, k.seq);
-        if let (Some(c), Some(pose)) = (clock, pose_of(k.t_s))
+        let pose = pose_of(k.t_s);
+        if let Some(c) = clock
+            && (pose.is_some() || by.is_some())
             && !hand_views.contains_key(&(k.state.clone(), pose, by.as_ref().map(|b| b.0.clone())))
             && let Some((_, state_frame)) = shown.iter().find(|(s, _)| *s == k.state)
         {
             let mut f = state_frame.clone();
             // Lifted as the loop lifted this frame: by the map it had then (made for an earlier
-            // moment of the same event, or none yet).
+            // moment of the same hand, or none yet).
             if let (Some((l, _)), Some((q, tq))) = (lift, by.clone()) {
                 let map = maps.entry(q.clone()).or_insert_with(|| l.map(&q, tq));
                 if let Some(map) = map.as_ref() {
@@ -339,7 +342,7 @@ pub(crate) fn write_animation(
                 }
             }
             projector.show(&f)?;
-            c.set(Some(k.t_s));
+            c.set(pose.map(|_| k.t_s));
             let seen = viewer.grab().context("the visible camera, with the hand")?;
             c.set(None);
             hand_views.insert((k.state.clone(), pose, by.map(|b| b.0)), seen);
@@ -369,7 +372,7 @@ pub(crate) fn write_animation(
         let Some((_, without)) = views.iter().find(|(s, _)| *s == k.state) else { continue };
         let pose = pose_of(k.t_s);
         let by = lifted_by(lift, k.seq).map(|b| b.0);
-        let with = pose.and_then(|p| hand_views.get(&(k.state.clone(), p, by)));
+        let with = (pose.is_some() || by.is_some()).then(|| hand_views.get(&(k.state.clone(), pose, by))).flatten();
         let seen = with.unwrap_or(without);
         let (vw, vh) = (seen.width, seen.height);
         // The IR frame scaled to the view's height, beside it.

@@ -9,10 +9,12 @@
 //! the projector's `show`: the latency histogram is that difference. A rig with several IR
 //! cameras (`[[ir_camera]]` tables; `[devices] extra_ir_cameras` says what drives the further
 //! ones) has each grabbed on its own thread every tick, each with its own background and
-//! detector (its noise model fitted to its background frames, `--camera-noise`, so that a
-//! camera other than the simulated one needs no detector file); their touches are located on the surface and fused into one per finger
-//! ([`touch::fuse`], as `touch-eval` fuses them) before the tracker ([`sensed`]). A device that times out is
-//! reported and waited out; one that is gone ends the session, as does Ctrl-C; either way the
+//! detector (its noise model fitted to its background frames, `--camera-noise`: the
+//! thresholds follow the camera's own noise where the flat field amplifies it, while
+//! `edge_threshold` stays the one chosen on the paper's camera); their touches are located on
+//! the surface and fused into one per finger ([`touch::fuse`], as `touch-eval` fuses them)
+//! before the tracker ([`sensed`]). A device that times out is reported and waited out; one
+//! that is gone ends the session, as does Ctrl-C; either way the
 //! projector is left black and the LEDs off.
 //!
 //! On the simulated rig (the default `[devices]`), the IR camera twin renders a scripted hand
@@ -145,9 +147,9 @@ struct Args {
     lift_shadow: bool,
     /// With `--lift-shadow`: the hand whose shadow is lifted, estimated from the `touches`
     /// found (any rig; a hovering hand is not seen), or the simulated rig's `script`ed hand
-    /// (an oracle, to compare with).
-    #[arg(long, value_enum, default_value = "touches")]
-    shadow_hand: shadow::ShadowHand,
+    /// (an oracle, to compare with). By default `touches`.
+    #[arg(long, value_enum)]
+    shadow_hand: Option<shadow::ShadowHand>,
     /// With `--lift-shadow`: the share of every pixel's light kept in reserve for the lift
     /// (`render::Gain::headroom`): the whole target is dimmer by it, and a shadow can be
     /// lifted by up to `1 / (1 - headroom)`.
@@ -280,9 +282,19 @@ fn run(args: &Args) -> Result<ExitCode> {
         "--lift-headroom keeps light in reserve for --lift-shadow; give both, or neither"
     );
     ensure!(
-        !args.lift_shadow || args.shadow_hand == shadow::ShadowHand::Touches || (sim_ir && script.is_some()),
+        args.shadow_hand.is_none() || args.lift_shadow,
+        "--shadow-hand says whose shadow --lift-shadow lifts; give both, or neither"
+    );
+    ensure!(
+        args.shadow_hand != Some(shadow::ShadowHand::Script) || (sim_ir && script.is_some()),
         "--shadow-hand script follows the simulated IR camera's scripted hand; on a rig with an IR camera device use --shadow-hand touches"
     );
+    if args.sim_ir_noise.is_some() && !sim_ir {
+        eprintln!(
+            "note: --sim-ir-noise sets the simulated IR cameras' sensor; rig {}'s IR camera is a device",
+            rig.name
+        );
+    }
     let seconds = match (args.seconds, &script) {
         (Some(s), _) => Some(s),
         (None, Some(s)) => Some(s.duration_s().max(background_s) + 1.0),
@@ -417,8 +429,8 @@ fn session(
     let Devs { ir, extra_ir, viewer, viewer_clock, projector, leds } = devs;
     let lifter = match (args.shadow_hand, script) {
         _ if !args.lift_shadow => None,
-        (shadow::ShadowHand::Script, s) => Some(shadow::Lifter::new(lookup, s, optics_scene)?),
-        (shadow::ShadowHand::Touches, _) => Some(shadow::Lifter::new(lookup, None, optics_scene)?),
+        (Some(shadow::ShadowHand::Script), s) => Some(shadow::Lifter::new(lookup, s, optics_scene)?),
+        _ => Some(shadow::Lifter::new(lookup, None, optics_scene)?),
     };
     leds.all(u8::MAX)?;
     // Each IR camera: its background (the first frames, the hand out of view), its pixel ->

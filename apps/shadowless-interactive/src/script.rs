@@ -18,7 +18,8 @@
 //! tracker that loses the moving finger and finds it again shows as an extra or wrong change.
 //!
 //! Last, one touch with two fingers at once (index and middle, 22 mm apart: `fingers = 2`),
-//! on the segment with the most such points, at the point nearest its middle whose circle of
+//! on the largest segment (the most kept points) that has a point with room for it, at the
+//! point nearest its middle whose circle of
 //! [`TWO_FINGER_HALF_SPREAD_MM`] stays on the segment without a step in depth, so that both
 //! fingertips land on it whichever way the arm comes in; none where no segment has such a point
 //! (the bunny's ears and head are too small). Two fingers on one segment step it once.
@@ -507,7 +508,8 @@ mod tests {
             let f = surface_under(&caster, &target, c.x, c.y).unwrap().2;
             assert_eq!(map.name_of(f), Some("body"), "a fingertip at {c:?}");
         }
-        assert!(hand.contacts[0].distance(hand.contacts[1]) > 15.0);
+        // And the hand does not rest on the bunny where no touch is meant.
+        assert_eq!(hand.penetration(scene.target()), 0.0);
     }
 
     /// A touch map of the placed bunny with every grid point of `touchable` segments classed

@@ -1,6 +1,7 @@
 //! The session's IR cameras: each one set up (its background, its pixel -> surface map, its
-//! detector), one frame of each grabbed at once every tick, and the touch candidates of a tick,
-//! located and, with several cameras, fused on the surface.
+//! detector, whose noise model is fitted to the camera's background frames), one frame of each
+//! grabbed at once every tick, and the touch candidates of a tick, located and, with several
+//! cameras, fused on the surface.
 
 use std::sync::Mutex;
 
@@ -12,10 +13,11 @@ use touch::{Detector, DetectorConfig, Locator, Mapping, OwnedFrame};
 /// Where each IR camera's detector takes its noise model from (`--camera-noise`).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
 pub(crate) enum CameraNoise {
-    /// Fitted to the camera's own background frames ([`touch::NoiseModel::fit`]): what a new
-    /// camera needs, since the built-in model is the simulated camera's. Where the fit cannot
-    /// be made (fewer than 4 background frames, a scene without a range of brightness), the
-    /// given model is used and the reason said on stderr and in `session.json`.
+    /// Fitted to the camera's own background frames ([`touch::NoiseModel::fit`]), since the
+    /// built-in model is the simulated camera's (the edge threshold is not derived from it:
+    /// `docs/interactive.md`). Where the fit cannot be made (fewer than 4 background frames, a
+    /// scene without a range of brightness), the given model is used and the reason said on
+    /// stderr and in `session.json`.
     Fit,
     /// The detector file's model (`--detector`), or the built-in one.
     Given,

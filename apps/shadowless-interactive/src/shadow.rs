@@ -72,15 +72,29 @@ impl MapKey {
     }
 
     /// Whether a map made for `self` still shows the hand of `now`: the same event of the
-    /// script; or as many touches, each within [`SAME_HAND_MM`] of one of its own.
+    /// script; or every touch of `now` within [`SAME_HAND_MM`] of one of the map's (a finger
+    /// that lifted off first leaves the map in use; one that came down elsewhere does not).
     fn same_hand(&self, now: &MapKey) -> bool {
         match (self, now) {
             (MapKey::Script(a, _), MapKey::Script(b, _)) => a == b,
             (MapKey::Touches(_), MapKey::Touches(_)) => {
                 let (a, b) = (self.touches(), now.touches());
-                a.len() == b.len() && b.iter().all(|p| a.iter().any(|q| q.distance(*p) <= SAME_HAND_MM))
+                b.iter().all(|p| a.iter().any(|q| q.distance(*p) <= SAME_HAND_MM))
             }
             _ => false,
+        }
+    }
+
+    /// Whether the hand `now` needs a map of its own, the last asked for being `asked`: a new
+    /// event or drag step of the script; touches that came, went or moved more than
+    /// [`MOVE_MM`] from those asked for.
+    fn asks_anew(asked: Option<&MapKey>, now: Option<&MapKey>) -> bool {
+        match (asked, now) {
+            (Some(a @ MapKey::Touches(_)), Some(n @ MapKey::Touches(_))) => {
+                let (a, n) = (a.touches(), n.touches());
+                a.len() != n.len() || n.iter().any(|p| a.iter().all(|q| q.distance(*p) > MOVE_MM))
+            }
+            (a, n) => a != n,
         }
     }
 }
@@ -182,14 +196,7 @@ impl<'l, 'a> Follow<'l, 'a> {
     /// moved more than [`MOVE_MM`] from those of the last asked).
     pub(crate) fn map_for(&mut self, t_s: f64, spots: &[DVec3]) -> Option<Map> {
         let now = self.lifter.key_at(t_s, spots);
-        let new = match (&self.asked, &now) {
-            (Some(MapKey::Touches(_)), Some(MapKey::Touches(_))) => {
-                let (asked, now) = (self.asked.as_ref().map(MapKey::touches).unwrap_or_default(), spots);
-                asked.len() != now.len() || now.iter().any(|p| asked.iter().all(|q| q.distance(*p) > MOVE_MM))
-            }
-            (a, n) => a != n,
-        };
-        if new {
+        if MapKey::asks_anew(self.asked.as_ref(), now.as_ref()) {
             if let Some(k) = &now {
                 self.requests.push((k.clone(), t_s));
             }
@@ -207,5 +214,44 @@ impl<'l, 'a> Follow<'l, 'a> {
         self.lifter.lift(map, rgb)?;
         self.lift_ms.push(t0.elapsed().as_secs_f64() * 1e3);
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_map_is_asked_for_when_the_hand_changes_and_kept_while_it_is_the_same_hand() {
+        let at =
+            |points: &[[f64; 3]]| MapKey::of_touches(&points.iter().map(|p| DVec3::from_array(*p)).collect::<Vec<_>>());
+        let one = at(&[[0.0, 0.0, -300.0]]);
+        // A finger that moved 2 mm asks for nothing; 4 mm, a map of its own.
+        assert!(!MapKey::asks_anew(Some(&one), Some(&at(&[[2.0, 0.0, -300.0]]))));
+        assert!(MapKey::asks_anew(Some(&one), Some(&at(&[[4.0, 0.0, -300.0]]))));
+        // A touch that comes, one more, one fewer, the hand gone, the script's next step.
+        assert!(MapKey::asks_anew(None, Some(&one)));
+        let two = at(&[[0.0, 0.0, -300.0], [22.0, 0.0, -300.0]]);
+        assert!(MapKey::asks_anew(Some(&one), Some(&two)) && MapKey::asks_anew(Some(&two), Some(&one)));
+        assert!(!MapKey::asks_anew(None, None));
+        // The hand gone: the change is noted (nothing is asked for), so its next touch asks.
+        assert!(MapKey::asks_anew(Some(&one), None));
+        assert!(MapKey::asks_anew(Some(&MapKey::Script(0, 0)), Some(&MapKey::Script(0, 1))));
+        assert!(!MapKey::asks_anew(Some(&MapKey::Script(2, 1)), Some(&MapKey::Script(2, 1))));
+        // The map stays in use for the same hand: within 15 mm, or one of its two fingers up.
+        assert!(one.same_hand(&at(&[[10.0, 0.0, -300.0]])) && two.same_hand(&at(&[[21.0, 0.0, -300.0]])));
+        // Not for a touch that came down 20 mm away, nor for a second finger the map lacks.
+        assert!(
+            !one.same_hand(&at(&[[20.0, 0.0, -300.0]]))
+                && !one.same_hand(&at(&[[0.0, 0.0, -300.0], [40.0, 0.0, -300.0]]))
+        );
+        // The script's map is its event's, whatever the drag's step; never a touches' map.
+        assert!(
+            MapKey::Script(3, 0).same_hand(&MapKey::Script(3, 5))
+                && !MapKey::Script(3, 0).same_hand(&MapKey::Script(4, 0))
+        );
+        assert!(!MapKey::Script(0, 0).same_hand(&one) && !one.same_hand(&MapKey::Script(0, 0)));
+        // The key keeps the touches to 0.5 mm.
+        assert!(at(&[[1.26, -3.0, -300.1]]).touches()[0].distance(DVec3::new(1.5, -3.0, -300.0)) < 1e-9);
     }
 }

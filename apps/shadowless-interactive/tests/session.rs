@@ -55,7 +55,8 @@ fn a_touch_on_the_plane_changes_its_look_and_a_hover_does_not() {
     assert_eq!(r.segment_changes_correct, 4, "{stdout}");
     assert_eq!((r.false_changes, r.hover_changes), (0, 0), "{stdout}");
     // The camera's noise model, fitted to its background frames, is the twin's: 10 e-/DN and
-    // 1 DN of read noise, with the 8-bit rounding's 1/12 DN^2.
+    // about 1 DN of read noise (the 8-bit rounding adds 1/12 DN^2, which 8 frames do not
+    // resolve).
     let cam = &r.ir_cameras[0];
     assert!(cam.noise_from.starts_with("fitted"), "{cam:?}");
     assert!((cam.noise_electrons_per_dn / 10.0 - 1.0).abs() < 0.1, "{cam:?}");
@@ -125,8 +126,7 @@ fn with_compensation_a_touch_still_changes_the_look_and_each_change_is_solved_ov
     assert!(o.status.success(), "{stdout}\n{}", String::from_utf8_lossy(&o.stderr));
     let r: reports::SessionReport = reports::read(&out.join("session.json")).unwrap();
     assert_eq!((r.touches_scripted, r.segment_changes_correct, r.false_changes), (1, 1, 0), "{stdout}");
-    // Its detector's noise model was fitted to its own background frames: the twin's sensor,
-    // its read noise with the 8-bit rounding's 1/12 DN^2.
+    // Its detector's noise model was fitted to its own background frames: the twin's sensor.
     let cam = &r.ir_cameras[0];
     assert!(cam.noise_from.starts_with("fitted to 8 background frames"), "{cam:?}");
     assert!((cam.noise_electrons_per_dn / 4.0 - 1.0).abs() < 0.1, "{cam:?}");
@@ -280,6 +280,8 @@ fn bad_input_is_refused_before_any_device_opens() {
     assert!(e.contains("--lift-shadow"), "{e}");
     let e = run(&["--lift-shadow", "--lift-headroom", "1.5", "--out", &out]);
     assert!(e.contains("--lift-headroom"), "{e}");
+    let e = run(&["--shadow-hand", "script", "--out", &out]);
+    assert!(e.contains("--shadow-hand") && e.contains("--lift-shadow"), "{e}");
     let e = run(&["--sim-ir-noise", "nan,1", "--out", &out]);
     assert!(e.contains("--sim-ir-noise") && e.contains("electrons per DN"), "{e}");
     let e = run(&["--sim-ir-noise", "10", "--out", &out]);
@@ -346,13 +348,14 @@ fn ctrl_c_ends_a_session_with_the_projector_black_and_the_report_written() {
         .arg(&rig)
         .arg("--calibration")
         .arg(&cal)
-        .args(["--sim-quality", "preview", "--out"])
+        // Too few background frames for the noise fit: the given model, said.
+        .args(["--sim-quality", "preview", "--background-frames", "2", "--out"])
         .arg(&out)
         .stdout(std::process::Stdio::null())
         .stderr(std::process::Stdio::piped())
         .spawn()
         .unwrap();
-    // The default script would run 7 s; the loop is interrupted 2 s after it starts.
+    // The default script would run about 13 s; the loop is interrupted 2 s after it starts.
     let stderr = child.stderr.take().unwrap();
     let mut lines = BufReader::new(stderr).lines();
     let mut said = Vec::new();
@@ -374,6 +377,8 @@ fn ctrl_c_ends_a_session_with_the_projector_black_and_the_report_written() {
     let r: reports::SessionReport = reports::read(&out.join("session.json")).unwrap();
     assert!(r.frames > 0 && r.duration_s < 8.0, "{r:?}");
     assert!(r.animation.is_none(), "the animation needs the projector twin");
+    assert!(r.ir_cameras[0].noise_from.starts_with("given (no fit"), "{:?}", r.ir_cameras);
+    assert!(said.iter().chain(&rest).any(|l| l.contains("keeps the given noise model")), "{said:?} {rest:?}");
     // The last frame the projector showed is black; the ones before it were not.
     let mut frames: Vec<_> = std::fs::read_dir(&shown).unwrap().map(|e| e.unwrap().path()).collect();
     frames.sort();

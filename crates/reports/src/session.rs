@@ -160,8 +160,10 @@ pub struct SessionCamera {
 pub struct SessionShadow {
     /// Whether the shadow was lifted (`--lift-shadow`). Each animation frame is lifted as the
     /// loop lifted it: by the map the loop had when it showed that frame (made for an earlier
-    /// moment of the same event), or not at all where the loop had none yet, so the figure
-    /// holds the maps' lag (the first frames of a touch, a drag's moving shadow).
+    /// moment of the same hand: the script's event, or touches found near the same points),
+    /// or not at all where the loop had none yet, so the figure holds the maps' lag (the first
+    /// frames of a touch, a drag's moving shadow). Frames the loop lifted with no hand in view
+    /// (a touch the tracker still held, a false one) are shown lifted but not measured.
     pub lifted: bool,
     /// Animation frames with a hand's shadow in view.
     pub frames: usize,

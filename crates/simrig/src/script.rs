@@ -248,12 +248,17 @@ pub const ONE_HAND_MM: f64 = 30.0;
 /// A hand estimated from where touches were found on `scene`'s target (`touches`, mm, plate
 /// frame): what a rig knows of the hand without an oracle, for the shadow's lift. Each touch is
 /// a touching fingertip at the first surface under its plate point; two within
-/// [`ONE_HAND_MM`] are two fingers of one hand; the arm is assumed to come in as the touch
-/// studies' arm does (from -y, the paper's Fig. 12, turned where the fingers would reach into
-/// the target), since the IR frames do not say where it is. The hands' capsules are merged into
-/// one. `None` without touches, or where no touch lies over the target.
+/// [`ONE_HAND_MM`] are two fingers of one hand, the index on the left of the arm as
+/// [`two_fingers_from`] has it. The arm is assumed to come in as the touch studies' arm does
+/// (from -y, the paper's Fig. 12, turned where the fingers would reach into the target), since
+/// the IR frames do not say where it is; a lone finger whose hand would then come near another
+/// part of the target is posed as [`hand_of_at`] poses a scripted touch there (the arm turned,
+/// the finger steeper), but a hand the user holds otherwise is not known. The hands' capsules
+/// are merged into one. `None` without touches, or where no touch lies over the target.
 pub fn hand_at_touches(scene: &optics::Scene, touches: &[DVec3]) -> Option<Hand> {
-    use crate::experiments::ir::arm_direction;
+    use crate::experiments::ir::{
+        SEGMENT_APART_MM, SEGMENT_CLEARANCE_MM, SEGMENT_HOVER_MM, arm_direction, clear_posing,
+    };
     let on: Vec<(DVec3, DVec3)> = touches.iter().filter_map(|t| surface_under(scene, t.x, t.y)).collect();
     let mut used = vec![false; on.len()];
     let mut merged: Option<Hand> = None;
@@ -265,15 +270,29 @@ pub fn hand_at_touches(scene: &optics::Scene, touches: &[DVec3]) -> Option<Hand>
         let partner = (0..on.len())
             .filter(|&j| !used[j] && on[j].0.distance(on[i].0) <= ONE_HAND_MM)
             .min_by(|&a, &b| on[a].0.distance(on[i].0).total_cmp(&on[b].0.distance(on[i].0)));
-        let fingers: Vec<(DVec3, DVec3)> = match partner {
+        let hand = match partner {
             Some(j) => {
                 used[j] = true;
-                vec![on[i], on[j]]
+                let centre = (on[i].0 + on[j].0) / 2.0;
+                let from = arm_direction(scene, centre);
+                // The index first: on the side of -(z x arm), as `two_fingers_from` puts it.
+                let across = DVec3::Z.cross(DVec3::new(from.x, from.y, 0.0));
+                let (a, b) = if (on[j].0 - on[i].0).dot(across) >= 0.0 { (on[i], on[j]) } else { (on[j], on[i]) };
+                Hand::with_fingers(&[a, b], from, HandPose::Touching)
             }
-            None => vec![on[i]],
+            None => {
+                let (p, n) = on[i];
+                let touching = Hand::pointing(p, n, arm_direction(scene, p), HandPose::Touching);
+                if touching.clearance(scene.target(), SEGMENT_APART_MM) >= SEGMENT_CLEARANCE_MM {
+                    touching
+                } else {
+                    match clear_posing(scene, p, n, SEGMENT_HOVER_MM) {
+                        Some((from, rise)) => Hand::rising(&[(p, n)], from, HandPose::Touching, rise),
+                        None => touching,
+                    }
+                }
+            }
         };
-        let centre = fingers.iter().map(|f| f.0).sum::<DVec3>() / fingers.len() as f64;
-        let hand = Hand::with_fingers(&fingers, arm_direction(scene, centre), HandPose::Touching);
         merged = Some(match merged {
             None => hand,
             Some(mut m) => {
@@ -309,6 +328,15 @@ mod tests {
         assert_eq!((pair.contacts.len(), apart.contacts.len()), (2, 2));
         let palms = |h: &Hand| h.capsules.iter().filter(|c| c.radius == 25.0).count();
         assert_eq!((palms(&one), palms(&pair), palms(&apart)), (1, 1, 2));
+        // A pair is the two-finger hand the script poses there, whichever touch comes first.
+        let two = crate::two_fingers_from(&scene, 0.0, -20.0, -DVec3::Y, HandPose::Touching).unwrap();
+        for order in [[0, 1], [1, 0]] {
+            let estimated = hand_at_touches(&scene, &order.map(|k| two.contacts[k])).unwrap();
+            assert_eq!(estimated.capsules.len(), two.capsules.len());
+            for (e, t) in estimated.capsules.iter().zip(&two.capsules) {
+                assert!(e.a.distance(t.a) < 1e-6 && e.b.distance(t.b) < 1e-6 && e.radius == t.radius, "{order:?}");
+            }
+        }
         // Each fingertip sits over its contact, the fingertip's sphere meeting the surface.
         for h in [&one, &pair, &apart] {
             for (tip, c) in h.fingertips.iter().zip(&h.contacts) {
