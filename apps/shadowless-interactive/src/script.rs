@@ -555,6 +555,7 @@ mod tests {
             seed: 1,
             noisy_frames: 6,
             renders: 2,
+            sensor: None,
             map_seconds: 0.0,
         }
     }

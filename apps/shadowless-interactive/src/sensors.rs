@@ -26,18 +26,7 @@ pub(crate) enum CameraNoise {
 /// `--sim-ir-noise`'s `ELECTRONS_PER_DN,READ_NOISE_DN`: a positive gain and a read noise of
 /// 0 or more.
 pub(crate) fn parse_noise(s: &str) -> Result<(f64, f64)> {
-    let parts: Vec<&str> = s.split(',').map(str::trim).collect();
-    let [e, r] = parts.as_slice() else {
-        anyhow::bail!(
-            "--sim-ir-noise {s:?}: give two numbers, ELECTRONS_PER_DN,READ_NOISE_DN (the paper's camera: 10,1)"
-        );
-    };
-    match (e.parse::<f64>(), r.parse::<f64>()) {
-        (Ok(e), Ok(r)) if e.is_finite() && e > 0.0 && r.is_finite() && r >= 0.0 => Ok((e, r)),
-        _ => anyhow::bail!(
-            "--sim-ir-noise {s:?}: electrons per DN must be a positive number and the read noise (DN) one of 0 or more (the paper's camera: 10,1)"
-        ),
-    }
+    base::camera::parse_sensor(s).map_err(|e| anyhow::anyhow!("--sim-ir-noise {e}"))
 }
 
 /// One IR camera of the session, set up: its detector (flat-fielded by its background, held to

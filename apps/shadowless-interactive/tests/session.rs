@@ -313,6 +313,7 @@ fn bad_input_is_refused_before_any_device_opens() {
         seed: 1,
         noisy_frames: 6,
         renders: 2,
+        sensor: None,
         map_seconds: 1.0,
     };
     let map_path = dir.path().join("touchability.json");

@@ -41,6 +41,10 @@ pub struct Args {
     /// it. With --optimise, the search renders once and the map of the rig found this often.
     #[arg(long, default_value_t = 1)]
     renders: usize,
+    /// The simulated IR cameras' sensor, `ELECTRONS_PER_DN,READ_NOISE_DN` (by default the
+    /// paper's camera, 10 and 1 DN): a map for a noisier camera.
+    #[arg(long)]
+    sim_ir_noise: Option<String>,
     /// Plate samples per side of the IR gather.
     #[arg(long, default_value_t = 12)]
     plate_samples: usize,
@@ -100,6 +104,12 @@ pub fn run(args: &Args) -> Result<ExitCode> {
         check_per_segment: args.check_per_segment,
         noisy_frames: args.noisy_frames,
         renders: args.renders,
+        sensor: args
+            .sim_ir_noise
+            .as_deref()
+            .map(base::camera::parse_sensor)
+            .transpose()
+            .map_err(|e| anyhow::anyhow!("--sim-ir-noise {e}"))?,
     };
     settings.validate()?;
     // The rig and the segment map checked before any work.

@@ -255,6 +255,10 @@ pub struct TouchabilityReport {
     /// camera the worst counts (1 in maps written before).
     #[serde(default = "one")]
     pub renders: usize,
+    /// The simulated IR cameras' sensor, `[electrons per DN, read noise DN]`, where the map was
+    /// made for one other than the paper's camera (`None`: the paper's, and maps written before).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub sensor: Option<[f64; 2]>,
     /// Seconds the map took (the check excluded).
     pub map_seconds: f64,
 }

@@ -168,7 +168,8 @@ pub(crate) struct CameraSetup<'a> {
 }
 
 /// Camera `index` of `rig` (`spec`, the default camera with none), set up ([`CameraSetup`]) for
-/// detector settings `config`; its noise drawn from `seed`.
+/// detector settings `config`; its noise drawn from `seed`, with `sensor`'s gain (e-/DN) and
+/// read noise (DN) where given, else the paper's camera's.
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn camera_setup<'a>(
     scene: &'a optics::Scene,
@@ -177,10 +178,15 @@ pub(crate) fn camera_setup<'a>(
     index: usize,
     gather: GatherConfig,
     seed: u64,
-    config: &DetectorConfig,
+    (config, sensor): (&DetectorConfig, Option<(f64, f64)>),
     plane: Option<(DVec3, DVec3, DVec3)>,
 ) -> Result<CameraSetup<'a>> {
     let mut ir = IrRig::for_rig_camera(scene, rig, spec, gather)?;
+    if let Some((electrons_per_dn, read_noise_dn)) = sensor {
+        ir.camera.electrons_per_dn = electrons_per_dn;
+        ir.camera.read_noise_dn = read_noise_dn;
+        ir.camera.validate()?;
+    }
     let background_radiance = ir.radiance(None, &())?;
     ir.auto_exposure(&background_radiance, 200.0);
     // Pixel -> surface.
@@ -262,7 +268,7 @@ pub fn touch_eval(
     let mut first_points = Vec::new();
     for (index, spec) in specs.iter().enumerate() {
         let CameraSetup { ir, mut detector, noise, background: bg, mapping, config, .. } =
-            camera_setup(&scene, &rig, *spec, index, gather, args.seed, config, plane)?;
+            camera_setup(&scene, &rig, *spec, index, gather, args.seed, (config, None), plane)?;
         let (w, h) = (ir.camera.pinhole.width, ir.camera.pinhole.height);
         let prefix = if index == 0 { String::new() } else { format!("camera-{index}/") };
         files.gray(&format!("{name}/{prefix}background.png"), w, h, &bg)?;

@@ -134,6 +134,10 @@ pub struct Touchability {
     /// with its own jitter (docs/touch-limits.md, "Camera noise and the plate's sampling in
     /// the map"). 1 by default; the map's time grows with it.
     pub renders: usize,
+    /// The simulated IR cameras' sensor: photo-electrons per DN and read noise (DN); `None`:
+    /// the paper's camera (`base::camera`), which the live twins also draw unless told
+    /// otherwise. A map for a camera that is noisier than the paper's.
+    pub sensor: Option<(f64, f64)>,
 }
 
 /// How many frames with camera noise the map draws of each hand by default. The live loop
@@ -154,6 +158,7 @@ impl Default for Touchability {
             check_per_segment: 4,
             noisy_frames: NOISY_FRAMES,
             renders: 1,
+            sensor: None,
         }
     }
 }
@@ -180,6 +185,16 @@ impl Touchability {
                 field: "check_per_segment".into(),
                 value: self.check_per_segment.to_string(),
                 fix: "0 (no check) to 1000 points a segment (4 is the default)".into(),
+            });
+        }
+        if let Some((e, r)) = self.sensor
+            && !(e.is_finite() && e > 0.0 && r.is_finite() && r >= 0.0)
+        {
+            return Err(StudyError::InvalidValue {
+                field: "sensor".into(),
+                value: format!("{e}, {r}"),
+                fix: "a positive gain (electrons per DN) and a read noise of 0 DN or more (the paper's camera: 10, 1)"
+                    .into(),
             });
         }
         if !(1..=8).contains(&self.renders) {
@@ -288,7 +303,7 @@ impl<'a> MapCamera<'a> {
         config: &DetectorConfig,
     ) -> Result<MapCamera<'a>> {
         let gather = GatherConfig { plate_samples: settings.plate_samples, seed: settings.seed, ..Default::default() };
-        let setup = camera_setup(scene, rig, spec, index, gather, settings.seed, config, None)?;
+        let setup = camera_setup(scene, rig, spec, index, gather, settings.seed, (config, settings.sensor), None)?;
         let base = setup.ir.lit_base();
         let (w, h) = (setup.ir.camera.pinhole.width, setup.ir.camera.pinhole.height);
         let footprint = setup.mapping.footprint_mm(w, h);
@@ -584,6 +599,7 @@ impl TouchMap {
             seed: settings.seed,
             noisy_frames: settings.noisy_frames,
             renders: settings.renders.max(1),
+            sensor: settings.sensor.map(|(e, r)| [e, r]),
             map_seconds: 0.0,
         };
         TouchMap { report, face_class, face_margin, target, index }
@@ -664,6 +680,8 @@ mod tests {
         assert!(bad.validate().unwrap_err().to_string().contains("step_mm"));
         let bad = Touchability { plate_samples: 0, ..Default::default() };
         assert!(bad.validate().unwrap_err().to_string().contains("plate_samples"));
+        let bad = Touchability { sensor: Some((f64::NAN, 1.0)), ..Default::default() };
+        assert!(matches!(bad.validate(), Err(StudyError::InvalidValue { field, .. }) if field == "sensor"));
         let bad = Touchability { renders: 0, ..Default::default() };
         assert!(bad.validate().unwrap_err().to_string().contains("renders"));
         let bad = Touchability { noisy_frames: 65, ..Default::default() };
