@@ -281,14 +281,7 @@ fn run(args: &Args) -> Result<ExitCode> {
         args.lift_headroom == 0.0 || args.lift_shadow,
         "--lift-headroom keeps light in reserve for --lift-shadow; give both, or neither"
     );
-    ensure!(
-        args.shadow_hand.is_none() || args.lift_shadow,
-        "--shadow-hand says whose shadow --lift-shadow lifts; give both, or neither"
-    );
-    ensure!(
-        args.shadow_hand != Some(shadow::ShadowHand::Script) || (sim_ir && script.is_some()),
-        "--shadow-hand script follows the simulated IR camera's scripted hand; on a rig with an IR camera device use --shadow-hand touches"
-    );
+    shadow::check_hand(args.lift_shadow, args.shadow_hand, sim_ir && script.is_some())?;
     if args.sim_ir_noise.is_some() && !sim_ir {
         eprintln!(
             "note: --sim-ir-noise sets the simulated IR cameras' sensor; rig {}'s IR camera is a device",
@@ -427,10 +420,10 @@ fn session(
     staged: &base::StagedDir,
 ) -> Result<SessionReport> {
     let Devs { ir, extra_ir, viewer, viewer_clock, projector, leds } = devs;
-    let lifter = match (args.shadow_hand, script) {
-        _ if !args.lift_shadow => None,
-        (Some(shadow::ShadowHand::Script), s) => Some(shadow::Lifter::new(lookup, s, optics_scene)?),
-        _ => Some(shadow::Lifter::new(lookup, None, optics_scene)?),
+    let lifter = match (args.lift_shadow, args.shadow_hand) {
+        (false, _) => None,
+        (true, Some(shadow::ShadowHand::Script)) => Some(shadow::Lifter::new(lookup, script, optics_scene)?),
+        (true, _) => Some(shadow::Lifter::new(lookup, None, optics_scene)?),
     };
     leds.all(u8::MAX)?;
     // Each IR camera: its background (the first frames, the hand out of view), its pixel ->

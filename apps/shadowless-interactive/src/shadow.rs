@@ -51,6 +51,20 @@ pub(crate) enum ShadowHand {
     Script,
 }
 
+/// `--shadow-hand` checked against `--lift-shadow` and the session (`scripted`: the simulated
+/// IR camera follows a script).
+pub(crate) fn check_hand(lift_shadow: bool, hand: Option<ShadowHand>, scripted: bool) -> Result<()> {
+    anyhow::ensure!(
+        hand.is_none() || lift_shadow,
+        "--shadow-hand says whose shadow --lift-shadow lifts; give both, or neither"
+    );
+    anyhow::ensure!(
+        hand != Some(ShadowHand::Script) || scripted,
+        "--shadow-hand script follows the simulated IR camera's scripted hand; on a rig with an IR camera device use --shadow-hand touches"
+    );
+    Ok(())
+}
+
 /// What a map was made for: the script's event and drag step, or the touches found (their
 /// surface points on a 0.5 mm grid).
 #[derive(Clone, Debug, PartialEq, Eq, Hash)]

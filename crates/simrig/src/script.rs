@@ -207,7 +207,7 @@ pub fn hand_of(scene: &optics::Scene, e: &HandEvent) -> Option<Hand> {
 /// a pose exists; a hand cannot rest on the target where no touch is meant. An event with
 /// [`HandEvent::clear`] is posed so whatever the arm's direction would give.
 pub fn hand_of_at(scene: &optics::Scene, e: &HandEvent, t_s: f64) -> Option<Hand> {
-    use crate::experiments::ir::{SEGMENT_APART_MM, SEGMENT_CLEARANCE_MM, SEGMENT_HOVER_MM, clear_posing};
+    use crate::experiments::ir::SEGMENT_HOVER_MM;
     let pose = match e.pose {
         ScriptPose::Touch => HandPose::Touching,
         ScriptPose::Hover => HandPose::Hovering(e.hover_mm),
@@ -220,24 +220,38 @@ pub fn hand_of_at(scene: &optics::Scene, e: &HandEvent, t_s: f64) -> Option<Hand
         return two_fingers_from(scene, x, y, from, pose);
     }
     let (p, n) = surface_under(scene, x, y)?;
-    let pointing = Hand::pointing(p, n, from, pose);
     if e.to_mm.is_some() {
-        return Some(pointing);
-    }
-    // Whether the hand is clear is asked of its touching pose, so that a hover over the point
-    // is the same hand lifted.
-    let touching = Hand::pointing(p, n, from, HandPose::Touching);
-    if !e.clear && touching.clearance(scene.target(), SEGMENT_APART_MM) >= SEGMENT_CLEARANCE_MM {
-        return Some(pointing);
+        return Some(Hand::pointing(p, n, from, pose));
     }
     // The hover checked as the touch studies check it: at their hover height or higher.
     let hover_mm = match e.pose {
         ScriptPose::Hover => e.hover_mm.max(SEGMENT_HOVER_MM),
         ScriptPose::Touch => SEGMENT_HOVER_MM,
     };
+    Some(one_finger_clear(scene, (p, n), from, pose, (hover_mm, e.clear)))
+}
+
+/// One finger at surface point `p` (normal `n`), the arm from `from`, in `pose`: pointing as
+/// it comes, unless its touching pose comes within the studies' clearance of another part of
+/// the target (or `clear` asks for it), then posed as the studies pose it (`clear_posing`,
+/// checked at `hover_mm`) where such a pose exists. The clearance is asked of the touching
+/// pose, so that a hover over the point is the same hand lifted.
+fn one_finger_clear(
+    scene: &optics::Scene,
+    (p, n): (DVec3, DVec3),
+    from: DVec3,
+    pose: HandPose,
+    (hover_mm, clear): (f64, bool),
+) -> Hand {
+    use crate::experiments::ir::{SEGMENT_APART_MM, SEGMENT_CLEARANCE_MM, clear_posing};
+    let pointing = Hand::pointing(p, n, from, pose);
+    let touching = Hand::pointing(p, n, from, HandPose::Touching);
+    if !clear && touching.clearance(scene.target(), SEGMENT_APART_MM) >= SEGMENT_CLEARANCE_MM {
+        return pointing;
+    }
     match clear_posing(scene, p, n, hover_mm) {
-        Some((from, rise)) => Some(Hand::rising(&[(p, n)], from, pose, rise)),
-        None => Some(pointing),
+        Some((from, rise)) => Hand::rising(&[(p, n)], from, pose, rise),
+        None => pointing,
     }
 }
 
@@ -256,9 +270,7 @@ pub const ONE_HAND_MM: f64 = 30.0;
 /// the finger steeper), but a hand the user holds otherwise is not known. The hands' capsules
 /// are merged into one. `None` without touches, or where no touch lies over the target.
 pub fn hand_at_touches(scene: &optics::Scene, touches: &[DVec3]) -> Option<Hand> {
-    use crate::experiments::ir::{
-        SEGMENT_APART_MM, SEGMENT_CLEARANCE_MM, SEGMENT_HOVER_MM, arm_direction, clear_posing,
-    };
+    use crate::experiments::ir::{SEGMENT_HOVER_MM, arm_direction};
     let on: Vec<(DVec3, DVec3)> = touches.iter().filter_map(|t| surface_under(scene, t.x, t.y)).collect();
     let mut used = vec![false; on.len()];
     let mut merged: Option<Hand> = None;
@@ -281,16 +293,8 @@ pub fn hand_at_touches(scene: &optics::Scene, touches: &[DVec3]) -> Option<Hand>
                 Hand::with_fingers(&[a, b], from, HandPose::Touching)
             }
             None => {
-                let (p, n) = on[i];
-                let touching = Hand::pointing(p, n, arm_direction(scene, p), HandPose::Touching);
-                if touching.clearance(scene.target(), SEGMENT_APART_MM) >= SEGMENT_CLEARANCE_MM {
-                    touching
-                } else {
-                    match clear_posing(scene, p, n, SEGMENT_HOVER_MM) {
-                        Some((from, rise)) => Hand::rising(&[(p, n)], from, HandPose::Touching, rise),
-                        None => touching,
-                    }
-                }
+                let from = arm_direction(scene, on[i].0);
+                one_finger_clear(scene, on[i], from, HandPose::Touching, (SEGMENT_HOVER_MM, false))
             }
         };
         merged = Some(match merged {

@@ -481,12 +481,10 @@ impl SimIrCamera {
                 Ok(ir) => ir,
                 Err(e) => return init(Err(e.to_string())),
             };
-            if let Some((electrons_per_dn, read_noise_dn)) = noise {
-                ir.camera.electrons_per_dn = electrons_per_dn;
-                ir.camera.read_noise_dn = read_noise_dn;
-                if let Err(e) = ir.camera.validate() {
-                    return init(Err(e.to_string()));
-                }
+            if let Some((electrons_per_dn, read_noise_dn)) = noise
+                && let Err(e) = ir.camera.set_sensor(electrons_per_dn, read_noise_dn)
+            {
+                return init(Err(e.to_string()));
             }
             let full = ir.leds.clone();
             match ir.radiance(None, &()) {

@@ -32,6 +32,14 @@ impl IrCamera {
         Ok(IrCamera::with_pinhole(rig::default_ir_camera(proxy, plate)?))
     }
 
+    /// This camera with another sensor: `electrons_per_dn` photo-electrons per DN and
+    /// `read_noise_dn` of read noise, checked ([`IrCamera::validate`]).
+    pub fn set_sensor(&mut self, electrons_per_dn: f64, read_noise_dn: f64) -> Result<()> {
+        self.electrons_per_dn = electrons_per_dn;
+        self.read_noise_dn = read_noise_dn;
+        self.validate()
+    }
+
     /// The camera a rig file gives ([`rig::IrCameraSpec`]: pose, field of view, resolution,
     /// checked as the rig file is: errors name `ir_camera.*`), noise and exposure as in
     /// [`IrCamera::for_rig`].

@@ -183,9 +183,7 @@ pub(crate) fn camera_setup<'a>(
 ) -> Result<CameraSetup<'a>> {
     let mut ir = IrRig::for_rig_camera(scene, rig, spec, gather)?;
     if let Some((electrons_per_dn, read_noise_dn)) = sensor {
-        ir.camera.electrons_per_dn = electrons_per_dn;
-        ir.camera.read_noise_dn = read_noise_dn;
-        ir.camera.validate()?;
+        ir.camera.set_sensor(electrons_per_dn, read_noise_dn)?;
     }
     let background_radiance = ir.radiance(None, &())?;
     ir.auto_exposure(&background_radiance, 200.0);
