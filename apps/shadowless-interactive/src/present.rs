@@ -23,8 +23,8 @@ pub(crate) struct Shown {
     pub(crate) render_ms: Vec<f64>,
     pub(crate) compensate_ms: Vec<f64>,
     pub(crate) lift_ms: Vec<f64>,
-    /// With the shadow lifted: per frame shown, the map (what it was made for, and the moment) the loop lifted
-    /// it by, if any.
+    /// With the shadow lifted: per frame shown, the map the loop lifted it by (what it was made
+    /// for, and the moment), if any.
     pub(crate) lifted_by: crate::animation::LiftedBy,
     pub(crate) dropped: u64,
     pub(crate) last_seq: u64,
