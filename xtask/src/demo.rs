@@ -34,8 +34,8 @@ pub fn demo(dirs: &Dirs) -> Result<()> {
 
 /// The interactive rig of the paper's Fig. 1c on the simulated bunny, with the calibration just
 /// made. Twice: first on `paper-bunny`, the default script (two touches and a hover per
-/// segment at points chosen from the geometry alone, a drag and a two-finger touch), through its one IR camera and four LED
-/// bars, which find few touches on the bunny (docs/touch-limits.md); then on the built-in
+/// segment at points chosen from the geometry alone, a drag and a two-finger touch), through
+/// its one IR camera and four LED bars, which find few touches on the bunny (docs/touch-limits.md); then on the built-in
 /// `bunny-touch`, the same plate, target and projector with the two IR cameras and LED rings
 /// that `shadowless touchability --optimise` found for the bunny (under its map's near look),
 /// calibrated (its calibration
