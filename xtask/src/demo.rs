@@ -74,19 +74,44 @@ fn interactive_step(root: &Path, exe: &Bin, app: &Bin, out: &Path) -> Result<()>
     );
     let report =
         session(root, app, &cal.join("calibration.yaml"), rig, Some(&map_dir), &out.join("session-touch-map"))?;
-    // The map classes points of every segment touchable: two touches each.
-    if report.touches_scripted != 6 {
+    // The map classes points of every segment touchable: two touches each; then a drag and a
+    // two-finger touch where its touchable points cover the way.
+    let single = report.script.iter().filter(|e| e.pose == "touch" && e.fingers == 1).count();
+    if single != 6 {
         bail!(
-            "the session on {rig} scripted {} touches from its touch map, not 6 (two on each of body, head and ears): \
-             the map found a segment with no touchable point; see {}",
-            report.touches_scripted,
+            "the session on {rig} scripted {single} one-finger touches from its touch map, not 6 (two on each of body, \
+             head and ears): the map found a segment with no touchable point; see {}",
             map_dir.join("touchability.png").display()
         );
     }
+    let fate = |e: Option<&reports::ScriptedEvent>| match e {
+        None => "not scripted (no room on the map's touchable points)".to_string(),
+        Some(e) => format!(
+            "on {}, {}",
+            e.segment.as_deref().unwrap_or("no segment"),
+            if e.changed { "changed it" } else { "missed" }
+        ),
+    };
+    println!(
+        "    drag: {}; two fingers at once: {}",
+        fate(report.script.iter().find(|e| e.pose == "drag")),
+        fate(report.script.iter().find(|e| e.fingers == 2))
+    );
     // Where the map says touch works, the loop changed 5 or 6 of the 6 on seven seeds, every
     // segment at least once (docs/interactive.md): a segment never changed is a regression.
-    let unchanged: Vec<&str> =
-        report.segments.iter().filter(|s| s.changes_correct == 0).map(|s| s.segment.as_str()).collect();
+    // Counted on the one-finger touches: a drag or two fingers that changed the body must not
+    // hide that its touches did not.
+    let unchanged: Vec<&str> = report
+        .segments
+        .iter()
+        .map(|s| s.segment.as_str())
+        .filter(|name| {
+            !report
+                .script
+                .iter()
+                .any(|e| e.pose == "touch" && e.fingers == 1 && e.changed && e.segment.as_deref() == Some(*name))
+        })
+        .collect();
     if !unchanged.is_empty() {
         bail!(
             "the session on {rig}, scripted where its touch map predicts touch works, changed no look of {} on its \

@@ -252,12 +252,14 @@ fn run(args: &Args) -> Result<ExitCode> {
     let config = args.detector.as_deref().map(DetectorConfig::load).transpose()?.unwrap_or_default();
     let sim_ir = rig.devices.ir_camera == rig::CameraBackend::Sim;
     let background_s = f64::from(args.background_frames) / args.fps;
+    let flux = optics::FluxConfig::preview();
+    let optics_scene = simrig::scene_of(&rig, None, &flux)?;
     let script = script::for_session(
         args.script.as_deref(),
         args.touch_map.as_deref(),
-        sim_ir,
+        (sim_ir, ir_noise),
         &rig.name,
-        &placed.target,
+        &optics_scene,
         &segments,
         background_s + 0.5,
     )?;
@@ -295,8 +297,6 @@ fn run(args: &Args) -> Result<ExitCode> {
     };
     // The render: the calibrated projector's lookup, the plate's throughput divided out.
     let model = ProjectorModel { lens, response: Response::default() };
-    let flux = optics::FluxConfig::preview();
-    let optics_scene = simrig::scene_of(&rig, None, &flux)?;
     let throughput = Throughput::compute(&optics_scene, &flux, None)?;
     let mut lookup = Lookup::build(&model, &placed, &rig.plate, Some(&segments), Some(&throughput))?;
     lookup.set_gain(Gain {

@@ -32,6 +32,9 @@ use glam::DVec3;
 use reports::{ScriptedEvent, SegmentChange, SessionSegment};
 use simrig::{HandEvent, HandScript, ScriptPose};
 
+mod map;
+pub use map::map_script;
+
 /// How long each scripted event lasts, and the gap after it (s).
 pub const EVENT_S: f64 = 1.2;
 /// The margins tried around a point (mm), largest first.
@@ -57,16 +60,19 @@ pub fn surface_under(caster: &RayCaster, target: &Mesh, x: f64, y: f64) -> Optio
 /// The session's script: the file given (`--script`); with the simulated IR camera and none
 /// given, [`map_script`] of the touch map given (`--touch-map`) or else [`default_script`],
 /// starting at `start_s`, each segment left out named on stderr; with a device IR camera and
-/// no file, none (a touch map then is an error: it scripts the simulated hand).
+/// no file, none (a touch map then is an error: it scripts the simulated hand). `sim_ir` holds
+/// whether the IR camera is simulated, and its sensor (`--sim-ir-noise`; `None`: the paper's):
+/// a map made for another sensor is noted on stderr (it predicts another camera's session).
 pub fn for_session(
     given: Option<&Path>,
     touch_map: Option<&Path>,
-    sim_ir: bool,
+    (sim_ir, sensor): (bool, Option<(f64, f64)>),
     rig_name: &str,
-    target: &Mesh,
+    scene: &optics::Scene,
     segments: &SegmentMap,
     start_s: f64,
 ) -> anyhow::Result<Option<HandScript>> {
+    let target = scene.target();
     anyhow::ensure!(
         touch_map.is_none() || sim_ir,
         "--touch-map scripts the simulated IR camera's hand; this rig's IR camera is a device (give the script a person follows with --script)"
@@ -90,12 +96,37 @@ pub fn for_session(
             "--touch-map: {e} (give the touchability.json that `shadowless touchability --rig R --segments S` writes)"
         )
     })?;
-    let (s, missing) = map_script(&map, rig_name, target, segments, start_s)
+    let (s, missing, left_out) = map_script(&map, rig_name, scene, segments, start_s)
         .map_err(|e| anyhow::anyhow!("--touch-map {}: {e}", p.display()))?;
+    let paper = [base::camera::SIM_ELECTRONS_PER_DN, base::camera::SIM_READ_NOISE_DN];
+    let (theirs, ours) = (map.sensor.unwrap_or(paper), sensor.map_or(paper, |(e, r)| [e, r]));
+    if theirs != ours {
+        eprintln!(
+            "note: --touch-map {} was made for an IR sensor of {},{} (electrons per DN, read noise DN) and the \
+             session's twins have {},{}: it predicts where another camera's touches work (remake it with \
+             `shadowless touchability --sim-ir-noise {},{}`, or give this session --sim-ir-noise {},{})",
+            p.display(),
+            theirs[0],
+            theirs[1],
+            ours[0],
+            ours[1],
+            ours[0],
+            ours[1],
+            theirs[0],
+            theirs[1]
+        );
+    }
     if !missing.is_empty() {
         eprintln!(
             "note: the touch map classes no point of segment(s) {} touchable; the script leaves them out",
             missing.join(", ")
+        );
+    }
+    if !left_out.is_empty() {
+        eprintln!(
+            "note: the touch map's touchable points leave no room for the {}; the script leaves {} out",
+            left_out.join(" or the "),
+            if left_out.len() == 1 { "it" } else { "them" }
         );
     }
     Ok(Some(s))
@@ -124,9 +155,6 @@ pub fn default_script(target: &Mesh, segments: &SegmentMap, start_s: f64) -> (Ha
         return (HandScript::default(), segments.segments().to_vec());
     }
     const STEP: f64 = 2.0;
-    let label = |x: f64, y: f64| {
-        surface_under(&caster, target, x, y).and_then(|(p, _, f)| segments.label_of(f).map(|l| (p, l)))
-    };
     // The grid's points, each with its segment, normal and how far inside the segment it lies.
     let mut grid: Vec<(DVec3, DVec3, u32, f64)> = Vec::new();
     for (p, n, f) in geometry::surface_grid(target, STEP) {
@@ -156,34 +184,11 @@ pub fn default_script(target: &Mesh, segments: &SegmentMap, start_s: f64) -> (Ha
     let mut events = Vec::new();
     let mut missing = Vec::new();
     let mut t = start_s;
-    let mut push = |at: DVec3, to: Option<DVec3>, (pose, fingers): (ScriptPose, usize), t: &mut f64| {
-        let length = if to.is_some() { DRAG_S } else { EVENT_S };
-        events.push(HandEvent {
-            start_s: *t,
-            end_s: *t + length,
-            at_mm: [at.x, at.y],
-            pose,
-            hover_mm: 10.0,
-            fingers,
-            to_mm: to.map(|p| [p.x, p.y]),
-            clear: false,
-        });
-        *t += length + GAP_S;
+    let mut push = |at: DVec3, to: Option<DVec3>, pose_fingers: (ScriptPose, usize), t: &mut f64| {
+        events.push(scripted(*t, at, to, pose_fingers, false));
+        *t += if to.is_some() { DRAG_S } else { EVENT_S } + GAP_S;
     };
-    // Whether the straight path from `a` to `b` (plate x, y) stays on segment `l` without a
-    // step in depth, sampled every millimetre.
-    let stays_on = |a: DVec3, b: DVec3, l: u32| {
-        let n = (a.truncate().distance(b.truncate()).ceil() as usize).max(1);
-        let mut last_z = a.z;
-        (0..=n).all(|i| {
-            let q = a.lerp(b, i as f64 / n as f64);
-            label(q.x, q.y).is_some_and(|(p, m)| {
-                let ok = m == l && (p.z - last_z).abs() < 4.0;
-                last_z = p.z;
-                ok
-            })
-        })
-    };
+    let stays_on = |a: DVec3, b: DVec3, l: u32| path_stays_on(&caster, target, segments, (a, b), l, |_| true);
     let mut drag: Option<(usize, DVec3, DVec3)> = None;
     for (l, points) in per_segment.iter().enumerate() {
         let Some(centre) = points.first() else {
@@ -215,12 +220,7 @@ pub fn default_script(target: &Mesh, segments: &SegmentMap, start_s: f64) -> (Ha
     }
     // Two fingers at once: on the segment with the most points, the point nearest its middle
     // whose circle of the fingertips' half spread stays on it: 16 radii, each without a step.
-    let room = |p: DVec3, l: u32| {
-        (0..16).all(|k| {
-            let phi = f64::from(k) / 16.0 * std::f64::consts::TAU;
-            stays_on(p, p + DVec3::new(phi.cos(), phi.sin(), 0.0) * TWO_FINGER_HALF_SPREAD_MM, l)
-        })
-    };
+    let room = |p: DVec3, l: u32| has_room(&caster, target, segments, p, l);
     let mut by_size: Vec<usize> = (0..per_segment.len()).filter(|&l| !per_segment[l].is_empty()).collect();
     by_size.sort_by_key(|&l| std::cmp::Reverse(per_segment[l].len()));
     let two = by_size.into_iter().find_map(|l| {
@@ -236,115 +236,55 @@ pub fn default_script(target: &Mesh, segments: &SegmentMap, start_s: f64) -> (Ha
     (HandScript { events }, missing)
 }
 
-/// Map points of one segment this far apart at least (mm) make its two touches and its hover.
-const MAP_APART_MM: f64 = 20.0;
+/// A scripted event from `t` (s) at surface point `at`: a drag to `to` ([`DRAG_S`]) or in place
+/// ([`EVENT_S`]), in `pose` with `fingers`, posed clear where `clear` says ([`HandEvent::clear`]);
+/// hovers 10 mm up.
+fn scripted(t: f64, at: DVec3, to: Option<DVec3>, (pose, fingers): (ScriptPose, usize), clear: bool) -> HandEvent {
+    let length = if to.is_some() { DRAG_S } else { EVENT_S };
+    HandEvent {
+        start_s: t,
+        end_s: t + length,
+        at_mm: [at.x, at.y],
+        pose,
+        hover_mm: 10.0,
+        fingers,
+        to_mm: to.map(|p| [p.x, p.y]),
+        clear,
+    }
+}
 
-/// The session for `target` (placed) and its segments that touches where a touch map of this
-/// rig (`shadowless touchability`'s `touchability.json`) predicts a touch works, starting at
-/// `start_s`: per segment, two touches and a hover at its map points classed `touchable`, each
-/// hand posed as the map posed it ([`HandEvent::clear`]). The points are the segment's
-/// touchable ones, ranked deepest inside the segment first (the default script's margins, so
-/// that the locator's few millimetres of error do not carry a touch over the segment's border),
-/// then by the strongest edge (the best camera's touch margin): the first, then the first at
-/// least [`MAP_APART_MM`] from it, and the hover at the first left that far from both (on a
-/// small segment, the first left, else over the first touch: the map found no hover taken at a
-/// touchable point). Segments with no touchable point are left out and named in the second
-/// value. No drag: the map predicts points, not
-/// the paths between them.
-///
-/// This replays the map's prediction in the live loop: it says what the rig does where the map
-/// says touch works, not what it does on the rest of the target (the map's other classes, and
-/// `touch-eval`, say that).
-pub fn map_script(
-    map: &reports::TouchabilityReport,
-    rig_name: &str,
+/// Whether the straight path from `a` to `b` (plate x, y) stays on segment `l` without a step
+/// in depth (under 4 mm between samples a millimetre apart), each sample's surface point also
+/// passing `ok`.
+fn path_stays_on(
+    caster: &RayCaster,
     target: &Mesh,
     segments: &SegmentMap,
-    start_s: f64,
-) -> Result<(HandScript, Vec<String>), String> {
-    let remap = format!(
-        "map this rig: `shadowless touchability --rig {rig_name} --segments S --renders 2` with the session's \
-         segment map"
-    );
-    if map.rig != rig_name {
-        return Err(format!("it is a map of rig `{}`, not `{rig_name}`; {remap}", map.rig));
-    }
-    let caster = RayCaster::new(target);
-    // Every touchable point, on the segment the session's own map gives the face it lands on
-    // (the map was made for this target, placed as it is now), with how far inside that
-    // segment it lies and its edge.
-    let mut per_segment: Vec<Vec<(DVec3, f64, f64)>> = vec![Vec::new(); segments.segments().len()];
-    for p in map.points.iter().filter(|p| p.class == reports::TouchClass::Touchable) {
-        let at = DVec3::from_array(p.at_mm);
-        if !at.is_finite() {
-            return Err(format!("a touchable point is not finite ({:?}); {remap}", p.at_mm));
-        }
-        let landed = surface_under(&caster, target, at.x, at.y).filter(|(q, _, _)| q.distance(at) < 1.0);
-        let Some((_, _, face)) = landed else {
-            return Err(format!(
-                "its point ({:.1}, {:.1}, {:.1}) mm is not on this rig's target there: the map is of another \
-                 placement; {remap}",
-                at.x, at.y, at.z
-            ));
-        };
-        let Some(l) = segments.label_of(face) else { continue };
-        let ours = &segments.segments()[l as usize];
-        if let Some(theirs) = p.segment.as_deref()
-            && theirs != ours
-        {
-            return Err(format!(
-                "its point ({:.1}, {:.1}, {:.1}) mm is on segment `{theirs}` there, on `{ours}` in the session's \
-                 segment map: the map was made with another one; {remap}",
-                at.x, at.y, at.z
-            ));
-        }
-        let edge = p.cameras.iter().map(|c| c.touch).fold(0.0, f64::max);
-        let inside = inside_margin(&caster, target, segments, at, l).unwrap_or(0.0);
-        per_segment[l as usize].push((at, inside, edge));
-    }
-    if per_segment.iter().all(Vec::is_empty) {
-        return Err("it classes no point of this target touchable: there is nothing to script (the map's other \
-                    classes say why; `shadowless touchability --optimise` searches for a rig where touch works)"
-            .into());
-    }
-    let mut events = Vec::new();
-    let mut missing = Vec::new();
-    let mut t = start_s;
-    for (name, mut points) in segments.segments().iter().zip(per_segment) {
-        // Deepest inside the segment first (the locator's error must not carry a touch over
-        // its border), then the strongest edge.
-        points.sort_by(|a, b| b.1.total_cmp(&a.1).then(b.2.total_cmp(&a.2)));
-        let Some(&(first, _, _)) = points.first() else {
-            missing.push(name.clone());
-            continue;
-        };
-        let apart = |q: DVec3, from: &[DVec3]| from.iter().all(|f| f.distance(q) >= MAP_APART_MM);
-        let second = points.iter().map(|p| p.0).find(|&q| apart(q, &[first]));
-        let chosen: Vec<DVec3> = std::iter::once(first).chain(second).collect();
-        // The hover: a third point, else over the first touch's (the map found no hover
-        // taken at any touchable point).
-        let hover = points
-            .iter()
-            .map(|p| p.0)
-            .find(|&q| apart(q, &chosen))
-            .or_else(|| points.iter().map(|p| p.0).find(|q| !chosen.contains(q)))
-            .unwrap_or(first);
-        let touches = if chosen.len() == 2 { chosen.clone() } else { vec![first, first] };
-        for (at, pose) in touches.iter().map(|&a| (a, ScriptPose::Touch)).chain([(hover, ScriptPose::Hover)]) {
-            events.push(HandEvent {
-                start_s: t,
-                end_s: t + EVENT_S,
-                at_mm: [at.x, at.y],
-                pose,
-                hover_mm: 10.0,
-                fingers: 1,
-                to_mm: None,
-                clear: true,
-            });
-            t += EVENT_S + GAP_S;
-        }
-    }
-    Ok((HandScript { events }, missing))
+    (a, b): (DVec3, DVec3),
+    l: u32,
+    ok: impl Fn(DVec3) -> bool,
+) -> bool {
+    let n = (a.truncate().distance(b.truncate()).ceil() as usize).max(1);
+    let mut last_z = a.z;
+    (0..=n).all(|i| {
+        let q = a.lerp(b, i as f64 / n as f64);
+        surface_under(caster, target, q.x, q.y).is_some_and(|(p, _, f)| {
+            let on = segments.label_of(f) == Some(l) && (p.z - last_z).abs() < 4.0 && ok(p);
+            last_z = p.z;
+            on
+        })
+    })
+}
+
+/// Whether two fingertips [`TWO_FINGER_HALF_SPREAD_MM`] either side of `p` land on segment `l`
+/// whichever way the arm comes in: the 16 radii of that circle each stay on it
+/// ([`path_stays_on`]).
+fn has_room(caster: &RayCaster, target: &Mesh, segments: &SegmentMap, p: DVec3, l: u32) -> bool {
+    (0..16).all(|k| {
+        let phi = f64::from(k) / 16.0 * std::f64::consts::TAU;
+        let q = p + DVec3::new(phi.cos(), phi.sin(), 0.0) * TWO_FINGER_HALF_SPREAD_MM;
+        path_stays_on(caster, target, segments, (p, q), l, |_| true)
+    })
 }
 
 /// What a session made of its script.
@@ -461,7 +401,7 @@ pub fn score(
 mod tests {
     use super::*;
 
-    fn bunny() -> (Mesh, SegmentMap) {
+    pub(super) fn bunny() -> (Mesh, SegmentMap) {
         let rig = rig::Rig::builtin("paper-bunny").unwrap();
         let placed = rig.place().unwrap();
         let map = SegmentMap::load(&fixtures::path("segments/bunny.json"), placed.target.triangles.len()).unwrap();
@@ -510,155 +450,6 @@ mod tests {
         }
         // And the hand does not rest on the bunny where no touch is meant.
         assert_eq!(hand.penetration(scene.target()), 0.0);
-    }
-
-    /// A touch map of the placed bunny with every grid point of `touchable` segments classed
-    /// touchable, the edge margin rising along x.
-    fn map_of(target: &Mesh, map: &SegmentMap, touchable: &[&str]) -> reports::TouchabilityReport {
-        let points = geometry::surface_grid(target, 5.0)
-            .into_iter()
-            .map(|(p, _, f)| {
-                let segment = map.name_of(f).map(str::to_owned);
-                let on = segment.as_deref().is_some_and(|s| touchable.contains(&s));
-                reports::TouchPoint {
-                    at_mm: p.to_array(),
-                    face: f,
-                    segment,
-                    class: if on { reports::TouchClass::Touchable } else { reports::TouchClass::NoEdge },
-                    cameras: vec![reports::CameraMargin {
-                        camera: 0,
-                        touch: 1.0 + (p.x + 200.0) / 100.0,
-                        hover: 0.2,
-                        touch_blobs: 1,
-                        hover_blobs: 0,
-                        touch_far_blobs: 0,
-                        dim: false,
-                        sees_contact: true,
-                        noisy_frames: 0,
-                        touch_found_noisy: 0,
-                        hover_noisy: 0,
-                        second_noisy: 0,
-                    }],
-                    area_mm2: 25.0,
-                }
-            })
-            .collect();
-        reports::TouchabilityReport {
-            rig: "paper-bunny".into(),
-            step_mm: 5.0,
-            cameras: vec![[0.0; 3]],
-            leds: 120,
-            segments: Vec::new(),
-            points,
-            check: Vec::new(),
-            agreement: None,
-            seed: 1,
-            noisy_frames: 6,
-            renders: 2,
-            sensor: None,
-            map_seconds: 0.0,
-        }
-    }
-
-    #[test]
-    fn a_map_script_touches_where_the_map_says_touch_works_and_only_there() {
-        let (target, map) = bunny();
-        let touch_map = map_of(&target, &map, &["body", "ears"]);
-        let (script, missing) = map_script(&touch_map, "paper-bunny", &target, &map, 1.0).unwrap();
-        script.validate("map script").unwrap();
-        assert_eq!(missing, ["head"]);
-        assert_eq!(script.events.len(), 6);
-        let caster = RayCaster::new(&target);
-        for (k, seg) in [(0, "body"), (3, "ears")] {
-            let e = &script.events[k..k + 3];
-            assert_eq!(
-                e.iter().map(|e| e.pose).collect::<Vec<_>>(),
-                [ScriptPose::Touch, ScriptPose::Touch, ScriptPose::Hover]
-            );
-            assert!(e.iter().all(|e| e.clear && e.fingers == 1 && e.to_mm.is_none()));
-            for ev in e {
-                let f = surface_under(&caster, &target, ev.at_mm[0], ev.at_mm[1]).unwrap().2;
-                assert_eq!(map.name_of(f), Some(seg));
-            }
-            // First the strongest edge (here the largest x) of the points deepest inside the
-            // segment, then points at least MAP_APART_MM from those before.
-            let l = map.segments().iter().position(|s| s == seg).unwrap() as u32;
-            let inside: Vec<(f64, f64)> = touch_map
-                .points
-                .iter()
-                .filter(|p| p.segment.as_deref() == Some(seg))
-                .map(|p| {
-                    let at = DVec3::from_array(p.at_mm);
-                    (inside_margin(&caster, &target, &map, at, l).unwrap_or(0.0), at.x)
-                })
-                .collect();
-            let deepest = inside.iter().map(|m| m.0).fold(0.0, f64::max);
-            assert!(deepest >= 2.0, "{seg}: {deepest}");
-            let best = inside.iter().filter(|m| m.0 == deepest).map(|m| m.1).fold(f64::MIN, f64::max);
-            assert!((e[0].at_mm[0] - best).abs() < 1e-9, "{seg}: the deepest, strongest point first");
-            let on = |ev: &HandEvent| surface_under(&caster, &target, ev.at_mm[0], ev.at_mm[1]).unwrap().0;
-            let (a, b, h) = (on(&e[0]), on(&e[1]), on(&e[2]));
-            assert!(a.distance(b) >= MAP_APART_MM, "{seg}: touches {:.1} mm apart", a.distance(b));
-            assert!(h.distance(a).min(h.distance(b)) >= MAP_APART_MM, "{seg}: the hover beside a touch");
-        }
-        // A map of another placement (every point 30 mm off) is refused, with the fix.
-        let mut moved = touch_map.clone();
-        for p in &mut moved.points {
-            p.at_mm[0] += 30.0;
-        }
-        let e = map_script(&moved, "paper-bunny", &target, &map, 1.0).unwrap_err();
-        assert!(e.contains("another placement") && e.contains("--rig paper-bunny"), "{e}");
-        // A map of another rig, by its name.
-        let e = map_script(&touch_map, "bunny-touch", &target, &map, 1.0).unwrap_err();
-        assert!(e.contains("`paper-bunny`, not `bunny-touch`"), "{e}");
-        // A map made with another segment map, and one made without any (its points carry no
-        // segment: the session's map names them).
-        let mut renamed = touch_map.clone();
-        for p in renamed.points.iter_mut().filter(|p| p.segment.as_deref() == Some("ears")) {
-            p.segment = Some("tail".into());
-        }
-        let e = map_script(&renamed, "paper-bunny", &target, &map, 1.0).unwrap_err();
-        assert!(e.contains("`tail`") && e.contains("another one"), "{e}");
-        let mut unnamed = touch_map.clone();
-        unnamed.points.iter_mut().for_each(|p| p.segment = None);
-        assert_eq!(map_script(&unnamed, "paper-bunny", &target, &map, 1.0).unwrap().0, script);
-        // Nothing touchable: an error, not an empty session.
-        let mut none = touch_map.clone();
-        none.points.iter_mut().for_each(|p| p.class = reports::TouchClass::NoEdge);
-        assert!(map_script(&none, "paper-bunny", &target, &map, 1.0).unwrap_err().contains("no point"));
-        // NaN in the map is an error, not a NaN in the script.
-        let mut bad = touch_map;
-        bad.points.iter_mut().find(|p| p.class == reports::TouchClass::Touchable).unwrap().at_mm[1] = f64::NAN;
-        assert!(map_script(&bad, "paper-bunny", &target, &map, 1.0).unwrap_err().contains("not finite"));
-    }
-
-    #[test]
-    fn on_a_small_segment_the_map_script_touches_what_there_is() {
-        let (target, map) = bunny();
-        let full = map_of(&target, &map, &["head"]);
-        let head: Vec<&reports::TouchPoint> =
-            full.points.iter().filter(|p| p.class == reports::TouchClass::Touchable).collect();
-        // One touchable point: both touches and the hover over it.
-        let one = reports::TouchabilityReport { points: vec![head[0].clone()], ..full.clone() };
-        let (s, missing) = map_script(&one, "paper-bunny", &target, &map, 1.0).unwrap();
-        assert_eq!(missing, ["body", "ears"]);
-        assert_eq!(s.events.len(), 3);
-        assert!(s.events.iter().all(|e| e.at_mm == [head[0].at_mm[0], head[0].at_mm[1]]));
-        assert_eq!(s.events[2].pose, ScriptPose::Hover);
-        // Two points closer than MAP_APART_MM: both touches on the first, the hover over the
-        // other.
-        let a = DVec3::from_array(head[0].at_mm);
-        let b = head.iter().find(|p| {
-            let d = DVec3::from_array(p.at_mm).distance(a);
-            d > 1.0 && d < MAP_APART_MM
-        });
-        let b = b.expect("a second head point within 20 mm");
-        let two = reports::TouchabilityReport { points: vec![head[0].clone(), (*b).clone()], ..full };
-        let (s, _) = map_script(&two, "paper-bunny", &target, &map, 1.0).unwrap();
-        assert_eq!(s.events.len(), 3);
-        assert_eq!(s.events[0].at_mm, s.events[1].at_mm);
-        assert_ne!(s.events[2].at_mm, s.events[0].at_mm);
-        assert_eq!(s.events[2].pose, ScriptPose::Hover);
     }
 
     #[test]

@@ -324,6 +324,18 @@ fn bad_input_is_refused_before_any_device_opens() {
     std::fs::write(&map_path, serde_json::to_string(&map).unwrap()).unwrap();
     let e = run(&["--touch-map", map_path.to_str().unwrap(), "--out", &out]);
     assert!(e.contains("`paper-bunny`, not `paper-plane`"), "{e}");
+    // A map of this rig made for another IR sensor than the session's twins: noted, then the
+    // run goes on (here to a refused flag).
+    let placed = rig::Rig::builtin("paper-plane").unwrap().place().unwrap();
+    let caster = geometry::RayCaster::new(&placed.target);
+    let (on, _, _) = geometry::surface_under(&caster, &placed.target, 5.0, 5.0).unwrap();
+    map.rig = "paper-plane".into();
+    map.points[0].at_mm = on.to_array();
+    map.sensor = Some([2.5, 3.0]);
+    std::fs::write(&map_path, serde_json::to_string(&map).unwrap()).unwrap();
+    let e = run(&["--touch-map", map_path.to_str().unwrap(), "--lift-headroom", "0.3", "--out", &out]);
+    assert!(e.contains("sensor of 2.5,3") && e.contains("have 10,1") && e.contains("--sim-ir-noise 10,1"), "{e}");
+    assert!(e.contains("--lift-shadow"), "{e}");
     // Another rig's calibration.
     let o = app().args(["--rig", "paper-bunny", "--calibration"]).arg(&cal).arg("--out").arg(&out).output().unwrap();
     let e = String::from_utf8_lossy(&o.stderr);

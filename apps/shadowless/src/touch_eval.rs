@@ -39,6 +39,11 @@ pub struct Args {
     /// Test points a segment, with --segments.
     #[arg(long, default_value_t = 12)]
     points_per_segment: usize,
+    /// The simulated IR cameras' sensor, `ELECTRONS_PER_DN,READ_NOISE_DN` (by default the
+    /// paper's camera, 10 and 1 DN): the study for another camera. The detector fits its noise
+    /// model to that camera's background frames, as the live app does.
+    #[arg(long)]
+    sim_ir_noise: Option<String>,
     /// Also write every frame, as `RIG/frames/point-K-touch-T.png` and `point-K-hover.png`.
     #[arg(long)]
     all_frames: bool,
@@ -51,6 +56,12 @@ pub struct Args {
 pub fn run(args: &Args) -> Result<ExitCode> {
     let staged = base::StagedDir::new(&args.out).context("--out")?;
     let config = args.detector.as_deref().map(DetectorConfig::load).transpose()?.unwrap_or_default();
+    let sensor = args
+        .sim_ir_noise
+        .as_deref()
+        .map(base::camera::parse_sensor)
+        .transpose()
+        .map_err(|e| anyhow::anyhow!("--sim-ir-noise {e}"))?;
     let settings = studies::TouchEval {
         touches: args.touches,
         scatter_mm: args.scatter_mm,
@@ -58,6 +69,7 @@ pub fn run(args: &Args) -> Result<ExitCode> {
         seed: args.seed.first().copied().unwrap_or(1),
         segments: args.segments.clone(),
         points_per_segment: args.points_per_segment,
+        sensor,
     };
     settings.validate()?;
     let files = studies::Files { dir: Some(staged.path().to_owned()), all_frames: args.all_frames };
@@ -176,6 +188,7 @@ pub fn run(args: &Args) -> Result<ExitCode> {
         seed: settings.seed,
         seeds: args.seed.clone(),
         per_segment,
+        sensor: sensor.map(|(e, r)| [e, r]),
     };
     crate::sink::write_report(&staged.path().join("touch-eval.json"), &report)?;
     staged.commit().context("--out")?;

@@ -148,6 +148,7 @@ fn meaningless_values_and_unused_options_are_refused_before_any_work() {
         (&["touch-eval", "--touches", "0"][..], 1, "at least 1 touch"),
         (&["touch-eval", "--points-per-segment", "0"][..], 1, "points_per_segment = 0"),
         (&["touch-eval", "--rig", "paper-bunny", "--segments", "nope.json"][..], 1, "--segments nope.json"),
+        (&["touch-eval", "--sim-ir-noise", "0,1"][..], 1, "--sim-ir-noise"),
         (&["touchability", "--step-mm", "0"][..], 1, "step_mm = 0"),
         (&["touchability", "--plate-samples", "0"][..], 1, "plate_samples = 0"),
         (&["touchability", "--rig", "no-such-rig"][..], 1, "no-such-rig"),

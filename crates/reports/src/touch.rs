@@ -339,4 +339,8 @@ pub struct TouchEvalReport {
     /// With a segment map: each rig's figures per segment, pooled over the seeds.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub per_segment: Vec<RigSegments>,
+    /// The simulated IR cameras' sensor, `[electrons per DN, read noise DN]`, where one was
+    /// given (`--sim-ir-noise`; `None`: the paper's camera, and reports before).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub sensor: Option<[f64; 2]>,
 }

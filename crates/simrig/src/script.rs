@@ -54,8 +54,9 @@ pub struct HandEvent {
     /// Pose the hand as the touch studies pose it ([`crate::experiments::ir::clear_pose`]: the
     /// arm turned, the finger steeper, clear of the rest of the target), whatever the arm's
     /// direction would give: the hand that `touch-eval --segments` and `shadowless
-    /// touchability` pose at the point, so that a script can replay the map's prediction. A
-    /// one-finger touch or hover in place only; where no such pose exists, as without it.
+    /// touchability` pose at the point, so that a script can replay the map's prediction. One
+    /// finger only; where no such pose exists, as without it. On a drag, each step keeps the
+    /// start's arm and rise where that hand stays clear there, else is posed clear anew.
     #[serde(default, skip_serializing_if = "std::ops::Not::not")]
     pub clear: bool,
 }
@@ -155,11 +156,11 @@ impl HandScript {
                     return Err(bad("to_mm", format!("{to:?}"), "a drag is a touch that moves: pose = \"touch\""));
                 }
             }
-            if e.clear && (e.to_mm.is_some() || e.fingers != 1) {
+            if e.clear && e.fingers != 1 {
                 return Err(bad(
                     "clear",
                     "true".into(),
-                    "`clear` poses a one-finger touch or hover in place: drop `clear`, or `to_mm` and `fingers`",
+                    "`clear` poses a one-finger touch, hover or drag: drop `clear`, or `fingers`",
                 ));
             }
         }
@@ -205,7 +206,8 @@ pub fn hand_of(scene: &optics::Scene, e: &HandEvent) -> Option<Hand> {
 /// (a knuckle on the bunny's other ear: a touch there too) is posed as the touch studies pose
 /// it ([`crate::experiments::ir::clear_pose`]: the arm turned, the finger steeper), where such
 /// a pose exists; a hand cannot rest on the target where no touch is meant. An event with
-/// [`HandEvent::clear`] is posed so whatever the arm's direction would give.
+/// [`HandEvent::clear`] is posed so whatever the arm's direction would give; a clear drag keeps
+/// its start's clear pose along the path where that stays clear.
 pub fn hand_of_at(scene: &optics::Scene, e: &HandEvent, t_s: f64) -> Option<Hand> {
     use crate::experiments::ir::SEGMENT_HOVER_MM;
     let pose = match e.pose {
@@ -213,13 +215,16 @@ pub fn hand_of_at(scene: &optics::Scene, e: &HandEvent, t_s: f64) -> Option<Hand
         ScriptPose::Hover => HandPose::Hovering(e.hover_mm),
     };
     let [x0, y0] = e.at_mm;
-    let c = surface_under(scene, x0, y0)?.0;
+    let (c, c_normal) = surface_under(scene, x0, y0)?;
     let from = crate::experiments::ir::arm_direction(scene, DVec3::new(x0, y0, c.z));
     let [x, y] = e.position_at(t_s);
     if e.fingers == 2 {
         return two_fingers_from(scene, x, y, from, pose);
     }
     let (p, n) = surface_under(scene, x, y)?;
+    if e.to_mm.is_some() && e.clear {
+        return Some(clear_drag(scene, (c, c_normal), (p, n), (from, pose)));
+    }
     if e.to_mm.is_some() {
         return Some(Hand::pointing(p, n, from, pose));
     }
@@ -253,6 +258,29 @@ fn one_finger_clear(
         Some((from, rise)) => Hand::rising(&[(p, n)], from, pose, rise),
         None => pointing,
     }
+}
+
+/// A clear drag's hand at surface point `p` (normal `n`), the drag having started at
+/// `start` (its point and normal): the start's clear arm and rise (`clear_posing`) where that
+/// hand reaches into the target nowhere and keeps the studies' clearance there, else posed clear
+/// at `p` anew, else pointing from `from` (as a drag without `clear`), in `pose`. So the arm
+/// may turn along a drag where the start's pose would reach into the target; a script that
+/// wants one pose throughout checks each step's hand (the touch map's script does).
+fn clear_drag(
+    scene: &optics::Scene,
+    start: (DVec3, DVec3),
+    (p, n): (DVec3, DVec3),
+    (from, pose): (DVec3, HandPose),
+) -> Hand {
+    use crate::experiments::ir::{SEGMENT_APART_MM, SEGMENT_CLEARANCE_MM, SEGMENT_HOVER_MM, clear_posing};
+    let clear = |h: &Hand| {
+        h.penetration(scene.target()) == 0.0 && h.clearance(scene.target(), SEGMENT_APART_MM) >= SEGMENT_CLEARANCE_MM
+    };
+    let kept = clear_posing(scene, start.0, start.1, SEGMENT_HOVER_MM)
+        .map(|(from, rise)| Hand::rising(&[(p, n)], from, pose, rise))
+        .filter(clear);
+    kept.or_else(|| clear_posing(scene, p, n, SEGMENT_HOVER_MM).map(|(f, rise)| Hand::rising(&[(p, n)], f, pose, rise)))
+        .unwrap_or_else(|| Hand::pointing(p, n, from, pose))
 }
 
 /// Touches this close (mm) are taken for two fingers of one hand by [`hand_at_touches`] (the
@@ -313,6 +341,36 @@ pub fn hand_at_touches(scene: &optics::Scene, touches: &[DVec3]) -> Option<Hand>
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_clear_drag_starts_as_a_clear_touch_and_follows_its_path() {
+        let rig = rig::Rig::builtin("paper-bunny").unwrap();
+        let scene = crate::scene_of(&rig, None, &optics::FluxConfig::preview()).unwrap();
+        // Along the bunny's body (the map-scripted session's drag).
+        let e = HandEvent {
+            start_s: 0.0,
+            end_s: 2.0,
+            at_mm: [23.6, -2.9],
+            pose: ScriptPose::Touch,
+            hover_mm: 10.0,
+            fingers: 1,
+            to_mm: Some([43.6, -2.9]),
+            clear: true,
+        };
+        let touch = HandEvent { to_mm: None, end_s: 1.0, ..e.clone() };
+        // At its start, the clear touch's hand at that point.
+        assert_eq!(hand_of_at(&scene, &e, 0.0), hand_of(&scene, &touch));
+        // At each step, one fingertip on the surface under the step's point, touching.
+        for k in 0..=e.step_at(e.end_s) {
+            let t = k as f64 / e.step_at(e.end_s) as f64 * 2.0;
+            let [x, y] = e.position_at(t);
+            let hand = hand_of_at(&scene, &e, t).unwrap();
+            let under = surface_under(&scene, x, y).unwrap().0;
+            assert_eq!(hand.contacts.len(), 1);
+            assert!(hand.contacts[0].distance(under) < 1e-9, "step {k}");
+            assert_eq!(hand.pose, HandPose::Touching);
+        }
+    }
 
     #[test]
     fn a_hand_from_touches_puts_a_fingertip_on_each_and_pairs_the_near_ones() {
@@ -386,14 +444,12 @@ mod tests {
             .unwrap_err()
             .to_string();
         assert!(e.contains("s.toml"), "{e}");
-        // `clear` is for one finger in place.
-        let e = HandScript::parse(
+        // `clear` is for one finger (a clear drag is fine).
+        HandScript::parse(
             "[[event]]\nstart_s = 0\nend_s = 1\nat_mm = [0, 0]\nto_mm = [5, 0]\npose = \"touch\"\nclear = true\n",
             "s.toml",
         )
-        .unwrap_err()
-        .to_string();
-        assert!(e.contains("event[0].clear"), "{e}");
+        .unwrap();
         let e = HandScript::parse(
             "[[event]]\nstart_s = 0\nend_s = 1\nat_mm = [0, 0]\nfingers = 2\npose = \"touch\"\nclear = true\n",
             "s.toml",

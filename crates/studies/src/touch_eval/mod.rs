@@ -37,6 +37,10 @@ pub struct TouchEval {
     pub segments: Option<PathBuf>,
     /// Test points a segment with `segments`.
     pub points_per_segment: usize,
+    /// The simulated IR cameras' sensor: photo-electrons per DN and read noise (DN); `None`:
+    /// the paper's camera ([`base::camera::SIM_ELECTRONS_PER_DN`],
+    /// [`base::camera::SIM_READ_NOISE_DN`]).
+    pub sensor: Option<(f64, f64)>,
 }
 
 impl TouchEval {
@@ -70,13 +74,34 @@ impl TouchEval {
                 fix: "1 to 1000 test points a segment (12 is the study's default)".into(),
             });
         }
-        Ok(())
+        check_sensor(self.sensor)
+    }
+}
+
+/// Check a simulated camera's sensor (electrons per DN, read noise DN), naming the field.
+pub(crate) fn check_sensor(sensor: Option<(f64, f64)>) -> Result<()> {
+    match sensor {
+        Some((e, r)) if !(e.is_finite() && e > 0.0 && r.is_finite() && r >= 0.0) => Err(StudyError::InvalidValue {
+            field: "sensor".into(),
+            value: format!("{e}, {r}"),
+            fix: "a positive gain (electrons per DN) and a read noise of 0 DN or more (the paper's camera: 10, 1)"
+                .into(),
+        }),
+        _ => Ok(()),
     }
 }
 
 impl Default for TouchEval {
     fn default() -> Self {
-        Self { touches: 3, scatter_mm: 2.0, plate_samples: 12, seed: 1, segments: None, points_per_segment: 12 }
+        Self {
+            touches: 3,
+            scatter_mm: 2.0,
+            plate_samples: 12,
+            seed: 1,
+            segments: None,
+            points_per_segment: 12,
+            sensor: None,
+        }
     }
 }
 
@@ -266,7 +291,7 @@ pub fn touch_eval(
     let mut first_points = Vec::new();
     for (index, spec) in specs.iter().enumerate() {
         let CameraSetup { ir, mut detector, noise, background: bg, mapping, config, .. } =
-            camera_setup(&scene, &rig, *spec, index, gather, args.seed, (config, None), plane)?;
+            camera_setup(&scene, &rig, *spec, index, gather, args.seed, (config, args.sensor), plane)?;
         let (w, h) = (ir.camera.pinhole.width, ir.camera.pinhole.height);
         let prefix = if index == 0 { String::new() } else { format!("camera-{index}/") };
         files.gray(&format!("{name}/{prefix}background.png"), w, h, &bg)?;
@@ -618,6 +643,9 @@ mod tests {
         bad(TouchEval { scatter_mm: 1e308, ..Default::default() }, "scatter_mm");
         bad(TouchEval { touches: 0, ..Default::default() }, "touches");
         bad(TouchEval { plate_samples: 0, ..Default::default() }, "plate_samples");
+        bad(TouchEval { sensor: Some((0.0, 1.0)), ..Default::default() }, "sensor");
+        bad(TouchEval { sensor: Some((10.0, f64::NAN)), ..Default::default() }, "sensor");
         TouchEval::default().validate().unwrap();
+        TouchEval { sensor: Some((2.5, 3.0)), ..Default::default() }.validate().unwrap();
     }
 }

@@ -30,6 +30,7 @@ pub(super) fn check_against_frames(
         seed: settings.seed,
         segments: settings.segments.clone(),
         points_per_segment: settings.check_per_segment.max(1),
+        sensor: settings.sensor,
     };
     let eval = touch_eval(spec, &study, config, &crate::Files::none(), progress)?;
     let mut check = Vec::new();

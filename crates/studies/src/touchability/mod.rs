@@ -187,16 +187,7 @@ impl Touchability {
                 fix: "0 (no check) to 1000 points a segment (4 is the default)".into(),
             });
         }
-        if let Some((e, r)) = self.sensor
-            && !(e.is_finite() && e > 0.0 && r.is_finite() && r >= 0.0)
-        {
-            return Err(StudyError::InvalidValue {
-                field: "sensor".into(),
-                value: format!("{e}, {r}"),
-                fix: "a positive gain (electrons per DN) and a read noise of 0 DN or more (the paper's camera: 10, 1)"
-                    .into(),
-            });
-        }
+        crate::touch_eval::check_sensor(self.sensor)?;
         if !(1..=8).contains(&self.renders) {
             return Err(StudyError::InvalidValue {
                 field: "renders".into(),
