@@ -768,3 +768,73 @@ fn the_edge_peak_is_the_edge_stage_in_units_of_the_threshold() {
     // A frame of the wrong size is a typed error.
     assert!(d.edge_peak(Frame { width: 10, height: 10, pixels: &[0; 100] }, &all, "small").is_err());
 }
+
+#[test]
+fn a_noisier_camera_raises_the_threshold_over_a_hovers_soft_border_and_keeps_a_touchs_edge() {
+    // A round shadow on a background of 128 DN (flat_level, so the flat field is 1): blurred
+    // by `blur` px, of `contrast` DN, with the shot and read noise of a camera noisier than
+    // the paper's (2.5 e-/DN and 3 DN against 10 and 1), drawn per seed.
+    const E: f64 = 2.5;
+    const R: f64 = 3.0;
+    let bg = vec![128u8; W * H];
+    let shadow_with = |(e, r): (f64, f64), contrast: f64, blur: f64, seed: Option<u64>| -> Vec<u8> {
+        let mut gauss = normal_source(seed.unwrap_or(0));
+        let noise = if seed.is_some() { 1.0 } else { 0.0 };
+        (0..W * H)
+            .map(|i| {
+                let p = DVec2::new((i % W) as f64 + 0.5, (i / W) as f64 + 0.5);
+                let d = (p - DVec2::new(100.0, 75.0)).length() - 15.0;
+                let l = 128.0 - contrast * 0.5 * erfc(d / (blur * std::f64::consts::SQRT_2));
+                (l + noise * (l / e + r * r).sqrt() * gauss()).round().clamp(0.0, 255.0) as u8
+            })
+            .collect()
+    };
+    let shadow = |contrast: f64, blur: f64, seed: Option<u64>| shadow_with((E, R), contrast, blur, seed);
+    // The camera's noise model, as NoiseModel::fit measures it; `raised` is the default, the
+    // other keeps the threshold chosen on the paper's camera.
+    let fitted = DetectorConfig { noise_electrons_per_dn: E, noise_read_dn: R, ..DetectorConfig::default() };
+    let kept = DetectorConfig { noise_threshold_sigmas: 0.0, ..fitted };
+    assert!(fitted.threshold_dn() > fitted.edge_threshold + 1.0, "{}", fitted.threshold_dn());
+    let detector =
+        |c: DetectorConfig| Detector::new(c, W, H, Some(Frame { width: W, height: H, pixels: &bg })).unwrap();
+    let (mut raised, mut plain) = (detector(fitted), detector(kept));
+    // Frames with a blob on the shadow (within 8 px of its border: the whole ring's centroid
+    // is its centre), of 24 noise draws.
+    let found_with = |camera: (f64, f64), d: &mut Detector, contrast: f64, blur: f64| -> usize {
+        (0..24u64)
+            .filter(|&seed| {
+                let f = shadow_with(camera, contrast, blur, Some(100 + seed));
+                let blobs = d.detect(Frame { width: W, height: H, pixels: &f }, "shadow").unwrap();
+                blobs.iter().any(|b| (b.centroid - DVec2::new(100.0, 75.0)).length() < 23.0)
+            })
+            .count()
+    };
+    let found = |d: &mut Detector, contrast: f64, blur: f64| found_with((E, R), d, contrast, blur);
+    // Noise-free, in units of the plain threshold.
+    let all: Vec<usize> = (0..W * H).collect();
+    let peak = |d: &mut Detector, contrast: f64, blur: f64| {
+        d.edge_peak(Frame { width: W, height: H, pixels: &shadow(contrast, blur, None) }, &all, "clean").unwrap()
+    };
+    let (hover_peak, touch_peak) = (peak(&mut plain, 22.0, 2.5), peak(&mut plain, 20.0, 0.8));
+    assert!((0.8..0.9).contains(&hover_peak) && touch_peak > 1.45, "peaks: hover {hover_peak}, touch {touch_peak}");
+    // A hover's soft border: its edge, noise-free, peaks at 0.9 of the plain threshold (5 DN a
+    // pixel; 22 DN over a blur of 2.5 px, with the filter's own 1.22 px: 3.2 DN a pixel, times
+    // sqrt 2 where the border runs diagonally, as the magnitude is |gx| + |gy|).
+    let (hover_raised, hover_plain) = (found(&mut raised, 22.0, 2.5), found(&mut plain, 22.0, 2.5));
+    // A touch's sharp edge (0.8 px), 20 DN: noise-free it peaks at about 1.6 times the plain
+    // threshold.
+    let (touch_raised, touch_plain) = (found(&mut raised, 20.0, 0.8), found(&mut plain, 20.0, 0.8));
+    // The same hover through the paper's camera (10 e-/DN, 1 DN) and the default detector.
+    let paper = (base::camera::SIM_ELECTRONS_PER_DN, base::camera::SIM_READ_NOISE_DN);
+    let hover_paper = found_with(paper, &mut detector(DetectorConfig::default()), 22.0, 2.5);
+    println!("hover: {hover_raised} raised, {hover_plain} plain, {hover_paper} paper's camera");
+    println!("touch: {touch_raised} raised, {touch_plain} plain");
+    // The plain threshold takes most of the noisy hover's frames for touches; raised, the
+    // threshold keeps the hover's margin in units of the noise, so it takes about as few as
+    // the paper's camera with the threshold chosen on it.
+    assert!(hover_plain >= 12, "the plain threshold takes the noisy hover for a touch: {hover_plain} of 24");
+    assert!(hover_raised <= hover_paper + 3 && hover_raised <= 4, "raised: {hover_raised}, paper's: {hover_paper}");
+    // And the touch's edge, noise-free 1.55 times the plain threshold and 1.29 times the
+    // raised one, is found in every frame either way.
+    assert!(touch_raised >= 23 && touch_plain >= 23, "{touch_raised} {touch_plain} of 24");
+}

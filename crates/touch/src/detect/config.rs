@@ -48,6 +48,21 @@ pub struct DetectorConfig {
     pub noise_electrons_per_dn: f64,
     /// Read noise (DN, rms) of the noise model ([`Self::noise_electrons_per_dn`]).
     pub noise_read_dn: f64,
+    /// How far the threshold rises with a camera noisier than the paper's, in units of the
+    /// edge filter's noise: the threshold that pixels must pass is `edge_threshold +
+    /// noise_threshold_sigmas * (n - n_paper)` where `n` is the rms of one gradient component
+    /// of the filter on this noise model's noise at `flat_level` (after the extra smoothing),
+    /// `n_paper` the same for the paper's camera (simrig's: 10 e-/DN, 1 DN), and the rise is
+    /// never negative ([`Self::threshold_dn`]). Why: `edge_threshold` was chosen on the paper's
+    /// camera, between the sharpest hover's shadow border and the weakest touch's edge. A
+    /// hover's border lies under the threshold by a margin, and noise on it crosses that margin
+    /// in short pieces, each small enough to pass the shape test, when the camera is noisier.
+    /// The rise keeps the margin in units of the noise. A threshold scaled in proportion to the
+    /// noise instead (the same crossing rate for the noise alone) loses the touches first
+    /// (docs/touch-limits.md). The default, 2, was chosen on the paper plane's touch-eval with
+    /// a 2.5 e-/DN, 3 DN camera (thresholds 5, 6 and 7: 6 the one with all touches and no
+    /// hover); the hemisphere, the bunny and other sensors test it (0: off).
+    pub noise_threshold_sigmas: f64,
     /// Closing kernel diameter (px): joins the edge pixels of one fingertip (0: none).
     pub close_px: i32,
     /// Opening kernel diameter (px): removes specks of noise (0: none).
@@ -69,7 +84,7 @@ pub struct DetectorConfig {
     /// takes it for a touch.
     pub max_elongation: f64,
     /// Hysteresis for the shape test: a blob's edge is followed, 8-connected, through pixels
-    /// whose edge magnitude exceeds this fraction of `edge_threshold`, up to
+    /// whose edge magnitude exceeds this fraction of the threshold ([`Self::threshold_dn`]), up to
     /// `trace_radius_px` from the blob's centroid, and that traced edge must also keep within
     /// `max_elongation` (0: off). Where a long, straight, soft border (a finger's or the hand's
     /// shadow, parallel to an LED bar) crosses the threshold, only a short piece of it does, and
@@ -92,6 +107,7 @@ impl Default for DetectorConfig {
             background_edge_factor: 2.0,
             noise_electrons_per_dn: base::camera::SIM_ELECTRONS_PER_DN,
             noise_read_dn: base::camera::SIM_READ_NOISE_DN,
+            noise_threshold_sigmas: 2.0,
             close_px: 0,
             open_px: 0,
             merge_px: 3,
@@ -143,6 +159,13 @@ impl DetectorConfig {
         if !(self.noise_read_dn.is_finite() && self.noise_read_dn >= 0.0) {
             return bad("noise_read_dn", self.noise_read_dn.to_string(), "must be finite and >= 0");
         }
+        if !(self.noise_threshold_sigmas.is_finite() && (0.0..=10.0).contains(&self.noise_threshold_sigmas)) {
+            return bad(
+                "noise_threshold_sigmas",
+                self.noise_threshold_sigmas.to_string(),
+                "must lie in [0, 10] (0: off)",
+            );
+        }
         if !(0..=50).contains(&self.close_px) || !(0..=50).contains(&self.open_px) || !(0..=50).contains(&self.merge_px)
         {
             return bad(
@@ -173,6 +196,30 @@ impl DetectorConfig {
         Ok(())
     }
 
+    /// The edge threshold that pixels must pass (DN a pixel at `flat_level`): `edge_threshold`,
+    /// raised for a camera noisier than the paper's ([`Self::noise_threshold_sigmas`]).
+    pub fn threshold_dn(&self) -> f64 {
+        let paper = DetectorConfig {
+            noise_electrons_per_dn: base::camera::SIM_ELECTRONS_PER_DN,
+            noise_read_dn: base::camera::SIM_READ_NOISE_DN,
+            ..*self
+        };
+        let rise = (self.edge_noise_dn() - paper.edge_noise_dn()).max(0.0);
+        self.edge_threshold + self.noise_threshold_sigmas * rise
+    }
+
+    /// The rms of one gradient component of the edge filter (after the extra smoothing) on
+    /// white noise of the noise model's rms at `flat_level`, in DN a pixel (0 without a noise
+    /// model).
+    pub fn edge_noise_dn(&self) -> f64 {
+        let e = self.noise_electrons_per_dn;
+        if e <= 0.0 {
+            return 0.0;
+        }
+        let sigma = (self.flat_level / e + self.noise_read_dn * self.noise_read_dn).sqrt();
+        sigma * filter_noise_gain(self.smooth_passes)
+    }
+
     /// Read a config from a TOML file; missing keys keep their defaults.
     pub fn load(path: &Path) -> Result<DetectorConfig> {
         let text = std::fs::read_to_string(path).map_err(|e| TouchError::Io { path: path.to_path_buf(), source: e })?;
@@ -189,5 +236,84 @@ impl DetectorConfig {
         })?;
         c.validate()?;
         Ok(c)
+    }
+}
+
+/// The rms of one gradient component of the edge filter (the 7 x 7 Sobel-like filter, scaled
+/// so that a unit ramp reads 1, after `smooth_passes` passes of `[1 2 1] / 4` both ways) on
+/// white noise of unit rms: the product of the norms of its two separable factors.
+pub(crate) fn filter_noise_gain(smooth_passes: u32) -> f64 {
+    let conv = |a: &[f64], b: &[f64]| -> Vec<f64> {
+        let mut out = vec![0.0; a.len() + b.len() - 1];
+        for (i, x) in a.iter().enumerate() {
+            for (j, y) in b.iter().enumerate() {
+                out[i + j] += x * y;
+            }
+        }
+        out
+    };
+    let mut along: Vec<f64> = [1.0, 4.0, 5.0, 0.0, -5.0, -4.0, -1.0].iter().map(|v| v / 32.0).collect();
+    let mut across: Vec<f64> = [1.0, 6.0, 15.0, 20.0, 15.0, 6.0, 1.0].iter().map(|v| v / 64.0).collect();
+    for _ in 0..smooth_passes {
+        along = conv(&along, &[0.25, 0.5, 0.25]);
+        across = conv(&across, &[0.25, 0.5, 0.25]);
+    }
+    let norm = |v: &[f64]| v.iter().map(|x| x * x).sum::<f64>().sqrt();
+    norm(&along) * norm(&across)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The filter's noise gain against a direct measurement: the rms of one gradient
+    /// component of the filter's taps applied to seeded white noise.
+    #[test]
+    fn the_filter_noise_gain_matches_the_filter_on_white_noise() {
+        use rand::{Rng, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
+        let (w, h) = (160usize, 160usize);
+        let img: Vec<f64> = (0..w * h).map(|_| rng.random::<f64>() * 12f64.sqrt() - 3f64.sqrt()).collect();
+        let d = [1.0, 4.0, 5.0, 0.0, -5.0, -4.0, -1.0];
+        let s = [1.0, 6.0, 15.0, 20.0, 15.0, 6.0, 1.0];
+        let mut sum2 = 0.0;
+        let mut n = 0.0;
+        for y in 3..h - 3 {
+            for x in 3..w - 3 {
+                let mut g = 0.0;
+                for (j, sj) in s.iter().enumerate() {
+                    for (i, di) in d.iter().enumerate() {
+                        g += sj * di * img[(y + j - 3) * w + x + i - 3];
+                    }
+                }
+                sum2 += (g / (32.0 * 64.0)).powi(2);
+                n += 1.0;
+            }
+        }
+        let measured = (sum2 / n).sqrt();
+        let gain = filter_noise_gain(0);
+        assert!((measured / gain - 1.0).abs() < 0.03, "measured {measured}, gain {gain}");
+        // Smoothing lowers it, and by less each pass.
+        let g: Vec<f64> = (0..4).map(filter_noise_gain).collect();
+        assert!(g.windows(2).all(|p| p[1] < p[0]), "{g:?}");
+        assert!((g[0] - g[1]) > (g[1] - g[2]), "{g:?}");
+    }
+
+    /// The paper's camera keeps the threshold it was chosen on; a noisier one raises it by the
+    /// stated number of noise units, a quieter one keeps it, and 0 turns the rise off.
+    #[test]
+    fn the_threshold_rises_with_a_noisier_camera_only() {
+        let paper = DetectorConfig::default();
+        assert_eq!(paper.threshold_dn(), paper.edge_threshold);
+        let noisy = DetectorConfig { noise_electrons_per_dn: 2.5, noise_read_dn: 3.0, ..paper };
+        let rise = noisy.threshold_dn() - paper.edge_threshold;
+        let expected = 2.0 * filter_noise_gain(0) * ((128.0f64 / 2.5 + 9.0).sqrt() - (12.8f64 + 1.0).sqrt());
+        assert!((rise - expected).abs() < 1e-9 && rise > 1.0, "{rise} {expected}");
+        let quiet = DetectorConfig { noise_electrons_per_dn: 40.0, noise_read_dn: 0.5, ..paper };
+        assert_eq!(quiet.threshold_dn(), paper.edge_threshold);
+        let off = DetectorConfig { noise_threshold_sigmas: 0.0, ..noisy };
+        assert_eq!(off.threshold_dn(), paper.edge_threshold);
+        let no_model = DetectorConfig { noise_electrons_per_dn: 0.0, ..paper };
+        assert_eq!(no_model.threshold_dn(), paper.edge_threshold);
     }
 }

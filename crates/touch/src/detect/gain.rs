@@ -121,7 +121,8 @@ pub(super) fn row_spans(gain: &[u16], width: usize) -> Vec<(usize, usize)> {
 }
 
 /// Scale `gain` down where the background (`bg`, the region's crop) has edges of its own, so
-/// that the threshold there becomes `max(edge_threshold, background_edge_factor * e)`. `e` is the
+/// that the threshold there becomes `max(threshold, background_edge_factor * e)` (the threshold:
+/// [`DetectorConfig::threshold_dn`]). `e` is the
 /// background's edge magnitude through the same pipeline (smoothing, filter, flat-field gain),
 /// its largest in 3 x 3.
 pub(super) fn background_edge_gain(
@@ -139,7 +140,7 @@ pub(super) fn background_edge_gain(
     }
     let (mut mag, mut bin) = (vec![0u8; w * h], vec![0u8; w * h]);
     sobel_flat_threshold(&b, gain, spans, w, h, 255, &mut mag, &mut bin);
-    let t = config.edge_threshold * EDGE_STEPS_PER_DN;
+    let t = config.threshold_dn() * EDGE_STEPS_PER_DN;
     // `mag` is read, `gain` written: one pass.
     for y in 0..h {
         for x in 0..w {

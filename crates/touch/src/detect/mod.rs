@@ -242,7 +242,7 @@ impl Detector {
     /// surface scale), without morphology or the shape tests. Above 1 the threshold stage
     /// marks a pixel there. A touch map reads this on noise-free frames: how far a touch's edge
     /// clears the threshold near the contact, and whether a hover's does. Saturates at
-    /// `255 / (4 edge_threshold)` (the edge image's 8 bits).
+    /// `255 / (4 threshold)` ([`DetectorConfig::threshold_dn`]; the edge image's 8 bits).
     pub fn edge_peak(&mut self, frame: Frame<'_>, pixels: &[usize], name: &str) -> Result<f64> {
         self.check_frame(frame, name)?;
         self.copy_region(frame)?;
@@ -259,7 +259,7 @@ impl Detector {
             })
             .max()
             .unwrap_or(0);
-        let threshold = (self.config.edge_threshold * EDGE_STEPS_PER_DN).round().clamp(1.0, 255.0);
+        let threshold = (self.config.threshold_dn() * EDGE_STEPS_PER_DN).round().clamp(1.0, 255.0);
         Ok(f64::from(peak) / threshold)
     }
 
@@ -317,7 +317,7 @@ impl Detector {
 
     /// Edge magnitude of the flat-fielded frame into `mag`, thresholded into `bin`, in one pass.
     fn edges(&mut self) -> Result<()> {
-        let threshold = (self.config.edge_threshold * EDGE_STEPS_PER_DN).round().min(255.0) as u8;
+        let threshold = (self.config.threshold_dn() * EDGE_STEPS_PER_DN).round().min(255.0) as u8;
         sobel_flat_threshold(
             self.blur.data_bytes().cv("smoothed")?,
             &self.gain,
@@ -360,7 +360,7 @@ impl Detector {
         let mut blobs = Vec::new();
         let mut kept = vec![false; components.len()];
         // Over `low`, as the threshold keeps what is over `threshold`.
-        let low = (c.trace_fraction * c.edge_threshold * EDGE_STEPS_PER_DN).round().clamp(0.0, 255.0) as u8;
+        let low = (c.trace_fraction * c.threshold_dn() * EDGE_STEPS_PER_DN).round().clamp(0.0, 255.0) as u8;
         for (i, comp) in components.iter().enumerate() {
             if !comp.passes_shape(&c) {
                 continue;
