@@ -372,6 +372,7 @@ pub fn score(
             at_mm: e.at_mm,
             segment: seg.clone(),
             detected: downs_s.iter().any(|&t| window(e, t)),
+            downs: downs_s.iter().filter(|&&t| window(e, t)).count(),
             changed: credited[k] || changes.iter().any(|c| window(e, c.t_s) && seg.as_deref() == Some(&c.segment)),
         })
         .collect();

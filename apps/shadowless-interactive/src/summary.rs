@@ -5,8 +5,10 @@ use reports::SessionReport;
 /// The session's log, its score against the script, its latency and where its files are.
 pub(crate) fn print(r: &SessionReport, out: &std::path::Path) {
     for e in &r.script {
+        // More touch-downs than fingers: the tracker lost a touch and found it again.
+        let downs = if e.downs > e.fingers { format!(" ({} touch-downs)", e.downs) } else { String::new() };
         println!(
-            "  {:6.2} s  scripted {}{} on {}: {}",
+            "  {:6.2} s  scripted {}{} on {}: {}{downs}",
             e.start_s,
             if e.fingers == 2 { "two-finger " } else { "" },
             e.pose,
@@ -39,6 +41,8 @@ pub(crate) fn print(r: &SessionReport, out: &std::path::Path) {
         for s in &r.segments {
             println!("  {}: {} of {} touches changed it", s.segment, s.changes_correct, s.touches_scripted);
         }
+        let during: usize = r.script.iter().map(|e| e.downs).sum();
+        println!("touch-downs: {} ({} during scripted events)", r.touch_downs, during);
     }
     println!(
         "{} frames ({} dropped); latency IR frame -> projector p50 {:.2} ms, p99 {:.2} ms (detection p50 {:.2} ms, render p50 {:.2} ms)",

@@ -93,19 +93,23 @@ pub fn run(args: &Args) -> Result<ExitCode> {
             let files = if seed == settings.seed { files.clone() } else { studies::Files::none() };
             let r = studies::touch_eval(spec, &studies::TouchEval { seed, ..settings.clone() }, &config, &files, &bar)?;
             bar.0.finish_and_clear();
+            // Fused over several cameras, an error in pixels has no camera to be in.
+            let px = if r.per_camera.is_empty() {
+                format!(" ({:.1} +- {:.1} px)", r.mean_error_px, r.sd_error_px)
+            } else {
+                String::new()
+            };
+            let error = if r.detected == 0 {
+                "no touch found, so no error".to_string()
+            } else {
+                format!(
+                    "error {:.1} +- {:.1} mm{px}, {:.1} +- {:.1} mm from the indicated point",
+                    r.mean_error_mm, r.sd_error_mm, r.mean_error_to_indicated_mm, r.sd_error_to_indicated_mm
+                )
+            };
             println!(
-                "touch-eval on rig {} (seed {seed}): error {:.1} +- {:.1} mm{}, {:.1} +- {:.1} mm from the indicated point; recall {:.2}; false touches {:.2} a frame; hovers reported as touches {:.2} ({:.0} s)",
+                "touch-eval on rig {} (seed {seed}): {error}; recall {:.2}; false touches {:.2} a frame; hovers reported as touches {:.2} ({:.0} s)",
                 r.rig,
-                r.mean_error_mm,
-                r.sd_error_mm,
-                // Fused over several cameras, an error in pixels has no camera to be in.
-                if r.per_camera.is_empty() {
-                    format!(" ({:.1} +- {:.1} px)", r.mean_error_px, r.sd_error_px)
-                } else {
-                    String::new()
-                },
-                r.mean_error_to_indicated_mm,
-                r.sd_error_to_indicated_mm,
                 r.recall,
                 r.false_touches_per_frame,
                 r.hover_false_positive_rate,

@@ -60,6 +60,11 @@ pub struct ScriptedEvent {
     pub segment: Option<String>,
     /// Whether a touch came down during it.
     pub detected: bool,
+    /// Touch-downs the tracker reported during it (and the short credit after its end). More
+    /// than its fingers: the tracker lost a touch and found it again, or saw another one
+    /// (reports before 2026-12-25 lack it: 0).
+    #[serde(default)]
+    pub downs: usize,
     /// Whether its segment changed during it (a touch: what should happen; a hover: a fault).
     pub changed: bool,
 }

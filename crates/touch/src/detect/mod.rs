@@ -27,6 +27,11 @@
 //! ([`DetectorConfig::noise_electrons_per_dn`], measured by [`crate::NoiseModel::fit`]) holds
 //! one false-alarm rate over the frame, and tracing each blob's edge on at half the threshold
 //! ([`DetectorConfig::trace_fraction`]) shows a piece of a long straight border for what it is.
+//! A camera noisier than the paper's crosses the threshold on the hovers' soft borders
+//! everywhere, not only where the flat field amplifies its noise: for it the threshold itself
+//! rises, by twice the rise of the edge filter's noise ([`DetectorConfig::threshold_dn`]), so
+//! that the margin between a hover's border and the threshold stays the same in units of the
+//! noise.
 //!
 //! The proxy's own edges: the flat field takes out smooth shading, but not a depth edge (one
 //! part of the proxy in front of another), a crease or a facet, where the background itself
