@@ -96,6 +96,8 @@ pub struct Blob {
 /// The pipeline, with its buffers kept between frames.
 pub struct Detector {
     config: DetectorConfig,
+    /// [`DetectorConfig::threshold_dn`], computed once.
+    threshold_dn: f64,
     size: (usize, usize),
     /// The background over the region of interest and the valid region there (255 = use).
     background: Option<(Mat, Mat)>,
@@ -176,6 +178,7 @@ impl Detector {
             scratch: Vec::new(),
             visited: vec![false; rw * rh],
             config,
+            threshold_dn: config.threshold_dn(),
             size: (width, height),
             background: bg_valid,
             roi,
@@ -264,7 +267,7 @@ impl Detector {
             })
             .max()
             .unwrap_or(0);
-        let threshold = (self.config.threshold_dn() * EDGE_STEPS_PER_DN).round().clamp(1.0, 255.0);
+        let threshold = (self.threshold_dn * EDGE_STEPS_PER_DN).round().clamp(1.0, 255.0);
         Ok(f64::from(peak) / threshold)
     }
 
@@ -322,7 +325,7 @@ impl Detector {
 
     /// Edge magnitude of the flat-fielded frame into `mag`, thresholded into `bin`, in one pass.
     fn edges(&mut self) -> Result<()> {
-        let threshold = (self.config.threshold_dn() * EDGE_STEPS_PER_DN).round().min(255.0) as u8;
+        let threshold = (self.threshold_dn * EDGE_STEPS_PER_DN).round().min(255.0) as u8;
         sobel_flat_threshold(
             self.blur.data_bytes().cv("smoothed")?,
             &self.gain,
@@ -365,7 +368,7 @@ impl Detector {
         let mut blobs = Vec::new();
         let mut kept = vec![false; components.len()];
         // Over `low`, as the threshold keeps what is over `threshold`.
-        let low = (c.trace_fraction * c.threshold_dn() * EDGE_STEPS_PER_DN).round().clamp(0.0, 255.0) as u8;
+        let low = (c.trace_fraction * self.threshold_dn * EDGE_STEPS_PER_DN).round().clamp(0.0, 255.0) as u8;
         for (i, comp) in components.iter().enumerate() {
             if !comp.passes_shape(&c) {
                 continue;
